@@ -1,0 +1,20 @@
+//! biomcap: biomechanics capture sessions (Vicon C3D and friends) to typed MCAP files, and staged
+//! processing of those sessions (filtered kinematics, inverse dynamics, ground reaction forces
+//! from kinematics, muscle forces, activations and fatigue).
+//!
+//! The flow: [`import`] decodes an export into a [`session::Session`]; [`mcap_io`] writes it to
+//! MCAP and reads it back. Everything between the edges works on the in-memory session.
+
+pub mod import;
+pub mod mcap_io;
+pub mod proto;
+pub mod session;
+pub mod units;
+
+/// The crate version, recorded in every file we write.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The MCAP header's `library` field and the provenance's tool name.
+pub fn library_id() -> String {
+    format!("biomcap {VERSION}")
+}

@@ -1,0 +1,427 @@
+//! The in-memory session: every importer produces one, the MCAP writer writes one, the loader
+//! reads one back, and the processing stages work on one.
+//!
+//! All values are SI (m, s, N, N·m, rad, V) in the lab frame as recorded. Time is measured in
+//! seconds from the session start, which is the first stored frame of the main source (the first
+//! frame of a C3D file is `t = 0`). Every series carries its own [`TimeBase`]; invalid samples
+//! are marked in a validity mask and hold NaN, never zero.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::units::{Hz, Seconds};
+
+/// A 3-vector of `f64` (metres, newtons or newton-metres, as the field says).
+pub type Vec3 = nalgebra::Vector3<f64>;
+
+/// A NaN 3-vector, the value stored for an invalid sample.
+pub fn nan3() -> Vec3 {
+    Vec3::new(f64::NAN, f64::NAN, f64::NAN)
+}
+
+/// Uniform sampling: sample `i` is at `start + i / rate` seconds from the session start.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TimeBase {
+    /// Sampling rate.
+    pub rate: Hz,
+    /// Time of sample 0 relative to the session start.
+    pub start: Seconds,
+    /// Number of samples.
+    pub len: usize,
+}
+
+impl TimeBase {
+    pub fn new(rate: Hz, start: Seconds, len: usize) -> Self {
+        Self { rate, start, len }
+    }
+
+    /// Time of sample `i` in seconds from the session start.
+    pub fn time(&self, i: usize) -> Seconds {
+        Seconds(self.start.0 + i as f64 / self.rate.0)
+    }
+
+    /// Duration covered by the samples (last sample time − first sample time).
+    pub fn duration(&self) -> Seconds {
+        Seconds(if self.len > 1 { (self.len - 1) as f64 / self.rate.0 } else { 0.0 })
+    }
+}
+
+/// One coordinate axis with a sign, used for the lab's vertical and walking directions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Axis {
+    PosX,
+    NegX,
+    PosY,
+    NegY,
+    PosZ,
+    NegZ,
+}
+
+impl Axis {
+    /// Index of the coordinate (0 = X, 1 = Y, 2 = Z).
+    pub fn index(self) -> usize {
+        match self {
+            Axis::PosX | Axis::NegX => 0,
+            Axis::PosY | Axis::NegY => 1,
+            Axis::PosZ | Axis::NegZ => 2,
+        }
+    }
+
+    /// +1 or −1.
+    pub fn sign(self) -> f64 {
+        match self {
+            Axis::PosX | Axis::PosY | Axis::PosZ => 1.0,
+            _ => -1.0,
+        }
+    }
+
+    /// Unit vector along the axis.
+    pub fn unit(self) -> Vec3 {
+        let mut v = Vec3::zeros();
+        v[self.index()] = self.sign();
+        v
+    }
+
+    /// The axis with the given coordinate index and sign.
+    pub fn from_index(index: usize, positive: bool) -> Option<Axis> {
+        Some(match (index, positive) {
+            (0, true) => Axis::PosX,
+            (0, false) => Axis::NegX,
+            (1, true) => Axis::PosY,
+            (1, false) => Axis::NegY,
+            (2, true) => Axis::PosZ,
+            (2, false) => Axis::NegZ,
+            _ => return None,
+        })
+    }
+
+    /// Parses `+X`, `-y`, `Z` (sign optional, `+` assumed).
+    pub fn parse(s: &str) -> Option<Axis> {
+        let s = s.trim();
+        let (positive, rest) = match s.as_bytes().first() {
+            Some(b'+') => (true, &s[1..]),
+            Some(b'-') => (false, &s[1..]),
+            _ => (true, s),
+        };
+        let index = match rest.trim().to_ascii_uppercase().as_str() {
+            "X" => 0,
+            "Y" => 1,
+            "Z" => 2,
+            _ => return None,
+        };
+        Axis::from_index(index, positive)
+    }
+}
+
+impl fmt::Display for Axis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self {
+            Axis::PosX => "+X",
+            Axis::NegX => "-X",
+            Axis::PosY => "+Y",
+            Axis::NegY => "-Y",
+            Axis::PosZ => "+Z",
+            Axis::NegZ => "-Z",
+        };
+        f.write_str(s)
+    }
+}
+
+/// Directions of the lab frame as recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LabAxes {
+    /// Upward direction (Vicon: +Z; OpenSim: +Y).
+    pub vertical: Axis,
+    /// Direction of progression, detected from the markers' travel when the subject walks.
+    pub walking: Option<Axis>,
+}
+
+impl Default for LabAxes {
+    fn default() -> Self {
+        Self { vertical: Axis::PosZ, walking: None }
+    }
+}
+
+/// The person recorded, with the measurements a marker model needs. Lengths in metres, mass in
+/// kilograms; `None` where the source does not say.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Subject {
+    pub name: Option<String>,
+    pub body_mass: Option<f64>,
+    pub height: Option<f64>,
+    pub leg_length_left: Option<f64>,
+    pub leg_length_right: Option<f64>,
+    pub knee_width_left: Option<f64>,
+    pub knee_width_right: Option<f64>,
+    pub ankle_width_left: Option<f64>,
+    pub ankle_width_right: Option<f64>,
+    /// Every other numeric subject parameter found (e.g. PROCESSING:InterAsisDistance), SI.
+    pub other: BTreeMap<String, f64>,
+}
+
+/// One input file of the session.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SourceFile {
+    /// File name (no directories).
+    pub name: String,
+    /// SHA-256 of the file's bytes, lower-case hex.
+    pub sha256: String,
+    pub size: u64,
+    /// Format identifier, e.g. `c3d`, `nexus-csv`, `trc`, `mot`, `anc`.
+    pub format: String,
+    /// Producing software as the file states it (e.g. `Vicon Nexus 1.8.2.49787h`).
+    pub software: Option<String>,
+    /// Offset added to this source's times to place it on the session time base.
+    pub time_offset: Seconds,
+}
+
+/// Everything about the session that is not a time series.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SessionMeta {
+    /// Absolute time of `t = 0`, nanoseconds since the Unix epoch.
+    pub start_time_ns: u64,
+    /// Frame number of the first stored frame in the original capture (1-based; C3D header
+    /// word 4 or TRIAL:ACTUAL_START_FIELD, Nexus CSV `Frame`).
+    pub first_frame: Option<u64>,
+    pub subject: Subject,
+    /// Subject prefixes found in labels (`Subject:` in `Subject:LASI`), in order of appearance.
+    pub subject_prefixes: Vec<String>,
+    pub sources: Vec<SourceFile>,
+    pub lab: LabAxes,
+    /// Problems that did not stop the import, for the person reading the file later.
+    pub warnings: Vec<String>,
+}
+
+/// What a point series holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PointKind {
+    /// Physical and modelled marker positions (m).
+    Markers,
+    /// Vicon model outputs: joint angles (rad).
+    Angles,
+    /// Vicon model outputs: joint forces (source unit scaled to SI; Vicon's are usually per kg).
+    Forces,
+    /// Vicon model outputs: joint moments (source unit scaled to SI; usually per kg).
+    Moments,
+    /// Vicon model outputs: joint powers (W, usually per kg).
+    Powers,
+    /// Other model outputs (scalars, centre of mass, …).
+    Scalars,
+}
+
+impl PointKind {
+    /// Topic of this kind of point series.
+    pub fn topic(self) -> &'static str {
+        match self {
+            PointKind::Markers => "/markers",
+            PointKind::Angles => "/model_outputs/angles",
+            PointKind::Forces => "/model_outputs/forces",
+            PointKind::Moments => "/model_outputs/moments",
+            PointKind::Powers => "/model_outputs/powers",
+            PointKind::Scalars => "/model_outputs/scalars",
+        }
+    }
+
+    pub fn all() -> [PointKind; 6] {
+        [
+            PointKind::Markers,
+            PointKind::Angles,
+            PointKind::Forces,
+            PointKind::Moments,
+            PointKind::Powers,
+            PointKind::Scalars,
+        ]
+    }
+}
+
+/// Named 3-D points sampled together (markers, or one kind of model output).
+///
+/// Samples are frame-major: the value of point `p` at frame `f` is at `f * names.len() + p`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointSeries {
+    pub kind: PointKind,
+    pub time: TimeBase,
+    /// Point names with any subject prefix removed.
+    pub names: Vec<String>,
+    /// Unit of the values after conversion to SI (`m`, `rad`, `N.m/kg`, …).
+    pub unit: String,
+    pub values: Vec<Vec3>,
+    pub valid: Vec<bool>,
+    /// Mean residual of the reconstruction (m); NaN where unknown or invalid.
+    pub residual: Vec<f64>,
+    /// Cameras that saw the point (bit 0 = camera 1); 0 where unknown.
+    pub camera_mask: Vec<u8>,
+}
+
+impl PointSeries {
+    /// An empty series with every sample invalid.
+    pub fn new_invalid(kind: PointKind, time: TimeBase, names: Vec<String>, unit: &str) -> Self {
+        let n = time.len * names.len();
+        Self {
+            kind,
+            time,
+            names,
+            unit: unit.to_string(),
+            values: vec![nan3(); n],
+            valid: vec![false; n],
+            residual: vec![f64::NAN; n],
+            camera_mask: vec![0; n],
+        }
+    }
+
+    pub fn frames(&self) -> usize {
+        self.time.len
+    }
+
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// Value of point `p` at frame `f`, `None` when invalid.
+    pub fn get(&self, f: usize, p: usize) -> Option<Vec3> {
+        let i = f * self.names.len() + p;
+        if *self.valid.get(i)? { Some(self.values[i]) } else { None }
+    }
+}
+
+/// One force plate (or one per-foot ground reaction from a GRF file): the wrench the ground
+/// exerts on the subject, in the lab frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForcePlate {
+    /// Name used in the topic `/forceplate/<name>`: the 1-based plate number for C3D plates,
+    /// the side (`left`/`right`) for per-foot GRF files.
+    pub name: String,
+    /// C3D FORCE_PLATFORM:TYPE (1–4), or 0 when the source is already a computed wrench.
+    pub plate_type: u16,
+    /// Corners in the lab frame (m), in the C3D quadrant order; `None` when not known.
+    pub corners: Option<[Vec3; 4]>,
+    pub time: TimeBase,
+    /// Force on the subject (N).
+    pub force: Vec<Vec3>,
+    /// Moment about the lab origin (N·m): `cop × force + free_moment` where the CoP is valid.
+    pub moment: Vec<Vec3>,
+    /// Centre of pressure (m); NaN where the vertical force is below the threshold.
+    pub cop: Vec<Vec3>,
+    /// Free moment about the vertical through the CoP (N·m); NaN where the CoP is invalid.
+    pub free_moment: Vec<Vec3>,
+    /// Force and moment are known.
+    pub valid: Vec<bool>,
+    /// CoP and free moment are known (force valid and vertical force above the threshold).
+    pub cop_valid: Vec<bool>,
+}
+
+/// One analog channel that is not consumed by a force plate (EMG, triggers, voltages).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalogChannel {
+    pub name: String,
+    pub description: String,
+    /// Unit after scaling (`V`, `N`, …) as the source states it, normalised.
+    pub unit: String,
+    pub time: TimeBase,
+    /// NaN where invalid.
+    pub samples: Vec<f64>,
+}
+
+/// A labelled instant (gait event from the file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// Seconds from the session start (may be negative: before the first stored frame).
+    pub time: Seconds,
+    /// `Left`, `Right`, `General` (or whatever the file says).
+    pub context: String,
+    /// `Foot Strike`, `Foot Off`, …
+    pub label: String,
+    pub description: String,
+    pub subject: String,
+}
+
+/// A dynamometer recording: force (and optionally torque) over time, with an optional label per
+/// sample naming the effort it belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dynamometer {
+    pub time: TimeBase,
+    /// Force (N), NaN where invalid.
+    pub force: Vec<Vec3>,
+    /// Torque (N·m), when the device records one.
+    pub torque: Option<Vec<Vec3>>,
+    /// Effort label per sample (empty when none).
+    pub label: Vec<String>,
+}
+
+/// A whole capture session in memory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Session {
+    pub meta: SessionMeta,
+    /// Markers and model outputs, at most one series per [`PointKind`].
+    pub points: Vec<PointSeries>,
+    pub force_plates: Vec<ForcePlate>,
+    pub analogs: Vec<AnalogChannel>,
+    pub events: Vec<Event>,
+    pub dynamometer: Option<Dynamometer>,
+}
+
+impl Session {
+    /// The marker series, if the session has one.
+    pub fn markers(&self) -> Option<&PointSeries> {
+        self.points_of(PointKind::Markers)
+    }
+
+    pub fn points_of(&self, kind: PointKind) -> Option<&PointSeries> {
+        self.points.iter().find(|p| p.kind == kind)
+    }
+
+    /// Latest sample time of any series (seconds from the start).
+    pub fn duration(&self) -> Seconds {
+        let mut end: f64 = 0.0;
+        let mut see = |tb: &TimeBase| {
+            if tb.len > 0 {
+                end = end.max(tb.start.0 + tb.duration().0);
+            }
+        };
+        self.points.iter().for_each(|p| see(&p.time));
+        self.force_plates.iter().for_each(|p| see(&p.time));
+        self.analogs.iter().for_each(|a| see(&a.time));
+        if let Some(d) = &self.dynamometer {
+            see(&d.time);
+        }
+        Seconds(end)
+    }
+
+    /// Detects the walking direction from the horizontal travel of the markers' mean position
+    /// between the first and last frames where most markers are visible. Returns `None` when
+    /// the travel is below 0.5 m (standing, treadmill) or there are no markers.
+    pub fn detect_walking_direction(&self) -> Option<Axis> {
+        let m = self.markers()?;
+        let n = m.names.len();
+        if n == 0 || m.frames() < 2 {
+            return None;
+        }
+        // Per frame: mean of the markers valid in both the first and last usable frames, so that
+        // a marker appearing half-way does not move the mean.
+        let usable: Vec<usize> = (0..m.frames())
+            .filter(|&f| (0..n).filter(|&p| m.valid[f * n + p]).count() * 2 >= n)
+            .collect();
+        let (&first, &last) = (usable.first()?, usable.last()?);
+        let common: Vec<usize> = (0..n)
+            .filter(|&p| m.valid[first * n + p] && m.valid[last * n + p])
+            .collect();
+        if common.is_empty() {
+            return None;
+        }
+        let mean = |f: usize| -> Vec3 {
+            common.iter().map(|&p| m.values[f * n + p]).sum::<Vec3>() / common.len() as f64
+        };
+        let travel = mean(last) - mean(first);
+        let v = self.meta.lab.vertical.index();
+        let (best, dist) = (0..3)
+            .filter(|&i| i != v)
+            .map(|i| (i, travel[i]))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?;
+        if dist.abs() < 0.5 {
+            return None;
+        }
+        Axis::from_index(best, dist > 0.0)
+    }
+}
