@@ -13,6 +13,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::units::{Hz, Seconds};
 
+/// Start time used when a source has no absolute clock (C3D, TRC, …): 2000-01-01T00:00:00Z in
+/// nanoseconds since the Unix epoch. A fixed epoch keeps output deterministic (same input, same
+/// bytes) while still giving Foxglove an absolute time to show.
+pub const DEFAULT_START_TIME_NS: u64 = 946_684_800_000_000_000;
+
 /// A 3-vector of `f64` (metres, newtons or newton-metres, as the field says).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
