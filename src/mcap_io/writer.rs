@@ -1,1 +1,188 @@
+//! The MCAP writer: channels, schema records, metadata and attachments, following the contract
+//! in DESIGN.md (zstd chunks with message indexes, statistics, CRCs; one time base; messages in
+//! log-time order across channels; protobuf schemas with every transitive import).
+//!
+//! Output goes to a temporary file beside the destination, renamed into place only once complete,
+//! so a failed or killed run never leaves a partial file under the final name.
 
+use std::borrow::Cow;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use super::McapIoError;
+use super::schema::SchemaRegistry;
+use crate::units::Seconds;
+
+/// One channel's messages, produced lazily so that writing needs no copy of the whole session.
+pub trait ChannelSource {
+    /// Topic name, e.g. `/markers`.
+    fn topic(&self) -> Cow<'_, str>;
+    /// Fully qualified protobuf message name, e.g. `biomcap.v1.PointFrame`.
+    fn schema_name(&self) -> &str;
+    /// The schema's FileDescriptorSet when it is not one of ours (e.g. Foxglove's messages).
+    fn schema_data(&self) -> Option<Cow<'_, [u8]>> {
+        None
+    }
+    /// Channel metadata (rate, unit, …) shown by `mcap info`-style tools.
+    fn metadata(&self) -> BTreeMap<String, String> {
+        BTreeMap::new()
+    }
+    /// Number of messages.
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Time of message `i` from the session start; non-decreasing in `i`.
+    fn time(&self, i: usize) -> Seconds;
+    /// Appends the protobuf encoding of message `i` to `buf`.
+    fn encode(&self, i: usize, buf: &mut Vec<u8>);
+}
+
+/// A file to store as an MCAP attachment (the source export, with `--attach-source`).
+#[derive(Debug, Clone)]
+pub struct Attachment {
+    pub name: String,
+    pub media_type: String,
+    pub data: Vec<u8>,
+}
+
+/// Everything that goes into one MCAP file besides the channels.
+#[derive(Debug, Clone, Default)]
+pub struct FileContents {
+    /// Absolute time of the session start (ns since the Unix epoch).
+    pub start_time_ns: u64,
+    /// Metadata records, by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    pub attachments: Vec<Attachment>,
+}
+
+/// What was written.
+#[derive(Debug, Clone, Default)]
+pub struct WriteSummary {
+    pub messages: u64,
+    pub channels: usize,
+    pub bytes: u64,
+}
+
+/// Uncompressed chunk size: 4 MiB keeps the chunk index small for long sessions while a reader
+/// seeking to a time decompresses little.
+const CHUNK_SIZE: u64 = 4 * 1024 * 1024;
+
+/// Log time of a message: session start plus its time, in ns, clamped to the u64 range.
+pub fn log_time(start_time_ns: u64, t: Seconds) -> u64 {
+    let ns = start_time_ns as i128 + (t.0 * 1e9).round() as i128;
+    ns.clamp(0, u64::MAX as i128) as u64
+}
+
+/// Writes `channels` and `contents` to `path` atomically (temporary file + rename).
+pub fn write_file(
+    path: &Path,
+    channels: &[&dyn ChannelSource],
+    contents: &FileContents,
+) -> Result<WriteSummary, McapIoError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let io_err = |source| McapIoError::Io { path: path.to_path_buf(), source };
+    let tmp = tempfile::Builder::new()
+        .prefix(".biomcap-")
+        .suffix(".partial")
+        .tempfile_in(dir)
+        .map_err(io_err)?;
+    let mut out = BufWriter::new(tmp.as_file());
+    let summary = write_to(&mut out, channels, contents).map_err(|e| e.with_path(path))?;
+    out.flush().map_err(io_err)?;
+    drop(out);
+    tmp.as_file().sync_all().map_err(io_err)?;
+    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    Ok(summary)
+}
+
+/// Writes an MCAP file to any seekable sink (used by [`write_file`] and in-memory tests).
+pub fn write_to<W: Write + Seek>(
+    sink: W,
+    channels: &[&dyn ChannelSource],
+    contents: &FileContents,
+) -> Result<WriteSummary, McapIoError> {
+    let registry = SchemaRegistry::biomcap()?;
+    let options = mcap::WriteOptions::new()
+        .profile("")
+        .library(crate::library_id())
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(CHUNK_SIZE))
+        // Single-threaded compression: the same input gives the same bytes on every machine.
+        .compression_threads(0);
+    let mut writer = options.create(sink)?;
+
+    // Schemas and channels, in the given (deterministic) order.
+    let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
+    let mut channel_ids = Vec::with_capacity(channels.len());
+    for ch in channels {
+        let name = ch.schema_name().to_string();
+        let schema_id = match schema_ids.get(&name) {
+            Some(id) => *id,
+            None => {
+                let data = match ch.schema_data() {
+                    Some(d) => d.into_owned(),
+                    None => registry.file_descriptor_set(&name)?,
+                };
+                let id = writer.add_schema(&name, "protobuf", &data)?;
+                schema_ids.insert(name, id);
+                id
+            }
+        };
+        let id = writer.add_channel(schema_id, &ch.topic(), "protobuf", &ch.metadata())?;
+        channel_ids.push(id);
+    }
+
+    for (name, map) in &contents.metadata {
+        writer.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: map.clone() })?;
+    }
+
+    // k-way merge of the channels by log time; ties keep channel order, then message order.
+    let mut heap = BinaryHeap::new();
+    for (c, ch) in channels.iter().enumerate() {
+        if !ch.is_empty() {
+            heap.push(Reverse((log_time(contents.start_time_ns, ch.time(0)), c, 0usize)));
+        }
+    }
+    let mut sequences = vec![0u32; channels.len()];
+    let mut buf = Vec::new();
+    let mut messages = 0u64;
+    while let Some(Reverse((t, c, i))) = heap.pop() {
+        let ch = channels[c];
+        buf.clear();
+        ch.encode(i, &mut buf);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel_ids[c],
+            sequence: sequences[c],
+            log_time: t,
+            publish_time: t,
+        };
+        writer.write_to_known_channel(&header, &buf)?;
+        sequences[c] = sequences[c].wrapping_add(1);
+        messages += 1;
+        if i + 1 < ch.len() {
+            // Never go back in time, even if a source's times are not monotonic.
+            let next = log_time(contents.start_time_ns, ch.time(i + 1)).max(t);
+            heap.push(Reverse((next, c, i + 1)));
+        }
+    }
+
+    for a in &contents.attachments {
+        writer.attach(&mcap::Attachment {
+            log_time: contents.start_time_ns,
+            create_time: contents.start_time_ns,
+            name: a.name.clone(),
+            media_type: a.media_type.clone(),
+            data: Cow::Borrowed(&a.data),
+        })?;
+    }
+    writer.finish()?;
+    let mut sink = writer.into_inner();
+    let bytes = sink.stream_position().unwrap_or(0);
+    Ok(WriteSummary { messages, channels: channels.len(), bytes })
+}

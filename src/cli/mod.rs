@@ -1,0 +1,36 @@
+//! Subcommands of the `biomcap` binary, one module each. `main.rs` only parses and dispatches.
+
+pub mod export;
+pub mod import;
+pub mod info;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Biomechanics capture sessions (Vicon C3D, …) to typed MCAP files for Foxglove and scripts.
+#[derive(Debug, Parser)]
+#[command(name = "biomcap", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Convert an export (C3D) into an MCAP session file.
+    Import(import::ImportArgs),
+    /// Describe an MCAP file: channels, rates, counts, duration, subject, events, provenance.
+    Info(info::InfoArgs),
+    /// Write one topic as CSV: `time_s`, then one column per scalar field.
+    Export(export::ExportArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Import(a) => import::run(&a),
+        Command::Info(a) => info::run(&a),
+        Command::Export(a) => export::run(&a),
+    }
+}

@@ -1,0 +1,529 @@
+//! The raw channels of a [`Session`] as [`ChannelSource`]s, and the `session` record.
+//!
+//! High-rate analog data (force plates and analog channels at 1–2 kHz) is packed into blocks of
+//! one point frame each (`analog rate / point rate` samples, e.g. 20 at 2000/100 Hz): one MCAP
+//! message per sample would cost 16 bytes of uncompressed message index per sample, about half
+//! the file, and the frame-aligned blocks line up with `/markers` in Foxglove. Each block repeats
+//! its first sample in singular fields so the Plot panel can draw the channel at the frame rate
+//! without unpacking. Without markers, or when the rates are not in an integer ratio, a block
+//! covers 10 ms.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+
+use prost::Message as _;
+
+use super::writer::ChannelSource;
+use crate::proto::v1 as pb;
+use crate::session::{
+    AnalogChannel, Dynamometer, Event, ForcePlate, PointSeries, Session, TimeBase, Vec3,
+};
+use crate::units::{Hz, Seconds};
+
+pub const SESSION_TOPIC: &str = "/session";
+pub const EVENTS_TOPIC: &str = "/events";
+pub const DYNAMOMETER_TOPIC: &str = "/dynamometer";
+pub const FORCEPLATE_PREFIX: &str = "/forceplate/";
+pub const ANALOG_PREFIX: &str = "/analog/";
+
+/// Samples per block for a series at `rate` next to point frames at `frame_rate`.
+pub fn block_size(rate: Hz, frame_rate: Option<Hz>) -> usize {
+    if let Some(fr) = frame_rate.filter(|f| f.0 > 0.0) {
+        let ratio = rate.0 / fr.0;
+        let k = ratio.round();
+        if k >= 1.0 && (ratio - k).abs() < 1e-6 * k {
+            return k as usize;
+        }
+    }
+    ((rate.0 / 100.0).round() as usize).max(1)
+}
+
+/// Topic-safe form of a channel name: `/` and whitespace become `_`.
+pub fn topic_name(name: &str) -> String {
+    name.trim()
+        .chars()
+        .map(|c| if c == '/' || c.is_whitespace() { '_' } else { c })
+        .collect()
+}
+
+fn v3(v: &Vec3) -> pb::Vector3 {
+    pb::Vector3 { x: v.x, y: v.y, z: v.z }
+}
+
+fn rate_metadata(tb: &TimeBase, unit: &str) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("rate_hz".to_string(), format!("{}", tb.rate.0));
+    m.insert("start_s".to_string(), format!("{}", tb.start.0));
+    m.insert("samples".to_string(), tb.len.to_string());
+    if !unit.is_empty() {
+        m.insert("unit".to_string(), unit.to_string());
+    }
+    m
+}
+
+/// `/markers` and `/model_outputs/<kind>`: one `PointFrame` per frame.
+pub struct PointChannel<'a> {
+    pub series: &'a PointSeries,
+    pub topic: Cow<'a, str>,
+}
+
+impl ChannelSource for PointChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(&self.topic)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.PointFrame"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        rate_metadata(&self.series.time, &self.series.unit)
+    }
+    fn len(&self) -> usize {
+        self.series.time.len
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.series.time.time(i)
+    }
+    fn encode(&self, f: usize, buf: &mut Vec<u8>) {
+        let s = self.series;
+        let n = s.names.len();
+        let points = (0..n)
+            .map(|p| {
+                let i = f * n + p;
+                let v = s.values.get(i).copied().unwrap_or_else(crate::session::nan3);
+                pb::Point {
+                    name: s.names[p].clone(),
+                    x: v.x,
+                    y: v.y,
+                    z: v.z,
+                    valid: s.valid.get(i).copied().unwrap_or(false),
+                    residual: s.residual.get(i).copied().unwrap_or(f64::NAN),
+                    camera_mask: u32::from(s.camera_mask.get(i).copied().unwrap_or(0)),
+                }
+            })
+            .collect();
+        let msg = pb::PointFrame {
+            frame: f as u64,
+            time_s: s.time.time(f).0,
+            unit: s.unit.clone(),
+            points,
+        };
+        msg.encode(buf).ok();
+    }
+}
+
+/// `/forceplate/<name>`: one `ForcePlateFrame` per block.
+pub struct ForcePlateChannel<'a> {
+    pub plate: &'a ForcePlate,
+    pub block: usize,
+    pub topic: String,
+}
+
+impl ChannelSource for ForcePlateChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(&self.topic)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.ForcePlateFrame"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = rate_metadata(&self.plate.time, "");
+        m.insert("samples_per_message".to_string(), self.block.to_string());
+        m.insert("plate_type".to_string(), self.plate.plate_type.to_string());
+        m
+    }
+    fn len(&self) -> usize {
+        self.plate.time.len.div_ceil(self.block)
+    }
+    fn time(&self, b: usize) -> Seconds {
+        self.plate.time.time(b * self.block)
+    }
+    fn encode(&self, b: usize, buf: &mut Vec<u8>) {
+        encode_plate_block(self.plate, b * self.block, self.block).encode(buf).ok();
+    }
+}
+
+/// The `ForcePlateFrame` holding samples `first .. first + count` of `plate`.
+pub fn encode_plate_block(plate: &ForcePlate, first: usize, count: usize) -> pb::ForcePlateFrame {
+    let end = (first + count).min(plate.time.len);
+    let range = first..end;
+    let col = |v: &[Vec3], k: usize| -> Vec<f64> {
+        range.clone().map(|i| v.get(i).map_or(f64::NAN, |x| x[k])).collect()
+    };
+    let at = |v: &[Vec3]| v.get(first).map(v3);
+    let flag = |v: &[bool]| -> Vec<bool> { range.clone().map(|i| v.get(i).copied().unwrap_or(false)).collect() };
+    pb::ForcePlateFrame {
+        name: plate.name.clone(),
+        time_s: plate.time.time(first).0,
+        sample_rate: plate.time.rate.0,
+        force: at(&plate.force),
+        moment: at(&plate.moment),
+        cop: at(&plate.cop),
+        free_moment: at(&plate.free_moment),
+        valid: plate.valid.get(first).copied().unwrap_or(false),
+        cop_valid: plate.cop_valid.get(first).copied().unwrap_or(false),
+        force_x: col(&plate.force, 0),
+        force_y: col(&plate.force, 1),
+        force_z: col(&plate.force, 2),
+        moment_x: col(&plate.moment, 0),
+        moment_y: col(&plate.moment, 1),
+        moment_z: col(&plate.moment, 2),
+        cop_x: col(&plate.cop, 0),
+        cop_y: col(&plate.cop, 1),
+        cop_z: col(&plate.cop, 2),
+        free_moment_x: col(&plate.free_moment, 0),
+        free_moment_y: col(&plate.free_moment, 1),
+        free_moment_z: col(&plate.free_moment, 2),
+        sample_valid: flag(&plate.valid),
+        sample_cop_valid: flag(&plate.cop_valid),
+    }
+}
+
+/// `/analog/<name>`: one `AnalogBlock` per block.
+pub struct AnalogChannelSource<'a> {
+    pub channel: &'a AnalogChannel,
+    pub block: usize,
+    pub topic: String,
+}
+
+impl ChannelSource for AnalogChannelSource<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(&self.topic)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.AnalogBlock"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = rate_metadata(&self.channel.time, &self.channel.unit);
+        m.insert("samples_per_message".to_string(), self.block.to_string());
+        if !self.channel.description.is_empty() {
+            m.insert("description".to_string(), self.channel.description.clone());
+        }
+        m
+    }
+    fn len(&self) -> usize {
+        self.channel.time.len.div_ceil(self.block)
+    }
+    fn time(&self, b: usize) -> Seconds {
+        self.channel.time.time(b * self.block)
+    }
+    fn encode(&self, b: usize, buf: &mut Vec<u8>) {
+        let c = self.channel;
+        let first = b * self.block;
+        let end = (first + self.block).min(c.samples.len());
+        let samples = c.samples.get(first..end).unwrap_or(&[]).to_vec();
+        let msg = pb::AnalogBlock {
+            name: c.name.clone(),
+            unit: c.unit.clone(),
+            time_s: c.time.time(first).0,
+            sample_rate: c.time.rate.0,
+            value: samples.first().copied().unwrap_or(f64::NAN),
+            samples,
+        };
+        msg.encode(buf).ok();
+    }
+}
+
+/// `/events`: one `Event` per event, in time order.
+pub struct EventChannel<'a> {
+    pub events: Vec<&'a Event>,
+}
+
+impl<'a> EventChannel<'a> {
+    pub fn new(events: &'a [Event]) -> Self {
+        let mut events: Vec<&Event> = events.iter().collect();
+        events.sort_by(|a, b| a.time.0.total_cmp(&b.time.0));
+        Self { events }
+    }
+}
+
+impl ChannelSource for EventChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(EVENTS_TOPIC)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.Event"
+    }
+    fn len(&self) -> usize {
+        self.events.len()
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.events[i].time
+    }
+    fn encode(&self, i: usize, buf: &mut Vec<u8>) {
+        let e = self.events[i];
+        let msg = pb::Event {
+            time_s: e.time.0,
+            context: e.context.clone(),
+            label: e.label.clone(),
+            description: e.description.clone(),
+            subject: e.subject.clone(),
+        };
+        msg.encode(buf).ok();
+    }
+}
+
+/// `/dynamometer`: one `DynamometerSample` per sample.
+pub struct DynamometerChannel<'a> {
+    pub dyn_: &'a Dynamometer,
+}
+
+impl ChannelSource for DynamometerChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(DYNAMOMETER_TOPIC)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.DynamometerSample"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        rate_metadata(&self.dyn_.time, "N")
+    }
+    fn len(&self) -> usize {
+        self.dyn_.time.len
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.dyn_.time.time(i)
+    }
+    fn encode(&self, i: usize, buf: &mut Vec<u8>) {
+        let d = self.dyn_;
+        let torque = d.torque.as_ref().and_then(|t| t.get(i));
+        let msg = pb::DynamometerSample {
+            time_s: d.time.time(i).0,
+            force: d.force.get(i).map(v3),
+            torque: torque.map(v3),
+            has_torque: torque.is_some(),
+            label: d.label.get(i).cloned().unwrap_or_default(),
+        };
+        msg.encode(buf).ok();
+    }
+}
+
+/// `/session`: the session record, once at t = 0.
+pub struct SessionChannel {
+    pub encoded: Vec<u8>,
+}
+
+impl ChannelSource for SessionChannel {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(SESSION_TOPIC)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.Session"
+    }
+    fn len(&self) -> usize {
+        1
+    }
+    fn time(&self, _i: usize) -> Seconds {
+        Seconds(0.0)
+    }
+    fn encode(&self, _i: usize, buf: &mut Vec<u8>) {
+        buf.extend_from_slice(&self.encoded);
+    }
+}
+
+/// All raw channels of a session, in a fixed order: session, points, plates, analogs, events,
+/// dynamometer.
+pub struct RawChannels<'a> {
+    pub session: SessionChannel,
+    pub points: Vec<PointChannel<'a>>,
+    pub plates: Vec<ForcePlateChannel<'a>>,
+    pub analogs: Vec<AnalogChannelSource<'a>>,
+    pub events: Option<EventChannel<'a>>,
+    pub dynamometer: Option<DynamometerChannel<'a>>,
+}
+
+impl<'a> RawChannels<'a> {
+    pub fn new(session: &'a Session) -> Self {
+        let frame_rate = session.markers().or(session.points.first()).map(|p| p.time.rate);
+        let points = session
+            .points
+            .iter()
+            .map(|p| PointChannel { series: p, topic: Cow::Borrowed(p.kind.topic()) })
+            .collect();
+        let plates = session
+            .force_plates
+            .iter()
+            .map(|p| ForcePlateChannel {
+                plate: p,
+                block: block_size(p.time.rate, frame_rate),
+                topic: format!("{FORCEPLATE_PREFIX}{}", topic_name(&p.name)),
+            })
+            .collect();
+        let analogs = session
+            .analogs
+            .iter()
+            .map(|a| AnalogChannelSource {
+                channel: a,
+                block: block_size(a.time.rate, frame_rate),
+                topic: format!("{ANALOG_PREFIX}{}", topic_name(&a.name)),
+            })
+            .collect();
+        let events = (!session.events.is_empty()).then(|| EventChannel::new(&session.events));
+        let dynamometer = session.dynamometer.as_ref().map(|d| DynamometerChannel { dyn_: d });
+        let record = session_record(session);
+        Self {
+            session: SessionChannel { encoded: record.encode_to_vec() },
+            points,
+            plates,
+            analogs,
+            events,
+            dynamometer,
+        }
+    }
+
+    /// The channels in writing order.
+    pub fn sources(&self) -> Vec<&dyn ChannelSource> {
+        let mut v: Vec<&dyn ChannelSource> = vec![&self.session];
+        v.extend(self.points.iter().map(|c| c as &dyn ChannelSource));
+        v.extend(self.plates.iter().map(|c| c as &dyn ChannelSource));
+        v.extend(self.analogs.iter().map(|c| c as &dyn ChannelSource));
+        if let Some(e) = &self.events {
+            v.push(e);
+        }
+        if let Some(d) = &self.dynamometer {
+            v.push(d);
+        }
+        v
+    }
+}
+
+fn series_info(topic: String, tb: &TimeBase, unit: &str, names: Vec<String>) -> pb::SeriesInfo {
+    pb::SeriesInfo {
+        topic,
+        rate_hz: tb.rate.0,
+        start_s: tb.start.0,
+        samples: tb.len as u64,
+        unit: unit.to_string(),
+        names,
+        plate_type: 0,
+        corners: Vec::new(),
+    }
+}
+
+/// The `/session` message of a session.
+pub fn session_record(session: &Session) -> pb::Session {
+    let m = &session.meta;
+    let s = &m.subject;
+    let subject = pb::Subject {
+        name: s.name.clone().unwrap_or_default(),
+        body_mass_kg: s.body_mass,
+        height_m: s.height,
+        leg_length_left_m: s.leg_length_left,
+        leg_length_right_m: s.leg_length_right,
+        knee_width_left_m: s.knee_width_left,
+        knee_width_right_m: s.knee_width_right,
+        ankle_width_left_m: s.ankle_width_left,
+        ankle_width_right_m: s.ankle_width_right,
+        other: s.other.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+    };
+    let mut series = Vec::new();
+    for p in &session.points {
+        series.push(series_info(p.kind.topic().to_string(), &p.time, &p.unit, p.names.clone()));
+    }
+    for p in &session.force_plates {
+        let mut info = series_info(
+            format!("{FORCEPLATE_PREFIX}{}", topic_name(&p.name)),
+            &p.time,
+            "",
+            vec![p.name.clone()],
+        );
+        info.plate_type = u32::from(p.plate_type);
+        if let Some(c) = &p.corners {
+            info.corners = c.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+        }
+        series.push(info);
+    }
+    for a in &session.analogs {
+        series.push(series_info(
+            format!("{ANALOG_PREFIX}{}", topic_name(&a.name)),
+            &a.time,
+            &a.unit,
+            vec![a.name.clone(), a.description.clone()],
+        ));
+    }
+    if let Some(d) = &session.dynamometer {
+        series.push(series_info(DYNAMOMETER_TOPIC.to_string(), &d.time, "N", Vec::new()));
+    }
+    pb::Session {
+        start_time_ns: m.start_time_ns,
+        first_frame: m.first_frame.unwrap_or(0),
+        subject: Some(subject),
+        subject_prefixes: m.subject_prefixes.clone(),
+        sources: m.sources.iter().map(source_record).collect(),
+        vertical_axis: m.lab.vertical.to_string(),
+        walking_axis: m.lab.walking.map(|a| a.to_string()).unwrap_or_default(),
+        warnings: m.warnings.clone(),
+        series,
+        written_by: crate::library_id(),
+    }
+}
+
+pub fn source_record(s: &crate::session::SourceFile) -> pb::SourceFile {
+    pb::SourceFile {
+        name: s.name.clone(),
+        sha256: s.sha256.clone(),
+        size: s.size,
+        format: s.format.clone(),
+        software: s.software.clone().unwrap_or_default(),
+        time_offset_s: s.time_offset.0,
+    }
+}
+
+/// The flat `session` metadata record (for generic MCAP tools; `/session` is the typed copy).
+pub fn session_metadata(session: &Session) -> BTreeMap<String, String> {
+    let m = &session.meta;
+    let mut out = BTreeMap::new();
+    let mut put = |k: String, v: String| {
+        out.insert(k, v);
+    };
+    put("written_by".into(), crate::library_id());
+    put("start_time_ns".into(), m.start_time_ns.to_string());
+    if let Some(f) = m.first_frame {
+        put("first_frame".into(), f.to_string());
+    }
+    put("lab.vertical_axis".into(), m.lab.vertical.to_string());
+    if let Some(w) = m.lab.walking {
+        put("lab.walking_axis".into(), w.to_string());
+    }
+    let s = &m.subject;
+    if let Some(n) = &s.name {
+        put("subject.name".into(), n.clone());
+    }
+    let opt = [
+        ("subject.body_mass_kg", s.body_mass),
+        ("subject.height_m", s.height),
+        ("subject.leg_length_left_m", s.leg_length_left),
+        ("subject.leg_length_right_m", s.leg_length_right),
+        ("subject.knee_width_left_m", s.knee_width_left),
+        ("subject.knee_width_right_m", s.knee_width_right),
+        ("subject.ankle_width_left_m", s.ankle_width_left),
+        ("subject.ankle_width_right_m", s.ankle_width_right),
+    ];
+    for (k, v) in opt {
+        if let Some(v) = v {
+            put(k.into(), format!("{v}"));
+        }
+    }
+    for (k, v) in &s.other {
+        put(format!("subject.other.{k}"), format!("{v}"));
+    }
+    if !m.subject_prefixes.is_empty() {
+        put("subject.prefixes".into(), m.subject_prefixes.join(","));
+    }
+    for (i, src) in m.sources.iter().enumerate() {
+        put(format!("source.{i}.name"), src.name.clone());
+        put(format!("source.{i}.sha256"), src.sha256.clone());
+        put(format!("source.{i}.size"), src.size.to_string());
+        put(format!("source.{i}.format"), src.format.clone());
+        if let Some(sw) = &src.software {
+            put(format!("source.{i}.software"), sw.clone());
+        }
+        if src.time_offset.0 != 0.0 {
+            put(format!("source.{i}.time_offset_s"), format!("{}", src.time_offset.0));
+        }
+    }
+    put("warnings.count".into(), m.warnings.len().to_string());
+    for (i, w) in m.warnings.iter().enumerate() {
+        put(format!("warning.{i}"), w.clone());
+    }
+    out
+}

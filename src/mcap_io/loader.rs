@@ -1,0 +1,324 @@
+//! Reading an MCAP file written by biomcap back into a [`Session`].
+//!
+//! The `/session` message gives each series its time base and names; the data topics fill the
+//! samples. Topics we do not know (derived channels, scenes) are counted and left alone.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+
+use super::McapIoError;
+use super::channels::{ANALOG_PREFIX, DYNAMOMETER_TOPIC, EVENTS_TOPIC, FORCEPLATE_PREFIX, SESSION_TOPIC};
+use crate::proto::v1 as pb;
+use crate::session::{
+    AnalogChannel, Axis, Dynamometer, Event, ForcePlate, LabAxes, PointKind, PointSeries, Session,
+    SessionMeta, SourceFile, Subject, TimeBase, Vec3,
+};
+use crate::units::{Hz, Seconds};
+
+/// The topic of the provenance record written by `process`.
+pub const PROVENANCE_TOPIC: &str = "/provenance";
+
+/// A file read back: its session, its provenance (derived files), and what else it holds.
+#[derive(Debug, Clone, Default)]
+pub struct LoadedFile {
+    pub session: Session,
+    /// The `/session` record as stored.
+    pub record: Option<pb::Session>,
+    pub provenance: Option<pb::Provenance>,
+    /// Message counts of topics that are not raw session channels.
+    pub other_topics: BTreeMap<String, u64>,
+}
+
+/// Reads and loads an MCAP file.
+pub fn load_file(path: &Path) -> Result<LoadedFile, McapIoError> {
+    let bytes = std::fs::read(path)
+        .map_err(|source| McapIoError::Io { path: path.to_path_buf(), source })?;
+    load_bytes(&bytes).map_err(|e| e.with_path(path))
+}
+
+#[derive(Default)]
+struct PointsAcc {
+    names: Vec<String>,
+    unit: String,
+    first_time: Option<f64>,
+    values: Vec<Vec3>,
+    valid: Vec<bool>,
+    residual: Vec<f64>,
+    mask: Vec<u8>,
+    frames: usize,
+}
+
+#[derive(Default)]
+struct PlateAcc {
+    name: String,
+    rate: f64,
+    first_time: Option<f64>,
+    force: Vec<Vec3>,
+    moment: Vec<Vec3>,
+    cop: Vec<Vec3>,
+    free_moment: Vec<Vec3>,
+    valid: Vec<bool>,
+    cop_valid: Vec<bool>,
+}
+
+#[derive(Default)]
+struct AnalogAcc {
+    name: String,
+    unit: String,
+    rate: f64,
+    first_time: Option<f64>,
+    samples: Vec<f64>,
+}
+
+#[derive(Default)]
+struct DynAcc {
+    times: Vec<f64>,
+    force: Vec<Vec3>,
+    torque: Vec<Vec3>,
+    has_torque: bool,
+    label: Vec<String>,
+}
+
+fn decode<M: prost::Message + Default>(topic: &str, index: u64, data: &[u8]) -> Result<M, McapIoError> {
+    M::decode(data).map_err(|e| McapIoError::Decode {
+        path: None,
+        topic: topic.to_string(),
+        index,
+        what: e.to_string(),
+    })
+}
+
+fn vec3(v: &Option<pb::Vector3>) -> Vec3 {
+    v.as_ref().map_or_else(crate::session::nan3, |v| Vec3::new(v.x, v.y, v.z))
+}
+
+fn point_kind(topic: &str) -> Option<PointKind> {
+    PointKind::all().into_iter().find(|k| k.topic() == topic)
+}
+
+/// Loads a session from MCAP bytes.
+pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
+    let mut record: Option<pb::Session> = None;
+    let mut provenance = None;
+    let mut points: BTreeMap<String, PointsAcc> = BTreeMap::new();
+    let mut plates: BTreeMap<String, PlateAcc> = BTreeMap::new();
+    let mut analogs: BTreeMap<String, AnalogAcc> = BTreeMap::new();
+    let mut events = Vec::new();
+    let mut dyn_acc: Option<DynAcc> = None;
+    let mut other: BTreeMap<String, u64> = BTreeMap::new();
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+
+    for msg in mcap::MessageStream::new(bytes)? {
+        let msg = msg?;
+        let topic = msg.channel.topic.as_str();
+        let index = {
+            let c = counts.entry(topic.to_string()).or_insert(0);
+            *c += 1;
+            *c - 1
+        };
+        let data = msg.data.as_ref();
+        if topic == SESSION_TOPIC {
+            record = Some(decode(topic, index, data)?);
+        } else if topic == PROVENANCE_TOPIC {
+            provenance = Some(decode(topic, index, data)?);
+        } else if point_kind(topic).is_some() {
+            let f: pb::PointFrame = decode(topic, index, data)?;
+            let acc = points.entry(topic.to_string()).or_default();
+            if acc.frames == 0 {
+                acc.names = f.points.iter().map(|p| p.name.clone()).collect();
+                acc.unit = f.unit.clone();
+                acc.first_time = Some(f.time_s);
+            } else if f.points.len() != acc.names.len() {
+                return Err(McapIoError::Decode {
+                    path: None,
+                    topic: topic.to_string(),
+                    index,
+                    what: format!("{} points where earlier frames had {}", f.points.len(), acc.names.len()),
+                });
+            }
+            for p in &f.points {
+                acc.values.push(Vec3::new(p.x, p.y, p.z));
+                acc.valid.push(p.valid);
+                acc.residual.push(p.residual);
+                acc.mask.push(u8::try_from(p.camera_mask).unwrap_or(u8::MAX));
+            }
+            acc.frames += 1;
+        } else if let Some(name) = topic.strip_prefix(FORCEPLATE_PREFIX) {
+            let f: pb::ForcePlateFrame = decode(topic, index, data)?;
+            let acc = plates.entry(name.to_string()).or_default();
+            if acc.first_time.is_none() {
+                acc.first_time = Some(f.time_s);
+                acc.rate = f.sample_rate;
+                acc.name = f.name.clone();
+            }
+            let n = f.force_x.len();
+            let get = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+            for i in 0..n {
+                acc.force.push(Vec3::new(get(&f.force_x, i), get(&f.force_y, i), get(&f.force_z, i)));
+                acc.moment.push(Vec3::new(get(&f.moment_x, i), get(&f.moment_y, i), get(&f.moment_z, i)));
+                acc.cop.push(Vec3::new(get(&f.cop_x, i), get(&f.cop_y, i), get(&f.cop_z, i)));
+                acc.free_moment.push(Vec3::new(
+                    get(&f.free_moment_x, i),
+                    get(&f.free_moment_y, i),
+                    get(&f.free_moment_z, i),
+                ));
+                acc.valid.push(f.sample_valid.get(i).copied().unwrap_or(false));
+                acc.cop_valid.push(f.sample_cop_valid.get(i).copied().unwrap_or(false));
+            }
+        } else if let Some(name) = topic.strip_prefix(ANALOG_PREFIX) {
+            let b: pb::AnalogBlock = decode(topic, index, data)?;
+            let acc = analogs.entry(name.to_string()).or_default();
+            if acc.first_time.is_none() {
+                acc.first_time = Some(b.time_s);
+                acc.rate = b.sample_rate;
+                acc.name = b.name.clone();
+                acc.unit = b.unit.clone();
+            }
+            acc.samples.extend_from_slice(&b.samples);
+        } else if topic == EVENTS_TOPIC {
+            let e: pb::Event = decode(topic, index, data)?;
+            events.push(Event {
+                time: Seconds(e.time_s),
+                context: e.context,
+                label: e.label,
+                description: e.description,
+                subject: e.subject,
+            });
+        } else if topic == DYNAMOMETER_TOPIC {
+            let s: pb::DynamometerSample = decode(topic, index, data)?;
+            let acc = dyn_acc.get_or_insert_with(DynAcc::default);
+            acc.times.push(s.time_s);
+            acc.force.push(vec3(&s.force));
+            acc.has_torque |= s.has_torque;
+            acc.torque.push(vec3(&s.torque));
+            acc.label.push(s.label);
+        } else {
+            *other.entry(topic.to_string()).or_insert(0) += 1;
+        }
+    }
+
+    let rec = record.clone().ok_or_else(|| McapIoError::Invalid {
+        path: None,
+        what: "no /session record: not a biomcap session file".to_string(),
+    })?;
+    let infos: BTreeMap<&str, &pb::SeriesInfo> = rec.series.iter().map(|s| (s.topic.as_str(), s)).collect();
+    let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> TimeBase {
+        let info = infos.get(topic);
+        let rate = info.map_or(rate, |i| i.rate_hz);
+        let start = info.map_or(first.unwrap_or(0.0), |i| i.start_s);
+        TimeBase::new(Hz(rate), Seconds(start), len)
+    };
+
+    let mut session = Session { meta: meta_from_record(&rec), ..Session::default() };
+    for kind in PointKind::all() {
+        if let Some(acc) = points.remove(kind.topic()) {
+            let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames);
+            session.points.push(PointSeries {
+                kind,
+                time,
+                names: acc.names,
+                unit: acc.unit,
+                values: acc.values,
+                valid: acc.valid,
+                residual: acc.residual,
+                camera_mask: acc.mask,
+            });
+        }
+    }
+    // Plates and analogs in the order the session record lists them.
+    let order = |topic: &str| rec.series.iter().position(|s| s.topic == topic).unwrap_or(usize::MAX);
+    let mut plate_list: Vec<(String, PlateAcc)> = plates.into_iter().collect();
+    plate_list.sort_by_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
+    for (key, acc) in plate_list {
+        let topic = format!("{FORCEPLATE_PREFIX}{key}");
+        let info = infos.get(topic.as_str());
+        let corners = info.and_then(|i| {
+            let c = &i.corners;
+            (c.len() == 12).then(|| {
+                [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]))
+            })
+        });
+        session.force_plates.push(ForcePlate {
+            name: acc.name,
+            plate_type: info.map_or(0, |i| u16::try_from(i.plate_type).unwrap_or(0)),
+            corners,
+            time: timebase(&topic, acc.first_time, acc.rate, acc.force.len()),
+            force: acc.force,
+            moment: acc.moment,
+            cop: acc.cop,
+            free_moment: acc.free_moment,
+            valid: acc.valid,
+            cop_valid: acc.cop_valid,
+        });
+    }
+    let mut analog_list: Vec<(String, AnalogAcc)> = analogs.into_iter().collect();
+    analog_list.sort_by_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
+    for (key, acc) in analog_list {
+        let topic = format!("{ANALOG_PREFIX}{key}");
+        let description = infos.get(topic.as_str()).and_then(|i| i.names.get(1).cloned()).unwrap_or_default();
+        session.analogs.push(AnalogChannel {
+            name: acc.name,
+            description,
+            unit: acc.unit,
+            time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len()),
+            samples: acc.samples,
+        });
+    }
+    session.events = events;
+    if let Some(d) = dyn_acc {
+        let rate = infos.get(DYNAMOMETER_TOPIC).map_or_else(
+            || match d.times.as_slice() {
+                [a, b, ..] if b > a => 1.0 / (b - a),
+                _ => 0.0,
+            },
+            |i| i.rate_hz,
+        );
+        let start = d.times.first().copied().unwrap_or(0.0);
+        session.dynamometer = Some(Dynamometer {
+            time: TimeBase::new(Hz(rate), Seconds(start), d.times.len()),
+            force: d.force,
+            torque: d.has_torque.then_some(d.torque),
+            label: d.label,
+        });
+    }
+    Ok(LoadedFile { session, record, provenance, other_topics: other })
+}
+
+fn meta_from_record(rec: &pb::Session) -> SessionMeta {
+    let s = rec.subject.clone().unwrap_or_default();
+    SessionMeta {
+        start_time_ns: rec.start_time_ns,
+        first_frame: (rec.first_frame > 0).then_some(rec.first_frame),
+        subject: Subject {
+            name: (!s.name.is_empty()).then_some(s.name),
+            body_mass: s.body_mass_kg,
+            height: s.height_m,
+            leg_length_left: s.leg_length_left_m,
+            leg_length_right: s.leg_length_right_m,
+            knee_width_left: s.knee_width_left_m,
+            knee_width_right: s.knee_width_right_m,
+            ankle_width_left: s.ankle_width_left_m,
+            ankle_width_right: s.ankle_width_right_m,
+            other: s.other.into_iter().collect(),
+        },
+        subject_prefixes: rec.subject_prefixes.clone(),
+        sources: rec
+            .sources
+            .iter()
+            .map(|f| SourceFile {
+                name: f.name.clone(),
+                sha256: f.sha256.clone(),
+                size: f.size,
+                format: f.format.clone(),
+                software: (!f.software.is_empty()).then(|| f.software.clone()),
+                time_offset: Seconds(f.time_offset_s),
+            })
+            .collect(),
+        lab: LabAxes {
+            vertical: Axis::parse(&rec.vertical_axis).unwrap_or(Axis::PosZ),
+            walking: Axis::parse(&rec.walking_axis),
+        },
+        warnings: rec.warnings.clone(),
+    }
+}

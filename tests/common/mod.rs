@@ -1,0 +1,72 @@
+//! Helpers shared by the integration tests: paths to the shared data and the two independent
+//! MCAP checkers (installed by `scripts/setup-checkers.sh`, which the test command runs first).
+
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// `../shared/data` relative to the crate root.
+pub fn data_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+}
+
+pub fn data(rel: &str) -> PathBuf {
+    data_dir().join(rel)
+}
+
+/// Every file under `dir` (recursive) whose extension matches one of `exts` (case-insensitive),
+/// sorted.
+pub fn files_with_ext(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p
+                .extension()
+                .map(|x| exts.iter().any(|e| x.to_string_lossy().eq_ignore_ascii_case(e)))
+                .unwrap_or(false)
+            {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `../shared/tools/check-mcap.py` on `file`; panics with its output unless it passes.
+pub fn python_check(file: &Path, require: &[&str]) {
+    let py = root().join(".venv-check/bin/python");
+    assert!(py.exists(), "Python checker missing: run scripts/setup-checkers.sh (the test command does)");
+    let mut cmd = Command::new(py);
+    cmd.arg(root().join("../shared/tools/check-mcap.py")).arg(file);
+    for t in require {
+        cmd.arg("--require-topic").arg(t);
+    }
+    let out = cmd.output().unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("PASS"), "check-mcap.py failed on {}:\n{text}", file.display());
+}
+
+/// Runs the Node checker (the Foxglove app's TypeScript MCAP stack) on `file`.
+pub fn node_check(file: &Path) {
+    let dir = root().join("target/node-mcap-check");
+    assert!(dir.join("node_modules").exists(), "Node checker missing: run scripts/setup-checkers.sh (the test command does)");
+    let out = Command::new("node").arg(dir.join("check.mjs")).arg(file).current_dir(&dir).output().unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("decoded:"), "node check failed on {}:\n{text}", file.display());
+}
+
+/// Both checkers.
+pub fn check_both(file: &Path, require: &[&str]) {
+    python_check(file, require);
+    node_check(file);
+}
