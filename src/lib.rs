@@ -7,6 +7,7 @@
 
 pub mod import;
 pub mod mcap_io;
+pub mod pipeline;
 pub mod proto;
 pub mod session;
 pub mod units;

@@ -1,0 +1,230 @@
+//! The processing configuration: one TOML file, every key optional, defaults documented in
+//! [`DEFAULT_TOML`] (what `biomcap config --default` prints). Unknown keys are errors, so a typo
+//! never silently falls back to a default.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// Why a configuration could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: {what}")]
+    Invalid { path: String, what: String },
+}
+
+/// Subject measurements that replace the session's (SI units). Absent: use the session's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SubjectOverrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_mass_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub height_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub leg_length_left_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub leg_length_right_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub knee_width_left_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub knee_width_right_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ankle_width_left_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ankle_width_right_m: Option<f64>,
+    /// Any other measurement by its session name (e.g. `InterAsisDistance`), SI.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub other: BTreeMap<String, f64>,
+}
+
+/// Stage `kinematics`: gap filling, filtering, joint centres, segment frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct KinematicsConfig {
+    pub gap_fill_max_s: f64,
+    pub cutoff_hz: f64,
+    pub marker_model: String,
+    pub marker_radius_m: f64,
+}
+
+impl Default for KinematicsConfig {
+    fn default() -> Self {
+        Self { gap_fill_max_s: 0.1, cutoff_hz: 6.0, marker_model: "auto".into(), marker_radius_m: 0.007 }
+    }
+}
+
+/// Stage `kinetics`: segment parameters and inverse dynamics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct KineticsConfig {
+    pub segment_table: String,
+    pub force_cutoff_hz: f64,
+    pub plate_foot_max_distance_m: f64,
+}
+
+impl Default for KineticsConfig {
+    fn default() -> Self {
+        Self { segment_table: "ae1992".into(), force_cutoff_hz: 6.0, plate_foot_max_distance_m: 0.25 }
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub stages: Vec<String>,
+    pub subject: SubjectOverrides,
+    pub kinematics: KinematicsConfig,
+    pub kinetics: KineticsConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            stages: vec!["kinematics".into(), "kinetics".into()],
+            subject: SubjectOverrides::default(),
+            kinematics: KinematicsConfig::default(),
+            kinetics: KineticsConfig::default(),
+        }
+    }
+}
+
+/// Every parameter with its default and a one-line comment (`biomcap config --default`).
+pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key is optional; the values shown are the defaults.
+
+# Stages to run, in any order: the runner orders them by what each needs.
+stages = ["kinematics", "kinetics"]
+
+[subject]
+# Replace the session's subject measurements (SI units). Unset: taken from the session.
+# body_mass_kg = 70.0          # body mass (kg)
+# height_m = 1.75              # standing height (m)
+# leg_length_left_m = 0.90     # ASIS to medial malleolus (m)
+# leg_length_right_m = 0.90
+# knee_width_left_m = 0.10     # knee width across the epicondyles (m)
+# knee_width_right_m = 0.10
+# ankle_width_left_m = 0.07    # ankle width across the malleoli (m)
+# ankle_width_right_m = 0.07
+# [subject.other]
+# InterAsisDistance = 0.25     # any other measurement by its session name (m)
+
+[kinematics]
+gap_fill_max_s = 0.1           # fill marker gaps up to this long with a cubic spline; longer gaps stay invalid
+cutoff_hz = 6.0                # zero-lag 2nd-order Butterworth cut-off for marker trajectories (Hz)
+marker_model = "auto"          # auto, plug-in-gait-full, plug-in-gait-lower, gait2354, rajagopal, fullbody-2009, or a TOML file
+marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets (m)
+
+[kinetics]
+segment_table = "ae1992"       # body-segment parameters: ae1992 (Ae, Tang & Yokoi 1992) or deleva1996
+force_cutoff_hz = 6.0          # low-pass of the plate wrenches before inverse dynamics, same as the markers (Hz)
+plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose centre is this close to the CoP (m)
+"#;
+
+impl Config {
+    /// Parses a configuration; `origin` names the source in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let c: Config =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        c.validate(origin)?;
+        Ok(c)
+    }
+
+    /// Reads a configuration file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |what: String| Err(ConfigError::Invalid { path: origin.to_string(), what });
+        let k = &self.kinematics;
+        if !(k.cutoff_hz.is_finite() && k.cutoff_hz > 0.0) {
+            return bad(format!("kinematics.cutoff_hz must be a positive frequency, got {}", k.cutoff_hz));
+        }
+        if !(k.gap_fill_max_s.is_finite() && k.gap_fill_max_s >= 0.0) {
+            return bad(format!("kinematics.gap_fill_max_s must be ≥ 0, got {}", k.gap_fill_max_s));
+        }
+        if !(k.marker_radius_m.is_finite() && k.marker_radius_m >= 0.0) {
+            return bad(format!("kinematics.marker_radius_m must be ≥ 0, got {}", k.marker_radius_m));
+        }
+        let t = &self.kinetics;
+        if !matches!(t.segment_table.as_str(), "ae1992" | "deleva1996") {
+            return bad(format!("kinetics.segment_table must be ae1992 or deleva1996, got {:?}", t.segment_table));
+        }
+        if !(t.force_cutoff_hz.is_finite() && t.force_cutoff_hz > 0.0) {
+            return bad(format!("kinetics.force_cutoff_hz must be a positive frequency, got {}", t.force_cutoff_hz));
+        }
+        if let Some(m) = self.subject.body_mass_kg.filter(|m| !(m.is_finite() && *m > 0.0)) {
+            return bad(format!("subject.body_mass_kg must be positive, got {m}"));
+        }
+        Ok(())
+    }
+
+    /// The full configuration as TOML (recorded in the provenance).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// One section as TOML (the stage's own configuration, for the provenance).
+    pub fn section_toml(&self, stage: &str) -> String {
+        let value = match stage {
+            "kinematics" => toml::to_string(&self.kinematics),
+            "kinetics" => toml::to_string(&self.kinetics),
+            _ => Ok(String::new()),
+        };
+        value.unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_text_is_the_default_config() {
+        assert_eq!(Config::from_toml(DEFAULT_TOML, "default").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn every_parameter_is_documented() {
+        let mut full = Config::default();
+        full.subject = SubjectOverrides {
+            body_mass_kg: Some(1.0),
+            height_m: Some(1.0),
+            leg_length_left_m: Some(1.0),
+            leg_length_right_m: Some(1.0),
+            knee_width_left_m: Some(1.0),
+            knee_width_right_m: Some(1.0),
+            ankle_width_left_m: Some(1.0),
+            ankle_width_right_m: Some(1.0),
+            other: [("InterAsisDistance".to_string(), 1.0)].into(),
+        };
+        let text = full.to_toml();
+        for line in text.lines() {
+            if let Some((key, _)) = line.split_once(" = ") {
+                assert!(DEFAULT_TOML.contains(&format!("{key} = ")), "{key} is not in DEFAULT_TOML");
+            }
+        }
+    }
+
+    #[test]
+    fn typos_and_bad_values_are_errors() {
+        let e = Config::from_toml("[kinematics]\ncutof_hz = 5.0\n", "x.toml").unwrap_err().to_string();
+        assert!(e.starts_with("x.toml:") && e.contains("cutof_hz"), "{e}");
+        let e = Config::from_toml("[kinematics]\ncutoff_hz = -5.0\n", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("kinematics.cutoff_hz"), "{e}");
+        let c = Config::from_toml("stages = [\"kinematics\"]\n[subject]\nbody_mass_kg = 61.5\n", "x").unwrap();
+        assert_eq!(c.subject.body_mass_kg, Some(61.5));
+        assert_eq!(c.kinematics, KinematicsConfig::default());
+    }
+}
