@@ -1,0 +1,47 @@
+//! Second-order Butterworth low-pass (METHODS.md §1, thesis 2.10–2.15), default for marker
+//! trajectories at 6 Hz. The zero-lag version runs the filter forward and backward with the
+//! two-pass cut-off correction, so the cascade is at −3 dB at the requested cut-off and has no
+//! phase shift.
+
+use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
+use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, reject_non_finite};
+use crate::units::Hz;
+
+/// Butterworth coefficients for `passes` passes (see [`SecondOrderCoefficients::low_pass`]).
+pub fn butterworth_coefficients(
+    cutoff: Hz,
+    rate: Hz,
+    passes: u32,
+) -> Result<SecondOrderCoefficients, FilterError> {
+    SecondOrderCoefficients::low_pass(LowPassKind::Butterworth, cutoff, rate, passes)
+}
+
+/// Zero-lag (forward + backward) Butterworth low-pass of a signal without gaps, padded at both
+/// ends with 1 s of point-reflected data (or the whole signal when shorter).
+///
+/// Errors: invalid rate or cut-off, fewer than 3 samples, any non-finite sample. For a signal
+/// with NaN gaps use [`butterworth_zero_lag_gaps`].
+pub fn butterworth_zero_lag(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>, FilterError> {
+    let c = butterworth_coefficients(cutoff, rate, 2)?;
+    recursive::zero_lag(x, &c, check_rate(rate)?)
+}
+
+/// [`butterworth_zero_lag`] applied to each run of valid samples between NaN gaps; gaps stay
+/// NaN and runs of fewer than 3 samples become NaN (counted in the result).
+pub fn butterworth_zero_lag_gaps(
+    x: &[f64],
+    cutoff: Hz,
+    rate: Hz,
+) -> Result<RunsFiltered, FilterError> {
+    let c = butterworth_coefficients(cutoff, rate, 2)?;
+    let fs = check_rate(rate)?;
+    filter_valid_runs(x, MIN_SAMPLES, |run| recursive::zero_lag(run, &c, fs))
+}
+
+/// One causal Butterworth pass (no correction needed: `C = 1` for one pass), starting from the
+/// steady state at `x[0]`. It lags the input; use it only where causality matters.
+pub fn butterworth_single_pass(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>, FilterError> {
+    let c = butterworth_coefficients(cutoff, rate, 1)?;
+    reject_non_finite(x)?;
+    Ok(recursive::single_pass(x, &c))
+}

@@ -1,0 +1,52 @@
+//! Second-order critically damped low-pass (METHODS.md §1; Robertson & Dowling 2003), used for
+//! the EMG linear envelope at 6 Hz. Its impulse response is never negative, so a step never
+//! overshoots; the zero-lag version runs it forward and backward with the two-pass correction
+//! `C = (2^(1/4) − 1)^(−1/2) ≈ 2.299`.
+
+use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
+use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, reject_non_finite};
+use crate::units::Hz;
+
+/// Critically damped coefficients for `passes` passes (see
+/// [`SecondOrderCoefficients::low_pass`]).
+pub fn critically_damped_coefficients(
+    cutoff: Hz,
+    rate: Hz,
+    passes: u32,
+) -> Result<SecondOrderCoefficients, FilterError> {
+    SecondOrderCoefficients::low_pass(LowPassKind::CriticallyDamped, cutoff, rate, passes)
+}
+
+/// Zero-lag (forward + backward) critically damped low-pass of a signal without gaps, padded
+/// like [`super::butterworth_zero_lag`].
+pub fn critically_damped_zero_lag(
+    x: &[f64],
+    cutoff: Hz,
+    rate: Hz,
+) -> Result<Vec<f64>, FilterError> {
+    let c = critically_damped_coefficients(cutoff, rate, 2)?;
+    recursive::zero_lag(x, &c, check_rate(rate)?)
+}
+
+/// [`critically_damped_zero_lag`] applied to each run of valid samples between NaN gaps.
+pub fn critically_damped_zero_lag_gaps(
+    x: &[f64],
+    cutoff: Hz,
+    rate: Hz,
+) -> Result<RunsFiltered, FilterError> {
+    let c = critically_damped_coefficients(cutoff, rate, 2)?;
+    let fs = check_rate(rate)?;
+    filter_valid_runs(x, MIN_SAMPLES, |run| recursive::zero_lag(run, &c, fs))
+}
+
+/// One causal critically damped pass with the one-pass correction `C = (√2 − 1)^(−1/2)`, so it
+/// is at −3 dB at `cutoff`. It lags the input.
+pub fn critically_damped_single_pass(
+    x: &[f64],
+    cutoff: Hz,
+    rate: Hz,
+) -> Result<Vec<f64>, FilterError> {
+    let c = critically_damped_coefficients(cutoff, rate, 1)?;
+    reject_non_finite(x)?;
+    Ok(recursive::single_pass(x, &c))
+}

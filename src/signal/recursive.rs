@@ -1,0 +1,223 @@
+//! The second-order recursive low-pass shared by the Butterworth and critically damped filters
+//! (METHODS.md §1, thesis 2.10–2.15): coefficients with the multi-pass cut-off correction, one
+//! causal pass, and the zero-lag forward + backward application with reflected end padding.
+
+use super::{FilterError, check_rate, reject_non_finite};
+use crate::units::Hz;
+
+/// Which second-order low-pass the coefficients describe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LowPassKind {
+    /// Butterworth (maximally flat): `C = (2^(1/n) − 1)^(−1/4)`, `K1 = √2 ω`.
+    Butterworth,
+    /// Critically damped (no overshoot; Robertson & Dowling 2003): `C = (2^(1/(2n)) − 1)^(−1/2)`,
+    /// `K1 = 2ω`.
+    CriticallyDamped,
+}
+
+impl LowPassKind {
+    /// Cut-off correction factor `C` for `passes` passes, chosen so that the cascade of all passes
+    /// (not each pass) is at −3 dB at the requested cut-off.
+    pub fn correction(self, passes: u32) -> f64 {
+        let n = f64::from(passes);
+        match self {
+            LowPassKind::Butterworth => (2f64.powf(1.0 / n) - 1.0).powf(-0.25),
+            LowPassKind::CriticallyDamped => (2f64.powf(1.0 / (2.0 * n)) - 1.0).powf(-0.5),
+        }
+    }
+}
+
+/// Coefficients of `y[j] = a0 x[j] + a1 x[j−1] + a2 x[j−2] + b1 y[j−1] + b2 y[j−2]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SecondOrderCoefficients {
+    pub a0: f64,
+    pub a1: f64,
+    pub a2: f64,
+    pub b1: f64,
+    pub b2: f64,
+}
+
+impl SecondOrderCoefficients {
+    /// Coefficients for a low-pass of the given kind applied in `passes` passes (2 for the
+    /// zero-lag forward + backward filter), METHODS.md §1:
+    /// `f* = f_c·C`, `ω = tan(π f*/f_s)`, `K2 = ω²`, `a0 = a2 = K2/(1+K1+K2)`, `a1 = 2a0`,
+    /// `b1 = 2a0(1/K2 − 1)`, `b2 = 1 − (a0+a1+a2+b1)`.
+    ///
+    /// The correction is applied to the cut-off before the tangent pre-warping, as METHODS.md
+    /// (and Winter) write it. This is exact only when `f_c ≪ f_s`: the dual-pass Butterworth's
+    /// gain at `f_c` is 0.7071 at `f_c/f_s → 0`, about 0.712 at `f_c/f_s = 0.06` and 0.722 at
+    /// `f_c/f_s = 0.1` (6 Hz at 60 Hz). Marker data (6 Hz at 100–200 Hz) is well inside the
+    /// accurate range.
+    ///
+    /// Errors: rate or cut-off not positive and finite, cut-off at or above `f_s/2`, or the
+    /// corrected cut-off `f*` at or above `f_s/2` (the tangent would wrap around).
+    pub fn low_pass(
+        kind: LowPassKind,
+        cutoff: Hz,
+        rate: Hz,
+        passes: u32,
+    ) -> Result<Self, FilterError> {
+        let fs = check_rate(rate)?;
+        let fc = cutoff.0;
+        if !(fc.is_finite() && fc > 0.0) {
+            return Err(FilterError::CutoffNotPositive { cutoff: fc });
+        }
+        if passes == 0 {
+            return Err(FilterError::InvalidPasses { passes });
+        }
+        let nyquist = fs / 2.0;
+        if fc >= nyquist {
+            return Err(FilterError::CutoffAboveNyquist { cutoff: fc, nyquist });
+        }
+        let corrected = fc * kind.correction(passes);
+        if corrected >= nyquist {
+            return Err(FilterError::CorrectedCutoffAboveNyquist {
+                cutoff: fc,
+                corrected,
+                nyquist,
+                passes,
+            });
+        }
+        let omega = (std::f64::consts::PI * corrected / fs).tan();
+        let k1 = match kind {
+            LowPassKind::Butterworth => std::f64::consts::SQRT_2 * omega,
+            LowPassKind::CriticallyDamped => 2.0 * omega,
+        };
+        let k2 = omega * omega;
+        let a0 = k2 / (1.0 + k1 + k2);
+        let a1 = 2.0 * a0;
+        let a2 = a0;
+        let b1 = 2.0 * a0 * (1.0 / k2 - 1.0);
+        let b2 = 1.0 - (a0 + a1 + a2 + b1);
+        Ok(Self { a0, a1, a2, b1, b2 })
+    }
+
+    /// Gain at DC, `(a0+a1+a2)/(1−b1−b2)`; 1 by construction.
+    pub fn dc_gain(&self) -> f64 {
+        (self.a0 + self.a1 + self.a2) / (1.0 - self.b1 - self.b2)
+    }
+}
+
+/// Minimum number of samples the filters accept.
+pub const MIN_SAMPLES: usize = 3;
+
+/// One causal pass over `x`. The recursion starts from the steady state of a constant signal
+/// equal to `x[0]` (all past inputs and outputs = `x[0]`), so a constant passes unchanged.
+pub fn single_pass(x: &[f64], c: &SecondOrderCoefficients) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len());
+    let Some(&first) = x.first() else {
+        return out;
+    };
+    let (mut x1, mut x2, mut y1, mut y2) = (first, first, first, first);
+    for &xj in x {
+        let yj = c.a0 * xj + c.a1 * x1 + c.a2 * x2 + c.b1 * y1 + c.b2 * y2;
+        out.push(yj);
+        x2 = x1;
+        x1 = xj;
+        y2 = y1;
+        y1 = yj;
+    }
+    out
+}
+
+/// Number of padding samples on each side: 1 s of data, or the whole signal (less its end
+/// point) if it is shorter.
+pub fn padding_len(len: usize, rate: f64) -> usize {
+    let one_second = rate.ceil() as usize;
+    one_second.min(len.saturating_sub(1))
+}
+
+/// `x` extended at both ends by `pad` samples reflected through the end point (odd
+/// reflection, `2 x[0] − x[i]`): the padded signal continues the trend of the data through
+/// its ends, so a ramp stays a ramp and the filter's start-up transient dies out in the padding.
+pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
+    let n = x.len();
+    let pad = pad.min(n.saturating_sub(1));
+    let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
+        return Vec::new();
+    };
+    let mut out = Vec::with_capacity(n + 2 * pad);
+    out.extend((1..=pad).rev().map(|i| 2.0 * first - x[i]));
+    out.extend_from_slice(x);
+    out.extend((1..=pad).map(|i| 2.0 * last - x[n - 1 - i]));
+    out
+}
+
+/// Zero-lag filtering: pad with [`pad_odd`] (see [`padding_len`]), one pass forward, one pass
+/// backward, strip the padding. `c` must have been computed for 2 passes.
+///
+/// Errors: fewer than [`MIN_SAMPLES`] samples, or any non-finite sample (split at gaps first,
+/// e.g. with [`super::filter_valid_runs`]).
+pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<f64>, FilterError> {
+    if x.len() < MIN_SAMPLES {
+        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
+    }
+    reject_non_finite(x)?;
+    let pad = padding_len(x.len(), rate);
+    let padded = pad_odd(x, pad);
+    let mut y = single_pass(&padded, c);
+    y.reverse();
+    let mut y = single_pass(&y, c);
+    y.reverse();
+    Ok(y[pad..pad + x.len()].to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn corrections() {
+        assert_eq!(LowPassKind::Butterworth.correction(1), 1.0);
+        assert!((LowPassKind::Butterworth.correction(2) - 1.24650).abs() < 1e-5);
+        assert!((LowPassKind::CriticallyDamped.correction(1) - 1.55377).abs() < 1e-5);
+        assert!((LowPassKind::CriticallyDamped.correction(2) - 2.29896).abs() < 1e-5);
+    }
+
+    #[test]
+    fn dc_gain_is_one() {
+        for kind in [LowPassKind::Butterworth, LowPassKind::CriticallyDamped] {
+            let c = SecondOrderCoefficients::low_pass(kind, Hz(6.0), Hz(100.0), 2).unwrap();
+            assert!((c.dc_gain() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn padding_reflects_through_end_points() {
+        let x = [1.0, 2.0, 4.0];
+        assert_eq!(pad_odd(&x, 5), vec![-2.0, 0.0, 1.0, 2.0, 4.0, 6.0, 7.0]);
+        assert_eq!(padding_len(500, 100.0), 100);
+        assert_eq!(padding_len(50, 100.0), 49);
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        let bw = LowPassKind::Butterworth;
+        assert!(matches!(
+            SecondOrderCoefficients::low_pass(bw, Hz(50.0), Hz(100.0), 2),
+            Err(FilterError::CutoffAboveNyquist { .. })
+        ));
+        assert!(matches!(
+            SecondOrderCoefficients::low_pass(bw, Hz(45.0), Hz(100.0), 2),
+            Err(FilterError::CorrectedCutoffAboveNyquist { .. })
+        ));
+        assert!(matches!(
+            SecondOrderCoefficients::low_pass(bw, Hz(0.0), Hz(100.0), 2),
+            Err(FilterError::CutoffNotPositive { .. })
+        ));
+        assert!(matches!(
+            SecondOrderCoefficients::low_pass(bw, Hz(6.0), Hz(f64::NAN), 2),
+            Err(FilterError::InvalidRate { .. })
+        ));
+        assert!(matches!(
+            SecondOrderCoefficients::low_pass(bw, Hz(6.0), Hz(100.0), 0),
+            Err(FilterError::InvalidPasses { .. })
+        ));
+        let c = SecondOrderCoefficients::low_pass(bw, Hz(6.0), Hz(100.0), 2).unwrap();
+        assert!(matches!(zero_lag(&[1.0, 2.0], &c, 100.0), Err(FilterError::TooShort { .. })));
+        assert!(matches!(
+            zero_lag(&[1.0, f64::NAN, 2.0], &c, 100.0),
+            Err(FilterError::NonFinite { index: 1, .. })
+        ));
+    }
+}
