@@ -39,7 +39,8 @@ pub fn butterworth_zero_lag_gaps(
 }
 
 /// One causal Butterworth pass (no correction needed: `C = 1` for one pass), starting from the
-/// steady state at `x[0]`. It lags the input; use it only where causality matters.
+/// steady state of the line through the first two samples. It lags the input; use it only where
+/// causality matters.
 pub fn butterworth_single_pass(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>, FilterError> {
     let c = butterworth_coefficients(cutoff, rate, 1)?;
     reject_non_finite(x)?;

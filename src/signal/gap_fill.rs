@@ -28,7 +28,10 @@ pub struct GapFillOptions {
 
 impl Default for GapFillOptions {
     fn default() -> Self {
-        Self { max_gap: Seconds(0.1), support: 3 }
+        Self {
+            max_gap: Seconds(0.1),
+            support: 3,
+        }
     }
 }
 
@@ -137,7 +140,12 @@ pub fn fill_gaps(
             leave(UnfilledReason::TooFewNeighbours);
             continue;
         }
-        let knots: Vec<f64> = before.iter().rev().chain(&after).map(|&i| i as f64).collect();
+        let knots: Vec<f64> = before
+            .iter()
+            .rev()
+            .chain(&after)
+            .map(|&i| i as f64)
+            .collect();
         let values: Vec<f64> = before.iter().rev().chain(&after).map(|&i| x[i]).collect();
         let Some(spline) = NotAKnotSpline::new(&knots, &values) else {
             leave(UnfilledReason::TooFewNeighbours);
@@ -189,7 +197,10 @@ pub fn fill_gaps_vec3(
         // Same NaN pattern on every axis, so every axis gives the same report.
         report = r;
     }
-    let mask: Vec<bool> = out.iter().map(|v| v.iter().all(|c| c.is_finite())).collect();
+    let mask: Vec<bool> = out
+        .iter()
+        .map(|v| v.iter().all(|c| c.is_finite()))
+        .collect();
     Ok((out, mask, report))
 }
 
@@ -222,20 +233,28 @@ impl NotAKnotSpline {
             a[i][i - 1] = h[i - 1];
             a[i][i] = 2.0 * (h[i - 1] + h[i]);
             a[i][i + 1] = h[i];
-            b[i] = 6.0
-                * ((values[i + 1] - values[i]) / h[i] - (values[i] - values[i - 1]) / h[i - 1]);
+            b[i] =
+                6.0 * ((values[i + 1] - values[i]) / h[i] - (values[i] - values[i - 1]) / h[i - 1]);
         }
         // Not-a-knot at knot n−2.
         a[n - 1][n - 3] = h[n - 2];
         a[n - 1][n - 2] = -(h[n - 3] + h[n - 2]);
         a[n - 1][n - 1] = h[n - 3];
         let m = solve_dense(a, b)?;
-        Some(Self { knots: knots.to_vec(), values: values.to_vec(), m })
+        Some(Self {
+            knots: knots.to_vec(),
+            values: values.to_vec(),
+            m,
+        })
     }
 
     fn eval(&self, t: f64) -> f64 {
         let n = self.knots.len();
-        let i = self.knots.windows(2).position(|w| t <= w[1]).unwrap_or(n - 2);
+        let i = self
+            .knots
+            .windows(2)
+            .position(|w| t <= w[1])
+            .unwrap_or(n - 2);
         let (x0, x1) = (self.knots[i], self.knots[i + 1]);
         let (y0, y1) = (self.values[i], self.values[i + 1]);
         let (m0, m1) = (self.m[i], self.m[i + 1]);
@@ -248,30 +267,13 @@ impl NotAKnotSpline {
     }
 }
 
-/// Gaussian elimination with partial pivoting on a small dense system; `None` if singular.
-fn solve_dense(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+/// Solves the small dense system `a m = b` by LU decomposition; `None` if singular.
+fn solve_dense(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
     let n = b.len();
-    for col in 0..n {
-        let pivot = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() < 1e-12 {
-            return None;
-        }
-        a.swap(col, pivot);
-        b.swap(col, pivot);
-        for row in col + 1..n {
-            let f = a[row][col] / a[col][col];
-            for k in col..n {
-                a[row][k] -= f * a[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for row in (0..n).rev() {
-        let s: f64 = (row + 1..n).map(|k| a[row][k] * x[k]).sum();
-        x[row] = (b[row] - s) / a[row][row];
-    }
-    Some(x)
+    let matrix = nalgebra::DMatrix::from_fn(n, n, |r, c| a[r][c]);
+    let rhs = nalgebra::DVector::from_vec(b);
+    let m = matrix.lu().solve(&rhs)?;
+    m.iter().all(|v| v.is_finite()).then(|| m.iter().copied().collect())
 }
 
 #[cfg(test)]
@@ -291,10 +293,16 @@ mod tests {
             *v = f64::NAN;
         }
         for support in [2, 3, 5] {
-            let opts = GapFillOptions { support, ..Default::default() };
+            let opts = GapFillOptions {
+                support,
+                ..Default::default()
+            };
             let (filled, report) = fill_gaps(&x, Hz(fs), &opts).unwrap();
             for (i, (f, t)) in filled.iter().zip(&truth).enumerate() {
-                assert!((f - t).abs() < 1e-10, "support {support}, sample {i}: {f} vs {t}");
+                assert!(
+                    (f - t).abs() < 1e-10,
+                    "support {support}, sample {i}: {f} vs {t}"
+                );
             }
             assert_eq!((report.gaps_filled, report.samples_filled), (1, 8));
             assert!(report.gaps_left.is_empty());
@@ -322,8 +330,11 @@ mod tests {
         assert!(filled[80].is_nan() && filled[82].is_nan());
         assert_eq!(report.gaps_filled, 1);
         assert_eq!(report.samples_filled, 10);
-        let left: Vec<(usize, usize, UnfilledReason)> =
-            report.gaps_left.iter().map(|g| (g.start, g.len, g.reason)).collect();
+        let left: Vec<(usize, usize, UnfilledReason)> = report
+            .gaps_left
+            .iter()
+            .map(|g| (g.start, g.len, g.reason))
+            .collect();
         assert_eq!(
             left,
             vec![
@@ -365,7 +376,10 @@ mod tests {
 
     #[test]
     fn bad_parameters() {
-        let opts = GapFillOptions { max_gap: Seconds(-1.0), ..Default::default() };
+        let opts = GapFillOptions {
+            max_gap: Seconds(-1.0),
+            ..Default::default()
+        };
         assert!(fill_gaps(&[1.0, 2.0], Hz(100.0), &opts).is_err());
         assert!(fill_gaps(&[1.0, f64::NEG_INFINITY], Hz(100.0), &Default::default()).is_err());
     }

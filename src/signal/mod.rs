@@ -24,7 +24,8 @@ use crate::session::Vec3;
 use crate::units::Hz;
 
 pub use butterworth::{
-    butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag, butterworth_zero_lag_gaps,
+    butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag,
+    butterworth_zero_lag_gaps,
 };
 pub use critically_damped::{
     critically_damped_coefficients, critically_damped_single_pass, critically_damped_zero_lag,
@@ -50,7 +51,12 @@ pub enum FilterError {
         "cut-off {cutoff} Hz corrected for {passes} passes is {corrected} Hz, at or above the \
          Nyquist frequency {nyquist} Hz: use a lower cut-off or a higher sampling rate"
     )]
-    CorrectedCutoffAboveNyquist { cutoff: f64, corrected: f64, nyquist: f64, passes: u32 },
+    CorrectedCutoffAboveNyquist {
+        cutoff: f64,
+        corrected: f64,
+        nyquist: f64,
+        passes: u32,
+    },
     #[error("number of filter passes must be at least 1, got {passes}")]
     InvalidPasses { passes: u32 },
     #[error("sample {index} is not finite ({value}); filter each valid run separately")]
@@ -58,9 +64,17 @@ pub enum FilterError {
     #[error("signal has {len} samples, at least {min} are needed")]
     TooShort { len: usize, min: usize },
     #[error("{what}: {got} entries where {expected} were expected")]
-    LengthMismatch { what: &'static str, expected: usize, got: usize },
+    LengthMismatch {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     #[error("parameter {name} = {value} is out of range ({expected})")]
-    InvalidParameter { name: &'static str, value: f64, expected: &'static str },
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
 }
 
 /// Checks that a sampling rate is positive and finite and returns it in hertz.
@@ -75,7 +89,10 @@ pub(crate) fn check_rate(rate: Hz) -> Result<f64, FilterError> {
 /// Returns an error for the first infinite sample (NaN is allowed: it marks a gap).
 pub(crate) fn reject_infinite(x: &[f64]) -> Result<(), FilterError> {
     match x.iter().position(|v| v.is_infinite()) {
-        Some(index) => Err(FilterError::NonFinite { index, value: x[index] }),
+        Some(index) => Err(FilterError::NonFinite {
+            index,
+            value: x[index],
+        }),
         None => Ok(()),
     }
 }
@@ -83,7 +100,10 @@ pub(crate) fn reject_infinite(x: &[f64]) -> Result<(), FilterError> {
 /// Returns an error for the first non-finite sample (NaN included).
 pub(crate) fn reject_non_finite(x: &[f64]) -> Result<(), FilterError> {
     match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite { index, value: x[index] }),
+        Some(index) => Err(FilterError::NonFinite {
+            index,
+            value: x[index],
+        }),
         None => Ok(()),
     }
 }
@@ -202,7 +222,10 @@ mod tests {
         let r = filter_valid_runs(&x, 2, |run| Ok(run.iter().map(|v| v * 10.0).collect())).unwrap();
         assert_eq!(&r.values[..3], &[10.0, 20.0, 30.0]);
         assert!(r.values[3].is_nan() && r.values[4].is_nan());
-        assert_eq!((r.runs_filtered, r.runs_too_short, r.samples_dropped), (1, 1, 1));
+        assert_eq!(
+            (r.runs_filtered, r.runs_too_short, r.samples_dropped),
+            (1, 1, 1)
+        );
     }
 
     #[test]

@@ -67,7 +67,10 @@ impl SecondOrderCoefficients {
         }
         let nyquist = fs / 2.0;
         if fc >= nyquist {
-            return Err(FilterError::CutoffAboveNyquist { cutoff: fc, nyquist });
+            return Err(FilterError::CutoffAboveNyquist {
+                cutoff: fc,
+                nyquist,
+            });
         }
         let corrected = fc * kind.correction(passes);
         if corrected >= nyquist {
@@ -92,6 +95,13 @@ impl SecondOrderCoefficients {
         Ok(Self { a0, a1, a2, b1, b2 })
     }
 
+    /// Group delay at DC in samples: the lag of the output behind a ramp input,
+    /// `(a1 + 2a2)/(a0+a1+a2) + (b1 + 2b2)/(1 − b1 − b2)`.
+    pub fn dc_group_delay(&self) -> f64 {
+        (self.a1 + 2.0 * self.a2) / (self.a0 + self.a1 + self.a2)
+            + (self.b1 + 2.0 * self.b2) / (1.0 - self.b1 - self.b2)
+    }
+
     /// Gain at DC, `(a0+a1+a2)/(1−b1−b2)`; 1 by construction.
     pub fn dc_gain(&self) -> f64 {
         (self.a0 + self.a1 + self.a2) / (1.0 - self.b1 - self.b2)
@@ -101,14 +111,18 @@ impl SecondOrderCoefficients {
 /// Minimum number of samples the filters accept.
 pub const MIN_SAMPLES: usize = 3;
 
-/// One causal pass over `x`. The recursion starts from the steady state of a constant signal
-/// equal to `x[0]` (all past inputs and outputs = `x[0]`), so a constant passes unchanged.
+/// One causal pass over `x`. The recursion starts from the steady state of the straight line
+/// through `x[0]` and `x[1]` (past inputs on that line, past outputs on it delayed by the
+/// filter's DC group delay), so a constant or a ramp passes without a start-up transient.
 pub fn single_pass(x: &[f64], c: &SecondOrderCoefficients) -> Vec<f64> {
     let mut out = Vec::with_capacity(x.len());
     let Some(&first) = x.first() else {
         return out;
     };
-    let (mut x1, mut x2, mut y1, mut y2) = (first, first, first, first);
+    let slope = x.get(1).map_or(0.0, |&second| second - first);
+    let delay = c.dc_group_delay();
+    let (mut x1, mut x2) = (first - slope, first - 2.0 * slope);
+    let (mut y1, mut y2) = (first - slope * (1.0 + delay), first - slope * (2.0 + delay));
     for &xj in x {
         let yj = c.a0 * xj + c.a1 * x1 + c.a2 * x2 + c.b1 * y1 + c.b2 * y2;
         out.push(yj);
@@ -148,9 +162,16 @@ pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
 ///
 /// Errors: fewer than [`MIN_SAMPLES`] samples, or any non-finite sample (split at gaps first,
 /// e.g. with [`super::filter_valid_runs`]).
-pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<f64>, FilterError> {
+pub fn zero_lag(
+    x: &[f64],
+    c: &SecondOrderCoefficients,
+    rate: f64,
+) -> Result<Vec<f64>, FilterError> {
     if x.len() < MIN_SAMPLES {
-        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
+        return Err(FilterError::TooShort {
+            len: x.len(),
+            min: MIN_SAMPLES,
+        });
     }
     reject_non_finite(x)?;
     let pad = padding_len(x.len(), rate);
@@ -179,6 +200,19 @@ mod tests {
         for kind in [LowPassKind::Butterworth, LowPassKind::CriticallyDamped] {
             let c = SecondOrderCoefficients::low_pass(kind, Hz(6.0), Hz(100.0), 2).unwrap();
             assert!((c.dc_gain() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn ramp_passes_a_single_pass_delayed() {
+        let c = SecondOrderCoefficients::low_pass(LowPassKind::Butterworth, Hz(5.0), Hz(100.0), 1)
+            .unwrap();
+        let x: Vec<f64> = (0..50).map(|i| 1.0 + 0.3 * i as f64).collect();
+        let y = single_pass(&x, &c);
+        let d = c.dc_group_delay();
+        assert!(d > 1.0);
+        for (i, v) in y.iter().enumerate() {
+            assert!((v - (1.0 + 0.3 * (i as f64 - d))).abs() < 1e-9, "{i}");
         }
     }
 
@@ -214,7 +248,10 @@ mod tests {
             Err(FilterError::InvalidPasses { .. })
         ));
         let c = SecondOrderCoefficients::low_pass(bw, Hz(6.0), Hz(100.0), 2).unwrap();
-        assert!(matches!(zero_lag(&[1.0, 2.0], &c, 100.0), Err(FilterError::TooShort { .. })));
+        assert!(matches!(
+            zero_lag(&[1.0, 2.0], &c, 100.0),
+            Err(FilterError::TooShort { .. })
+        ));
         assert!(matches!(
             zero_lag(&[1.0, f64::NAN, 2.0], &c, 100.0),
             Err(FilterError::NonFinite { index: 1, .. })

@@ -16,7 +16,11 @@ fn check_len(x: &[f64], time: &TimeBase) -> Result<(), FilterError> {
     if x.len() == time.len {
         Ok(())
     } else {
-        Err(FilterError::LengthMismatch { what: "samples vs time base", expected: time.len, got: x.len() })
+        Err(FilterError::LengthMismatch {
+            what: "samples vs time base",
+            expected: time.len,
+            got: x.len(),
+        })
     }
 }
 
@@ -87,8 +91,10 @@ pub fn block_average(
             expected: "at least 1",
         });
     }
-    let values: Vec<f64> =
-        x.chunks_exact(factor).map(|b| b.iter().sum::<f64>() / factor as f64).collect();
+    let values: Vec<f64> = x
+        .chunks_exact(factor)
+        .map(|b| b.iter().sum::<f64>() / factor as f64)
+        .collect();
     let time = TimeBase::new(
         Hz(fs / factor as f64),
         Seconds(from.start.0 + (factor as f64 - 1.0) / (2.0 * fs)),
