@@ -273,7 +273,9 @@ fn solve_dense(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
     let matrix = nalgebra::DMatrix::from_fn(n, n, |r, c| a[r][c]);
     let rhs = nalgebra::DVector::from_vec(b);
     let m = matrix.lu().solve(&rhs)?;
-    m.iter().all(|v| v.is_finite()).then(|| m.iter().copied().collect())
+    m.iter()
+        .all(|v| v.is_finite())
+        .then(|| m.iter().copied().collect())
 }
 
 #[cfg(test)]
