@@ -5,9 +5,10 @@
 //! so at 100 Hz the default 0.1 s fills up to 10 missing samples). Gaps at the start or end of
 //! the signal are never extrapolated, and longer gaps stay NaN; both are listed in the report.
 //!
-//! The spline is local: a **not-a-knot** cubic spline through up to
-//! [`GapFillOptions::support`] consecutive valid samples on each side of the gap (at least 2
-//! each side). Not-a-knot rather than natural end conditions because it reproduces any cubic
+//! The spline is local: a **not-a-knot** cubic spline through the [`GapFillOptions::support`]
+//! valid samples nearest the gap on each side (at least 2 each side), looked for within
+//! `support + max_gap` samples of the gap, so that support may skip over other short gaps
+//! (marker flicker) but never comes from far away. Not-a-knot rather than natural end conditions because it reproduces any cubic
 //! polynomial exactly (with 2 samples per side it is the interpolating cubic), whereas a natural
 //! spline forces a zero second derivative at the ends of the support. A local spline keeps the
 //! fill independent of data far away and of the order gaps are filled in: support samples are
@@ -42,7 +43,7 @@ pub enum UnfilledReason {
     TooLong,
     /// At the start or the end of the signal (no data on one side; never extrapolated).
     AtEdge,
-    /// Fewer than 2 valid samples next to the gap on one side.
+    /// Fewer than 2 valid samples near the gap on one side (within `support + max_gap` samples).
     TooFewNeighbours,
 }
 
@@ -127,14 +128,18 @@ pub fn fill_gaps(
             leave(UnfilledReason::TooLong);
             continue;
         }
-        let before: Vec<usize> = (0..start)
+        // Support: the `support` valid samples nearest the gap on each side, looked for within
+        // `support + max_len` samples of it, so that flicker (a sample or two between short
+        // gaps) does not prevent filling while support never comes from far away.
+        let window = support + max_len;
+        let before: Vec<usize> = (start.saturating_sub(window)..start)
             .rev()
+            .filter(|&i| x[i].is_finite())
             .take(support)
-            .take_while(|&i| x[i].is_finite())
             .collect();
-        let after: Vec<usize> = (end..x.len())
+        let after: Vec<usize> = (end..(end + window).min(x.len()))
+            .filter(|&i| x[i].is_finite())
             .take(support)
-            .take_while(|&i| x[i].is_finite())
             .collect();
         if before.len() < 2 || after.len() < 2 {
             leave(UnfilledReason::TooFewNeighbours);
@@ -314,7 +319,7 @@ mod tests {
     #[test]
     fn long_and_edge_gaps_left_and_reported() {
         let fs = 100.0;
-        let mut x: Vec<f64> = (0..100).map(|i| (i as f64 / fs).sin()).collect();
+        let mut x: Vec<f64> = (0..120).map(|i| (i as f64 / fs).sin()).collect();
         x[0] = f64::NAN; // edge
         for v in &mut x[30..41] {
             *v = f64::NAN; // 11 samples = 0.11 s > 0.1 s
@@ -322,16 +327,25 @@ mod tests {
         for v in &mut x[60..70] {
             *v = f64::NAN; // 10 samples = 0.1 s: filled
         }
-        x[80] = f64::NAN;
-        x[82] = f64::NAN; // sample 81 alone between two gaps: too few neighbours for both
-        x[99] = f64::NAN; // edge
+        x[45] = f64::NAN; // flicker: 45 and 47 missing, 46 present; support skips over the
+        x[47] = f64::NAN; // other gap, both are filled
+        x[80] = f64::NAN; // sample 81 alone between this gap and a long one: too few neighbours
+        for v in &mut x[82..95] {
+            *v = f64::NAN; // too long
+        }
+        x[97] = f64::NAN; // only 95, 96 before it, then the long gap: 2 support samples suffice
+        x[119] = f64::NAN; // edge
         let (filled, report) = fill_gaps(&x, Hz(fs), &GapFillOptions::default()).unwrap();
         assert!(filled[30..41].iter().all(|v| v.is_nan()));
         assert!(filled[60..70].iter().all(|v| v.is_finite()));
-        assert!(filled[0].is_nan() && filled[99].is_nan());
+        assert!(filled[0].is_nan() && filled[119].is_nan());
         assert!(filled[80].is_nan() && filled[82].is_nan());
-        assert_eq!(report.gaps_filled, 1);
-        assert_eq!(report.samples_filled, 10);
+        assert!(filled[97].is_finite());
+        for i in [45, 47, 97] {
+            assert!((filled[i] - (i as f64 / fs).sin()).abs() < 1e-6, "{i}");
+        }
+        assert_eq!(report.gaps_filled, 4);
+        assert_eq!(report.samples_filled, 13);
         let left: Vec<(usize, usize, UnfilledReason)> = report
             .gaps_left
             .iter()
@@ -343,11 +357,11 @@ mod tests {
                 (0, 1, UnfilledReason::AtEdge),
                 (30, 11, UnfilledReason::TooLong),
                 (80, 1, UnfilledReason::TooFewNeighbours),
-                (82, 1, UnfilledReason::TooFewNeighbours),
-                (99, 1, UnfilledReason::AtEdge),
+                (82, 13, UnfilledReason::TooLong),
+                (119, 1, UnfilledReason::AtEdge),
             ]
         );
-        assert_eq!(report.samples_left(), 15);
+        assert_eq!(report.samples_left(), 27);
     }
 
     #[test]
