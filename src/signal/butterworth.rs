@@ -4,7 +4,11 @@
 //! phase shift.
 
 use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
-use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, reject_non_finite};
+use super::{
+    FilterError, RunsFiltered, check_rate, filter_valid_runs, finite_mask, masked_nan, per_axis,
+    reject_non_finite,
+};
+use crate::session::Vec3;
 use crate::units::Hz;
 
 /// Butterworth coefficients for `passes` passes (see [`SecondOrderCoefficients::low_pass`]).
@@ -38,6 +42,23 @@ pub fn butterworth_zero_lag_gaps(
     filter_valid_runs(x, MIN_SAMPLES, |run| recursive::zero_lag(run, &c, fs))
 }
 
+/// Zero-lag Butterworth of a 3-D series (e.g. one marker's trajectory) with a validity mask:
+/// invalid samples are gaps, each coordinate is filtered run by run, and the returned mask is
+/// false in the gaps and in runs too short to filter (fewer than 3 samples).
+pub fn butterworth_zero_lag_vec3(
+    values: &[Vec3],
+    valid: &[bool],
+    cutoff: Hz,
+    rate: Hz,
+) -> Result<(Vec<Vec3>, Vec<bool>), FilterError> {
+    let input = masked_nan(values, valid)?;
+    let out = per_axis(&input, |channel| {
+        butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values)
+    })?;
+    let mask = finite_mask(&out);
+    Ok((out, mask))
+}
+
 /// One causal Butterworth pass (no correction needed: `C = 1` for one pass), starting from the
 /// steady state of the line through the first two samples. It lags the input; use it only where
 /// causality matters.
@@ -45,4 +66,29 @@ pub fn butterworth_single_pass(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f6
     let c = butterworth_coefficients(cutoff, rate, 1)?;
     reject_non_finite(x)?;
     Ok(recursive::single_pass(x, &c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vec3_series_with_mask() {
+        let fs = 100.0;
+        let values: Vec<Vec3> = (0..200)
+            .map(|i| Vec3::new(1.0, 2.0 * i as f64 / fs, -3.0))
+            .collect();
+        let mut valid = vec![true; 200];
+        valid[50] = false;
+        valid[52] = false; // sample 51: run of one, dropped
+        let (out, mask) = butterworth_zero_lag_vec3(&values, &valid, Hz(6.0), Hz(fs)).unwrap();
+        assert_eq!(mask.iter().filter(|&&m| !m).count(), 3);
+        assert!(!mask[51] && out[51].x.is_nan());
+        for (i, (o, v)) in out.iter().zip(&values).enumerate() {
+            if mask[i] {
+                assert!((o - v).norm() < 1e-9, "{i}");
+            }
+        }
+        assert!(butterworth_zero_lag_vec3(&values, &valid[1..], Hz(6.0), Hz(fs)).is_err());
+    }
 }

@@ -2,6 +2,11 @@
 //! the EMG linear envelope at 6 Hz. Its impulse response is never negative, so a step never
 //! overshoots; the zero-lag version runs it forward and backward with the two-pass correction
 //! `C = (2^(1/4) − 1)^(−1/2) ≈ 2.299`.
+//!
+//! The digital filter has a double pole at `(1 − ω)/(1 + ω)`, `ω = tan(π f*/f_s)`, which is
+//! positive (no ringing, no overshoot) only while `f* < f_s/4`, i.e. `f_c < f_s/9.2` for the
+//! dual pass. The EMG envelope (6 Hz at 1–2 kHz) is far inside; above that the filter still
+//! runs but can overshoot.
 
 use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
 use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, reject_non_finite};

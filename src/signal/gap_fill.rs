@@ -166,7 +166,7 @@ pub fn fill_gaps(
 }
 
 /// Fills the short gaps of a 3-D series with a validity mask. A sample is missing when its mask
-/// entry is false or any coordinate is NaN; the three coordinates are filled with the same
+/// entry is false or any coordinate is NaN (an infinite coordinate is an error); the three coordinates are filled with the same
 /// gaps, so one report covers the series. Returns the filled values (NaN where still missing),
 /// the new mask, and the report.
 pub fn fill_gaps_vec3(
@@ -175,26 +175,11 @@ pub fn fill_gaps_vec3(
     rate: Hz,
     options: &GapFillOptions,
 ) -> Result<(Vec<Vec3>, Vec<bool>, GapFillReport), FilterError> {
-    if valid.len() != values.len() {
-        return Err(FilterError::LengthMismatch {
-            what: "validity mask",
-            expected: values.len(),
-            got: valid.len(),
-        });
-    }
-    let present: Vec<bool> = values
-        .iter()
-        .zip(valid)
-        .map(|(v, &ok)| ok && v.iter().all(|c| c.is_finite()))
-        .collect();
+    let input = super::masked_nan(values, valid)?;
     let mut out = vec![crate::session::nan3(); values.len()];
     let mut report = GapFillReport::default();
     for axis in 0..3 {
-        let channel: Vec<f64> = values
-            .iter()
-            .zip(&present)
-            .map(|(v, &p)| if p { v[axis] } else { f64::NAN })
-            .collect();
+        let channel: Vec<f64> = input.iter().map(|v| v[axis]).collect();
         let (filled, r) = fill_gaps(&channel, rate, options)?;
         for (o, f) in out.iter_mut().zip(filled) {
             o[axis] = f;

@@ -205,6 +205,37 @@ where
     Ok(out)
 }
 
+/// A 3-D series with its validity mask as three NaN-gapped channels' worth of values: invalid
+/// samples (mask false, or any coordinate NaN) become NaN in every coordinate.
+pub fn masked_nan(values: &[Vec3], valid: &[bool]) -> Result<Vec<Vec3>, FilterError> {
+    if valid.len() != values.len() {
+        return Err(FilterError::LengthMismatch {
+            what: "validity mask",
+            expected: values.len(),
+            got: valid.len(),
+        });
+    }
+    Ok(values
+        .iter()
+        .zip(valid)
+        .map(|(v, &ok)| {
+            if ok && v.iter().all(|c| !c.is_nan()) {
+                *v
+            } else {
+                crate::session::nan3()
+            }
+        })
+        .collect())
+}
+
+/// Validity mask of a 3-D series: every coordinate finite.
+pub fn finite_mask(values: &[Vec3]) -> Vec<bool> {
+    values
+        .iter()
+        .map(|v| v.iter().all(|c| c.is_finite()))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
