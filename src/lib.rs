@@ -9,8 +9,10 @@ pub mod body;
 pub mod import;
 pub mod mcap_io;
 pub mod pipeline;
+pub mod process;
 pub mod proto;
 pub mod session;
+pub mod stages;
 pub mod signal;
 pub mod units;
 

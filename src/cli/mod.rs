@@ -1,8 +1,10 @@
 //! Subcommands of the `biomcap` binary, one module each. `main.rs` only parses and dispatches.
 
+pub mod config;
 pub mod export;
 pub mod import;
 pub mod info;
+pub mod process;
 
 use std::process::ExitCode;
 
@@ -24,6 +26,10 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Write one topic as CSV: `time_s`, then one column per scalar field.
     Export(export::ExportArgs),
+    /// Run the processing stages over a session and write a derived MCAP file.
+    Process(process::ProcessArgs),
+    /// Show the processing configuration.
+    Config(config::ConfigArgs),
 }
 
 /// Runs a parsed command line.
@@ -32,5 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Import(a) => import::run(&a),
         Command::Info(a) => info::run(&a),
         Command::Export(a) => export::run(&a),
+        Command::Process(a) => process::run(&a),
+        Command::Config(a) => config::run(&a),
     }
 }

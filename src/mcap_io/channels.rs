@@ -527,3 +527,145 @@ pub fn session_metadata(session: &Session) -> BTreeMap<String, String> {
     }
     out
 }
+
+/// `/kinematics/segments`: one `SegmentFrame` per frame.
+pub struct SegmentChannel<'a> {
+    pub series: &'a crate::pipeline::products::SegmentSeries,
+}
+
+impl ChannelSource for SegmentChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed("/kinematics/segments")
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.SegmentFrame"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        rate_metadata(&self.series.time, "m")
+    }
+    fn len(&self) -> usize {
+        self.series.time.len
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.series.time.time(i)
+    }
+    fn encode(&self, f: usize, buf: &mut Vec<u8>) {
+        let s = self.series;
+        let n = s.names.len();
+        let segments = (0..n)
+            .map(|k| {
+                let i = f * n + k;
+                let o = s.origin.get(i).copied().unwrap_or_else(crate::session::nan3);
+                let valid = s.valid.get(i).copied().unwrap_or(false);
+                let q = s
+                    .rotation
+                    .get(i)
+                    .filter(|_| valid)
+                    .map(|r| {
+                        let rot = nalgebra::Rotation3::from_matrix(r);
+                        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
+                        [q.i, q.j, q.k, q.w]
+                    })
+                    .unwrap_or([f64::NAN; 4]);
+                pb::SegmentPose {
+                    name: s.names[k].clone(),
+                    x: o.x,
+                    y: o.y,
+                    z: o.z,
+                    qx: q[0],
+                    qy: q[1],
+                    qz: q[2],
+                    qw: q[3],
+                    valid,
+                }
+            })
+            .collect();
+        let msg = pb::SegmentFrame { frame: f as u64, time_s: s.time.time(f).0, segments };
+        msg.encode(buf).ok();
+    }
+}
+
+/// `/kinetics/joints`: one `JointLoadFrame` per frame.
+pub struct JointLoadChannel<'a> {
+    pub series: &'a crate::pipeline::products::JointLoadSeries,
+}
+
+impl ChannelSource for JointLoadChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed("/kinetics/joints")
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.JointLoadFrame"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = rate_metadata(&self.series.time, "N, N.m");
+        m.insert("solution".to_string(), self.series.solution.clone());
+        m
+    }
+    fn len(&self) -> usize {
+        self.series.time.len
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.series.time.time(i)
+    }
+    fn encode(&self, f: usize, buf: &mut Vec<u8>) {
+        let s = self.series;
+        let n = s.names.len();
+        let nan = crate::session::nan3();
+        let joints = (0..n)
+            .map(|k| {
+                let i = f * n + k;
+                let (fo, mo, ml) = (
+                    s.force.get(i).copied().unwrap_or(nan),
+                    s.moment.get(i).copied().unwrap_or(nan),
+                    s.moment_local.get(i).copied().unwrap_or(nan),
+                );
+                pb::JointLoad {
+                    name: s.names[k].clone(),
+                    fx: fo.x,
+                    fy: fo.y,
+                    fz: fo.z,
+                    mx: mo.x,
+                    my: mo.y,
+                    mz: mo.z,
+                    flexion: ml.x,
+                    abduction: ml.y,
+                    rotation: ml.z,
+                    valid: s.valid.get(i).copied().unwrap_or(false),
+                }
+            })
+            .collect();
+        let msg = pb::JointLoadFrame {
+            frame: f as u64,
+            time_s: s.time.time(f).0,
+            solution: s.solution.clone(),
+            joints,
+        };
+        msg.encode(buf).ok();
+    }
+}
+
+/// A record published once at t = 0 (e.g. `/provenance`).
+pub struct RecordChannel {
+    pub topic: &'static str,
+    pub schema: &'static str,
+    pub encoded: Vec<u8>,
+}
+
+impl ChannelSource for RecordChannel {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(self.topic)
+    }
+    fn schema_name(&self) -> &str {
+        self.schema
+    }
+    fn len(&self) -> usize {
+        1
+    }
+    fn time(&self, _i: usize) -> Seconds {
+        Seconds(0.0)
+    }
+    fn encode(&self, _i: usize, buf: &mut Vec<u8>) {
+        buf.extend_from_slice(&self.encoded);
+    }
+}

@@ -1,0 +1,51 @@
+//! `biomcap process IN.mcap -o OUT.mcap [--config FILE.toml] [--stages a,b]`
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use biomcap::pipeline::Config;
+use biomcap::process::process_file;
+
+#[derive(Debug, clap::Args)]
+pub struct ProcessArgs {
+    /// The session to process (an MCAP file written by `biomcap import`).
+    pub input: PathBuf,
+    /// Output MCAP file (raw channels, derived channels, provenance).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Configuration file (TOML); see `biomcap config --default`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Stages to run, comma-separated (overrides the configuration's `stages`).
+    #[arg(long, value_delimiter = ',')]
+    pub stages: Option<Vec<String>>,
+}
+
+pub fn run(args: &ProcessArgs) -> anyhow::Result<ExitCode> {
+    let mut config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    if let Some(s) = &args.stages {
+        config.stages = s.iter().map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect();
+    }
+    if args.output == args.input {
+        anyhow::bail!("{}: the output must not replace the input", args.output.display());
+    }
+    let registry = biomcap::stages::registry();
+    let report = process_file(&args.input, &args.output, &config, &registry)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    for n in &report.notes {
+        eprintln!("note: {n}");
+    }
+    eprintln!(
+        "wrote {} (stages: {}; {} messages on {} channels)",
+        args.output.display(),
+        report.stages.join(", "),
+        report.written.messages,
+        report.written.channels
+    );
+    Ok(ExitCode::SUCCESS)
+}

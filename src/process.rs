@@ -1,0 +1,158 @@
+//! `process` at the library level: load an MCAP session, run the configured stages, write a new
+//! MCAP with the raw channels, the derived channels and a provenance record. The input file is
+//! only read.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use prost::Message as _;
+
+use crate::import::sha256_hex;
+use crate::mcap_io::channels::{
+    JointLoadChannel, PointChannel, RawChannels, RecordChannel, SegmentChannel, session_metadata, source_record,
+};
+use crate::mcap_io::loader::PROVENANCE_TOPIC;
+use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, WriteSummary, load_bytes, write_file};
+use crate::pipeline::config::SubjectOverrides;
+use crate::pipeline::{Config, Derived, PipelineError, PipelineRun, Stage};
+use crate::proto::v1 as pb;
+use crate::session::{Session, Subject};
+
+/// Why processing failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Mcap(#[from] McapIoError),
+    #[error("{path}: {source}")]
+    Pipeline {
+        path: std::path::PathBuf,
+        #[source]
+        source: PipelineError,
+    },
+}
+
+/// What a `process` run did.
+#[derive(Debug)]
+pub struct ProcessReport {
+    pub input_sha256: String,
+    pub stages: Vec<&'static str>,
+    pub warnings: Vec<String>,
+    pub notes: Vec<String>,
+    pub written: WriteSummary,
+}
+
+/// Replaces the session's subject measurements with the configured ones.
+pub fn apply_subject_overrides(subject: &mut Subject, o: &SubjectOverrides) {
+    let pairs = [
+        (&mut subject.body_mass, o.body_mass_kg),
+        (&mut subject.height, o.height_m),
+        (&mut subject.leg_length_left, o.leg_length_left_m),
+        (&mut subject.leg_length_right, o.leg_length_right_m),
+        (&mut subject.knee_width_left, o.knee_width_left_m),
+        (&mut subject.knee_width_right, o.knee_width_right_m),
+        (&mut subject.ankle_width_left, o.ankle_width_left_m),
+        (&mut subject.ankle_width_right, o.ankle_width_right_m),
+    ];
+    for (slot, value) in pairs {
+        if value.is_some() {
+            *slot = value;
+        }
+    }
+    for (k, v) in &o.other {
+        subject.other.insert(k.clone(), *v);
+    }
+}
+
+/// The provenance record of a run.
+pub fn provenance_record(input_sha256: &str, session: &Session, config: &Config, stages: &[&str]) -> pb::Provenance {
+    pb::Provenance {
+        tool: "biomcap".to_string(),
+        version: crate::VERSION.to_string(),
+        input_sha256: input_sha256.to_string(),
+        sources: session.meta.sources.iter().map(source_record).collect(),
+        stages: stages
+            .iter()
+            .map(|s| pb::StageRun { name: s.to_string(), config_toml: config.section_toml(s) })
+            .collect(),
+        config_toml: config.to_toml(),
+    }
+}
+
+fn provenance_metadata(p: &pb::Provenance) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("tool".into(), p.tool.clone());
+    m.insert("version".into(), p.version.clone());
+    m.insert("input_sha256".into(), p.input_sha256.clone());
+    m.insert("stages".into(), p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(","));
+    m.insert("config_toml".into(), p.config_toml.clone());
+    for (i, s) in p.sources.iter().enumerate() {
+        m.insert(format!("source.{i}.name"), s.name.clone());
+        m.insert(format!("source.{i}.sha256"), s.sha256.clone());
+    }
+    m
+}
+
+/// Loads `bytes`, applies the subject overrides and runs the configured stages.
+pub fn run_stages(bytes: &[u8], config: &Config, registry: &[&dyn Stage]) -> Result<(LoadedFile, PipelineRun), ProcessError> {
+    let mut loaded = load_bytes(bytes)?;
+    apply_subject_overrides(&mut loaded.session.meta.subject, &config.subject);
+    let run = crate::pipeline::run(&loaded.session, config, registry)
+        .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
+    Ok((loaded, run))
+}
+
+/// The derived channels of a run, in a fixed order.
+pub fn derived_channels(d: &Derived) -> Vec<Box<dyn ChannelSource + '_>> {
+    let mut v: Vec<Box<dyn ChannelSource + '_>> = Vec::new();
+    if let Some(p) = &d.filtered_markers {
+        v.push(Box::new(PointChannel { series: p, topic: "/kinematics/markers".into() }));
+    }
+    if let Some(p) = &d.joint_centres {
+        v.push(Box::new(PointChannel { series: p, topic: "/kinematics/joints".into() }));
+    }
+    if let Some(s) = &d.segments {
+        v.push(Box::new(SegmentChannel { series: s }));
+    }
+    if let Some(j) = &d.joint_loads {
+        v.push(Box::new(JointLoadChannel { series: j }));
+    }
+    v
+}
+
+/// Processes the MCAP session at `input` into `output` (atomically; the input is only read).
+pub fn process_file(
+    input: &Path,
+    output: &Path,
+    config: &Config,
+    registry: &[&dyn Stage],
+) -> Result<ProcessReport, ProcessError> {
+    let bytes = std::fs::read(input).map_err(|source| ProcessError::Read { path: input.to_path_buf(), source })?;
+    let input_sha256 = sha256_hex(&bytes);
+    let (loaded, run) = run_stages(&bytes, config, registry).map_err(|e| match e {
+        ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
+        ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
+        other => other,
+    })?;
+    let session = &loaded.session;
+    let provenance = provenance_record(&input_sha256, session, config, &run.stages);
+
+    let raw = RawChannels::new(session);
+    let derived = derived_channels(&run.derived);
+    let prov = RecordChannel { topic: PROVENANCE_TOPIC, schema: "biomcap.v1.Provenance", encoded: provenance.encode_to_vec() };
+    let mut sources = raw.sources();
+    sources.push(&prov);
+    sources.extend(derived.iter().map(|b| b.as_ref()));
+
+    let mut metadata = BTreeMap::new();
+    metadata.insert("session".to_string(), session_metadata(session));
+    metadata.insert("provenance".to_string(), provenance_metadata(&provenance));
+    let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
+    let written = write_file(output, &sources, &contents)?;
+    Ok(ProcessReport { input_sha256, stages: run.stages, warnings: run.warnings, notes: run.notes, written })
+}
