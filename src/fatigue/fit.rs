@@ -35,7 +35,7 @@ pub enum FitError {
     NoPositivePeak { peak: f64 },
     #[error("no start converged in {iterations} iterations ({starts} starts); best R² = {best_r_squared:.3}")]
     NotConverged { starts: usize, iterations: usize, best_r_squared: f64 },
-    #[error("parameter {parameter} = {value:e} is not identifiable from this record: {reason}")]
+    #[error("parameter {parameter} = {value:.4e} is not identifiable from this record: {reason}")]
     Unidentifiable { parameter: &'static str, value: f64, reason: &'static str },
     #[error("fit converged but explains too little of the signal: R² = {r_squared:.3} < {min_r_squared}")]
     PoorFit { r_squared: f64, min_r_squared: f64 },
@@ -292,11 +292,17 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
             reason: "the rise is faster than the sampling resolves",
         });
     }
-    if params.f * duration < 1e-3 {
+    // F and R are read from the decline after the peak: the fitted curve must fall from its
+    // peak by more than twice the residual RMS and 1 % of M0 within the record.
+    let rms = (best.cost / used as f64).sqrt();
+    let modelled: Vec<f64> = data.t.iter().map(|&t| model_force(&params, t)).collect();
+    let model_peak = modelled.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let decline = model_peak - modelled.last().copied().unwrap_or(model_peak);
+    if !(decline > (2.0 * rms).max(0.01 * params.m0.0)) {
         return Err(FitError::Unidentifiable {
             parameter: "F",
             value: params.f,
-            reason: "no fatigue decline within the record",
+            reason: "the fitted curve shows no fatigue decline within the record",
         });
     }
     let r_squared = r2(best.cost);
@@ -306,7 +312,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
     let convergence = best.convergence.unwrap_or(Convergence::NoFurtherDecrease);
     Ok(FitReport {
         params,
-        rms_residual: Newtons((best.cost / used as f64).sqrt()),
+        rms_residual: Newtons(rms),
         r_squared,
         iterations: best.iterations,
         convergence,
