@@ -1,0 +1,151 @@
+//! `biomcap fatigue predict|fit`: argument parsing, file I/O and printing around
+//! [`biomcap::fatigue::predict`] and [`biomcap::fatigue::fit`].
+//!
+//! - `predict --m0 N --b B --f F --r R [--target 0.5] [--on S --off S] [--json] [--svg FILE]`:
+//!   endurance time of a sustained effort, or completed holds of an intermittent one when
+//!   `--on`/`--off` are given; `--svg` writes the motor-unit curves.
+//! - `fit --csv FILE [--json] [--svg FILE]`: fits M0, B, F, R to a maximal sustained effort from a
+//!   `time_s,force_N` CSV (fallback input until the MCAP `/dynamometer` input is wired to
+//!   [`biomcap::fatigue::fit::fit_from_series`]); `--svg` writes measured vs fitted force.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use biomcap::fatigue::force_csv;
+use biomcap::fatigue::liu::LiuParams;
+use biomcap::fatigue::predict::{self, PredictRequest, Protocol};
+use biomcap::fatigue::{fit, predict::render_fit_json, predict::render_fit_text};
+use biomcap::units::{Newtons, Seconds};
+
+/// `biomcap fatigue …`
+#[derive(Debug, clap::Args)]
+pub struct FatigueArgs {
+    #[command(subcommand)]
+    pub command: FatigueCommand,
+}
+
+/// Fatigue subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum FatigueCommand {
+    /// Predict endurance time (sustained) or completed holds (intermittent) with the Liu model.
+    Predict(PredictArgs),
+    /// Fit M0, B, F, R to a measured maximal sustained effort.
+    Fit(FitArgs),
+}
+
+/// Arguments of `fatigue predict`.
+#[derive(Debug, clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct PredictArgs {
+    /// Maximal force M0 (N).
+    #[arg(long)]
+    pub m0: f64,
+    /// Brain effort B (1/s).
+    #[arg(long)]
+    pub b: f64,
+    /// Fatigue factor F (1/s).
+    #[arg(long)]
+    pub f: f64,
+    /// Recovery factor R (1/s).
+    #[arg(long)]
+    pub r: f64,
+    /// Target force as a fraction of M0, in (0, 1].
+    #[arg(long, default_value_t = 0.5)]
+    pub target: f64,
+    /// Hold time of an intermittent effort (s).
+    #[arg(long, requires = "off")]
+    pub on: Option<f64>,
+    /// Rest time of an intermittent effort (s).
+    #[arg(long, requires = "on")]
+    pub off: Option<f64>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the motor-unit curves (M_uc, M_A, M_F vs time) to this SVG file.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+}
+
+/// Arguments of `fatigue fit`.
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    /// CSV with `time_s,force_N` columns, starting at the effort onset.
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Write measured vs fitted force to this SVG file.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+}
+
+/// Runs a fatigue subcommand and prints its report to stdout.
+pub fn run(args: &FatigueArgs) -> anyhow::Result<()> {
+    print!("{}", run_to_string(args)?);
+    Ok(())
+}
+
+/// Runs a fatigue subcommand (writing any requested SVG) and returns the report text.
+pub fn run_to_string(args: &FatigueArgs) -> anyhow::Result<String> {
+    match &args.command {
+        FatigueCommand::Predict(a) => run_predict(a),
+        FatigueCommand::Fit(a) => run_fit(a),
+    }
+}
+
+/// The library request described by `predict` arguments.
+pub fn predict_request(a: &PredictArgs) -> anyhow::Result<PredictRequest> {
+    if a.target > 1.0 && a.target <= 100.0 {
+        bail!(
+            "--target is a fraction of M0 in (0, 1]; for {} % pass --target {}",
+            a.target,
+            a.target / 100.0
+        );
+    }
+    let params = LiuParams::new(Newtons(a.m0), a.b, a.f, a.r)?;
+    let protocol = match (a.on, a.off) {
+        (Some(on), Some(off)) => Protocol::Intermittent {
+            on: Seconds(on),
+            off: Seconds(off),
+        },
+        (None, None) => Protocol::Sustained,
+        _ => bail!("--on and --off must be given together"),
+    };
+    Ok(PredictRequest {
+        params,
+        target_fraction: a.target,
+        protocol,
+    })
+}
+
+fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
+    let report = predict::predict_report(&predict_request(a)?)?;
+    if let Some(path) = &a.svg {
+        let svg = predict::curves_svg(&report)?;
+        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(if a.json {
+        predict::render_json(&report)? + "\n"
+    } else {
+        predict::render_text(&report)
+    })
+}
+
+fn run_fit(a: &FitArgs) -> anyhow::Result<String> {
+    let text =
+        std::fs::read_to_string(&a.csv).with_context(|| format!("reading {}", a.csv.display()))?;
+    let series = force_csv::parse_force_csv(&text)
+        .with_context(|| format!("parsing {}", a.csv.display()))?;
+    let report = fit::fit_from_series(&series.time, &series.force)
+        .with_context(|| format!("fitting the Liu model to {}", a.csv.display()))?;
+    if let Some(path) = &a.svg {
+        let svg = fit::fit_plot_svg(&series.time, &series.force, &report);
+        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(if a.json {
+        render_fit_json(&report)? + "\n"
+    } else {
+        render_fit_text(&report)
+    })
+}
