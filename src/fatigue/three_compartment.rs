@@ -495,9 +495,12 @@ impl JointRateTable {
 /// common OpenSim gait-model names, case-insensitive, with side markers (`R_`, `L_`, `_r`, `_l`,
 /// `Right`, `Left`) ignored.
 ///
-/// Choices: hip muscles (GMAX, IL) → General (the paper has no hip fit); biarticular muscles go to
-/// the joint whose task they are mostly measured in: SM, RF → Knee, GAS → Ankle, Blo, Tlo → Elbow;
-/// deltoids → Shoulder.
+/// Also the EMG channel names of the shared recordings (Rajagopal: SOL, GAS, TA, MH, BF, VL, VM,
+/// RF, GMAX, GMED; Plug-in Gait: R_/L_ RF, ST, TA, GL, PE).
+///
+/// Choices: hip muscles (GMAX, GMED, IL) → General (the paper has no hip fit); biarticular muscles
+/// go to the joint whose task they are mostly measured in: SM, RF, hamstrings (MH, BF, ST) → Knee,
+/// GAS → Ankle, Blo, Tlo → Elbow; deltoids → Shoulder.
 pub fn joint_for_muscle(name: &str) -> Option<Joint> {
     let lower = name.trim().to_ascii_lowercase();
     let mut n = lower.as_str();
@@ -515,14 +518,13 @@ pub fn joint_for_muscle(name: &str) -> Option<Joint> {
     }
     let n = n.trim_matches(|c: char| c == '_' || c == ' ' || c.is_ascii_digit());
     let joint = match n {
-        "gmax" | "glut_max" | "gluteus_maximus" | "il" | "iliacus" | "psoas" | "iliopsoas" => {
-            Joint::General
-        }
+        "gmax" | "glut_max" | "gluteus_maximus" | "gmed" | "glut_med" | "il" | "iliacus"
+        | "psoas" | "iliopsoas" => Joint::General,
         "bfsh" | "bifemsh" | "vas" | "vas_int" | "vas_med" | "vas_lat" | "vasti" | "sm"
-        | "semimem" | "rf" | "rect_fem" | "bifemlh" | "hamstrings" => Joint::Knee,
-        "sol" | "soleus" | "ta" | "tib_ant" | "gas" | "med_gas" | "lat_gas" | "gastroc" | "e5" => {
-            Joint::Ankle
-        }
+        | "semimem" | "semiten" | "rf" | "rect_fem" | "bifemlh" | "hamstrings" | "vl" | "vm"
+        | "mh" | "bf" | "st" => Joint::Knee,
+        "sol" | "soleus" | "ta" | "tib_ant" | "gas" | "med_gas" | "lat_gas" | "gastroc" | "gl"
+        | "pe" | "e5" => Joint::Ankle,
         "da" | "dp" | "delt" | "deltoid" => Joint::Shoulder,
         "br" | "brachialis" | "brd" | "tla" | "blo" | "bic_long" | "tlo" | "tri_long"
         | "tri_lat" | "tri_med" | "bic_short" => Joint::Elbow,
