@@ -210,18 +210,24 @@ fn check_target(x: f64) -> Result<(), EffortError> {
 }
 
 /// First time in `(0, window]` at which maximal effort from `s0` brings `M_A` up to `target`
-/// (N), or None. Scans with steps of `0.05/B` (at most 20 000 of them) and bisects the bracket
-/// on the closed form.
+/// (N), or None. Scans the recruitment phase `[0, 50/B]` in steps of `0.05/B`, then the rest of
+/// the window (where `M_A` only moves at the slow rates F and R) in at most 20 000 steps, and
+/// bisects the first bracket on the closed form.
 fn ramp_time(p: &LiuParams, s0: &MotorUnits, target: f64, window: f64) -> Option<f64> {
     if s0.active >= target {
         return Some(0.0);
     }
     let active_at = |t: f64| liu::evolve(p, Regime::Maximal, s0, Seconds(t)).active;
-    let steps = (window * p.b / 0.05).ceil().clamp(1.0, 20_000.0) as usize;
-    let h = window / steps as f64;
+    let fast_end = window.min(ramp_horizon(p));
+    let fast_steps = (fast_end * p.b / 0.05).ceil().clamp(1.0, 1000.0) as usize;
+    let slow_steps = if window > fast_end { 20_000 } else { 0 };
+    let grid = (1..=fast_steps)
+        .map(|i| fast_end * i as f64 / fast_steps as f64)
+        .chain(
+            (1..=slow_steps).map(|i| fast_end + (window - fast_end) * i as f64 / slow_steps as f64),
+        );
     let mut lo = 0.0;
-    for i in 1..=steps {
-        let hi = i as f64 * h;
+    for hi in grid {
         if active_at(hi) >= target {
             let (mut a, mut b) = (lo, hi);
             for _ in 0..200 {
@@ -263,8 +269,9 @@ fn hold_failure_time(p: &LiuParams, active: f64, fatigued: f64, limit: f64) -> O
     Some(((settle - fatigued) / (settle - limit)).ln() / p.r)
 }
 
-/// Peak of `M_A` under maximal effort from rest: the ramp-search horizon is where recruitment
-/// is over (`M_uc < e^(−50) M0`).
+/// End of recruitment under maximal effort (`M_uc < e^(−50) M_uc(0)`): the horizon of the fine
+/// ramp search, and of the whole search for a sustained effort from rest, whose `M_A` peaks
+/// before this and only declines towards the plateau after it.
 fn ramp_horizon(p: &LiuParams) -> f64 {
     50.0 / p.b
 }

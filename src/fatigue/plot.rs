@@ -105,11 +105,14 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
     let (x0, x1) = range(series, |p| p.0);
     let (ymin, ymax) = range(series, |p| p.1);
     // Include zero on the y axis when the data are all on one side and close to it.
-    let (y0, y1) = if ymin > 0.0 && ymin < 0.5 * ymax {
+    let (ymin, ymax) = if ymin > 0.0 && ymin < 0.5 * ymax {
         (0.0, ymax)
     } else {
         (ymin, ymax)
     };
+    // 4 % headroom so that lines at the extremes stay off the frame.
+    let pad = 0.04 * (ymax - ymin);
+    let (y0, y1) = (if ymin == 0.0 { 0.0 } else { ymin - pad }, ymax + pad);
     let pw = WIDTH - LEFT - RIGHT;
     let ph = HEIGHT - TOP - BOTTOM;
     let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
@@ -195,14 +198,33 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
             }
         }
         flush(&mut run, &mut svg);
-        // Legend entry.
-        let ly = TOP + 15.0 + 18.0 * i as f64;
-        let lx = LEFT + pw - 200.0;
+    }
+    // Legend, top right, on a translucent box sized to the longest name (~7 px per character).
+    let longest = series
+        .iter()
+        .map(|s| s.name.chars().count())
+        .max()
+        .unwrap_or(0) as f64;
+    let box_w = (longest * 7.0 + 45.0).min(pw - 10.0);
+    let box_h = 18.0 * series.len() as f64 + 8.0;
+    let lx = LEFT + pw - box_w - 5.0;
+    if !series.is_empty() {
         let _ = writeln!(
             svg,
-            r#"<line x1="{lx:.2}" y1="{ly:.2}" x2="{:.2}" y2="{ly:.2}" stroke="{colour}" stroke-width="3"/><text x="{:.2}" y="{:.2}">{}</text>"#,
-            lx + 25.0,
-            lx + 32.0,
+            r#"<rect x="{lx:.2}" y="{:.2}" width="{box_w:.2}" height="{box_h:.2}" fill="white" fill-opacity="0.85" stroke="{}"/>"#,
+            TOP + 5.0,
+            "#c0c0c0"
+        );
+    }
+    for (i, s) in series.iter().enumerate() {
+        let colour = PALETTE[i % PALETTE.len()];
+        let ly = TOP + 18.0 + 18.0 * i as f64;
+        let _ = writeln!(
+            svg,
+            r#"<line x1="{:.2}" y1="{ly:.2}" x2="{:.2}" y2="{ly:.2}" stroke="{colour}" stroke-width="3"/><text x="{:.2}" y="{:.2}">{}</text>"#,
+            lx + 8.0,
+            lx + 30.0,
+            lx + 37.0,
             ly + 4.0,
             xml_escape(&s.name)
         );

@@ -483,6 +483,15 @@ impl JointRateTable {
         }
     }
 
+    /// Model parameters (default gains) for a muscle channel name, with the joint used.
+    pub fn params_for_muscle(
+        &self,
+        name: &str,
+    ) -> Result<(Joint, ThreeCompartmentParams), ThreeCompartmentError> {
+        let (joint, rates) = self.for_muscle(name);
+        Ok((joint, ThreeCompartmentParams::with_default_gains(rates)?))
+    }
+
     /// Rates for a muscle channel name via [`joint_for_muscle`], General for unknown names.
     pub fn for_muscle(&self, name: &str) -> (Joint, FatigueRates) {
         let joint = joint_for_muscle(name).unwrap_or(Joint::General);
