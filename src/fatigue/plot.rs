@@ -211,9 +211,8 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
     if !series.is_empty() {
         let _ = writeln!(
             svg,
-            r#"<rect x="{lx:.2}" y="{:.2}" width="{box_w:.2}" height="{box_h:.2}" fill="white" fill-opacity="0.85" stroke="{}"/>"#,
-            TOP + 5.0,
-            "#c0c0c0"
+            r##"<rect x="{lx:.2}" y="{:.2}" width="{box_w:.2}" height="{box_h:.2}" fill="white" fill-opacity="0.85" stroke="#c0c0c0"/>"##,
+            TOP + 5.0
         );
     }
     for (i, s) in series.iter().enumerate() {
