@@ -6,14 +6,15 @@
 //! MCAP and reads it back. Everything between the edges works on the in-memory session.
 
 pub mod body;
+pub mod fatigue;
 pub mod import;
 pub mod mcap_io;
 pub mod pipeline;
 pub mod process;
 pub mod proto;
 pub mod session;
-pub mod stages;
 pub mod signal;
+pub mod stages;
 pub mod units;
 
 /// The crate version, recorded in every file we write.
