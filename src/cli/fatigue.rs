@@ -69,9 +69,16 @@ pub struct PredictArgs {
 /// Arguments of `fatigue fit`.
 #[derive(Debug, clap::Args)]
 pub struct FitArgs {
-    /// CSV with `time_s,force_N` columns, starting at the effort onset.
+    /// Session MCAP with a `/dynamometer` channel holding the maximal sustained effort (the
+    /// magnitude of the force is fitted, from its first sample).
+    #[arg(required_unless_present = "csv", conflicts_with = "csv")]
+    pub session: Option<PathBuf>,
+    /// Only the dynamometer samples with this effort label.
+    #[arg(long, requires = "session")]
+    pub label: Option<String>,
+    /// Instead of a session: a CSV with `time_s,force_N` columns, starting at the effort onset.
     #[arg(long)]
-    pub csv: PathBuf,
+    pub csv: Option<PathBuf>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -132,13 +139,41 @@ fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
     })
 }
 
+/// The force magnitude over time from a session's `/dynamometer` channel (optionally one
+/// labelled effort), times relative to its first sample.
+fn dynamometer_series(path: &std::path::Path, label: Option<&str>) -> anyhow::Result<force_csv::ForceSeries> {
+    let loaded = biomcap::mcap_io::load_file(path)?;
+    let Some(d) = loaded.session.dynamometer else {
+        bail!("{}: no /dynamometer channel to fit", path.display());
+    };
+    let mut time = Vec::new();
+    let mut force = Vec::new();
+    for (i, f) in d.force.iter().enumerate() {
+        if label.is_some_and(|l| d.label.get(i).map(String::as_str) != Some(l)) {
+            continue;
+        }
+        time.push(d.time.time(i).0);
+        force.push(f.norm());
+    }
+    let Some(&t0) = time.first() else {
+        bail!("{}: no dynamometer samples{}", path.display(), label.map(|l| format!(" labelled {l:?}")).unwrap_or_default());
+    };
+    time.iter_mut().for_each(|t| *t -= t0);
+    Ok(force_csv::ForceSeries { time, force })
+}
+
 fn run_fit(a: &FitArgs) -> anyhow::Result<String> {
-    let text =
-        std::fs::read_to_string(&a.csv).with_context(|| format!("reading {}", a.csv.display()))?;
-    let series = force_csv::parse_force_csv(&text)
-        .with_context(|| format!("parsing {}", a.csv.display()))?;
+    let (series, source) = match (&a.session, &a.csv) {
+        (Some(p), _) => (dynamometer_series(p, a.label.as_deref())?, p.display().to_string()),
+        (None, Some(csv)) => {
+            let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+            let s = force_csv::parse_force_csv(&text).with_context(|| format!("parsing {}", csv.display()))?;
+            (s, csv.display().to_string())
+        }
+        (None, None) => bail!("give a session file or --csv FILE"),
+    };
     let report = fit::fit_from_series(&series.time, &series.force)
-        .with_context(|| format!("fitting the Liu model to {}", a.csv.display()))?;
+        .with_context(|| format!("fitting the Liu model to {source}"))?;
     if let Some(path) = &a.svg {
         let svg = fit::fit_plot_svg(&series.time, &series.force, &report);
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;

@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod export;
+pub mod fatigue;
 pub mod import;
 pub mod info;
 pub mod process;
@@ -30,6 +31,8 @@ pub enum Command {
     Process(process::ProcessArgs),
     /// Show the processing configuration.
     Config(config::ConfigArgs),
+    /// Muscle fatigue: predict endurance and repetitions (Liu model), fit its parameters.
+    Fatigue(fatigue::FatigueArgs),
 }
 
 /// Runs a parsed command line.
@@ -40,5 +43,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Export(a) => export::run(&a),
         Command::Process(a) => process::run(&a),
         Command::Config(a) => config::run(&a),
+        Command::Fatigue(a) => fatigue::run(&a).map(|()| ExitCode::SUCCESS),
     }
 }
