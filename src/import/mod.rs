@@ -1,7 +1,13 @@
 //! Importers: each turns one export format into a [`Session`]. Nothing is computed here but unit
 //! conversion to SI, force-plate calibration to lab-frame wrenches, and the centre of pressure.
 
+pub mod anc;
 pub mod c3d;
+pub mod dynamometer;
+pub mod merge;
+pub mod nexus_csv;
+pub mod opensim;
+pub mod text;
 
 use std::path::{Path, PathBuf};
 
@@ -32,10 +38,18 @@ pub enum ImportError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: unsupported input format (expected .c3d)")]
+    #[error("{path}: unsupported input format (expected .c3d, .csv, .txt, .trc, .mot, .sto or .anc)")]
     UnknownFormat { path: PathBuf },
     #[error(transparent)]
     C3d(#[from] c3d::C3dError),
+    /// A malformed text file (Nexus CSV, TRC, MOT/STO, ANC, dynamometer CSV), with file, line
+    /// and column.
+    #[error(transparent)]
+    Parse(#[from] text::ParseError),
+    #[error(transparent)]
+    Merge(#[from] merge::MergeError),
+    #[error("no input files")]
+    NoInputs,
 }
 
 /// SHA-256 of `bytes` as lower-case hex.
@@ -69,6 +83,63 @@ pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportE
             let bytes = read_file(path)?;
             Ok(c3d::import_bytes(&bytes, path, opts)?)
         }
+        "csv" | "txt" => {
+            let bytes = read_file(path)?;
+            if dynamometer::is_dynamometer_csv(&bytes) {
+                Ok(dynamometer::import_bytes(&bytes, path, opts)?)
+            } else {
+                Ok(nexus_csv::import_bytes(&bytes, path, opts)?)
+            }
+        }
+        "trc" => {
+            let bytes = read_file(path)?;
+            Ok(opensim::import_trc_bytes(&bytes, path, opts)?)
+        }
+        "mot" | "sto" => {
+            let bytes = read_file(path)?;
+            let loads = external_loads_for(path);
+            Ok(opensim::import_mot_bytes(&bytes, path, opts, loads.as_deref())?)
+        }
+        "anc" => {
+            let bytes = read_file(path)?;
+            Ok(anc::import_bytes(&bytes, path, opts)?)
+        }
         _ => Err(ImportError::UnknownFormat { path: path.to_path_buf() }),
     }
+}
+
+/// Imports several files of one trial and merges them onto one time base (every source starts
+/// at its own `t = 0`; see [`merge::merge`]).
+pub fn import_paths(paths: &[PathBuf], opts: &ImportOptions) -> Result<Session, ImportError> {
+    if paths.is_empty() {
+        return Err(ImportError::NoInputs);
+    }
+    let sessions = paths.iter().map(|p| import_path(p, opts)).collect::<Result<Vec<_>, _>>()?;
+    Ok(merge::merge(sessions, &[])?)
+}
+
+/// The text of an OpenSim ExternalLoads XML in the same directory as `mot` whose `<datafile>`
+/// names it (the file that says which GRF columns are which foot). `None` when there is none
+/// or it cannot be read; the MOT importer then names the feet from the column labels.
+fn external_loads_for(mot: &Path) -> Option<String> {
+    let name = mot.file_name()?.to_string_lossy().into_owned();
+    let dir = match mot.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut xmls: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml")))
+        .collect();
+    xmls.sort();
+    xmls.into_iter().find_map(|p| {
+        // ExternalLoads files are a few kB; skip anything large.
+        if std::fs::metadata(&p).ok()?.len() > 1 << 20 {
+            return None;
+        }
+        let text = std::fs::read_to_string(&p).ok()?;
+        (text.contains("<ExternalLoads") && opensim::external_loads_datafile(&text).as_deref() == Some(name.as_str()))
+            .then_some(text)
+    })
 }

@@ -1,0 +1,229 @@
+//! Shared pieces of the text importers (Nexus CSV, TRC, MOT/STO, ANC, dynamometer CSV):
+//! decoding, line splitting, number parsing with file/line/column context, and the check that
+//! a column of time stamps is uniform (with linear resampling when it is not).
+
+use std::path::{Path, PathBuf};
+
+/// A malformed text file: which file, which line and column (both 1-based), and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {format} line {line}, column {column}: {message}")]
+pub struct ParseError {
+    pub path: PathBuf,
+    /// Format identifier (`nexus-csv`, `trc`, `mot`, `anc`, `dynamometer-csv`).
+    pub format: &'static str,
+    pub line: usize,
+    pub column: usize,
+    pub message: String,
+}
+
+/// Context for building [`ParseError`]s of one file.
+#[derive(Debug, Clone, Copy)]
+pub struct Ctx<'a> {
+    pub path: &'a Path,
+    pub format: &'static str,
+}
+
+impl Ctx<'_> {
+    pub fn err(&self, line: usize, column: usize, message: impl Into<String>) -> ParseError {
+        ParseError {
+            path: self.path.to_path_buf(),
+            format: self.format,
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+
+    /// Parses a decimal number; `comma_decimal` accepts `1,5` for 1.5 (`;`-delimited locales).
+    pub fn number(&self, field: &str, line: usize, column: usize, comma_decimal: bool) -> Result<f64, ParseError> {
+        parse_number(field, comma_decimal).ok_or_else(|| {
+            self.err(line, column, format!("expected a number, found {:?}", truncate(field, 40)))
+        })
+    }
+
+    /// Parses a number, or `None` for an empty field (a gap).
+    pub fn optional_number(
+        &self,
+        field: &str,
+        line: usize,
+        column: usize,
+        comma_decimal: bool,
+    ) -> Result<Option<f64>, ParseError> {
+        if field.trim().is_empty() {
+            Ok(None)
+        } else {
+            self.number(field, line, column, comma_decimal).map(Some)
+        }
+    }
+}
+
+/// Parses a decimal number (also `nan`, `inf`), trimming whitespace.
+pub fn parse_number(field: &str, comma_decimal: bool) -> Option<f64> {
+    let t = field.trim();
+    if t.is_empty() {
+        return None;
+    }
+    if comma_decimal && t.contains(',') {
+        t.replace(',', ".").parse().ok()
+    } else {
+        t.parse().ok()
+    }
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    s.chars().take(n).collect()
+}
+
+/// Decodes file bytes as text: strips a UTF-8 byte-order mark and replaces invalid UTF-8
+/// (a Latin-1 unit string, say) rather than failing, since only numbers and ASCII labels matter.
+pub fn decode(bytes: &[u8]) -> String {
+    let bytes = bytes.strip_prefix(&[0xEF, 0xBB, 0xBF]).unwrap_or(bytes);
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// The file's lines with their 1-based numbers, `\r` removed.
+pub fn numbered_lines(text: &str) -> Vec<(usize, &str)> {
+    text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l))).collect()
+}
+
+/// Splits a line on `delim`, trimming each field.
+pub fn split(line: &str, delim: char) -> Vec<&str> {
+    line.split(delim).map(str::trim).collect()
+}
+
+/// Splits a line on `delim` or, when `delim` is `None`, on runs of whitespace.
+pub fn split_fields(line: &str, delim: Option<char>) -> Vec<&str> {
+    match delim {
+        Some(d) => split(line, d),
+        None => line.split_whitespace().collect(),
+    }
+}
+
+/// Drops trailing empty fields (spreadsheet padding, a trailing tab).
+pub fn trim_trailing_empty<'a>(mut fields: Vec<&'a str>) -> Vec<&'a str> {
+    while fields.last().is_some_and(|f| f.is_empty()) {
+        fields.pop();
+    }
+    fields
+}
+
+/// Whether every field of the line is empty (a section separator).
+pub fn is_blank(line: &str) -> bool {
+    line.chars().all(|c| c.is_whitespace() || c == ',' || c == ';')
+}
+
+/// How a column of time stamps maps onto a uniform time base.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TimeGrid {
+    /// Uniform within half a sample period: use `start + i / rate` as is. `max_error` is the
+    /// largest deviation of a stamp from the grid (rounded stamps give a non-zero value).
+    Uniform { start: f64, rate: f64, max_error: f64 },
+    /// Not uniform: resample onto `rate` (from the median step), starting at `start`.
+    Resample { start: f64, rate: f64, len: usize },
+}
+
+/// Classifies time stamps. `None` when fewer than two stamps, or they do not increase.
+///
+/// The rate of a uniform column is taken from its span, `(n − 1)/(t_last − t_first)`, not from
+/// the median step: stamps rounded to 1e-4 s at 600 Hz have a median step of 0.0017 s, which
+/// would say 588 Hz.
+pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
+    let (&first, &last) = (times.first()?, times.last()?);
+    let n = times.len();
+    if n < 2 || !(last > first) || times.iter().any(|t| !t.is_finite()) {
+        return None;
+    }
+    if times.windows(2).any(|w| w[1] <= w[0]) {
+        return None;
+    }
+    let rate = (n - 1) as f64 / (last - first);
+    let max_error = times
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (t - (first + i as f64 / rate)).abs())
+        .fold(0.0, f64::max);
+    // Rounded stamps are off the grid by the rounding only; anything beyond a tenth of a
+    // period is real jitter or a gap.
+    if max_error < 0.1 / rate {
+        return Some(TimeGrid::Uniform { start: first, rate, max_error });
+    }
+    let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_by(f64::total_cmp);
+    let median = steps.get((steps.len() - 1) / 2).copied()?;
+    let rate = 1.0 / median;
+    let len = ((last - first) * rate + 1e-6).floor() as usize + 1;
+    // Bounded: the median step is one of the file's steps, so len ≤ span / min step + 1 ≤ …
+    // but a pathological file could have a tiny median; cap at 16 × the stamps given.
+    let len = len.min(n.saturating_mul(16));
+    Some(TimeGrid::Resample { start: first, rate, len })
+}
+
+/// Linear interpolation of `values` (at `times`, increasing) at `t`; NaN outside the range or
+/// next to a NaN sample.
+pub fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {
+    let i = times.partition_point(|&x| x <= t);
+    if i == 0 {
+        return f64::NAN;
+    }
+    let lo = i - 1;
+    let (Some(&t0), Some(&v0)) = (times.get(lo), values.get(lo)) else {
+        return f64::NAN;
+    };
+    if t == t0 {
+        return v0;
+    }
+    let (Some(&t1), Some(&v1)) = (times.get(i), values.get(i)) else {
+        return f64::NAN;
+    };
+    v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+}
+
+/// Index of the last stamp at or before `t` (sample-and-hold for labels).
+pub fn previous_index(times: &[f64], t: f64) -> usize {
+    times.partition_point(|&x| x <= t).saturating_sub(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounded_stamps_are_uniform_at_the_span_rate() {
+        let times: Vec<f64> = (0..1501).map(|i| (i as f64 / 600.0 * 1e4).round() / 1e4).collect();
+        match time_grid(&times) {
+            Some(TimeGrid::Uniform { rate, start, max_error }) => {
+                assert!((rate - 600.0).abs() < 1e-9);
+                assert_eq!(start, 0.0);
+                assert!(max_error > 0.0 && max_error <= 0.5e-4 + 1e-12);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn jittered_stamps_are_resampled_at_the_median_step() {
+        // Steps of 0.01 with one long gap of 0.05: not uniform.
+        let mut times: Vec<f64> = (0..50).map(|i| i as f64 * 0.01).collect();
+        times.extend((0..50).map(|i| 0.54 + i as f64 * 0.01));
+        match time_grid(&times) {
+            Some(TimeGrid::Resample { rate, start, len }) => {
+                assert!((rate - 100.0).abs() < 1e-6);
+                assert_eq!(start, 0.0);
+                assert_eq!(len, 104);
+            }
+            other => panic!("{other:?}"),
+        }
+        let v: Vec<f64> = times.iter().map(|t| 2.0 * t).collect();
+        assert!((interpolate(&times, &v, 0.515) - 1.03).abs() < 1e-12);
+        assert!(interpolate(&times, &v, -0.1).is_nan());
+    }
+
+    #[test]
+    fn numbers() {
+        assert_eq!(parse_number(" 1.5 ", false), Some(1.5));
+        assert_eq!(parse_number("1,5", true), Some(1.5));
+        assert_eq!(parse_number("1,5", false), None);
+        assert_eq!(parse_number("-2.61E-05", false), Some(-2.61e-5));
+        assert_eq!(parse_number("abc", false), None);
+    }
+}
