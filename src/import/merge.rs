@@ -48,7 +48,7 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
     let mut plate_from: Vec<String> = Vec::new();
     let mut analog_from: Vec<String> = Vec::new();
     let mut dyn_from = String::new();
-    let mut first_source = String::new();
+    let mut lab_from: Option<String> = None;
     for (i, mut s) in sessions.into_iter().enumerate() {
         let off = offsets.get(i).copied().unwrap_or(Seconds(0.0));
         let name = source_name(&s);
@@ -56,19 +56,25 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
         if i == 0 {
             out.meta.start_time_ns = s.meta.start_time_ns;
             out.meta.first_frame = s.meta.first_frame;
-            out.meta.lab = s.meta.lab;
-            first_source = name.clone();
-        } else {
-            if s.meta.lab.vertical != out.meta.lab.vertical {
-                return Err(MergeError::Vertical {
-                    first: first_source.clone(),
-                    first_vertical: out.meta.lab.vertical.to_string(),
-                    second: name,
-                    second_vertical: s.meta.lab.vertical.to_string(),
-                });
-            }
-            if out.meta.first_frame.is_none() {
-                out.meta.first_frame = s.meta.first_frame;
+        } else if out.meta.first_frame.is_none() {
+            out.meta.first_frame = s.meta.first_frame;
+        }
+        // Lab axes matter only for sources with positions or forces (an ANC has neither).
+        if !s.points.is_empty() || !s.force_plates.is_empty() {
+            match &lab_from {
+                None => {
+                    out.meta.lab = s.meta.lab;
+                    lab_from = Some(name.clone());
+                }
+                Some(first) if s.meta.lab.vertical != out.meta.lab.vertical => {
+                    return Err(MergeError::Vertical {
+                        first: first.clone(),
+                        first_vertical: out.meta.lab.vertical.to_string(),
+                        second: name,
+                        second_vertical: s.meta.lab.vertical.to_string(),
+                    });
+                }
+                Some(_) => {}
             }
         }
         for p in s.points {

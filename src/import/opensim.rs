@@ -218,11 +218,25 @@ pub fn parse_external_loads(xml: &str) -> Vec<ExternalForceColumns> {
         if let (Some(force), Some(point), Some(torque)) =
             (tag("force_identifier"), tag("point_identifier"), tag("torque_identifier"))
         {
+            let name = side_name(&name, tag("applied_to_body").as_deref().unwrap_or(""));
             out.push(ExternalForceColumns { name, force, point, torque });
         }
         rest = &rest[end..];
     }
     out
+}
+
+/// `right`/`left` for an ExternalForce whose name says so (`Right_GRF`, `left`) or whose body
+/// is a right/left one (`calcn_r`, `calcn_l`); its own name otherwise.
+fn side_name(name: &str, body: &str) -> String {
+    let (n, b) = (name.to_ascii_lowercase(), body.trim().to_ascii_lowercase());
+    if n.contains("right") || n == "r" || b.ends_with("_r") {
+        "right".to_string()
+    } else if n.contains("left") || n == "l" || b.ends_with("_l") {
+        "left".to_string()
+    } else {
+        name.to_string()
+    }
 }
 
 /// The `<datafile>` an ExternalLoads document names (file name only), to match it to a MOT.
