@@ -77,7 +77,10 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
         }
         names.push(f.to_string());
     }
-    let (n5, _) = header_line(4, "X1/Y1/Z1 label")?;
+    let (n5, l5) = header_line(4, "X1/Y1/Z1 label")?;
+    if !text::split(l5, delim).get(2).is_some_and(|f| f.starts_with(['X', 'x'])) {
+        return Err(ctx.err(n5, 3, "expected the X1, Y1, Z1, … labels (TRC header line 5)"));
+    }
     let mut warnings = Vec::new();
     if let Some(h) = header_markers {
         if h as usize != names.len() {
