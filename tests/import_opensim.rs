@@ -16,7 +16,10 @@ fn gait(dir: &str, file: &str) -> PathBuf {
 }
 
 fn plate<'a>(s: &'a Session, name: &str) -> &'a ForcePlate {
-    s.force_plates.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no plate {name}"))
+    s.force_plates
+        .iter()
+        .find(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no plate {name}"))
 }
 
 /// Times where the vertical (Y) force rises through 20 N (contacts) and falls through it
@@ -54,13 +57,26 @@ fn mean_vertical(s: &Session, t0: f64, t1: f64) -> f64 {
 /// Total mass of the scaled gait2354 model: the sum of its bodies' `<mass>` elements.
 fn osim_mass() -> f64 {
     let xml = std::fs::read_to_string(gait("gait2354", "subject01_simbody.osim")).unwrap();
-    xml.split("<mass>").skip(1).map(|s| s.split("</mass>").next().unwrap().trim().parse::<f64>().unwrap()).sum()
+    xml.split("<mass>")
+        .skip(1)
+        .map(|s| {
+            s.split("</mass>")
+                .next()
+                .unwrap()
+                .trim()
+                .parse::<f64>()
+                .unwrap()
+        })
+        .sum()
 }
 
 #[test]
 fn gait2354_cycle_average_grf_is_body_weight() {
     let s = import::import_paths(
-        &[gait("gait2354", "subject01_walk1.trc"), gait("gait2354", "subject01_walk1_grf.mot")],
+        &[
+            gait("gait2354", "subject01_walk1.trc"),
+            gait("gait2354", "subject01_walk1_grf.mot"),
+        ],
         &ImportOptions::default(),
     )
     .unwrap();
@@ -71,14 +87,22 @@ fn gait2354_cycle_average_grf_is_body_weight() {
     assert_eq!(m.time.rate, Hz(60.0));
     // R.ASIS frame 1 = (617.24762, 1055.27502, 170.78198) mm, kept as recorded (Y-up), in m.
     let v = m.get(0, 0).unwrap();
-    assert!((v.x - 0.61724762).abs() < 1e-12 && (v.y - 1.05527502).abs() < 1e-12 && (v.z - 0.17078198).abs() < 1e-12);
+    assert!(
+        (v.x - 0.61724762).abs() < 1e-12
+            && (v.y - 1.05527502).abs() < 1e-12
+            && (v.z - 0.17078198).abs() < 1e-12
+    );
     assert_eq!(s.meta.sources.len(), 2);
 
     // Feet named from subject01_walk1_grf.xml; time stamps rounded to 1e-4 s at 600 Hz.
     let (r, l) = (plate(&s, "right"), plate(&s, "left"));
     assert!((r.time.rate.0 - 600.0).abs() < 1e-9, "{:?}", r.time);
     assert_eq!(r.time.len, 1501);
-    assert!(s.meta.warnings.iter().any(|w| w.contains("rounded")), "{:?}", s.meta.warnings);
+    assert!(
+        s.meta.warnings.iter().any(|w| w.contains("rounded")),
+        "{:?}",
+        s.meta.warnings
+    );
     // moment about the origin = p × F + T at one sample.
     let i = 500;
     let p = r.cop[i];
@@ -95,7 +119,12 @@ fn gait2354_cycle_average_grf_is_body_weight() {
     for on in [&ron, &lon] {
         for w in on.windows(2) {
             let mean = mean_vertical(&s, w[0], w[1]);
-            eprintln!("gait2354 cycle {:.4}-{:.4} s: mean vertical GRF {mean:.1} N = {:.4} × weight {weight:.1} N", w[0], w[1], mean / weight);
+            eprintln!(
+                "gait2354 cycle {:.4}-{:.4} s: mean vertical GRF {mean:.1} N = {:.4} × weight {weight:.1} N",
+                w[0],
+                w[1],
+                mean / weight
+            );
             assert!((mean / weight - 1.0).abs() < 0.03);
             checked += 1;
         }
@@ -115,11 +144,21 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     )
     .unwrap();
     assert_eq!(s.meta.sources.len(), 3);
-    assert_eq!(s.meta.lab.walking, Some(Axis::PosX), "overground walking along +X (2.96 m)");
+    assert_eq!(
+        s.meta.lab.walking,
+        Some(Axis::PosX),
+        "overground walking along +X (2.96 m)"
+    );
     let m = s.markers().unwrap();
-    assert_eq!((m.names.len(), m.frames(), m.time.rate), (41, 238, Hz(100.0)));
+    assert_eq!(
+        (m.names.len(), m.frames(), m.time.rate),
+        (41, 238, Hz(100.0))
+    );
     let (r, l) = (plate(&s, "right"), plate(&s, "left"));
-    assert_eq!((r.time.rate, r.time.len, r.time.start), (Hz(2000.0), 4778, Seconds(0.0)));
+    assert_eq!(
+        (r.time.rate, r.time.len, r.time.start),
+        (Hz(2000.0), 4778, Seconds(0.0))
+    );
     assert!(s.meta.warnings.is_empty() || !s.meta.warnings.iter().any(|w| w.contains("resampled")));
 
     // Body mass from the data: the mean vertical GRF over a full right cycle, taken two ways
@@ -130,20 +169,35 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     assert_eq!((ron.len(), roff.len()), (2, 2));
     let m1 = mean_vertical(&s, ron[0], ron[1]) / G;
     let m2 = mean_vertical(&s, roff[0], roff[1]) / G;
-    eprintln!("rajagopal mass from cycle {:.4}-{:.4}: {m1:.2} kg; from {:.4}-{:.4}: {m2:.2} kg", ron[0], ron[1], roff[0], roff[1]);
+    eprintln!(
+        "rajagopal mass from cycle {:.4}-{:.4}: {m1:.2} kg; from {:.4}-{:.4}: {m2:.2} kg",
+        ron[0], ron[1], roff[0], roff[1]
+    );
     assert!((m1 / m2 - 1.0).abs() < 0.02, "{m1} vs {m2}");
-    assert!((60.0..90.0).contains(&m1), "{m1} kg is not an adult walker's mass");
+    assert!(
+        (60.0..90.0).contains(&m1),
+        "{m1} kg is not an adult walker's mass"
+    );
 
     // The clocks agree: at each right contact onset from the MOT, the right heel marker of the
     // TRC is near its lowest and nearly still, while in mid-swing it moves fast.
     let heel = m.index_of("R.Heel").unwrap();
     let frame_at = |t: f64| ((t - m.time.start.0) * m.time.rate.0).round() as usize;
-    let speed = |f: usize| (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0;
-    let min_height = (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.y).fold(f64::INFINITY, f64::min);
+    let speed = |f: usize| {
+        (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0
+    };
+    let min_height = (0..m.frames())
+        .filter_map(|f| m.get(f, heel))
+        .map(|v| v.y)
+        .fold(f64::INFINITY, f64::min);
     for &t in &ron {
         let f = frame_at(t + 0.05);
         let h = m.get(f, heel).unwrap().y;
-        eprintln!("right contact {t:.3} s: heel {:.3} m above its minimum, speed {:.2} m/s", h - min_height, speed(f));
+        eprintln!(
+            "right contact {t:.3} s: heel {:.3} m above its minimum, speed {:.2} m/s",
+            h - min_height,
+            speed(f)
+        );
         assert!(h - min_height < 0.03);
         assert!(speed(f) < 0.5);
         // A clock off by 0.15 s would put the onset in late swing, where the heel is moving.
@@ -157,18 +211,27 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
 
     // EMG: the 10 muscles plus the 18 raw plate channels, all 2000 Hz from t = 0.
     assert_eq!(s.analogs.len(), 28);
-    for name in ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED", "F1X", "M3Z"] {
+    for name in [
+        "SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED", "F1X", "M3Z",
+    ] {
         let a = s.analogs.iter().find(|a| a.name == name).unwrap();
-        assert_eq!((a.time.rate, a.time.start, a.time.len), (Hz(2000.0), Seconds(0.0), 4780));
+        assert_eq!(
+            (a.time.rate, a.time.start, a.time.len),
+            (Hz(2000.0), Seconds(0.0), 4780)
+        );
         assert_eq!(a.unit, "V");
     }
     // TA row 1: −350 counts at ±2500 mV over 16 bits = −0.0267 V (amplified EMG at the ADC).
     let ta = s.analogs.iter().find(|a| a.name == "TA").unwrap();
     assert!((ta.samples[0] - (-350.0 * 2.5 / 32768.0)).abs() < 1e-15);
-    for name in ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED"] {
+    for name in [
+        "SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED",
+    ] {
         let a = s.analogs.iter().find(|a| a.name == name).unwrap();
         let mean = a.samples.iter().sum::<f64>() / a.samples.len() as f64;
-        let rms = (a.samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / a.samples.len() as f64).sqrt();
+        let rms = (a.samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+            / a.samples.len() as f64)
+            .sqrt();
         eprintln!("{name}: RMS {:.2} mV at the ADC", rms * 1e3);
         // Amplified surface EMG: between 1 mV and 1 V at the converter.
         assert!((1e-3..1.0).contains(&rms), "{name} RMS {rms} V");
@@ -181,25 +244,60 @@ fn other_mot_sto_columns_become_analog_channels() {
     let ik = import::import_path(&gait("gait2354", "subject01_walk1_ik.mot"), &opts).unwrap();
     assert!(ik.force_plates.is_empty());
     assert_eq!(ik.analogs.len(), 23);
-    let knee = ik.analogs.iter().find(|a| a.name == "knee_angle_r").unwrap();
+    let knee = ik
+        .analogs
+        .iter()
+        .find(|a| a.name == "knee_angle_r")
+        .unwrap();
     assert_eq!(knee.unit, "rad");
     assert_eq!(knee.time.start, Seconds(0.4));
     assert!((knee.time.rate.0 - 60.0).abs() < 0.01, "{:?}", knee.time);
-    assert!(knee.samples.iter().all(|x| x.abs() < 2.0), "converted from degrees");
-    assert_eq!(ik.analogs.iter().find(|a| a.name == "pelvis_tx").unwrap().unit, "m");
-    let id = import::import_path(&gait("gait2354", "reference_inverse_dynamics.sto"), &opts).unwrap();
-    assert_eq!(id.analogs.iter().find(|a| a.name == "knee_angle_r_moment").unwrap().unit, "N.m");
-    assert_eq!(id.analogs.iter().find(|a| a.name == "pelvis_ty_force").unwrap().unit, "N");
+    assert!(
+        knee.samples.iter().all(|x| x.abs() < 2.0),
+        "converted from degrees"
+    );
+    assert_eq!(
+        ik.analogs
+            .iter()
+            .find(|a| a.name == "pelvis_tx")
+            .unwrap()
+            .unit,
+        "m"
+    );
+    let id =
+        import::import_path(&gait("gait2354", "reference_inverse_dynamics.sto"), &opts).unwrap();
+    assert_eq!(
+        id.analogs
+            .iter()
+            .find(|a| a.name == "knee_angle_r_moment")
+            .unwrap()
+            .unit,
+        "N.m"
+    );
+    assert_eq!(
+        id.analogs
+            .iter()
+            .find(|a| a.name == "pelvis_ty_force")
+            .unwrap()
+            .unit,
+        "N"
+    );
     assert_eq!(id.meta.sources[0].format, "sto");
 }
 
 #[test]
 fn two_marker_sets_conflict_naming_both_files() {
     let e = import::import_paths(
-        &[gait("rajagopal", "motion_capture_walk.trc"), gait("rajagopal", "static_walk_1.trc")],
+        &[
+            gait("rajagopal", "motion_capture_walk.trc"),
+            gait("rajagopal", "static_walk_1.trc"),
+        ],
         &ImportOptions::default(),
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("motion_capture_walk.trc") && e.contains("static_walk_1.trc"), "{e}");
+    assert!(
+        e.contains("motion_capture_walk.trc") && e.contains("static_walk_1.trc"),
+        "{e}"
+    );
 }

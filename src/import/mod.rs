@@ -25,7 +25,9 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { cop_threshold: Newtons(20.0) }
+        Self {
+            cop_threshold: Newtons(20.0),
+        }
     }
 }
 
@@ -38,7 +40,9 @@ pub enum ImportError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: unsupported input format (expected .c3d, .csv, .txt, .trc, .mot, .sto or .anc)")]
+    #[error(
+        "{path}: unsupported input format (expected .c3d, .csv, .txt, .trc, .mot, .sto or .anc)"
+    )]
     UnknownFormat { path: PathBuf },
     #[error(transparent)]
     C3d(#[from] c3d::C3dError),
@@ -59,9 +63,17 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// The [`SourceFile`] record for an input file's bytes.
-pub fn source_file(path: &Path, bytes: &[u8], format: &str, software: Option<String>) -> SourceFile {
+pub fn source_file(
+    path: &Path,
+    bytes: &[u8],
+    format: &str,
+    software: Option<String>,
+) -> SourceFile {
     SourceFile {
-        name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        name: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         sha256: sha256_hex(bytes),
         size: bytes.len() as u64,
         format: format.to_string(),
@@ -72,12 +84,18 @@ pub fn source_file(path: &Path, bytes: &[u8], format: &str, software: Option<Str
 
 /// Reads a file whole, with the path in the error.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
-    std::fs::read(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })
+    std::fs::read(path).map_err(|source| ImportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Imports one file, choosing the importer from the extension.
 pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
     match ext.as_str() {
         "c3d" => {
             let bytes = read_file(path)?;
@@ -98,13 +116,20 @@ pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportE
         "mot" | "sto" => {
             let bytes = read_file(path)?;
             let loads = external_loads_for(path);
-            Ok(opensim::import_mot_bytes(&bytes, path, opts, loads.as_deref())?)
+            Ok(opensim::import_mot_bytes(
+                &bytes,
+                path,
+                opts,
+                loads.as_deref(),
+            )?)
         }
         "anc" => {
             let bytes = read_file(path)?;
             Ok(anc::import_bytes(&bytes, path, opts)?)
         }
-        _ => Err(ImportError::UnknownFormat { path: path.to_path_buf() }),
+        _ => Err(ImportError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
     }
 }
 
@@ -114,7 +139,10 @@ pub fn import_paths(paths: &[PathBuf], opts: &ImportOptions) -> Result<Session, 
     if paths.is_empty() {
         return Err(ImportError::NoInputs);
     }
-    let sessions = paths.iter().map(|p| import_path(p, opts)).collect::<Result<Vec<_>, _>>()?;
+    let sessions = paths
+        .iter()
+        .map(|p| import_path(p, opts))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(merge::merge(sessions, &[])?)
 }
 
@@ -139,7 +167,8 @@ fn external_loads_for(mot: &Path) -> Option<String> {
             return None;
         }
         let text = std::fs::read_to_string(&p).ok()?;
-        (text.contains("<ExternalLoads") && opensim::external_loads_datafile(&text).as_deref() == Some(name.as_str()))
-            .then_some(text)
+        (text.contains("<ExternalLoads")
+            && opensim::external_loads_datafile(&text).as_deref() == Some(name.as_str()))
+        .then_some(text)
     })
 }

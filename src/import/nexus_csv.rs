@@ -71,16 +71,32 @@ struct Section {
 
 impl Section {
     fn column(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
-        (0..self.rows).map(move |r| self.values.get(r * self.width + c).copied().unwrap_or(f64::NAN))
+        (0..self.rows).map(move |r| {
+            self.values
+                .get(r * self.width + c)
+                .copied()
+                .unwrap_or(f64::NAN)
+        })
     }
 }
 
 /// Imports a Nexus CSV/TXT export.
-pub fn import_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Session, ParseError> {
-    let ctx = Ctx { path, format: FORMAT };
+pub fn import_bytes(
+    bytes: &[u8],
+    path: &Path,
+    opts: &ImportOptions,
+) -> Result<Session, ParseError> {
+    let ctx = Ctx {
+        path,
+        format: FORMAT,
+    };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
-    let first = lines.iter().find(|(_, l)| !l.trim().is_empty()).map(|(_, l)| *l).unwrap_or("");
+    let first = lines
+        .iter()
+        .find(|(_, l)| !l.trim().is_empty())
+        .map(|(_, l)| *l)
+        .unwrap_or("");
     let (delim, comma_decimal) = if first.contains('\t') {
         ('\t', false)
     } else if first.contains(';') {
@@ -92,7 +108,9 @@ pub fn import_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<S
     let mut sections = Vec::new();
     let mut i = 0;
     while i < lines.len() {
-        let Some(&(n, line)) = lines.get(i) else { break };
+        let Some(&(n, line)) = lines.get(i) else {
+            break;
+        };
         let head = text::split(line, delim);
         if let Some(kind) = head.first().and_then(|f| section_kind(f)) {
             let (section, next) = parse_section(&ctx, &lines, i, kind, delim, comma_decimal)?;
@@ -112,7 +130,11 @@ pub fn import_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<S
         }
     }
     if sections.is_empty() {
-        return Err(ctx.err(1, 1, "no section header (Trajectories, Devices, Model Outputs, Joints or Segments)"));
+        return Err(ctx.err(
+            1,
+            1,
+            "no section header (Trajectories, Devices, Model Outputs, Joints or Segments)",
+        ));
     }
     build_session(&ctx, bytes, sections, opts)
 }
@@ -131,25 +153,46 @@ fn parse_section(
     let get = |k: usize, what: &str| -> Result<(usize, Vec<&str>), ParseError> {
         match lines.get(start + k) {
             Some(&(n, l)) if !text::is_blank(l) || k == 4 => Ok((n, text::split(l, delim))),
-            Some(&(n, _)) => Err(ctx.err(n, 1, format!("blank line where the {what} line should be"))),
-            None => Err(ctx.err(keyword_line + k, 1, format!("file ends before the {what} line"))),
+            Some(&(n, _)) => {
+                Err(ctx.err(n, 1, format!("blank line where the {what} line should be")))
+            }
+            None => Err(ctx.err(
+                keyword_line + k,
+                1,
+                format!("file ends before the {what} line"),
+            )),
         }
     };
     let (rate_line, rate_fields) = get(1, "sample-rate")?;
     let rate_text = rate_fields.first().copied().unwrap_or("");
     let rate = text::parse_number(rate_text, comma_decimal)
         .filter(|r| *r > 0.0 && r.is_finite())
-        .ok_or_else(|| ctx.err(rate_line, 1, format!("expected the sample rate in Hz, found {rate_text:?}")))?;
+        .ok_or_else(|| {
+            ctx.err(
+                rate_line,
+                1,
+                format!("expected the sample rate in Hz, found {rate_text:?}"),
+            )
+        })?;
     let (names_line, names) = get(2, "object-name")?;
     let (comp_line, comps) = get(3, "component (Frame, Sub Frame, …)")?;
     let c0 = comps.first().copied().unwrap_or("");
     let legacy = c0.eq_ignore_ascii_case("Field #") || c0.eq_ignore_ascii_case("Field#");
     if !legacy && !c0.eq_ignore_ascii_case("Frame") {
-        return Err(ctx.err(comp_line, 1, format!("expected `Frame` (component line), found {c0:?}")));
+        return Err(ctx.err(
+            comp_line,
+            1,
+            format!("expected `Frame` (component line), found {c0:?}"),
+        ));
     }
-    let has_sub = comps.get(1).is_some_and(|c| c.eq_ignore_ascii_case("Sub Frame"));
+    let has_sub = comps
+        .get(1)
+        .is_some_and(|c| c.eq_ignore_ascii_case("Sub Frame"));
     let data_col = if has_sub { 2 } else { 1 };
-    let width = comps.iter().rposition(|c| !c.is_empty()).map_or(0, |i| i + 1);
+    let width = comps
+        .iter()
+        .rposition(|c| !c.is_empty())
+        .map_or(0, |i| i + 1);
     if width <= data_col {
         return Err(ctx.err(comp_line, data_col + 1, "no data columns"));
     }
@@ -157,23 +200,36 @@ fn parse_section(
         vec![String::new(); width]
     } else {
         let (units_line, u) = get(4, "units")?;
-        if u.iter().take(data_col).any(|f| !f.is_empty()) || u.get(data_col).is_none_or(|f| f.is_empty()) {
-            return Err(ctx.err(units_line, 1, "expected the units line (empty Frame/Sub Frame cells, then units)"));
+        if u.iter().take(data_col).any(|f| !f.is_empty())
+            || u.get(data_col).is_none_or(|f| f.is_empty())
+        {
+            return Err(ctx.err(
+                units_line,
+                1,
+                "expected the units line (empty Frame/Sub Frame cells, then units)",
+            ));
         }
-        (0..width).map(|c| u.get(c).map_or(String::new(), |s| s.to_string())).collect()
+        (0..width)
+            .map(|c| u.get(c).map_or(String::new(), |s| s.to_string()))
+            .collect()
     };
     let mut groups: Vec<Group> = Vec::new();
     for c in data_col..width {
         let name = names.get(c).copied().unwrap_or("");
         if !name.is_empty() {
-            groups.push(Group { name: name.to_string(), columns: vec![c] });
+            groups.push(Group {
+                name: name.to_string(),
+                columns: vec![c],
+            });
         } else if let Some(g) = groups.last_mut() {
             g.columns.push(c);
         } else {
             return Err(ctx.err(names_line, c + 1, "first data column has no object name"));
         }
     }
-    let components: Vec<String> = (0..width).map(|c| comps.get(c).map_or(String::new(), |s| s.to_string())).collect();
+    let components: Vec<String> = (0..width)
+        .map(|c| comps.get(c).map_or(String::new(), |s| s.to_string()))
+        .collect();
 
     let mut k = start + if legacy { 4 } else { 5 };
     let mut values = Vec::new();
@@ -184,38 +240,66 @@ fn parse_section(
         }
         let fields = text::split(line, delim);
         if fields.len() < width {
-            return Err(ctx.err(n, fields.len() + 1, format!("{} fields, expected {width}", fields.len())));
+            return Err(ctx.err(
+                n,
+                fields.len() + 1,
+                format!("{} fields, expected {width}", fields.len()),
+            ));
         }
         if let Some(extra) = fields.iter().skip(width).position(|f| !f.is_empty()) {
-            return Err(ctx.err(n, width + extra + 1, format!("more than the {width} fields of the component line")));
+            return Err(ctx.err(
+                n,
+                width + extra + 1,
+                format!("more than the {width} fields of the component line"),
+            ));
         }
         let int = |c: usize| -> Result<u64, ParseError> {
             let f = fields.get(c).copied().unwrap_or("");
-            f.parse::<u64>().map_err(|_| ctx.err(n, c + 1, format!("expected a frame number, found {f:?}")))
+            f.parse::<u64>()
+                .map_err(|_| ctx.err(n, c + 1, format!("expected a frame number, found {f:?}")))
         };
         let frame = int(0)?;
         let sub = if has_sub { int(1)? } else { 0 };
         frames.push((frame, sub, n));
         for c in data_col..width {
-            let v = ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, comma_decimal)?;
+            let v = ctx.optional_number(
+                fields.get(c).copied().unwrap_or(""),
+                n,
+                c + 1,
+                comma_decimal,
+            )?;
             values.push(v.unwrap_or(f64::NAN));
         }
         k += 1;
     }
     let Some(&(first_frame, first_sub, _)) = frames.first() else {
-        return Err(ctx.err(lines.get(k).map_or(keyword_line + 5, |l| l.0), 1, "section has no data rows"));
+        return Err(ctx.err(
+            lines.get(k).map_or(keyword_line + 5, |l| l.0),
+            1,
+            "section has no data rows",
+        ));
     };
     // Sub frames per frame: largest Sub Frame + 1; rows must run (frame, 0..spf) in order.
     let spf = frames.iter().map(|f| f.1).max().unwrap_or(0) + 1;
     if kind != SectionKind::Devices && spf != 1 {
-        let bad = frames.iter().find(|f| f.1 != 0).map_or(keyword_line, |f| f.2);
+        let bad = frames
+            .iter()
+            .find(|f| f.1 != 0)
+            .map_or(keyword_line, |f| f.2);
         return Err(ctx.err(bad, 2, "Sub Frame must be 0 outside a Devices section"));
     }
     let mut expect = (first_frame, first_sub);
     for &(f, s, n) in &frames {
         if (f, s) != expect {
             let col = if f != expect.0 { 1 } else { 2 };
-            return Err(ctx.err(n, col, format!("frame {f}.{s} out of sequence, expected {}.{}", expect.0, expect.1)));
+            return Err(ctx.err(
+                n,
+                col,
+                format!(
+                    "frame {f}.{s} out of sequence, expected {}.{}",
+                    expect.0, expect.1
+                ),
+            ));
         }
         expect = if s + 1 < spf { (f, s + 1) } else { (f + 1, 0) };
     }
@@ -225,7 +309,10 @@ fn parse_section(
     let mut full = vec![f64::NAN; rows.saturating_mul(width)];
     for r in 0..rows {
         for c in 0..data_width {
-            if let (Some(dst), Some(src)) = (full.get_mut(r * width + data_col + c), values.get(r * data_width + c)) {
+            if let (Some(dst), Some(src)) = (
+                full.get_mut(r * width + data_col + c),
+                values.get(r * data_width + c),
+            ) {
                 *dst = *src;
             }
         }
@@ -275,7 +362,8 @@ impl PointsBuilder {
         let s = match self.series.iter_mut().position(|s| s.kind == kind) {
             Some(i) => self.series.get_mut(i)?,
             None => {
-                self.series.push(PointSeries::new_invalid(kind, time, Vec::new(), unit));
+                self.series
+                    .push(PointSeries::new_invalid(kind, time, Vec::new(), unit));
                 self.series.last_mut()?
             }
         };
@@ -286,7 +374,9 @@ impl PointsBuilder {
             ));
         }
         if s.names.contains(&name) {
-            return Some(format!("duplicate {kind:?} name {name}; second one dropped"));
+            return Some(format!(
+                "duplicate {kind:?} name {name}; second one dropped"
+            ));
         }
         // Re-layout frame-major with one more point.
         let old_n = s.names.len();
@@ -319,13 +409,25 @@ fn model_kind(unit: &str) -> (PointKind, String, f64) {
     let u = unit.trim();
     let lower = u.to_ascii_lowercase();
     if lower == "deg" || lower == "degrees" {
-        return (PointKind::Angles, "rad".into(), std::f64::consts::PI / 180.0);
+        return (
+            PointKind::Angles,
+            "rad".into(),
+            std::f64::consts::PI / 180.0,
+        );
     }
     if lower == "rad" {
         return (PointKind::Angles, "rad".into(), 1.0);
     }
     if let Some((scale, per_kg)) = moment_scale(u) {
-        return (PointKind::Moments, if per_kg { "N.m/kg".into() } else { "N.m".into() }, scale);
+        return (
+            PointKind::Moments,
+            if per_kg {
+                "N.m/kg".into()
+            } else {
+                "N.m".into()
+            },
+            scale,
+        );
     }
     if lower == "n" || lower == "n/kg" {
         return (PointKind::Forces, u.to_string(), 1.0);
@@ -347,18 +449,24 @@ fn build_session(
 ) -> Result<Session, ParseError> {
     let mut s = Session::default();
     s.meta.start_time_ns = session::DEFAULT_START_TIME_NS;
-    s.meta.sources.push(source_file(ctx.path, bytes, FORMAT, None));
+    s.meta
+        .sources
+        .push(source_file(ctx.path, bytes, FORMAT, None));
     let first_frame = sections.first().map_or(1, |x| x.first_frame);
     s.meta.first_frame = Some(first_frame);
     // Camera (frame) rate: from a non-Devices section, else the device rate / sub frames.
-    let camera_rate = sections.iter().find(|x| x.kind != SectionKind::Devices).map(|x| x.rate);
+    let camera_rate = sections
+        .iter()
+        .find(|x| x.kind != SectionKind::Devices)
+        .map(|x| x.rate);
     let mut points = PointsBuilder::default();
     let mut warnings = Vec::new();
     let mut plate_count = 0usize;
 
     for sec in &sections {
         let frame_rate = camera_rate.unwrap_or(sec.rate / sec.sub_frames as f64);
-        let start = (sec.first_frame as f64 - first_frame as f64) / frame_rate + sec.first_sub as f64 / sec.rate;
+        let start = (sec.first_frame as f64 - first_frame as f64) / frame_rate
+            + sec.first_sub as f64 / sec.rate;
         let time = TimeBase::new(Hz(sec.rate), Seconds(start), sec.rows);
         if sec.kind == SectionKind::Devices {
             if let Some(cr) = camera_rate {
@@ -381,7 +489,11 @@ fn build_session(
                         }
                     }
                     let [cx, cy, cz] = g.columns[..] else {
-                        warnings.push(format!("trajectory {} spans {} columns, not 3; skipped", g.name, g.columns.len()));
+                        warnings.push(format!(
+                            "trajectory {} spans {} columns, not 3; skipped",
+                            g.name,
+                            g.columns.len()
+                        ));
                         continue;
                     };
                     let unit = sec.units.get(cx).map_or("", String::as_str);
@@ -389,7 +501,11 @@ fn build_session(
                         1e-3
                     } else {
                         length_scale(unit).ok_or_else(|| {
-                            ctx.err(sec.line + 4, cx + 1, format!("unknown length unit {unit:?} for {}", g.name))
+                            ctx.err(
+                                sec.line + 4,
+                                cx + 1,
+                                format!("unknown length unit {unit:?} for {}", g.name),
+                            )
                         })?
                     };
                     let mut partial = 0usize;
@@ -407,9 +523,14 @@ fn build_session(
                         })
                         .collect();
                     if partial > 0 {
-                        warnings.push(format!("{}: {partial} frames with only some coordinates; marked invalid", g.name));
+                        warnings.push(format!(
+                            "{}: {partial} frames with only some coordinates; marked invalid",
+                            g.name
+                        ));
                     }
-                    if let Some(w) = points.add(PointKind::Markers, time, "m", name.to_string(), values) {
+                    if let Some(w) =
+                        points.add(PointKind::Markers, time, "m", name.to_string(), values)
+                    {
                         warnings.push(w);
                     }
                 }
@@ -423,7 +544,11 @@ fn build_session(
                         }
                     }
                     if g.columns.len() % 3 != 0 {
-                        warnings.push(format!("model output {} spans {} columns; skipped", g.name, g.columns.len()));
+                        warnings.push(format!(
+                            "model output {} spans {} columns; skipped",
+                            g.name,
+                            g.columns.len()
+                        ));
                         continue;
                     }
                     for (j, trip) in g.columns.chunks(3).enumerate() {
@@ -462,7 +587,8 @@ fn build_session(
 
 /// Splits a device line `<Device> - <Output>` (the output may be absent).
 fn device_output(name: &str) -> (&str, &str) {
-    name.rsplit_once(" - ").map_or((name, name), |(d, o)| (d.trim(), o.trim()))
+    name.rsplit_once(" - ")
+        .map_or((name, name), |(d, o)| (d.trim(), o.trim()))
 }
 
 /// The Devices section: force plates (a device with `Force`, `Moment` and `CoP` outputs) and
@@ -498,8 +624,14 @@ fn devices(
                 d2 == *dev && o2.eq_ignore_ascii_case(o)
             })
         };
-        let (Some(fg), Some(mg), Some(pg)) = (find("Force"), find("Moment"), find("CoP")) else { continue };
-        let unit_of = |g: &Group| sec.units.get(g.columns[0]).map_or(String::new(), |u| u.clone());
+        let (Some(fg), Some(mg), Some(pg)) = (find("Force"), find("Moment"), find("CoP")) else {
+            continue;
+        };
+        let unit_of = |g: &Group| {
+            sec.units
+                .get(g.columns[0])
+                .map_or(String::new(), |u| u.clone())
+        };
         let mscale = moment_scale(&unit_of(mg)).map_or(1e-3, |m| m.0);
         let pscale = length_scale(&unit_of(pg)).unwrap_or(1e-3);
         let vec_of = |g: &Group, scale: f64| -> Vec<Vec3> {
@@ -511,7 +643,17 @@ fn devices(
                 .collect()
         };
         *plate_count += 1;
-        let plate = nexus_plate(plate_count.to_string(), time, vec_of(fg, 1.0), vec_of(mg, mscale), vec_of(pg, pscale), opts, s.meta.lab.vertical.index(), dev, warnings);
+        let plate = nexus_plate(
+            plate_count.to_string(),
+            time,
+            vec_of(fg, 1.0),
+            vec_of(mg, mscale),
+            vec_of(pg, pscale),
+            opts,
+            s.meta.lab.vertical.index(),
+            dev,
+            warnings,
+        );
         s.force_plates.push(plate);
     }
 
@@ -523,7 +665,11 @@ fn devices(
         let mut held = Vec::new();
         for &c in &g.columns {
             let channel = sec.components.get(c).map_or("", String::as_str);
-            let name = if channel.is_empty() { out.to_string() } else { format!("{out}.{channel}") };
+            let name = if channel.is_empty() {
+                out.to_string()
+            } else {
+                format!("{out}.{channel}")
+            };
             let samples: Vec<f64> = sec.column(c).collect();
             if let Some(k) = hold_factor(&samples) {
                 held.push(k);
@@ -596,11 +742,17 @@ fn nexus_plate(
         .map(|f| f[vertical])
         .filter(|v| v.is_finite() && v.abs() >= opts.cop_threshold.0)
         .collect();
-    let mean = if loaded.is_empty() { 0.0 } else { loaded.iter().sum::<f64>() / loaded.len() as f64 };
+    let mean = if loaded.is_empty() {
+        0.0
+    } else {
+        loaded.iter().sum::<f64>() / loaded.len() as f64
+    };
     if mean < 0.0 {
         force.iter_mut().for_each(|f| *f = -*f);
         moment.iter_mut().for_each(|m| *m = -*m);
-        warnings.push(format!("{device}: vertical force negative (force on the plate); sign flipped to the reaction"));
+        warnings.push(format!(
+            "{device}: vertical force negative (force on the plate); sign flipped to the reaction"
+        ));
     }
     let n = time.len;
     let mut plate = ForcePlate {
@@ -620,7 +772,8 @@ fn nexus_plate(
         let m = moment.get(k).copied().unwrap_or_else(nan3);
         let p = cop.get(k).copied().unwrap_or_else(nan3);
         let valid = f.iter().chain(m.iter()).all(|x| x.is_finite());
-        let cop_valid = valid && p.iter().all(|x| x.is_finite()) && f[vertical] >= opts.cop_threshold.0;
+        let cop_valid =
+            valid && p.iter().all(|x| x.is_finite()) && f[vertical] >= opts.cop_threshold.0;
         plate.force.push(if valid { f } else { nan3() });
         plate.moment.push(if valid { m } else { nan3() });
         plate.cop.push(if cop_valid { p } else { nan3() });
@@ -645,7 +798,12 @@ mod tests {
     fn semicolon_comma_decimal_with_bom_and_gaps() {
         let csv = "\u{feff}Trajectories;;;;\n100;;;;\n;;S:A;;\nFrame;Sub Frame;X;Y;Z\n;;mm;mm;mm\n\
 5;0;1,5;2;3\n6;0;;;\n7;0;4;5;6\n";
-        let s = import_bytes(csv.as_bytes(), Path::new("a.csv"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(
+            csv.as_bytes(),
+            Path::new("a.csv"),
+            &ImportOptions::default(),
+        )
+        .unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.names, vec!["A"]);
         assert_eq!(s.meta.subject_prefixes, vec!["S"]);
@@ -659,7 +817,12 @@ mod tests {
     #[test]
     fn legacy_tab_layout() {
         let txt = "Title:\tx\nDate:\t1\nTRAJECTORIES\n100\tHz\n\tLASI\t\t\nField #\tX\tY\tZ\n1\t10\t20\t30\n2\t11\t21\t31\n";
-        let s = import_bytes(txt.as_bytes(), Path::new("a.txt"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(
+            txt.as_bytes(),
+            Path::new("a.txt"),
+            &ImportOptions::default(),
+        )
+        .unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.frames(), 2);
         assert_eq!(m.get(1, 0), Some(Vec3::new(0.011, 0.021, 0.031)));
@@ -673,9 +836,17 @@ Frame,Sub Frame,X,Y,Z,X,Y,Z,RX,RY,RZ,TX,TY,TZ,SX,SY,SZ\n,,deg,deg,deg,N.mm/kg,N.
 Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz,1\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm,V\n";
         let mut rows = String::new();
         for sub in 0..10 {
-            rows.push_str(&format!("1,{sub},0,0,-100,0,0,5000,100,200,0,{}\n", sub / 2));
+            rows.push_str(&format!(
+                "1,{sub},0,0,-100,0,0,5000,100,200,0,{}\n",
+                sub / 2
+            ));
         }
-        let s = import_bytes(format!("{csv}{rows}").as_bytes(), Path::new("m.csv"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(
+            format!("{csv}{rows}").as_bytes(),
+            Path::new("m.csv"),
+            &ImportOptions::default(),
+        )
+        .unwrap();
         let a = s.points_of(PointKind::Angles).unwrap();
         assert_eq!(a.names, vec!["LKneeAngles", "HED.R"]);
         assert!((a.values[0].x - std::f64::consts::PI).abs() < 1e-12);
@@ -693,6 +864,11 @@ Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz,1\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm,V\
         assert_eq!(p.time.rate, Hz(1000.0));
         assert_eq!(s.analogs.len(), 1);
         assert_eq!(s.analogs[0].name, "Voltage.1");
-        assert!(s.meta.warnings.iter().any(|w| w.contains("every 2 samples")));
+        assert!(
+            s.meta
+                .warnings
+                .iter()
+                .any(|w| w.contains("every 2 samples"))
+        );
     }
 }

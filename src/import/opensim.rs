@@ -22,12 +22,22 @@ use crate::units::{Hz, Seconds, length_scale};
 /// names (each followed by two empty cells); line 5 the `X1 Y1 Z1 …` labels; the data rows are
 /// `Frame#, Time, x, y, z, …`, tab- or comma-delimited, with empty fields for missing markers.
 /// The time base starts at the first row's `Time`; `meta.first_frame` is its `Frame#`.
-pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<Session, ParseError> {
-    let ctx = Ctx { path, format: "trc" };
+pub fn import_trc_bytes(
+    bytes: &[u8],
+    path: &Path,
+    _opts: &ImportOptions,
+) -> Result<Session, ParseError> {
+    let ctx = Ctx {
+        path,
+        format: "trc",
+    };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
     let header_line = |i: usize, what: &str| -> Result<(usize, &str), ParseError> {
-        lines.get(i).copied().ok_or_else(|| ctx.err(i + 1, 1, format!("file ends before the {what} line")))
+        lines
+            .get(i)
+            .copied()
+            .ok_or_else(|| ctx.err(i + 1, 1, format!("file ends before the {what} line")))
     };
     let (n1, l1) = header_line(0, "PathFileType")?;
     if !l1.trim_start().starts_with("PathFileType") {
@@ -37,23 +47,37 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
     let (n3, l3) = header_line(2, "header value")?;
     let keys = header_fields(l2);
     let values = header_fields(l3);
-    if !keys.first().is_some_and(|k| k.eq_ignore_ascii_case("DataRate")) {
+    if !keys
+        .first()
+        .is_some_and(|k| k.eq_ignore_ascii_case("DataRate"))
+    {
         return Err(ctx.err(n2, 1, "expected `DataRate` (TRC header line 2)"));
     }
     if values.len() != keys.len() {
         return Err(ctx.err(
             n3,
             values.len().min(keys.len()) + 1,
-            format!("{} header values for {} keys on line {n2}", values.len(), keys.len()),
+            format!(
+                "{} header values for {} keys on line {n2}",
+                values.len(),
+                keys.len()
+            ),
         ));
     }
     let value_of = |key: &str| -> Option<(usize, &str)> {
-        keys.iter().position(|k| k.eq_ignore_ascii_case(key)).and_then(|i| values.get(i).map(|v| (i + 1, *v)))
+        keys.iter()
+            .position(|k| k.eq_ignore_ascii_case(key))
+            .and_then(|i| values.get(i).map(|v| (i + 1, *v)))
     };
-    let (rate_col, rate_text) = value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
+    let (rate_col, rate_text) =
+        value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
     let rate = ctx.number(rate_text, n3, rate_col, false)?;
     if !(rate > 0.0 && rate.is_finite()) {
-        return Err(ctx.err(n3, rate_col, format!("DataRate {rate} is not a positive rate")));
+        return Err(ctx.err(
+            n3,
+            rate_col,
+            format!("DataRate {rate} is not a positive rate"),
+        ));
     }
     let (units_col, units) = value_of("Units").ok_or_else(|| ctx.err(n3, 1, "no Units value"))?;
     let scale = length_scale(units)
@@ -73,18 +97,32 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
             continue;
         }
         if (c - 2) % 3 != 0 {
-            return Err(ctx.err(n4, c + 1, format!("marker name {f:?} is not at the start of an X,Y,Z group")));
+            return Err(ctx.err(
+                n4,
+                c + 1,
+                format!("marker name {f:?} is not at the start of an X,Y,Z group"),
+            ));
         }
         names.push(f.to_string());
     }
     let (n5, l5) = header_line(4, "X1/Y1/Z1 label")?;
-    if !text::split(l5, delim).get(2).is_some_and(|f| f.starts_with(['X', 'x'])) {
-        return Err(ctx.err(n5, 3, "expected the X1, Y1, Z1, … labels (TRC header line 5)"));
+    if !text::split(l5, delim)
+        .get(2)
+        .is_some_and(|f| f.starts_with(['X', 'x']))
+    {
+        return Err(ctx.err(
+            n5,
+            3,
+            "expected the X1, Y1, Z1, … labels (TRC header line 5)",
+        ));
     }
     let mut warnings = Vec::new();
     if let Some(h) = header_markers {
         if h as usize != names.len() {
-            warnings.push(format!("TRC header says NumMarkers {h}, line {n4} names {} markers", names.len()));
+            warnings.push(format!(
+                "TRC header says NumMarkers {h}, line {n4} names {} markers",
+                names.len()
+            ));
         }
     }
 
@@ -103,7 +141,11 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
             return Err(ctx.err(
                 n,
                 fields.len().min(width) + 1,
-                format!("{} fields, expected {width} (Frame#, Time, 3 × {} markers)", fields.len(), names.len()),
+                format!(
+                    "{} fields, expected {width} (Frame#, Time, 3 × {} markers)",
+                    fields.len(),
+                    names.len()
+                ),
             ));
         }
         let frame = ctx.number(fields.first().copied().unwrap_or(""), n, 1, false)?;
@@ -115,7 +157,9 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
             let mut present = 0;
             for k in 0..3 {
                 let c = 2 + 3 * m + k;
-                if let Some(x) = ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)? {
+                if let Some(x) =
+                    ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)?
+                {
                     v[k] = x * scale;
                     present += 1;
                 }
@@ -130,7 +174,11 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
                     valid.push(false);
                 }
                 _ => {
-                    return Err(ctx.err(n, 3 + 3 * m, format!("marker {} has only {present} of 3 coordinates", names[m])));
+                    return Err(ctx.err(
+                        n,
+                        3 + 3 * m,
+                        format!("marker {} has only {present} of 3 coordinates", names[m]),
+                    ));
                 }
             }
         }
@@ -140,7 +188,10 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
     }
     if let Some(h) = header_frames {
         if h as usize != frames.len() {
-            warnings.push(format!("TRC header says NumFrames {h}, the file has {} data rows", frames.len()));
+            warnings.push(format!(
+                "TRC header says NumFrames {h}, the file has {} data rows",
+                frames.len()
+            ));
         }
     }
     let start = times.first().copied().unwrap_or(0.0);
@@ -150,7 +201,9 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
         ));
     } else if let Some(TimeGrid::Uniform { rate: r, .. }) = text::time_grid(&times) {
         if (r - rate).abs() > 0.01 * rate {
-            warnings.push(format!("TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"));
+            warnings.push(format!(
+                "TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"
+            ));
         }
     }
     let time = TimeBase::new(Hz(rate), Seconds(start), frames.len());
@@ -173,7 +226,10 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
 /// writers pad with double tabs), else whitespace-separated.
 fn header_fields(line: &str) -> Vec<&str> {
     if line.contains('\t') {
-        line.split('\t').map(str::trim).filter(|f| !f.is_empty()).collect()
+        line.split('\t')
+            .map(str::trim)
+            .filter(|f| !f.is_empty())
+            .collect()
     } else {
         line.split_whitespace().collect()
     }
@@ -204,7 +260,9 @@ pub fn parse_external_loads(xml: &str) -> Vec<ExternalForceColumns> {
     let mut rest = xml;
     while let Some(i) = rest.find("<ExternalForce") {
         rest = &rest[i + "<ExternalForce".len()..];
-        let Some(end) = rest.find("</ExternalForce>") else { break };
+        let Some(end) = rest.find("</ExternalForce>") else {
+            break;
+        };
         let body = &rest[..end];
         let name = body
             .split_once("name=\"")
@@ -218,11 +276,18 @@ pub fn parse_external_loads(xml: &str) -> Vec<ExternalForceColumns> {
             let b = body[a..].find(&close)? + a;
             Some(body[a..b].trim().to_string())
         };
-        if let (Some(force), Some(point), Some(torque)) =
-            (tag("force_identifier"), tag("point_identifier"), tag("torque_identifier"))
-        {
+        if let (Some(force), Some(point), Some(torque)) = (
+            tag("force_identifier"),
+            tag("point_identifier"),
+            tag("torque_identifier"),
+        ) {
             let name = side_name(&name, tag("applied_to_body").as_deref().unwrap_or(""));
-            out.push(ExternalForceColumns { name, force, point, torque });
+            out.push(ExternalForceColumns {
+                name,
+                force,
+                point,
+                torque,
+            });
         }
         rest = &rest[end..];
     }
@@ -270,7 +335,14 @@ pub fn import_mot_bytes(
     opts: &ImportOptions,
     external_loads: Option<&str>,
 ) -> Result<Session, ParseError> {
-    let format = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto")) { "sto" } else { "mot" };
+    let format = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("sto"))
+    {
+        "sto"
+    } else {
+        "mot"
+    };
     let ctx = Ctx { path, format };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
@@ -287,14 +359,30 @@ pub fn import_mot_bytes(
     let Some(end) = end else {
         return Err(ctx.err(lines.len().max(1), 1, "no `endheader` line"));
     };
-    let mut rest = lines.iter().skip(end + 1).filter(|(_, l)| !l.trim().is_empty());
-    let &(label_line, label_text) = rest
-        .next()
-        .ok_or_else(|| ctx.err(lines.get(end).map_or(1, |l| l.0) + 1, 1, "file ends before the column-label line"))?;
-    let delim = if label_text.contains('\t') { Some('\t') } else { None };
-    let labels: Vec<String> =
-        text::trim_trailing_empty(text::split_fields(label_text, delim)).iter().map(|s| s.to_string()).collect();
-    if !labels.first().is_some_and(|l| l.eq_ignore_ascii_case("time")) {
+    let mut rest = lines
+        .iter()
+        .skip(end + 1)
+        .filter(|(_, l)| !l.trim().is_empty());
+    let &(label_line, label_text) = rest.next().ok_or_else(|| {
+        ctx.err(
+            lines.get(end).map_or(1, |l| l.0) + 1,
+            1,
+            "file ends before the column-label line",
+        )
+    })?;
+    let delim = if label_text.contains('\t') {
+        Some('\t')
+    } else {
+        None
+    };
+    let labels: Vec<String> = text::trim_trailing_empty(text::split_fields(label_text, delim))
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    if !labels
+        .first()
+        .is_some_and(|l| l.eq_ignore_ascii_case("time"))
+    {
         return Err(ctx.err(label_line, 1, "first column label must be `time`"));
     }
     let ncol = labels.len();
@@ -307,7 +395,10 @@ pub fn import_mot_bytes(
             return Err(ctx.err(
                 n,
                 fields.len().min(ncol) + 1,
-                format!("{} fields, expected {ncol} (one per label on line {label_line})", fields.len()),
+                format!(
+                    "{} fields, expected {ncol} (one per label on line {label_line})",
+                    fields.len()
+                ),
             ));
         }
         for (c, (f, col)) in fields.iter().zip(columns.iter_mut()).enumerate() {
@@ -321,23 +412,34 @@ pub fn import_mot_bytes(
     let mut warnings = Vec::new();
     if let Some(h) = header.rows {
         if h != rows {
-            warnings.push(format!("{format} header says {h} rows, the file has {rows} data rows (data used)"));
+            warnings.push(format!(
+                "{format} header says {h} rows, the file has {rows} data rows (data used)"
+            ));
         }
     }
     if let Some(h) = header.columns {
         if h != ncol {
-            warnings.push(format!("{format} header says {h} columns, the label line has {ncol} (labels used)"));
+            warnings.push(format!(
+                "{format} header says {h} columns, the label line has {ncol} (labels used)"
+            ));
         }
     }
 
     let times = columns.first().cloned().unwrap_or_default();
     let grid = text::time_grid(&times).ok_or_else(|| {
-        let bad = times.windows(2).position(|w| !(w[1] > w[0])).map_or(0, |i| i + 1);
+        let bad = times
+            .windows(2)
+            .position(|w| !(w[1] > w[0]))
+            .map_or(0, |i| i + 1);
         let line = first_data_line.unwrap_or(label_line) + bad;
         ctx.err(line, 1, "time column does not increase")
     })?;
     let (time, resample) = match grid {
-        TimeGrid::Uniform { start, rate, max_error } => {
+        TimeGrid::Uniform {
+            start,
+            rate,
+            max_error,
+        } => {
             if max_error > 1e-9 {
                 warnings.push(format!(
                     "{format} time stamps are a uniform {rate:.4} Hz grid rounded by up to {max_error:.2e} s; \
@@ -355,7 +457,9 @@ pub fn import_mot_bytes(
     };
     let on_grid = |col: &[f64]| -> Vec<f64> {
         if resample {
-            (0..time.len).map(|i| text::interpolate(&times, col, time.time(i).0)).collect()
+            (0..time.len)
+                .map(|i| text::interpolate(&times, col, time.time(i).0))
+                .collect()
         } else {
             col.to_vec()
         }
@@ -371,17 +475,29 @@ pub fn import_mot_bytes(
     let mut plates = Vec::new();
     for g in &groups {
         let cols = |prefix: &str| -> Option<[usize; 3]> {
-            Some([index_of(&format!("{prefix}x"))?, index_of(&format!("{prefix}y"))?, index_of(&format!("{prefix}z"))?])
+            Some([
+                index_of(&format!("{prefix}x"))?,
+                index_of(&format!("{prefix}y"))?,
+                index_of(&format!("{prefix}z"))?,
+            ])
         };
         let (Some(fc), Some(pc)) = (cols(&g.force), cols(&g.point)) else {
-            warnings.push(format!("external force {:?}: columns {}x/y/z or {}x/y/z not found", g.name, g.force, g.point));
+            warnings.push(format!(
+                "external force {:?}: columns {}x/y/z or {}x/y/z not found",
+                g.name, g.force, g.point
+            ));
             continue;
         };
         let tc = cols(&g.torque);
         if tc.is_none() {
-            warnings.push(format!("external force {:?}: no torque columns {}x/y/z; torque taken as 0", g.name, g.torque));
+            warnings.push(format!(
+                "external force {:?}: no torque columns {}x/y/z; torque taken as 0",
+                g.name, g.torque
+            ));
         }
-        let series = |c: [usize; 3]| -> [Vec<f64>; 3] { c.map(|i| on_grid(columns.get(i).map_or(&[][..], Vec::as_slice))) };
+        let series = |c: [usize; 3]| -> [Vec<f64>; 3] {
+            c.map(|i| on_grid(columns.get(i).map_or(&[][..], Vec::as_slice)))
+        };
         let f = series(fc);
         let p = series(pc);
         let t = tc.map(series);
@@ -409,7 +525,8 @@ pub fn import_mot_bytes(
             let point = v3(&p, k);
             let torque = t.as_ref().map_or(Vec3::zeros(), |t| v3(t, k));
             let valid = force.iter().chain(torque.iter()).all(|x| x.is_finite());
-            let cop_valid = valid && point.iter().all(|x| x.is_finite()) && force.y >= opts.cop_threshold.0;
+            let cop_valid =
+                valid && point.iter().all(|x| x.is_finite()) && force.y >= opts.cop_threshold.0;
             plate.force.push(if valid { force } else { nan3() });
             plate.moment.push(if !valid {
                 nan3()
@@ -419,7 +536,9 @@ pub fn import_mot_bytes(
                 torque
             });
             plate.cop.push(if cop_valid { point } else { nan3() });
-            plate.free_moment.push(if cop_valid { torque } else { nan3() });
+            plate
+                .free_moment
+                .push(if cop_valid { torque } else { nan3() });
             plate.valid.push(valid);
             plate.cop_valid.push(cop_valid);
         }
@@ -432,7 +551,10 @@ pub fn import_mot_bytes(
             continue;
         }
         let (unit, scale) = column_unit(label, header.in_degrees);
-        let samples = on_grid(columns.get(c).map_or(&[][..], Vec::as_slice)).into_iter().map(|x| x * scale).collect();
+        let samples = on_grid(columns.get(c).map_or(&[][..], Vec::as_slice))
+            .into_iter()
+            .map(|x| x * scale)
+            .collect();
         analogs.push(AnalogChannel {
             name: label.clone(),
             description: format!("{format} column {label}"),
@@ -478,7 +600,9 @@ pub fn column_unit(label: &str, in_degrees: bool) -> (&'static str, f64) {
 fn grf_groups_from_labels(labels: &[String]) -> Vec<ExternalForceColumns> {
     let mut out: Vec<ExternalForceColumns> = Vec::new();
     for l in labels {
-        let Some(base) = l.strip_suffix("vx") else { continue };
+        let Some(base) = l.strip_suffix("vx") else {
+            continue;
+        };
         if base.is_empty() {
             continue;
         }
@@ -497,7 +621,12 @@ fn grf_groups_from_labels(labels: &[String]) -> Vec<ExternalForceColumns> {
         } else {
             (out.len() + 1).to_string()
         };
-        out.push(ExternalForceColumns { name, force, point, torque });
+        out.push(ExternalForceColumns {
+            name,
+            force,
+            point,
+            torque,
+        });
     }
     out
 }
@@ -518,7 +647,12 @@ impl MotHeader {
                 None => return,
             },
         };
-        let count = || value.split_whitespace().next().and_then(|v| v.parse::<usize>().ok());
+        let count = || {
+            value
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<usize>().ok())
+        };
         match key.to_ascii_lowercase().as_str() {
             "nrows" | "datarows" => self.rows = count(),
             "ncolumns" | "datacolumns" => self.columns = count(),
@@ -535,19 +669,41 @@ mod tests {
     #[test]
     fn grf_groups_from_the_three_naming_styles() {
         let labels: Vec<String> = [
-            "time", "ground_force_vx", "ground_force_vy", "ground_force_vz", "ground_force_px",
-            "ground_force_py", "ground_force_pz", "1_ground_force_vx", "1_ground_force_vy",
-            "1_ground_force_vz", "1_ground_force_px", "1_ground_force_py", "1_ground_force_pz",
-            "ground_force_r_vx", "ground_force_r_vy", "ground_force_r_vz", "ground_force_r_px",
+            "time",
+            "ground_force_vx",
+            "ground_force_vy",
+            "ground_force_vz",
+            "ground_force_px",
+            "ground_force_py",
+            "ground_force_pz",
+            "1_ground_force_vx",
+            "1_ground_force_vy",
+            "1_ground_force_vz",
+            "1_ground_force_px",
+            "1_ground_force_py",
+            "1_ground_force_pz",
+            "ground_force_r_vx",
+            "ground_force_r_vy",
+            "ground_force_r_vz",
+            "ground_force_r_px",
         ]
         .iter()
         .map(|s| s.to_string())
         .collect();
         let g = grf_groups_from_labels(&labels);
         assert_eq!(g.len(), 3);
-        assert_eq!((g[0].name.as_str(), g[0].torque.as_str()), ("1", "ground_torque_"));
-        assert_eq!((g[1].name.as_str(), g[1].torque.as_str()), ("2", "1_ground_torque_"));
-        assert_eq!((g[2].name.as_str(), g[2].torque.as_str()), ("right", "ground_torque_r_"));
+        assert_eq!(
+            (g[0].name.as_str(), g[0].torque.as_str()),
+            ("1", "ground_torque_")
+        );
+        assert_eq!(
+            (g[1].name.as_str(), g[1].torque.as_str()),
+            ("2", "1_ground_torque_")
+        );
+        assert_eq!(
+            (g[2].name.as_str(), g[2].torque.as_str()),
+            ("right", "ground_torque_r_")
+        );
     }
 
     #[test]
@@ -558,7 +714,13 @@ time\tf_vx\tf_vy\tf_vz\tf_px\tf_py\tf_pz\tground_torque_x\tground_torque_y\tgrou
 0\t0\t100\t0\t1\t0\t2\t0\t3\t0\n0.01\t0\t100\t0\t1\t0\t2\t0\t3\t0\n0.02\t0\t5\t0\t1\t0\t2\t0\t3\t0\n";
         let xml = "<ExternalForce name=\"right\"><force_identifier>f_v</force_identifier>\
 <point_identifier>f_p</point_identifier><torque_identifier>ground_torque_</torque_identifier></ExternalForce>";
-        let s = import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), Some(xml)).unwrap();
+        let s = import_mot_bytes(
+            mot.as_bytes(),
+            Path::new("x.mot"),
+            &ImportOptions::default(),
+            Some(xml),
+        )
+        .unwrap();
         assert_eq!(s.force_plates.len(), 1);
         let p = &s.force_plates[0];
         assert_eq!(p.name, "right");
@@ -574,7 +736,13 @@ time\tf_vx\tf_vy\tf_vz\tf_px\tf_py\tf_pz\tground_torque_x\tground_torque_y\tgrou
     fn simm_header_and_degrees() {
         let mot = "name x\ndatacolumns 3\ndatarows 5\nrange 0 1\nendheader\ntime knee_angle_r pelvis_tx\n\
 0 90 1\n0.5 180 2\n1 0 3\n";
-        let mut s = import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), None).unwrap();
+        let mut s = import_mot_bytes(
+            mot.as_bytes(),
+            Path::new("x.mot"),
+            &ImportOptions::default(),
+            None,
+        )
+        .unwrap();
         assert_eq!(s.analogs.len(), 2);
         assert_eq!(s.analogs[0].unit, "rad");
         // datarows says 5; three rows are used and the mismatch is noted.
