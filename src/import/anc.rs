@@ -46,10 +46,10 @@ pub fn import_bytes(
         }
         let mut k = 0;
         while k + 1 < fields.len() {
-            if let (Some(key), Some(val)) = (fields.get(k), fields.get(k + 1)) {
-                if let Some(key) = key.strip_suffix(':') {
-                    pairs.push((key.to_string(), val.to_string(), n, k + 2));
-                }
+            if let (Some(key), Some(val)) = (fields.get(k), fields.get(k + 1))
+                && let Some(key) = key.strip_suffix(':')
+            {
+                pairs.push((key.to_string(), val.to_string(), n, k + 2));
             }
             k += 2;
         }
@@ -117,12 +117,12 @@ pub fn import_bytes(
         .map(|(c, f)| ctx.number(f, range_line, c + 2, false))
         .collect::<Result<_, _>>()?;
     let mut warnings = Vec::new();
-    if let Some(d) = declared_channels {
-        if d as usize != nch {
-            warnings.push(format!(
-                "ANC header says #Channels {d}, the Name line has {nch}"
-            ));
-        }
+    if let Some(d) = declared_channels
+        && d as usize != nch
+    {
+        warnings.push(format!(
+            "ANC header says #Channels {d}, the Name line has {nch}"
+        ));
     }
 
     let mut times = Vec::new();

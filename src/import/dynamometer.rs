@@ -151,7 +151,11 @@ pub fn import_bytes(
             max_error: 0.0,
         },
         _ => text::time_grid(&times).ok_or_else(|| {
-            let bad = times.windows(2).position(|w| !(w[1] > w[0])).unwrap_or(0) + 1;
+            let bad = times
+                .windows(2)
+                .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+                .unwrap_or(0)
+                + 1;
             ctx.err(hline + 1 + bad, 1, "time_s does not increase")
         })?,
     };

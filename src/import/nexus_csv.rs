@@ -468,25 +468,25 @@ fn build_session(
         let start = (sec.first_frame as f64 - first_frame as f64) / frame_rate
             + sec.first_sub as f64 / sec.rate;
         let time = TimeBase::new(Hz(sec.rate), Seconds(start), sec.rows);
-        if sec.kind == SectionKind::Devices {
-            if let Some(cr) = camera_rate {
-                let expected = (sec.rate / cr).round() as u64;
-                if expected != sec.sub_frames {
-                    warnings.push(format!(
-                        "Devices (line {}): {} sub frames per frame, but {} Hz / {cr} Hz = {expected}",
-                        sec.line, sec.sub_frames, sec.rate
-                    ));
-                }
+        if sec.kind == SectionKind::Devices
+            && let Some(cr) = camera_rate
+        {
+            let expected = (sec.rate / cr).round() as u64;
+            if expected != sec.sub_frames {
+                warnings.push(format!(
+                    "Devices (line {}): {} sub frames per frame, but {} Hz / {cr} Hz = {expected}",
+                    sec.line, sec.sub_frames, sec.rate
+                ));
             }
         }
         match sec.kind {
             SectionKind::Trajectories => {
                 for g in &sec.groups {
                     let (prefix, name) = strip_prefix(&g.name);
-                    if let Some(p) = prefix {
-                        if !s.meta.subject_prefixes.iter().any(|x| x == p) {
-                            s.meta.subject_prefixes.push(p.to_string());
-                        }
+                    if let Some(p) = prefix
+                        && !s.meta.subject_prefixes.iter().any(|x| x == p)
+                    {
+                        s.meta.subject_prefixes.push(p.to_string());
                     }
                     let [cx, cy, cz] = g.columns[..] else {
                         warnings.push(format!(
@@ -538,10 +538,10 @@ fn build_session(
             SectionKind::Model => {
                 for g in &sec.groups {
                     let (prefix, name) = strip_prefix(&g.name);
-                    if let Some(p) = prefix {
-                        if !s.meta.subject_prefixes.iter().any(|x| x == p) {
-                            s.meta.subject_prefixes.push(p.to_string());
-                        }
+                    if let Some(p) = prefix
+                        && !s.meta.subject_prefixes.iter().any(|x| x == p)
+                    {
+                        s.meta.subject_prefixes.push(p.to_string());
                     }
                     if g.columns.len() % 3 != 0 {
                         warnings.push(format!(

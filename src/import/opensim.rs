@@ -117,13 +117,13 @@ pub fn import_trc_bytes(
         ));
     }
     let mut warnings = Vec::new();
-    if let Some(h) = header_markers {
-        if h as usize != names.len() {
-            warnings.push(format!(
-                "TRC header says NumMarkers {h}, line {n4} names {} markers",
-                names.len()
-            ));
-        }
+    if let Some(h) = header_markers
+        && h as usize != names.len()
+    {
+        warnings.push(format!(
+            "TRC header says NumMarkers {h}, line {n4} names {} markers",
+            names.len()
+        ));
     }
 
     let width = 2 + 3 * names.len();
@@ -152,7 +152,7 @@ pub fn import_trc_bytes(
         let time = ctx.number(fields.get(1).copied().unwrap_or(""), n, 2, false)?;
         frames.push(frame.max(0.0) as u64);
         times.push(time);
-        for m in 0..names.len() {
+        for (m, marker) in names.iter().enumerate() {
             let mut v = Vec3::zeros();
             let mut present = 0;
             for k in 0..3 {
@@ -177,7 +177,7 @@ pub fn import_trc_bytes(
                     return Err(ctx.err(
                         n,
                         3 + 3 * m,
-                        format!("marker {} has only {present} of 3 coordinates", names[m]),
+                        format!("marker {marker} has only {present} of 3 coordinates"),
                     ));
                 }
             }
@@ -186,25 +186,25 @@ pub fn import_trc_bytes(
     if frames.is_empty() {
         return Err(ctx.err(n5 + 1, 1, "no data rows"));
     }
-    if let Some(h) = header_frames {
-        if h as usize != frames.len() {
-            warnings.push(format!(
-                "TRC header says NumFrames {h}, the file has {} data rows",
-                frames.len()
-            ));
-        }
+    if let Some(h) = header_frames
+        && h as usize != frames.len()
+    {
+        warnings.push(format!(
+            "TRC header says NumFrames {h}, the file has {} data rows",
+            frames.len()
+        ));
     }
     let start = times.first().copied().unwrap_or(0.0);
     if let Some(TimeGrid::Resample { .. }) = text::time_grid(&times) {
         warnings.push(format!(
             "TRC Time column is not uniform at DataRate {rate} Hz; the DataRate grid from the first time is used"
         ));
-    } else if let Some(TimeGrid::Uniform { rate: r, .. }) = text::time_grid(&times) {
-        if (r - rate).abs() > 0.01 * rate {
-            warnings.push(format!(
-                "TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"
-            ));
-        }
+    } else if let Some(TimeGrid::Uniform { rate: r, .. }) = text::time_grid(&times)
+        && (r - rate).abs() > 0.01 * rate
+    {
+        warnings.push(format!(
+            "TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"
+        ));
     }
     let time = TimeBase::new(Hz(rate), Seconds(start), frames.len());
     let mut markers = PointSeries::new_invalid(PointKind::Markers, time, names, "m");
@@ -410,26 +410,26 @@ pub fn import_mot_bytes(
         return Err(ctx.err(label_line + 1, 1, "no data rows"));
     }
     let mut warnings = Vec::new();
-    if let Some(h) = header.rows {
-        if h != rows {
-            warnings.push(format!(
-                "{format} header says {h} rows, the file has {rows} data rows (data used)"
-            ));
-        }
+    if let Some(h) = header.rows
+        && h != rows
+    {
+        warnings.push(format!(
+            "{format} header says {h} rows, the file has {rows} data rows (data used)"
+        ));
     }
-    if let Some(h) = header.columns {
-        if h != ncol {
-            warnings.push(format!(
-                "{format} header says {h} columns, the label line has {ncol} (labels used)"
-            ));
-        }
+    if let Some(h) = header.columns
+        && h != ncol
+    {
+        warnings.push(format!(
+            "{format} header says {h} columns, the label line has {ncol} (labels used)"
+        ));
     }
 
     let times = columns.first().cloned().unwrap_or_default();
     let grid = text::time_grid(&times).ok_or_else(|| {
         let bad = times
             .windows(2)
-            .position(|w| !(w[1] > w[0]))
+            .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
             .map_or(0, |i| i + 1);
         let line = first_data_line.unwrap_or(label_line) + bad;
         ctx.err(line, 1, "time column does not increase")
@@ -609,7 +609,7 @@ fn grf_groups_from_labels(labels: &[String]) -> Vec<ExternalForceColumns> {
         let force = format!("{base}v");
         let point = format!("{base}p");
         let torque = base.replacen("force", "torque", 1);
-        let has = |s: String| labels.iter().any(|x| *x == s);
+        let has = |s: String| labels.contains(&s);
         if !(has(format!("{force}y")) && has(format!("{force}z")) && has(format!("{point}x"))) {
             continue;
         }

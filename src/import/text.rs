@@ -113,7 +113,7 @@ pub fn split_fields(line: &str, delim: Option<char>) -> Vec<&str> {
 }
 
 /// Drops trailing empty fields (spreadsheet padding, a trailing tab).
-pub fn trim_trailing_empty<'a>(mut fields: Vec<&'a str>) -> Vec<&'a str> {
+pub fn trim_trailing_empty(mut fields: Vec<&str>) -> Vec<&str> {
     while fields.last().is_some_and(|f| f.is_empty()) {
         fields.pop();
     }
@@ -148,7 +148,10 @@ pub enum TimeGrid {
 pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
     let (&first, &last) = (times.first()?, times.last()?);
     let n = times.len();
-    if n < 2 || !(last > first) || times.iter().any(|t| !t.is_finite()) {
+    if n < 2
+        || last.partial_cmp(&first) != Some(std::cmp::Ordering::Greater)
+        || times.iter().any(|t| !t.is_finite())
+    {
         return None;
     }
     if times.windows(2).any(|w| w[1] <= w[0]) {
