@@ -67,6 +67,7 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
     let mut analog_from: Vec<String> = Vec::new();
     let mut dyn_from = String::new();
     let mut lab_from: Option<String> = None;
+    let mut first_frames: Vec<Option<u64>> = Vec::new();
     for (i, mut s) in sessions.into_iter().enumerate() {
         let off = offsets.get(i).copied().unwrap_or(Seconds(0.0));
         let name = source_name(&s);
@@ -151,10 +152,27 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
                 out.meta.subject_prefixes.push(p);
             }
         }
+        first_frames.extend(std::iter::repeat_n(
+            s.meta.first_frame,
+            s.meta.sources.len(),
+        ));
         out.meta.sources.extend(s.meta.sources);
         out.meta
             .warnings
             .extend(s.meta.warnings.into_iter().map(|w| format!("{name}: {w}")));
+    }
+    let frames: Vec<(String, u64)> = out
+        .meta
+        .sources
+        .iter()
+        .zip(first_frames.iter())
+        .filter_map(|(f, ff)| ff.map(|ff| (f.name.clone(), ff)))
+        .collect();
+    if frames.windows(2).any(|w| w[0].1 != w[1].1) {
+        out.meta.warnings.push(format!(
+            "sources start at different capture frames {frames:?} but were aligned at t = 0; \
+             pass offsets if they are crops of one capture"
+        ));
     }
     out.events.sort_by(|a, b| a.time.0.total_cmp(&b.time.0));
     out.meta.lab.walking = out.detect_walking_direction();

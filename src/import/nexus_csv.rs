@@ -342,15 +342,24 @@ fn strip_prefix(label: &str) -> (Option<&str>, &str) {
     }
 }
 
+/// One point series being collected: point-major columns, laid out frame-major at the end.
+struct PendingSeries {
+    kind: PointKind,
+    time: TimeBase,
+    unit: String,
+    names: Vec<String>,
+    columns: Vec<Vec<Vec3>>,
+}
+
 /// Accumulates one point series per kind.
 #[derive(Default)]
 struct PointsBuilder {
-    series: Vec<PointSeries>,
+    series: Vec<PendingSeries>,
 }
 
 impl PointsBuilder {
-    /// Adds a point (frame-major values for one name) to the series of `kind`. Returns a
-    /// warning when it cannot be added (unit differs from the series', or duplicate name).
+    /// Adds a point (its values frame by frame) to the series of `kind`. Returns a warning
+    /// when it cannot be added (unit or time base differs from the series', or duplicate name).
     fn add(
         &mut self,
         kind: PointKind,
@@ -359,11 +368,16 @@ impl PointsBuilder {
         name: String,
         values: Vec<Vec3>,
     ) -> Option<String> {
-        let s = match self.series.iter_mut().position(|s| s.kind == kind) {
+        let s = match self.series.iter().position(|s| s.kind == kind) {
             Some(i) => self.series.get_mut(i)?,
             None => {
-                self.series
-                    .push(PointSeries::new_invalid(kind, time, Vec::new(), unit));
+                self.series.push(PendingSeries {
+                    kind,
+                    time,
+                    unit: unit.to_string(),
+                    names: Vec::new(),
+                    columns: Vec::new(),
+                });
                 self.series.last_mut()?
             }
         };
@@ -378,29 +392,34 @@ impl PointsBuilder {
                 "duplicate {kind:?} name {name}; second one dropped"
             ));
         }
-        // Re-layout frame-major with one more point.
-        let old_n = s.names.len();
-        let n = old_n + 1;
-        let frames = s.time.len;
-        let mut nv = Vec::with_capacity(frames * n);
-        let mut nvalid = Vec::with_capacity(frames * n);
-        for f in 0..frames {
-            for p in 0..old_n {
-                let i = f * old_n + p;
-                nv.push(s.values.get(i).copied().unwrap_or_else(nan3));
-                nvalid.push(s.valid.get(i).copied().unwrap_or(false));
-            }
-            let v = values.get(f).copied().unwrap_or_else(nan3);
-            let ok = v.iter().all(|x| x.is_finite());
-            nv.push(if ok { v } else { nan3() });
-            nvalid.push(ok);
-        }
-        s.values = nv;
-        s.valid = nvalid;
-        s.residual = vec![f64::NAN; frames * n];
-        s.camera_mask = vec![0; frames * n];
         s.names.push(name);
+        s.columns.push(values);
         None
+    }
+
+    /// The finished series, frame-major, with a sample valid when all three coordinates are
+    /// finite.
+    fn finish(self) -> Vec<PointSeries> {
+        self.series
+            .into_iter()
+            .map(|p| {
+                let mut out = PointSeries::new_invalid(p.kind, p.time, p.names, &p.unit);
+                let n = p.columns.len();
+                for (j, col) in p.columns.iter().enumerate() {
+                    for (f, v) in col.iter().enumerate().take(p.time.len) {
+                        let i = f * n + j;
+                        if v.iter().all(|x| x.is_finite())
+                            && let (Some(slot), Some(ok)) =
+                                (out.values.get_mut(i), out.valid.get_mut(i))
+                        {
+                            *slot = *v;
+                            *ok = true;
+                        }
+                    }
+                }
+                out
+            })
+            .collect()
     }
 }
 
@@ -579,7 +598,7 @@ fn build_session(
             }
         }
     }
-    s.points = points.series;
+    s.points = points.finish();
     s.meta.warnings = warnings;
     s.meta.lab.walking = s.detect_walking_direction();
     Ok(s)
