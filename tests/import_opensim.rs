@@ -301,3 +301,48 @@ fn two_marker_sets_conflict_naming_both_files() {
         "{e}"
     );
 }
+
+/// A spreadsheet re-save of a TRC (commas instead of tabs) and of a MOT imports identically.
+#[test]
+fn comma_separated_resaves_import_identically() {
+    let opts = ImportOptions::default();
+    for (file, is_trc) in [
+        ("subject01_walk1.trc", true),
+        ("subject01_walk1_grf.mot", false),
+    ] {
+        let path = gait("gait2354", file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let commas = text.replace('\t', ",");
+        let (a, b) = if is_trc {
+            (
+                import::opensim::import_trc_bytes(text.as_bytes(), &path, &opts).unwrap(),
+                import::opensim::import_trc_bytes(commas.as_bytes(), &path, &opts).unwrap(),
+            )
+        } else {
+            (
+                import::opensim::import_mot_bytes(text.as_bytes(), &path, &opts, None).unwrap(),
+                import::opensim::import_mot_bytes(commas.as_bytes(), &path, &opts, None).unwrap(),
+            )
+        };
+        // (PointSeries holds NaN residuals, so compare the fields, not the structs.)
+        assert_eq!(a.points.len(), b.points.len(), "{file}");
+        for (p, q) in a.points.iter().zip(&b.points) {
+            assert!(
+                p.names == q.names && p.valid == q.valid && p.time == q.time,
+                "{file}"
+            );
+            assert!(
+                p.values.iter().zip(&q.values).all(|(x, y)| x == y),
+                "{file}"
+            );
+        }
+        assert_eq!(a.force_plates.len(), b.force_plates.len(), "{file}");
+        for (p, q) in a.force_plates.iter().zip(&b.force_plates) {
+            assert_eq!(
+                (&p.name, p.time, &p.valid, &p.cop_valid),
+                (&q.name, q.time, &q.valid, &q.cop_valid)
+            );
+            assert!(p.force.iter().zip(&q.force).all(|(x, y)| x == y), "{file}");
+        }
+    }
+}

@@ -647,17 +647,20 @@ fn devices(
             continue;
         };
         let unit_of = |g: &Group| {
-            sec.units
-                .get(g.columns[0])
+            g.columns
+                .first()
+                .and_then(|c| sec.units.get(*c))
                 .map_or(String::new(), |u| u.clone())
         };
         let mscale = moment_scale(&unit_of(mg)).map_or(1e-3, |m| m.0);
         let pscale = length_scale(&unit_of(pg)).unwrap_or(1e-3);
         let vec_of = |g: &Group, scale: f64| -> Vec<Vec3> {
-            let c = &g.columns;
-            sec.column(c[0])
-                .zip(sec.column(c[1]))
-                .zip(sec.column(c[2]))
+            let [cx, cy, cz] = g.columns[..] else {
+                return vec![nan3(); sec.rows];
+            };
+            sec.column(cx)
+                .zip(sec.column(cy))
+                .zip(sec.column(cz))
                 .map(|((x, y), z)| Vec3::new(x, y, z) * scale)
                 .collect()
         };

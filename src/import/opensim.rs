@@ -222,11 +222,11 @@ pub fn import_trc_bytes(
     Ok(s)
 }
 
-/// Header line fields: tab-separated when the line has tabs (empty cells dropped, since some
-/// writers pad with double tabs), else whitespace-separated.
+/// Header line fields: tab- (or, in a spreadsheet re-save, comma-) separated, empty cells
+/// dropped since some writers pad with double tabs; else whitespace-separated.
 fn header_fields(line: &str) -> Vec<&str> {
-    if line.contains('\t') {
-        line.split('\t')
+    if let Some(d) = ['\t', ','].into_iter().find(|d| line.contains(*d)) {
+        line.split(d)
             .map(str::trim)
             .filter(|f| !f.is_empty())
             .collect()
@@ -349,7 +349,8 @@ pub fn import_mot_bytes(
     let mut header = MotHeader::default();
     let mut end = None;
     for (i, &(_, line)) in lines.iter().enumerate() {
-        let t = line.trim();
+        // Trailing tabs or commas pad header lines in re-saved files.
+        let t = line.trim().trim_end_matches([',', '\t', ' ']);
         if t.eq_ignore_ascii_case("endheader") {
             end = Some(i);
             break;
@@ -370,8 +371,10 @@ pub fn import_mot_bytes(
             "file ends before the column-label line",
         )
     })?;
-    let delim = if label_text.contains('\t') {
-        Some('\t')
+    // Whitespace (tabs or spaces; OpenSim labels have no spaces), or commas in a file
+    // re-saved by a spreadsheet.
+    let delim = if label_text.contains(',') && !label_text.contains('\t') {
+        Some(',')
     } else {
         None
     };
@@ -506,7 +509,10 @@ pub fn import_mot_bytes(
                 *u = true;
             }
         }
-        let v3 = |a: &[Vec<f64>; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
+        let v3 = |a: &[Vec<f64>; 3], k: usize| {
+            let at = |c: &Vec<f64>| c.get(k).copied().unwrap_or(f64::NAN);
+            Vec3::new(at(&a[0]), at(&a[1]), at(&a[2]))
+        };
         let n = time.len;
         let mut plate = ForcePlate {
             name: g.name.clone(),
