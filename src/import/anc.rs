@@ -5,8 +5,9 @@
 //!
 //! Counts are converted to volts at the ADC input with
 //! `V = count · (Range / 1000) / 2^(BitDepth − 1)`: a bipolar converter of `BitDepth` bits maps
-//! ±Range mV onto −2^(BitDepth−1) … 2^(BitDepth−1) − 1 counts. This is the conversion used by
-//! BTK's ANC reader and by the `load_anc` MATLAB script distributed with OpenSim example data.
+//! ±Range mV onto −2^(BitDepth−1) … 2^(BitDepth−1) − 1 counts. This is the generation-2 scale of
+//! BTK (`btkANxFileIOUtils.cpp`, `ANxFileIOStoreHeader`: `2 · range / 1000 / 2^bitDepth`).
+//! Generation-1 files (whose Range line holds a resolution, not mV) get a warning.
 //! All channels are kept as [`AnalogChannel`]s (force channels stay raw: their calibration is
 //! not in the file).
 
@@ -74,6 +75,7 @@ pub fn import_bytes(
         return Err(ctx.err(n, c, format!("BitDepth {bits} is not 1–32")));
     }
     let declared_channels = header_number("#Channels").ok();
+    let generation = header_number("Generation#").ok();
     let precise_rate = header_number("PreciseRate").ok();
 
     let row = |k: usize, key: &str| -> Result<(usize, Vec<&str>), ParseError> {
@@ -117,6 +119,12 @@ pub fn import_bytes(
         .map(|(c, f)| ctx.number(f, range_line, c + 2, false))
         .collect::<Result<_, _>>()?;
     let mut warnings = Vec::new();
+    if generation.is_some_and(|g| g != 2.0) {
+        warnings.push(format!(
+            "ANC Generation# {} (not 2): Range taken as ±mV anyway; check the volts",
+            generation.unwrap_or(0.0)
+        ));
+    }
     if let Some(d) = declared_channels
         && d as usize != nch
     {

@@ -90,7 +90,11 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
     })
 }
 
-/// Imports one file, choosing the importer from the extension.
+/// Imports one file, choosing the importer from the extension: `.c3d` C3D; `.csv`/`.txt` a
+/// dynamometer CSV when its first non-comment line starts with `time_s`
+/// ([`dynamometer::is_dynamometer_csv`], `docs/dynamometer-csv.md`), else a Nexus export;
+/// `.trc` TRC; `.mot`/`.sto` OpenSim storage (with the ExternalLoads XML next to it that names
+/// the file, if any, for the foot names); `.anc` Motion Analysis analog ASCII.
 pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
     let ext = path
         .extension()
