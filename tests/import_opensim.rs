@@ -209,6 +209,45 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     eprintln!("right mid-swing speed {:.2} m/s", speed(swing));
     assert!(speed(swing) > 2.0);
 
+    // ANC sample 0 is MOT time 0: the raw vertical channels of the three plates (F1Z: right
+    // foot, F2Z: left, F3Z: right again) leave their baseline when the MOT's per-foot force
+    // does. Onsets at 10 % of each signal's own peak, so the scales do not matter. Measured:
+    // the raw ANC rises 5–7 ms after the MOT (which is low-pass filtered, so its edge starts
+    // earlier); a misaligned clock would be off by whole frames or more.
+    let onset_10 = |t: &dyn Fn(usize) -> f64, v: &[f64], from: f64, to: f64| -> f64 {
+        let idx: Vec<usize> = (0..v.len())
+            .filter(|&i| t(i) >= from && t(i) < to)
+            .collect();
+        let base = v[idx[0]];
+        let peak = idx.iter().map(|&i| (v[i] - base).abs()).fold(0.0, f64::max);
+        let i = idx
+            .iter()
+            .copied()
+            .find(|&i| (v[i] - base).abs() > 0.1 * peak)
+            .unwrap();
+        t(i)
+    };
+    let ft = |i: usize| r.time.time(i).0;
+    let fy = |p: &ForcePlate| p.force.iter().map(|f| f.y).collect::<Vec<f64>>();
+    let (ry, ly) = (fy(r), fy(l));
+    for (channel, mot, from, to) in [
+        ("F1Z", &ry, 0.0, 1.2),
+        ("F2Z", &ly, 0.5, 1.8),
+        ("F3Z", &ry, 1.2, 2.3),
+    ] {
+        let a = s.analogs.iter().find(|a| a.name == channel).unwrap();
+        let at = |i: usize| a.time.time(i).0;
+        let (t_anc, t_mot) = (
+            onset_10(&at, &a.samples, from, to),
+            onset_10(&ft, mot, from, to),
+        );
+        eprintln!("{channel} onset {t_anc:.4} s, MOT onset {t_mot:.4} s");
+        assert!(
+            (t_anc - t_mot).abs() < 0.01,
+            "{channel}: ANC {t_anc} vs MOT {t_mot}"
+        );
+    }
+
     // EMG: the 10 muscles plus the 18 raw plate channels, all 2000 Hz from t = 0.
     assert_eq!(s.analogs.len(), 28);
     for name in [
