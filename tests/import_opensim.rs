@@ -385,3 +385,54 @@ fn comma_separated_resaves_import_identically() {
         }
     }
 }
+
+/// A zero coordinate is a value, not a gap (gaps are empty fields): the Rajagopal static
+/// trial's 4.17 % "zero samples" (data/README.md) are the virtual `…Ground` markers, projected
+/// onto the floor (Y = 0), and must stay valid.
+#[test]
+fn trc_zero_coordinates_stay_valid() {
+    let s = import::import_path(
+        &gait("rajagopal", "static_walk_1.trc"),
+        &ImportOptions::default(),
+    )
+    .unwrap();
+    let m = s.markers().unwrap();
+    assert_eq!((m.names.len(), m.frames()), (64, 287));
+    assert!(m.valid.iter().all(|v| *v));
+    let ground: Vec<usize> = (0..64)
+        .filter(|&p| m.names[p].ends_with("Ground"))
+        .collect();
+    eprintln!(
+        "ground markers: {:?}",
+        ground.iter().map(|&p| &m.names[p]).collect::<Vec<_>>()
+    );
+    assert!(!ground.is_empty());
+    for &p in &ground {
+        assert!(
+            (0..287).all(|f| m.get(f, p).unwrap().y == 0.0),
+            "{}",
+            m.names[p]
+        );
+    }
+}
+
+/// Gaps (empty fields) in a TRC come out invalid and NaN.
+#[test]
+fn trc_empty_fields_are_gaps() {
+    let path = gait("gait2354", "subject01_walk1.trc");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    // Blank marker 2 (L.ASIS, fields 6-8) on data line 10 (file line 16).
+    let mut f: Vec<String> = lines[15].split('\t').map(str::to_string).collect();
+    for c in 5..8 {
+        f[c].clear();
+    }
+    lines[15] = f.join("\t");
+    let damaged = lines.join("\n");
+    let s = import::opensim::import_trc_bytes(damaged.as_bytes(), &path, &ImportOptions::default())
+        .unwrap();
+    let m = s.markers().unwrap();
+    assert_eq!(m.get(9, 1), None);
+    assert!(m.values[9 * 41 + 1].x.is_nan());
+    assert_eq!(m.valid.iter().filter(|v| !**v).count(), 1);
+}
