@@ -424,9 +424,7 @@ fn trc_empty_fields_are_gaps() {
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
     // Blank marker 2 (L.ASIS, fields 6-8) on data line 10 (file line 16).
     let mut f: Vec<String> = lines[15].split('\t').map(str::to_string).collect();
-    for c in 5..8 {
-        f[c].clear();
-    }
+    f[5..8].iter_mut().for_each(String::clear);
     lines[15] = f.join("\t");
     let damaged = lines.join("\n");
     let s = import::opensim::import_trc_bytes(damaged.as_bytes(), &path, &ImportOptions::default())
