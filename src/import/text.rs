@@ -99,9 +99,53 @@ pub fn numbered_lines(text: &str) -> Vec<(usize, &str)> {
         .collect()
 }
 
-/// Splits a line on `delim`, trimming each field.
+/// Splits a line on `delim`, trimming each field. A field in double quotes may contain the
+/// delimiter; the quotes are removed (an escaped `""` inside is kept as is, which only matters
+/// for labels).
 pub fn split(line: &str, delim: char) -> Vec<&str> {
-    line.split(delim).map(str::trim).collect()
+    if !line.contains('"') {
+        return line.split(delim).map(str::trim).collect();
+    }
+    let mut out = Vec::new();
+    let mut rest = line;
+    loop {
+        let t = rest.trim_start();
+        if let Some(inner) = t.strip_prefix('"') {
+            // Closing quote: a `"` not followed by another `"`.
+            let bytes = inner.as_bytes();
+            let mut i = 0;
+            let close = loop {
+                match bytes.get(i) {
+                    Some(b'"') if bytes.get(i + 1) == Some(&b'"') => i += 2,
+                    Some(b'"') => break Some(i),
+                    Some(_) => i += 1,
+                    None => break None,
+                }
+            };
+            let Some(close) = close else {
+                // Unterminated quote: keep the rest as one field.
+                out.push(inner.trim());
+                return out;
+            };
+            out.push(inner.get(..close).unwrap_or(""));
+            let after = inner.get(close + 1..).unwrap_or("");
+            match after.find(delim) {
+                Some(d) => rest = after.get(d + delim.len_utf8()..).unwrap_or(""),
+                None => return out,
+            }
+        } else {
+            match rest.find(delim) {
+                Some(d) => {
+                    out.push(rest.get(..d).unwrap_or("").trim());
+                    rest = rest.get(d + delim.len_utf8()..).unwrap_or("");
+                }
+                None => {
+                    out.push(rest.trim());
+                    return out;
+                }
+            }
+        }
+    }
 }
 
 /// Splits a line on `delim` or, when `delim` is `None`, on runs of whitespace.
@@ -251,6 +295,15 @@ mod tests {
         let v: Vec<f64> = times.iter().map(|t| 2.0 * t).collect();
         assert!((interpolate(&times, &v, 0.515) - 1.03).abs() < 1e-12);
         assert!(interpolate(&times, &v, -0.1).is_nan());
+    }
+
+    #[test]
+    fn quoted_fields() {
+        assert_eq!(split("a,\"b, c\",d", ','), vec!["a", "b, c", "d"]);
+        assert_eq!(split("\"x\",,", ','), vec!["x", "", ""]);
+        assert_eq!(split("1,2", ','), vec!["1", "2"]);
+        assert_eq!(split("\"open,1", ','), vec!["open,1"]);
+        assert_eq!(split("\"a\"\"b\";2", ';'), vec!["a\"\"b", "2"]);
     }
 
     #[test]
