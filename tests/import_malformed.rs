@@ -116,9 +116,7 @@ fn name(p: &Path) -> String {
 }
 
 fn lines(text: &str) -> Vec<String> {
-    text.lines()
-        .map(|l| l.trim_end_matches('\r').to_string())
-        .collect()
+    text.lines().map(|l| l.trim_end_matches('\r').to_string()).collect()
 }
 
 fn join(lines: &[String]) -> Vec<u8> {
@@ -146,10 +144,7 @@ fn expect_error(case: &Case, bytes: &[u8], what: &str, line: usize, column: Opti
     let msg = e.to_string();
     assert!(msg.contains(&name(&case.file)), "{what}: {msg}");
     assert_eq!(e.line, line, "{what}: {msg}");
-    assert!(
-        msg.contains(&format!("line {line}, column ")),
-        "{what}: {msg}"
-    );
+    assert!(msg.contains(&format!("line {line}, column ")), "{what}: {msg}");
     if let Some(c) = column {
         assert_eq!(e.column, c, "{what}: {msg}");
     }
@@ -166,9 +161,7 @@ fn the_undamaged_files_import() {
 #[test]
 fn text_in_a_number_field() {
     for case in cases() {
-        let mut l = lines(&String::from_utf8_lossy(
-            &std::fs::read(&case.file).unwrap(),
-        ));
+        let mut l = lines(&String::from_utf8_lossy(&std::fs::read(&case.file).unwrap()));
         let mut f = split(&l[case.line - 1], case.delim);
         assert!(
             f[case.column - 1].trim().parse::<f64>().is_ok(),
@@ -177,22 +170,14 @@ fn text_in_a_number_field() {
         );
         f[case.column - 1] = "abc".into();
         l[case.line - 1] = join_fields(&f, case.delim);
-        expect_error(
-            &case,
-            &join(&l),
-            "text in a number",
-            case.line,
-            Some(case.column),
-        );
+        expect_error(&case, &join(&l), "text in a number", case.line, Some(case.column));
     }
 }
 
 #[test]
 fn a_dropped_cell() {
     for case in cases() {
-        let mut l = lines(&String::from_utf8_lossy(
-            &std::fs::read(&case.file).unwrap(),
-        ));
+        let mut l = lines(&String::from_utf8_lossy(&std::fs::read(&case.file).unwrap()));
         let mut f = split(&l[case.line - 1], case.delim);
         f.remove(case.column - 1);
         let n = f.len();
@@ -201,19 +186,14 @@ fn a_dropped_cell() {
         // left with two coordinates.
         expect_error(&case, &join(&l), "a dropped cell", case.line, None);
         let e = (case.import)(&join(&l), &case.file).unwrap_err();
-        assert!(
-            e.column >= case.column.saturating_sub(3) && e.column <= n + 1,
-            "{e}"
-        );
+        assert!(e.column >= case.column.saturating_sub(3) && e.column <= n + 1, "{e}");
     }
 }
 
 #[test]
 fn an_extra_cell() {
     for case in cases() {
-        let mut l = lines(&String::from_utf8_lossy(
-            &std::fs::read(&case.file).unwrap(),
-        ));
+        let mut l = lines(&String::from_utf8_lossy(&std::fs::read(&case.file).unwrap()));
         let mut f = split(&l[case.line - 1], case.delim);
         f.push("1.5".into());
         l[case.line - 1] = join_fields(&f, case.delim);
@@ -240,9 +220,7 @@ fn truncated_mid_row() {
 #[test]
 fn a_deleted_header_line() {
     for case in cases() {
-        let l = lines(&String::from_utf8_lossy(
-            &std::fs::read(&case.file).unwrap(),
-        ));
+        let l = lines(&String::from_utf8_lossy(&std::fs::read(&case.file).unwrap()));
         for &(k, expected_line) in case.header_deletions {
             let mut m = l.clone();
             m.remove(k - 1);
@@ -265,12 +243,7 @@ fn garbage_never_panics() {
         for cut in [0, 1, 10, 100, 300, 1000, 5000] {
             let _ = (case.import)(&bytes[..cut.min(bytes.len())], &case.file);
         }
-        for junk in [
-            &b"\xff\xfe\x00garbage"[..],
-            b",,,\n,,,\n",
-            b"\t\t\n\n\n",
-            b"time\n",
-        ] {
+        for junk in [&b"\xff\xfe\x00garbage"[..], b",,,\n,,,\n", b"\t\t\n\n\n", b"time\n"] {
             let _ = (case.import)(junk, &case.file);
         }
     }

@@ -23,11 +23,7 @@ fn merged() -> Session {
 /// Tolerance of a value printed in the CSV: 6 significant digits, except values below 1e-4,
 /// which this (spreadsheet re-saved) file prints as `-2.61E-05`, i.e. to 1e-7.
 fn printed_tolerance(reference: f64) -> f64 {
-    if reference.abs() < 1e-4 {
-        5.01e-8
-    } else {
-        5.01e-6 * reference.abs()
-    }
+    if reference.abs() < 1e-4 { 5.01e-8 } else { 5.01e-6 * reference.abs() }
 }
 
 #[test]
@@ -46,10 +42,7 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
     // 675.69684) mm; LASTC invalid at frame 119; 305 invalid point samples in all.
     let v = m.get(0, 0).unwrap();
     for (a, b) in v.iter().zip([44.16279, -276.86194, 675.69684]) {
-        assert!(
-            (a * 1000.0 - b).abs() <= printed_tolerance(b) * 1000.0,
-            "{a} vs {b}"
-        );
+        assert!((a * 1000.0 - b).abs() <= printed_tolerance(b) * 1000.0, "{a} vs {b}");
     }
     let lastc = m.index_of("LASTC").unwrap();
     assert_eq!(m.get(118, lastc), None);
@@ -57,12 +50,8 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
     assert_eq!(m.valid.iter().filter(|v| !**v).count(), 305);
 
     assert_eq!(s.analogs.len(), 38);
-    let a = |name: &str| {
-        s.analogs
-            .iter()
-            .find(|a| a.name == name)
-            .unwrap_or_else(|| panic!("{name}"))
-    };
+    let a =
+        |name: &str| s.analogs.iter().find(|a| a.name == name).unwrap_or_else(|| panic!("{name}"));
     let v1 = a("Voltage.1");
     assert_eq!(v1.time.rate, Hz(2000.0));
     assert_eq!(v1.time.len, 11600);
@@ -76,10 +65,7 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
         ("Voltage.6", 11599, 0.0),
     ] {
         let x = a(name).samples[i];
-        assert!(
-            (x - c3d).abs() <= printed_tolerance(c3d),
-            "{name}[{i}] = {x}, C3D {c3d}"
-        );
+        assert!((x - c3d).abs() <= printed_tolerance(c3d), "{name}[{i}] = {x}, C3D {c3d}");
     }
     assert!(a("Sensor 12.EMG12").samples.iter().all(|x| *x == 0.0));
 }
@@ -87,22 +73,14 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
 #[test]
 fn slower_devices_are_reported_as_sample_and_hold() {
     let s = merged();
-    let held: Vec<&String> = s
-        .meta
-        .warnings
-        .iter()
-        .filter(|w| w.contains("sample-and-hold"))
-        .collect();
+    let held: Vec<&String> =
+        s.meta.warnings.iter().filter(|w| w.contains("sample-and-hold")).collect();
     assert_eq!(held.len(), 3, "{held:?}");
     assert!(
         held[0].contains("Imported Analog EMG - Voltage") && held[0].contains("every 2 samples")
     );
     // Delsys EMG channels are true 2 kHz: not flagged.
-    assert!(
-        !held
-            .iter()
-            .any(|w| w.contains("Trigno EMG 2.0 - Sensor 1:"))
-    );
+    assert!(!held.iter().any(|w| w.contains("Trigno EMG 2.0 - Sensor 1:")));
 }
 
 /// The same file re-written with `;` and comma decimals, as tab-separated text, with a BOM,
@@ -118,26 +96,17 @@ fn delimiter_variants_import_identically() {
     let tab = text.replace(',', "\t");
     let bom = format!("\u{feff}{text}");
     let padded: String = text.lines().map(|l| format!("{l},,,\n")).collect();
-    for (name, variant) in [
-        ("semicolon.csv", semicolon),
-        ("tab.txt", tab),
-        ("bom.csv", bom),
-        ("padded.csv", padded),
-    ] {
-        let s = nexus_csv::import_bytes(
-            variant.as_bytes(),
-            Path::new(name),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+    for (name, variant) in
+        [("semicolon.csv", semicolon), ("tab.txt", tab), ("bom.csv", bom), ("padded.csv", padded)]
+    {
+        let s =
+            nexus_csv::import_bytes(variant.as_bytes(), Path::new(name), &ImportOptions::default())
+                .unwrap();
         let (a, b) = (s.markers().unwrap(), reference.markers().unwrap());
         assert_eq!(a.names, b.names, "{name}");
         assert_eq!(a.valid, b.valid, "{name}");
-        let same = a
-            .values
-            .iter()
-            .zip(&b.values)
-            .all(|(x, y)| x == y || (x.x.is_nan() && y.x.is_nan()));
+        let same =
+            a.values.iter().zip(&b.values).all(|(x, y)| x == y || (x.x.is_nan() && y.x.is_nan()));
         assert!(same, "{name}");
     }
 }
@@ -176,19 +145,11 @@ fn csv_session_agrees_with_the_c3d_importer() {
         // The C3D names renamed Delsys sensors by muscle (`Delt_ant.EMG1`); the CSV keeps the
         // sensor (`Sensor 1.EMG1`). The channel part after the last `.` is unique.
         let channel = ca.name.rsplit('.').next().unwrap();
-        let a = s
-            .analogs
-            .iter()
-            .find(|a| a.name.rsplit('.').next() == Some(channel))
-            .unwrap();
+        let a = s.analogs.iter().find(|a| a.name.rsplit('.').next() == Some(channel)).unwrap();
         same_names += usize::from(a.name == ca.name);
         assert_eq!(a.time, ca.time, "{}", ca.name);
         for (i, (x, y)) in a.samples.iter().zip(&ca.samples).enumerate() {
-            assert!(
-                (x - y).abs() <= printed_tolerance(*y),
-                "{}[{i}]: {x} vs {y}",
-                ca.name
-            );
+            assert!((x - y).abs() <= printed_tolerance(*y), "{}[{i}]: {x} vs {y}", ca.name);
         }
     }
     assert_eq!(same_names, 25);

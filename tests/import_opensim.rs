@@ -16,10 +16,7 @@ fn gait(dir: &str, file: &str) -> PathBuf {
 }
 
 fn plate<'a>(s: &'a Session, name: &str) -> &'a ForcePlate {
-    s.force_plates
-        .iter()
-        .find(|p| p.name == name)
-        .unwrap_or_else(|| panic!("no plate {name}"))
+    s.force_plates.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no plate {name}"))
 }
 
 /// Times where the vertical (Y) force rises through 20 N (contacts) and falls through it
@@ -59,24 +56,14 @@ fn osim_mass() -> f64 {
     let xml = std::fs::read_to_string(gait("gait2354", "subject01_simbody.osim")).unwrap();
     xml.split("<mass>")
         .skip(1)
-        .map(|s| {
-            s.split("</mass>")
-                .next()
-                .unwrap()
-                .trim()
-                .parse::<f64>()
-                .unwrap()
-        })
+        .map(|s| s.split("</mass>").next().unwrap().trim().parse::<f64>().unwrap())
         .sum()
 }
 
 #[test]
 fn gait2354_cycle_average_grf_is_body_weight() {
     let s = import::import_paths(
-        &[
-            gait("gait2354", "subject01_walk1.trc"),
-            gait("gait2354", "subject01_walk1_grf.mot"),
-        ],
+        &[gait("gait2354", "subject01_walk1.trc"), gait("gait2354", "subject01_walk1_grf.mot")],
         &ImportOptions::default(),
     )
     .unwrap();
@@ -98,11 +85,7 @@ fn gait2354_cycle_average_grf_is_body_weight() {
     let (r, l) = (plate(&s, "right"), plate(&s, "left"));
     assert!((r.time.rate.0 - 600.0).abs() < 1e-9, "{:?}", r.time);
     assert_eq!(r.time.len, 1501);
-    assert!(
-        s.meta.warnings.iter().any(|w| w.contains("rounded")),
-        "{:?}",
-        s.meta.warnings
-    );
+    assert!(s.meta.warnings.iter().any(|w| w.contains("rounded")), "{:?}", s.meta.warnings);
     // moment about the origin = p × F + T at one sample.
     let i = 500;
     let p = r.cop[i];
@@ -144,21 +127,11 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     )
     .unwrap();
     assert_eq!(s.meta.sources.len(), 3);
-    assert_eq!(
-        s.meta.lab.walking,
-        Some(Axis::PosX),
-        "overground walking along +X (2.96 m)"
-    );
+    assert_eq!(s.meta.lab.walking, Some(Axis::PosX), "overground walking along +X (2.96 m)");
     let m = s.markers().unwrap();
-    assert_eq!(
-        (m.names.len(), m.frames(), m.time.rate),
-        (41, 238, Hz(100.0))
-    );
+    assert_eq!((m.names.len(), m.frames(), m.time.rate), (41, 238, Hz(100.0)));
     let (r, l) = (plate(&s, "right"), plate(&s, "left"));
-    assert_eq!(
-        (r.time.rate, r.time.len, r.time.start),
-        (Hz(2000.0), 4778, Seconds(0.0))
-    );
+    assert_eq!((r.time.rate, r.time.len, r.time.start), (Hz(2000.0), 4778, Seconds(0.0)));
     assert!(s.meta.warnings.is_empty() || !s.meta.warnings.iter().any(|w| w.contains("resampled")));
 
     // Body mass from the data: the mean vertical GRF over a full right cycle, taken two ways
@@ -174,10 +147,7 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
         ron[0], ron[1], roff[0], roff[1]
     );
     assert!((m1 / m2 - 1.0).abs() < 0.02, "{m1} vs {m2}");
-    assert!(
-        (60.0..90.0).contains(&m1),
-        "{m1} kg is not an adult walker's mass"
-    );
+    assert!((60.0..90.0).contains(&m1), "{m1} kg is not an adult walker's mass");
 
     // The clocks agree: at each right contact onset from the MOT, the right heel marker of the
     // TRC is near its lowest and nearly still, while in mid-swing it moves fast.
@@ -186,10 +156,8 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     let speed = |f: usize| {
         (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0
     };
-    let min_height = (0..m.frames())
-        .filter_map(|f| m.get(f, heel))
-        .map(|v| v.y)
-        .fold(f64::INFINITY, f64::min);
+    let min_height =
+        (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.y).fold(f64::INFINITY, f64::min);
     for &t in &ron {
         let f = frame_at(t + 0.05);
         let h = m.get(f, heel).unwrap().y;
@@ -215,57 +183,36 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     // the raw ANC rises 5–7 ms after the MOT (which is low-pass filtered, so its edge starts
     // earlier); a misaligned clock would be off by whole frames or more.
     let onset_10 = |t: &dyn Fn(usize) -> f64, v: &[f64], from: f64, to: f64| -> f64 {
-        let idx: Vec<usize> = (0..v.len())
-            .filter(|&i| t(i) >= from && t(i) < to)
-            .collect();
+        let idx: Vec<usize> = (0..v.len()).filter(|&i| t(i) >= from && t(i) < to).collect();
         let base = v[idx[0]];
         let peak = idx.iter().map(|&i| (v[i] - base).abs()).fold(0.0, f64::max);
-        let i = idx
-            .iter()
-            .copied()
-            .find(|&i| (v[i] - base).abs() > 0.1 * peak)
-            .unwrap();
+        let i = idx.iter().copied().find(|&i| (v[i] - base).abs() > 0.1 * peak).unwrap();
         t(i)
     };
     let ft = |i: usize| r.time.time(i).0;
     let fy = |p: &ForcePlate| p.force.iter().map(|f| f.y).collect::<Vec<f64>>();
     let (ry, ly) = (fy(r), fy(l));
-    for (channel, mot, from, to) in [
-        ("F1Z", &ry, 0.0, 1.2),
-        ("F2Z", &ly, 0.5, 1.8),
-        ("F3Z", &ry, 1.2, 2.3),
-    ] {
+    for (channel, mot, from, to) in
+        [("F1Z", &ry, 0.0, 1.2), ("F2Z", &ly, 0.5, 1.8), ("F3Z", &ry, 1.2, 2.3)]
+    {
         let a = s.analogs.iter().find(|a| a.name == channel).unwrap();
         let at = |i: usize| a.time.time(i).0;
-        let (t_anc, t_mot) = (
-            onset_10(&at, &a.samples, from, to),
-            onset_10(&ft, mot, from, to),
-        );
+        let (t_anc, t_mot) = (onset_10(&at, &a.samples, from, to), onset_10(&ft, mot, from, to));
         eprintln!("{channel} onset {t_anc:.4} s, MOT onset {t_mot:.4} s");
-        assert!(
-            (t_anc - t_mot).abs() < 0.01,
-            "{channel}: ANC {t_anc} vs MOT {t_mot}"
-        );
+        assert!((t_anc - t_mot).abs() < 0.01, "{channel}: ANC {t_anc} vs MOT {t_mot}");
     }
 
     // EMG: the 10 muscles plus the 18 raw plate channels, all 2000 Hz from t = 0.
     assert_eq!(s.analogs.len(), 28);
-    for name in [
-        "SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED", "F1X", "M3Z",
-    ] {
+    for name in ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED", "F1X", "M3Z"] {
         let a = s.analogs.iter().find(|a| a.name == name).unwrap();
-        assert_eq!(
-            (a.time.rate, a.time.start, a.time.len),
-            (Hz(2000.0), Seconds(0.0), 4780)
-        );
+        assert_eq!((a.time.rate, a.time.start, a.time.len), (Hz(2000.0), Seconds(0.0), 4780));
         assert_eq!(a.unit, "V");
     }
     // TA row 1: −350 counts at ±2500 mV over 16 bits = −0.0267 V (amplified EMG at the ADC).
     let ta = s.analogs.iter().find(|a| a.name == "TA").unwrap();
     assert!((ta.samples[0] - (-350.0 * 2.5 / 32768.0)).abs() < 1e-15);
-    for name in [
-        "SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED",
-    ] {
+    for name in ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED"] {
         let a = s.analogs.iter().find(|a| a.name == name).unwrap();
         let mean = a.samples.iter().sum::<f64>() / a.samples.len() as f64;
         let rms = (a.samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
@@ -283,72 +230,35 @@ fn other_mot_sto_columns_become_analog_channels() {
     let ik = import::import_path(&gait("gait2354", "subject01_walk1_ik.mot"), &opts).unwrap();
     assert!(ik.force_plates.is_empty());
     assert_eq!(ik.analogs.len(), 23);
-    let knee = ik
-        .analogs
-        .iter()
-        .find(|a| a.name == "knee_angle_r")
-        .unwrap();
+    let knee = ik.analogs.iter().find(|a| a.name == "knee_angle_r").unwrap();
     assert_eq!(knee.unit, "rad");
     assert_eq!(knee.time.start, Seconds(0.4));
     assert!((knee.time.rate.0 - 60.0).abs() < 0.01, "{:?}", knee.time);
-    assert!(
-        knee.samples.iter().all(|x| x.abs() < 2.0),
-        "converted from degrees"
-    );
-    assert_eq!(
-        ik.analogs
-            .iter()
-            .find(|a| a.name == "pelvis_tx")
-            .unwrap()
-            .unit,
-        "m"
-    );
+    assert!(knee.samples.iter().all(|x| x.abs() < 2.0), "converted from degrees");
+    assert_eq!(ik.analogs.iter().find(|a| a.name == "pelvis_tx").unwrap().unit, "m");
     let id =
         import::import_path(&gait("gait2354", "reference_inverse_dynamics.sto"), &opts).unwrap();
-    assert_eq!(
-        id.analogs
-            .iter()
-            .find(|a| a.name == "knee_angle_r_moment")
-            .unwrap()
-            .unit,
-        "N.m"
-    );
-    assert_eq!(
-        id.analogs
-            .iter()
-            .find(|a| a.name == "pelvis_ty_force")
-            .unwrap()
-            .unit,
-        "N"
-    );
+    assert_eq!(id.analogs.iter().find(|a| a.name == "knee_angle_r_moment").unwrap().unit, "N.m");
+    assert_eq!(id.analogs.iter().find(|a| a.name == "pelvis_ty_force").unwrap().unit, "N");
     assert_eq!(id.meta.sources[0].format, "sto");
 }
 
 #[test]
 fn two_marker_sets_conflict_naming_both_files() {
     let e = import::import_paths(
-        &[
-            gait("rajagopal", "motion_capture_walk.trc"),
-            gait("rajagopal", "static_walk_1.trc"),
-        ],
+        &[gait("rajagopal", "motion_capture_walk.trc"), gait("rajagopal", "static_walk_1.trc")],
         &ImportOptions::default(),
     )
     .unwrap_err()
     .to_string();
-    assert!(
-        e.contains("motion_capture_walk.trc") && e.contains("static_walk_1.trc"),
-        "{e}"
-    );
+    assert!(e.contains("motion_capture_walk.trc") && e.contains("static_walk_1.trc"), "{e}");
 }
 
 /// A spreadsheet re-save of a TRC (commas instead of tabs) and of a MOT imports identically.
 #[test]
 fn comma_separated_resaves_import_identically() {
     let opts = ImportOptions::default();
-    for (file, is_trc) in [
-        ("subject01_walk1.trc", true),
-        ("subject01_walk1_grf.mot", false),
-    ] {
+    for (file, is_trc) in [("subject01_walk1.trc", true), ("subject01_walk1_grf.mot", false)] {
         let path = gait("gait2354", file);
         let text = std::fs::read_to_string(&path).unwrap();
         let commas = text.replace('\t', ",");
@@ -366,14 +276,8 @@ fn comma_separated_resaves_import_identically() {
         // (PointSeries holds NaN residuals, so compare the fields, not the structs.)
         assert_eq!(a.points.len(), b.points.len(), "{file}");
         for (p, q) in a.points.iter().zip(&b.points) {
-            assert!(
-                p.names == q.names && p.valid == q.valid && p.time == q.time,
-                "{file}"
-            );
-            assert!(
-                p.values.iter().zip(&q.values).all(|(x, y)| x == y),
-                "{file}"
-            );
+            assert!(p.names == q.names && p.valid == q.valid && p.time == q.time, "{file}");
+            assert!(p.values.iter().zip(&q.values).all(|(x, y)| x == y), "{file}");
         }
         assert_eq!(a.force_plates.len(), b.force_plates.len(), "{file}");
         for (p, q) in a.force_plates.iter().zip(&b.force_plates) {
@@ -391,28 +295,16 @@ fn comma_separated_resaves_import_identically() {
 /// onto the floor (Y = 0), and must stay valid.
 #[test]
 fn trc_zero_coordinates_stay_valid() {
-    let s = import::import_path(
-        &gait("rajagopal", "static_walk_1.trc"),
-        &ImportOptions::default(),
-    )
-    .unwrap();
+    let s = import::import_path(&gait("rajagopal", "static_walk_1.trc"), &ImportOptions::default())
+        .unwrap();
     let m = s.markers().unwrap();
     assert_eq!((m.names.len(), m.frames()), (64, 287));
     assert!(m.valid.iter().all(|v| *v));
-    let ground: Vec<usize> = (0..64)
-        .filter(|&p| m.names[p].ends_with("Ground"))
-        .collect();
-    eprintln!(
-        "ground markers: {:?}",
-        ground.iter().map(|&p| &m.names[p]).collect::<Vec<_>>()
-    );
+    let ground: Vec<usize> = (0..64).filter(|&p| m.names[p].ends_with("Ground")).collect();
+    eprintln!("ground markers: {:?}", ground.iter().map(|&p| &m.names[p]).collect::<Vec<_>>());
     assert!(!ground.is_empty());
     for &p in &ground {
-        assert!(
-            (0..287).all(|f| m.get(f, p).unwrap().y == 0.0),
-            "{}",
-            m.names[p]
-        );
+        assert!((0..287).all(|f| m.get(f, p).unwrap().y == 0.0), "{}", m.names[p]);
     }
 }
 

@@ -26,10 +26,7 @@ pub fn import_bytes(
     path: &Path,
     _opts: &ImportOptions,
 ) -> Result<Session, ParseError> {
-    let ctx = Ctx {
-        path,
-        format: FORMAT,
-    };
+    let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
     let first = lines.first().map_or("", |l| l.1);
@@ -60,11 +57,7 @@ pub fn import_bytes(
     let header = |key: &str| pairs.iter().find(|p| p.0.eq_ignore_ascii_case(key));
     let header_number = |key: &str| -> Result<f64, ParseError> {
         let (_, v, n, c) = header(key).ok_or_else(|| {
-            ctx.err(
-                lines.get(name_idx).map_or(1, |l| l.0),
-                1,
-                format!("header has no `{key}:`"),
-            )
+            ctx.err(lines.get(name_idx).map_or(1, |l| l.0), 1, format!("header has no `{key}:`"))
         })?;
         ctx.number(v, *n, *c, false)
     };
@@ -128,9 +121,7 @@ pub fn import_bytes(
     if let Some(d) = declared_channels
         && d as usize != nch
     {
-        warnings.push(format!(
-            "ANC header says #Channels {d}, the Name line has {nch}"
-        ));
+        warnings.push(format!("ANC header says #Channels {d}, the Name line has {nch}"));
     }
 
     let mut times = Vec::new();
@@ -144,11 +135,7 @@ pub fn import_bytes(
             return Err(ctx.err(
                 n,
                 fields.len().min(nch + 1) + 1,
-                format!(
-                    "{} fields, expected {} (time + {nch} channels)",
-                    fields.len(),
-                    nch + 1
-                ),
+                format!("{} fields, expected {} (time + {nch} channels)", fields.len(), nch + 1),
             ));
         }
         times.push(ctx.number(fields.first().copied().unwrap_or(""), n, 1, false)?);
@@ -159,9 +146,8 @@ pub fn import_bytes(
     if times.is_empty() {
         return Err(ctx.err(range_line + 1, 1, "no data rows"));
     }
-    let row_rate = precise_rate
-        .or_else(|| rates.first().copied())
-        .filter(|r| *r > 0.0 && r.is_finite());
+    let row_rate =
+        precise_rate.or_else(|| rates.first().copied()).filter(|r| *r > 0.0 && r.is_finite());
     let row_rate = match (row_rate, text::time_grid(&times)) {
         (Some(r), _) => r,
         (None, Some(TimeGrid::Uniform { rate, .. } | TimeGrid::Resample { rate, .. })) => rate,
@@ -184,11 +170,8 @@ pub fn import_bytes(
             "ANC time column is not a uniform {row_rate} Hz grid; the header rate is used"
         )),
     }
-    let time = TimeBase::new(
-        Hz(row_rate),
-        Seconds(times.first().copied().unwrap_or(0.0)),
-        times.len(),
-    );
+    let time =
+        TimeBase::new(Hz(row_rate), Seconds(times.first().copied().unwrap_or(0.0)), times.len());
     let full_scale = 2f64.powi(bits as i32 - 1);
     let analogs = names
         .iter()
@@ -199,10 +182,7 @@ pub fn import_bytes(
             description: format!("ANC raw counts, ±{range} mV over {bits} bits"),
             unit: "V".to_string(),
             time,
-            samples: c
-                .into_iter()
-                .map(|x| x * (range / 1000.0) / full_scale)
-                .collect(),
+            samples: c.into_iter().map(|x| x * (range / 1000.0) / full_scale).collect(),
         })
         .collect();
     let board = header("Board_Type").map(|p| p.1.clone());
@@ -223,12 +203,8 @@ mod tests {
     fn counts_to_volts() {
         let anc = "File_Type:\tAnalog R/C ASCII\tGeneration#:\t2\nBitDepth:\t16\tPreciseRate:\t1000.0\n\n\
 Name\tA\tB\t\nRate\t1000\t1000\t\nRange\t5000\t1000\t\n0.000\t32768\t-16384\t\n0.001\t0\t1\t\n";
-        let s = import_bytes(
-            anc.as_bytes(),
-            Path::new("x.anc"),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+        let s =
+            import_bytes(anc.as_bytes(), Path::new("x.anc"), &ImportOptions::default()).unwrap();
         assert_eq!(s.analogs.len(), 2);
         // 32768 counts = full scale = 5 V; −16384 at ±1 V range = −0.5 V.
         assert_eq!(s.analogs[0].samples[0], 5.0);

@@ -45,18 +45,12 @@ pub fn import_bytes(
     path: &Path,
     _opts: &ImportOptions,
 ) -> Result<Session, ParseError> {
-    let ctx = Ctx {
-        path,
-        format: FORMAT,
-    };
+    let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
-    let mut it = lines
-        .iter()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let &(hline, htext) = it
-        .next()
-        .ok_or_else(|| ctx.err(1, 1, "no header line (time_s,…)"))?;
+    let mut it =
+        lines.iter().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let &(hline, htext) = it.next().ok_or_else(|| ctx.err(1, 1, "no header line (time_s,…)"))?;
     let header = text::split(htext, ',');
     if header.first().copied() != Some("time_s") {
         return Err(ctx.err(hline, 1, "header must start with `time_s`"));
@@ -83,11 +77,7 @@ pub fn import_bytes(
     }
     let three_axis = layout.force[1].is_some() || layout.force[2].is_some();
     if three_axis && layout.force.iter().any(Option::is_none) {
-        return Err(ctx.err(
-            hline,
-            2,
-            "force_x_N, force_y_N and force_z_N must all be present",
-        ));
+        return Err(ctx.err(hline, 2, "force_x_N, force_y_N and force_z_N must all be present"));
     }
     let has_torque = layout.torque[0].is_some();
     if (layout.torque[1].is_some() || layout.torque[2].is_some())
@@ -123,21 +113,14 @@ pub fn import_bytes(
                         .unwrap_or(f64::NAN);
                 }
             }
-            if v.iter().any(|x| x.is_nan()) {
-                Ok(session::nan3())
-            } else {
-                Ok(v)
-            }
+            if v.iter().any(|x| x.is_nan()) { Ok(session::nan3()) } else { Ok(v) }
         };
         force.push(vec(&layout.force)?);
         if has_torque {
             torque.push(vec(&layout.torque)?);
         }
         labels.push(
-            layout
-                .label
-                .and_then(|c| fields.get(c))
-                .map_or(String::new(), |s| s.to_string()),
+            layout.label.and_then(|c| fields.get(c)).map_or(String::new(), |s| s.to_string()),
         );
     }
     if times.is_empty() {
@@ -217,12 +200,8 @@ mod tests {
     fn single_axis_with_labels_and_resampling() {
         let csv = "# synthetic\ntime_s,force_N,label\n0.0,10,rest\n0.1,20,push\n0.3,40,push\n";
         assert!(is_dynamometer_csv(csv.as_bytes()));
-        let s = import_bytes(
-            csv.as_bytes(),
-            Path::new("d.csv"),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+        let s =
+            import_bytes(csv.as_bytes(), Path::new("d.csv"), &ImportOptions::default()).unwrap();
         let d = s.dynamometer.unwrap();
         assert_eq!(d.time.len, 4);
         assert!((d.time.rate.0 - 10.0).abs() < 1e-9);

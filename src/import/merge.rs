@@ -17,29 +17,16 @@ pub enum MergeError {
     #[error("{offsets} offsets given for {sessions} sources")]
     OffsetCount { offsets: usize, sessions: usize },
     #[error("{what} present in both {first} and {second}")]
-    Conflict {
-        what: String,
-        first: String,
-        second: String,
-    },
+    Conflict { what: String, first: String, second: String },
     #[error(
         "{first} is {first_vertical}-up but {second} is {second_vertical}-up; convert one first"
     )]
-    Vertical {
-        first: String,
-        first_vertical: String,
-        second: String,
-        second_vertical: String,
-    },
+    Vertical { first: String, first_vertical: String, second: String, second_vertical: String },
 }
 
 fn source_name(s: &Session) -> String {
     let names: Vec<&str> = s.meta.sources.iter().map(|f| f.name.as_str()).collect();
-    if names.is_empty() {
-        "(unnamed source)".to_string()
-    } else {
-        names.join("+")
-    }
+    if names.is_empty() { "(unnamed source)".to_string() } else { names.join("+") }
 }
 
 /// Merges `sessions` into one. `offsets` is empty (all 0) or one offset per session, added to
@@ -55,10 +42,7 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
         return Err(MergeError::Empty);
     }
     if !offsets.is_empty() && offsets.len() != sessions.len() {
-        return Err(MergeError::OffsetCount {
-            offsets: offsets.len(),
-            sessions: sessions.len(),
-        });
+        return Err(MergeError::OffsetCount { offsets: offsets.len(), sessions: sessions.len() });
     }
     let mut out = Session::default();
     // Which file each entry came from, for the conflict messages.
@@ -141,25 +125,15 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
             dyn_from = name.clone();
         }
         out.events.extend(s.events);
-        merge_subject(
-            &mut out.meta.subject,
-            s.meta.subject,
-            &name,
-            &mut out.meta.warnings,
-        );
+        merge_subject(&mut out.meta.subject, s.meta.subject, &name, &mut out.meta.warnings);
         for p in s.meta.subject_prefixes {
             if !out.meta.subject_prefixes.contains(&p) {
                 out.meta.subject_prefixes.push(p);
             }
         }
-        first_frames.extend(std::iter::repeat_n(
-            s.meta.first_frame,
-            s.meta.sources.len(),
-        ));
+        first_frames.extend(std::iter::repeat_n(s.meta.first_frame, s.meta.sources.len()));
         out.meta.sources.extend(s.meta.sources);
-        out.meta
-            .warnings
-            .extend(s.meta.warnings.into_iter().map(|w| format!("{name}: {w}")));
+        out.meta.warnings.extend(s.meta.warnings.into_iter().map(|w| format!("{name}: {w}")));
     }
     let frames: Vec<(String, u64)> = out
         .meta
@@ -183,18 +157,13 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
 fn shift(s: &mut Session, off: Seconds) {
     let mv = |t: &mut Seconds| t.0 += off.0;
     s.points.iter_mut().for_each(|p| mv(&mut p.time.start));
-    s.force_plates
-        .iter_mut()
-        .for_each(|p| mv(&mut p.time.start));
+    s.force_plates.iter_mut().for_each(|p| mv(&mut p.time.start));
     s.analogs.iter_mut().for_each(|a| mv(&mut a.time.start));
     if let Some(d) = &mut s.dynamometer {
         mv(&mut d.time.start);
     }
     s.events.iter_mut().for_each(|e| mv(&mut e.time));
-    s.meta
-        .sources
-        .iter_mut()
-        .for_each(|f| mv(&mut f.time_offset));
+    s.meta.sources.iter_mut().for_each(|f| mv(&mut f.time_offset));
 }
 
 fn merge_subject(into: &mut Subject, from: Subject, source: &str, warnings: &mut Vec<String>) {
@@ -208,57 +177,19 @@ fn merge_subject(into: &mut Subject, from: Subject, source: &str, warnings: &mut
         match (a.as_ref(), b) {
             (None, b) => *a = b,
             (Some(x), Some(y)) if *x != y => {
-                warnings.push(format!(
-                    "subject {what}: {source} says {y:?}, keeping {x:?}"
-                ));
+                warnings.push(format!("subject {what}: {source} says {y:?}, keeping {x:?}"));
             }
             _ => {}
         }
     }
     field(&mut into.name, from.name, "name", source, warnings);
-    field(
-        &mut into.body_mass,
-        from.body_mass,
-        "body mass",
-        source,
-        warnings,
-    );
+    field(&mut into.body_mass, from.body_mass, "body mass", source, warnings);
     field(&mut into.height, from.height, "height", source, warnings);
-    field(
-        &mut into.leg_length_left,
-        from.leg_length_left,
-        "left leg length",
-        source,
-        warnings,
-    );
-    field(
-        &mut into.leg_length_right,
-        from.leg_length_right,
-        "right leg length",
-        source,
-        warnings,
-    );
-    field(
-        &mut into.knee_width_left,
-        from.knee_width_left,
-        "left knee width",
-        source,
-        warnings,
-    );
-    field(
-        &mut into.knee_width_right,
-        from.knee_width_right,
-        "right knee width",
-        source,
-        warnings,
-    );
-    field(
-        &mut into.ankle_width_left,
-        from.ankle_width_left,
-        "left ankle width",
-        source,
-        warnings,
-    );
+    field(&mut into.leg_length_left, from.leg_length_left, "left leg length", source, warnings);
+    field(&mut into.leg_length_right, from.leg_length_right, "right leg length", source, warnings);
+    field(&mut into.knee_width_left, from.knee_width_left, "left knee width", source, warnings);
+    field(&mut into.knee_width_right, from.knee_width_right, "right knee width", source, warnings);
+    field(&mut into.ankle_width_left, from.ankle_width_left, "left ankle width", source, warnings);
     field(
         &mut into.ankle_width_right,
         from.ankle_width_right,
@@ -283,10 +214,7 @@ mod tests {
 
     fn one(name: &str, channel: &str) -> Session {
         let mut s = Session::default();
-        s.meta.sources.push(SourceFile {
-            name: name.into(),
-            ..Default::default()
-        });
+        s.meta.sources.push(SourceFile { name: name.into(), ..Default::default() });
         s.analogs.push(AnalogChannel {
             name: channel.into(),
             description: String::new(),
@@ -299,11 +227,8 @@ mod tests {
 
     #[test]
     fn offsets_and_conflicts() {
-        let m = merge(
-            vec![one("a.anc", "X"), one("b.anc", "Y")],
-            &[Seconds(0.0), Seconds(0.5)],
-        )
-        .unwrap();
+        let m = merge(vec![one("a.anc", "X"), one("b.anc", "Y")], &[Seconds(0.0), Seconds(0.5)])
+            .unwrap();
         assert_eq!(m.analogs[1].time.start, Seconds(0.5));
         assert_eq!(m.meta.sources[1].time_offset, Seconds(0.5));
         assert_eq!(m.meta.sources.len(), 2);

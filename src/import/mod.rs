@@ -25,9 +25,7 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self {
-            cop_threshold: Newtons(20.0),
-        }
+        Self { cop_threshold: Newtons(20.0) }
     }
 }
 
@@ -63,17 +61,9 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// The [`SourceFile`] record for an input file's bytes.
-pub fn source_file(
-    path: &Path,
-    bytes: &[u8],
-    format: &str,
-    software: Option<String>,
-) -> SourceFile {
+pub fn source_file(path: &Path, bytes: &[u8], format: &str, software: Option<String>) -> SourceFile {
     SourceFile {
-        name: path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         sha256: sha256_hex(bytes),
         size: bytes.len() as u64,
         format: format.to_string(),
@@ -84,10 +74,7 @@ pub fn source_file(
 
 /// Reads a file whole, with the path in the error.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
-    std::fs::read(path).map_err(|source| ImportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })
 }
 
 /// Imports one file, choosing the importer from the extension: `.c3d` C3D; `.csv`/`.txt` a
@@ -96,10 +83,7 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
 /// `.trc` TRC; `.mot`/`.sto` OpenSim storage (with the ExternalLoads XML next to it that names
 /// the file, if any, for the foot names); `.anc` Motion Analysis analog ASCII.
 pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "c3d" => {
             let bytes = read_file(path)?;
@@ -120,20 +104,13 @@ pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportE
         "mot" | "sto" => {
             let bytes = read_file(path)?;
             let loads = external_loads_for(path);
-            Ok(opensim::import_mot_bytes(
-                &bytes,
-                path,
-                opts,
-                loads.as_deref(),
-            )?)
+            Ok(opensim::import_mot_bytes(&bytes, path, opts, loads.as_deref())?)
         }
         "anc" => {
             let bytes = read_file(path)?;
             Ok(anc::import_bytes(&bytes, path, opts)?)
         }
-        _ => Err(ImportError::UnknownFormat {
-            path: path.to_path_buf(),
-        }),
+        _ => Err(ImportError::UnknownFormat { path: path.to_path_buf() }),
     }
 }
 
@@ -143,10 +120,7 @@ pub fn import_paths(paths: &[PathBuf], opts: &ImportOptions) -> Result<Session, 
     if paths.is_empty() {
         return Err(ImportError::NoInputs);
     }
-    let sessions = paths
-        .iter()
-        .map(|p| import_path(p, opts))
-        .collect::<Result<Vec<_>, _>>()?;
+    let sessions = paths.iter().map(|p| import_path(p, opts)).collect::<Result<Vec<_>, _>>()?;
     Ok(merge::merge(sessions, &[])?)
 }
 

@@ -71,12 +71,8 @@ struct Section {
 
 impl Section {
     fn column(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
-        (0..self.rows).map(move |r| {
-            self.values
-                .get(r * self.width + c)
-                .copied()
-                .unwrap_or(f64::NAN)
-        })
+        (0..self.rows)
+            .map(move |r| self.values.get(r * self.width + c).copied().unwrap_or(f64::NAN))
     }
 }
 
@@ -86,17 +82,10 @@ pub fn import_bytes(
     path: &Path,
     opts: &ImportOptions,
 ) -> Result<Session, ParseError> {
-    let ctx = Ctx {
-        path,
-        format: FORMAT,
-    };
+    let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
-    let first = lines
-        .iter()
-        .find(|(_, l)| !l.trim().is_empty())
-        .map(|(_, l)| *l)
-        .unwrap_or("");
+    let first = lines.iter().find(|(_, l)| !l.trim().is_empty()).map(|(_, l)| *l).unwrap_or("");
     let (delim, comma_decimal) = if first.contains('\t') {
         ('\t', false)
     } else if first.contains(';') {
@@ -156,11 +145,7 @@ fn parse_section(
             Some(&(n, _)) => {
                 Err(ctx.err(n, 1, format!("blank line where the {what} line should be")))
             }
-            None => Err(ctx.err(
-                keyword_line + k,
-                1,
-                format!("file ends before the {what} line"),
-            )),
+            None => Err(ctx.err(keyword_line + k, 1, format!("file ends before the {what} line"))),
         }
     };
     let (rate_line, rate_fields) = get(1, "sample-rate")?;
@@ -168,12 +153,8 @@ fn parse_section(
     let rate = text::parse_number(rate_text, comma_decimal)
         .filter(|r| *r > 0.0 && r.is_finite())
         .ok_or_else(|| {
-            ctx.err(
-                rate_line,
-                1,
-                format!("expected the sample rate in Hz, found {rate_text:?}"),
-            )
-        })?;
+        ctx.err(rate_line, 1, format!("expected the sample rate in Hz, found {rate_text:?}"))
+    })?;
     let (names_line, names) = get(2, "object-name")?;
     let (comp_line, comps) = get(3, "component (Frame, Sub Frame, …)")?;
     let c0 = comps.first().copied().unwrap_or("");
@@ -185,14 +166,9 @@ fn parse_section(
             format!("expected `Frame` (component line), found {c0:?}"),
         ));
     }
-    let has_sub = comps
-        .get(1)
-        .is_some_and(|c| c.eq_ignore_ascii_case("Sub Frame"));
+    let has_sub = comps.get(1).is_some_and(|c| c.eq_ignore_ascii_case("Sub Frame"));
     let data_col = if has_sub { 2 } else { 1 };
-    let width = comps
-        .iter()
-        .rposition(|c| !c.is_empty())
-        .map_or(0, |i| i + 1);
+    let width = comps.iter().rposition(|c| !c.is_empty()).map_or(0, |i| i + 1);
     if width <= data_col {
         return Err(ctx.err(comp_line, data_col + 1, "no data columns"));
     }
@@ -209,27 +185,21 @@ fn parse_section(
                 "expected the units line (empty Frame/Sub Frame cells, then units)",
             ));
         }
-        (0..width)
-            .map(|c| u.get(c).map_or(String::new(), |s| s.to_string()))
-            .collect()
+        (0..width).map(|c| u.get(c).map_or(String::new(), |s| s.to_string())).collect()
     };
     let mut groups: Vec<Group> = Vec::new();
     for c in data_col..width {
         let name = names.get(c).copied().unwrap_or("");
         if !name.is_empty() {
-            groups.push(Group {
-                name: name.to_string(),
-                columns: vec![c],
-            });
+            groups.push(Group { name: name.to_string(), columns: vec![c] });
         } else if let Some(g) = groups.last_mut() {
             g.columns.push(c);
         } else {
             return Err(ctx.err(names_line, c + 1, "first data column has no object name"));
         }
     }
-    let components: Vec<String> = (0..width)
-        .map(|c| comps.get(c).map_or(String::new(), |s| s.to_string()))
-        .collect();
+    let components: Vec<String> =
+        (0..width).map(|c| comps.get(c).map_or(String::new(), |s| s.to_string())).collect();
 
     let mut k = start + if legacy { 4 } else { 5 };
     let mut values = Vec::new();
@@ -262,12 +232,8 @@ fn parse_section(
         let sub = if has_sub { int(1)? } else { 0 };
         frames.push((frame, sub, n));
         for c in data_col..width {
-            let v = ctx.optional_number(
-                fields.get(c).copied().unwrap_or(""),
-                n,
-                c + 1,
-                comma_decimal,
-            )?;
+            let v =
+                ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, comma_decimal)?;
             values.push(v.unwrap_or(f64::NAN));
         }
         k += 1;
@@ -282,10 +248,7 @@ fn parse_section(
     // Sub frames per frame: largest Sub Frame + 1; rows must run (frame, 0..spf) in order.
     let spf = frames.iter().map(|f| f.1).max().unwrap_or(0) + 1;
     if kind != SectionKind::Devices && spf != 1 {
-        let bad = frames
-            .iter()
-            .find(|f| f.1 != 0)
-            .map_or(keyword_line, |f| f.2);
+        let bad = frames.iter().find(|f| f.1 != 0).map_or(keyword_line, |f| f.2);
         return Err(ctx.err(bad, 2, "Sub Frame must be 0 outside a Devices section"));
     }
     let mut expect = (first_frame, first_sub);
@@ -295,10 +258,7 @@ fn parse_section(
             return Err(ctx.err(
                 n,
                 col,
-                format!(
-                    "frame {f}.{s} out of sequence, expected {}.{}",
-                    expect.0, expect.1
-                ),
+                format!("frame {f}.{s} out of sequence, expected {}.{}", expect.0, expect.1),
             ));
         }
         expect = if s + 1 < spf { (f, s + 1) } else { (f + 1, 0) };
@@ -309,10 +269,9 @@ fn parse_section(
     let mut full = vec![f64::NAN; rows.saturating_mul(width)];
     for r in 0..rows {
         for c in 0..data_width {
-            if let (Some(dst), Some(src)) = (
-                full.get_mut(r * width + data_col + c),
-                values.get(r * data_width + c),
-            ) {
+            if let (Some(dst), Some(src)) =
+                (full.get_mut(r * width + data_col + c), values.get(r * data_width + c))
+            {
                 *dst = *src;
             }
         }
@@ -388,9 +347,7 @@ impl PointsBuilder {
             ));
         }
         if s.names.contains(&name) {
-            return Some(format!(
-                "duplicate {kind:?} name {name}; second one dropped"
-            ));
+            return Some(format!("duplicate {kind:?} name {name}; second one dropped"));
         }
         s.names.push(name);
         s.columns.push(values);
@@ -428,25 +385,13 @@ fn model_kind(unit: &str) -> (PointKind, String, f64) {
     let u = unit.trim();
     let lower = u.to_ascii_lowercase();
     if lower == "deg" || lower == "degrees" {
-        return (
-            PointKind::Angles,
-            "rad".into(),
-            std::f64::consts::PI / 180.0,
-        );
+        return (PointKind::Angles, "rad".into(), std::f64::consts::PI / 180.0);
     }
     if lower == "rad" {
         return (PointKind::Angles, "rad".into(), 1.0);
     }
     if let Some((scale, per_kg)) = moment_scale(u) {
-        return (
-            PointKind::Moments,
-            if per_kg {
-                "N.m/kg".into()
-            } else {
-                "N.m".into()
-            },
-            scale,
-        );
+        return (PointKind::Moments, if per_kg { "N.m/kg".into() } else { "N.m".into() }, scale);
     }
     if lower == "n" || lower == "n/kg" {
         return (PointKind::Forces, u.to_string(), 1.0);
@@ -468,16 +413,11 @@ fn build_session(
 ) -> Result<Session, ParseError> {
     let mut s = Session::default();
     s.meta.start_time_ns = session::DEFAULT_START_TIME_NS;
-    s.meta
-        .sources
-        .push(source_file(ctx.path, bytes, FORMAT, None));
+    s.meta.sources.push(source_file(ctx.path, bytes, FORMAT, None));
     let first_frame = sections.first().map_or(1, |x| x.first_frame);
     s.meta.first_frame = Some(first_frame);
     // Camera (frame) rate: from a non-Devices section, else the device rate / sub frames.
-    let camera_rate = sections
-        .iter()
-        .find(|x| x.kind != SectionKind::Devices)
-        .map(|x| x.rate);
+    let camera_rate = sections.iter().find(|x| x.kind != SectionKind::Devices).map(|x| x.rate);
     let mut points = PointsBuilder::default();
     let mut warnings = Vec::new();
     let mut plate_count = 0usize;
@@ -606,8 +546,7 @@ fn build_session(
 
 /// Splits a device line `<Device> - <Output>` (the output may be absent).
 fn device_output(name: &str) -> (&str, &str) {
-    name.rsplit_once(" - ")
-        .map_or((name, name), |(d, o)| (d.trim(), o.trim()))
+    name.rsplit_once(" - ").map_or((name, name), |(d, o)| (d.trim(), o.trim()))
 }
 
 /// The Devices section: force plates (a device with `Force`, `Moment` and `CoP` outputs) and
@@ -647,10 +586,7 @@ fn devices(
             continue;
         };
         let unit_of = |g: &Group| {
-            g.columns
-                .first()
-                .and_then(|c| sec.units.get(*c))
-                .map_or(String::new(), |u| u.clone())
+            g.columns.first().and_then(|c| sec.units.get(*c)).map_or(String::new(), |u| u.clone())
         };
         let mscale = moment_scale(&unit_of(mg)).map_or(1e-3, |m| m.0);
         let pscale = length_scale(&unit_of(pg)).unwrap_or(1e-3);
@@ -687,11 +623,8 @@ fn devices(
         let mut held = Vec::new();
         for &c in &g.columns {
             let channel = sec.components.get(c).map_or("", String::as_str);
-            let name = if channel.is_empty() {
-                out.to_string()
-            } else {
-                format!("{out}.{channel}")
-            };
+            let name =
+                if channel.is_empty() { out.to_string() } else { format!("{out}.{channel}") };
             let samples: Vec<f64> = sec.column(c).collect();
             if let Some(k) = hold_factor(&samples) {
                 held.push(k);
@@ -764,11 +697,8 @@ fn nexus_plate(
         .map(|f| f[vertical])
         .filter(|v| v.is_finite() && v.abs() >= opts.cop_threshold.0)
         .collect();
-    let mean = if loaded.is_empty() {
-        0.0
-    } else {
-        loaded.iter().sum::<f64>() / loaded.len() as f64
-    };
+    let mean =
+        if loaded.is_empty() { 0.0 } else { loaded.iter().sum::<f64>() / loaded.len() as f64 };
     if mean < 0.0 {
         force.iter_mut().for_each(|f| *f = -*f);
         moment.iter_mut().for_each(|m| *m = -*m);
@@ -820,12 +750,8 @@ mod tests {
     fn semicolon_comma_decimal_with_bom_and_gaps() {
         let csv = "\u{feff}Trajectories;;;;\n100;;;;\n;;S:A;;\nFrame;Sub Frame;X;Y;Z\n;;mm;mm;mm\n\
 5;0;1,5;2;3\n6;0;;;\n7;0;4;5;6\n";
-        let s = import_bytes(
-            csv.as_bytes(),
-            Path::new("a.csv"),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+        let s =
+            import_bytes(csv.as_bytes(), Path::new("a.csv"), &ImportOptions::default()).unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.names, vec!["A"]);
         assert_eq!(s.meta.subject_prefixes, vec!["S"]);
@@ -839,12 +765,8 @@ mod tests {
     #[test]
     fn legacy_tab_layout() {
         let txt = "Title:\tx\nDate:\t1\nTRAJECTORIES\n100\tHz\n\tLASI\t\t\nField #\tX\tY\tZ\n1\t10\t20\t30\n2\t11\t21\t31\n";
-        let s = import_bytes(
-            txt.as_bytes(),
-            Path::new("a.txt"),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+        let s =
+            import_bytes(txt.as_bytes(), Path::new("a.txt"), &ImportOptions::default()).unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.frames(), 2);
         assert_eq!(m.get(1, 0), Some(Vec3::new(0.011, 0.021, 0.031)));
@@ -858,10 +780,7 @@ Frame,Sub Frame,X,Y,Z,X,Y,Z,RX,RY,RZ,TX,TY,TZ,SX,SY,SZ\n,,deg,deg,deg,N.mm/kg,N.
 Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz,1\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm,V\n";
         let mut rows = String::new();
         for sub in 0..10 {
-            rows.push_str(&format!(
-                "1,{sub},0,0,-100,0,0,5000,100,200,0,{}\n",
-                sub / 2
-            ));
+            rows.push_str(&format!("1,{sub},0,0,-100,0,0,5000,100,200,0,{}\n", sub / 2));
         }
         let s = import_bytes(
             format!("{csv}{rows}").as_bytes(),
@@ -886,11 +805,6 @@ Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz,1\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm,V\
         assert_eq!(p.time.rate, Hz(1000.0));
         assert_eq!(s.analogs.len(), 1);
         assert_eq!(s.analogs[0].name, "Voltage.1");
-        assert!(
-            s.meta
-                .warnings
-                .iter()
-                .any(|w| w.contains("every 2 samples"))
-        );
+        assert!(s.meta.warnings.iter().any(|w| w.contains("every 2 samples")));
     }
 }

@@ -27,10 +27,7 @@ pub fn import_trc_bytes(
     path: &Path,
     _opts: &ImportOptions,
 ) -> Result<Session, ParseError> {
-    let ctx = Ctx {
-        path,
-        format: "trc",
-    };
+    let ctx = Ctx { path, format: "trc" };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
     let header_line = |i: usize, what: &str| -> Result<(usize, &str), ParseError> {
@@ -47,21 +44,14 @@ pub fn import_trc_bytes(
     let (n3, l3) = header_line(2, "header value")?;
     let keys = header_fields(l2);
     let values = header_fields(l3);
-    if !keys
-        .first()
-        .is_some_and(|k| k.eq_ignore_ascii_case("DataRate"))
-    {
+    if !keys.first().is_some_and(|k| k.eq_ignore_ascii_case("DataRate")) {
         return Err(ctx.err(n2, 1, "expected `DataRate` (TRC header line 2)"));
     }
     if values.len() != keys.len() {
         return Err(ctx.err(
             n3,
             values.len().min(keys.len()) + 1,
-            format!(
-                "{} header values for {} keys on line {n2}",
-                values.len(),
-                keys.len()
-            ),
+            format!("{} header values for {} keys on line {n2}", values.len(), keys.len()),
         ));
     }
     let value_of = |key: &str| -> Option<(usize, &str)> {
@@ -73,11 +63,7 @@ pub fn import_trc_bytes(
         value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
     let rate = ctx.number(rate_text, n3, rate_col, false)?;
     if !(rate > 0.0 && rate.is_finite()) {
-        return Err(ctx.err(
-            n3,
-            rate_col,
-            format!("DataRate {rate} is not a positive rate"),
-        ));
+        return Err(ctx.err(n3, rate_col, format!("DataRate {rate} is not a positive rate")));
     }
     let (units_col, units) = value_of("Units").ok_or_else(|| ctx.err(n3, 1, "no Units value"))?;
     let scale = length_scale(units)
@@ -106,15 +92,8 @@ pub fn import_trc_bytes(
         names.push(f.to_string());
     }
     let (n5, l5) = header_line(4, "X1/Y1/Z1 label")?;
-    if !text::split(l5, delim)
-        .get(2)
-        .is_some_and(|f| f.starts_with(['X', 'x']))
-    {
-        return Err(ctx.err(
-            n5,
-            3,
-            "expected the X1, Y1, Z1, … labels (TRC header line 5)",
-        ));
+    if !text::split(l5, delim).get(2).is_some_and(|f| f.starts_with(['X', 'x'])) {
+        return Err(ctx.err(n5, 3, "expected the X1, Y1, Z1, … labels (TRC header line 5)"));
     }
     let mut warnings = Vec::new();
     if let Some(h) = header_markers
@@ -226,10 +205,7 @@ pub fn import_trc_bytes(
 /// dropped since some writers pad with double tabs; else whitespace-separated.
 fn header_fields(line: &str) -> Vec<&str> {
     if let Some(d) = ['\t', ','].into_iter().find(|d| line.contains(*d)) {
-        line.split(d)
-            .map(str::trim)
-            .filter(|f| !f.is_empty())
-            .collect()
+        line.split(d).map(str::trim).filter(|f| !f.is_empty()).collect()
     } else {
         line.split_whitespace().collect()
     }
@@ -276,18 +252,11 @@ pub fn parse_external_loads(xml: &str) -> Vec<ExternalForceColumns> {
             let b = body[a..].find(&close)? + a;
             Some(body[a..b].trim().to_string())
         };
-        if let (Some(force), Some(point), Some(torque)) = (
-            tag("force_identifier"),
-            tag("point_identifier"),
-            tag("torque_identifier"),
-        ) {
+        if let (Some(force), Some(point), Some(torque)) =
+            (tag("force_identifier"), tag("point_identifier"), tag("torque_identifier"))
+        {
             let name = side_name(&name, tag("applied_to_body").as_deref().unwrap_or(""));
-            out.push(ExternalForceColumns {
-                name,
-                force,
-                point,
-                torque,
-            });
+            out.push(ExternalForceColumns { name, force, point, torque });
         }
         rest = &rest[end..];
     }
@@ -335,14 +304,8 @@ pub fn import_mot_bytes(
     opts: &ImportOptions,
     external_loads: Option<&str>,
 ) -> Result<Session, ParseError> {
-    let format = if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("sto"))
-    {
-        "sto"
-    } else {
-        "mot"
-    };
+    let format =
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto")) { "sto" } else { "mot" };
     let ctx = Ctx { path, format };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
@@ -360,32 +323,19 @@ pub fn import_mot_bytes(
     let Some(end) = end else {
         return Err(ctx.err(lines.len().max(1), 1, "no `endheader` line"));
     };
-    let mut rest = lines
-        .iter()
-        .skip(end + 1)
-        .filter(|(_, l)| !l.trim().is_empty());
+    let mut rest = lines.iter().skip(end + 1).filter(|(_, l)| !l.trim().is_empty());
     let &(label_line, label_text) = rest.next().ok_or_else(|| {
-        ctx.err(
-            lines.get(end).map_or(1, |l| l.0) + 1,
-            1,
-            "file ends before the column-label line",
-        )
+        ctx.err(lines.get(end).map_or(1, |l| l.0) + 1, 1, "file ends before the column-label line")
     })?;
     // Whitespace (tabs or spaces; OpenSim labels have no spaces), or commas in a file
     // re-saved by a spreadsheet.
-    let delim = if label_text.contains(',') && !label_text.contains('\t') {
-        Some(',')
-    } else {
-        None
-    };
+    let delim =
+        if label_text.contains(',') && !label_text.contains('\t') { Some(',') } else { None };
     let labels: Vec<String> = text::trim_trailing_empty(text::split_fields(label_text, delim))
         .iter()
         .map(|s| s.to_string())
         .collect();
-    if !labels
-        .first()
-        .is_some_and(|l| l.eq_ignore_ascii_case("time"))
-    {
+    if !labels.first().is_some_and(|l| l.eq_ignore_ascii_case("time")) {
         return Err(ctx.err(label_line, 1, "first column label must be `time`"));
     }
     let ncol = labels.len();
@@ -438,11 +388,7 @@ pub fn import_mot_bytes(
         ctx.err(line, 1, "time column does not increase")
     })?;
     let (time, resample) = match grid {
-        TimeGrid::Uniform {
-            start,
-            rate,
-            max_error,
-        } => {
+        TimeGrid::Uniform { start, rate, max_error } => {
             if max_error > 1e-9 {
                 warnings.push(format!(
                     "{format} time stamps are a uniform {rate:.4} Hz grid rounded by up to {max_error:.2e} s; \
@@ -460,9 +406,7 @@ pub fn import_mot_bytes(
     };
     let on_grid = |col: &[f64]| -> Vec<f64> {
         if resample {
-            (0..time.len)
-                .map(|i| text::interpolate(&times, col, time.time(i).0))
-                .collect()
+            (0..time.len).map(|i| text::interpolate(&times, col, time.time(i).0)).collect()
         } else {
             col.to_vec()
         }
@@ -542,9 +486,7 @@ pub fn import_mot_bytes(
                 torque
             });
             plate.cop.push(if cop_valid { point } else { nan3() });
-            plate
-                .free_moment
-                .push(if cop_valid { torque } else { nan3() });
+            plate.free_moment.push(if cop_valid { torque } else { nan3() });
             plate.valid.push(valid);
             plate.cop_valid.push(cop_valid);
         }
@@ -627,12 +569,7 @@ fn grf_groups_from_labels(labels: &[String]) -> Vec<ExternalForceColumns> {
         } else {
             (out.len() + 1).to_string()
         };
-        out.push(ExternalForceColumns {
-            name,
-            force,
-            point,
-            torque,
-        });
+        out.push(ExternalForceColumns { name, force, point, torque });
     }
     out
 }
@@ -653,12 +590,7 @@ impl MotHeader {
                 None => return,
             },
         };
-        let count = || {
-            value
-                .split_whitespace()
-                .next()
-                .and_then(|v| v.parse::<usize>().ok())
-        };
+        let count = || value.split_whitespace().next().and_then(|v| v.parse::<usize>().ok());
         match key.to_ascii_lowercase().as_str() {
             "nrows" | "datarows" => self.rows = count(),
             "ncolumns" | "datacolumns" => self.columns = count(),
@@ -698,18 +630,9 @@ mod tests {
         .collect();
         let g = grf_groups_from_labels(&labels);
         assert_eq!(g.len(), 3);
-        assert_eq!(
-            (g[0].name.as_str(), g[0].torque.as_str()),
-            ("1", "ground_torque_")
-        );
-        assert_eq!(
-            (g[1].name.as_str(), g[1].torque.as_str()),
-            ("2", "1_ground_torque_")
-        );
-        assert_eq!(
-            (g[2].name.as_str(), g[2].torque.as_str()),
-            ("right", "ground_torque_r_")
-        );
+        assert_eq!((g[0].name.as_str(), g[0].torque.as_str()), ("1", "ground_torque_"));
+        assert_eq!((g[1].name.as_str(), g[1].torque.as_str()), ("2", "1_ground_torque_"));
+        assert_eq!((g[2].name.as_str(), g[2].torque.as_str()), ("right", "ground_torque_r_"));
     }
 
     #[test]
@@ -742,13 +665,9 @@ time\tf_vx\tf_vy\tf_vz\tf_px\tf_py\tf_pz\tground_torque_x\tground_torque_y\tgrou
     fn simm_header_and_degrees() {
         let mot = "name x\ndatacolumns 3\ndatarows 5\nrange 0 1\nendheader\ntime knee_angle_r pelvis_tx\n\
 0 90 1\n0.5 180 2\n1 0 3\n";
-        let mut s = import_mot_bytes(
-            mot.as_bytes(),
-            Path::new("x.mot"),
-            &ImportOptions::default(),
-            None,
-        )
-        .unwrap();
+        let mut s =
+            import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), None)
+                .unwrap();
         assert_eq!(s.analogs.len(), 2);
         assert_eq!(s.analogs[0].unit, "rad");
         // datarows says 5; three rows are used and the mismatch is noted.

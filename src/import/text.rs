@@ -43,11 +43,7 @@ impl Ctx<'_> {
         comma_decimal: bool,
     ) -> Result<f64, ParseError> {
         parse_number(field, comma_decimal).ok_or_else(|| {
-            self.err(
-                line,
-                column,
-                format!("expected a number, found {:?}", truncate(field, 40)),
-            )
+            self.err(line, column, format!("expected a number, found {:?}", truncate(field, 40)))
         })
     }
 
@@ -73,11 +69,7 @@ pub fn parse_number(field: &str, comma_decimal: bool) -> Option<f64> {
     if t.is_empty() {
         return None;
     }
-    if comma_decimal && t.contains(',') {
-        t.replace(',', ".").parse().ok()
-    } else {
-        t.parse().ok()
-    }
+    if comma_decimal && t.contains(',') { t.replace(',', ".").parse().ok() } else { t.parse().ok() }
 }
 
 fn truncate(s: &str, n: usize) -> String {
@@ -93,10 +85,7 @@ pub fn decode(bytes: &[u8]) -> String {
 
 /// The file's lines with their 1-based numbers, `\r` removed.
 pub fn numbered_lines(text: &str) -> Vec<(usize, &str)> {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
-        .collect()
+    text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l))).collect()
 }
 
 /// Splits a line on `delim`, trimming each field. A field in double quotes may contain the
@@ -166,8 +155,7 @@ pub fn trim_trailing_empty(mut fields: Vec<&str>) -> Vec<&str> {
 
 /// Whether every field of the line is empty (a section separator).
 pub fn is_blank(line: &str) -> bool {
-    line.chars()
-        .all(|c| c.is_whitespace() || c == ',' || c == ';')
+    line.chars().all(|c| c.is_whitespace() || c == ',' || c == ';')
 }
 
 /// How a column of time stamps maps onto a uniform time base.
@@ -175,11 +163,7 @@ pub fn is_blank(line: &str) -> bool {
 pub enum TimeGrid {
     /// Uniform within half a sample period: use `start + i / rate` as is. `max_error` is the
     /// largest deviation of a stamp from the grid (rounded stamps give a non-zero value).
-    Uniform {
-        start: f64,
-        rate: f64,
-        max_error: f64,
-    },
+    Uniform { start: f64, rate: f64, max_error: f64 },
     /// Not uniform: resample onto `rate` (from the median step), starting at `start`.
     Resample { start: f64, rate: f64, len: usize },
 }
@@ -210,11 +194,7 @@ pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
     // Rounded stamps are off the grid by the rounding only; anything beyond a tenth of a
     // period is real jitter or a gap.
     if max_error < 0.1 / rate {
-        return Some(TimeGrid::Uniform {
-            start: first,
-            rate,
-            max_error,
-        });
+        return Some(TimeGrid::Uniform { start: first, rate, max_error });
     }
     let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
@@ -224,11 +204,7 @@ pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
     // Bounded: the median step is one of the file's steps, so len ≤ span / min step + 1 ≤ …
     // but a pathological file could have a tiny median; cap at 16 × the stamps given.
     let len = len.min(n.saturating_mul(16));
-    Some(TimeGrid::Resample {
-        start: first,
-        rate,
-        len,
-    })
+    Some(TimeGrid::Resample { start: first, rate, len })
 }
 
 /// Linear interpolation of `values` (at `times`, increasing) at `t`; NaN outside the range or
@@ -262,15 +238,9 @@ mod tests {
 
     #[test]
     fn rounded_stamps_are_uniform_at_the_span_rate() {
-        let times: Vec<f64> = (0..1501)
-            .map(|i| (i as f64 / 600.0 * 1e4).round() / 1e4)
-            .collect();
+        let times: Vec<f64> = (0..1501).map(|i| (i as f64 / 600.0 * 1e4).round() / 1e4).collect();
         match time_grid(&times) {
-            Some(TimeGrid::Uniform {
-                rate,
-                start,
-                max_error,
-            }) => {
+            Some(TimeGrid::Uniform { rate, start, max_error }) => {
                 assert!((rate - 600.0).abs() < 1e-9);
                 assert_eq!(start, 0.0);
                 assert!(max_error > 0.0 && max_error <= 0.5e-4 + 1e-12);
