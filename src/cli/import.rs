@@ -5,15 +5,20 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 
-use biomcap::import::{ImportOptions, import_path};
+use biomcap::import::{ImportOptions, import_path, import_paths, merge};
 use biomcap::mcap_io::{Attachment, media_type, write_session};
-use biomcap::units::Newtons;
+use biomcap::units::{Newtons, Seconds};
 
 #[derive(Debug, clap::Args)]
 pub struct ImportArgs {
-    /// The export to convert (.c3d).
+    /// The export(s) to convert: .c3d, Nexus .csv/.txt, .trc, .mot/.sto, .anc, dynamometer .csv.
+    /// Several files of one trial are merged into one session.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
+    /// Time offsets (s) added to each input's times, comma-separated, one per input. Default:
+    /// every input starts at t = 0 (the files of one trial share its clock).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub offsets: Option<Vec<f64>>,
     /// Output MCAP file.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -30,9 +35,17 @@ pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("--cop-threshold must be a non-negative number of newtons, got {}", args.cop_threshold);
     }
     let opts = ImportOptions { cop_threshold: Newtons(args.cop_threshold) };
-    let session = match args.inputs.as_slice() {
-        [one] => import_path(one, &opts)?,
-        _ => anyhow::bail!("importing several inputs into one session is not supported yet"),
+    let session = match (args.inputs.as_slice(), &args.offsets) {
+        ([one], None) => import_path(one, &opts)?,
+        (many, None) => import_paths(many, &opts)?,
+        (many, Some(offsets)) => {
+            if offsets.len() != many.len() {
+                anyhow::bail!("--offsets has {} values for {} inputs", offsets.len(), many.len());
+            }
+            let sessions = many.iter().map(|p| import_path(p, &opts)).collect::<Result<Vec<_>, _>>()?;
+            let offsets: Vec<Seconds> = offsets.iter().map(|&o| Seconds(o)).collect();
+            merge::merge(sessions, &offsets)?
+        }
     };
     for w in &session.meta.warnings {
         eprintln!("warning: {w}");

@@ -90,6 +90,12 @@ pub trait Stage: Sync {
     fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError>;
 }
 
+impl fmt::Debug for dyn Stage + '_ {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Stage({})", self.name())
+    }
+}
+
 /// Why a pipeline could not be planned or run.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
