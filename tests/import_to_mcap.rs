@@ -1,0 +1,109 @@
+//! The non-C3D importers end to end through the binary: several inputs of one trial into one
+//! session, both independent decoders accept the file, and `info` and `export` work on it exactly
+//! as on a C3D session.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::process::{Command, Output};
+
+use biomcap::mcap_io::load_file;
+
+fn biomcap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_biomcap")).args(args).output().unwrap()
+}
+
+fn ok(o: Output) -> String {
+    let t = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{t}");
+    t
+}
+
+fn import(inputs: &[&str], out: &std::path::Path) {
+    let mut args = vec!["import".to_string()];
+    args.extend(inputs.iter().map(|i| common::data(i).to_string_lossy().into_owned()));
+    args.extend(["-o".to_string(), out.to_string_lossy().into_owned(), "--attach-source".to_string()]);
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    ok(biomcap(&refs));
+}
+
+#[test]
+fn gait2354_trc_and_grf_mot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.mcap");
+    import(&["gait/gait2354/subject01_walk1.trc", "gait/gait2354/subject01_walk1_grf.mot"], &out);
+    common::check_both(&out, &["/markers", "/forceplate/right", "/forceplate/left"]);
+    let s = load_file(&out).unwrap().session;
+    assert_eq!(s.meta.sources.len(), 2);
+    assert!(s.meta.sources.iter().all(|f| f.sha256.len() == 64));
+    assert_eq!(s.meta.lab.vertical.to_string(), "+Y");
+
+    let info = ok(biomcap(&["info", out.to_str().unwrap()]));
+    assert!(info.contains("subject01_walk1.trc") && info.contains("subject01_walk1_grf.mot"), "{info}");
+    assert!(info.contains("vertical +Y"), "{info}");
+    let csv = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/forceplate/right"]));
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("time_s,force_x,force_y,force_z"), "{header}");
+    let markers = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/markers"]));
+    assert!(markers.lines().next().unwrap().contains("R.ASIS.x"));
+    assert_eq!(markers.lines().count(), 1 + 151);
+}
+
+#[test]
+fn rajagopal_trc_grf_and_emg() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.mcap");
+    import(
+        &["gait/rajagopal/motion_capture_walk.trc", "gait/rajagopal/grf_walk.mot", "gait/rajagopal/emg_walk_raw.anc"],
+        &out,
+    );
+    common::check_both(&out, &["/markers", "/forceplate/right", "/forceplate/left", "/analog/SOL", "/analog/GMAX"]);
+    let s = load_file(&out).unwrap().session;
+    assert_eq!(s.meta.sources.len(), 3);
+    let emg = s.analogs.iter().find(|a| a.name == "GAS").unwrap();
+    assert_eq!(emg.time.rate.0, 2000.0);
+    let csv = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/analog/GAS"]));
+    assert_eq!(csv.lines().count(), 1 + emg.samples.len());
+}
+
+#[test]
+fn nexus_csv_markers_and_devices() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("n.mcap");
+    import(&["nexus-csv/markers.csv", "nexus-csv/analogs.csv"], &out);
+    common::check_both(&out, &["/markers"]);
+    let info = ok(biomcap(&["info", "--json", out.to_str().unwrap()]));
+    let v: serde_json::Value = serde_json::from_str(&info).unwrap();
+    let topics: Vec<&str> = v["channels"].as_array().unwrap().iter().map(|c| c["topic"].as_str().unwrap()).collect();
+    assert!(topics.iter().filter(|t| t.starts_with("/analog/")).count() >= 38, "{topics:?}");
+}
+
+#[test]
+fn dynamometer_csv_and_offsets() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.mcap");
+    let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/dynamometer_example.csv");
+    ok(biomcap(&["import", example.to_str().unwrap(), "-o", out.to_str().unwrap()]));
+    common::check_both(&out, &["/dynamometer"]);
+    let s = load_file(&out).unwrap().session;
+    assert!(s.dynamometer.is_some());
+
+    // A given offset moves a source on the session time base and is recorded with its hash.
+    let out2 = dir.path().join("o.mcap");
+    let trc = common::data("gait/gait2354/subject01_walk1.trc");
+    let mot = common::data("gait/gait2354/subject01_walk1_grf.mot");
+    ok(biomcap(&[
+        "import",
+        trc.to_str().unwrap(),
+        mot.to_str().unwrap(),
+        "--offsets",
+        "0,-0.05",
+        "-o",
+        out2.to_str().unwrap(),
+    ]));
+    let s = load_file(&out2).unwrap().session;
+    assert_eq!(s.meta.sources[1].time_offset.0, -0.05);
+    let o = biomcap(&["import", trc.to_str().unwrap(), mot.to_str().unwrap(), "--offsets", "0", "-o", out2.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+}
