@@ -91,7 +91,7 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Self {
-            stages: vec!["kinematics".into(), "kinetics".into()],
+            stages: vec!["kinematics".into()],
             subject: SubjectOverrides::default(),
             kinematics: KinematicsConfig::default(),
             kinetics: KineticsConfig::default(),
@@ -103,7 +103,7 @@ impl Default for Config {
 pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key is optional; the values shown are the defaults.
 
 # Stages to run, in any order: the runner orders them by what each needs.
-stages = ["kinematics", "kinetics"]
+stages = ["kinematics"]
 
 [subject]
 # Replace the session's subject measurements (SI units). Unset: taken from the session.

@@ -1,8 +1,10 @@
 //! The processing stages, each a pure function over the session (see [`crate::pipeline::Stage`]).
 
+pub mod kinematics;
+
 use crate::pipeline::Stage;
 
 /// Every stage the pipeline knows, in no particular order (the runner orders them).
 pub fn registry() -> Vec<&'static dyn Stage> {
-    Vec::new()
+    vec![&kinematics::Kinematics]
 }

@@ -1,0 +1,83 @@
+//! `process` end to end: raw channels copied, derived channels added, provenance recorded, both
+//! decoders accept the output, the input is untouched, and the same input gives the same bytes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::process::{Command, Output};
+
+use biomcap::import::sha256_hex;
+use biomcap::mcap_io::load_file;
+
+fn biomcap(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_biomcap")).args(args).output().unwrap()
+}
+
+fn ok(o: Output) -> String {
+    let t = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{t}");
+    t
+}
+
+#[test]
+fn process_gait2354_records_provenance_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.mcap");
+    let trc = common::data("gait/gait2354/subject01_walk1.trc");
+    let mot = common::data("gait/gait2354/subject01_walk1_grf.mot");
+    ok(biomcap(&["import", trc.to_str().unwrap(), mot.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
+    let before = std::fs::read(&raw).unwrap();
+
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    ok(biomcap(&["process", raw.to_str().unwrap(), "-o", a.to_str().unwrap()]));
+    ok(biomcap(&["process", raw.to_str().unwrap(), "-o", b.to_str().unwrap()]));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same input and config, same bytes");
+    assert_eq!(std::fs::read(&raw).unwrap(), before, "input untouched");
+    common::check_both(&a, &["/markers", "/forceplate/right", "/kinematics/markers", "/provenance"]);
+
+    let loaded = load_file(&a).unwrap();
+    let p = loaded.provenance.unwrap();
+    assert_eq!(p.input_sha256, sha256_hex(&before));
+    assert_eq!(p.version, biomcap::VERSION);
+    assert!(p.config_toml.contains("cutoff_hz = 6.0"), "{}", p.config_toml);
+    assert_eq!(p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["kinematics"]);
+    assert_eq!(p.sources.len(), 2);
+    // Raw channels copied through, value for value.
+    let (raw_bytes, derived_bytes) = (std::fs::read(&raw).unwrap(), std::fs::read(&a).unwrap());
+    for topic in ["/markers", "/forceplate/right", "/forceplate/left", "/session"] {
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        biomcap::mcap_io::export::export_topic(&raw_bytes, topic, &mut x).unwrap();
+        biomcap::mcap_io::export::export_topic(&derived_bytes, topic, &mut y).unwrap();
+        if topic != "/session" {
+            assert!(x == y, "{topic} differs after process");
+        }
+    }
+
+    let info = ok(biomcap(&["info", a.to_str().unwrap()]));
+    assert!(info.contains("provenance: biomcap") && info.contains("/kinematics/markers"), "{info}");
+}
+
+#[test]
+fn config_errors_and_missing_stage_inputs_are_precise() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.mcap");
+    let mot = common::data("gait/gait2354/subject01_walk1_grf.mot");
+    ok(biomcap(&["import", mot.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
+    let out = dir.path().join("out.mcap");
+    let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let t = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(t.contains("stage `kinematics` needs marker trajectories, which this session does not have"), "{t}");
+    assert!(!out.exists());
+
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(&cfg, "[kinematics]\ncutoff = 5\n").unwrap();
+    let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--config", cfg.to_str().unwrap()]);
+    let t = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.code() == Some(1) && t.contains("c.toml") && t.contains("cutoff"), "{t}");
+
+    let o = biomcap(&["config", "--default"]);
+    let t = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(t.contains("cutoff_hz = 6.0") && t.contains("gap_fill_max_s = 0.1"), "{t}");
+}
