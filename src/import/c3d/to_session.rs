@@ -1,0 +1,729 @@
+//! Reconciles header and parameters into a data layout, and turns a parsed [`C3dFile`] into a
+//! [`Session`] (SI units; FORMATS.md §1.5–§1.7, §6).
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use nalgebra::Matrix6;
+
+use super::data::DataLayout;
+use super::events;
+use super::force_plates::{PlateChannels, plate_frame, plate_wrench_sample};
+use super::header::{BLOCK, Header};
+use super::parameters::{ParamValue, Parameters};
+use super::{C3dError, C3dFile};
+use crate::import::ImportOptions;
+use crate::session::{
+    self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3,
+};
+use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
+
+type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)>;
+
+/// Decides the data layout: parameters first, header as fallback, warnings on disagreement.
+/// Returns the layout (frames clamped to the complete frames present), point rate, analog rate and
+/// the declared frame count.
+pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut Vec<String>) -> LayoutResult {
+    let pu16 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_u16());
+    let pf64 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_f64()).filter(|v| v.is_finite());
+
+    let points = match pu16("POINT", "USED") {
+        Some(n) => {
+            if n != h.point_count {
+                warnings.push(format!("POINT:USED = {n} but header word 2 = {}; using POINT:USED", h.point_count));
+            }
+            usize::from(n)
+        }
+        None => usize::from(h.point_count),
+    };
+    let scale = match pf64("POINT", "SCALE") {
+        Some(s) => {
+            let hs = f64::from(h.scale);
+            if (s - hs).abs() > 1e-6 * s.abs().max(1e-12) {
+                warnings.push(format!("POINT:SCALE = {s} but the header says {hs}; using POINT:SCALE"));
+            }
+            s
+        }
+        None => f64::from(h.scale),
+    };
+    if !scale.is_finite() {
+        return Err(("POINT:SCALE", format!("scale factor {scale} is not a number")));
+    }
+    let float = scale < 0.0;
+    if scale == 0.0 && points > 0 {
+        warnings.push("POINT:SCALE is 0: integer point coordinates will all be 0".into());
+    }
+    let data_start = match pu16("POINT", "DATA_START").filter(|&d| d > 0) {
+        Some(d) => {
+            if d != h.data_start {
+                warnings.push(format!(
+                    "POINT:DATA_START = {d} but header word 9 = {}; using POINT:DATA_START",
+                    h.data_start
+                ));
+            }
+            d
+        }
+        None => h.data_start,
+    };
+    if data_start == 0 {
+        return Err(("header", "data section start block is 0".into()));
+    }
+    let offset = (usize::from(data_start) - 1) * BLOCK;
+    if offset > file.len() {
+        return Err(("header", format!("data section starts at block {data_start}, past the end of the file")));
+    }
+
+    let analog_channels = match pu16("ANALOG", "USED") {
+        Some(n) => usize::from(n),
+        None if h.analog_samples_per_frame > 0 => {
+            usize::from(h.analog_words_per_frame / h.analog_samples_per_frame)
+        }
+        None => 0,
+    };
+    let header_spf = usize::from(h.analog_samples_per_frame);
+    let mut point_rate = pf64("POINT", "RATE").filter(|&r| r > 0.0).unwrap_or_else(|| {
+        let hr = f64::from(h.frame_rate);
+        if prm.get("POINT", "RATE").is_some() || !prm.groups.is_empty() {
+            warnings.push(format!("POINT:RATE missing or not positive; using the header rate {hr} Hz"));
+        }
+        hr
+    });
+    let hr = f64::from(h.frame_rate);
+    if point_rate > 0.0 && hr > 0.0 && (point_rate - hr).abs() > 1e-3 * point_rate {
+        warnings.push(format!("POINT:RATE = {point_rate} Hz but the header says {hr} Hz; using POINT:RATE"));
+    }
+    let analog_rate_param = pf64("ANALOG", "RATE").filter(|&r| r > 0.0);
+    let mut samples_per_frame = header_spf.max(1);
+    if analog_channels > 0 {
+        match (analog_rate_param, point_rate > 0.0 && point_rate.is_finite()) {
+            (Some(ar), true) => {
+                let ratio = ar / point_rate;
+                let r = ratio.round();
+                if r >= 1.0 && (ratio - r).abs() < 1e-3 * ratio {
+                    samples_per_frame = r as usize;
+                } else {
+                    warnings.push(format!(
+                        "ANALOG:RATE {ar} Hz is not a whole multiple of POINT:RATE {point_rate} Hz; using {} samples per frame",
+                        samples_per_frame
+                    ));
+                }
+            }
+            (Some(ar), false) => {
+                warnings.push(format!(
+                    "no usable point rate; derived from ANALOG:RATE {ar} Hz / {samples_per_frame} samples per frame"
+                ));
+                point_rate = ar / samples_per_frame as f64;
+            }
+            (None, _) => {}
+        }
+        if samples_per_frame != header_spf {
+            warnings.push(format!(
+                "analog samples per frame: parameters give {samples_per_frame}, header word 10 says {header_spf}; using {samples_per_frame}"
+            ));
+        }
+        let words = samples_per_frame * analog_channels;
+        if words != usize::from(h.analog_words_per_frame) {
+            warnings.push(format!(
+                "analog words per frame: parameters give {words}, header word 3 says {}",
+                h.analog_words_per_frame
+            ));
+        }
+    } else {
+        samples_per_frame = header_spf;
+    }
+    let analog_rate = point_rate * samples_per_frame as f64;
+
+    // Frame count (FORMATS.md §1.6): FRAMES, then TRIAL (lo + hi·65536), then LONG_FRAMES.
+    let header_frames = usize::from(h.last_frame).saturating_sub(usize::from(h.first_frame)) + 1;
+    let trial_frames = trial_field(prm, "ACTUAL_START_FIELD")
+        .zip(trial_field(prm, "ACTUAL_END_FIELD"))
+        .filter(|(s, e)| e >= s)
+        .map(|(s, e)| (e - s) as usize + 1);
+    let long_frames = pf64("POINT", "LONG_FRAMES").filter(|&v| v > 0.0).map(|v| v.round() as usize);
+    let point_frames = prm.get("POINT", "FRAMES").and_then(|p| match &p.value {
+        ParamValue::Float(v) => v.first().filter(|x| x.is_finite() && **x >= 0.0).map(|&x| x.round() as usize),
+        _ => p.first_u16().map(usize::from),
+    });
+    let declared = match point_frames {
+        Some(65535) | None => trial_frames
+            .or(long_frames)
+            .or(point_frames)
+            .unwrap_or(if prm.groups.is_empty() || h.last_frame != 65535 { header_frames } else { 65535 }),
+        Some(n) => n,
+    };
+    let declared = declared.min(u32::MAX as usize);
+
+    let mut layout = DataLayout {
+        offset,
+        points,
+        analog_channels,
+        samples_per_frame,
+        frames: declared,
+        float,
+        scale,
+        analog_unsigned: false,
+    };
+    let frame_bytes = layout
+        .frame_bytes()
+        .ok_or(("data section", "frame size overflows".to_string()))?;
+    let available = file.len() - offset;
+    if frame_bytes > 0 {
+        let complete = available / frame_bytes;
+        if complete < declared {
+            warnings.push(format!(
+                "data section holds {complete} complete frames of the {declared} declared; importing {complete}"
+            ));
+            layout.frames = complete;
+        }
+    } else if declared > available {
+        // Frames without points or analogs need no bytes; a count beyond the file's size is corrupt.
+        layout.frames = 0;
+        warnings.push(format!("{declared} frames declared with no point or analog data; ignored"));
+    }
+
+    // ANALOG:FORMAT; without it, offsets near 32767 in a 16-bit file mean unsigned (§1.5).
+    if !float {
+        let format = prm.get("ANALOG", "FORMAT").map(|p| p.string().to_ascii_uppercase());
+        layout.analog_unsigned = match format.as_deref() {
+            Some("UNSIGNED") => true,
+            Some(_) => false,
+            None => {
+                let offsets: Vec<u16> = prm.series("ANALOG", "OFFSET").iter().flat_map(|p| p.u16s()).collect();
+                let hint = !offsets.is_empty() && offsets.iter().all(|&o| (30000..=35000).contains(&o));
+                if hint {
+                    warnings.push("ANALOG:FORMAT missing and every OFFSET is near 32767: reading analog values as unsigned".into());
+                }
+                hint
+            }
+        };
+    }
+    Ok((layout, point_rate, analog_rate, declared))
+}
+
+/// TRIAL:<name> as `lo + hi·65536` (FORMATS.md §1.6: not ·65535).
+pub fn trial_field(prm: &Parameters, name: &str) -> Option<u32> {
+    let v = prm.get("TRIAL", name)?.u16s();
+    trial_words(&v)
+}
+
+/// Combines a TRIAL field's two 16-bit words, low word first.
+pub fn trial_words(v: &[u16]) -> Option<u32> {
+    match v {
+        [lo, hi, ..] => Some(u32::from(*lo) + u32::from(*hi) * 65536),
+        [lo] => Some(u32::from(*lo)),
+        [] => None,
+    }
+}
+
+/// Unit conversion of one model-output quantity: (scale to SI, unit string after conversion).
+fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
+    let u = unit.trim();
+    let lower = u.to_ascii_lowercase();
+    match kind {
+        PointKind::Markers => (length, "m".into()),
+        PointKind::Angles => match lower.as_str() {
+            "rad" | "radian" | "radians" => (1.0, "rad".into()),
+            _ => (std::f64::consts::PI / 180.0, "rad".into()),
+        },
+        PointKind::Moments => match moment_scale(u) {
+            Some((s, per_kg)) => (s, if per_kg { "N.m/kg".into() } else { "N.m".into() }),
+            None if u.is_empty() => (1e-3, "N.m".into()),
+            None => (1.0, normalise_unit(u)),
+        },
+        PointKind::Forces => {
+            let n = normalise_unit(u);
+            (1.0, if n.is_empty() { "N".into() } else { n })
+        }
+        PointKind::Powers => (1.0, if u.is_empty() { "W".into() } else { normalise_unit(u) }),
+        PointKind::Scalars => (1.0, normalise_unit(u)),
+    }
+}
+
+/// Builds the session from a parsed file.
+pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Session, C3dError> {
+    let prm = &f.parameters;
+    let mut warnings = f.warnings.clone();
+    let mut s = Session::default();
+    let text = |g: &str, n: &str| prm.get(g, n).map(|p| p.string()).filter(|t| !t.is_empty());
+
+    // Source and software.
+    let version = text("MANUFACTURER", "VERSION_LABEL").or_else(|| {
+        prm.get("MANUFACTURER", "VERSION").and_then(|p| match &p.value {
+            ParamValue::Char(_) => Some(p.string()).filter(|t| !t.is_empty()),
+            _ => {
+                let v = p.f64s();
+                (!v.is_empty()).then(|| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join("."))
+            }
+        })
+    });
+    let software: Vec<String> = [text("MANUFACTURER", "COMPANY"), text("MANUFACTURER", "SOFTWARE"), version]
+        .into_iter()
+        .flatten()
+        .collect();
+    let software = (!software.is_empty()).then(|| software.join(" "));
+    s.meta.sources.push(crate::import::source_file(path, bytes, "c3d", software));
+    s.meta.start_time_ns = session::DEFAULT_START_TIME_NS;
+    let first_frame = trial_field(prm, "ACTUAL_START_FIELD")
+        .filter(|&v| v > 0)
+        .map(u64::from)
+        .unwrap_or(u64::from(f.header.first_frame.max(1)));
+    s.meta.first_frame = Some(first_frame);
+
+    if !(f.point_rate > 0.0 && f.point_rate.is_finite()) && (f.layout.frames > 0) {
+        return Err(C3dError::Invalid {
+            path: path.to_path_buf(),
+            section: "POINT:RATE",
+            what: format!("no usable frame rate (POINT:RATE and header give {})", f.point_rate),
+        });
+    }
+    let point_rate = if f.point_rate > 0.0 && f.point_rate.is_finite() { f.point_rate } else { 1.0 };
+    let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() { f.analog_rate } else { point_rate };
+
+    // Lab axes.
+    if let Some(y) = text("POINT", "Y_SCREEN").and_then(|t| Axis::parse(&t)) {
+        s.meta.lab.vertical = match y.index() {
+            1 => Axis::PosY,
+            _ => Axis::PosZ,
+        };
+    }
+
+    points(f, prm, point_rate, &mut s, &mut warnings);
+    let consumed = plates(f, prm, analog_rate, opts, &mut s, &mut warnings);
+    analogs(f, prm, analog_rate, &consumed, &mut s, &mut warnings);
+    let shift = (first_frame as f64 - 1.0) / point_rate;
+    s.events = events::events(prm, &f.header, shift, &mut warnings);
+    subject(prm, &mut s);
+    s.meta.lab.walking = s.detect_walking_direction();
+    s.meta.warnings = warnings;
+    Ok(s)
+}
+
+fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &mut Vec<String>) {
+    let n = f.points.points;
+    if n == 0 {
+        return;
+    }
+    let frames = f.points.frames;
+    let motion_analysis = prm
+        .get("MANUFACTURER", "COMPANY")
+        .is_some_and(|p| p.string().starts_with("Motion Analysis"));
+    let mut raw_labels = prm.strings_concat("POINT", "LABELS");
+    if motion_analysis {
+        let d = prm.strings_concat("POINT", "DESCRIPTIONS");
+        if d.len() >= n && d.iter().take(n).all(|x| !x.is_empty()) {
+            raw_labels = d;
+        }
+    }
+    if raw_labels.len() < n && !prm.groups.is_empty() {
+        warnings.push(format!("POINT:USED = {n} but only {} labels; the rest are named POINT<n>", raw_labels.len()));
+    }
+    raw_labels.resize(n, String::new());
+    raw_labels.truncate(n);
+
+    // Subject prefixes.
+    let mut prefixes: Vec<String> = prm
+        .get("SUBJECTS", "LABEL_PREFIXES")
+        .map(|p| p.strings())
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|p| !p.is_empty())
+        .collect();
+    prefixes.sort_by_key(|p| std::cmp::Reverse(p.len()));
+    let mut found: Vec<String> = Vec::new();
+    let strip = |label: &str, found: &mut Vec<String>| -> String {
+        let prefix = prefixes
+            .iter()
+            .find(|p| label.starts_with(p.as_str()) && label.len() > p.len())
+            .cloned()
+            .or_else(|| label.find(':').filter(|&i| i > 0 && i + 1 < label.len()).map(|i| label[..=i].to_string()));
+        match prefix {
+            Some(p) => {
+                let rest = label[p.len()..].to_string();
+                if !found.contains(&p) {
+                    found.push(p);
+                }
+                rest
+            }
+            None => label.to_string(),
+        }
+    };
+    let mut names: Vec<String> = raw_labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if l.is_empty() { format!("POINT{}", i + 1) } else { strip(l, &mut found) })
+        .collect();
+    for p in prefixes.iter() {
+        if !found.contains(p) {
+            found.push(p.clone());
+        }
+    }
+    s.meta.subject_prefixes = found;
+
+    // Kinds from POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS.
+    let mut kind_of: HashMap<String, PointKind> = HashMap::new();
+    for (param, kind) in [
+        ("ANGLES", PointKind::Angles),
+        ("FORCES", PointKind::Forces),
+        ("MOMENTS", PointKind::Moments),
+        ("POWERS", PointKind::Powers),
+        ("SCALARS", PointKind::Scalars),
+    ] {
+        for l in prm.strings_concat("POINT", param) {
+            if !l.is_empty() {
+                kind_of.entry(l).or_insert(kind);
+            }
+        }
+    }
+    let kinds: Vec<PointKind> = raw_labels
+        .iter()
+        .zip(&names)
+        .map(|(raw, name)| {
+            kind_of.get(raw).or_else(|| kind_of.get(name)).copied().unwrap_or(PointKind::Markers)
+        })
+        .collect();
+
+    // Units: one string, or one per point (Optotrak).
+    let units = prm.strings_concat("POINT", "UNITS");
+    let unit_scale = |u: &str| -> Option<f64> { if u.trim().is_empty() { None } else { length_scale(u) } };
+    let global = units.first().map(String::as_str).unwrap_or("");
+    let global_scale = unit_scale(global).unwrap_or_else(|| {
+        if !global.trim().is_empty() {
+            warnings.push(format!("POINT:UNITS {global:?} is not a length unit; assuming mm"));
+        }
+        1e-3
+    });
+    let per_point: Vec<f64> = if units.len() == n && n > 1 {
+        units.iter().map(|u| unit_scale(u).unwrap_or(global_scale)).collect()
+    } else {
+        vec![global_scale; n]
+    };
+    let res_scale = global_scale;
+    let unit_param = |k: PointKind| -> String {
+        let name = match k {
+            PointKind::Angles => "ANGLE_UNITS",
+            PointKind::Forces => "FORCE_UNITS",
+            PointKind::Moments => "MOMENT_UNITS",
+            PointKind::Powers => "POWER_UNITS",
+            PointKind::Scalars => "SCALAR_UNITS",
+            PointKind::Markers => "UNITS",
+        };
+        prm.get("POINT", name).map(|p| p.string()).unwrap_or_default()
+    };
+
+    let time = TimeBase::new(Hz(rate), Seconds(0.0), frames);
+    for kind in PointKind::all() {
+        let idx: Vec<usize> = (0..n).filter(|&i| kinds[i] == kind).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let (qscale, unit) = quantity_unit(kind, &unit_param(kind), global_scale);
+        let mut sn: Vec<String> = idx.iter().map(|&i| std::mem::take(&mut names[i])).collect();
+        make_unique(&mut sn, "point", warnings);
+        let m = idx.len();
+        let mut series = PointSeries {
+            kind,
+            time,
+            names: sn,
+            unit,
+            values: Vec::with_capacity(frames * m),
+            valid: Vec::with_capacity(frames * m),
+            residual: Vec::with_capacity(frames * m),
+            camera_mask: Vec::with_capacity(frames * m),
+        };
+        let p = &f.points;
+        for fr in 0..frames {
+            for &i in &idx {
+                let k = fr * n + i;
+                let sc = if kind == PointKind::Markers { per_point[i] } else { qscale };
+                let (xyz, ok) = (p.xyz.get(k).copied().unwrap_or([f64::NAN; 3]), p.valid.get(k).copied().unwrap_or(false));
+                series.values.push(if ok { Vec3::new(xyz[0] * sc, xyz[1] * sc, xyz[2] * sc) } else { nan3() });
+                series.valid.push(ok);
+                series.residual.push(p.residual.get(k).map_or(f64::NAN, |r| r * res_scale));
+                series.camera_mask.push(p.camera_mask.get(k).copied().unwrap_or(0));
+            }
+        }
+        s.points.push(series);
+    }
+}
+
+/// Makes names unique by appending `#2`, `#3`, … with a warning.
+fn make_unique(names: &mut [String], what: &str, warnings: &mut Vec<String>) {
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for n in names.iter() {
+        seen.entry(n.clone()).or_insert(0);
+    }
+    let mut count: HashMap<String, usize> = HashMap::new();
+    for i in 0..names.len() {
+        let c = count.entry(names[i].clone()).or_insert(0);
+        *c += 1;
+        if *c > 1 {
+            let mut k = *c;
+            let mut candidate = format!("{}#{k}", names[i]);
+            while seen.contains_key(&candidate) {
+                k += 1;
+                candidate = format!("{}#{k}", names[i]);
+            }
+            warnings.push(format!("duplicate {what} label {:?} renamed {candidate:?}", names[i]));
+            seen.insert(candidate.clone(), 0);
+            names[i] = candidate;
+        }
+    }
+}
+
+/// Per-channel analog scaling `(raw − OFFSET)·SCALE·GEN_SCALE` (FORMATS.md §1.5).
+pub(super) struct AnalogScaling {
+    pub offset: Vec<f64>,
+    pub scale: Vec<f64>,
+    pub gen_scale: f64,
+}
+
+pub(super) fn analog_scaling(f: &C3dFile, prm: &Parameters, warnings: &mut Vec<String>) -> AnalogScaling {
+    let a = f.analog.channels;
+    let gen_scale = prm.get("ANALOG", "GEN_SCALE").and_then(|p| p.first_f64()).filter(|v| v.is_finite());
+    if gen_scale.is_none() && a > 0 {
+        warnings.push("ANALOG:GEN_SCALE missing; using 1".into());
+    }
+    let mut scale = prm.f64s_concat("ANALOG", "SCALE");
+    if scale.len() < a {
+        warnings.push(format!("ANALOG:SCALE has {} values for {a} channels; using 1 for the rest", scale.len()));
+        scale.resize(a, 1.0);
+    }
+    let mut offset: Vec<f64> = Vec::new();
+    for p in prm.series("ANALOG", "OFFSET") {
+        match &p.value {
+            ParamValue::Int(v) if f.layout.analog_unsigned => offset.extend(v.iter().map(|&x| f64::from(x as u16))),
+            _ => offset.extend(p.f64s()),
+        }
+    }
+    if offset.len() < a {
+        if !offset.is_empty() || !prm.groups.is_empty() {
+            warnings.push(format!("ANALOG:OFFSET has {} values for {a} channels; using 0 for the rest", offset.len()));
+        }
+        offset.resize(a, 0.0);
+    }
+    AnalogScaling { offset, scale, gen_scale: gen_scale.unwrap_or(1.0) }
+}
+
+/// Scaled values of channel `c` (0-based), one per analog sample.
+fn scaled_channel(f: &C3dFile, sc: &AnalogScaling, c: usize) -> Vec<f64> {
+    let a = f.analog.channels;
+    let (o, k) = (sc.offset.get(c).copied().unwrap_or(0.0), sc.scale.get(c).copied().unwrap_or(1.0) * sc.gen_scale);
+    f.analog.raw.iter().skip(c).step_by(a.max(1)).map(|&r| (r - o) * k).collect()
+}
+
+fn plates(
+    f: &C3dFile,
+    prm: &Parameters,
+    rate: f64,
+    opts: &ImportOptions,
+    s: &mut Session,
+    warnings: &mut Vec<String>,
+) -> Vec<bool> {
+    let a = f.analog.channels;
+    let mut consumed = vec![false; a];
+    let used = prm.get("FORCE_PLATFORM", "USED").and_then(|p| p.first_u16()).map_or(0, usize::from);
+    if used == 0 {
+        return consumed;
+    }
+    let sc = analog_scaling(f, prm, &mut Vec::new());
+    let types = prm.get("FORCE_PLATFORM", "TYPE").map(|p| p.u16s()).unwrap_or_default();
+    let channel_p = prm.get("FORCE_PLATFORM", "CHANNEL");
+    let channels = channel_p.map(|p| p.u16s()).unwrap_or_default();
+    let stride = channel_p.and_then(|p| p.dims.first()).map_or(6, |&d| usize::from(d).max(1));
+    let corners = prm.get("FORCE_PLATFORM", "CORNERS").map(|p| p.f64s()).unwrap_or_default();
+    let origins = prm.get("FORCE_PLATFORM", "ORIGIN").map(|p| p.f64s()).unwrap_or_default();
+    let cal = prm.get("FORCE_PLATFORM", "CAL_MATRIX").map(|p| p.f64s()).unwrap_or_default();
+    let units = prm.get("POINT", "UNITS").map(|p| p.string()).unwrap_or_default();
+    let ls = length_scale(&units).unwrap_or(1e-3);
+    let threshold = opts.cop_threshold.0;
+    let samples = f.analog.samples;
+    let time = TimeBase::new(Hz(rate), Seconds(0.0), samples);
+    let mut type4_index = 0usize;
+
+    for plate in 0..used {
+        let number = plate + 1;
+        let Some(&ty) = types.get(plate) else {
+            warnings.push(format!("force plate {number}: no FORCE_PLATFORM:TYPE; skipped"));
+            continue;
+        };
+        let n_ch = match ty {
+            1 | 2 | 4 => 6,
+            3 => 8,
+            _ => {
+                warnings.push(format!("force plate {number}: TYPE {ty} is not supported (1–4); skipped"));
+                continue;
+            }
+        };
+        let chans: Vec<usize> = (0..n_ch)
+            .map(|k| channels.get(plate * stride + k).map_or(0, |&c| usize::from(c)))
+            .collect();
+        if chans.iter().any(|&c| c == 0 || c > a) {
+            warnings.push(format!(
+                "force plate {number}: FORCE_PLATFORM:CHANNEL {chans:?} refers to channels past the {a} analog channels; skipped"
+            ));
+            continue;
+        }
+        let Some(c) = corners.get(plate * 12..plate * 12 + 12) else {
+            warnings.push(format!("force plate {number}: FORCE_PLATFORM:CORNERS missing; skipped"));
+            continue;
+        };
+        let cn = |i: usize| Vec3::new(c[3 * i], c[3 * i + 1], c[3 * i + 2]);
+        let cs = [cn(0), cn(1), cn(2), cn(3)];
+        let Some((r, centre)) = plate_frame(&cs) else {
+            warnings.push(format!("force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"));
+            continue;
+        };
+        let origin = match origins.get(plate * 3..plate * 3 + 3) {
+            Some(o) => Vec3::new(o[0], o[1], o[2]),
+            None => {
+                warnings.push(format!("force plate {number}: FORCE_PLATFORM:ORIGIN missing; using 0"));
+                Vec3::zeros()
+            }
+        };
+        let kind = match ty {
+            1 => PlateChannels::Type1,
+            2 => PlateChannels::Type2,
+            3 => PlateChannels::Type3 { a: origin.x.abs(), b: origin.y.abs(), az0: -origin.z.abs() },
+            _ => {
+                // CAL_MATRIX (6,6,n) holds one matrix per TYPE-4 plate... or per plate: use the
+                // plate index when there is one matrix per plate, else the type-4 index.
+                let per_plate = cal.len() >= used * 36;
+                let k = if per_plate { plate } else { type4_index };
+                type4_index += 1;
+                let Some(m) = cal.get(k * 36..k * 36 + 36) else {
+                    warnings.push(format!("force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"));
+                    continue;
+                };
+                // Column-major: element (i, j) = m[j*6 + i].
+                PlateChannels::Type4 { cal: Box::new(Matrix6::from_column_slice(m)) }
+            }
+        };
+        let data: Vec<Vec<f64>> = chans.iter().map(|&c| scaled_channel(f, &sc, c - 1)).collect();
+        let origin_used = if ty == 3 { Vec3::zeros() } else { origin };
+        let mut fp = ForcePlate {
+            name: number.to_string(),
+            plate_type: ty,
+            corners: Some([cs[0] * ls, cs[1] * ls, cs[2] * ls, cs[3] * ls]),
+            time,
+            force: Vec::with_capacity(samples),
+            moment: Vec::with_capacity(samples),
+            cop: Vec::with_capacity(samples),
+            free_moment: Vec::with_capacity(samples),
+            valid: Vec::with_capacity(samples),
+            cop_valid: Vec::with_capacity(samples),
+        };
+        let mut ch = vec![0.0; n_ch];
+        for k in 0..samples {
+            for (slot, d) in ch.iter_mut().zip(&data) {
+                *slot = d.get(k).copied().unwrap_or(f64::NAN);
+            }
+            let w = plate_wrench_sample(&kind, &ch, origin_used, threshold);
+            match w.filter(|w| w.force.iter().chain(w.moment_centre.iter()).all(|v| v.is_finite())) {
+                Some(w) => {
+                    let f_lab = r * w.force;
+                    // Moment about the lab origin: centre × F + R·M_centre, which equals
+                    // cop × F + free moment when the CoP is defined.
+                    let m_lab = centre.cross(&f_lab) + r * w.moment_centre;
+                    let cop_ok = w.cop.x.is_finite() && w.tz.is_finite();
+                    fp.force.push(f_lab);
+                    fp.moment.push(m_lab * ls);
+                    fp.valid.push(true);
+                    if cop_ok {
+                        fp.cop.push((centre + r * w.cop) * ls);
+                        fp.free_moment.push(r * Vec3::new(0.0, 0.0, w.tz) * ls);
+                    } else {
+                        fp.cop.push(nan3());
+                        fp.free_moment.push(nan3());
+                    }
+                    fp.cop_valid.push(cop_ok);
+                }
+                None => {
+                    fp.force.push(nan3());
+                    fp.moment.push(nan3());
+                    fp.cop.push(nan3());
+                    fp.free_moment.push(nan3());
+                    fp.valid.push(false);
+                    fp.cop_valid.push(false);
+                }
+            }
+        }
+        for &c in &chans {
+            if let Some(x) = consumed.get_mut(c - 1) {
+                *x = true;
+            }
+        }
+        s.force_plates.push(fp);
+    }
+    consumed
+}
+
+fn analogs(
+    f: &C3dFile,
+    prm: &Parameters,
+    rate: f64,
+    consumed: &[bool],
+    s: &mut Session,
+    warnings: &mut Vec<String>,
+) {
+    let a = f.analog.channels;
+    if a == 0 {
+        return;
+    }
+    let sc = analog_scaling(f, prm, warnings);
+    let labels = prm.strings_concat("ANALOG", "LABELS");
+    let descriptions = prm.strings_concat("ANALOG", "DESCRIPTIONS");
+    let units = prm.strings_concat("ANALOG", "UNITS");
+    let keep: Vec<usize> = (0..a).filter(|&c| !consumed.get(c).copied().unwrap_or(false)).collect();
+    let mut names: Vec<String> = keep
+        .iter()
+        .map(|&c| labels.get(c).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("ANALOG{}", c + 1)))
+        .collect();
+    make_unique(&mut names, "analog", warnings);
+    let time = TimeBase::new(Hz(rate), Seconds(0.0), f.analog.samples);
+    for (&c, name) in keep.iter().zip(names) {
+        s.analogs.push(AnalogChannel {
+            name,
+            description: descriptions.get(c).cloned().unwrap_or_default(),
+            unit: units.get(c).map(|u| normalise_unit(u)).unwrap_or_default(),
+            time,
+            samples: scaled_channel(f, &sc, c),
+        });
+    }
+}
+
+fn subject(prm: &Parameters, s: &mut Session) {
+    let subj = &mut s.meta.subject;
+    subj.name = prm
+        .get("SUBJECTS", "NAMES")
+        .map(|p| p.strings())
+        .unwrap_or_default()
+        .into_iter()
+        .find(|n| !n.is_empty());
+    let Some(g) = prm.group("PROCESSING") else {
+        return;
+    };
+    let mut other = BTreeMap::new();
+    for p in &g.parameters {
+        let Some(v) = p.first_f64().filter(|v| v.is_finite()) else {
+            continue;
+        };
+        let mm = |v: f64| v * 1e-3;
+        match p.name.to_ascii_lowercase().as_str() {
+            "bodymass" => subj.body_mass = Some(v),
+            "height" => subj.height = Some(mm(v)),
+            "llegLength" | "lleglength" => subj.leg_length_left = Some(mm(v)),
+            "rleglength" => subj.leg_length_right = Some(mm(v)),
+            "lkneewidth" => subj.knee_width_left = Some(mm(v)),
+            "rkneewidth" => subj.knee_width_right = Some(mm(v)),
+            "lanklewidth" => subj.ankle_width_left = Some(mm(v)),
+            "ranklewidth" => subj.ankle_width_right = Some(mm(v)),
+            _ => {
+                let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
+                    .iter()
+                    .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
+                other.insert(p.name.clone(), if is_length { mm(v) } else { v });
+            }
+        }
+    }
+    subj.other = other;
+}
