@@ -132,12 +132,12 @@ mod tests {
 
     #[test]
     fn corners_give_z_down_plate() {
-        // Typical Vicon plate: plate x = lab −X... corners with plate z pointing lab −Z.
+                // Plate x = lab +X, plate y = lab −Y (corner 1 is the +x,+y quadrant), so plate z = lab −Z.
         let c = [
-            Vec3::new(500.0, 600.0, 0.0),
-            Vec3::new(0.0, 600.0, 0.0),
-            Vec3::new(0.0, 0.0, 0.0),
             Vec3::new(500.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.0, 600.0, 0.0),
+            Vec3::new(500.0, 600.0, 0.0),
         ];
         let (r, centre) = plate_frame(&c).unwrap_or_else(|| panic!("frame"));
         assert!((r * Vec3::z() - Vec3::new(0.0, 0.0, -1.0)).norm() < 1e-12);

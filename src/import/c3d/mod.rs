@@ -26,6 +26,7 @@ pub use force_plates::{PlateChannels, PlateWrench, plate_wrench_sample};
 pub use header::{Header, HeaderEvent};
 pub use parameters::{Group, ParamValue, Parameter, Parameters, decode_text};
 pub use processor::{Processor, dec_to_f32};
+pub use to_session::{cal_matrix, trial_field, trial_words};
 
 use crate::import::ImportOptions;
 use crate::session::Session;

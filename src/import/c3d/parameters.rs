@@ -211,7 +211,7 @@ impl Parameters {
                 break;
             };
             let name = decode_text(name_bytes);
-            if name.is_empty() || !name.bytes().all(|b| b.is_ascii_graphic()) {
+            if name.trim().is_empty() || !name_bytes.iter().all(|&b| (0x20..0x7F).contains(&b)) {
                 warnings.push(format!(
                     "parameter section: record at byte {pos} has an invalid name; parameters after it are ignored"
                 ));

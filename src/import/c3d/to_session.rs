@@ -511,6 +511,16 @@ fn scaled_channel(f: &C3dFile, sc: &AnalogScaling, c: usize) -> Vec<f64> {
     f.analog.raw.iter().skip(c).step_by(a.max(1)).map(|&r| (r - o) * k).collect()
 }
 
+/// Corners farther than this from the lab origin are corrupt (FP_Type1.c3d plates 2–4).
+const MAX_CORNER_M: f64 = 100.0;
+
+/// Matrix `k` (0-based) of FORCE_PLATFORM:CAL_MATRIX (6, 6, n), stored column-major:
+/// element (i, j) = `values[k*36 + j*6 + i]` (FORMATS.md §1.7).
+pub fn cal_matrix(values: &[f64], k: usize) -> Option<Matrix6<f64>> {
+    let m = values.get(k.checked_mul(36)?..k.checked_mul(36)?.checked_add(36)?)?;
+    Some(Matrix6::from_column_slice(m))
+}
+
 fn plates(
     f: &C3dFile,
     prm: &Parameters,
@@ -569,6 +579,12 @@ fn plates(
         };
         let cn = |i: usize| Vec3::new(c[3 * i], c[3 * i + 1], c[3 * i + 2]);
         let cs = [cn(0), cn(1), cn(2), cn(3)];
+        if cs.iter().any(|v| !v.iter().all(|x| x.is_finite() && (x * ls).abs() < MAX_CORNER_M)) {
+            warnings.push(format!(
+                "force plate {number}: FORCE_PLATFORM:CORNERS {c:?} are not plausible lab positions; skipped"
+            ));
+            continue;
+        }
         let Some((r, centre)) = plate_frame(&cs) else {
             warnings.push(format!("force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"));
             continue;
@@ -590,12 +606,11 @@ fn plates(
                 let per_plate = cal.len() >= used * 36;
                 let k = if per_plate { plate } else { type4_index };
                 type4_index += 1;
-                let Some(m) = cal.get(k * 36..k * 36 + 36) else {
+                let Some(m) = cal_matrix(&cal, k) else {
                     warnings.push(format!("force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"));
                     continue;
                 };
-                // Column-major: element (i, j) = m[j*6 + i].
-                PlateChannels::Type4 { cal: Box::new(Matrix6::from_column_slice(m)) }
+                PlateChannels::Type4 { cal: Box::new(m) }
             }
         };
         let data: Vec<Vec<f64>> = chans.iter().map(|&c| scaled_channel(f, &sc, c - 1)).collect();
@@ -726,4 +741,46 @@ fn subject(prm: &Parameters, s: &mut Session) {
         }
     }
     subj.other = other;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trial_fields_combine_lo_plus_hi_times_65536() {
+        assert_eq!(trial_words(&[63, 0]), Some(63));
+        assert_eq!(trial_words(&[1, 1]), Some(65537));
+        // 100 000 frames: lo = 34 464, hi = 1.
+        assert_eq!(trial_words(&[34464, 1]), Some(100_000));
+        assert_eq!(trial_words(&[65535, 65535]), Some(u32::MAX));
+        assert_eq!(trial_words(&[]), None);
+    }
+
+    #[test]
+    fn cal_matrix_is_column_major() {
+        let v: Vec<f64> = (0..72).map(f64::from).collect();
+        let m = cal_matrix(&v, 1).unwrap_or_else(|| panic!("matrix"));
+        // Element (row 1, column 2) of the second matrix = v[36 + 2*6 + 1].
+        assert_eq!(m[(1, 2)], 49.0);
+        assert!(cal_matrix(&v, 2).is_none());
+    }
+
+    #[test]
+    fn model_output_units() {
+        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3);
+        assert_eq!((s, u.as_str()), (1e-3, "N.m"));
+        let (s, u) = quantity_unit(PointKind::Angles, "deg", 1e-3);
+        assert!((s - std::f64::consts::PI / 180.0).abs() < 1e-15 && u == "rad");
+        assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3).0, 1e-3);
+    }
+
+    #[test]
+    fn duplicate_names_get_suffixes() {
+        let mut v = vec!["A".to_string(), "A".into(), "B".into(), "A#2".into()];
+        let mut w = Vec::new();
+        make_unique(&mut v, "point", &mut w);
+        assert_eq!(v, vec!["A", "A#3", "B", "A#2"]);
+        assert_eq!(w.len(), 1);
+    }
 }
