@@ -10,7 +10,7 @@
 //! The optional ZERO baseline is not subtracted: Nexus data are already zeroed, and the
 //! parameter's presence does not say whether a baseline was applied.
 
-use nalgebra::{Matrix3, Matrix6, Vector6};
+use nalgebra::{Matrix3, Matrix6};
 
 use crate::session::Vec3;
 
@@ -49,48 +49,156 @@ pub fn plate_wrench_sample(
     origin: Vec3,
     threshold: f64,
 ) -> Option<PlateWrench> {
-    let g = |i: usize| ch.get(i).copied();
-    let r0 = if origin.z > 0.0 { -origin } else { origin };
-    let (force, moment_centre) = match kind {
-        PlateChannels::Type1 => {
-            let f = Vec3::new(g(0)?, g(1)?, g(2)?);
-            let p = Vec3::new(g(3)?, g(4)?, 0.0);
-            let tz = g(5)?;
-            (f, p.cross(&f) + Vec3::new(0.0, 0.0, tz))
+    let prepared = PreparedPlate::new(kind, origin);
+    let w = prepared.wrench(ch, threshold)?;
+    let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
+    Some(PlateWrench { force: v(w.force), moment_centre: v(w.moment_centre), cop: v(w.cop), tz: w.tz })
+}
+
+/// Plate-frame wrench on plain arrays (the per-sample hot path).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RawWrench {
+    pub force: [f64; 3],
+    pub moment_centre: [f64; 3],
+    pub cop: [f64; 3],
+    pub tz: f64,
+}
+
+#[derive(Debug, Clone)]
+enum PreparedKind {
+    Type1,
+    Type2,
+    Type3 { a: f64, b: f64 },
+    Type4 { cal: [[f64; 6]; 6] },
+}
+
+/// A plate's constants, prepared once per plate so the per-sample work is plain arithmetic.
+#[derive(Debug, Clone)]
+pub(super) struct PreparedPlate {
+    kind: PreparedKind,
+    /// Vector from the transducer origin to the surface centre (plate frame, z ≤ 0).
+    r0: [f64; 3],
+}
+
+#[inline]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline]
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+impl PreparedPlate {
+    /// `origin` as stored; its sign is flipped when z > 0 (Vicon/Qualisys convention). For
+    /// Kistler plates the depth comes from the kind itself.
+    pub(super) fn new(kind: &PlateChannels, origin: Vec3) -> PreparedPlate {
+        let o = if origin.z > 0.0 { -origin } else { origin };
+        let (kind, r0) = match kind {
+            PlateChannels::Type1 => (PreparedKind::Type1, [0.0; 3]),
+            PlateChannels::Type2 => (PreparedKind::Type2, [o.x, o.y, o.z]),
+            PlateChannels::Type3 { a, b, az0 } => (PreparedKind::Type3 { a: *a, b: *b }, [0.0, 0.0, *az0]),
+            PlateChannels::Type4 { cal } => {
+                let mut m = [[0.0; 6]; 6];
+                for (i, row) in m.iter_mut().enumerate() {
+                    for (j, x) in row.iter_mut().enumerate() {
+                        *x = cal[(i, j)];
+                    }
+                }
+                (PreparedKind::Type4 { cal: m }, [o.x, o.y, o.z])
+            }
+        };
+        PreparedPlate { kind, r0 }
+    }
+
+    #[inline]
+    pub(super) fn wrench(&self, ch: &[f64], threshold: f64) -> Option<RawWrench> {
+        let (force, moment_centre) = match &self.kind {
+            PreparedKind::Type1 => {
+                let &[fx, fy, fz, px, py, tz, ..] = ch else { return None };
+                let f = [fx, fy, fz];
+                let m = cross([px, py, 0.0], f);
+                (f, [m[0], m[1], m[2] + tz])
+            }
+            PreparedKind::Type2 => {
+                let &[fx, fy, fz, mx, my, mz, ..] = ch else { return None };
+                let f = [fx, fy, fz];
+                (f, sub([mx, my, mz], cross(self.r0, f)))
+            }
+            PreparedKind::Type4 { cal } => {
+                let v: &[f64; 6] = ch.get(..6)?.try_into().ok()?;
+                let mut w = [0.0; 6];
+                for (wi, row) in w.iter_mut().zip(cal) {
+                    *wi = row.iter().zip(v).map(|(a, b)| a * b).sum();
+                }
+                let f = [w[0], w[1], w[2]];
+                (f, sub([w[3], w[4], w[5]], cross(self.r0, f)))
+            }
+            PreparedKind::Type3 { a, b } => {
+                let &[fx12, fx34, fy14, fy23, fz1, fz2, fz3, fz4, ..] = ch else { return None };
+                let f = [fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4];
+                let m = [
+                    b * (fz1 + fz2 - fz3 - fz4),
+                    a * (-fz1 + fz2 + fz3 - fz4),
+                    b * (-fx12 + fx34) + a * (fy14 - fy23),
+                ];
+                (f, sub(m, cross(self.r0, f)))
+            }
+        };
+        let (cop, tz) = if force[2].abs() > threshold && force[2].is_finite() {
+            let px = -moment_centre[1] / force[2];
+            let py = moment_centre[0] / force[2];
+            ([px, py, 0.0], moment_centre[2] - (px * force[1] - py * force[0]))
+        } else {
+            ([f64::NAN; 3], f64::NAN)
+        };
+        Some(RawWrench { force, moment_centre, cop, tz })
+    }
+}
+
+/// Plate-to-lab transform on arrays: `r` row-major, `centre` the surface centre.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LabTransform {
+    pub r: [[f64; 3]; 3],
+    pub centre: [f64; 3],
+}
+
+impl LabTransform {
+    pub(super) fn new(r: &Matrix3<f64>, centre: Vec3) -> LabTransform {
+        let mut m = [[0.0; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = r[(i, j)];
+            }
         }
-        PlateChannels::Type2 => {
-            let f = Vec3::new(g(0)?, g(1)?, g(2)?);
-            let m = Vec3::new(g(3)?, g(4)?, g(5)?);
-            (f, m - r0.cross(&f))
-        }
-        PlateChannels::Type4 { cal } => {
-            let v = Vector6::new(g(0)?, g(1)?, g(2)?, g(3)?, g(4)?, g(5)?);
-            let w = cal.as_ref() * v;
-            let f = Vec3::new(w[0], w[1], w[2]);
-            let m = Vec3::new(w[3], w[4], w[5]);
-            (f, m - r0.cross(&f))
-        }
-        PlateChannels::Type3 { a, b, az0 } => {
-            let (fx12, fx34, fy14, fy23) = (g(0)?, g(1)?, g(2)?, g(3)?);
-            let (fz1, fz2, fz3, fz4) = (g(4)?, g(5)?, g(6)?, g(7)?);
-            let f = Vec3::new(fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4);
-            let m = Vec3::new(
-                b * (fz1 + fz2 - fz3 - fz4),
-                a * (-fz1 + fz2 + fz3 - fz4),
-                b * (-fx12 + fx34) + a * (fy14 - fy23),
-            );
-            let r = Vec3::new(0.0, 0.0, *az0);
-            (f, m - r.cross(&f))
-        }
-    };
-    let (cop, tz) = if force.z.abs() > threshold && force.z.is_finite() {
-        let px = -moment_centre.y / force.z;
-        let py = moment_centre.x / force.z;
-        (Vec3::new(px, py, 0.0), moment_centre.z - (px * force.y - py * force.x))
-    } else {
-        (Vec3::new(f64::NAN, f64::NAN, f64::NAN), f64::NAN)
-    };
-    Some(PlateWrench { force, moment_centre, cop, tz })
+        LabTransform { r: m, centre: [centre.x, centre.y, centre.z] }
+    }
+
+    #[inline]
+    pub(super) fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [
+            r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+            r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+            r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+        ]
+    }
+
+    /// Force in the lab, moment about the lab origin (`centre × F + R·M_centre`, equal to
+    /// `cop × F + free moment` where the CoP is defined), CoP in the lab, free moment as a lab
+    /// vector along the plate normal. File length units.
+    #[inline]
+    pub(super) fn to_lab(&self, w: &RawWrench) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
+        let f = self.rotate(w.force);
+        let mc = self.rotate(w.moment_centre);
+        let c = cross(self.centre, f);
+        let m = [c[0] + mc[0], c[1] + mc[1], c[2] + mc[2]];
+        let p = self.rotate(w.cop);
+        let cop = [self.centre[0] + p[0], self.centre[1] + p[1], self.centre[2] + p[2]];
+        let tz = self.rotate([0.0, 0.0, w.tz]);
+        (f, m, cop, tz)
+    }
 }
 
 /// Plate-to-lab rotation (columns = plate axes in the lab) and surface centre from the four

@@ -86,10 +86,7 @@ impl Parameter {
             Some(&w) if self.dims.len() >= 2 && w > 0 => {
                 bytes.chunks(usize::from(w)).map(decode_text).collect()
             }
-            Some(0) if self.dims.len() >= 2 => {
-                let count: usize = self.dims[1..].iter().map(|&d| usize::from(d)).product();
-                vec![String::new(); count]
-            }
+            Some(0) if self.dims.len() >= 2 => Vec::new(),
             _ => vec![decode_text(bytes)],
         }
     }
@@ -332,7 +329,8 @@ fn read_parameter(bytes: &[u8], body: usize, end: usize, p: Processor) -> Option
     let type_code = *bytes.get(body)? as i8;
     let ndims = usize::from(*bytes.get(body + 1)?);
     let dims: Vec<u8> = bytes.get(body + 2..body + 2 + ndims)?.to_vec();
-    let count: usize = dims.iter().map(|&d| usize::from(d)).product();
+    // Checked: a corrupt record may claim up to 255 dimensions of 255.
+    let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(usize::from(d)))?;
     let data_at = body + 2 + ndims;
     let elem = usize::from(type_code.unsigned_abs());
     let data_len = count.checked_mul(elem)?;

@@ -8,7 +8,7 @@ use nalgebra::Matrix6;
 
 use super::data::DataLayout;
 use super::events;
-use super::force_plates::{PlateChannels, plate_frame, plate_wrench_sample};
+use super::force_plates::{LabTransform, PlateChannels, PreparedPlate, plate_frame};
 use super::header::{BLOCK, Header};
 use super::parameters::{ParamValue, Parameters};
 use super::{C3dError, C3dFile};
@@ -615,6 +615,8 @@ fn plates(
         };
         let data: Vec<Vec<f64>> = chans.iter().map(|&c| scaled_channel(f, &sc, c - 1)).collect();
         let origin_used = if ty == 3 { Vec3::zeros() } else { origin };
+        let prepared = PreparedPlate::new(&kind, origin_used);
+        let lab = LabTransform::new(&r, centre);
         let mut fp = ForcePlate {
             name: number.to_string(),
             plate_type: ty,
@@ -627,25 +629,25 @@ fn plates(
             valid: Vec::with_capacity(samples),
             cop_valid: Vec::with_capacity(samples),
         };
-        let mut ch = vec![0.0; n_ch];
+        let mut ch = [0.0f64; 8];
+        let v3 = |a: [f64; 3], k: f64| Vec3::new(a[0] * k, a[1] * k, a[2] * k);
         for k in 0..samples {
             for (slot, d) in ch.iter_mut().zip(&data) {
                 *slot = d.get(k).copied().unwrap_or(f64::NAN);
             }
-            let w = plate_wrench_sample(&kind, &ch, origin_used, threshold);
-            match w.filter(|w| w.force.iter().chain(w.moment_centre.iter()).all(|v| v.is_finite())) {
+            let w = prepared
+                .wrench(&ch[..n_ch], threshold)
+                .filter(|w| w.force.iter().chain(&w.moment_centre).all(|v| v.is_finite()));
+            match w {
                 Some(w) => {
-                    let f_lab = r * w.force;
-                    // Moment about the lab origin: centre × F + R·M_centre, which equals
-                    // cop × F + free moment when the CoP is defined.
-                    let m_lab = centre.cross(&f_lab) + r * w.moment_centre;
-                    let cop_ok = w.cop.x.is_finite() && w.tz.is_finite();
-                    fp.force.push(f_lab);
-                    fp.moment.push(m_lab * ls);
+                    let (f_lab, m_lab, cop, tz) = lab.to_lab(&w);
+                    let cop_ok = w.cop[0].is_finite() && w.tz.is_finite();
+                    fp.force.push(v3(f_lab, 1.0));
+                    fp.moment.push(v3(m_lab, ls));
                     fp.valid.push(true);
                     if cop_ok {
-                        fp.cop.push((centre + r * w.cop) * ls);
-                        fp.free_moment.push(r * Vec3::new(0.0, 0.0, w.tz) * ls);
+                        fp.cop.push(v3(cop, ls));
+                        fp.free_moment.push(v3(tz, ls));
                     } else {
                         fp.cop.push(nan3());
                         fp.free_moment.push(nan3());
