@@ -256,7 +256,11 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
             }
         })
     });
-    let software: Vec<String> = [text("MANUFACTURER", "COMPANY"), text("MANUFACTURER", "SOFTWARE"), version]
+    // "Vicon" + "Vicon Nexus" + version → "Vicon Nexus <version>": no repeated company name.
+    let product = text("MANUFACTURER", "SOFTWARE");
+    let company = text("MANUFACTURER", "COMPANY")
+        .filter(|c| !product.as_deref().is_some_and(|p| p.starts_with(c.as_str())));
+    let software: Vec<String> = [company, product, version]
         .into_iter()
         .flatten()
         .collect();
@@ -708,6 +712,7 @@ fn analogs(
     }
 }
 
+/// Subject from SUBJECTS:NAMES and the Nexus PROCESSING group (Bodymass kg; lengths mm → m).
 fn subject(prm: &Parameters, s: &mut Session) {
     let subj = &mut s.meta.subject;
     subj.name = prm
@@ -728,12 +733,16 @@ fn subject(prm: &Parameters, s: &mut Session) {
         match p.name.to_ascii_lowercase().as_str() {
             "bodymass" => subj.body_mass = Some(v),
             "height" => subj.height = Some(mm(v)),
-            "llegLength" | "lleglength" => subj.leg_length_left = Some(mm(v)),
+            "lleglength" => subj.leg_length_left = Some(mm(v)),
             "rleglength" => subj.leg_length_right = Some(mm(v)),
             "lkneewidth" => subj.knee_width_left = Some(mm(v)),
             "rkneewidth" => subj.knee_width_right = Some(mm(v)),
             "lanklewidth" => subj.ankle_width_left = Some(mm(v)),
             "ranklewidth" => subj.ankle_width_right = Some(mm(v)),
+            // PiG's HeadOffset is an angle despite its name; every other *Offset is a length.
+            "headoffset" => {
+                other.insert(p.name.clone(), v);
+            }
             _ => {
                 let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
                     .iter()
