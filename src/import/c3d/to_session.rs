@@ -492,10 +492,14 @@ pub(super) fn analog_scaling(f: &C3dFile, prm: &Parameters, warnings: &mut Vec<S
         warnings.push(format!("ANALOG:SCALE has {} values for {a} channels; using 1 for the rest", scale.len()));
         scale.resize(a, 1.0);
     }
+    // OFFSET follows ANALOG:FORMAT in float files too: Vicon Workstation DEC-REAL files store
+    // OFFSET −32768 (i.e. u16 32768) with FORMAT UNSIGNED and raw floats around 32768.
+    let unsigned = f.layout.analog_unsigned
+        || prm.get("ANALOG", "FORMAT").is_some_and(|p| p.string().eq_ignore_ascii_case("UNSIGNED"));
     let mut offset: Vec<f64> = Vec::new();
     for p in prm.series("ANALOG", "OFFSET") {
         match &p.value {
-            ParamValue::Int(v) if f.layout.analog_unsigned => offset.extend(v.iter().map(|&x| f64::from(x as u16))),
+            ParamValue::Int(v) if unsigned => offset.extend(v.iter().map(|&x| f64::from(x as u16))),
             _ => offset.extend(p.f64s()),
         }
     }
