@@ -7,7 +7,9 @@ use biomcap::import::ImportOptions;
 use biomcap::import::c3d::import_bytes;
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in rd.flatten() {
         let p = e.path();
         if p.is_dir() {
@@ -32,8 +34,15 @@ fn every_c3d_imports_or_fails_cleanly() {
     let mut files = Vec::new();
     walk(Path::new("../shared/data"), &mut files);
     files.sort();
-    assert!(files.len() >= 80, "expected the shared corpus, found {} files", files.len());
-    assert!(files.iter().any(|p| p.to_string_lossy().contains("стекло")), "non-ASCII path missing");
+    assert!(
+        files.len() >= 80,
+        "expected the shared corpus, found {} files",
+        files.len()
+    );
+    assert!(
+        files.iter().any(|p| p.to_string_lossy().contains("стекло")),
+        "non-ASCII path missing"
+    );
     let opts = ImportOptions::default();
     let (mut ok, mut rejected) = (0, Vec::new());
     let mut must_fail_but_imported = Vec::new();
@@ -77,6 +86,12 @@ fn every_c3d_imports_or_fails_cleanly() {
     for r in &rejected {
         println!("  rejected: {r}");
     }
-    assert!(must_fail_but_imported.is_empty(), "{must_fail_but_imported:?}");
-    assert!(unexpected.is_empty(), "files ezc3d or py-c3d read were rejected: {unexpected:#?}");
+    assert!(
+        must_fail_but_imported.is_empty(),
+        "{must_fail_but_imported:?}"
+    );
+    assert!(
+        unexpected.is_empty(),
+        "files ezc3d or py-c3d read were rejected: {unexpected:#?}"
+    );
 }

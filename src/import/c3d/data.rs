@@ -149,7 +149,9 @@ pub fn decode(bytes: &[u8], layout: &DataLayout, p: Processor) -> (PointData, An
 
 #[inline]
 fn push_point(pts: &mut PointData, xyz: [f64; 3], w4: i16, abs_scale: f64) {
-    let finite = xyz.iter().all(|v| v.is_finite() && v.abs() < CORTEX_MISSING);
+    let finite = xyz
+        .iter()
+        .all(|v| v.is_finite() && v.abs() < CORTEX_MISSING);
     if w4 < 0 || !finite {
         pts.xyz.push([f64::NAN; 3]);
         pts.residual.push(f64::NAN);
@@ -190,7 +192,20 @@ mod tests {
     #[test]
     fn decode_float_frame_with_invalid_and_cortex() {
         let mut b = Vec::new();
-        for v in [1.0f32, 2.0, 3.0, 15888.0, 0.0, 0.0, 0.0, 65535.0, 9_999_999.0, 1.0, 1.0, 0.0] {
+        for v in [
+            1.0f32,
+            2.0,
+            3.0,
+            15888.0,
+            0.0,
+            0.0,
+            0.0,
+            65535.0,
+            9_999_999.0,
+            1.0,
+            1.0,
+            0.0,
+        ] {
             b.extend_from_slice(&v.to_le_bytes());
         }
         b.extend_from_slice(&0.5f32.to_le_bytes());

@@ -8,7 +8,12 @@ use crate::session::Event;
 use crate::units::Seconds;
 
 /// Events of the EVENT group then the header, shifted by `shift` seconds (subtracted).
-pub fn events(params: &Parameters, header: &Header, shift: f64, warnings: &mut Vec<String>) -> Vec<Event> {
+pub fn events(
+    params: &Parameters,
+    header: &Header,
+    shift: f64,
+    warnings: &mut Vec<String>,
+) -> Vec<Event> {
     let mut out = Vec::new();
     if let Some(times) = params.get("EVENT", "TIMES") {
         let t = times.f64s();
@@ -18,12 +23,23 @@ pub fn events(params: &Parameters, header: &Header, shift: f64, warnings: &mut V
             .and_then(|p| p.first_u16())
             .map_or(n_times, usize::from);
         if used > n_times {
-            warnings.push(format!("EVENT:USED = {used} but EVENT:TIMES holds {n_times} events; reading {n_times}"));
+            warnings.push(format!(
+                "EVENT:USED = {used} but EVENT:TIMES holds {n_times} events; reading {n_times}"
+            ));
         }
         let n = used.min(n_times);
-        let col = |name: &str| params.get("EVENT", name).map(|p| p.strings()).unwrap_or_default();
-        let (contexts, labels, descriptions, subjects) =
-            (col("CONTEXTS"), col("LABELS"), col("DESCRIPTIONS"), col("SUBJECTS"));
+        let col = |name: &str| {
+            params
+                .get("EVENT", name)
+                .map(|p| p.strings())
+                .unwrap_or_default()
+        };
+        let (contexts, labels, descriptions, subjects) = (
+            col("CONTEXTS"),
+            col("LABELS"),
+            col("DESCRIPTIONS"),
+            col("SUBJECTS"),
+        );
         let at = |v: &Vec<String>, i: usize| v.get(i).cloned().unwrap_or_default();
         for i in 0..n {
             let (label, context) = (at(&labels, i), at(&contexts, i));
@@ -32,7 +48,9 @@ pub fn events(params: &Parameters, header: &Header, shift: f64, warnings: &mut V
                 continue; // an unused slot
             }
             if !time.is_finite() {
-                warnings.push(format!("EVENT {i} ({context} {label}) has a non-finite time; skipped"));
+                warnings.push(format!(
+                    "EVENT {i} ({context} {label}) has a non-finite time; skipped"
+                ));
                 continue;
             }
             out.push(Event {

@@ -52,7 +52,12 @@ pub fn plate_wrench_sample(
     let prepared = PreparedPlate::new(kind, origin);
     let w = prepared.wrench(ch, threshold)?;
     let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
-    Some(PlateWrench { force: v(w.force), moment_centre: v(w.moment_centre), cop: v(w.cop), tz: w.tz })
+    Some(PlateWrench {
+        force: v(w.force),
+        moment_centre: v(w.moment_centre),
+        cop: v(w.cop),
+        tz: w.tz,
+    })
 }
 
 /// Plate-frame wrench on plain arrays (the per-sample hot path).
@@ -69,7 +74,7 @@ enum PreparedKind {
     Type1,
     Type2,
     Type3 { a: f64, b: f64 },
-    Type4 { cal: [[f64; 6]; 6] },
+    Type4 { cal: Box<[[f64; 6]; 6]> },
 }
 
 /// A plate's constants, prepared once per plate so the per-sample work is plain arithmetic.
@@ -82,7 +87,11 @@ pub(super) struct PreparedPlate {
 
 #[inline]
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 #[inline]
@@ -98,7 +107,9 @@ impl PreparedPlate {
         let (kind, r0) = match kind {
             PlateChannels::Type1 => (PreparedKind::Type1, [0.0; 3]),
             PlateChannels::Type2 => (PreparedKind::Type2, [o.x, o.y, o.z]),
-            PlateChannels::Type3 { a, b, az0 } => (PreparedKind::Type3 { a: *a, b: *b }, [0.0, 0.0, *az0]),
+            PlateChannels::Type3 { a, b, az0 } => {
+                (PreparedKind::Type3 { a: *a, b: *b }, [0.0, 0.0, *az0])
+            }
             PlateChannels::Type4 { cal } => {
                 let mut m = [[0.0; 6]; 6];
                 for (i, row) in m.iter_mut().enumerate() {
@@ -106,7 +117,7 @@ impl PreparedPlate {
                         *x = cal[(i, j)];
                     }
                 }
-                (PreparedKind::Type4 { cal: m }, [o.x, o.y, o.z])
+                (PreparedKind::Type4 { cal: Box::new(m) }, [o.x, o.y, o.z])
             }
         };
         PreparedPlate { kind, r0 }
@@ -116,27 +127,33 @@ impl PreparedPlate {
     pub(super) fn wrench(&self, ch: &[f64], threshold: f64) -> Option<RawWrench> {
         let (force, moment_centre) = match &self.kind {
             PreparedKind::Type1 => {
-                let &[fx, fy, fz, px, py, tz, ..] = ch else { return None };
+                let &[fx, fy, fz, px, py, tz, ..] = ch else {
+                    return None;
+                };
                 let f = [fx, fy, fz];
                 let m = cross([px, py, 0.0], f);
                 (f, [m[0], m[1], m[2] + tz])
             }
             PreparedKind::Type2 => {
-                let &[fx, fy, fz, mx, my, mz, ..] = ch else { return None };
+                let &[fx, fy, fz, mx, my, mz, ..] = ch else {
+                    return None;
+                };
                 let f = [fx, fy, fz];
                 (f, sub([mx, my, mz], cross(self.r0, f)))
             }
             PreparedKind::Type4 { cal } => {
                 let v: &[f64; 6] = ch.get(..6)?.try_into().ok()?;
                 let mut w = [0.0; 6];
-                for (wi, row) in w.iter_mut().zip(cal) {
+                for (wi, row) in w.iter_mut().zip(cal.iter()) {
                     *wi = row.iter().zip(v).map(|(a, b)| a * b).sum();
                 }
                 let f = [w[0], w[1], w[2]];
                 (f, sub([w[3], w[4], w[5]], cross(self.r0, f)))
             }
             PreparedKind::Type3 { a, b } => {
-                let &[fx12, fx34, fy14, fy23, fz1, fz2, fz3, fz4, ..] = ch else { return None };
+                let &[fx12, fx34, fy14, fy23, fz1, fz2, fz3, fz4, ..] = ch else {
+                    return None;
+                };
                 let f = [fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4];
                 let m = [
                     b * (fz1 + fz2 - fz3 - fz4),
@@ -149,11 +166,19 @@ impl PreparedPlate {
         let (cop, tz) = if force[2].abs() > threshold && force[2].is_finite() {
             let px = -moment_centre[1] / force[2];
             let py = moment_centre[0] / force[2];
-            ([px, py, 0.0], moment_centre[2] - (px * force[1] - py * force[0]))
+            (
+                [px, py, 0.0],
+                moment_centre[2] - (px * force[1] - py * force[0]),
+            )
         } else {
             ([f64::NAN; 3], f64::NAN)
         };
-        Some(RawWrench { force, moment_centre, cop, tz })
+        Some(RawWrench {
+            force,
+            moment_centre,
+            cop,
+            tz,
+        })
     }
 }
 
@@ -172,7 +197,10 @@ impl LabTransform {
                 *x = r[(i, j)];
             }
         }
-        LabTransform { r: m, centre: [centre.x, centre.y, centre.z] }
+        LabTransform {
+            r: m,
+            centre: [centre.x, centre.y, centre.z],
+        }
     }
 
     #[inline]
@@ -189,13 +217,17 @@ impl LabTransform {
     /// `cop × F + free moment` where the CoP is defined), CoP in the lab, free moment as a lab
     /// vector along the plate normal. File length units.
     #[inline]
-    pub(super) fn to_lab(&self, w: &RawWrench) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
+    pub(super) fn apply(&self, w: &RawWrench) -> ([f64; 3], [f64; 3], [f64; 3], [f64; 3]) {
         let f = self.rotate(w.force);
         let mc = self.rotate(w.moment_centre);
         let c = cross(self.centre, f);
         let m = [c[0] + mc[0], c[1] + mc[1], c[2] + mc[2]];
         let p = self.rotate(w.cop);
-        let cop = [self.centre[0] + p[0], self.centre[1] + p[1], self.centre[2] + p[2]];
+        let cop = [
+            self.centre[0] + p[0],
+            self.centre[1] + p[1],
+            self.centre[2] + p[2],
+        ];
         let tz = self.rotate([0.0, 0.0, w.tz]);
         (f, m, cop, tz)
     }
@@ -240,7 +272,7 @@ mod tests {
 
     #[test]
     fn corners_give_z_down_plate() {
-                // Plate x = lab +X, plate y = lab −Y (corner 1 is the +x,+y quadrant), so plate z = lab −Z.
+        // Plate x = lab +X, plate y = lab −Y (corner 1 is the +x,+y quadrant), so plate z = lab −Z.
         let c = [
             Vec3::new(500.0, 0.0, 0.0),
             Vec3::new(0.0, 0.0, 0.0),
@@ -258,13 +290,21 @@ mod tests {
     fn kistler_centre_load() {
         // Equal 200 N on each sensor: CoP at the centre, no moment.
         let ch = [0.0, 0.0, 0.0, 0.0, -200.0, -200.0, -200.0, -200.0];
-        let k = PlateChannels::Type3 { a: 120.0, b: 200.0, az0: -50.0 };
+        let k = PlateChannels::Type3 {
+            a: 120.0,
+            b: 200.0,
+            az0: -50.0,
+        };
         let w = plate_wrench_sample(&k, &ch, Vec3::zeros(), 20.0).unwrap_or_else(|| panic!("w"));
         assert!((w.force.z + 800.0).abs() < 1e-9);
         assert!(w.cop.norm() < 1e-9);
         // All load on sensor 1 (+x, +y quadrant): CoP at (a, b).
         let ch = [0.0, 0.0, 0.0, 0.0, -800.0, 0.0, 0.0, 0.0];
         let w = plate_wrench_sample(&k, &ch, Vec3::zeros(), 20.0).unwrap_or_else(|| panic!("w"));
-        assert!((w.cop - Vec3::new(120.0, 200.0, 0.0)).norm() < 1e-9, "{:?}", w.cop);
+        assert!(
+            (w.cop - Vec3::new(120.0, 200.0, 0.0)).norm() < 1e-9,
+            "{:?}",
+            w.cop
+        );
     }
 }

@@ -49,7 +49,10 @@ pub struct Parameters {
 /// Decodes fixed-width C3D text: UTF-8 when valid, else Latin-1; trailing spaces and NULs
 /// trimmed (labels are space- or NUL-padded).
 pub fn decode_text(bytes: &[u8]) -> String {
-    let end = bytes.iter().rposition(|&b| b != b' ' && b != 0).map_or(0, |i| i + 1);
+    let end = bytes
+        .iter()
+        .rposition(|&b| b != b' ' && b != 0)
+        .map_or(0, |i| i + 1);
     let bytes = &bytes[..end];
     let s = match std::str::from_utf8(bytes) {
         Ok(s) => s.to_string(),
@@ -115,7 +118,13 @@ impl Parameter {
             ParamValue::Int(v) => v.iter().map(|&x| x as u16).collect(),
             ParamValue::Float(v) => v
                 .iter()
-                .map(|&x| if x.is_finite() && x > 0.0 { x.round().min(65535.0) as u16 } else { 0 })
+                .map(|&x| {
+                    if x.is_finite() && x > 0.0 {
+                        x.round().min(65535.0) as u16
+                    } else {
+                        0
+                    }
+                })
                 .collect(),
         }
     }
@@ -132,12 +141,17 @@ impl Parameter {
 impl Parameters {
     /// The group named `group` (case-insensitive).
     pub fn group(&self, group: &str) -> Option<&Group> {
-        self.groups.iter().find(|g| g.name.eq_ignore_ascii_case(group))
+        self.groups
+            .iter()
+            .find(|g| g.name.eq_ignore_ascii_case(group))
     }
 
     /// Parameter `group:name` (case-insensitive).
     pub fn get(&self, group: &str, name: &str) -> Option<&Parameter> {
-        self.group(group)?.parameters.iter().find(|p| p.name.eq_ignore_ascii_case(name))
+        self.group(group)?
+            .parameters
+            .iter()
+            .find(|p| p.name.eq_ignore_ascii_case(name))
     }
 
     /// Strings of `group:name`, then `name2`, `name3`, … concatenated (LABELS, LABELS2, …).
@@ -189,14 +203,7 @@ impl Parameters {
         let mut orphans: Vec<(u8, Parameter)> = Vec::new();
         let mut pos = start + 4;
         let mut warned_overflow = false;
-        loop {
-            let Some(&[len_byte, id_byte]) = bytes.get(pos..pos + 2).and_then(|s| <&[u8; 2]>::try_from(s).ok())
-            else {
-                break;
-            };
-            if pos + 2 > end {
-                break;
-            }
+        while let Some(&[len_byte, id_byte]) = bytes.get(pos..pos + 2).filter(|_| pos + 2 <= end) {
             let name_len_raw = len_byte as i8;
             if name_len_raw == 0 {
                 break;
@@ -204,7 +211,9 @@ impl Parameters {
             let name_len = usize::from(name_len_raw.unsigned_abs());
             let id = id_byte as i8;
             let Some(name_bytes) = bytes.get(pos + 2..pos + 2 + name_len) else {
-                warnings.push(format!("parameter section: record at byte {pos} runs past the file"));
+                warnings.push(format!(
+                    "parameter section: record at byte {pos} runs past the file"
+                ));
                 break;
             };
             let name = decode_text(name_bytes);
@@ -220,7 +229,11 @@ impl Parameters {
                 break;
             };
             let body = off_pos + 2;
-            let next = if offset == 0 { None } else { Some(off_pos + usize::from(offset)) };
+            let next = if offset == 0 {
+                None
+            } else {
+                Some(off_pos + usize::from(offset))
+            };
             let record_end = next.filter(|&n| n <= end).unwrap_or(end);
             if !warned_overflow && pos >= declared_end {
                 warnings.push(format!(
@@ -237,7 +250,12 @@ impl Parameters {
                     g.name = name.clone();
                     g.description = description;
                 } else {
-                    groups.push(Group { id: gid, name: name.clone(), description, parameters: Vec::new() });
+                    groups.push(Group {
+                        id: gid,
+                        name: name.clone(),
+                        description,
+                        parameters: Vec::new(),
+                    });
                 }
             } else if id > 0 {
                 match read_parameter(bytes, body, record_end, p) {
@@ -260,7 +278,9 @@ impl Parameters {
                     }
                 }
             } else {
-                warnings.push(format!("parameter section: record {name} has group id 0; skipped"));
+                warnings.push(format!(
+                    "parameter section: record {name} has group id 0; skipped"
+                ));
                 natural_end = None;
             }
             match next {
@@ -320,7 +340,10 @@ fn read_description(bytes: &[u8], at: usize, end: usize) -> (String, Option<usiz
         // mocap36: the length byte is missing; what follows is the next record.
         return (String::new(), None);
     }
-    (bytes.get(at + 1..stop).map(decode_text).unwrap_or_default(), Some(stop))
+    (
+        bytes.get(at + 1..stop).map(decode_text).unwrap_or_default(),
+        Some(stop),
+    )
 }
 
 type ParsedParameter = (Vec<u8>, ParamValue, String, Option<usize>);
@@ -330,7 +353,9 @@ fn read_parameter(bytes: &[u8], body: usize, end: usize, p: Processor) -> Option
     let ndims = usize::from(*bytes.get(body + 1)?);
     let dims: Vec<u8> = bytes.get(body + 2..body + 2 + ndims)?.to_vec();
     // Checked: a corrupt record may claim up to 255 dimensions of 255.
-    let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(usize::from(d)))?;
+    let count = dims
+        .iter()
+        .try_fold(1usize, |acc, &d| acc.checked_mul(usize::from(d)))?;
     let data_at = body + 2 + ndims;
     let elem = usize::from(type_code.unsigned_abs());
     let data_len = count.checked_mul(elem)?;
@@ -343,7 +368,11 @@ fn read_parameter(bytes: &[u8], body: usize, end: usize, p: Processor) -> Option
         -1 => ParamValue::Char(data.to_vec()),
         1 => ParamValue::Byte(data.to_vec()),
         2 => ParamValue::Int(data.chunks_exact(2).map(|c| p.i16([c[0], c[1]])).collect()),
-        4 => ParamValue::Float(data.chunks_exact(4).map(|c| p.f32([c[0], c[1], c[2], c[3]])).collect()),
+        4 => ParamValue::Float(
+            data.chunks_exact(4)
+                .map(|c| p.f32([c[0], c[1], c[2], c[3]]))
+                .collect(),
+        ),
         _ => return None,
     };
     let (description, nat) = read_description(bytes, data_end, end.max(data_end));

@@ -23,14 +23,26 @@ type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)
 /// Decides the data layout: parameters first, header as fallback, warnings on disagreement.
 /// Returns the layout (frames clamped to the complete frames present), point rate, analog rate and
 /// the declared frame count.
-pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut Vec<String>) -> LayoutResult {
+pub(super) fn layout(
+    file: &[u8],
+    h: &Header,
+    prm: &Parameters,
+    warnings: &mut Vec<String>,
+) -> LayoutResult {
     let pu16 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_u16());
-    let pf64 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_f64()).filter(|v| v.is_finite());
+    let pf64 = |g: &str, n: &str| {
+        prm.get(g, n)
+            .and_then(|p| p.first_f64())
+            .filter(|v| v.is_finite())
+    };
 
     let points = match pu16("POINT", "USED") {
         Some(n) => {
             if n != h.point_count {
-                warnings.push(format!("POINT:USED = {n} but header word 2 = {}; using POINT:USED", h.point_count));
+                warnings.push(format!(
+                    "POINT:USED = {n} but header word 2 = {}; using POINT:USED",
+                    h.point_count
+                ));
             }
             usize::from(n)
         }
@@ -40,14 +52,19 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
         Some(s) => {
             let hs = f64::from(h.scale);
             if (s - hs).abs() > 1e-6 * s.abs().max(1e-12) {
-                warnings.push(format!("POINT:SCALE = {s} but the header says {hs}; using POINT:SCALE"));
+                warnings.push(format!(
+                    "POINT:SCALE = {s} but the header says {hs}; using POINT:SCALE"
+                ));
             }
             s
         }
         None => f64::from(h.scale),
     };
     if !scale.is_finite() {
-        return Err(("POINT:SCALE", format!("scale factor {scale} is not a number")));
+        return Err((
+            "POINT:SCALE",
+            format!("scale factor {scale} is not a number"),
+        ));
     }
     let float = scale < 0.0;
     if scale == 0.0 && points > 0 {
@@ -70,7 +87,10 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
     }
     let offset = (usize::from(data_start) - 1) * BLOCK;
     if offset > file.len() {
-        return Err(("header", format!("data section starts at block {data_start}, past the end of the file")));
+        return Err((
+            "header",
+            format!("data section starts at block {data_start}, past the end of the file"),
+        ));
     }
 
     let analog_channels = match pu16("ANALOG", "USED") {
@@ -81,21 +101,30 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
         None => 0,
     };
     let header_spf = usize::from(h.analog_samples_per_frame);
-    let mut point_rate = pf64("POINT", "RATE").filter(|&r| r > 0.0).unwrap_or_else(|| {
-        let hr = f64::from(h.frame_rate);
-        if prm.get("POINT", "RATE").is_some() || !prm.groups.is_empty() {
-            warnings.push(format!("POINT:RATE missing or not positive; using the header rate {hr} Hz"));
-        }
-        hr
-    });
+    let mut point_rate = pf64("POINT", "RATE")
+        .filter(|&r| r > 0.0)
+        .unwrap_or_else(|| {
+            let hr = f64::from(h.frame_rate);
+            if prm.get("POINT", "RATE").is_some() || !prm.groups.is_empty() {
+                warnings.push(format!(
+                    "POINT:RATE missing or not positive; using the header rate {hr} Hz"
+                ));
+            }
+            hr
+        });
     let hr = f64::from(h.frame_rate);
     if point_rate > 0.0 && hr > 0.0 && (point_rate - hr).abs() > 1e-3 * point_rate {
-        warnings.push(format!("POINT:RATE = {point_rate} Hz but the header says {hr} Hz; using POINT:RATE"));
+        warnings.push(format!(
+            "POINT:RATE = {point_rate} Hz but the header says {hr} Hz; using POINT:RATE"
+        ));
     }
     let analog_rate_param = pf64("ANALOG", "RATE").filter(|&r| r > 0.0);
     let mut samples_per_frame = header_spf.max(1);
     if analog_channels > 0 {
-        match (analog_rate_param, point_rate > 0.0 && point_rate.is_finite()) {
+        match (
+            analog_rate_param,
+            point_rate > 0.0 && point_rate.is_finite(),
+        ) {
             (Some(ar), true) => {
                 let ratio = ar / point_rate;
                 let r = ratio.round();
@@ -139,16 +168,24 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
         .zip(trial_field(prm, "ACTUAL_END_FIELD"))
         .filter(|(s, e)| e >= s)
         .map(|(s, e)| (e - s) as usize + 1);
-    let long_frames = pf64("POINT", "LONG_FRAMES").filter(|&v| v > 0.0).map(|v| v.round() as usize);
+    let long_frames = pf64("POINT", "LONG_FRAMES")
+        .filter(|&v| v > 0.0)
+        .map(|v| v.round() as usize);
     let point_frames = prm.get("POINT", "FRAMES").and_then(|p| match &p.value {
-        ParamValue::Float(v) => v.first().filter(|x| x.is_finite() && **x >= 0.0).map(|&x| x.round() as usize),
+        ParamValue::Float(v) => v
+            .first()
+            .filter(|x| x.is_finite() && **x >= 0.0)
+            .map(|&x| x.round() as usize),
         _ => p.first_u16().map(usize::from),
     });
     let declared = match point_frames {
-        Some(65535) | None => trial_frames
-            .or(long_frames)
-            .or(point_frames)
-            .unwrap_or(if prm.groups.is_empty() || h.last_frame != 65535 { header_frames } else { 65535 }),
+        Some(65535) | None => trial_frames.or(long_frames).or(point_frames).unwrap_or(
+            if prm.groups.is_empty() || h.last_frame != 65535 {
+                header_frames
+            } else {
+                65535
+            },
+        ),
         Some(n) => n,
     };
     let declared = declared.min(u32::MAX as usize);
@@ -167,8 +204,7 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
         .frame_bytes()
         .ok_or(("data section", "frame size overflows".to_string()))?;
     let available = file.len() - offset;
-    if frame_bytes > 0 {
-        let complete = available / frame_bytes;
+    if let Some(complete) = available.checked_div(frame_bytes) {
         if complete < declared {
             warnings.push(format!(
                 "data section holds {complete} complete frames of the {declared} declared; importing {complete}"
@@ -178,18 +214,27 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
     } else if declared > available {
         // Frames without points or analogs need no bytes; a count beyond the file's size is corrupt.
         layout.frames = 0;
-        warnings.push(format!("{declared} frames declared with no point or analog data; ignored"));
+        warnings.push(format!(
+            "{declared} frames declared with no point or analog data; ignored"
+        ));
     }
 
     // ANALOG:FORMAT; without it, offsets near 32767 in a 16-bit file mean unsigned (§1.5).
     if !float {
-        let format = prm.get("ANALOG", "FORMAT").map(|p| p.string().to_ascii_uppercase());
+        let format = prm
+            .get("ANALOG", "FORMAT")
+            .map(|p| p.string().to_ascii_uppercase());
         layout.analog_unsigned = match format.as_deref() {
             Some("UNSIGNED") => true,
             Some(_) => false,
             None => {
-                let offsets: Vec<u16> = prm.series("ANALOG", "OFFSET").iter().flat_map(|p| p.u16s()).collect();
-                let hint = !offsets.is_empty() && offsets.iter().all(|&o| (30000..=35000).contains(&o));
+                let offsets: Vec<u16> = prm
+                    .series("ANALOG", "OFFSET")
+                    .iter()
+                    .flat_map(|p| p.u16s())
+                    .collect();
+                let hint =
+                    !offsets.is_empty() && offsets.iter().all(|&o| (30000..=35000).contains(&o));
                 if hint {
                     warnings.push("ANALOG:FORMAT missing and every OFFSET is near 32767: reading analog values as unsigned".into());
                 }
@@ -226,7 +271,14 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             _ => (std::f64::consts::PI / 180.0, "rad".into()),
         },
         PointKind::Moments => match moment_scale(u) {
-            Some((s, per_kg)) => (s, if per_kg { "N.m/kg".into() } else { "N.m".into() }),
+            Some((s, per_kg)) => (
+                s,
+                if per_kg {
+                    "N.m/kg".into()
+                } else {
+                    "N.m".into()
+                },
+            ),
             None if u.is_empty() => (1e-3, "N.m".into()),
             None => (1.0, normalise_unit(u)),
         },
@@ -234,13 +286,25 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             let n = normalise_unit(u);
             (1.0, if n.is_empty() { "N".into() } else { n })
         }
-        PointKind::Powers => (1.0, if u.is_empty() { "W".into() } else { normalise_unit(u) }),
+        PointKind::Powers => (
+            1.0,
+            if u.is_empty() {
+                "W".into()
+            } else {
+                normalise_unit(u)
+            },
+        ),
         PointKind::Scalars => (1.0, normalise_unit(u)),
     }
 }
 
 /// Builds the session from a parsed file.
-pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Session, C3dError> {
+pub(super) fn build(
+    f: &C3dFile,
+    bytes: &[u8],
+    path: &Path,
+    opts: &ImportOptions,
+) -> Result<Session, C3dError> {
     let prm = &f.parameters;
     let mut warnings = f.warnings.clone();
     let mut s = Session::default();
@@ -248,24 +312,32 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
 
     // Source and software.
     let version = text("MANUFACTURER", "VERSION_LABEL").or_else(|| {
-        prm.get("MANUFACTURER", "VERSION").and_then(|p| match &p.value {
-            ParamValue::Char(_) => Some(p.string()).filter(|t| !t.is_empty()),
-            _ => {
-                let v = p.f64s();
-                (!v.is_empty()).then(|| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join("."))
-            }
-        })
+        prm.get("MANUFACTURER", "VERSION")
+            .and_then(|p| match &p.value {
+                ParamValue::Char(_) => Some(p.string()).filter(|t| !t.is_empty()),
+                _ => {
+                    let v = p.f64s();
+                    (!v.is_empty()).then(|| {
+                        v.iter()
+                            .map(|x| format!("{x}"))
+                            .collect::<Vec<_>>()
+                            .join(".")
+                    })
+                }
+            })
     });
     // "Vicon" + "Vicon Nexus" + version → "Vicon Nexus <version>": no repeated company name.
     let product = text("MANUFACTURER", "SOFTWARE");
-    let company = text("MANUFACTURER", "COMPANY")
-        .filter(|c| !product.as_deref().is_some_and(|p| p.starts_with(c.as_str())));
-    let software: Vec<String> = [company, product, version]
-        .into_iter()
-        .flatten()
-        .collect();
+    let company = text("MANUFACTURER", "COMPANY").filter(|c| {
+        !product
+            .as_deref()
+            .is_some_and(|p| p.starts_with(c.as_str()))
+    });
+    let software: Vec<String> = [company, product, version].into_iter().flatten().collect();
     let software = (!software.is_empty()).then(|| software.join(" "));
-    s.meta.sources.push(crate::import::source_file(path, bytes, "c3d", software));
+    s.meta
+        .sources
+        .push(crate::import::source_file(path, bytes, "c3d", software));
     s.meta.start_time_ns = session::DEFAULT_START_TIME_NS;
     let first_frame = trial_field(prm, "ACTUAL_START_FIELD")
         .filter(|&v| v > 0)
@@ -277,11 +349,22 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
         return Err(C3dError::Invalid {
             path: path.to_path_buf(),
             section: "POINT:RATE",
-            what: format!("no usable frame rate (POINT:RATE and header give {})", f.point_rate),
+            what: format!(
+                "no usable frame rate (POINT:RATE and header give {})",
+                f.point_rate
+            ),
         });
     }
-    let point_rate = if f.point_rate > 0.0 && f.point_rate.is_finite() { f.point_rate } else { 1.0 };
-    let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() { f.analog_rate } else { point_rate };
+    let point_rate = if f.point_rate > 0.0 && f.point_rate.is_finite() {
+        f.point_rate
+    } else {
+        1.0
+    };
+    let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() {
+        f.analog_rate
+    } else {
+        point_rate
+    };
 
     // Lab axes.
     if let Some(y) = text("POINT", "Y_SCREEN").and_then(|t| Axis::parse(&t)) {
@@ -319,7 +402,10 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         }
     }
     if raw_labels.len() < n && !prm.groups.is_empty() {
-        warnings.push(format!("POINT:USED = {n} but only {} labels; the rest are named POINT<n>", raw_labels.len()));
+        warnings.push(format!(
+            "POINT:USED = {n} but only {} labels; the rest are named POINT<n>",
+            raw_labels.len()
+        ));
     }
     raw_labels.resize(n, String::new());
     raw_labels.truncate(n);
@@ -339,7 +425,12 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             .iter()
             .find(|p| label.starts_with(p.as_str()) && label.len() > p.len())
             .cloned()
-            .or_else(|| label.find(':').filter(|&i| i > 0 && i + 1 < label.len()).map(|i| label[..=i].to_string()));
+            .or_else(|| {
+                label
+                    .find(':')
+                    .filter(|&i| i > 0 && i + 1 < label.len())
+                    .map(|i| label[..=i].to_string())
+            });
         match prefix {
             Some(p) => {
                 let rest = label[p.len()..].to_string();
@@ -354,7 +445,13 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
     let mut names: Vec<String> = raw_labels
         .iter()
         .enumerate()
-        .map(|(i, l)| if l.is_empty() { format!("POINT{}", i + 1) } else { strip(l, &mut found) })
+        .map(|(i, l)| {
+            if l.is_empty() {
+                format!("POINT{}", i + 1)
+            } else {
+                strip(l, &mut found)
+            }
+        })
         .collect();
     for p in prefixes.iter() {
         if !found.contains(p) {
@@ -382,22 +479,37 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         .iter()
         .zip(&names)
         .map(|(raw, name)| {
-            kind_of.get(raw).or_else(|| kind_of.get(name)).copied().unwrap_or(PointKind::Markers)
+            kind_of
+                .get(raw)
+                .or_else(|| kind_of.get(name))
+                .copied()
+                .unwrap_or(PointKind::Markers)
         })
         .collect();
 
     // Units: one string, or one per point (Optotrak).
     let units = prm.strings_concat("POINT", "UNITS");
-    let unit_scale = |u: &str| -> Option<f64> { if u.trim().is_empty() { None } else { length_scale(u) } };
+    let unit_scale = |u: &str| -> Option<f64> {
+        if u.trim().is_empty() {
+            None
+        } else {
+            length_scale(u)
+        }
+    };
     let global = units.first().map(String::as_str).unwrap_or("");
     let global_scale = unit_scale(global).unwrap_or_else(|| {
         if !global.trim().is_empty() {
-            warnings.push(format!("POINT:UNITS {global:?} is not a length unit; assuming mm"));
+            warnings.push(format!(
+                "POINT:UNITS {global:?} is not a length unit; assuming mm"
+            ));
         }
         1e-3
     });
     let per_point: Vec<f64> = if units.len() == n && n > 1 {
-        units.iter().map(|u| unit_scale(u).unwrap_or(global_scale)).collect()
+        units
+            .iter()
+            .map(|u| unit_scale(u).unwrap_or(global_scale))
+            .collect()
     } else {
         vec![global_scale; n]
     };
@@ -411,7 +523,9 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             PointKind::Scalars => "SCALAR_UNITS",
             PointKind::Markers => "UNITS",
         };
-        prm.get("POINT", name).map(|p| p.string()).unwrap_or_default()
+        prm.get("POINT", name)
+            .map(|p| p.string())
+            .unwrap_or_default()
     };
 
     let time = TimeBase::new(Hz(rate), Seconds(0.0), frames);
@@ -438,12 +552,27 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         for fr in 0..frames {
             for &i in &idx {
                 let k = fr * n + i;
-                let sc = if kind == PointKind::Markers { per_point[i] } else { qscale };
-                let (xyz, ok) = (p.xyz.get(k).copied().unwrap_or([f64::NAN; 3]), p.valid.get(k).copied().unwrap_or(false));
-                series.values.push(if ok { Vec3::new(xyz[0] * sc, xyz[1] * sc, xyz[2] * sc) } else { nan3() });
+                let sc = if kind == PointKind::Markers {
+                    per_point[i]
+                } else {
+                    qscale
+                };
+                let (xyz, ok) = (
+                    p.xyz.get(k).copied().unwrap_or([f64::NAN; 3]),
+                    p.valid.get(k).copied().unwrap_or(false),
+                );
+                series.values.push(if ok {
+                    Vec3::new(xyz[0] * sc, xyz[1] * sc, xyz[2] * sc)
+                } else {
+                    nan3()
+                });
                 series.valid.push(ok);
-                series.residual.push(p.residual.get(k).map_or(f64::NAN, |r| r * res_scale));
-                series.camera_mask.push(p.camera_mask.get(k).copied().unwrap_or(0));
+                series
+                    .residual
+                    .push(p.residual.get(k).map_or(f64::NAN, |r| r * res_scale));
+                series
+                    .camera_mask
+                    .push(p.camera_mask.get(k).copied().unwrap_or(0));
             }
         }
         s.points.push(series);
@@ -457,19 +586,21 @@ fn make_unique(names: &mut [String], what: &str, warnings: &mut Vec<String>) {
         seen.entry(n.clone()).or_insert(0);
     }
     let mut count: HashMap<String, usize> = HashMap::new();
-    for i in 0..names.len() {
-        let c = count.entry(names[i].clone()).or_insert(0);
+    for name in names.iter_mut() {
+        let c = count.entry(name.clone()).or_insert(0);
         *c += 1;
         if *c > 1 {
             let mut k = *c;
-            let mut candidate = format!("{}#{k}", names[i]);
+            let mut candidate = format!("{name}#{k}");
             while seen.contains_key(&candidate) {
                 k += 1;
-                candidate = format!("{}#{k}", names[i]);
+                candidate = format!("{name}#{k}");
             }
-            warnings.push(format!("duplicate {what} label {:?} renamed {candidate:?}", names[i]));
+            warnings.push(format!(
+                "duplicate {what} label {name:?} renamed {candidate:?}"
+            ));
             seen.insert(candidate.clone(), 0);
-            names[i] = candidate;
+            *name = candidate;
         }
     }
 }
@@ -481,21 +612,33 @@ pub(super) struct AnalogScaling {
     pub gen_scale: f64,
 }
 
-pub(super) fn analog_scaling(f: &C3dFile, prm: &Parameters, warnings: &mut Vec<String>) -> AnalogScaling {
+pub(super) fn analog_scaling(
+    f: &C3dFile,
+    prm: &Parameters,
+    warnings: &mut Vec<String>,
+) -> AnalogScaling {
     let a = f.analog.channels;
-    let gen_scale = prm.get("ANALOG", "GEN_SCALE").and_then(|p| p.first_f64()).filter(|v| v.is_finite());
+    let gen_scale = prm
+        .get("ANALOG", "GEN_SCALE")
+        .and_then(|p| p.first_f64())
+        .filter(|v| v.is_finite());
     if gen_scale.is_none() && a > 0 {
         warnings.push("ANALOG:GEN_SCALE missing; using 1".into());
     }
     let mut scale = prm.f64s_concat("ANALOG", "SCALE");
     if scale.len() < a {
-        warnings.push(format!("ANALOG:SCALE has {} values for {a} channels; using 1 for the rest", scale.len()));
+        warnings.push(format!(
+            "ANALOG:SCALE has {} values for {a} channels; using 1 for the rest",
+            scale.len()
+        ));
         scale.resize(a, 1.0);
     }
     // OFFSET follows ANALOG:FORMAT in float files too: Vicon Workstation DEC-REAL files store
     // OFFSET −32768 (i.e. u16 32768) with FORMAT UNSIGNED and raw floats around 32768.
     let unsigned = f.layout.analog_unsigned
-        || prm.get("ANALOG", "FORMAT").is_some_and(|p| p.string().eq_ignore_ascii_case("UNSIGNED"));
+        || prm
+            .get("ANALOG", "FORMAT")
+            .is_some_and(|p| p.string().eq_ignore_ascii_case("UNSIGNED"));
     let mut offset: Vec<f64> = Vec::new();
     for p in prm.series("ANALOG", "OFFSET") {
         match &p.value {
@@ -505,18 +648,34 @@ pub(super) fn analog_scaling(f: &C3dFile, prm: &Parameters, warnings: &mut Vec<S
     }
     if offset.len() < a {
         if !offset.is_empty() || !prm.groups.is_empty() {
-            warnings.push(format!("ANALOG:OFFSET has {} values for {a} channels; using 0 for the rest", offset.len()));
+            warnings.push(format!(
+                "ANALOG:OFFSET has {} values for {a} channels; using 0 for the rest",
+                offset.len()
+            ));
         }
         offset.resize(a, 0.0);
     }
-    AnalogScaling { offset, scale, gen_scale: gen_scale.unwrap_or(1.0) }
+    AnalogScaling {
+        offset,
+        scale,
+        gen_scale: gen_scale.unwrap_or(1.0),
+    }
 }
 
 /// Scaled values of channel `c` (0-based), one per analog sample.
 fn scaled_channel(f: &C3dFile, sc: &AnalogScaling, c: usize) -> Vec<f64> {
     let a = f.analog.channels;
-    let (o, k) = (sc.offset.get(c).copied().unwrap_or(0.0), sc.scale.get(c).copied().unwrap_or(1.0) * sc.gen_scale);
-    f.analog.raw.iter().skip(c).step_by(a.max(1)).map(|&r| (r - o) * k).collect()
+    let (o, k) = (
+        sc.offset.get(c).copied().unwrap_or(0.0),
+        sc.scale.get(c).copied().unwrap_or(1.0) * sc.gen_scale,
+    );
+    f.analog
+        .raw
+        .iter()
+        .skip(c)
+        .step_by(a.max(1))
+        .map(|&r| (r - o) * k)
+        .collect()
 }
 
 /// Corners farther than this from the lab origin are corrupt (FP_Type1.c3d plates 2–4).
@@ -539,19 +698,39 @@ fn plates(
 ) -> Vec<bool> {
     let a = f.analog.channels;
     let mut consumed = vec![false; a];
-    let used = prm.get("FORCE_PLATFORM", "USED").and_then(|p| p.first_u16()).map_or(0, usize::from);
+    let used = prm
+        .get("FORCE_PLATFORM", "USED")
+        .and_then(|p| p.first_u16())
+        .map_or(0, usize::from);
     if used == 0 {
         return consumed;
     }
     let sc = analog_scaling(f, prm, &mut Vec::new());
-    let types = prm.get("FORCE_PLATFORM", "TYPE").map(|p| p.u16s()).unwrap_or_default();
+    let types = prm
+        .get("FORCE_PLATFORM", "TYPE")
+        .map(|p| p.u16s())
+        .unwrap_or_default();
     let channel_p = prm.get("FORCE_PLATFORM", "CHANNEL");
     let channels = channel_p.map(|p| p.u16s()).unwrap_or_default();
-    let stride = channel_p.and_then(|p| p.dims.first()).map_or(6, |&d| usize::from(d).max(1));
-    let corners = prm.get("FORCE_PLATFORM", "CORNERS").map(|p| p.f64s()).unwrap_or_default();
-    let origins = prm.get("FORCE_PLATFORM", "ORIGIN").map(|p| p.f64s()).unwrap_or_default();
-    let cal = prm.get("FORCE_PLATFORM", "CAL_MATRIX").map(|p| p.f64s()).unwrap_or_default();
-    let units = prm.get("POINT", "UNITS").map(|p| p.string()).unwrap_or_default();
+    let stride = channel_p
+        .and_then(|p| p.dims.first())
+        .map_or(6, |&d| usize::from(d).max(1));
+    let corners = prm
+        .get("FORCE_PLATFORM", "CORNERS")
+        .map(|p| p.f64s())
+        .unwrap_or_default();
+    let origins = prm
+        .get("FORCE_PLATFORM", "ORIGIN")
+        .map(|p| p.f64s())
+        .unwrap_or_default();
+    let cal = prm
+        .get("FORCE_PLATFORM", "CAL_MATRIX")
+        .map(|p| p.f64s())
+        .unwrap_or_default();
+    let units = prm
+        .get("POINT", "UNITS")
+        .map(|p| p.string())
+        .unwrap_or_default();
     let ls = length_scale(&units).unwrap_or(1e-3);
     let threshold = opts.cop_threshold.0;
     let samples = f.analog.samples;
@@ -561,19 +740,27 @@ fn plates(
     for plate in 0..used {
         let number = plate + 1;
         let Some(&ty) = types.get(plate) else {
-            warnings.push(format!("force plate {number}: no FORCE_PLATFORM:TYPE; skipped"));
+            warnings.push(format!(
+                "force plate {number}: no FORCE_PLATFORM:TYPE; skipped"
+            ));
             continue;
         };
         let n_ch = match ty {
             1 | 2 | 4 => 6,
             3 => 8,
             _ => {
-                warnings.push(format!("force plate {number}: TYPE {ty} is not supported (1–4); skipped"));
+                warnings.push(format!(
+                    "force plate {number}: TYPE {ty} is not supported (1–4); skipped"
+                ));
                 continue;
             }
         };
         let chans: Vec<usize> = (0..n_ch)
-            .map(|k| channels.get(plate * stride + k).map_or(0, |&c| usize::from(c)))
+            .map(|k| {
+                channels
+                    .get(plate * stride + k)
+                    .map_or(0, |&c| usize::from(c))
+            })
             .collect();
         if chans.iter().any(|&c| c == 0 || c > a) {
             warnings.push(format!(
@@ -582,32 +769,45 @@ fn plates(
             continue;
         }
         let Some(c) = corners.get(plate * 12..plate * 12 + 12) else {
-            warnings.push(format!("force plate {number}: FORCE_PLATFORM:CORNERS missing; skipped"));
+            warnings.push(format!(
+                "force plate {number}: FORCE_PLATFORM:CORNERS missing; skipped"
+            ));
             continue;
         };
         let cn = |i: usize| Vec3::new(c[3 * i], c[3 * i + 1], c[3 * i + 2]);
         let cs = [cn(0), cn(1), cn(2), cn(3)];
-        if cs.iter().any(|v| !v.iter().all(|x| x.is_finite() && (x * ls).abs() < MAX_CORNER_M)) {
+        if cs.iter().any(|v| {
+            !v.iter()
+                .all(|x| x.is_finite() && (x * ls).abs() < MAX_CORNER_M)
+        }) {
             warnings.push(format!(
                 "force plate {number}: FORCE_PLATFORM:CORNERS {c:?} are not plausible lab positions; skipped"
             ));
             continue;
         }
         let Some((r, centre)) = plate_frame(&cs) else {
-            warnings.push(format!("force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"));
+            warnings.push(format!(
+                "force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"
+            ));
             continue;
         };
         let origin = match origins.get(plate * 3..plate * 3 + 3) {
             Some(o) => Vec3::new(o[0], o[1], o[2]),
             None => {
-                warnings.push(format!("force plate {number}: FORCE_PLATFORM:ORIGIN missing; using 0"));
+                warnings.push(format!(
+                    "force plate {number}: FORCE_PLATFORM:ORIGIN missing; using 0"
+                ));
                 Vec3::zeros()
             }
         };
         let kind = match ty {
             1 => PlateChannels::Type1,
             2 => PlateChannels::Type2,
-            3 => PlateChannels::Type3 { a: origin.x.abs(), b: origin.y.abs(), az0: -origin.z.abs() },
+            3 => PlateChannels::Type3 {
+                a: origin.x.abs(),
+                b: origin.y.abs(),
+                az0: -origin.z.abs(),
+            },
             _ => {
                 // CAL_MATRIX (6,6,n) holds one matrix per TYPE-4 plate... or per plate: use the
                 // plate index when there is one matrix per plate, else the type-4 index.
@@ -615,13 +815,18 @@ fn plates(
                 let k = if per_plate { plate } else { type4_index };
                 type4_index += 1;
                 let Some(m) = cal_matrix(&cal, k) else {
-                    warnings.push(format!("force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"));
+                    warnings.push(format!(
+                        "force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"
+                    ));
                     continue;
                 };
                 PlateChannels::Type4 { cal: Box::new(m) }
             }
         };
-        let data: Vec<Vec<f64>> = chans.iter().map(|&c| scaled_channel(f, &sc, c - 1)).collect();
+        let data: Vec<Vec<f64>> = chans
+            .iter()
+            .map(|&c| scaled_channel(f, &sc, c - 1))
+            .collect();
         let origin_used = if ty == 3 { Vec3::zeros() } else { origin };
         let prepared = PreparedPlate::new(&kind, origin_used);
         let lab = LabTransform::new(&r, centre);
@@ -643,12 +848,15 @@ fn plates(
             for (slot, d) in ch.iter_mut().zip(&data) {
                 *slot = d.get(k).copied().unwrap_or(f64::NAN);
             }
-            let w = prepared
-                .wrench(&ch[..n_ch], threshold)
-                .filter(|w| w.force.iter().chain(&w.moment_centre).all(|v| v.is_finite()));
+            let w = prepared.wrench(&ch[..n_ch], threshold).filter(|w| {
+                w.force
+                    .iter()
+                    .chain(&w.moment_centre)
+                    .all(|v| v.is_finite())
+            });
             match w {
                 Some(w) => {
-                    let (f_lab, m_lab, cop, tz) = lab.to_lab(&w);
+                    let (f_lab, m_lab, cop, tz) = lab.apply(&w);
                     let cop_ok = w.cop[0].is_finite() && w.tz.is_finite();
                     fp.force.push(v3(f_lab, 1.0));
                     fp.moment.push(v3(m_lab, ls));
@@ -698,10 +906,18 @@ fn analogs(
     let labels = prm.strings_concat("ANALOG", "LABELS");
     let descriptions = prm.strings_concat("ANALOG", "DESCRIPTIONS");
     let units = prm.strings_concat("ANALOG", "UNITS");
-    let keep: Vec<usize> = (0..a).filter(|&c| !consumed.get(c).copied().unwrap_or(false)).collect();
+    let keep: Vec<usize> = (0..a)
+        .filter(|&c| !consumed.get(c).copied().unwrap_or(false))
+        .collect();
     let mut names: Vec<String> = keep
         .iter()
-        .map(|&c| labels.get(c).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("ANALOG{}", c + 1)))
+        .map(|&c| {
+            labels
+                .get(c)
+                .filter(|l| !l.is_empty())
+                .cloned()
+                .unwrap_or_else(|| format!("ANALOG{}", c + 1))
+        })
         .collect();
     make_unique(&mut names, "analog", warnings);
     let time = TimeBase::new(Hz(rate), Seconds(0.0), f.analog.samples);
@@ -748,9 +964,20 @@ fn subject(prm: &Parameters, s: &mut Session) {
                 other.insert(p.name.clone(), v);
             }
             _ => {
-                let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
-                    .iter()
-                    .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
+                let is_length = [
+                    "Distance",
+                    "Width",
+                    "Length",
+                    "Offset",
+                    "Height",
+                    "Thickness",
+                ]
+                .iter()
+                .any(|k| {
+                    p.name
+                        .to_ascii_lowercase()
+                        .contains(&k.to_ascii_lowercase())
+                });
                 other.insert(p.name.clone(), if is_length { mm(v) } else { v });
             }
         }
