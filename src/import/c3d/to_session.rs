@@ -150,7 +150,7 @@ pub(super) fn layout(
                 "analog samples per frame: parameters give {samples_per_frame}, header word 10 says {header_spf}; using {samples_per_frame}"
             ));
         }
-        let words = samples_per_frame * analog_channels;
+        let words = samples_per_frame.saturating_mul(analog_channels);
         if words != usize::from(h.analog_words_per_frame) {
             warnings.push(format!(
                 "analog words per frame: parameters give {words}, header word 3 says {}",
@@ -762,6 +762,17 @@ fn plates(
                     .map_or(0, |&c| usize::from(c))
             })
             .collect();
+        // A channel feeds one plate: a plate reusing consumed channels is a corrupt declaration,
+        // and refusing it bounds the plates' memory by the analog data's size.
+        if let Some(&c) = chans
+            .iter()
+            .find(|&&c| c >= 1 && consumed.get(c - 1).copied().unwrap_or(false))
+        {
+            warnings.push(format!(
+                "force plate {number}: analog channel {c} already belongs to another plate; skipped"
+            ));
+            continue;
+        }
         if chans.iter().any(|&c| c == 0 || c > a) {
             warnings.push(format!(
                 "force plate {number}: FORCE_PLATFORM:CHANNEL {chans:?} refers to channels past the {a} analog channels; skipped"
@@ -803,11 +814,19 @@ fn plates(
         let kind = match ty {
             1 => PlateChannels::Type1,
             2 => PlateChannels::Type2,
-            3 => PlateChannels::Type3 {
-                a: origin.x.abs(),
-                b: origin.y.abs(),
-                az0: -origin.z.abs(),
-            },
+            3 => {
+                if origin.x == 0.0 || origin.y == 0.0 {
+                    warnings.push(format!(
+                        "force plate {number}: TYPE 3 with ORIGIN {:?} gives no sensor spacing; its CoP and moments are not meaningful",
+                        [origin.x, origin.y, origin.z]
+                    ));
+                }
+                PlateChannels::Type3 {
+                    a: origin.x.abs(),
+                    b: origin.y.abs(),
+                    az0: -origin.z.abs(),
+                }
+            }
             _ => {
                 // CAL_MATRIX (6,6,n) holds one matrix per TYPE-4 plate... or per plate: use the
                 // plate index when there is one matrix per plate, else the type-4 index.
