@@ -156,3 +156,18 @@ fn eb015_worked_residual_and_camera_mask() {
         assert!((f.header.events[1].time - 5.40).abs() < 0.01);
     }
 }
+
+#[test]
+fn sample08_header_pointer_layouts_agree_with_sample01() {
+    // Same trial as Eb015pi with the parameter and data sections moved (blocks 11, 7, 20…).
+    compare_all(
+        "../shared/data/c3d/c3d-org",
+        &[
+            "sample01/Eb015pi.c3d",
+            "sample08/TESTAPI.c3d",
+            "sample08/TESTBPI.c3d",
+            "sample08/TESTCPI.c3d",
+            "sample08/TESTDPI.c3d",
+        ],
+    );
+}
