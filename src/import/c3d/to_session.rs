@@ -1018,6 +1018,101 @@ mod tests {
         assert_eq!(trial_words(&[]), None);
     }
 
+    use super::super::header::Header;
+    use super::super::parameters::{Group, Parameter};
+
+    fn param(name: &str, value: ParamValue) -> Parameter {
+        let dims = match &value {
+            ParamValue::Int(v) if v.len() > 1 => vec![v.len() as u8],
+            _ => Vec::new(),
+        };
+        Parameter {
+            name: name.into(),
+            dims,
+            value,
+            description: String::new(),
+            locked: false,
+        }
+    }
+
+    fn header() -> Header {
+        Header {
+            parameter_block: 2,
+            point_count: 1,
+            analog_words_per_frame: 0,
+            first_frame: 1,
+            last_frame: 65535,
+            max_interpolation_gap: 0,
+            scale: -1.0,
+            data_start: 3,
+            analog_samples_per_frame: 0,
+            frame_rate: 100.0,
+            events: Vec::new(),
+        }
+    }
+
+    /// Frames decoded for a 1-point float file with `stored` frames and these parameters.
+    fn frames_with(
+        frames: ParamValue,
+        extra: Vec<Group>,
+        stored: usize,
+    ) -> (usize, usize, Vec<String>) {
+        let mut groups = vec![Group {
+            id: 1,
+            name: "POINT".into(),
+            description: String::new(),
+            parameters: vec![
+                param("USED", ParamValue::Int(vec![1])),
+                param("SCALE", ParamValue::Float(vec![-1.0])),
+                param("RATE", ParamValue::Float(vec![100.0])),
+                param("DATA_START", ParamValue::Int(vec![3])),
+                param("FRAMES", frames),
+            ],
+        }];
+        groups.extend(extra);
+        let prm = Parameters { groups };
+        let file = vec![0u8; 1024 + 16 * stored];
+        let mut w = Vec::new();
+        let (l, _, _, declared) =
+            layout(&file, &header(), &prm, &mut w).unwrap_or_else(|e| panic!("{e:?}"));
+        (l.frames, declared, w)
+    }
+
+    #[test]
+    fn frame_count_rules() {
+        // Plain FRAMES.
+        assert_eq!(frames_with(ParamValue::Int(vec![450]), vec![], 450).0, 450);
+        // FRAMES = −1 (65535): TRIAL start 1, end 34464 + 1·65536 = 100 000.
+        let trial = Group {
+            id: 2,
+            name: "TRIAL".into(),
+            description: String::new(),
+            parameters: vec![
+                param("ACTUAL_START_FIELD", ParamValue::Int(vec![1, 0])),
+                param("ACTUAL_END_FIELD", ParamValue::Int(vec![34464u16 as i16, 1])),
+            ],
+        };
+        let (n, declared, _) = frames_with(ParamValue::Int(vec![-1]), vec![trial], 100_000);
+        assert_eq!((n, declared), (100_000, 100_000));
+        // Float FRAMES (ezc3d #351).
+        assert_eq!(
+            frames_with(ParamValue::Float(vec![70_000.0]), vec![], 70_000).0,
+            70_000
+        );
+        // FRAMES = 65535 without TRIAL: POINT:LONG_FRAMES is not in POINT here, so 65535.
+        assert_eq!(
+            frames_with(ParamValue::Int(vec![-1]), vec![], 65_535).1,
+            65_535
+        );
+        // Declared more than stored: the complete frames, with a warning.
+        let (n, declared, w) = frames_with(ParamValue::Int(vec![500]), vec![], 120);
+        assert_eq!((n, declared), (120, 500));
+        assert!(
+            w.iter()
+                .any(|m| m.contains("120 complete frames of the 500"))
+        );
+    }
+
     #[test]
     fn cal_matrix_is_column_major() {
         let v: Vec<f64> = (0..72).map(f64::from).collect();
