@@ -1089,7 +1089,10 @@ mod tests {
             description: String::new(),
             parameters: vec![
                 param("ACTUAL_START_FIELD", ParamValue::Int(vec![1, 0])),
-                param("ACTUAL_END_FIELD", ParamValue::Int(vec![34464u16 as i16, 1])),
+                param(
+                    "ACTUAL_END_FIELD",
+                    ParamValue::Int(vec![34464u16 as i16, 1]),
+                ),
             ],
         };
         let (n, declared, _) = frames_with(ParamValue::Int(vec![-1]), vec![trial], 100_000);
