@@ -150,7 +150,7 @@ pub(super) fn layout(
                 "analog samples per frame: parameters give {samples_per_frame}, header word 10 says {header_spf}; using {samples_per_frame}"
             ));
         }
-        let words = samples_per_frame * analog_channels;
+        let words = samples_per_frame.saturating_mul(analog_channels);
         if words != usize::from(h.analog_words_per_frame) {
             warnings.push(format!(
                 "analog words per frame: parameters give {words}, header word 3 says {}",
@@ -762,6 +762,17 @@ fn plates(
                     .map_or(0, |&c| usize::from(c))
             })
             .collect();
+        // A channel feeds one plate: a plate reusing consumed channels is a corrupt declaration,
+        // and refusing it bounds the plates' memory by the analog data's size.
+        if let Some(&c) = chans
+            .iter()
+            .find(|&&c| c >= 1 && consumed.get(c - 1).copied().unwrap_or(false))
+        {
+            warnings.push(format!(
+                "force plate {number}: analog channel {c} already belongs to another plate; skipped"
+            ));
+            continue;
+        }
         if chans.iter().any(|&c| c == 0 || c > a) {
             warnings.push(format!(
                 "force plate {number}: FORCE_PLATFORM:CHANNEL {chans:?} refers to channels past the {a} analog channels; skipped"
@@ -803,11 +814,19 @@ fn plates(
         let kind = match ty {
             1 => PlateChannels::Type1,
             2 => PlateChannels::Type2,
-            3 => PlateChannels::Type3 {
-                a: origin.x.abs(),
-                b: origin.y.abs(),
-                az0: -origin.z.abs(),
-            },
+            3 => {
+                if origin.x == 0.0 || origin.y == 0.0 {
+                    warnings.push(format!(
+                        "force plate {number}: TYPE 3 with ORIGIN {:?} gives no sensor spacing; its CoP and moments are not meaningful",
+                        [origin.x, origin.y, origin.z]
+                    ));
+                }
+                PlateChannels::Type3 {
+                    a: origin.x.abs(),
+                    b: origin.y.abs(),
+                    az0: -origin.z.abs(),
+                }
+            }
             _ => {
                 // CAL_MATRIX (6,6,n) holds one matrix per TYPE-4 plate... or per plate: use the
                 // plate index when there is one matrix per plate, else the type-4 index.
@@ -997,6 +1016,104 @@ mod tests {
         assert_eq!(trial_words(&[34464, 1]), Some(100_000));
         assert_eq!(trial_words(&[65535, 65535]), Some(u32::MAX));
         assert_eq!(trial_words(&[]), None);
+    }
+
+    use super::super::header::Header;
+    use super::super::parameters::{Group, Parameter};
+
+    fn param(name: &str, value: ParamValue) -> Parameter {
+        let dims = match &value {
+            ParamValue::Int(v) if v.len() > 1 => vec![v.len() as u8],
+            _ => Vec::new(),
+        };
+        Parameter {
+            name: name.into(),
+            dims,
+            value,
+            description: String::new(),
+            locked: false,
+        }
+    }
+
+    fn header() -> Header {
+        Header {
+            parameter_block: 2,
+            point_count: 1,
+            analog_words_per_frame: 0,
+            first_frame: 1,
+            last_frame: 65535,
+            max_interpolation_gap: 0,
+            scale: -1.0,
+            data_start: 3,
+            analog_samples_per_frame: 0,
+            frame_rate: 100.0,
+            events: Vec::new(),
+        }
+    }
+
+    /// Frames decoded for a 1-point float file with `stored` frames and these parameters.
+    fn frames_with(
+        frames: ParamValue,
+        extra: Vec<Group>,
+        stored: usize,
+    ) -> (usize, usize, Vec<String>) {
+        let mut groups = vec![Group {
+            id: 1,
+            name: "POINT".into(),
+            description: String::new(),
+            parameters: vec![
+                param("USED", ParamValue::Int(vec![1])),
+                param("SCALE", ParamValue::Float(vec![-1.0])),
+                param("RATE", ParamValue::Float(vec![100.0])),
+                param("DATA_START", ParamValue::Int(vec![3])),
+                param("FRAMES", frames),
+            ],
+        }];
+        groups.extend(extra);
+        let prm = Parameters { groups };
+        let file = vec![0u8; 1024 + 16 * stored];
+        let mut w = Vec::new();
+        let (l, _, _, declared) =
+            layout(&file, &header(), &prm, &mut w).unwrap_or_else(|e| panic!("{e:?}"));
+        (l.frames, declared, w)
+    }
+
+    #[test]
+    fn frame_count_rules() {
+        // Plain FRAMES.
+        assert_eq!(frames_with(ParamValue::Int(vec![450]), vec![], 450).0, 450);
+        // FRAMES = −1 (65535): TRIAL start 1, end 34464 + 1·65536 = 100 000.
+        let trial = Group {
+            id: 2,
+            name: "TRIAL".into(),
+            description: String::new(),
+            parameters: vec![
+                param("ACTUAL_START_FIELD", ParamValue::Int(vec![1, 0])),
+                param(
+                    "ACTUAL_END_FIELD",
+                    ParamValue::Int(vec![34464u16 as i16, 1]),
+                ),
+            ],
+        };
+        let (n, declared, _) = frames_with(ParamValue::Int(vec![-1]), vec![trial], 100_000);
+        assert_eq!((n, declared), (100_000, 100_000));
+        // Float FRAMES (ezc3d #351).
+        assert_eq!(
+            frames_with(ParamValue::Float(vec![70_000.0]), vec![], 70_000).0,
+            70_000
+        );
+        // FRAMES = 65535 without TRIAL: POINT:LONG_FRAMES is not in POINT here, so 65535.
+        assert_eq!(
+            frames_with(ParamValue::Int(vec![-1]), vec![], 65_535).1,
+            65_535
+        );
+        // Declared more than stored: the complete frames, with a warning.
+        let (n, declared, w) = frames_with(ParamValue::Int(vec![500]), vec![], 120);
+        assert_eq!((n, declared), (120, 500));
+        assert!(
+            w.iter()
+                .any(|m| m.contains("120 complete frames of the 500"))
+        );
     }
 
     #[test]
