@@ -968,7 +968,8 @@ fn subject(prm: &Parameters, s: &mut Session) {
         let Some(v) = p.first_f64().filter(|v| v.is_finite()) else {
             continue;
         };
-        let mm = |v: f64| v * 1e-3;
+        // Divide rather than multiply by 1e-3: 1505 mm gives 1.505 m, not 1.5050000000000001.
+        let mm = |v: f64| v / 1000.0;
         match p.name.to_ascii_lowercase().as_str() {
             "bodymass" => subj.body_mass = Some(v),
             "height" => subj.height = Some(mm(v)),
