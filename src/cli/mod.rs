@@ -1,5 +1,6 @@
 //! Subcommands of the `biomcap` binary, one module each. `main.rs` only parses and dispatches.
 
+pub mod batch;
 pub mod config;
 pub mod export;
 pub mod fatigue;
@@ -29,6 +30,8 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Run the processing stages over a session and write a derived MCAP file.
     Process(process::ProcessArgs),
+    /// Import and process many sessions in parallel, resumably.
+    Batch(batch::BatchArgs),
     /// Show the processing configuration.
     Config(config::ConfigArgs),
     /// Muscle fatigue: predict endurance and repetitions (Liu model), fit its parameters.
@@ -43,6 +46,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Export(a) => export::run(&a),
         Command::Process(a) => process::run(&a),
         Command::Config(a) => config::run(&a),
+        Command::Batch(a) => batch::run(&a),
         Command::Fatigue(a) => fatigue::run(&a).map(|()| ExitCode::SUCCESS),
     }
 }
