@@ -114,7 +114,6 @@ fn delimiter_variants_import_identically() {
 /// The acceptance test: the merged CSV session agrees with the C3D importer's session of the
 /// same trial, marker for marker and channel for channel, to the CSV's printed precision.
 #[test]
-#[ignore = "needs the C3D reader"]
 fn csv_session_agrees_with_the_c3d_importer() {
     let s = merged();
     let c3d_path = data().join("markers_analogs.c3d");

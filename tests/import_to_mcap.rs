@@ -77,6 +77,35 @@ fn nexus_csv_markers_and_devices() {
     let v: serde_json::Value = serde_json::from_str(&info).unwrap();
     let topics: Vec<&str> = v["channels"].as_array().unwrap().iter().map(|c| c["topic"].as_str().unwrap()).collect();
     assert!(topics.iter().filter(|t| t.starts_with("/analog/")).count() >= 38, "{topics:?}");
+
+    // The MCAP files of the CSV export and of the C3D of the same trial agree marker for marker.
+    let c3d_out = dir.path().join("c.mcap");
+    import(&["nexus-csv/markers_analogs.c3d"], &c3d_out);
+    let (a, b) = (load_file(&out).unwrap().session, load_file(&c3d_out).unwrap().session);
+    let (ma, mb) = (a.markers().unwrap(), b.markers().unwrap());
+    assert_eq!(ma.names, mb.names);
+    assert_eq!(ma.valid, mb.valid);
+    let worst = ma
+        .values
+        .iter()
+        .zip(&mb.values)
+        .filter(|(x, _)| x.x.is_finite())
+        .map(|(x, y)| (x - y).abs().max())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-5, "markers differ by up to {worst} m");
+    // Analog channels matched by the part after the '.', which the two exports name alike.
+    let key = |n: &str| n.rsplit('.').next().unwrap_or(n).to_string();
+    let mut matched = 0;
+    for ca in &a.analogs {
+        let Some(cb) = b.analogs.iter().find(|c| key(&c.name) == key(&ca.name)) else { continue };
+        assert_eq!(ca.samples.len(), cb.samples.len(), "{}", ca.name);
+        for (x, y) in ca.samples.iter().zip(&cb.samples) {
+            // Printed to 6 significant digits, and to 3 (±5e-8 V) below 1e-4 V.
+            assert!((x - y).abs() <= (5e-6 * y.abs()).max(6e-8), "{}: {x} vs {y}", ca.name);
+        }
+        matched += 1;
+    }
+    assert_eq!(matched, 38);
 }
 
 #[test]
