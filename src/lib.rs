@@ -17,6 +17,7 @@ pub mod session;
 pub mod signal;
 pub mod stages;
 pub mod units;
+pub mod viz;
 
 /// The crate version, recorded in every file we write.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -17,6 +17,7 @@ use crate::pipeline::config::SubjectOverrides;
 use crate::pipeline::{Config, Derived, PipelineError, PipelineRun, Stage};
 use crate::proto::v1 as pb;
 use crate::session::{Session, Subject};
+use crate::viz::scene::{SceneChannel, TransformChannel};
 
 /// Why processing failed.
 #[derive(Debug, thiserror::Error)]
@@ -107,9 +108,15 @@ pub fn run_stages(bytes: &[u8], config: &Config, registry: &[&dyn Stage]) -> Res
     Ok((loaded, run))
 }
 
-/// The derived channels of a run, in a fixed order.
-pub fn derived_channels(d: &Derived) -> Vec<Box<dyn ChannelSource + '_>> {
-    let mut v: Vec<Box<dyn ChannelSource + '_>> = Vec::new();
+/// The derived channels of a run, in a fixed order, with the Foxglove scene and transforms.
+pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn ChannelSource + 'a>> {
+    let mut v: Vec<Box<dyn ChannelSource + 'a>> = Vec::new();
+    if let Some(markers) = d.filtered_markers.as_ref().or(session.markers()) {
+        v.push(Box::new(SceneChannel { session, markers, skeleton: None }));
+    }
+    if let Some(s) = &d.segments {
+        v.push(Box::new(TransformChannel { start_time_ns: session.meta.start_time_ns, segments: s }));
+    }
     if let Some(p) = &d.filtered_markers {
         v.push(Box::new(PointChannel { series: p, topic: "/kinematics/markers".into() }));
     }
@@ -143,7 +150,7 @@ pub fn process_file(
     let provenance = provenance_record(&input_sha256, session, config, &run.stages);
 
     let raw = RawChannels::new(session);
-    let derived = derived_channels(&run.derived);
+    let derived = derived_channels(session, &run.derived);
     let prov = RecordChannel { topic: PROVENANCE_TOPIC, schema: "biomcap.v1.Provenance", encoded: provenance.encode_to_vec() };
     let mut sources = raw.sources();
     sources.push(&prov);
