@@ -7,8 +7,9 @@ use std::f64::consts::PI;
 
 use biomcap::dynamics::kinematics::rotation_from_vector;
 use biomcap::dynamics::{
-    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, STANDARD_GRAVITY, SegmentId, SegmentInertia,
-    SegmentKinematics, SegmentPoses, Side, euler_moment, solve_segment, top_down,
+    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, STANDARD_GRAVITY,
+    SegmentId, SegmentInertia, SegmentKinematics, SegmentPoses, Side, euler_moment, solve_segment,
+    top_down,
 };
 use biomcap::session::{Axis, Vec3};
 use biomcap::units::Hz;
@@ -42,7 +43,11 @@ fn free_falling_segment_has_no_load() {
     let mut worst: f64 = 0.0;
     for i in 0..t.len() {
         let s = k.state(i).expect("every frame valid");
-        assert!((s.com_acceleration - g).norm() < 1e-9, "frame {i}: a = {:?}", s.com_acceleration);
+        assert!(
+            (s.com_acceleration - g).norm() < 1e-9,
+            "frame {i}: a = {:?}",
+            s.com_acceleration
+        );
         let w = solve_segment(&inertia, &s, g, &[], s.com + Vec3::new(0.0, 0.0, 0.2));
         worst = worst.max(w.force.norm()).max(w.moment.norm());
     }
@@ -102,12 +107,21 @@ impl Pendulum {
 
 fn pendulum() -> Pendulum {
     // A 0.45 m, 3.2 kg cylinder-like segment with its centre of mass 0.2 m from the pivot.
-    Pendulum { inertia: SegmentInertia::new(3.2, Vec3::new(0.054, 0.004, 0.054)), d: 0.2, pivot: Vec3::new(0.1, 0.3, 1.0) }
+    Pendulum {
+        inertia: SegmentInertia::new(3.2, Vec3::new(0.054, 0.004, 0.054)),
+        d: 0.2,
+        pivot: Vec3::new(0.1, 0.3, 1.0),
+    }
 }
 
-/// Largest force and moment errors (N, N·m) over the interior frames and over all frames, for the
-/// motion `theta(t) → (θ, θ̇, θ̈)` sampled at `rate` over `t`.
-fn pendulum_errors(p: &Pendulum, rate: f64, t: &[f64], theta: impl Fn(f64) -> (f64, f64, f64)) -> [f64; 4] {
+/// Largest force and moment errors (N, N·m) over the interior frames (2 from each end left
+/// out) and over all frames, for the motion `theta(t) → (θ, θ̇, θ̈)` sampled at `rate` over `t`.
+fn pendulum_errors(
+    p: &Pendulum,
+    rate: f64,
+    t: &[f64],
+    theta: impl Fn(f64) -> (f64, f64, f64),
+) -> [f64; 4] {
     let th: Vec<f64> = t.iter().map(|&t| theta(t).0).collect();
     let k = kin(&p.poses(&th), rate);
     let g = Vec3::new(0.0, 0.0, -STANDARD_GRAVITY);
@@ -128,8 +142,35 @@ fn pendulum_errors(p: &Pendulum, rate: f64, t: &[f64], theta: impl Fn(f64) -> (f
     e
 }
 
+/// The sampling tolerance: the leading truncation term of the acceleration scheme inside the
+/// trial. Differencing twice with central differences, `D∘D = d²/dt² + (h²/3) d⁴/dt⁴ + O(h⁴)`, so
+/// the force error is about `m (h²/3) |G⁗|` and the moment error about the pivot
+/// `(I_G |θ⁗| + m d |G⁗|) h²/3`. Fourth derivatives of the exact motion are taken numerically
+/// (5-point, step 2 ms) from the analytic θ(t); returns the largest (force, moment) bound over `t`.
+fn truncation_bound(
+    p: &Pendulum,
+    rate: f64,
+    t: &[f64],
+    theta: impl Fn(f64) -> (f64, f64, f64),
+) -> (f64, f64) {
+    let k = 2e-3;
+    let d4 = |f: &dyn Fn(f64) -> Vec3, t: f64| {
+        (f(t - 2.0 * k) - 4.0 * f(t - k) + 6.0 * f(t) - 4.0 * f(t + k) + f(t + 2.0 * k)) / k.powi(4)
+    };
+    let h2_3 = 1.0 / (3.0 * rate * rate);
+    let (mut bf, mut bm) = (0.0f64, 0.0f64);
+    for &ti in &t[2..t.len() - 2] {
+        let com4 = d4(&|t| p.com(theta(t).0), ti).norm();
+        let th4 = d4(&|t| Vec3::new(theta(t).0, 0.0, 0.0), ti).x.abs();
+        bf = bf.max(p.inertia.mass * com4 * h2_3);
+        bm = bm.max((p.inertia.inertia_diag.x * th4 + p.inertia.mass * p.d * com4) * h2_3);
+    }
+    (bf, bm)
+}
+
 /// Free pendulum on its separatrix: θ(t) = 4 atan(e^{ω₀t}) − π solves θ̈ = −ω₀² sin θ exactly,
-/// so the pivot carries no moment.
+/// so the pivot carries no moment. It swings from near the top through the bottom at up to
+/// 2ω₀ ≈ 11.7 rad/s.
 #[test]
 fn free_pendulum_needs_no_moment_and_the_exact_pivot_force() {
     let p = pendulum();
@@ -145,22 +186,28 @@ fn free_pendulum_needs_no_moment_and_the_exact_pivot_force() {
         let n = (2.0 * span * rate).round() as usize + 1;
         let t = times(rate, n, -span);
         let e = pendulum_errors(&p, rate, &t, theta);
-        let h = 1.0 / rate;
-        let peak_force = p.inertia.mass * (STANDARD_GRAVITY + p.d * 4.0 * w0 * w0 * 1.5);
+        let (bf, bm) = truncation_bound(&p, rate, &t, theta);
         println!(
-            "free pendulum ω₀ = {w0:.3} rad/s at {rate} Hz: interior |ΔF| = {:.3e} N, |ΔM| = {:.3e} N·m; all frames {:.3e} N, {:.3e} N·m (peak F ≈ {peak_force:.1} N)",
+            "free pendulum ω₀ = {w0:.3} rad/s at {rate} Hz: interior |ΔF| = {:.3e} N (bound {bf:.3e}), |ΔM| = {:.3e} N·m (bound {bm:.3e}); all frames {:.3e} N, {:.3e} N·m",
             e[0], e[1], e[2], e[3]
         );
-        // Second-order differences: relative error ≈ C (ω₀h)² with C set by θ's higher
-        // derivatives on the separatrix; allow C = 2.
-        let tol = 2.0 * (w0 * h).powi(2);
-        assert!(e[0] < tol * peak_force, "force error {:e} ≥ {:e}", e[0], tol * peak_force);
-        assert!(e[1] < tol * p.i_pivot() * w0 * w0 * 2.0, "moment error {:e}", e[1]);
+        assert!(e[0] < 1.2 * bf, "force error {:e} ≥ 1.2 × {bf:e}", e[0]);
+        assert!(e[1] < 1.2 * bm, "moment error {:e} ≥ 1.2 × {bm:e}", e[1]);
         if let Some(prev) = previous {
-            let ratio = prev[1] / e[1];
-            assert!((3.3..4.7).contains(&ratio), "moment error does not fall as h²: ratio {ratio}");
-            let ratio = prev[0] / e[0];
-            assert!((3.3..4.7).contains(&ratio), "force error does not fall as h²: ratio {ratio}");
+            for (what, a, b) in [("force", prev[0], e[0]), ("moment", prev[1], e[1])] {
+                let ratio = a / b;
+                assert!(
+                    (3.5..4.5).contains(&ratio),
+                    "{what} error does not fall as h²: ratio {ratio}"
+                );
+            }
+            // The end frames are only first order (one-sided difference of one-sided
+            // differences): their error halves.
+            let ratio = prev[3] / e[3];
+            assert!(
+                (1.6..4.5).contains(&ratio),
+                "end-frame moment error ratio {ratio}"
+            );
         }
         previous = Some(e);
     }
@@ -173,24 +220,32 @@ fn driven_pendulum_needs_the_prescribed_motor_moment() {
     let (amp, big_w) = (0.8, 2.0 * PI * 1.5);
     let theta = |t: f64| {
         let th = amp * (big_w * t).sin();
-        (th, amp * big_w * (big_w * t).cos(), -amp * big_w * big_w * (big_w * t).sin())
+        (
+            th,
+            amp * big_w * (big_w * t).cos(),
+            -amp * big_w * big_w * (big_w * t).sin(),
+        )
     };
     let mut previous: Option<[f64; 4]> = None;
     for rate in [100.0, 200.0] {
         let t = times(rate, (rate * 2.0) as usize + 1, 0.0);
         let e = pendulum_errors(&p, rate, &t, theta);
-        let h = 1.0 / rate;
-        let peak_moment = p.i_pivot() * amp * big_w * big_w + p.inertia.mass * STANDARD_GRAVITY * p.d;
+        let (bf, bm) = truncation_bound(&p, rate, &t, theta);
+        let peak_moment =
+            p.i_pivot() * amp * big_w * big_w + p.inertia.mass * STANDARD_GRAVITY * p.d;
         println!(
-            "driven pendulum at {rate} Hz: interior |ΔF| = {:.3e} N, |ΔM| = {:.3e} N·m; all frames {:.3e} N, {:.3e} N·m (peak M ≈ {peak_moment:.2} N·m)",
+            "driven pendulum at {rate} Hz: interior |ΔF| = {:.3e} N (bound {bf:.3e}), |ΔM| = {:.3e} N·m (bound {bm:.3e}); all frames {:.3e} N, {:.3e} N·m (peak M ≈ {peak_moment:.2} N·m)",
             e[0], e[1], e[2], e[3]
         );
-        // D∘D = d²/dt² + (h²/3) d⁴/dt⁴ + …: relative error about (Ωh)²/3 inside.
-        let tol = (big_w * h).powi(2) / 3.0 * 1.5;
-        assert!(e[1] < tol * peak_moment, "moment error {:e} ≥ {:e}", e[1], tol * peak_moment);
+        assert!(e[0] < 1.2 * bf, "force error {:e} ≥ 1.2 × {bf:e}", e[0]);
+        assert!(e[1] < 1.2 * bm, "moment error {:e} ≥ 1.2 × {bm:e}", e[1]);
+        assert!(e[1] < 0.01 * peak_moment);
         if let Some(prev) = previous {
             let ratio = prev[1] / e[1];
-            assert!((3.3..4.7).contains(&ratio), "moment error does not fall as h²: ratio {ratio}");
+            assert!(
+                (3.5..4.5).contains(&ratio),
+                "moment error does not fall as h²: ratio {ratio}"
+            );
         }
         previous = Some(e);
     }
@@ -206,22 +261,46 @@ fn pendulum_through_the_chain_with_only_the_hand_tracked() {
     let span = 2.5 / w0;
     let n = (2.0 * span * rate).round() as usize + 1;
     let t = times(rate, n, -span);
-    let th: Vec<f64> = t.iter().map(|&t| 4.0 * (w0 * t).exp().atan() - PI).collect();
+    let th: Vec<f64> = t
+        .iter()
+        .map(|&t| 4.0 * (w0 * t).exp().atan() - PI)
+        .collect();
     let poses = PerSegment::from_fn(|s| (s == SEG).then(|| p.poses(&th)));
-    let centres = PerJoint::from_fn(|j| (j == JointId::Wrist(Side::Left)).then(|| PointTrack::all_valid(vec![p.pivot; n])));
+    let centres = PerJoint::from_fn(|j| {
+        (j == JointId::Wrist(Side::Left)).then(|| PointTrack::all_valid(vec![p.pivot; n]))
+    });
     let motion = BodyMotion::from_poses(Hz(rate), &poses, centres).unwrap();
     let inertia = PerSegment::from_fn(|_| p.inertia);
-    let td = top_down(&motion, &inertia, &ExternalLoads::unknown_feet(), Axis::PosZ).unwrap();
+    let td = top_down(
+        &motion,
+        &inertia,
+        &ExternalLoads::unknown_feet(),
+        Axis::PosZ,
+    )
+    .unwrap();
     let wrist = td.loads.get(JointId::Wrist(Side::Left));
     let mut worst: f64 = 0.0;
     for (i, l) in wrist.iter().enumerate().skip(2).take(n - 4) {
         assert!(l.valid, "frame {i}");
         worst = worst.max(l.moment.norm());
     }
-    println!("hand pendulum via top_down at {rate} Hz: largest wrist moment {worst:.3e} N·m (exact 0)");
-    assert!(worst < 2e-3 * p.i_pivot() * w0 * w0, "wrist moment {worst}");
-    for j in JointId::ALL.into_iter().filter(|&j| j != JointId::Wrist(Side::Left)) {
-        assert!(td.loads.get(j).iter().all(|l| !l.valid && l.force.x.is_nan()), "{j} should be unknown");
+    let theta = |t: f64| (4.0 * (w0 * t).exp().atan() - PI, 0.0, 0.0);
+    let (_, bm) = truncation_bound(&p, rate, &t, theta);
+    println!(
+        "hand pendulum via top_down at {rate} Hz: largest wrist moment {worst:.3e} N·m (exact 0, bound {bm:.3e})"
+    );
+    assert!(worst < 1.2 * bm, "wrist moment {worst}");
+    for j in JointId::ALL
+        .into_iter()
+        .filter(|&j| j != JointId::Wrist(Side::Left))
+    {
+        assert!(
+            td.loads
+                .get(j)
+                .iter()
+                .all(|l| !l.valid && l.force.x.is_nan()),
+            "{j} should be unknown"
+        );
     }
     assert!(td.hips.iter().all(Option::is_none));
 }
@@ -233,7 +312,10 @@ fn spinning(omega_segment: Vec3, rate: f64, n: usize) -> (SegmentPoses, Matrix3<
     let t = times(rate, n, 0.0);
     let poses = SegmentPoses {
         com: vec![Vec3::new(0.5, 0.5, 1.2); n],
-        rotation: t.iter().map(|&t| rotation_from_vector(&(omega * t)) * r0).collect(),
+        rotation: t
+            .iter()
+            .map(|&t| rotation_from_vector(&(omega * t)) * r0)
+            .collect(),
         valid: vec![true; n],
     };
     (poses, r0)
@@ -249,7 +331,11 @@ fn spinning_about_a_principal_axis_needs_no_moment() {
         for i in 0..60 {
             let s = k.state(i).unwrap();
             let w = solve_segment(&inertia, &s, g, &[], s.com);
-            assert!(w.moment.norm() < 1e-10, "axis {axis:?} frame {i}: moment {:?}", w.moment);
+            assert!(
+                w.moment.norm() < 1e-10,
+                "axis {axis:?} frame {i}: moment {:?}",
+                w.moment
+            );
             assert!((w.force - Vec3::new(0.0, 0.0, 4.0 * STANDARD_GRAVITY)).norm() < 1e-10);
             assert!((s.angular_velocity.norm() - 12.0).abs() < 1e-10);
         }
@@ -263,7 +349,10 @@ fn spinning_about_a_non_principal_axis_needs_the_gyroscopic_moment() {
     let ws = Vec3::new(6.0, 8.0, -3.0);
     let iw = inertia.inertia_diag.component_mul(&ws);
     let gyro_segment = ws.cross(&iw);
-    assert!(gyro_segment.norm() > 1.0, "test needs a sizeable gyroscopic term");
+    assert!(
+        gyro_segment.norm() > 1.0,
+        "test needs a sizeable gyroscopic term"
+    );
     let rate = 200.0;
     let n = 80;
     let (poses, r0) = spinning(ws, rate, n);
@@ -279,7 +368,10 @@ fn spinning_about_a_non_principal_axis_needs_the_gyroscopic_moment() {
         worst = worst.max((w.moment - exact).norm());
         assert!((euler_moment(&inertia, &s) - exact).norm() < 1e-9);
     }
-    println!("non-principal spin: |ω × Iω| = {:.4} N·m, largest error {worst:.3e} N·m", gyro_segment.norm());
+    println!(
+        "non-principal spin: |ω × Iω| = {:.4} N·m, largest error {worst:.3e} N·m",
+        gyro_segment.norm()
+    );
     assert!(worst < 1e-9, "gyroscopic moment error {worst:e}");
 }
 
@@ -296,7 +388,10 @@ fn bad_inputs_are_errors_not_panics() {
     let err = SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).unwrap_err();
     assert!(err.to_string().contains("frame 2"), "{err}");
     poses.rotation[2] = -Matrix3::<f64>::identity();
-    assert!(SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).is_err(), "a reflection is not a rotation");
+    assert!(
+        SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).is_err(),
+        "a reflection is not a rotation"
+    );
     // An invalid frame's contents are not checked; its NaN stays out of the results.
     poses.rotation[2] = Matrix3::from_element(f64::NAN);
     poses.valid[2] = false;

@@ -11,7 +11,9 @@
 
 use super::kinematics::{PointTrack, SegmentKinematics, SegmentPoses, SegmentState};
 use super::newton_euler::{SegmentInertia, residual, solve_segment};
-use super::{DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side, Wrench, gravity};
+use super::{
+    DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side, Wrench, gravity,
+};
 use crate::session::{Axis, Vec3};
 use crate::units::Hz;
 
@@ -36,19 +38,34 @@ impl BodyMotion {
             let Some(k) = k else { continue };
             for (field, got) in k.field_lengths() {
                 if got != frames {
-                    return Err(DynamicsError::LengthMismatch { what: format!("{seg} {field}"), expected: frames, got });
+                    return Err(DynamicsError::LengthMismatch {
+                        what: format!("{seg} {field}"),
+                        expected: frames,
+                        got,
+                    });
                 }
             }
         }
         for (joint, c) in joint_centres.iter() {
             let Some(c) = c else { continue };
-            for (field, got) in [("centre", c.position.len()), ("centre validity", c.valid.len())] {
+            for (field, got) in [
+                ("centre", c.position.len()),
+                ("centre validity", c.valid.len()),
+            ] {
                 if got != frames {
-                    return Err(DynamicsError::LengthMismatch { what: format!("{joint} {field}"), expected: frames, got });
+                    return Err(DynamicsError::LengthMismatch {
+                        what: format!("{joint} {field}"),
+                        expected: frames,
+                        got,
+                    });
                 }
             }
         }
-        Ok(Self { frames, segments, joint_centres })
+        Ok(Self {
+            frames,
+            segments,
+            joint_centres,
+        })
     }
 
     /// Differentiates every segment's poses ([`SegmentKinematics::from_poses`]) and checks
@@ -58,7 +75,10 @@ impl BodyMotion {
         poses: &PerSegment<Option<SegmentPoses>>,
         joint_centres: PerJoint<Option<PointTrack>>,
     ) -> Result<Self, DynamicsError> {
-        let frames = poses.iter().find_map(|(_, p)| p.as_ref().map(|p| p.com.len())).unwrap_or(0);
+        let frames = poses
+            .iter()
+            .find_map(|(_, p)| p.as_ref().map(|p| p.com.len()))
+            .unwrap_or(0);
         let mut segments: PerSegment<Option<SegmentKinematics>> = PerSegment::from_fn(|_| None);
         for (seg, p) in poses.iter() {
             if let Some(p) = p {
@@ -93,7 +113,11 @@ impl BodyMotion {
 
     /// Midpoint of the two hip joint centres: the reference point of [`TopDown::hips`].
     pub fn mid_hip(&self, frame: usize) -> Option<Vec3> {
-        Some((self.centre(JointId::Hip(Side::Left), frame)? + self.centre(JointId::Hip(Side::Right), frame)?) / 2.0)
+        Some(
+            (self.centre(JointId::Hip(Side::Left), frame)?
+                + self.centre(JointId::Hip(Side::Right), frame)?)
+                / 2.0,
+        )
     }
 }
 
@@ -255,7 +279,10 @@ struct Known {
 
 impl Known {
     fn new() -> Self {
-        Known { loads: [Wrench::zero_at(Vec3::zeros()); 4], len: 0 }
+        Known {
+            loads: [Wrench::zero_at(Vec3::zeros()); 4],
+            len: 0,
+        }
     }
     fn push(&mut self, w: Wrench) {
         if let Some(slot) = self.loads.get_mut(self.len) {
@@ -306,7 +333,10 @@ fn solve_proximal(
         let centre = motion.centre(joint, frame)?;
         let state = motion.state(segment, frame)?;
         let known = known_loads(motion, external, loads, segment, frame)?;
-        Some(JointLoad::from_wrench(&solve_segment(&inertia[segment], &state, g, known.as_slice(), centre), centre))
+        Some(JointLoad::from_wrench(
+            &solve_segment(&inertia[segment], &state, g, known.as_slice(), centre),
+            centre,
+        ))
     };
     solve().unwrap_or_else(JointLoad::unknown)
 }
@@ -355,7 +385,10 @@ pub fn bottom_up(
             r.is_finite().then_some(r)
         })
         .collect();
-    Ok(BottomUp { loads, pelvis_residual })
+    Ok(BottomUp {
+        loads,
+        pelvis_residual,
+    })
 }
 
 /// Inverse dynamics without ground reactions (METHODS.md §2, §3): the free ends (hands, head) and
@@ -377,7 +410,12 @@ pub fn top_down(
             let state = motion.state(SegmentId::Pelvis, frame)?;
             let lumbar_centre = motion.centre(JointId::Lumbar, frame)?;
             let mut known = Known::new();
-            known.push(loads.0[JointId::Lumbar].get(frame)?.to_wrench(lumbar_centre)?.reaction());
+            known.push(
+                loads.0[JointId::Lumbar]
+                    .get(frame)?
+                    .to_wrench(lumbar_centre)?
+                    .reaction(),
+            );
             match external.at(SegmentId::Pelvis, frame) {
                 Applied::Nothing => {}
                 Applied::Load(w) => known.push(w),
@@ -385,7 +423,13 @@ pub fn top_down(
             }
             let mid = motion.mid_hip(frame)?;
             // The load the thighs must exert on the pelvis; the pelvis exerts its reaction on them.
-            let from_thighs = solve_segment(&inertia[SegmentId::Pelvis], &state, g, known.as_slice(), mid);
+            let from_thighs = solve_segment(
+                &inertia[SegmentId::Pelvis],
+                &state,
+                g,
+                known.as_slice(),
+                mid,
+            );
             let w = from_thighs.reaction();
             w.is_finite().then_some(w)
         })
@@ -407,12 +451,26 @@ pub fn leg_down(
     vertical: Axis,
 ) -> Result<Option<LegDown>, DynamicsError> {
     if frame >= motion.frames() {
-        return Err(DynamicsError::FrameOutOfRange { frame, frames: motion.frames() });
+        return Err(DynamicsError::FrameOutOfRange {
+            frame,
+            frames: motion.frames(),
+        });
     }
-    for seg in [SegmentId::Thigh(side), SegmentId::Shank(side), SegmentId::Foot(side)] {
+    for seg in [
+        SegmentId::Thigh(side),
+        SegmentId::Shank(side),
+        SegmentId::Foot(side),
+    ] {
         inertia[seg].check(seg)?;
     }
-    Ok(leg_down_frame(motion, inertia, side, frame, hip_load, gravity(vertical)))
+    Ok(leg_down_frame(
+        motion,
+        inertia,
+        side,
+        frame,
+        hip_load,
+        gravity(vertical),
+    ))
 }
 
 fn leg_down_frame(
@@ -434,13 +492,25 @@ fn leg_down_frame(
     // distal neighbour exerts on it, whose reaction is the distal joint's load.
     let step = |seg: SegmentId, from_proximal: &Wrench, at: Vec3| -> Option<Wrench> {
         let state = motion.state(seg, frame)?;
-        let from_distal = solve_segment(&inertia[seg], &state, g, std::slice::from_ref(from_proximal), at);
+        let from_distal = solve_segment(
+            &inertia[seg],
+            &state,
+            g,
+            std::slice::from_ref(from_proximal),
+            at,
+        );
         Some(from_distal.reaction())
     };
     let knee = step(SegmentId::Thigh(side), &hip, knee_centre)?;
     let ankle = step(SegmentId::Shank(side), &knee, ankle_centre)?;
     let foot_state = motion.state(SegmentId::Foot(side), frame)?;
-    let ground = solve_segment(&inertia[SegmentId::Foot(side)], &foot_state, g, &[ankle], ankle_centre);
+    let ground = solve_segment(
+        &inertia[SegmentId::Foot(side)],
+        &foot_state,
+        g,
+        &[ankle],
+        ankle_centre,
+    );
     let out = LegDown {
         hip: JointLoad::from_wrench(&hip, hip_centre),
         knee: JointLoad::from_wrench(&knee, knee_centre),
@@ -466,7 +536,11 @@ pub fn leg_down_series(
             got: hip_loads.len(),
         });
     }
-    for seg in [SegmentId::Thigh(side), SegmentId::Shank(side), SegmentId::Foot(side)] {
+    for seg in [
+        SegmentId::Thigh(side),
+        SegmentId::Shank(side),
+        SegmentId::Foot(side),
+    ] {
         inertia[seg].check(seg)?;
     }
     let g = gravity(vertical);

@@ -36,7 +36,11 @@ impl SegmentInertia {
             Err(DynamicsError::BadInertia {
                 segment,
                 mass: self.mass,
-                inertia: [self.inertia_diag.x, self.inertia_diag.y, self.inertia_diag.z],
+                inertia: [
+                    self.inertia_diag.x,
+                    self.inertia_diag.y,
+                    self.inertia_diag.z,
+                ],
             })
         }
     }
@@ -55,7 +59,12 @@ pub fn euler_moment(inertia: &SegmentInertia, state: &SegmentState) -> Vec3 {
 
 /// The load missing for the segment to move as observed, about its centre of mass: the sum of
 /// the `loads` plus this residual satisfies Newton (2.1) and Euler (2.8) exactly.
-pub fn residual(inertia: &SegmentInertia, state: &SegmentState, gravity: Vec3, loads: &[Wrench]) -> Wrench {
+pub fn residual(
+    inertia: &SegmentInertia,
+    state: &SegmentState,
+    gravity: Vec3,
+    loads: &[Wrench],
+) -> Wrench {
     let g = state.com;
     let mut force = inertia.mass * (state.com_acceleration - gravity);
     let mut moment = euler_moment(inertia, state);
@@ -71,6 +80,12 @@ pub fn residual(inertia: &SegmentInertia, state: &SegmentState, gravity: Vec3, l
 /// (`known`, e.g. the reactions of its distal neighbours and any external load) and its motion.
 /// For a segment whose proximal joint centre is `at`, this is the joint load that the proximal
 /// segment exerts on it (METHODS.md 2.1, 2.8 solved for `F_prox`, `M_prox`).
-pub fn solve_segment(inertia: &SegmentInertia, state: &SegmentState, gravity: Vec3, known: &[Wrench], at: Vec3) -> Wrench {
+pub fn solve_segment(
+    inertia: &SegmentInertia,
+    state: &SegmentState,
+    gravity: Vec3,
+    known: &[Wrench],
+    at: Vec3,
+) -> Wrench {
     residual(inertia, state, gravity, known).about(at)
 }
