@@ -561,7 +561,7 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
         worst = worst.max(r.force.norm().max(r.moment.norm()) / weight);
     }
     let td = top_down(&motion, &inertia, &external, vertical).unwrap();
-    for f in 0..n {
+    for (f, want) in needed.iter().enumerate() {
         let swing_centre = motion.centre(JointId::Hip(Side::Left), f).unwrap();
         let swing = bu.loads.get(JointId::Hip(Side::Left))[f]
             .to_wrench(swing_centre)
@@ -571,7 +571,7 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
             .unwrap()
             .unwrap();
         let got = leg.ground.about(Vec3::zeros());
-        let want = needed[f].unwrap();
+        let want = want.unwrap();
         worst = worst.max(
             (got.force - want.force)
                 .norm()
@@ -608,7 +608,7 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
         p.com[7] = Vec3::new(f64::NAN, 0.0, 0.0);
     }
     if let Some(p) = poses[SegmentId::Hand(Side::Left)].as_mut() {
-        p.rotation[2] = p.rotation[2] * rotation_from_vector(&(Vec3::y() * std::f64::consts::PI));
+        p.rotation[2] *= rotation_from_vector(&(Vec3::y() * std::f64::consts::PI));
     }
     let centres =
         PerJoint::from_fn(|j| Some(PointTrack::all_valid(vec![joint_centre_rest(j); st.n])));

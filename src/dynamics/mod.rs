@@ -435,7 +435,7 @@ impl Wrench {
     ) -> Option<Wrench> {
         let up = vertical.unit();
         let fz = self.force.dot(&up);
-        if !(fz.abs() >= min_vertical_force) || fz == 0.0 {
+        if !fz.is_finite() || fz.abs() < min_vertical_force || fz == 0.0 {
             return None;
         }
         // q: the reference point dropped onto the floor. The CoP is q + d with d horizontal and
