@@ -229,6 +229,18 @@ fn standing_still_joint_loads_carry_the_weight_beyond_each_joint() {
                 worst_m = worst_m.max((load.moment - m).norm() / weight);
             }
         }
+        // The same moments in the distal segments' frames.
+        for joint in [JointId::Knee(Side::Left), JointId::Elbow(Side::Right)] {
+            let anat = bu.loads.anatomical_moments(joint, &st.motion);
+            let r = st.motion.state(joint.distal(), 3).unwrap().rotation;
+            let a = anat[3].unwrap();
+            let back = r * Vec3::new(a.abduction_adduction, a.axial_rotation, a.flexion_extension);
+            assert!((back - bu.loads.get(joint)[3].moment).norm() < 1e-12 * weight);
+            assert!(
+                a.flexion_extension.abs() > 1e-3,
+                "{joint}: a static body still has moments"
+            );
+        }
         println!(
             "standing ({vertical} up): worst relative force error {worst_f:.2e}, moment error {worst_m:.2e} (per body weight · m)"
         );

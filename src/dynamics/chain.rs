@@ -12,7 +12,8 @@
 use super::kinematics::{PointTrack, SegmentKinematics, SegmentPoses, SegmentState};
 use super::newton_euler::{SegmentInertia, residual, solve_segment};
 use super::{
-    DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side, Wrench, gravity,
+    AnatomicalMoment, DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side,
+    Wrench, gravity,
 };
 use crate::session::{Axis, Vec3};
 use crate::units::Hz;
@@ -207,6 +208,26 @@ impl JointLoads {
     /// The loads at `joint`, one per frame.
     pub fn get(&self, joint: JointId) -> &[JointLoad] {
         &self.0[joint]
+    }
+
+    /// The moments at `joint` resolved along the axes of its distal segment
+    /// ([`AnatomicalMoment::resolve`]), one per frame; `None` where the load or the distal
+    /// segment's orientation is unknown.
+    pub fn anatomical_moments(
+        &self,
+        joint: JointId,
+        motion: &BodyMotion,
+    ) -> Vec<Option<AnatomicalMoment>> {
+        self.0[joint]
+            .iter()
+            .enumerate()
+            .map(|(frame, load)| {
+                let k = motion.segment(joint.distal())?;
+                let rotation = k.rotation.get(frame)?;
+                let ok = load.valid && rotation.iter().all(|x| x.is_finite());
+                ok.then(|| AnatomicalMoment::resolve(&load.moment, rotation))
+            })
+            .collect()
     }
 }
 

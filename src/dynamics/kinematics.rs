@@ -6,7 +6,10 @@
 //! `ẋ[1] = (−3x[1] + 4x[2] − x[3]) f_s/2` and `ẋ[n] = (3x[n] − 4x[n−1] + x[n−2]) f_s/2` (the
 //! corrected sign). Acceleration is the derivative of the velocity (the same operator applied
 //! twice), as METHODS.md §1 says. All three formulas are exact for quadratics, so a body in free
-//! fall or at rest comes out exact.
+//! fall or at rest comes out exact. Inside the trial the acceleration error is
+//! `(h²/3) x⁗ + O(h⁴)`; on the first two and last two frames, where one-sided differences are
+//! differenced again, it is only first order in `h` (measured: about 10× the interior error for a
+//! 1.5 Hz swing sampled at 100 Hz). Pad or trim the trial ends when they matter.
 //!
 //! Angular velocity is not taken from Euler angles (METHODS.md §2): at frame `i`, each stencil
 //! pose `R_k` is expressed relative to `R_i` as the rotation vector `φ_k = log(R_k R_iᵀ)` (lab
