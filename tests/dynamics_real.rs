@@ -111,9 +111,8 @@ fn left_ankle_force_matches_plug_in_gait() {
         forces.unit
     );
     let mut rel = vec![];
-    for f in 0..n {
-        let (Some(ours), Some(theirs)) =
-            (ankle[f].valid.then_some(ankle[f].force), forces.get(f, pig))
+    for (f, load) in ankle.iter().enumerate() {
+        let (Some(ours), Some(theirs)) = (load.valid.then_some(load.force), forces.get(f, pig))
         else {
             continue;
         };
