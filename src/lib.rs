@@ -7,6 +7,7 @@
 
 pub mod batch;
 pub mod body;
+pub mod dynamics;
 pub mod fatigue;
 pub mod import;
 pub mod mcap_io;
