@@ -5,6 +5,7 @@
 //! The flow: [`import`] decodes an export into a [`session::Session`]; [`mcap_io`] writes it to
 //! MCAP and reads it back. Everything between the edges works on the in-memory session.
 
+pub mod body;
 pub mod import;
 pub mod mcap_io;
 pub mod proto;

@@ -1,0 +1,1206 @@
+//! Marker models: TOML files that say how joint centres and segment frames are built from the
+//! markers of one marker set, and the evaluator that applies them to a marker series
+//! (FORMATS.md §3; METHODS.md §2).
+//!
+//! # File format
+//!
+//! ```toml
+//! name = "plug-in-gait-lower"          # identifier used by the config and in errors
+//! description = "Vicon Plug-in Gait, lower body"
+//! marker_radius = 0.007                 # m; default 0.007 (14 mm markers). The subject's
+//!                                       # MarkerDiameter, then the override `marker_radius`, win.
+//!
+//! [[point]]                             # a point built from markers and earlier points
+//! name = "sacrum"
+//! kind = "midpoint"
+//! of = ["LPSI", "RPSI"]
+//!
+//! [[point]]                             # same name again: an alternative, used when the file
+//! name = "sacrum"                       # lacks a marker the first one needs
+//! kind = "marker"
+//! marker = "SACR"
+//!
+//! [[frame]]                             # a coordinate frame (Gram–Schmidt of two directions)
+//! name = "pelvis"
+//! origin = "mid_asis"
+//! primary = { axis = "y", from = "RASI", to = "LASI" }
+//! secondary = { axis = "x", from = "sacrum", to = "mid_asis" }
+//!
+//! [[point]]
+//! name = "LHJC"
+//! joint = true                          # output it as a joint centre
+//! kind = "davis_hip"
+//! side = "left"
+//! frame = "pelvis"                      # must be x forward, y left, z up, origin mid-ASIS
+//!
+//! [[segment]]                           # origin at the proximal point, y = distal → proximal
+//! name = "thigh_l"
+//! proximal = "LHJC"
+//! distal = "LKJC"
+//! third = { axis = "-z", from = "LKJC", to = "LKNE" }  # this direction, made ⟂ y, is −z
+//! ```
+//!
+//! A name in a construction refers to a model point when the model defines one of that name
+//! (it must be defined earlier in the file), otherwise to a marker of the file. `kind = "marker"`
+//! always names a file marker, so a model point may carry the name of the file's own virtual
+//! marker (FULLBODY_2009's `LHJC`).
+//!
+//! Point kinds (lengths in metres):
+//! - `marker` (`marker`): a file marker as it is.
+//! - `midpoint` (`of`): mean of two or more points.
+//! - `offset` (`from`, `frame`, `along` = `x`/`-y`/…, `distance`): a point moved along a frame axis.
+//! - `cross` (`origin`, `u`, `v`, `distance`): origin + distance·unit(u × v). A vector is
+//!   `{ from, to }` (two points) or `{ frame, axis }`. Used for wand points and the PiG wrist.
+//! - `davis_hip` (`side`, `frame`): Davis 1991 with Plug-in Gait's constants; needs leg lengths,
+//!   inter-ASIS distance (default: mean LASI–RASI distance of the trial), ASIS–trochanter
+//!   distance (default 0.1288·LegLength − 48.56 mm) and the marker radius.
+//! - `harrington_hip` (`side`, `frame`, `asis_left`, `asis_right`, `psis_mid`, `use_leg_length`):
+//!   Harrington 2007; PW and PD are the trial means of the marker distances; the leg length
+//!   is used when `use_leg_length` (default true) and the subject has one, else the PW-only form.
+//! - `chord` (`proximal`, `wand`, `joint_marker`, `delta`, optional `wand_rotation`): PiG chord function
+//!   (see [`crate::body::joint_centres::chord`]): the point at `delta` from `joint_marker`, at a right
+//!   angle to `proximal`, in the plane of the three, away from the wand. `wand_rotation =
+//!   { measurement = "tibial_torsion_left", sign = 1.0 }` first turns the wand about the
+//!   joint→proximal axis (PiG's torsioned tibia; an absent measurement counts as 0).
+//! - `cluster` (`markers` = three markers): a point fixed in the technical frame of a marker
+//!   cluster, calibrated in a static trial with [`calibrate`] (from another alternative of the
+//!   same point, e.g. the midpoint of medial and lateral knee markers that only the static trial
+//!   has).
+//!
+//! A distance is `{ measurement = "knee_width_left", factor = 0.5, radii = 1.0, constant = 0.0 }`
+//! meaning factor·measurement + radii·marker_radius + constant (all optional; factor 1).
+//!
+//! Measurements (snake-case key; PiG VSK name; C3D PROCESSING name): `inter_asis_distance`,
+//! `leg_length_{left,right}`, `asis_trocanter_distance_*`, `knee_width_*`, `ankle_width_*`,
+//! `tibial_torsion_*` (rad), `shoulder_offset_*`, `elbow_width_*`, `wrist_width_*`,
+//! `hand_thickness_*`. They are taken from the overrides (`subject.<key>` or `<key>`, SI), then
+//! the [`Subject`]'s typed fields, then `Subject::other` under the PROCESSING name
+//! (case-insensitive), then the model default where there is one.
+//!
+//! Invalid samples: a point is invalid at every sample where any input is invalid or the
+//! construction is undefined; segments are invalid where any of their points are.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use nalgebra::Matrix3;
+use serde::Deserialize;
+
+use crate::body::joint_centres::{
+    self, DavisInputs, HarringtonInputs, Side, SignedAxis, chord, cluster_frame,
+    default_asis_trocanter, frame_from_directions, rotate_about, unit,
+};
+use crate::session::{PointKind, PointSeries, Subject, TimeBase, Vec3, nan3};
+
+/// The 15 segments of METHODS.md §2, by the names the body model uses.
+pub const SEGMENT_NAMES: [&str; 15] = [
+    "foot_l", "foot_r", "shank_l", "shank_r", "thigh_l", "thigh_r", "pelvis", "torso",
+    "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r", "hand_l", "hand_r", "head",
+];
+
+/// Default marker radius (m): 14 mm markers (FORMATS.md §3.2).
+pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
+
+/// The models shipped in `models/`, as (file name, TOML text).
+pub const BUILTIN_MODELS: [(&str, &str); 5] = [
+    ("plug-in-gait-full.toml", include_str!("../../models/plug-in-gait-full.toml")),
+    ("plug-in-gait-lower.toml", include_str!("../../models/plug-in-gait-lower.toml")),
+    ("fullbody-2009.toml", include_str!("../../models/fullbody-2009.toml")),
+    ("gait2354.toml", include_str!("../../models/gait2354.toml")),
+    ("rajagopal.toml", include_str!("../../models/rajagopal.toml")),
+];
+
+/// What went wrong reading or applying a marker model.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum ModelError {
+    #[error("marker model file {source_name}: {message}")]
+    Parse { source_name: String, message: String },
+    #[error("marker model {model}: {message}")]
+    Invalid { model: String, message: String },
+    #[error(
+        "marker model {model} needs marker {marker} (for {needed_by}), which the file does not have"
+    )]
+    MissingMarker { model: String, marker: String, needed_by: String },
+    #[error(
+        "marker model {model} needs subject measurement {vsk_name} (or config override subject.{key})"
+    )]
+    MissingMeasurement { model: String, vsk_name: String, key: String },
+    #[error("marker model {model}: point {point} needs a static calibration trial (cluster)")]
+    NeedsCalibration { model: String, point: String },
+    #[error("marker model {model}: calibration of {point} failed: {message}")]
+    Calibration { model: String, point: String, message: String },
+    #[error("marker model {model}: no marker series is empty of frames or points")]
+    Empty { model: String },
+}
+
+// ---------------------------------------------------------------------------------------------
+// File format
+
+/// A parsed, validated marker model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarkerModel {
+    pub name: String,
+    pub description: String,
+    /// Default marker radius (m) when neither the subject nor the overrides give one.
+    pub marker_radius: f64,
+    /// Point definitions in file order; several with one name are alternatives, tried in order.
+    pub points: Vec<PointDef>,
+    pub frames: Vec<FrameDef>,
+    pub segments: Vec<SegmentDef>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    marker_radius: Option<f64>,
+    #[serde(default)]
+    point: Vec<PointDef>,
+    #[serde(default)]
+    frame: Vec<FrameDef>,
+    #[serde(default)]
+    segment: Vec<SegmentDef>,
+}
+
+/// One way of building a named point.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct PointDef {
+    pub name: String,
+    /// Output it among the joint centres.
+    #[serde(default)]
+    pub joint: bool,
+    #[serde(flatten)]
+    pub construction: Construction,
+}
+
+/// How a point is built (see the module documentation).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Construction {
+    Marker {
+        marker: String,
+    },
+    Midpoint {
+        of: Vec<String>,
+    },
+    Offset {
+        from: String,
+        frame: String,
+        along: String,
+        distance: Distance,
+    },
+    Cross {
+        origin: String,
+        u: VectorRef,
+        v: VectorRef,
+        distance: Distance,
+    },
+    DavisHip {
+        side: Side,
+        frame: String,
+        asis_left: String,
+        asis_right: String,
+    },
+    HarringtonHip {
+        side: Side,
+        frame: String,
+        asis_left: String,
+        asis_right: String,
+        psis_mid: String,
+        #[serde(default = "yes")]
+        use_leg_length: bool,
+    },
+    Chord {
+        proximal: String,
+        wand: String,
+        joint_marker: String,
+        delta: Distance,
+        wand_rotation: Option<AngleRef>,
+    },
+    Cluster {
+        markers: [String; 3],
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// factor·measurement + radii·marker_radius + constant (m).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Distance {
+    pub measurement: Option<String>,
+    #[serde(default = "one")]
+    pub factor: f64,
+    #[serde(default)]
+    pub radii: f64,
+    #[serde(default)]
+    pub constant: f64,
+}
+
+/// sign·measurement (rad).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AngleRef {
+    pub measurement: String,
+    #[serde(default = "one")]
+    pub sign: f64,
+}
+
+/// A direction: from one point to another, or an axis of a frame.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum VectorRef {
+    Points { from: String, to: String },
+    FrameAxis { frame: String, axis: String },
+}
+
+/// A direction that becomes one axis of a frame.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisDef {
+    pub axis: String,
+    pub from: String,
+    pub to: String,
+}
+
+/// A coordinate frame from an origin and two directions.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameDef {
+    pub name: String,
+    pub origin: String,
+    pub primary: AxisDef,
+    pub secondary: AxisDef,
+}
+
+/// A body segment: long axis y from `distal` to `proximal`, origin at `proximal`, and `third`
+/// fixing the rotation about the long axis.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentDef {
+    pub name: String,
+    pub proximal: String,
+    pub distal: String,
+    pub third: AxisDef,
+}
+
+/// Parses and validates a model file. `source_name` names the file in errors.
+pub fn parse(text: &str, source_name: &str) -> Result<MarkerModel, ModelError> {
+    let file: ModelFile = toml::from_str(text)
+        .map_err(|e| ModelError::Parse { source_name: source_name.to_string(), message: e.to_string() })?;
+    let model = MarkerModel {
+        name: file.name,
+        description: file.description,
+        marker_radius: file.marker_radius.unwrap_or(DEFAULT_MARKER_RADIUS),
+        points: file.point,
+        frames: file.frame,
+        segments: file.segment,
+    };
+    validate(&model)?;
+    Ok(model)
+}
+
+/// All shipped models, parsed.
+pub fn builtin_models() -> Result<Vec<MarkerModel>, ModelError> {
+    BUILTIN_MODELS.iter().map(|(file, text)| parse(text, file)).collect()
+}
+
+/// A shipped model by name.
+pub fn builtin(name: &str) -> Result<Option<MarkerModel>, ModelError> {
+    Ok(builtin_models()?.into_iter().find(|m| m.name == name))
+}
+
+fn validate(m: &MarkerModel) -> Result<(), ModelError> {
+    let bad = |message: String| ModelError::Invalid { model: m.name.clone(), message };
+    if m.name.trim().is_empty() {
+        return Err(bad("empty name".into()));
+    }
+    if !(m.marker_radius.is_finite() && m.marker_radius >= 0.0 && m.marker_radius < 0.05) {
+        return Err(bad(format!("marker_radius {} m is not plausible", m.marker_radius)));
+    }
+    let point_names: BTreeSet<&str> = m.points.iter().map(|p| p.name.as_str()).collect();
+    let frame_names: Vec<&str> = m.frames.iter().map(|f| f.name.as_str()).collect();
+    // Points may use only points defined earlier (no cycles) and frames defined anywhere whose
+    // inputs are, in turn, earlier points: checked by requiring frames to use earlier points too.
+    let mut seen: BTreeSet<&str> = BTreeSet::new();
+    let first_index = |name: &str| m.points.iter().position(|p| p.name == name);
+    for (i, p) in m.points.iter().enumerate() {
+        for r in point_refs(&p.construction) {
+            if point_names.contains(r) && !seen.contains(r) && first_index(r) >= Some(i) {
+                return Err(bad(format!("point {} uses point {r} before it is defined", p.name)));
+            }
+        }
+        for f in frame_refs(&p.construction) {
+            let Some(fd) = m.frames.iter().find(|fd| fd.name == f) else {
+                return Err(bad(format!("point {} uses unknown frame {f}", p.name)));
+            };
+            for r in frame_def_refs(fd) {
+                if point_names.contains(r) && !seen.contains(r) {
+                    return Err(bad(format!(
+                        "frame {f} (used by point {}) uses point {r} defined later",
+                        p.name
+                    )));
+                }
+            }
+        }
+        match &p.construction {
+            Construction::Midpoint { of } if of.len() < 2 => {
+                return Err(bad(format!("midpoint {} needs at least two points", p.name)));
+            }
+            Construction::Offset { along, .. } if SignedAxis::parse(along).is_none() => {
+                return Err(bad(format!("point {}: bad axis {along}", p.name)));
+            }
+            _ => {}
+        }
+        for d in distances(&p.construction) {
+            if let Some(meas) = &d.measurement
+                && Measurement::from_key(meas).is_none()
+            {
+                return Err(bad(format!("point {}: unknown measurement {meas}", p.name)));
+            }
+        }
+        if let Construction::Chord { wand_rotation: Some(a), .. } = &p.construction
+            && Measurement::from_key(&a.measurement).is_none()
+        {
+            return Err(bad(format!("point {}: unknown measurement {}", p.name, a.measurement)));
+        }
+        seen.insert(p.name.as_str());
+    }
+    let mut dup = BTreeSet::new();
+    for f in &m.frames {
+        if !dup.insert(f.name.as_str()) {
+            return Err(bad(format!("frame {} defined twice", f.name)));
+        }
+        check_axes(&m.name, &f.name, &f.primary, &f.secondary)?;
+    }
+    let mut dup = BTreeSet::new();
+    for s in &m.segments {
+        if !dup.insert(s.name.as_str()) {
+            return Err(bad(format!("segment {} defined twice", s.name)));
+        }
+        let long = AxisDef { axis: "y".into(), from: String::new(), to: String::new() };
+        check_axes(&m.name, &s.name, &long, &s.third)?;
+    }
+    let _ = frame_names;
+    Ok(())
+}
+
+fn check_axes(model: &str, owner: &str, a: &AxisDef, b: &AxisDef) -> Result<(), ModelError> {
+    let bad = |message: String| ModelError::Invalid { model: model.to_string(), message };
+    let pa = SignedAxis::parse(&a.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", a.axis)))?;
+    let pb = SignedAxis::parse(&b.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", b.axis)))?;
+    if pa.index == pb.index {
+        return Err(bad(format!("{owner}: both directions name the same axis")));
+    }
+    Ok(())
+}
+
+/// Names a construction reads as points or markers (not `marker`, which reads a file marker).
+fn point_refs(c: &Construction) -> Vec<&str> {
+    match c {
+        Construction::Marker { .. } | Construction::Cluster { .. } => vec![],
+        Construction::Midpoint { of } => of.iter().map(String::as_str).collect(),
+        Construction::Offset { from, .. } => vec![from],
+        Construction::Cross { origin, u, v, .. } => {
+            let mut r = vec![origin.as_str()];
+            for vr in [u, v] {
+                if let VectorRef::Points { from, to } = vr {
+                    r.push(from);
+                    r.push(to);
+                }
+            }
+            r
+        }
+        Construction::DavisHip { asis_left, asis_right, .. } => vec![asis_left, asis_right],
+        Construction::HarringtonHip { asis_left, asis_right, psis_mid, .. } => {
+            vec![asis_left, asis_right, psis_mid]
+        }
+        Construction::Chord { proximal, wand, joint_marker, .. } => vec![proximal, wand, joint_marker],
+    }
+}
+
+fn frame_refs(c: &Construction) -> Vec<&str> {
+    match c {
+        Construction::Offset { frame, .. }
+        | Construction::DavisHip { frame, .. }
+        | Construction::HarringtonHip { frame, .. } => vec![frame],
+        Construction::Cross { u, v, .. } => [u, v]
+            .into_iter()
+            .filter_map(|vr| match vr {
+                VectorRef::FrameAxis { frame, .. } => Some(frame.as_str()),
+                VectorRef::Points { .. } => None,
+            })
+            .collect(),
+        _ => vec![],
+    }
+}
+
+fn frame_def_refs(f: &FrameDef) -> [&str; 5] {
+    [&f.origin, &f.primary.from, &f.primary.to, &f.secondary.from, &f.secondary.to]
+}
+
+fn distances(c: &Construction) -> Vec<&Distance> {
+    match c {
+        Construction::Offset { distance, .. } | Construction::Cross { distance, .. } => {
+            vec![distance]
+        }
+        Construction::Chord { delta, .. } => vec![delta],
+        _ => vec![],
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Subject measurements
+
+/// A subject measurement a model can use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Measurement {
+    InterAsisDistance,
+    LegLength(Side),
+    AsisTrocanterDistance(Side),
+    KneeWidth(Side),
+    AnkleWidth(Side),
+    TibialTorsion(Side),
+    ShoulderOffset(Side),
+    ElbowWidth(Side),
+    WristWidth(Side),
+    HandThickness(Side),
+}
+
+impl PartialOrd for Side {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Side {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (*self as u8).cmp(&(*other as u8))
+    }
+}
+
+const SIDED: [(&str, &str, fn(Side) -> Measurement); 9] = [
+    ("leg_length", "LegLength", Measurement::LegLength),
+    ("asis_trocanter_distance", "AsisTrocanterDistance", Measurement::AsisTrocanterDistance),
+    ("knee_width", "KneeWidth", Measurement::KneeWidth),
+    ("ankle_width", "AnkleWidth", Measurement::AnkleWidth),
+    ("tibial_torsion", "TibialTorsion", Measurement::TibialTorsion),
+    ("shoulder_offset", "ShoulderOffset", Measurement::ShoulderOffset),
+    ("elbow_width", "ElbowWidth", Measurement::ElbowWidth),
+    ("wrist_width", "WristWidth", Measurement::WristWidth),
+    ("hand_thickness", "HandThickness", Measurement::HandThickness),
+];
+
+impl Measurement {
+    /// Parses a snake-case key such as `knee_width_left`.
+    pub fn from_key(key: &str) -> Option<Self> {
+        if key == "inter_asis_distance" {
+            return Some(Measurement::InterAsisDistance);
+        }
+        let (stem, side) = if let Some(s) = key.strip_suffix("_left") {
+            (s, Side::Left)
+        } else {
+            (key.strip_suffix("_right")?, Side::Right)
+        };
+        SIDED.iter().find(|(k, _, _)| *k == stem).map(|(_, _, f)| f(side))
+    }
+
+    fn parts(self) -> (&'static str, &'static str, Option<Side>) {
+        let (m, side) = match self {
+            Measurement::InterAsisDistance => return ("inter_asis_distance", "InterAsisDistance", None),
+            Measurement::LegLength(s) => (0, s),
+            Measurement::AsisTrocanterDistance(s) => (1, s),
+            Measurement::KneeWidth(s) => (2, s),
+            Measurement::AnkleWidth(s) => (3, s),
+            Measurement::TibialTorsion(s) => (4, s),
+            Measurement::ShoulderOffset(s) => (5, s),
+            Measurement::ElbowWidth(s) => (6, s),
+            Measurement::WristWidth(s) => (7, s),
+            Measurement::HandThickness(s) => (8, s),
+        };
+        let (k, v, _) = SIDED[m];
+        (k, v, Some(side))
+    }
+
+    /// The snake-case key (`knee_width_left`), also the override key after `subject.`.
+    pub fn key(self) -> String {
+        match self.parts() {
+            (k, _, None) => k.to_string(),
+            (k, _, Some(Side::Left)) => format!("{k}_left"),
+            (k, _, Some(Side::Right)) => format!("{k}_right"),
+        }
+    }
+
+    /// The Plug-in Gait VSK name (`LeftKneeWidth`).
+    pub fn vsk_name(self) -> String {
+        match self.parts() {
+            (_, v, None) => v.to_string(),
+            (_, v, Some(Side::Left)) => format!("Left{v}"),
+            (_, v, Some(Side::Right)) => format!("Right{v}"),
+        }
+    }
+
+    /// The C3D PROCESSING parameter name (`LKneeWidth`).
+    pub fn processing_name(self) -> String {
+        match self.parts() {
+            (_, v, None) => v.to_string(),
+            (_, v, Some(Side::Left)) => format!("L{v}"),
+            (_, v, Some(Side::Right)) => format!("R{v}"),
+        }
+    }
+
+    fn from_subject(self, s: &Subject) -> Option<f64> {
+        let typed = match self {
+            Measurement::LegLength(Side::Left) => s.leg_length_left,
+            Measurement::LegLength(Side::Right) => s.leg_length_right,
+            Measurement::KneeWidth(Side::Left) => s.knee_width_left,
+            Measurement::KneeWidth(Side::Right) => s.knee_width_right,
+            Measurement::AnkleWidth(Side::Left) => s.ankle_width_left,
+            Measurement::AnkleWidth(Side::Right) => s.ankle_width_right,
+            _ => None,
+        };
+        typed.or_else(|| other_value(s, &self.processing_name())).filter(|v| v.is_finite())
+    }
+}
+
+fn other_value(s: &Subject, name: &str) -> Option<f64> {
+    s.other.iter().find(|(k, _)| k.eq_ignore_ascii_case(name)).map(|(_, v)| *v)
+}
+
+/// The measurements available to one evaluation, with their provenance resolved.
+struct Measurements<'a> {
+    model: &'a str,
+    subject: &'a Subject,
+    overrides: &'a BTreeMap<String, f64>,
+    used: BTreeMap<String, f64>,
+}
+
+impl Measurements<'_> {
+    fn lookup(&self, m: Measurement) -> Option<f64> {
+        let key = m.key();
+        self.overrides
+            .get(&format!("subject.{key}"))
+            .or_else(|| self.overrides.get(&key))
+            .copied()
+            .filter(|v| v.is_finite())
+            .or_else(|| m.from_subject(self.subject))
+    }
+
+    fn get(&mut self, m: Measurement) -> Result<f64, ModelError> {
+        let v = self.lookup(m).ok_or_else(|| ModelError::MissingMeasurement {
+            model: self.model.to_string(),
+            vsk_name: m.vsk_name(),
+            key: m.key(),
+        })?;
+        self.used.insert(m.key(), v);
+        Ok(v)
+    }
+
+    /// `get`, or `default` when the subject has no value (recorded as used either way).
+    fn get_or(&mut self, m: Measurement, default: f64) -> f64 {
+        let v = self.lookup(m).unwrap_or(default);
+        self.used.insert(m.key(), v);
+        v
+    }
+
+    fn distance(&mut self, d: &Distance, radius: f64) -> Result<f64, ModelError> {
+        let base = match &d.measurement {
+            Some(k) => {
+                let m = Measurement::from_key(k).ok_or_else(|| ModelError::Invalid {
+                    model: self.model.to_string(),
+                    message: format!("unknown measurement {k}"),
+                })?;
+                self.get(m)?
+            }
+            None => 0.0,
+        };
+        Ok(d.factor * base + d.radii * radius + d.constant)
+    }
+}
+
+/// Marker radius (m): override `marker_radius`, else the subject's `MarkerDiameter`/2 (a value
+/// above 0.2 is taken as millimetres, since Nexus writes PROCESSING:MarkerDiameter in mm and a
+/// unit-less name may escape the importer's conversion), else the model default.
+pub fn marker_radius(model: &MarkerModel, subject: &Subject, overrides: &BTreeMap<String, f64>) -> f64 {
+    if let Some(r) = overrides.get("marker_radius").copied().filter(|r| r.is_finite() && *r >= 0.0) {
+        return r;
+    }
+    match other_value(subject, "MarkerDiameter").filter(|d| d.is_finite() && *d > 0.0) {
+        Some(d) if d > 0.2 => d * 1e-3 / 2.0,
+        Some(d) => d / 2.0,
+        None => model.marker_radius,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output types
+
+/// Per-sample pose of one segment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentFrames {
+    /// Segment name (`thigh_l`, …; see [`SEGMENT_NAMES`]).
+    pub name: String,
+    /// Names of the proximal and distal points (joint centres or landmarks).
+    pub proximal_name: String,
+    pub distal_name: String,
+    pub time: TimeBase,
+    /// Frame origin per sample: the proximal point (m).
+    pub origin: Vec<Vec3>,
+    /// Rotation per sample: columns are the segment's x, y, z axes in the lab frame; y is the
+    /// long axis from the distal to the proximal point. NaN where invalid.
+    pub rotation: Vec<Matrix3<f64>>,
+    pub proximal: Vec<Vec3>,
+    pub distal: Vec<Vec3>,
+    pub valid: Vec<bool>,
+}
+
+impl SegmentFrames {
+    /// Proximal–distal distance per valid sample (m).
+    pub fn lengths(&self) -> Vec<f64> {
+        (0..self.valid.len())
+            .filter(|&i| self.valid[i])
+            .map(|i| (self.proximal[i] - self.distal[i]).norm())
+            .collect()
+    }
+}
+
+/// The result of applying a marker model to a marker series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyKinematics {
+    /// Name of the model applied.
+    pub model: String,
+    /// Joint centres (points with `joint = true`), same time base as the markers.
+    pub joint_centres: PointSeries,
+    pub segments: Vec<SegmentFrames>,
+    /// Marker radius used (m).
+    pub marker_radius: f64,
+    /// Every subject measurement the model read, by key, SI (defaults included).
+    pub measurements: BTreeMap<String, f64>,
+}
+
+/// Points of a static trial fixed in cluster frames, for `cluster` constructions.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Calibration {
+    pub model: String,
+    /// Point name → position in its cluster's technical frame (m).
+    pub local: BTreeMap<String, Vec3>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model selection
+
+/// Markers the model needs (the union over the alternatives it would pick for this marker set),
+/// or the first missing marker.
+fn resolve_plan<'m>(
+    model: &'m MarkerModel,
+    markers: &BTreeSet<&str>,
+    calibration: Option<&Calibration>,
+    calibrating: bool,
+) -> Result<BTreeMap<&'m str, &'m PointDef>, ModelError> {
+    let point_names: BTreeSet<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
+    let mut chosen: BTreeMap<&str, &PointDef> = BTreeMap::new();
+    let mut first_missing: BTreeMap<&str, ModelError> = BTreeMap::new();
+    let names_in_order: Vec<&str> = {
+        let mut v: Vec<&str> = vec![];
+        for p in &model.points {
+            if !v.contains(&p.name.as_str()) {
+                v.push(&p.name);
+            }
+        }
+        v
+    };
+    let available = |r: &str, chosen: &BTreeMap<&str, &PointDef>| -> bool {
+        if point_names.contains(r) { chosen.contains_key(r) } else { markers.contains(r) }
+    };
+    for name in names_in_order {
+        for p in model.points.iter().filter(|p| p.name == name) {
+            let mut missing: Option<String> = None;
+            let refs: Vec<&str> = match &p.construction {
+                Construction::Marker { marker } => {
+                    if !markers.contains(marker.as_str()) {
+                        missing = Some(marker.clone());
+                    }
+                    vec![]
+                }
+                Construction::Cluster { markers: cm } => {
+                    if let Some(m) = cm.iter().find(|m| !markers.contains(m.as_str())) {
+                        missing = Some(m.clone());
+                    } else if calibrating {
+                        missing = Some(String::new());
+                    } else if !calibration.is_some_and(|c| c.local.contains_key(name)) {
+                        first_missing.entry(name).or_insert(ModelError::NeedsCalibration {
+                            model: model.name.clone(),
+                            point: name.to_string(),
+                        });
+                        continue;
+                    }
+                    vec![]
+                }
+                c => point_refs(c),
+            };
+            let mut frame_inputs: Vec<&str> = vec![];
+            for f in frame_refs(&p.construction) {
+                if let Some(fd) = model.frames.iter().find(|fd| fd.name == f) {
+                    frame_inputs.extend(frame_def_refs(fd));
+                }
+            }
+            if missing.is_none() {
+                missing = refs
+                    .iter()
+                    .chain(frame_inputs.iter())
+                    .find(|r| !available(r, &chosen))
+                    .map(|r| r.to_string());
+            }
+            match missing {
+                None => {
+                    chosen.insert(name, p);
+                    break;
+                }
+                Some(m) if m.is_empty() => {}
+                Some(m) => {
+                    let err = if point_names.contains(m.as_str()) {
+                        first_missing.get(m.as_str()).cloned().unwrap_or(ModelError::MissingMarker {
+                            model: model.name.clone(),
+                            marker: m.clone(),
+                            needed_by: name.to_string(),
+                        })
+                    } else {
+                        ModelError::MissingMarker {
+                            model: model.name.clone(),
+                            marker: m,
+                            needed_by: name.to_string(),
+                        }
+                    };
+                    first_missing.entry(name).or_insert(err);
+                }
+            }
+        }
+    }
+    // Every point and every segment's inputs must resolve.
+    for p in &model.points {
+        if !chosen.contains_key(p.name.as_str()) {
+            return Err(first_missing.remove(p.name.as_str()).unwrap_or(ModelError::Invalid {
+                model: model.name.clone(),
+                message: format!("point {} cannot be built", p.name),
+            }));
+        }
+    }
+    for s in &model.segments {
+        for r in [&s.proximal, &s.distal, &s.third.from, &s.third.to] {
+            if !available(r, &chosen) {
+                return Err(ModelError::MissingMarker {
+                    model: model.name.clone(),
+                    marker: r.clone(),
+                    needed_by: format!("segment {}", s.name),
+                });
+            }
+        }
+    }
+    Ok(chosen)
+}
+
+/// Whether every point and segment of `model` can be built from markers with these names
+/// (cluster points count as buildable: they need a static calibration at compute time).
+pub fn applies_to(model: &MarkerModel, marker_names: &[String]) -> Result<(), ModelError> {
+    let set: BTreeSet<&str> = marker_names.iter().map(String::as_str).collect();
+    let fake = Calibration {
+        model: model.name.clone(),
+        local: model.points.iter().map(|p| (p.name.clone(), Vec3::zeros())).collect(),
+    };
+    resolve_plan(model, &set, Some(&fake), false).map(|_| ())
+}
+
+/// Picks the model for a marker set: among those that apply, the one with the most segments,
+/// then the most joint centres, then the first in `models`. `None` when none applies.
+pub fn select_model<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> Option<&'a MarkerModel> {
+    let mut best: Option<(&MarkerModel, (usize, usize))> = None;
+    for m in models {
+        if applies_to(m, marker_names).is_err() {
+            continue;
+        }
+        let joints: BTreeSet<&str> =
+            m.points.iter().filter(|p| p.joint).map(|p| p.name.as_str()).collect();
+        let score = (m.segments.len(), joints.len());
+        if best.is_none_or(|(_, s)| score > s) {
+            best = Some((m, score));
+        }
+    }
+    best.map(|(m, _)| m)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Evaluation
+
+/// Per-sample values of every resolved point (None = invalid).
+type Track = Vec<Option<Vec3>>;
+
+struct Evaluator<'a> {
+    model: &'a MarkerModel,
+    markers: &'a PointSeries,
+    meas: Measurements<'a>,
+    radius: f64,
+    points: BTreeMap<String, Track>,
+    frames: BTreeMap<String, Vec<Option<(Vec3, Matrix3<f64>)>>>,
+    calibration: Option<&'a Calibration>,
+}
+
+impl Evaluator<'_> {
+    fn n(&self) -> usize {
+        self.markers.frames()
+    }
+
+    fn track(&self, name: &str) -> Track {
+        if let Some(t) = self.points.get(name) {
+            return t.clone();
+        }
+        self.marker_track(name)
+    }
+
+    fn marker_track(&self, name: &str) -> Track {
+        let n = self.n();
+        match self.markers.index_of(name) {
+            Some(p) => (0..n).map(|f| self.markers.get(f, p).filter(|v| v.iter().all(|c| c.is_finite()))).collect(),
+            None => vec![None; n],
+        }
+    }
+
+    fn frame(&mut self, name: &str) -> Result<Vec<Option<(Vec3, Matrix3<f64>)>>, ModelError> {
+        if let Some(f) = self.frames.get(name) {
+            return Ok(f.clone());
+        }
+        let fd = self.model.frames.iter().find(|f| f.name == name).ok_or_else(|| ModelError::Invalid {
+            model: self.model.name.clone(),
+            message: format!("unknown frame {name}"),
+        })?;
+        let v = self.build_frame(&fd.origin, &fd.primary, &fd.secondary)?;
+        self.frames.insert(name.to_string(), v.clone());
+        Ok(v)
+    }
+
+    fn build_frame(
+        &self,
+        origin: &str,
+        primary: &AxisDef,
+        secondary: &AxisDef,
+    ) -> Result<Vec<Option<(Vec3, Matrix3<f64>)>>, ModelError> {
+        let axis = |a: &str| {
+            SignedAxis::parse(a).ok_or_else(|| ModelError::Invalid {
+                model: self.model.name.clone(),
+                message: format!("bad axis {a}"),
+            })
+        };
+        let (pa, sa) = (axis(&primary.axis)?, axis(&secondary.axis)?);
+        let o = self.track(origin);
+        let (p0, p1) = (self.track(&primary.from), self.track(&primary.to));
+        let (s0, s1) = (self.track(&secondary.from), self.track(&secondary.to));
+        Ok((0..self.n())
+            .map(|f| {
+                let r = frame_from_directions((pa, p1[f]? - p0[f]?), (sa, s1[f]? - s0[f]?))?;
+                Some((o[f]?, r))
+            })
+            .collect())
+    }
+
+    fn vector(&mut self, v: &VectorRef) -> Result<Vec<Option<Vec3>>, ModelError> {
+        match v {
+            VectorRef::Points { from, to } => {
+                let (a, b) = (self.track(from), self.track(to));
+                Ok((0..self.n()).map(|f| Some(b[f]? - a[f]?)).collect())
+            }
+            VectorRef::FrameAxis { frame, axis } => {
+                let ax = SignedAxis::parse(axis).ok_or_else(|| ModelError::Invalid {
+                    model: self.model.name.clone(),
+                    message: format!("bad axis {axis}"),
+                })?;
+                let fr = self.frame(frame)?;
+                let s = if ax.positive { 1.0 } else { -1.0 };
+                Ok(fr.iter().map(|o| o.map(|(_, r)| r.column(ax.index) * s)).collect())
+            }
+        }
+    }
+
+    /// Mean over the samples where both are valid of |a − b| (m).
+    fn mean_distance(&self, a: &str, b: &str) -> Option<f64> {
+        let (ta, tb) = (self.track(a), self.track(b));
+        let d: Vec<f64> = ta.iter().zip(&tb).filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).norm())).collect();
+        (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+    }
+
+    fn build(&mut self, p: &PointDef) -> Result<Track, ModelError> {
+        let n = self.n();
+        let model = self.model.name.clone();
+        Ok(match &p.construction {
+            Construction::Marker { marker } => self.marker_track(marker),
+            Construction::Midpoint { of } => {
+                let tracks: Vec<Track> = of.iter().map(|r| self.track(r)).collect();
+                (0..n)
+                    .map(|f| {
+                        let mut s = Vec3::zeros();
+                        for t in &tracks {
+                            s += t[f]?;
+                        }
+                        Some(s / tracks.len() as f64)
+                    })
+                    .collect()
+            }
+            Construction::Offset { from, frame, along, distance } => {
+                let ax = SignedAxis::parse(along).ok_or_else(|| ModelError::Invalid {
+                    model: model.clone(),
+                    message: format!("bad axis {along}"),
+                })?;
+                let d = self.meas.distance(distance, self.radius)? * if ax.positive { 1.0 } else { -1.0 };
+                let base = self.track(from);
+                let fr = self.frame(frame)?;
+                (0..n).map(|f| Some(base[f]? + fr[f]?.1.column(ax.index) * d)).collect()
+            }
+            Construction::Cross { origin, u, v, distance } => {
+                let d = self.meas.distance(distance, self.radius)?;
+                let o = self.track(origin);
+                let (u, v) = (self.vector(u)?, self.vector(v)?);
+                (0..n).map(|f| Some(o[f]? + unit(u[f]?.cross(&v[f]?))? * d)).collect()
+            }
+            Construction::DavisHip { side, frame, asis_left, asis_right } => {
+                let ll_l = self.meas.get(Measurement::LegLength(Side::Left))?;
+                let ll_r = self.meas.get(Measurement::LegLength(Side::Right))?;
+                let ll_side = if *side == Side::Left { ll_l } else { ll_r };
+                let asis_from_markers = self.mean_distance(asis_left, asis_right).unwrap_or(f64::NAN);
+                let inter_asis = self.meas.get_or(Measurement::InterAsisDistance, asis_from_markers);
+                let troc = self.meas.get_or(
+                    Measurement::AsisTrocanterDistance(*side),
+                    default_asis_trocanter(ll_side * 1e3) * 1e-3,
+                );
+                let local = joint_centres::davis_hip(
+                    &DavisInputs {
+                        mean_leg_length: (ll_l + ll_r) / 2.0 * 1e3,
+                        inter_asis: inter_asis * 1e3,
+                        asis_trocanter: troc * 1e3,
+                        marker_radius: self.radius * 1e3,
+                    },
+                    *side,
+                ) * 1e-3;
+                self.apply_local(frame, local)?
+            }
+            Construction::HarringtonHip { side, frame, asis_left, asis_right, psis_mid, use_leg_length } => {
+                let asis_from_markers = self.mean_distance(asis_left, asis_right).unwrap_or(f64::NAN);
+                let pw = self.meas.get_or(Measurement::InterAsisDistance, asis_from_markers);
+                let mid_asis: Track = {
+                    let (l, r) = (self.track(asis_left), self.track(asis_right));
+                    (0..n).map(|f| Some((l[f]? + r[f]?) / 2.0)).collect()
+                };
+                let psis = self.track(psis_mid);
+                let depths: Vec<f64> =
+                    mid_asis.iter().zip(&psis).filter_map(|(a, b)| Some((a.as_ref()? - b.as_ref()?).norm())).collect();
+                let pd = if depths.is_empty() { f64::NAN } else { depths.iter().sum::<f64>() / depths.len() as f64 };
+                let ll = if *use_leg_length {
+                    let l = self.meas.lookup(Measurement::LegLength(Side::Left));
+                    let r = self.meas.lookup(Measurement::LegLength(Side::Right));
+                    match (l, r) {
+                        (Some(l), Some(r)) => {
+                            self.meas.used.insert(Measurement::LegLength(Side::Left).key(), l);
+                            self.meas.used.insert(Measurement::LegLength(Side::Right).key(), r);
+                            Some((l + r) / 2.0 * 1e3)
+                        }
+                        _ => None,
+                    }
+                } else {
+                    None
+                };
+                self.meas.used.insert("pelvis_depth".into(), pd);
+                let local = joint_centres::harrington_hip(
+                    &HarringtonInputs { pelvis_width: pw * 1e3, pelvis_depth: pd * 1e3, leg_length: ll },
+                    *side,
+                ) * 1e-3;
+                self.apply_local(frame, local)?
+            }
+            Construction::Chord { proximal, wand, joint_marker, delta, wand_rotation } => {
+                let d = self.meas.distance(delta, self.radius)?;
+                let angle = match wand_rotation {
+                    Some(a) => {
+                        let m = Measurement::from_key(&a.measurement).ok_or_else(|| ModelError::Invalid {
+                            model: model.clone(),
+                            message: format!("unknown measurement {}", a.measurement),
+                        })?;
+                        // PiG treats an absent tibial torsion as zero.
+                        a.sign * self.meas.get_or(m, 0.0)
+                    }
+                    None => 0.0,
+                };
+                let (j, w, k) = (self.track(proximal), self.track(wand), self.track(joint_marker));
+                (0..n)
+                    .map(|f| {
+                        let (j, w, k) = (j[f]?, w[f]?, k[f]?);
+                        let w = if angle != 0.0 { k + rotate_about(w - k, j - k, angle)? } else { w };
+                        chord(j, w, k, d)
+                    })
+                    .collect()
+            }
+            Construction::Cluster { markers } => {
+                let local = self
+                    .calibration
+                    .and_then(|c| c.local.get(&p.name))
+                    .copied()
+                    .ok_or_else(|| ModelError::NeedsCalibration { model: model.clone(), point: p.name.clone() })?;
+                let [a, b, c] = [0, 1, 2].map(|i| self.marker_track(&markers[i]));
+                (0..n).map(|f| Some(a[f]? + cluster_frame(a[f]?, b[f]?, c[f]?)? * local)).collect()
+            }
+        })
+    }
+
+    fn apply_local(&mut self, frame: &str, local: Vec3) -> Result<Track, ModelError> {
+        if !local.iter().all(|c| c.is_finite()) {
+            return Ok(vec![None; self.n()]);
+        }
+        Ok(self.frame(frame)?.iter().map(|o| o.map(|(org, r)| org + r * local)).collect())
+    }
+
+    fn segment(&self, s: &SegmentDef) -> Result<SegmentFrames, ModelError> {
+        let prox = self.track(&s.proximal);
+        let dist = self.track(&s.distal);
+        let long = AxisDef { axis: "y".into(), from: s.distal.clone(), to: s.proximal.clone() };
+        let fr = self.build_frame(&s.proximal, &long, &s.third)?;
+        let n = self.n();
+        let mut out = SegmentFrames {
+            name: s.name.clone(),
+            proximal_name: s.proximal.clone(),
+            distal_name: s.distal.clone(),
+            time: self.markers.time,
+            origin: vec![nan3(); n],
+            rotation: vec![Matrix3::from_element(f64::NAN); n],
+            proximal: vec![nan3(); n],
+            distal: vec![nan3(); n],
+            valid: vec![false; n],
+        };
+        for f in 0..n {
+            if let (Some((o, r)), Some(p), Some(d)) = (fr[f], prox[f], dist[f]) {
+                out.origin[f] = o;
+                out.rotation[f] = r;
+                out.proximal[f] = p;
+                out.distal[f] = d;
+                out.valid[f] = true;
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn evaluator<'a>(
+    model: &'a MarkerModel,
+    markers: &'a PointSeries,
+    subject: &'a Subject,
+    overrides: &'a BTreeMap<String, f64>,
+    calibration: Option<&'a Calibration>,
+) -> Result<Evaluator<'a>, ModelError> {
+    if markers.frames() == 0 || markers.names.is_empty() {
+        return Err(ModelError::Empty { model: model.name.clone() });
+    }
+    Ok(Evaluator {
+        model,
+        markers,
+        meas: Measurements { model: &model.name, subject, overrides, used: BTreeMap::new() },
+        radius: marker_radius(model, subject, overrides),
+        points: BTreeMap::new(),
+        frames: BTreeMap::new(),
+        calibration,
+    })
+}
+
+fn run(ev: &mut Evaluator<'_>, plan: &BTreeMap<&str, &PointDef>) -> Result<(), ModelError> {
+    let mut done = BTreeSet::new();
+    for p in &ev.model.points {
+        if !done.insert(p.name.as_str()) {
+            continue;
+        }
+        if let Some(def) = plan.get(p.name.as_str()) {
+            let t = ev.build(def)?;
+            ev.points.insert(p.name.clone(), t);
+        }
+    }
+    Ok(())
+}
+
+/// Applies `model` to a marker series: joint centres and segment frames per sample.
+///
+/// Errors when a marker the model needs is absent from the series, a measurement is missing,
+/// or a `cluster` point has no calibration. Markers invalid in some samples only invalidate
+/// those samples.
+pub fn compute(
+    model: &MarkerModel,
+    markers: &PointSeries,
+    subject: &Subject,
+    overrides: &BTreeMap<String, f64>,
+    calibration: Option<&Calibration>,
+) -> Result<BodyKinematics, ModelError> {
+    let names: BTreeSet<&str> = markers.names.iter().map(String::as_str).collect();
+    let plan = resolve_plan(model, &names, calibration, false)?;
+    let mut ev = evaluator(model, markers, subject, overrides, calibration)?;
+    run(&mut ev, &plan)?;
+    let mut joint_names: Vec<String> = vec![];
+    for p in model.points.iter().filter(|p| p.joint) {
+        if !joint_names.contains(&p.name) {
+            joint_names.push(p.name.clone());
+        }
+    }
+    let n = markers.frames();
+    let mut jc = PointSeries::new_invalid(PointKind::Markers, markers.time, joint_names.clone(), "m");
+    for (pi, name) in joint_names.iter().enumerate() {
+        let t = ev.track(name);
+        for (f, v) in t.iter().enumerate().take(n) {
+            if let Some(v) = v {
+                let i = f * joint_names.len() + pi;
+                jc.values[i] = *v;
+                jc.valid[i] = true;
+            }
+        }
+    }
+    let segments = model.segments.iter().map(|s| ev.segment(s)).collect::<Result<Vec<_>, _>>()?;
+    Ok(BodyKinematics {
+        model: model.name.clone(),
+        joint_centres: jc,
+        segments,
+        marker_radius: ev.radius,
+        measurements: ev.meas.used,
+    })
+}
+
+/// Calibrates the `cluster` points of `model` on a static trial: each is built there by its
+/// other alternative (e.g. the midpoint of lateral and medial markers) and expressed in its
+/// cluster's technical frame, averaged over the samples where both are valid.
+pub fn calibrate(
+    model: &MarkerModel,
+    static_markers: &PointSeries,
+    subject: &Subject,
+    overrides: &BTreeMap<String, f64>,
+) -> Result<Calibration, ModelError> {
+    let names: BTreeSet<&str> = static_markers.names.iter().map(String::as_str).collect();
+    let plan = resolve_plan(model, &names, None, true)?;
+    let mut ev = evaluator(model, static_markers, subject, overrides, None)?;
+    run(&mut ev, &plan)?;
+    let mut cal = Calibration { model: model.name.clone(), local: BTreeMap::new() };
+    for p in &model.points {
+        let Construction::Cluster { markers } = &p.construction else { continue };
+        let target = ev.track(&p.name);
+        let [a, b, c] = [0, 1, 2].map(|i| ev.marker_track(&markers[i]));
+        let locals: Vec<Vec3> = (0..ev.n())
+            .filter_map(|f| {
+                let r = cluster_frame(a[f]?, b[f]?, c[f]?)?;
+                Some(r.transpose() * (target[f]? - a[f]?))
+            })
+            .collect();
+        if locals.is_empty() {
+            return Err(ModelError::Calibration {
+                model: model.name.clone(),
+                point: p.name.clone(),
+                message: "no static sample has the point and its cluster valid".into(),
+            });
+        }
+        let mean = locals.iter().sum::<Vec3>() / locals.len() as f64;
+        cal.local.insert(p.name.clone(), mean);
+    }
+    Ok(cal)
+}

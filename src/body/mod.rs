@@ -1,0 +1,2 @@
+pub mod joint_centres;
+pub mod marker_model;

@@ -1,0 +1,180 @@
+//! Shipped marker models on real recordings: every model runs on its sessions, segment lengths
+//! are constant over the trial and plausible, left and right agree, and the Plug-in Gait
+//! joint centres agree with the ones Nexus stored in the files.
+//!
+//! The C3D files are read through small CSV fixtures (every 5th or 10th frame of the needed
+//! markers, see tests/fixtures/README.md) until the C3D reader lands; TRC files are read here.
+//! Run with `--nocapture` to see the numbers.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod marker_model_util;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use biomcap::body::marker_model::{BodyKinematics, builtin, builtin_models, calibrate, compute, select_model};
+use biomcap::session::Subject;
+use marker_model_util::*;
+
+const FIX: &str = "tests/fixtures";
+
+fn lengths_ok(label: &str, k: &BodyKinematics, pairs: &[(&str, &str)], range: (f64, f64), max_sd_mm: f64, max_lr_mm: f64) {
+    for (l, r) in pairs {
+        let (ml, sl, _) = length_stats(label, k, l);
+        let (mr, sr, _) = length_stats(label, k, r);
+        assert!(sl * 1e3 < max_sd_mm && sr * 1e3 < max_sd_mm, "{label}: {l}/{r} SD {sl} {sr}");
+        assert!(ml > range.0 && ml < range.1 && mr > range.0 && mr < range.1, "{label}: {l} {ml}, {r} {mr}");
+        let d = (ml - mr).abs() * 1e3;
+        println!("{label}: {l}/{r} left−right {d:.1} mm");
+        assert!(d < max_lr_mm, "{label}: {l} vs {r} differ by {d} mm");
+    }
+}
+
+fn pig_session(csv: &str, processing: &str) -> (biomcap::session::PointSeries, Subject) {
+    let m = read_fixture(&Path::new(FIX).join(csv), 100.0);
+    let s = subject_from_processing(&Path::new(FIX).join(processing));
+    (m, s)
+}
+
+#[test]
+fn plug_in_gait_full_on_vicon_pig_motion() {
+    let label = "PiG_Motion-FlatFoot-Full";
+    let (m, s) = pig_session("pig_motion_flatfoot_full.csv", "pig_motion_flatfoot_full.processing.json");
+    let models = builtin_models().unwrap();
+    let chosen = select_model(&models, &m.names).unwrap();
+    assert_eq!(chosen.name, "plug-in-gait-full");
+    let k = compute(chosen, &m, &s, &BTreeMap::new(), None).unwrap();
+    assert_eq!(k.segments.len(), 15);
+    for seg in &k.segments {
+        let n = seg.valid.iter().filter(|v| **v).count();
+        assert!(n * 10 >= seg.valid.len() * 9, "{label}: {} valid in {n} of {}", seg.name, seg.valid.len());
+    }
+    lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.28, 0.50), 5.0, 20.0);
+    lengths_ok(label, &k, &[("upper_arm_l", "upper_arm_r"), ("forearm_l", "forearm_r")], (0.18, 0.40), 8.0, 20.0);
+    lengths_ok(label, &k, &[("foot_l", "foot_r"), ("hand_l", "hand_r")], (0.03, 0.25), 8.0, 20.0);
+    for n in ["pelvis", "torso", "head"] {
+        length_stats(label, &k, n);
+    }
+    // Nexus's own PiG bones: femur origin = KJC, tibia origin = AJC, femur "proximal" point
+    // ≈ HJC, humerus origin = EJC, radius origin = WJC, hand origin.
+    let checks = [
+        ("LKJC", "LFEO", 3.0), ("RKJC", "RFEO", 3.0), ("LAJC", "LTIO", 3.0), ("RAJC", "RTIO", 3.0),
+        ("LHJC", "LFEP", 3.0), ("RHJC", "RFEP", 3.0), ("LEJC", "LHUO", 5.0), ("REJC", "RHUO", 5.0),
+        ("LWJC", "LRAO", 5.0), ("RWJC", "RRAO", 5.0), ("LSJC", "LHUP", 10.0), ("RSJC", "RHUP", 10.0),
+        ("LHND", "LHNO", 5.0), ("RHND", "RHNO", 5.0),
+    ];
+    for (ours, theirs, tol) in checks {
+        let d = distance_to(label, &k, ours, &m, theirs).unwrap();
+        assert!(d < tol, "{label}: {ours} is {d:.1} mm from Nexus's {theirs}");
+    }
+}
+
+#[test]
+fn plug_in_gait_on_biomechzoo_straight_walk() {
+    let label = "biomechzoo HC002D06";
+    let (m, s) = pig_session("biomechzoo_hc002d06.csv", "biomechzoo_hc002d06.processing.json");
+    let models = builtin_models().unwrap();
+    let chosen = select_model(&models, &m.names).unwrap();
+    assert_eq!(chosen.name, "plug-in-gait-full");
+    let k = compute(chosen, &m, &s, &BTreeMap::new(), None).unwrap();
+    assert!((k.marker_radius - 0.005).abs() < 1e-12, "MarkerDiameter 10 mm");
+    lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.25, 0.45), 5.0, 20.0);
+    lengths_ok(label, &k, &[("upper_arm_l", "upper_arm_r"), ("forearm_l", "forearm_r")], (0.15, 0.35), 8.0, 20.0);
+    let checks = [
+        ("LHJC", "LHJC", 3.0), ("RHJC", "RHJC", 3.0), ("LKJC", "LFEO", 3.0), ("RKJC", "RFEO", 3.0),
+        ("LAJC", "LAJC", 3.0), ("RAJC", "RAJC", 3.0), ("LAJC", "LTIO", 3.0), ("RAJC", "RTIO", 3.0),
+        ("LEJC", "LHUO", 5.0), ("REJC", "RHUO", 5.0), ("LWJC", "LRAO", 5.0), ("RWJC", "RRAO", 5.0),
+    ];
+    for (ours, theirs, tol) in checks {
+        let d = distance_to(label, &k, ours, &m, theirs).unwrap();
+        assert!(d < tol, "{label}: {ours} is {d:.1} mm from Nexus's {theirs}");
+    }
+    // Lower-body model on the same data gives the same legs.
+    let lower = builtin("plug-in-gait-lower").unwrap().unwrap();
+    let kl = compute(&lower, &m, &s, &BTreeMap::new(), None).unwrap();
+    let (a, b) = (segment(&k, "thigh_l").lengths(), segment(&kl, "thigh_l").lengths());
+    assert_eq!(a, b);
+}
+
+#[test]
+fn fullbody_2009_on_opensim_walking() {
+    let models = builtin_models().unwrap();
+    for (csv, label) in [("walking2.csv", "walking2"), ("walking5.csv", "walking5")] {
+        let m = read_fixture(&Path::new(FIX).join(csv), 25.0);
+        let chosen = select_model(&models, &m.names).unwrap();
+        assert_eq!(chosen.name, "fullbody-2009", "{label}");
+        let k = compute(chosen, &m, &Subject::default(), &BTreeMap::new(), None).unwrap();
+        lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 5.0, 20.0);
+        for n in ["pelvis", "torso", "foot_l", "foot_r"] {
+            length_stats(label, &k, n);
+        }
+        // The stored centres are used as they are.
+        assert_eq!(distance_to(label, &k, "LKJC", &m, "LKJC").unwrap(), 0.0);
+        // Our constructions from the raw markers against Nexus's stored centres.
+        let mut raw = m.clone();
+        for n in ["LHJC", "RHJC", "LKJC", "RKJC", "LAJC", "RAJC"] {
+            let i = raw.index_of(n).unwrap();
+            raw.names[i] = format!("nexus_{n}");
+        }
+        let kr = compute(chosen, &raw, &Subject::default(), &BTreeMap::new(), None).unwrap();
+        for (n, tol) in [("LHJC", 30.0), ("RHJC", 30.0), ("LKJC", 10.0), ("RKJC", 10.0), ("LAJC", 10.0), ("RAJC", 10.0)] {
+            let d = distance_to(&format!("{label} (from raw markers)"), &kr, n, &raw, &format!("nexus_{n}")).unwrap();
+            assert!(d < tol, "{label}: {n} {d:.1} mm from Nexus");
+        }
+        lengths_ok(&format!("{label} raw"), &kr, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 20.0);
+    }
+}
+
+#[test]
+fn gait2354_walk_with_static_calibration() {
+    let label = "gait2354 subject01_walk1";
+    let dir = Path::new(DATA).join("gait/gait2354");
+    let walk = read_trc(&dir.join("subject01_walk1.trc"));
+    let stat = read_trc(&dir.join("subject01_static.trc"));
+    let models = builtin_models().unwrap();
+    let model = select_model(&models, &walk.names).unwrap();
+    assert_eq!(model.name, "gait2354");
+    let none = BTreeMap::new();
+    // Without the static trial the clusters cannot be placed: named error.
+    let err = compute(model, &walk, &Subject::default(), &none, None).unwrap_err();
+    assert!(err.to_string().contains("static calibration"), "{err}");
+    let cal = calibrate(model, &stat, &Subject::default(), &none).unwrap();
+    assert!(cal.local.contains_key("LKJC") && cal.local.contains_key("RAJC"));
+    // The static trial reproduces itself through the clusters.
+    let ks = compute(model, &stat, &Subject::default(), &none, None).unwrap();
+    let k = compute(model, &walk, &Subject::default(), &none, Some(&cal)).unwrap();
+    assert!(k.segments.iter().all(|s| s.valid.iter().all(|v| *v)), "no gaps in this file");
+    lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 20.0);
+    lengths_ok("gait2354 static", &ks, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 3.0, 20.0);
+    for n in ["pelvis", "foot_l", "foot_r"] {
+        length_stats(label, &k, n);
+    }
+}
+
+#[test]
+fn rajagopal_walk_with_static_calibration() {
+    let label = "rajagopal motion_capture_walk";
+    let dir = Path::new(DATA).join("gait/rajagopal");
+    let walk = read_trc(&dir.join("motion_capture_walk.trc"));
+    let stat = read_trc(&dir.join("static_walk_1.trc"));
+    let models = builtin_models().unwrap();
+    let model = select_model(&models, &walk.names).unwrap();
+    assert_eq!(model.name, "rajagopal");
+    let none = BTreeMap::new();
+    let cal = calibrate(model, &stat, &Subject::default(), &none).unwrap();
+    let k = compute(model, &walk, &Subject::default(), &none, Some(&cal)).unwrap();
+    lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 20.0);
+    for n in ["pelvis", "foot_l", "foot_r"] {
+        length_stats(label, &k, n);
+    }
+    // Harrington hips on the static trial against the file's own R_HJC / L_HJC.
+    let ks = compute(model, &stat, &Subject::default(), &none, None).unwrap();
+    for (ours, theirs) in [("RHJC", "R_HJC"), ("LHJC", "L_HJC")] {
+        let d = distance_to("rajagopal static", &ks, ours, &stat, theirs).unwrap();
+        assert!(d < 30.0, "{ours}: {d:.1} mm from the file's {theirs}");
+    }
+    for (ours, theirs) in [("RKJC", "R.KneeJoint"), ("LKJC", "L.KneeJoint"), ("RAJC", "R.AnkleJoint"), ("LAJC", "L.AnkleJoint")] {
+        let d = distance_to("rajagopal static", &ks, ours, &stat, theirs).unwrap();
+        assert!(d < 10.0, "{ours}: {d:.1} mm from the file's {theirs}");
+    }
+}
