@@ -60,8 +60,9 @@
 //! - `chord` (`proximal`, `wand`, `joint_marker`, `delta`, optional `wand_rotation`): PiG chord function
 //!   (see [`crate::body::joint_centres::chord`]): the point at `delta` from `joint_marker`, at a right
 //!   angle to `proximal`, in the plane of the three, away from the wand. `wand_rotation =
-//!   { measurement = "tibial_torsion_left", sign = 1.0 }` first turns the wand about the
-//!   joint→proximal axis (PiG's torsioned tibia; an absent measurement counts as 0).
+//!   { measurement = "thigh_rotation_left", sign = -1.0 }` first turns the wand about the
+//!   joint→proximal axis (PiG's static-trial thigh/shank rotation offsets; an absent
+//!   measurement counts as 0).
 //! - `cluster` (`markers` = three markers): a point fixed in the technical frame of a marker
 //!   cluster, calibrated in a static trial with [`calibrate`] (from another alternative of the
 //!   same point, e.g. the midpoint of medial and lateral knee markers that only the static trial
@@ -72,7 +73,7 @@
 //!
 //! Measurements (snake-case key; PiG VSK name; C3D PROCESSING name): `inter_asis_distance`,
 //! `leg_length_{left,right}`, `asis_trocanter_distance_*`, `knee_width_*`, `ankle_width_*`,
-//! `tibial_torsion_*` (rad), `shoulder_offset_*`, `elbow_width_*`, `wrist_width_*`,
+//! `tibial_torsion_*`, `thigh_rotation_*`, `shank_rotation_*` (rad), `shoulder_offset_*`, `elbow_width_*`, `wrist_width_*`,
 //! `hand_thickness_*`. They are taken from the overrides (`subject.<key>` or `<key>`, SI), then
 //! the [`Subject`]'s typed fields, then `Subject::other` under the PROCESSING name
 //! (case-insensitive), then the model default where there is one.
@@ -472,6 +473,10 @@ pub enum Measurement {
     ElbowWidth(Side),
     WristWidth(Side),
     HandThickness(Side),
+    /// Static-trial offset (rad) of the THI wand about the thigh's long axis (KAD calibration).
+    ThighRotation(Side),
+    /// Static-trial offset (rad) of the TIB wand about the shank's long axis.
+    ShankRotation(Side),
 }
 
 impl PartialOrd for Side {
@@ -485,7 +490,7 @@ impl Ord for Side {
     }
 }
 
-const SIDED: [(&str, &str, fn(Side) -> Measurement); 9] = [
+const SIDED: [(&str, &str, fn(Side) -> Measurement); 11] = [
     ("leg_length", "LegLength", Measurement::LegLength),
     ("asis_trocanter_distance", "AsisTrocanterDistance", Measurement::AsisTrocanterDistance),
     ("knee_width", "KneeWidth", Measurement::KneeWidth),
@@ -495,6 +500,8 @@ const SIDED: [(&str, &str, fn(Side) -> Measurement); 9] = [
     ("elbow_width", "ElbowWidth", Measurement::ElbowWidth),
     ("wrist_width", "WristWidth", Measurement::WristWidth),
     ("hand_thickness", "HandThickness", Measurement::HandThickness),
+    ("thigh_rotation", "ThighRotation", Measurement::ThighRotation),
+    ("shank_rotation", "ShankRotation", Measurement::ShankRotation),
 ];
 
 impl Measurement {
@@ -523,6 +530,8 @@ impl Measurement {
             Measurement::ElbowWidth(s) => (6, s),
             Measurement::WristWidth(s) => (7, s),
             Measurement::HandThickness(s) => (8, s),
+            Measurement::ThighRotation(s) => (9, s),
+            Measurement::ShankRotation(s) => (10, s),
         };
         let (k, v, _) = SIDED[m];
         (k, v, Some(side))
@@ -734,10 +743,11 @@ fn resolve_plan<'m>(
                     } else if calibrating {
                         missing = Some(String::new());
                     } else if !calibration.is_some_and(|c| c.local.contains_key(name)) {
-                        first_missing.entry(name).or_insert(ModelError::NeedsCalibration {
-                            model: model.name.clone(),
-                            point: name.to_string(),
-                        });
+                        // The most useful thing to say: the markers are there, the static is not.
+                        first_missing.insert(
+                            name,
+                            ModelError::NeedsCalibration { model: model.name.clone(), point: name.to_string() },
+                        );
                         continue;
                     }
                     vec![]
@@ -1026,7 +1036,7 @@ impl Evaluator<'_> {
                             model: model.clone(),
                             message: format!("unknown measurement {}", a.measurement),
                         })?;
-                        // PiG treats an absent tibial torsion as zero.
+                        // PiG treats an absent rotation offset as zero.
                         a.sign * self.meas.get_or(m, 0.0)
                     }
                     None => 0.0,
