@@ -20,20 +20,31 @@ fn run(rel: &str, expect_model: &str) {
         let l = k.segments.iter().find(|x| x.name == seg).unwrap().lengths();
         let mean = l.iter().sum::<f64>() / l.len() as f64;
         let sd = (l.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / l.len() as f64).sqrt();
-        assert!(mean > 0.25 && mean < 0.5 && sd < 0.005, "{rel} {seg}: {mean} ± {sd}");
+        assert!(
+            mean > 0.25 && mean < 0.5 && sd < 0.005,
+            "{rel} {seg}: {mean} ± {sd}"
+        );
     }
 }
 
 #[test]
 #[ignore = "needs the C3D reader"]
 fn pig_full_motion_file() {
-    run("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d", "plug-in-gait-full");
+    run(
+        "c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d",
+        "plug-in-gait-full",
+    );
 }
 
 #[test]
 #[ignore = "needs the C3D reader"]
 fn biomechzoo_straight_walks() {
-    for f in ["HC002D/Straight/HC002D06.c3d", "HC030A/Straight/HC030A05.c3d", "HC032A/Straight/HC032A03.c3d", "HC036A/Straight/HC036A10.c3d"] {
+    for f in [
+        "HC002D/Straight/HC002D06.c3d",
+        "HC030A/Straight/HC030A05.c3d",
+        "HC032A/Straight/HC032A03.c3d",
+        "HC036A/Straight/HC036A10.c3d",
+    ] {
         run(&format!("gait/biomechzoo/{f}"), "plug-in-gait-full");
     }
 }

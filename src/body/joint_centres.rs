@@ -91,8 +91,12 @@ pub fn chord(j: Vec3, w: Vec3, k: Vec3, delta: f64) -> Option<Vec3> {
     let d = jk.norm();
     let e = unit(jk)?;
     let toward_wand = unit((w - k) - e * (w - k).dot(&e))?;
-    let (side, delta) = if delta >= 0.0 { (-1.0, delta) } else { (1.0, -delta) };
-    if !(delta < d) {
+    let (side, delta) = if delta >= 0.0 {
+        (-1.0, delta)
+    } else {
+        (1.0, -delta)
+    };
+    if delta.is_nan() || delta >= d {
         return None;
     }
     let cos_a = delta / d;
@@ -192,8 +196,14 @@ pub fn harrington_hip(inputs: &HarringtonInputs, side: Side) -> Vec3 {
 /// Technical frame of a marker cluster: origin `a`, x along a→b, y in the plane (a, b, c)
 /// toward c. Used to carry a point calibrated in a static trial into a movement trial.
 pub fn cluster_frame(a: Vec3, b: Vec3, c: Vec3) -> Option<Matrix3<f64>> {
-    let x = SignedAxis { index: 0, positive: true };
-    let y = SignedAxis { index: 1, positive: true };
+    let x = SignedAxis {
+        index: 0,
+        positive: true,
+    };
+    let y = SignedAxis {
+        index: 1,
+        positive: true,
+    };
     frame_from_directions((x, b - a), (y, c - a))
 }
 
@@ -277,13 +287,20 @@ mod tests {
     fn harrington_reference() {
         // PW 250, PD 150, LL 900 (mm):
         // x = −0.24·150 − 9.9 = −45.9; sup = −40 − 36 − 7.1 = −83.1; lat = 42 + 40 + 7.9 = 89.9
-        let i = HarringtonInputs { pelvis_width: 250.0, pelvis_depth: 150.0, leg_length: Some(900.0) };
+        let i = HarringtonInputs {
+            pelvis_width: 250.0,
+            pelvis_depth: 150.0,
+            leg_length: Some(900.0),
+        };
         let r = harrington_hip(&i, Side::Right);
         assert!((r - Vec3::new(-45.9, -89.9, -83.1)).norm() < 1e-9, "{r:?}");
         let l = harrington_hip(&i, Side::Left);
         assert!((l - Vec3::new(-45.9, 89.9, -83.1)).norm() < 1e-9);
         // PW-only: sup = −75 − 10.9 = −85.9; lat = 82.5 + 7.3 = 89.8
-        let i = HarringtonInputs { leg_length: None, ..i };
+        let i = HarringtonInputs {
+            leg_length: None,
+            ..i
+        };
         let l = harrington_hip(&i, Side::Left);
         assert!((l - Vec3::new(-45.9, 89.8, -85.9)).norm() < 1e-9);
     }
@@ -292,8 +309,11 @@ mod tests {
     fn frames_are_right_handed_and_orthonormal() {
         let y = SignedAxis::parse("y").unwrap();
         let mx = SignedAxis::parse("-x").unwrap();
-        let r = frame_from_directions((y, Vec3::new(0.0, 2.0, 0.1)), (mx, Vec3::new(1.0, 0.3, 0.0)))
-            .unwrap();
+        let r = frame_from_directions(
+            (y, Vec3::new(0.0, 2.0, 0.1)),
+            (mx, Vec3::new(1.0, 0.3, 0.0)),
+        )
+        .unwrap();
         assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
         assert!((r.determinant() - 1.0).abs() < 1e-12);
         assert!(r.column(0).x < 0.0);
