@@ -368,6 +368,15 @@ fn rajagopal_walk_with_static_calibration() {
         8.0,
         25.0,
     );
+    // Arms: approximate centres (see models/rajagopal.toml).
+    fails.extend(lengths_ok(
+        label,
+        &k,
+        &[("upper_arm_l", "upper_arm_r"), ("forearm_l", "forearm_r")],
+        (0.20, 0.40),
+        15.0,
+        25.0,
+    ));
     for n in ["pelvis", "foot_l", "foot_r"] {
         length_stats(label, &k, n);
     }
