@@ -11,11 +11,7 @@ fn protos(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
         if p.is_dir() {
             protos(&p, out)?;
         } else if p.extension().is_some_and(|x| x == "proto") {
-            out.push(
-                p.strip_prefix("schemas")
-                    .map(Path::to_path_buf)
-                    .unwrap_or(p),
-            );
+            out.push(p.strip_prefix("schemas").map(Path::to_path_buf).unwrap_or(p));
         }
     }
     Ok(())
@@ -27,10 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     protos(Path::new("schemas"), &mut files)?;
     let fds = protox::compile(&files, ["schemas"])?;
     let out = PathBuf::from(std::env::var("OUT_DIR")?);
-    std::fs::write(
-        out.join("biomcap_descriptor.bin"),
-        prost::Message::encode_to_vec(&fds),
-    )?;
+    std::fs::write(out.join("biomcap_descriptor.bin"), prost::Message::encode_to_vec(&fds))?;
     prost_build::Config::new().compile_fds(fds)?;
     Ok(())
 }

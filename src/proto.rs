@@ -7,5 +7,4 @@ pub mod v1 {
 }
 
 /// The encoded FileDescriptorSet of every `.proto` under `schemas/`.
-pub const DESCRIPTOR_SET: &[u8] =
-    include_bytes!(concat!(env!("OUT_DIR"), "/biomcap_descriptor.bin"));
+pub const DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/biomcap_descriptor.bin"));

@@ -49,11 +49,7 @@ impl TimeBase {
 
     /// Duration covered by the samples (last sample time − first sample time).
     pub fn duration(&self) -> Seconds {
-        Seconds(if self.len > 1 {
-            (self.len - 1) as f64 / self.rate.0
-        } else {
-            0.0
-        })
+        Seconds(if self.len > 1 { (self.len - 1) as f64 / self.rate.0 } else { 0.0 })
     }
 }
 
@@ -149,10 +145,7 @@ pub struct LabAxes {
 
 impl Default for LabAxes {
     fn default() -> Self {
-        Self {
-            vertical: Axis::PosZ,
-            walking: None,
-        }
+        Self { vertical: Axis::PosZ, walking: None }
     }
 }
 
@@ -294,11 +287,7 @@ impl PointSeries {
     /// Value of point `p` at frame `f`, `None` when invalid.
     pub fn get(&self, f: usize, p: usize) -> Option<Vec3> {
         let i = f * self.names.len() + p;
-        if *self.valid.get(i)? {
-            Some(self.values[i])
-        } else {
-            None
-        }
+        if *self.valid.get(i)? { Some(self.values[i]) } else { None }
     }
 }
 

@@ -34,12 +34,7 @@ impl Seconds {
 /// Scale factor from a length unit string (as found in C3D POINT:UNITS, TRC headers, CSV unit
 /// rows) to metres. `None` for strings that are not a length unit.
 pub fn length_scale(unit: &str) -> Option<f64> {
-    let u: String = unit
-        .trim()
-        .to_ascii_lowercase()
-        .chars()
-        .filter(|c| !c.is_whitespace())
-        .collect();
+    let u: String = unit.trim().to_ascii_lowercase().chars().filter(|c| !c.is_whitespace()).collect();
     match u.as_str() {
         "mm" | "millimeter" | "millimeters" | "millimetre" | "millimetres" => Some(1e-3),
         "cm" | "centimeter" | "centimeters" | "centimetre" | "centimetres" => Some(1e-2),
@@ -54,20 +49,12 @@ pub fn length_scale(unit: &str) -> Option<f64> {
 /// Scale factor to N·m from a moment unit string (`Nmm`, `N.mm`, `ntmm`, `Nm`, `N-M`, …), with
 /// any `/kg` suffix kept aside: returns (scale, per_kg).
 pub fn moment_scale(unit: &str) -> Option<(f64, bool)> {
-    let u: String = unit
-        .trim()
-        .to_ascii_lowercase()
-        .chars()
-        .filter(|c| !c.is_whitespace())
-        .collect();
+    let u: String = unit.trim().to_ascii_lowercase().chars().filter(|c| !c.is_whitespace()).collect();
     let (base, per_kg) = match u.strip_suffix("/kg") {
         Some(b) => (b.to_string(), true),
         None => (u, false),
     };
-    let base: String = base
-        .chars()
-        .filter(|c| !matches!(c, '.' | '-' | '*' | '·'))
-        .collect();
+    let base: String = base.chars().filter(|c| !matches!(c, '.' | '-' | '*' | '·')).collect();
     let scale = match base.as_str() {
         "nmm" | "ntmm" => 1e-3,
         "nm" | "ntm" => 1.0,

@@ -21,8 +21,7 @@ pub struct ExportArgs {
 }
 
 pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
-    let bytes = std::fs::read(&args.file)
-        .with_context(|| format!("{}: cannot read", args.file.display()))?;
+    let bytes = std::fs::read(&args.file).with_context(|| format!("{}: cannot read", args.file.display()))?;
     let ctx = || format!("{}", args.file.display());
     match &args.output {
         None => {
@@ -32,10 +31,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
             lock.flush().ok();
         }
         Some(path) => {
-            let dir = path
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(std::path::Path::new("."));
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
             let mut tmp = tempfile::Builder::new()
                 .prefix(".biomcap-")
                 .suffix(".partial")
@@ -43,14 +39,8 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("{}: cannot create", path.display()))?;
             let s = export_topic(&bytes, &args.topic, &mut tmp).with_context(ctx)?;
             tmp.flush()?;
-            tmp.persist(path)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
-            eprintln!(
-                "wrote {} ({} rows, {} columns)",
-                path.display(),
-                s.rows,
-                s.columns
-            );
+            tmp.persist(path).with_context(|| format!("{}: cannot write", path.display()))?;
+            eprintln!("wrote {} ({} rows, {} columns)", path.display(), s.rows, s.columns);
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -27,14 +27,9 @@ pub struct ImportArgs {
 
 pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
     if !(args.cop_threshold.is_finite() && args.cop_threshold >= 0.0) {
-        anyhow::bail!(
-            "--cop-threshold must be a non-negative number of newtons, got {}",
-            args.cop_threshold
-        );
+        anyhow::bail!("--cop-threshold must be a non-negative number of newtons, got {}", args.cop_threshold);
     }
-    let opts = ImportOptions {
-        cop_threshold: Newtons(args.cop_threshold),
-    };
+    let opts = ImportOptions { cop_threshold: Newtons(args.cop_threshold) };
     let session = match args.inputs.as_slice() {
         [one] => import_path(one, &opts)?,
         _ => anyhow::bail!("importing several inputs into one session is not supported yet"),
@@ -45,8 +40,7 @@ pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
     let mut attachments = Vec::new();
     if args.attach_source {
         for (input, src) in args.inputs.iter().zip(&session.meta.sources) {
-            let data = std::fs::read(input)
-                .with_context(|| format!("{}: cannot read", input.display()))?;
+            let data = std::fs::read(input).with_context(|| format!("{}: cannot read", input.display()))?;
             attachments.push(Attachment {
                 name: src.name.clone(),
                 media_type: media_type(&src.format).to_string(),

@@ -18,8 +18,7 @@ pub struct InfoArgs {
 }
 
 pub fn run(args: &InfoArgs) -> anyhow::Result<ExitCode> {
-    let bytes = std::fs::read(&args.file)
-        .with_context(|| format!("{}: cannot read", args.file.display()))?;
+    let bytes = std::fs::read(&args.file).with_context(|| format!("{}: cannot read", args.file.display()))?;
     let info = inspect(&bytes).with_context(|| format!("{}", args.file.display()))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&info)?);
@@ -30,73 +29,33 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn mb(bytes: u64) -> String {
-    if bytes >= 1 << 20 {
-        format!("{:.1} MiB", bytes as f64 / (1 << 20) as f64)
-    } else {
-        format!("{:.1} KiB", bytes as f64 / 1024.0)
-    }
+    if bytes >= 1 << 20 { format!("{:.1} MiB", bytes as f64 / (1 << 20) as f64) } else { format!("{:.1} KiB", bytes as f64 / 1024.0) }
 }
 
 /// The text a person reads.
 pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "file:      {} ({}, written by {})",
-        path.display(),
-        mb(i.bytes),
-        i.library
-    );
-    let _ = writeln!(
-        s,
-        "start:     {}   duration: {:.3} s   messages: {}",
-        i.start_time_utc, i.duration_s, i.messages
-    );
+    let _ = writeln!(s, "file:      {} ({}, written by {})", path.display(), mb(i.bytes), i.library);
+    let _ = writeln!(s, "start:     {}   duration: {:.3} s   messages: {}", i.start_time_utc, i.duration_s, i.messages);
     if !i.subject.is_empty() {
         let parts: Vec<String> = i.subject.iter().map(|(k, v)| format!("{k}={v}")).collect();
         let _ = writeln!(s, "subject:   {}", parts.join("  "));
     }
     if !i.vertical_axis.is_empty() {
-        let walk = if i.walking_axis.is_empty() {
-            "not detected"
-        } else {
-            &i.walking_axis
-        };
-        let _ = writeln!(
-            s,
-            "lab:       vertical {}   walking {}",
-            i.vertical_axis, walk
-        );
+        let walk = if i.walking_axis.is_empty() { "not detected" } else { &i.walking_axis };
+        let _ = writeln!(s, "lab:       vertical {}   walking {}", i.vertical_axis, walk);
     }
     if let Some(f) = i.first_frame {
         let _ = writeln!(s, "first frame of capture: {f}");
     }
     for src in &i.sources {
         let sha = src.sha256.get(..12).unwrap_or(&src.sha256);
-        let sw = if src.software.is_empty() {
-            String::new()
-        } else {
-            format!(", {}", src.software)
-        };
-        let _ = writeln!(
-            s,
-            "source:    {} ({}, {} bytes, sha256 {}…{})",
-            src.name, src.format, src.size, sha, sw
-        );
+        let sw = if src.software.is_empty() { String::new() } else { format!(", {}", src.software) };
+        let _ = writeln!(s, "source:    {} ({}, {} bytes, sha256 {}…{})", src.name, src.format, src.size, sha, sw);
     }
     let _ = writeln!(s, "channels:");
-    let w = i
-        .channels
-        .iter()
-        .map(|c| c.topic.len())
-        .max()
-        .unwrap_or(5)
-        .max(5);
-    let _ = writeln!(
-        s,
-        "  {:<w$}  {:<28}  {:>8}  {:>10}  {}",
-        "topic", "schema", "messages", "rate", "content"
-    );
+    let w = i.channels.iter().map(|c| c.topic.len()).max().unwrap_or(5).max(5);
+    let _ = writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", "topic", "schema", "messages", "rate", "content");
     for c in &i.channels {
         let rate = c.rate_hz.map(|r| format!("{r} Hz")).unwrap_or_default();
         let mut content = Vec::new();
@@ -111,15 +70,7 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         if let Some(u) = &c.unit {
             content.push(u.clone());
         }
-        let _ = writeln!(
-            s,
-            "  {:<w$}  {:<28}  {:>8}  {:>10}  {}",
-            c.topic,
-            c.schema,
-            c.messages,
-            rate,
-            content.join(", ")
-        );
+        let _ = writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", c.topic, c.schema, c.messages, rate, content.join(", "));
     }
     if !i.events.is_empty() {
         let _ = writeln!(s, "events:    {}", i.events.len());
@@ -142,14 +93,7 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         Some(p) => {
             let stages: Vec<&str> = p.stages.iter().map(|st| st.name.as_str()).collect();
             let sha = p.input_sha256.get(..12).unwrap_or(&p.input_sha256);
-            let _ = writeln!(
-                s,
-                "provenance: {} {}, input sha256 {}…, stages: {}",
-                p.tool,
-                p.version,
-                sha,
-                stages.join(", ")
-            );
+            let _ = writeln!(s, "provenance: {} {}, input sha256 {}…, stages: {}", p.tool, p.version, sha, stages.join(", "));
         }
         None => {
             let _ = writeln!(s, "provenance: none (raw import)");

@@ -19,9 +19,7 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self {
-            cop_threshold: Newtons(20.0),
-        }
+        Self { cop_threshold: Newtons(20.0) }
     }
 }
 
@@ -47,17 +45,9 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// The [`SourceFile`] record for an input file's bytes.
-pub fn source_file(
-    path: &Path,
-    bytes: &[u8],
-    format: &str,
-    software: Option<String>,
-) -> SourceFile {
+pub fn source_file(path: &Path, bytes: &[u8], format: &str, software: Option<String>) -> SourceFile {
     SourceFile {
-        name: path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         sha256: sha256_hex(bytes),
         size: bytes.len() as u64,
         format: format.to_string(),
@@ -68,25 +58,17 @@ pub fn source_file(
 
 /// Reads a file whole, with the path in the error.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
-    std::fs::read(path).map_err(|source| ImportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })
 }
 
 /// Imports one file, choosing the importer from the extension.
 pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "c3d" => {
             let bytes = read_file(path)?;
             Ok(c3d::import_bytes(&bytes, path, opts)?)
         }
-        _ => Err(ImportError::UnknownFormat {
-            path: path.to_path_buf(),
-        }),
+        _ => Err(ImportError::UnknownFormat { path: path.to_path_buf() }),
     }
 }

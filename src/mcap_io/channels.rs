@@ -42,22 +42,12 @@ pub fn block_size(rate: Hz, frame_rate: Option<Hz>) -> usize {
 pub fn topic_name(name: &str) -> String {
     name.trim()
         .chars()
-        .map(|c| {
-            if c == '/' || c.is_whitespace() {
-                '_'
-            } else {
-                c
-            }
-        })
+        .map(|c| if c == '/' || c.is_whitespace() { '_' } else { c })
         .collect()
 }
 
 fn v3(v: &Vec3) -> pb::Vector3 {
-    pb::Vector3 {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    }
+    pb::Vector3 { x: v.x, y: v.y, z: v.z }
 }
 
 fn rate_metadata(tb: &TimeBase, unit: &str) -> BTreeMap<String, String> {
@@ -99,11 +89,7 @@ impl ChannelSource for PointChannel<'_> {
         let points = (0..n)
             .map(|p| {
                 let i = f * n + p;
-                let v = s
-                    .values
-                    .get(i)
-                    .copied()
-                    .unwrap_or_else(crate::session::nan3);
+                let v = s.values.get(i).copied().unwrap_or_else(crate::session::nan3);
                 pb::Point {
                     name: s.names[p].clone(),
                     x: v.x,
@@ -152,9 +138,7 @@ impl ChannelSource for ForcePlateChannel<'_> {
         self.plate.time.time(b * self.block)
     }
     fn encode(&self, b: usize, buf: &mut Vec<u8>) {
-        encode_plate_block(self.plate, b * self.block, self.block)
-            .encode(buf)
-            .ok();
+        encode_plate_block(self.plate, b * self.block, self.block).encode(buf).ok();
     }
 }
 
@@ -163,18 +147,10 @@ pub fn encode_plate_block(plate: &ForcePlate, first: usize, count: usize) -> pb:
     let end = (first + count).min(plate.time.len);
     let range = first..end;
     let col = |v: &[Vec3], k: usize| -> Vec<f64> {
-        range
-            .clone()
-            .map(|i| v.get(i).map_or(f64::NAN, |x| x[k]))
-            .collect()
+        range.clone().map(|i| v.get(i).map_or(f64::NAN, |x| x[k])).collect()
     };
     let at = |v: &[Vec3]| v.get(first).map(v3);
-    let flag = |v: &[bool]| -> Vec<bool> {
-        range
-            .clone()
-            .map(|i| v.get(i).copied().unwrap_or(false))
-            .collect()
-    };
+    let flag = |v: &[bool]| -> Vec<bool> { range.clone().map(|i| v.get(i).copied().unwrap_or(false)).collect() };
     pb::ForcePlateFrame {
         name: plate.name.clone(),
         time_s: plate.time.time(first).0,
@@ -357,17 +333,11 @@ pub struct RawChannels<'a> {
 
 impl<'a> RawChannels<'a> {
     pub fn new(session: &'a Session) -> Self {
-        let frame_rate = session
-            .markers()
-            .or(session.points.first())
-            .map(|p| p.time.rate);
+        let frame_rate = session.markers().or(session.points.first()).map(|p| p.time.rate);
         let points = session
             .points
             .iter()
-            .map(|p| PointChannel {
-                series: p,
-                topic: Cow::Borrowed(p.kind.topic()),
-            })
+            .map(|p| PointChannel { series: p, topic: Cow::Borrowed(p.kind.topic()) })
             .collect();
         let plates = session
             .force_plates
@@ -388,15 +358,10 @@ impl<'a> RawChannels<'a> {
             })
             .collect();
         let events = (!session.events.is_empty()).then(|| EventChannel::new(&session.events));
-        let dynamometer = session
-            .dynamometer
-            .as_ref()
-            .map(|d| DynamometerChannel { dyn_: d });
+        let dynamometer = session.dynamometer.as_ref().map(|d| DynamometerChannel { dyn_: d });
         let record = session_record(session);
         Self {
-            session: SessionChannel {
-                encoded: record.encode_to_vec(),
-            },
+            session: SessionChannel { encoded: record.encode_to_vec() },
             points,
             plates,
             analogs,
@@ -452,12 +417,7 @@ pub fn session_record(session: &Session) -> pb::Session {
     };
     let mut series = Vec::new();
     for p in &session.points {
-        series.push(series_info(
-            p.kind.topic().to_string(),
-            &p.time,
-            &p.unit,
-            p.names.clone(),
-        ));
+        series.push(series_info(p.kind.topic().to_string(), &p.time, &p.unit, p.names.clone()));
     }
     for p in &session.force_plates {
         let mut info = series_info(
@@ -481,12 +441,7 @@ pub fn session_record(session: &Session) -> pb::Session {
         ));
     }
     if let Some(d) = &session.dynamometer {
-        series.push(series_info(
-            DYNAMOMETER_TOPIC.to_string(),
-            &d.time,
-            "N",
-            Vec::new(),
-        ));
+        series.push(series_info(DYNAMOMETER_TOPIC.to_string(), &d.time, "N", Vec::new()));
     }
     pb::Session {
         start_time_ns: m.start_time_ns,
@@ -563,10 +518,7 @@ pub fn session_metadata(session: &Session) -> BTreeMap<String, String> {
             put(format!("source.{i}.software"), sw.clone());
         }
         if src.time_offset.0 != 0.0 {
-            put(
-                format!("source.{i}.time_offset_s"),
-                format!("{}", src.time_offset.0),
-            );
+            put(format!("source.{i}.time_offset_s"), format!("{}", src.time_offset.0));
         }
     }
     put("warnings.count".into(), m.warnings.len().to_string());

@@ -11,9 +11,7 @@
 use std::collections::HashMap;
 use std::io::Write;
 
-use prost_reflect::{
-    DescriptorPool, DynamicMessage, Kind, MessageDescriptor, ReflectMessage, Value,
-};
+use prost_reflect::{DescriptorPool, DynamicMessage, Kind, MessageDescriptor, ReflectMessage, Value};
 
 use super::McapIoError;
 
@@ -151,66 +149,44 @@ fn block_fields(desc: &MessageDescriptor) -> Option<Vec<prost_reflect::FieldDesc
     if !matches!(rate.kind(), Kind::Double | Kind::Float) || rate.is_list() {
         return None;
     }
-    let fields: Vec<_> = desc
-        .fields()
-        .filter(|f| f.is_list() && !f.is_map() && is_scalar_kind(&f.kind()))
-        .collect();
+    let fields: Vec<_> =
+        desc.fields().filter(|f| f.is_list() && !f.is_map() && is_scalar_kind(&f.kind())).collect();
     (!fields.is_empty()).then_some(fields)
 }
 
 /// The session start (ns) from the `session` metadata record, if the file has one.
 pub fn session_start(bytes: &[u8], summary: &mcap::Summary) -> Option<u64> {
-    let index = summary
-        .metadata_indexes
-        .iter()
-        .find(|m| m.name == "session")?;
+    let index = summary.metadata_indexes.iter().find(|m| m.name == "session")?;
     let record = mcap::read::metadata(bytes, index).ok()?;
     record.metadata.get("start_time_ns")?.parse().ok()
 }
 
 /// Writes `topic` of the MCAP file in `bytes` as CSV to `out`.
-pub fn export_topic<W: Write>(
-    bytes: &[u8],
-    topic: &str,
-    out: W,
-) -> Result<ExportSummary, McapIoError> {
+pub fn export_topic<W: Write>(bytes: &[u8], topic: &str, out: W) -> Result<ExportSummary, McapIoError> {
     let summary = mcap::Summary::read(bytes)?.ok_or_else(|| McapIoError::Invalid {
         path: None,
         what: "no summary section (file not finished, or written without indexes)".to_string(),
     })?;
-    let channel = summary
-        .channels
-        .values()
-        .find(|c| c.topic == topic)
-        .ok_or_else(|| {
-            let mut topics: Vec<_> = summary.channels.values().map(|c| c.topic.clone()).collect();
-            topics.sort();
-            McapIoError::Invalid {
-                path: None,
-                what: format!("no topic {topic}; topics: {}", topics.join(", ")),
-            }
-        })?;
-    let schema = channel
-        .schema
-        .as_ref()
-        .ok_or_else(|| McapIoError::Invalid {
-            path: None,
-            what: format!("topic {topic} has no schema"),
-        })?;
+    let channel = summary.channels.values().find(|c| c.topic == topic).ok_or_else(|| {
+        let mut topics: Vec<_> = summary.channels.values().map(|c| c.topic.clone()).collect();
+        topics.sort();
+        McapIoError::Invalid { path: None, what: format!("no topic {topic}; topics: {}", topics.join(", ")) }
+    })?;
+    let schema = channel.schema.as_ref().ok_or_else(|| McapIoError::Invalid {
+        path: None,
+        what: format!("topic {topic} has no schema"),
+    })?;
     if schema.encoding != "protobuf" {
         return Err(McapIoError::Invalid {
             path: None,
-            what: format!(
-                "topic {topic}: schema encoding {} is not protobuf",
-                schema.encoding
-            ),
+            what: format!("topic {topic}: schema encoding {} is not protobuf", schema.encoding),
         });
     }
     let pool = DescriptorPool::decode(schema.data.as_ref())
         .map_err(|e| McapIoError::Schema(format!("topic {topic}: {e}")))?;
-    let desc = pool.get_message_by_name(&schema.name).ok_or_else(|| {
-        McapIoError::Schema(format!("topic {topic}: {} not in its schema", schema.name))
-    })?;
+    let desc = pool
+        .get_message_by_name(&schema.name)
+        .ok_or_else(|| McapIoError::Schema(format!("topic {topic}: {} not in its schema", schema.name)))?;
     let block = block_fields(&desc);
 
     let start = session_start(bytes, &summary);
@@ -222,13 +198,11 @@ pub fn export_topic<W: Write>(
         if msg.channel.id != channel.id {
             continue;
         }
-        let decoded = DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| {
-            McapIoError::Decode {
-                path: None,
-                topic: topic.to_string(),
-                index,
-                what: e.to_string(),
-            }
+        let decoded = DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| McapIoError::Decode {
+            path: None,
+            topic: topic.to_string(),
+            index,
+            what: e.to_string(),
         })?;
         index += 1;
         let t0 = *first_time.get_or_insert(msg.log_time);
@@ -256,11 +230,7 @@ pub fn export_topic<W: Write>(
                     .collect();
                 let n = lists.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
                 for k in 0..n {
-                    let offset = if rate > 0.0 {
-                        (k as f64 * 1e9 / rate).round() as i128
-                    } else {
-                        0
-                    };
+                    let offset = if rate > 0.0 { (k as f64 * 1e9 / rate).round() as i128 } else { 0 };
                     let time = (t_ns + offset) as f64 / 1e9;
                     let cells = lists
                         .iter()
@@ -272,19 +242,13 @@ pub fn export_topic<W: Write>(
             None => {
                 let mut pairs = Vec::new();
                 flatten(&decoded, "", true, &mut pairs);
-                let cells = pairs
-                    .into_iter()
-                    .map(|(k, v)| (table.column(&k), v))
-                    .collect();
+                let cells = pairs.into_iter().map(|(k, v)| (table.column(&k), v)).collect();
                 table.rows.push((t, cells));
             }
         }
     }
 
-    let io = |e: std::io::Error| McapIoError::Invalid {
-        path: None,
-        what: format!("writing CSV: {e}"),
-    };
+    let io = |e: std::io::Error| McapIoError::Invalid { path: None, what: format!("writing CSV: {e}") };
     let mut w = csv::Writer::from_writer(out);
     let mut header = vec!["time_s".to_string()];
     header.extend(table.columns.iter().cloned());
@@ -299,8 +263,5 @@ pub fn export_topic<W: Write>(
         w.write_record(&row).map_err(|e| io(e.into()))?;
     }
     w.flush().map_err(io)?;
-    Ok(ExportSummary {
-        rows: table.rows.len(),
-        columns: header.len(),
-    })
+    Ok(ExportSummary { rows: table.rows.len(), columns: header.len() })
 }

@@ -106,19 +106,13 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
                 what: e.to_string(),
             };
             match topic {
-                SESSION_TOPIC => {
-                    session = Some(pb::Session::decode(msg.data.as_ref()).map_err(bad)?)
-                }
+                SESSION_TOPIC => session = Some(pb::Session::decode(msg.data.as_ref()).map_err(bad)?),
                 PROVENANCE_TOPIC => {
                     provenance = Some(pb::Provenance::decode(msg.data.as_ref()).map_err(bad)?)
                 }
                 EVENTS_TOPIC => {
                     let e = pb::Event::decode(msg.data.as_ref()).map_err(bad)?;
-                    events.push(EventInfo {
-                        time_s: e.time_s,
-                        context: e.context,
-                        label: e.label,
-                    });
+                    events.push(EventInfo { time_s: e.time_s, context: e.context, label: e.label });
                 }
                 _ => {}
             }
@@ -138,36 +132,19 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             let info = series.get(&c.topic);
             ChannelInfo {
                 topic: c.topic.clone(),
-                schema: c
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
-                messages: stats
-                    .channel_message_counts
-                    .get(&c.id)
-                    .copied()
-                    .unwrap_or(0),
+                schema: c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                messages: stats.channel_message_counts.get(&c.id).copied().unwrap_or(0),
                 rate_hz: num("rate_hz"),
                 samples: md.get("samples").and_then(|v| v.parse().ok()),
                 unit: md.get("unit").cloned(),
-                items: info
-                    .filter(|i| {
-                        i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs")
-                    })
-                    .map(|i| i.names.len()),
+                items: info.filter(|i| i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs")).map(|i| i.names.len()),
             }
         })
         .collect();
     channels.sort_by(|a, b| a.topic.cmp(&b.topic));
 
-    let start = session
-        .as_ref()
-        .map_or(stats.message_start_time, |s| s.start_time_ns);
-    let duration_s = stats
-        .message_end_time
-        .saturating_sub(start.min(stats.message_end_time)) as f64
-        / 1e9;
+    let start = session.as_ref().map_or(stats.message_start_time, |s| s.start_time_ns);
+    let duration_s = stats.message_end_time.saturating_sub(start.min(stats.message_end_time)) as f64 / 1e9;
     let mut subject = BTreeMap::new();
     let (mut vertical_axis, mut walking_axis, mut first_frame, mut sources, mut warnings) =
         (String::new(), String::new(), None, Vec::new(), Vec::new());
@@ -208,11 +185,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             .collect();
         warnings = s.warnings.clone();
     }
-    let metadata = summary
-        .metadata_indexes
-        .iter()
-        .map(|m| m.name.clone())
-        .collect();
+    let metadata = summary.metadata_indexes.iter().map(|m| m.name.clone()).collect();
     let attachments = summary
         .attachment_indexes
         .iter()
@@ -239,14 +212,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             tool: p.tool,
             version: p.version,
             input_sha256: p.input_sha256,
-            stages: p
-                .stages
-                .into_iter()
-                .map(|s| StageInfo {
-                    name: s.name,
-                    config_toml: s.config_toml,
-                })
-                .collect(),
+            stages: p.stages.into_iter().map(|s| StageInfo { name: s.name, config_toml: s.config_toml }).collect(),
         }),
     })
 }
@@ -282,13 +248,7 @@ mod tests {
     #[test]
     fn utc_formatting() {
         assert_eq!(utc_string(0), "1970-01-01T00:00:00.000Z");
-        assert_eq!(
-            utc_string(crate::session::DEFAULT_START_TIME_NS),
-            "2000-01-01T00:00:00.000Z"
-        );
-        assert_eq!(
-            utc_string(1_709_210_096_123_000_000),
-            "2024-02-29T12:34:56.123Z"
-        );
+        assert_eq!(utc_string(crate::session::DEFAULT_START_TIME_NS), "2000-01-01T00:00:00.000Z");
+        assert_eq!(utc_string(1_709_210_096_123_000_000), "2024-02-29T12:34:56.123Z");
     }
 }

@@ -6,10 +6,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+
 use super::McapIoError;
-use super::channels::{
-    ANALOG_PREFIX, DYNAMOMETER_TOPIC, EVENTS_TOPIC, FORCEPLATE_PREFIX, SESSION_TOPIC,
-};
+use super::channels::{ANALOG_PREFIX, DYNAMOMETER_TOPIC, EVENTS_TOPIC, FORCEPLATE_PREFIX, SESSION_TOPIC};
 use crate::proto::v1 as pb;
 use crate::session::{
     AnalogChannel, Axis, Dynamometer, Event, ForcePlate, LabAxes, PointKind, PointSeries, Session,
@@ -33,10 +32,8 @@ pub struct LoadedFile {
 
 /// Reads and loads an MCAP file.
 pub fn load_file(path: &Path) -> Result<LoadedFile, McapIoError> {
-    let bytes = std::fs::read(path).map_err(|source| McapIoError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|source| McapIoError::Io { path: path.to_path_buf(), source })?;
     load_bytes(&bytes).map_err(|e| e.with_path(path))
 }
 
@@ -83,11 +80,7 @@ struct DynAcc {
     label: Vec<String>,
 }
 
-fn decode<M: prost::Message + Default>(
-    topic: &str,
-    index: u64,
-    data: &[u8],
-) -> Result<M, McapIoError> {
+fn decode<M: prost::Message + Default>(topic: &str, index: u64, data: &[u8]) -> Result<M, McapIoError> {
     M::decode(data).map_err(|e| McapIoError::Decode {
         path: None,
         topic: topic.to_string(),
@@ -97,8 +90,7 @@ fn decode<M: prost::Message + Default>(
 }
 
 fn vec3(v: &Option<pb::Vector3>) -> Vec3 {
-    v.as_ref()
-        .map_or_else(crate::session::nan3, |v| Vec3::new(v.x, v.y, v.z))
+    v.as_ref().map_or_else(crate::session::nan3, |v| Vec3::new(v.x, v.y, v.z))
 }
 
 fn point_kind(topic: &str) -> Option<PointKind> {
@@ -142,19 +134,14 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
                     path: None,
                     topic: topic.to_string(),
                     index,
-                    what: format!(
-                        "{} points where earlier frames had {}",
-                        f.points.len(),
-                        acc.names.len()
-                    ),
+                    what: format!("{} points where earlier frames had {}", f.points.len(), acc.names.len()),
                 });
             }
             for p in &f.points {
                 acc.values.push(Vec3::new(p.x, p.y, p.z));
                 acc.valid.push(p.valid);
                 acc.residual.push(p.residual);
-                acc.mask
-                    .push(u8::try_from(p.camera_mask).unwrap_or(u8::MAX));
+                acc.mask.push(u8::try_from(p.camera_mask).unwrap_or(u8::MAX));
             }
             acc.frames += 1;
         } else if let Some(name) = topic.strip_prefix(FORCEPLATE_PREFIX) {
@@ -168,30 +155,16 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             let n = f.force_x.len();
             let get = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
             for i in 0..n {
-                acc.force.push(Vec3::new(
-                    get(&f.force_x, i),
-                    get(&f.force_y, i),
-                    get(&f.force_z, i),
-                ));
-                acc.moment.push(Vec3::new(
-                    get(&f.moment_x, i),
-                    get(&f.moment_y, i),
-                    get(&f.moment_z, i),
-                ));
-                acc.cop.push(Vec3::new(
-                    get(&f.cop_x, i),
-                    get(&f.cop_y, i),
-                    get(&f.cop_z, i),
-                ));
+                acc.force.push(Vec3::new(get(&f.force_x, i), get(&f.force_y, i), get(&f.force_z, i)));
+                acc.moment.push(Vec3::new(get(&f.moment_x, i), get(&f.moment_y, i), get(&f.moment_z, i)));
+                acc.cop.push(Vec3::new(get(&f.cop_x, i), get(&f.cop_y, i), get(&f.cop_z, i)));
                 acc.free_moment.push(Vec3::new(
                     get(&f.free_moment_x, i),
                     get(&f.free_moment_y, i),
                     get(&f.free_moment_z, i),
                 ));
-                acc.valid
-                    .push(f.sample_valid.get(i).copied().unwrap_or(false));
-                acc.cop_valid
-                    .push(f.sample_cop_valid.get(i).copied().unwrap_or(false));
+                acc.valid.push(f.sample_valid.get(i).copied().unwrap_or(false));
+                acc.cop_valid.push(f.sample_cop_valid.get(i).copied().unwrap_or(false));
             }
         } else if let Some(name) = topic.strip_prefix(ANALOG_PREFIX) {
             let b: pb::AnalogBlock = decode(topic, index, data)?;
@@ -229,8 +202,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         path: None,
         what: "no /session record: not a biomcap session file".to_string(),
     })?;
-    let infos: BTreeMap<&str, &pb::SeriesInfo> =
-        rec.series.iter().map(|s| (s.topic.as_str(), s)).collect();
+    let infos: BTreeMap<&str, &pb::SeriesInfo> = rec.series.iter().map(|s| (s.topic.as_str(), s)).collect();
     let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> TimeBase {
         let info = infos.get(topic);
         let rate = info.map_or(rate, |i| i.rate_hz);
@@ -238,10 +210,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         TimeBase::new(Hz(rate), Seconds(start), len)
     };
 
-    let mut session = Session {
-        meta: meta_from_record(&rec),
-        ..Session::default()
-    };
+    let mut session = Session { meta: meta_from_record(&rec), ..Session::default() };
     for kind in PointKind::all() {
         if let Some(acc) = points.remove(kind.topic()) {
             let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames);
@@ -258,12 +227,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         }
     }
     // Plates and analogs in the order the session record lists them.
-    let order = |topic: &str| {
-        rec.series
-            .iter()
-            .position(|s| s.topic == topic)
-            .unwrap_or(usize::MAX)
-    };
+    let order = |topic: &str| rec.series.iter().position(|s| s.topic == topic).unwrap_or(usize::MAX);
     let mut plate_list: Vec<(String, PlateAcc)> = plates.into_iter().collect();
     plate_list.sort_by_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
     for (key, acc) in plate_list {
@@ -271,8 +235,9 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         let info = infos.get(topic.as_str());
         let corners = info.and_then(|i| {
             let c = &i.corners;
-            (c.len() == 12)
-                .then(|| [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2])))
+            (c.len() == 12).then(|| {
+                [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]))
+            })
         });
         session.force_plates.push(ForcePlate {
             name: acc.name,
@@ -291,10 +256,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
     analog_list.sort_by_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
     for (key, acc) in analog_list {
         let topic = format!("{ANALOG_PREFIX}{key}");
-        let description = infos
-            .get(topic.as_str())
-            .and_then(|i| i.names.get(1).cloned())
-            .unwrap_or_default();
+        let description = infos.get(topic.as_str()).and_then(|i| i.names.get(1).cloned()).unwrap_or_default();
         session.analogs.push(AnalogChannel {
             name: acc.name,
             description,
@@ -320,12 +282,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             label: d.label,
         });
     }
-    Ok(LoadedFile {
-        session,
-        record,
-        provenance,
-        other_topics: other,
-    })
+    Ok(LoadedFile { session, record, provenance, other_topics: other })
 }
 
 fn meta_from_record(rec: &pb::Session) -> SessionMeta {

@@ -33,20 +33,13 @@ pub enum McapIoError {
     #[error("schema: {0}")]
     Schema(String),
     #[error("{path}topic {topic}, message {index}: {what}", path = path_prefix(.path))]
-    Decode {
-        path: Option<PathBuf>,
-        topic: String,
-        index: u64,
-        what: String,
-    },
+    Decode { path: Option<PathBuf>, topic: String, index: u64, what: String },
     #[error("{path}{what}", path = path_prefix(.path))]
     Invalid { path: Option<PathBuf>, what: String },
 }
 
 fn path_prefix(p: &Option<PathBuf>) -> String {
-    p.as_ref()
-        .map(|p| format!("{}: ", p.display()))
-        .unwrap_or_default()
+    p.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default()
 }
 
 impl From<mcap::McapError> for McapIoError {
@@ -61,17 +54,9 @@ impl McapIoError {
         let some = Some(p.to_path_buf());
         match self {
             McapIoError::Mcap { path: None, source } => McapIoError::Mcap { path: some, source },
-            McapIoError::Decode {
-                path: None,
-                topic,
-                index,
-                what,
-            } => McapIoError::Decode {
-                path: some,
-                topic,
-                index,
-                what,
-            },
+            McapIoError::Decode { path: None, topic, index, what } => {
+                McapIoError::Decode { path: some, topic, index, what }
+            }
             McapIoError::Invalid { path: None, what } => McapIoError::Invalid { path: some, what },
             other => other,
         }
@@ -88,11 +73,7 @@ pub fn write_session(
     let raw = channels::RawChannels::new(session);
     let mut metadata = BTreeMap::new();
     metadata.insert("session".to_string(), channels::session_metadata(session));
-    let contents = FileContents {
-        start_time_ns: session.meta.start_time_ns,
-        metadata,
-        attachments,
-    };
+    let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments };
     write_file(path, &raw.sources(), &contents)
 }
 

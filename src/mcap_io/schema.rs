@@ -60,15 +60,10 @@ mod tests {
     #[test]
     fn descriptor_set_has_imports_first() {
         let reg = SchemaRegistry::biomcap().unwrap();
-        let bytes = reg
-            .file_descriptor_set("biomcap.v1.ForcePlateFrame")
-            .unwrap();
+        let bytes = reg.file_descriptor_set("biomcap.v1.ForcePlateFrame").unwrap();
         let fds = prost_types::FileDescriptorSet::decode(bytes.as_slice()).unwrap();
         let names: Vec<_> = fds.file.iter().map(|f| f.name().to_string()).collect();
-        assert_eq!(
-            names,
-            ["biomcap/v1/common.proto", "biomcap/v1/forceplate.proto"]
-        );
+        assert_eq!(names, ["biomcap/v1/common.proto", "biomcap/v1/forceplate.proto"]);
         assert!(fds.file.iter().all(|f| f.source_code_info.is_none()));
         // Decodable on its own.
         DescriptorPool::decode(bytes.as_slice()).unwrap();

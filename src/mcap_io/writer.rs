@@ -86,10 +86,7 @@ pub fn write_file(
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let io_err = |source| McapIoError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io_err = |source| McapIoError::Io { path: path.to_path_buf(), source };
     let tmp = tempfile::Builder::new()
         .prefix(".biomcap-")
         .suffix(".partial")
@@ -142,21 +139,14 @@ pub fn write_to<W: Write + Seek>(
     }
 
     for (name, map) in &contents.metadata {
-        writer.write_metadata(&mcap::records::Metadata {
-            name: name.clone(),
-            metadata: map.clone(),
-        })?;
+        writer.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: map.clone() })?;
     }
 
     // k-way merge of the channels by log time; ties keep channel order, then message order.
     let mut heap = BinaryHeap::new();
     for (c, ch) in channels.iter().enumerate() {
         if !ch.is_empty() {
-            heap.push(Reverse((
-                log_time(contents.start_time_ns, ch.time(0)),
-                c,
-                0usize,
-            )));
+            heap.push(Reverse((log_time(contents.start_time_ns, ch.time(0)), c, 0usize)));
         }
     }
     let mut sequences = vec![0u32; channels.len()];
@@ -194,9 +184,5 @@ pub fn write_to<W: Write + Seek>(
     writer.finish()?;
     let mut sink = writer.into_inner();
     let bytes = sink.stream_position().unwrap_or(0);
-    Ok(WriteSummary {
-        messages,
-        channels: channels.len(),
-        bytes,
-    })
+    Ok(WriteSummary { messages, channels: channels.len(), bytes })
 }

@@ -11,12 +11,6 @@ pub enum C3dError {
     NotImplemented { path: PathBuf },
 }
 
-pub fn import_bytes(
-    _bytes: &[u8],
-    path: &Path,
-    _opts: &ImportOptions,
-) -> Result<Session, C3dError> {
-    Err(C3dError::NotImplemented {
-        path: path.to_path_buf(),
-    })
+pub fn import_bytes(_bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<Session, C3dError> {
+    Err(C3dError::NotImplemented { path: path.to_path_buf() })
 }
