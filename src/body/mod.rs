@@ -1,10 +1,13 @@
 //! Body model: the 15 rigid segments of METHODS.md §2, their inertial parameter tables (Ae,
-//! Tang & Yokoi 1992 by default, de Leva 1996 as an option) and the cylinder inertia (2.3).
+//! Tang & Yokoi 1992 by default, de Leva 1996 as an option), the cylinder inertia (2.3), and
+//! joint centres and segment frames from markers through marker-model files.
 //!
 //! [`segment_properties`] turns a body mass and a measured segment length into the segment's
 //! mass, centre-of-mass offset and principal moments of inertia.
 
 pub mod inertia;
+pub mod joint_centres;
+pub mod marker_model;
 pub mod segments;
 
 use serde::{Deserialize, Serialize};
