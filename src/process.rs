@@ -112,7 +112,7 @@ pub fn run_stages(bytes: &[u8], config: &Config, registry: &[&dyn Stage]) -> Res
 pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn ChannelSource + 'a>> {
     let mut v: Vec<Box<dyn ChannelSource + 'a>> = Vec::new();
     if let Some(markers) = d.filtered_markers.as_ref().or(session.markers()) {
-        v.push(Box::new(SceneChannel { session, markers, skeleton: None }));
+        v.push(Box::new(SceneChannel { session, markers, skeleton: d.segments.as_deref() }));
     }
     if let Some(s) = &d.segments {
         v.push(Box::new(TransformChannel { start_time_ns: session.meta.start_time_ns, segments: s }));
@@ -124,7 +124,7 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
         v.push(Box::new(PointChannel { series: p, topic: "/kinematics/joints".into() }));
     }
     if let Some(s) = &d.segments {
-        v.push(Box::new(SegmentChannel { series: s }));
+        v.push(Box::new(SegmentChannel { segments: s }));
     }
     if let Some(j) = &d.joint_loads {
         v.push(Box::new(JointLoadChannel { series: j }));

@@ -23,8 +23,8 @@ fn inertia_table() -> PerSegment<SegmentInertia> {
             SegmentId::Foot(_) => (0.011, 0.25),
             SegmentId::Shank(_) => (0.051, 0.42),
             SegmentId::Thigh(_) => (0.11, 0.43),
-            SegmentId::Pelvis => (0.19, 0.2),
-            SegmentId::Torso => (0.30, 0.35),
+            SegmentId::LowerTrunk => (0.19, 0.2),
+            SegmentId::UpperTrunk => (0.30, 0.35),
             SegmentId::UpperArm(_) => (0.027, 0.3),
             SegmentId::Forearm(_) => (0.016, 0.27),
             SegmentId::Hand(_) => (0.006, 0.18),
@@ -74,8 +74,8 @@ fn segment_rest(s: SegmentId) -> (Vec3, Matrix3<f64>) {
             joint_centre_rest(JointId::Knee(side)),
             0.41,
         ),
-        SegmentId::Pelvis => Vec3::new(-0.03, 0.01, 0.98),
-        SegmentId::Torso => Vec3::new(-0.01, -0.005, 1.27),
+        SegmentId::LowerTrunk => Vec3::new(-0.03, 0.01, 0.98),
+        SegmentId::UpperTrunk => Vec3::new(-0.01, -0.005, 1.27),
         SegmentId::UpperArm(side) => between(
             JointId::Shoulder(side),
             joint_centre_rest(JointId::Elbow(side)),
@@ -615,7 +615,7 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
             valid: vec![true; st.n],
         })
     });
-    if let Some(p) = poses[SegmentId::Torso].as_mut() {
+    if let Some(p) = poses[SegmentId::UpperTrunk].as_mut() {
         p.valid[7] = false;
         p.com[7] = Vec3::new(f64::NAN, 0.0, 0.0);
     }

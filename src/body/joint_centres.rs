@@ -112,12 +112,7 @@ pub fn rotate_about(v: Vec3, axis: Vec3, angle: f64) -> Option<Vec3> {
 }
 
 /// Which side of the body a construction is for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Side {
-    Left,
-    Right,
-}
+pub use super::segments::Side;
 
 impl Side {
     /// +1 for left, −1 for right: the sign of a lateral offset along an axis pointing left.

@@ -569,17 +569,6 @@ pub enum Measurement {
     ShankRotation(Side),
 }
 
-impl PartialOrd for Side {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Side {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        (*self as u8).cmp(&(*other as u8))
-    }
-}
-
 /// (key stem, VSK/PROCESSING stem, constructor) of the per-side measurements.
 type SidedEntry = (&'static str, &'static str, fn(Side) -> Measurement);
 

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use super::BodyError;
 
-/// Body side of a paired segment.
+/// Body side of a paired segment (in files: `left`, `right`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Side {
     Left,
     Right,
@@ -127,6 +128,19 @@ impl SegmentId {
             | SegmentId::Hand(s) => Some(s),
             SegmentId::LowerTrunk | SegmentId::UpperTrunk | SegmentId::Head => None,
         }
+    }
+
+    /// The short name marker models and derived channels use (`thigh_l`, `pelvis`, `torso`):
+    /// [`crate::body::marker_model::SEGMENT_NAMES`] in the order of [`SegmentId::ALL`].
+    pub fn short_name(self) -> &'static str {
+        let i = Self::ALL.iter().position(|s| *s == self).unwrap_or(0);
+        crate::body::marker_model::SEGMENT_NAMES[i]
+    }
+
+    /// The segment with this short name (`thigh_l`).
+    pub fn from_short_name(name: &str) -> Option<SegmentId> {
+        let i = crate::body::marker_model::SEGMENT_NAMES.iter().position(|n| *n == name)?;
+        Self::ALL.get(i).copied()
     }
 
     /// Stable snake-case name, e.g. `thigh_left`, `lower_trunk` (for topics and provenance).

@@ -285,7 +285,7 @@ const UPPER_BODY: [SegmentId; 8] = [
     SegmentId::Forearm(Side::Right),
     SegmentId::UpperArm(Side::Right),
     SegmentId::Head,
-    SegmentId::Torso,
+    SegmentId::UpperTrunk,
 ];
 
 fn check_inertia(inertia: &PerSegment<SegmentInertia>) -> Result<(), DynamicsError> {
@@ -400,9 +400,9 @@ pub fn bottom_up(
     solve_chain(motion, inertia, external, g, &UPPER_BODY, &mut loads);
     let pelvis_residual = (0..motion.frames())
         .map(|frame| {
-            let state = motion.state(SegmentId::Pelvis, frame)?;
-            let known = known_loads(motion, external, &loads, SegmentId::Pelvis, frame)?;
-            let r = residual(&inertia[SegmentId::Pelvis], &state, g, known.as_slice());
+            let state = motion.state(SegmentId::LowerTrunk, frame)?;
+            let known = known_loads(motion, external, &loads, SegmentId::LowerTrunk, frame)?;
+            let r = residual(&inertia[SegmentId::LowerTrunk], &state, g, known.as_slice());
             r.is_finite().then_some(r)
         })
         .collect();
@@ -428,7 +428,7 @@ pub fn top_down(
     solve_chain(motion, inertia, external, g, &UPPER_BODY, &mut loads);
     let hips = (0..motion.frames())
         .map(|frame| {
-            let state = motion.state(SegmentId::Pelvis, frame)?;
+            let state = motion.state(SegmentId::LowerTrunk, frame)?;
             let lumbar_centre = motion.centre(JointId::Lumbar, frame)?;
             let mut known = Known::new();
             known.push(
@@ -437,7 +437,7 @@ pub fn top_down(
                     .to_wrench(lumbar_centre)?
                     .reaction(),
             );
-            match external.at(SegmentId::Pelvis, frame) {
+            match external.at(SegmentId::LowerTrunk, frame) {
                 Applied::Nothing => {}
                 Applied::Load(w) => known.push(w),
                 Applied::Unknown => return None,
@@ -445,7 +445,7 @@ pub fn top_down(
             let mid = motion.mid_hip(frame)?;
             // The load the thighs must exert on the pelvis; the pelvis exerts its reaction on them.
             let from_thighs = solve_segment(
-                &inertia[SegmentId::Pelvis],
+                &inertia[SegmentId::LowerTrunk],
                 &state,
                 g,
                 known.as_slice(),

@@ -61,79 +61,30 @@ pub fn gravity(vertical: Axis) -> Vec3 {
     -STANDARD_GRAVITY * vertical.unit()
 }
 
-/// Body side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Side {
-    Left,
-    Right,
-}
+pub use crate::body::segments::{SegmentId, Side};
 
-impl Side {
-    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
-
-    fn index(self) -> usize {
-        match self {
-            Side::Left => 0,
-            Side::Right => 1,
-        }
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
+/// 0 for left, 1 for right: the offset of a paired segment or joint in its table.
+fn side_index(s: Side) -> usize {
+    match s {
+        Side::Left => 0,
+        Side::Right => 1,
     }
 }
 
-/// The 15 rigid segments of METHODS.md §2. The pelvis ("lower trunk") is the root of the tree.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum SegmentId {
-    Foot(Side),
-    /// The lower leg ("leg" in the thesis).
-    Shank(Side),
-    Thigh(Side),
-    /// Lower trunk.
-    Pelvis,
-    /// Upper trunk.
-    Torso,
-    UpperArm(Side),
-    Forearm(Side),
-    Hand(Side),
-    Head,
-}
-
+// The 15 rigid segments of METHODS.md §2 (`crate::body::segments::SegmentId`); the lower
+// trunk (pelvis) is the root of the tree.
 impl SegmentId {
-    /// All 15 segments, in the order of [`SegmentId::index`].
-    pub const ALL: [SegmentId; 15] = [
-        SegmentId::Foot(Side::Left),
-        SegmentId::Foot(Side::Right),
-        SegmentId::Shank(Side::Left),
-        SegmentId::Shank(Side::Right),
-        SegmentId::Thigh(Side::Left),
-        SegmentId::Thigh(Side::Right),
-        SegmentId::Pelvis,
-        SegmentId::Torso,
-        SegmentId::UpperArm(Side::Left),
-        SegmentId::UpperArm(Side::Right),
-        SegmentId::Forearm(Side::Left),
-        SegmentId::Forearm(Side::Right),
-        SegmentId::Hand(Side::Left),
-        SegmentId::Hand(Side::Right),
-        SegmentId::Head,
-    ];
-
     /// Position in [`SegmentId::ALL`].
     pub fn index(self) -> usize {
         match self {
-            SegmentId::Foot(s) => s.index(),
-            SegmentId::Shank(s) => 2 + s.index(),
-            SegmentId::Thigh(s) => 4 + s.index(),
-            SegmentId::Pelvis => 6,
-            SegmentId::Torso => 7,
-            SegmentId::UpperArm(s) => 8 + s.index(),
-            SegmentId::Forearm(s) => 10 + s.index(),
-            SegmentId::Hand(s) => 12 + s.index(),
+            SegmentId::Foot(s) => side_index(s),
+            SegmentId::Shank(s) => 2 + side_index(s),
+            SegmentId::Thigh(s) => 4 + side_index(s),
+            SegmentId::LowerTrunk => 6,
+            SegmentId::UpperTrunk => 7,
+            SegmentId::UpperArm(s) => 8 + side_index(s),
+            SegmentId::Forearm(s) => 10 + side_index(s),
+            SegmentId::Hand(s) => 12 + side_index(s),
             SegmentId::Head => 14,
         }
     }
@@ -144,8 +95,8 @@ impl SegmentId {
             SegmentId::Foot(s) => JointId::Ankle(s),
             SegmentId::Shank(s) => JointId::Knee(s),
             SegmentId::Thigh(s) => JointId::Hip(s),
-            SegmentId::Pelvis => return None,
-            SegmentId::Torso => JointId::Lumbar,
+            SegmentId::LowerTrunk => return None,
+            SegmentId::UpperTrunk => JointId::Lumbar,
             SegmentId::UpperArm(s) => JointId::Shoulder(s),
             SegmentId::Forearm(s) => JointId::Elbow(s),
             SegmentId::Hand(s) => JointId::Wrist(s),
@@ -162,8 +113,8 @@ impl SegmentId {
             SegmentId::Shank(Side::Right) => &[J::Ankle(Side::Right)],
             SegmentId::Thigh(Side::Left) => &[J::Knee(Side::Left)],
             SegmentId::Thigh(Side::Right) => &[J::Knee(Side::Right)],
-            SegmentId::Pelvis => &[J::Hip(Side::Left), J::Hip(Side::Right), J::Lumbar],
-            SegmentId::Torso => &[J::Neck, J::Shoulder(Side::Left), J::Shoulder(Side::Right)],
+            SegmentId::LowerTrunk => &[J::Hip(Side::Left), J::Hip(Side::Right), J::Lumbar],
+            SegmentId::UpperTrunk => &[J::Neck, J::Shoulder(Side::Left), J::Shoulder(Side::Right)],
             SegmentId::UpperArm(Side::Left) => &[J::Elbow(Side::Left)],
             SegmentId::UpperArm(Side::Right) => &[J::Elbow(Side::Right)],
             SegmentId::Forearm(Side::Left) => &[J::Wrist(Side::Left)],
@@ -178,8 +129,8 @@ impl fmt::Display for SegmentId {
             SegmentId::Foot(s) => write!(f, "{} foot", s.name()),
             SegmentId::Shank(s) => write!(f, "{} shank", s.name()),
             SegmentId::Thigh(s) => write!(f, "{} thigh", s.name()),
-            SegmentId::Pelvis => f.write_str("pelvis"),
-            SegmentId::Torso => f.write_str("torso"),
+            SegmentId::LowerTrunk => f.write_str("pelvis"),
+            SegmentId::UpperTrunk => f.write_str("torso"),
             SegmentId::UpperArm(s) => write!(f, "{} upper arm", s.name()),
             SegmentId::Forearm(s) => write!(f, "{} forearm", s.name()),
             SegmentId::Hand(s) => write!(f, "{} hand", s.name()),
@@ -231,14 +182,14 @@ impl JointId {
     /// Position in [`JointId::ALL`].
     pub fn index(self) -> usize {
         match self {
-            JointId::Ankle(s) => s.index(),
-            JointId::Knee(s) => 2 + s.index(),
-            JointId::Hip(s) => 4 + s.index(),
+            JointId::Ankle(s) => side_index(s),
+            JointId::Knee(s) => 2 + side_index(s),
+            JointId::Hip(s) => 4 + side_index(s),
             JointId::Lumbar => 6,
             JointId::Neck => 7,
-            JointId::Shoulder(s) => 8 + s.index(),
-            JointId::Elbow(s) => 10 + s.index(),
-            JointId::Wrist(s) => 12 + s.index(),
+            JointId::Shoulder(s) => 8 + side_index(s),
+            JointId::Elbow(s) => 10 + side_index(s),
+            JointId::Wrist(s) => 12 + side_index(s),
         }
     }
 
@@ -247,8 +198,8 @@ impl JointId {
         match self {
             JointId::Ankle(s) => SegmentId::Shank(s),
             JointId::Knee(s) => SegmentId::Thigh(s),
-            JointId::Hip(_) | JointId::Lumbar => SegmentId::Pelvis,
-            JointId::Neck | JointId::Shoulder(_) => SegmentId::Torso,
+            JointId::Hip(_) | JointId::Lumbar => SegmentId::LowerTrunk,
+            JointId::Neck | JointId::Shoulder(_) => SegmentId::UpperTrunk,
             JointId::Elbow(s) => SegmentId::UpperArm(s),
             JointId::Wrist(s) => SegmentId::Forearm(s),
         }
@@ -260,7 +211,7 @@ impl JointId {
             JointId::Ankle(s) => SegmentId::Foot(s),
             JointId::Knee(s) => SegmentId::Shank(s),
             JointId::Hip(s) => SegmentId::Thigh(s),
-            JointId::Lumbar => SegmentId::Torso,
+            JointId::Lumbar => SegmentId::UpperTrunk,
             JointId::Neck => SegmentId::Head,
             JointId::Shoulder(s) => SegmentId::UpperArm(s),
             JointId::Elbow(s) => SegmentId::Forearm(s),

@@ -530,7 +530,7 @@ pub fn session_metadata(session: &Session) -> BTreeMap<String, String> {
 
 /// `/kinematics/segments`: one `SegmentFrame` per frame.
 pub struct SegmentChannel<'a> {
-    pub series: &'a crate::pipeline::products::SegmentSeries,
+    pub segments: &'a [crate::pipeline::products::SegmentFrames],
 }
 
 impl ChannelSource for SegmentChannel<'_> {
@@ -541,25 +541,24 @@ impl ChannelSource for SegmentChannel<'_> {
         "biomcap.v1.SegmentFrame"
     }
     fn metadata(&self) -> BTreeMap<String, String> {
-        rate_metadata(&self.series.time, "m")
+        self.segments.first().map(|s| rate_metadata(&s.time, "m")).unwrap_or_default()
     }
     fn len(&self) -> usize {
-        self.series.time.len
+        self.segments.first().map_or(0, |s| s.time.len)
     }
     fn time(&self, i: usize) -> Seconds {
-        self.series.time.time(i)
+        self.segments.first().map_or(Seconds(0.0), |s| s.time.time(i))
     }
     fn encode(&self, f: usize, buf: &mut Vec<u8>) {
-        let s = self.series;
-        let n = s.names.len();
-        let segments = (0..n)
-            .map(|k| {
-                let i = f * n + k;
-                let o = s.origin.get(i).copied().unwrap_or_else(crate::session::nan3);
-                let valid = s.valid.get(i).copied().unwrap_or(false);
+        let segments = self
+            .segments
+            .iter()
+            .map(|s| {
+                let o = s.origin.get(f).copied().unwrap_or_else(crate::session::nan3);
+                let valid = s.valid.get(f).copied().unwrap_or(false);
                 let q = s
                     .rotation
-                    .get(i)
+                    .get(f)
                     .filter(|_| valid)
                     .map(|r| {
                         let rot = nalgebra::Rotation3::from_matrix(r);
@@ -568,7 +567,7 @@ impl ChannelSource for SegmentChannel<'_> {
                     })
                     .unwrap_or([f64::NAN; 4]);
                 pb::SegmentPose {
-                    name: s.names[k].clone(),
+                    name: s.name.clone(),
                     x: o.x,
                     y: o.y,
                     z: o.z,
@@ -580,7 +579,7 @@ impl ChannelSource for SegmentChannel<'_> {
                 }
             })
             .collect();
-        let msg = pb::SegmentFrame { frame: f as u64, time_s: s.time.time(f).0, segments };
+        let msg = pb::SegmentFrame { frame: f as u64, time_s: self.time(f).0, segments };
         msg.encode(buf).ok();
     }
 }

@@ -1,25 +1,12 @@
 //! Derived series produced by the stages, kept apart from the raw [`crate::session::Session`] so
 //! that a stage's output is only what it adds (no copies of raw channels per stage).
 
-use nalgebra::Matrix3;
-
+pub use crate::body::marker_model::SegmentFrames;
 use crate::session::{PointSeries, TimeBase, Vec3};
 
-/// Poses of named segments over time. Frame-major: segment `s` at frame `f` is at
-/// `f * names.len() + s`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SegmentSeries {
-    pub time: TimeBase,
-    pub names: Vec<String>,
-    /// Segment origin (m, lab frame): its proximal joint centre.
-    pub origin: Vec<Vec3>,
-    /// Columns are the segment's axes in the lab frame (`lab_from_segment`).
-    pub rotation: Vec<Matrix3<f64>>,
-    pub valid: Vec<bool>,
-}
-
 /// Net loads at named joints over time (exerted by the proximal segment on the distal one, lab
-/// frame, moment about the joint centre). Frame-major like [`SegmentSeries`].
+/// frame, moment about the joint centre). Frame-major: joint `j` at frame `f` is at
+/// `f * names.len() + j`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointLoadSeries {
     pub time: TimeBase,
@@ -42,14 +29,17 @@ pub struct Derived {
     pub filtered_markers: Option<PointSeries>,
     /// Joint centres (m).
     pub joint_centres: Option<PointSeries>,
-    pub segments: Option<SegmentSeries>,
+    /// Segment poses (one entry per tracked segment), with the marker model that built them.
+    pub segments: Option<Vec<SegmentFrames>>,
+    /// Name of the marker model applied.
+    pub marker_model: Option<String>,
     pub joint_loads: Option<JointLoadSeries>,
 }
 
 impl Derived {
     /// Takes every product `other` has.
     pub fn absorb(&mut self, other: Derived) {
-        let Derived { filtered_markers, joint_centres, segments, joint_loads } = other;
+        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads } = other;
         if filtered_markers.is_some() {
             self.filtered_markers = filtered_markers;
         }
@@ -58,6 +48,9 @@ impl Derived {
         }
         if segments.is_some() {
             self.segments = segments;
+        }
+        if marker_model.is_some() {
+            self.marker_model = marker_model;
         }
         if joint_loads.is_some() {
             self.joint_loads = joint_loads;

@@ -1,7 +1,13 @@
 //! Stage `kinematics`: marker conditioning (METHODS.md §1) — short gaps filled with a cubic
 //! spline, longer gaps left invalid, then a zero-lag 2nd-order Butterworth low-pass with the
-//! dual-pass correction (2.10–2.15) and reflected end padding.
+//! dual-pass correction (2.10–2.15) and reflected end padding — and, through a marker model
+//! (`kinematics.marker_model`, chosen from the marker names when `auto`), joint centres and
+//! segment frames from the filtered markers (METHODS.md §2).
+//!
+//! A session whose markers fit no model, or whose model needs a static calibration trial, still
+//! gets its filtered markers; the stage says why it produced no joint centres.
 
+use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError};
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{PointSeries, Session, Vec3};
 use crate::signal::butterworth::butterworth_zero_lag_vec3;
@@ -71,16 +77,69 @@ impl Stage for Kinematics {
         &[Product::Markers]
     }
     fn produces(&self) -> &'static [Product] {
-        &[Product::FilteredMarkers]
+        &[Product::FilteredMarkers, Product::JointCentres, Product::Segments]
     }
     fn run(&self, session: &Session, _derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let m = session.markers().ok_or_else(|| failed("the session has no markers".into()))?;
         let k = &config.kinematics;
-        let (filtered, notes) = condition_markers(m, Seconds(k.gap_fill_max_s), Hz(k.cutoff_hz))?;
-        Ok(StageOutput {
-            derived: Derived { filtered_markers: Some(filtered), ..Derived::default() },
-            warnings: Vec::new(),
-            notes,
-        })
+        let (filtered, mut notes) = condition_markers(m, Seconds(k.gap_fill_max_s), Hz(k.cutoff_hz))?;
+        let mut warnings = Vec::new();
+        let mut derived = Derived::default();
+        match body_kinematics(&filtered, session, config)? {
+            Ok(body) => {
+                notes.push(format!(
+                    "marker model {}: {} joint centres, {} segments",
+                    body.model,
+                    body.joint_centres.names.len(),
+                    body.segments.len()
+                ));
+                derived.marker_model = Some(body.model);
+                derived.joint_centres = Some(body.joint_centres);
+                derived.segments = Some(body.segments);
+            }
+            Err(why) => warnings.push(format!("no joint centres: {why}")),
+        }
+        derived.filtered_markers = Some(filtered);
+        Ok(StageOutput { derived, warnings, notes })
+    }
+}
+
+/// The marker model named by the configuration (`auto`: the best fit for the marker names).
+fn choose_model(config: &Config, names: &[String]) -> Result<Result<MarkerModel, String>, StageError> {
+    let wanted = config.kinematics.marker_model.as_str();
+    let models = marker_model::builtin_models().map_err(|e| failed(format!("shipped marker models: {e}")))?;
+    if wanted == "auto" {
+        return Ok(marker_model::select_model(&models, names)
+            .cloned()
+            .ok_or_else(|| "the markers fit none of the shipped marker models (set kinematics.marker_model)".to_string()));
+    }
+    if let Some(m) = models.iter().find(|m| m.name == wanted) {
+        return Ok(Ok(m.clone()));
+    }
+    // A path to a model file.
+    let text = std::fs::read_to_string(wanted)
+        .map_err(|e| failed(format!("kinematics.marker_model {wanted:?}: not a shipped model, and cannot read it as a file: {e}")))?;
+    marker_model::parse(&text, wanted).map(Ok).map_err(|e| failed(e.to_string()))
+}
+
+/// Joint centres and segment frames from the filtered markers; the inner error says why there
+/// are none. A missing subject measurement is always an error naming it; other model failures
+/// (a model needing a static calibration trial) are errors only when the user named the model.
+fn body_kinematics(
+    filtered: &PointSeries,
+    session: &Session,
+    config: &Config,
+) -> Result<Result<BodyKinematics, String>, StageError> {
+    let model = match choose_model(config, &filtered.names)? {
+        Ok(m) => m,
+        Err(why) => return Ok(Err(why)),
+    };
+    let overrides = config.subject.other.clone();
+    match marker_model::compute(&model, filtered, &session.meta.subject, &overrides, None) {
+        Ok(body) => Ok(Ok(body)),
+        Err(e @ ModelError::MissingMeasurement { .. }) => Err(failed(e.to_string())),
+        Err(e @ ModelError::NeedsCalibration { .. }) => Ok(Err(e.to_string())),
+        Err(e) if config.kinematics.marker_model == "auto" => Ok(Err(e.to_string())),
+        Err(e) => Err(failed(e.to_string())),
     }
 }

@@ -11,7 +11,7 @@ use foxglove::messages as fg;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 
 use crate::mcap_io::ChannelSource;
-use crate::pipeline::products::SegmentSeries;
+use crate::pipeline::products::SegmentFrames;
 use crate::session::{ForcePlate, PointSeries, Session, Vec3};
 use crate::units::Seconds;
 
@@ -76,8 +76,8 @@ fn plate_sample(p: &ForcePlate, t: Seconds) -> Option<(Vec3, Vec3)> {
 pub struct SceneChannel<'a> {
     pub session: &'a Session,
     pub markers: &'a PointSeries,
-    /// Pairs of joint-centre indices drawn as skeleton lines, with the joint centres.
-    pub skeleton: Option<(&'a PointSeries, Vec<(usize, usize)>)>,
+    /// Segments drawn as skeleton lines from their proximal to their distal point.
+    pub skeleton: Option<&'a [SegmentFrames]>,
 }
 
 impl SceneChannel<'_> {
@@ -120,14 +120,13 @@ impl SceneChannel<'_> {
             }
         }
         let mut entities = vec![markers, plates, grf];
-        if let Some((jc, pairs)) = &self.skeleton {
+        if let Some(segments) = self.skeleton {
             let mut bones = entity("skeleton");
             let mut points = Vec::new();
-            for &(a, b) in pairs {
-                if let (Some(pa), Some(pb)) = (jc.get(f, a), jc.get(f, b)) {
-                    points.push(fg::Point3 { x: pa.x, y: pa.y, z: pa.z });
-                    points.push(fg::Point3 { x: pb.x, y: pb.y, z: pb.z });
-                }
+            for s in segments.iter().filter(|s| s.valid.get(f).copied().unwrap_or(false)) {
+                let (pa, pb) = (s.proximal[f], s.distal[f]);
+                points.push(fg::Point3 { x: pa.x, y: pa.y, z: pa.z });
+                points.push(fg::Point3 { x: pb.x, y: pb.y, z: pb.z });
             }
             bones.lines.push(fg::LinePrimitive {
                 r#type: fg::line_primitive::Type::LineList as i32,
@@ -186,7 +185,7 @@ impl ChannelSource for SceneChannel<'_> {
 /// The `/tf` channel: lab → segment frames.
 pub struct TransformChannel<'a> {
     pub start_time_ns: u64,
-    pub segments: &'a SegmentSeries,
+    pub segments: &'a [SegmentFrames],
 }
 
 impl ChannelSource for TransformChannel<'_> {
@@ -200,25 +199,24 @@ impl ChannelSource for TransformChannel<'_> {
         foxglove_schema::<fg::FrameTransforms>()
     }
     fn len(&self) -> usize {
-        self.segments.time.len
+        self.segments.first().map_or(0, |s| s.time.len)
     }
     fn time(&self, i: usize) -> Seconds {
-        self.segments.time.time(i)
+        self.segments.first().map_or(Seconds(0.0), |s| s.time.time(i))
     }
     fn encode(&self, f: usize, buf: &mut Vec<u8>) {
-        let s = self.segments;
-        let n = s.names.len();
-        let ts = timestamp(self.start_time_ns, s.time.time(f));
-        let transforms = (0..n)
-            .filter(|k| s.valid.get(f * n + k).copied().unwrap_or(false))
-            .map(|k| {
-                let i = f * n + k;
-                let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&s.rotation[i]));
+        let ts = timestamp(self.start_time_ns, self.time(f));
+        let transforms = self
+            .segments
+            .iter()
+            .filter(|s| s.valid.get(f).copied().unwrap_or(false))
+            .map(|s| {
+                let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&s.rotation[f]));
                 fg::FrameTransform {
                     timestamp: ts,
                     parent_frame_id: LAB_FRAME.to_string(),
-                    child_frame_id: s.names[k].clone(),
-                    translation: Some(v3(&s.origin[i])),
+                    child_frame_id: s.name.clone(),
+                    translation: Some(v3(&s.origin[f])),
                     rotation: Some(quat(&q)),
                 }
             })
