@@ -249,6 +249,8 @@ pub struct BatchOptions {
     pub jobs: usize,
     pub force: bool,
     pub import: ImportOptions,
+    /// The configuration names its stages: each must run (see [`crate::pipeline::run`]).
+    pub strict: bool,
 }
 
 /// The hashes a session's output must record for it to be up to date.
@@ -294,7 +296,7 @@ fn run_one(s: &SessionInput, output: &Path, opts: &BatchOptions, registry: &[&dy
         write_session(&session, &p, Vec::new()).map_err(|e| e.to_string())?;
         p
     };
-    let report = process_file(&mcap_input, output, &opts.config, registry).map_err(|e| e.to_string())?;
+    let report = process_file(&mcap_input, output, &opts.config, registry, opts.strict).map_err(|e| e.to_string())?;
     let mut figures = BTreeMap::new();
     figures.insert("messages".to_string(), report.written.messages as f64);
     Ok(SessionResult {

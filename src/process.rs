@@ -100,10 +100,15 @@ fn provenance_metadata(p: &pb::Provenance) -> BTreeMap<String, String> {
 }
 
 /// Loads `bytes`, applies the subject overrides and runs the configured stages.
-pub fn run_stages(bytes: &[u8], config: &Config, registry: &[&dyn Stage]) -> Result<(LoadedFile, PipelineRun), ProcessError> {
+pub fn run_stages(
+    bytes: &[u8],
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+) -> Result<(LoadedFile, PipelineRun), ProcessError> {
     let mut loaded = load_bytes(bytes)?;
     apply_subject_overrides(&mut loaded.session.meta.subject, &config.subject);
-    let run = crate::pipeline::run(&loaded.session, config, registry)
+    let run = crate::pipeline::run(&loaded.session, config, registry, strict)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
     Ok((loaded, run))
 }
@@ -133,15 +138,18 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
 }
 
 /// Processes the MCAP session at `input` into `output` (atomically; the input is only read).
+///
+/// `strict`: the stages were named by the user (see [`crate::pipeline::run`]).
 pub fn process_file(
     input: &Path,
     output: &Path,
     config: &Config,
     registry: &[&dyn Stage],
+    strict: bool,
 ) -> Result<ProcessReport, ProcessError> {
     let bytes = std::fs::read(input).map_err(|source| ProcessError::Read { path: input.to_path_buf(), source })?;
     let input_sha256 = sha256_hex(&bytes);
-    let (loaded, run) = run_stages(&bytes, config, registry).map_err(|e| match e {
+    let (loaded, run) = run_stages(&bytes, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
         ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
         other => other,

@@ -20,7 +20,7 @@ fn grf_arrows_start_at_the_cop_and_point_along_the_force() {
     let out = dir.path().join("d.mcap");
     let s = import_path(&common::data("gait/opensim-core/walking2.c3d"), &ImportOptions::default()).unwrap();
     write_session(&s, &raw, vec![]).unwrap();
-    biomcap::process::process_file(&raw, &out, &Config::default(), &biomcap::stages::registry()).unwrap();
+    biomcap::process::process_file(&raw, &out, &Config::default(), &biomcap::stages::registry(), false).unwrap();
     common::check_both(&out, &["/scene"]);
 
     let bytes = std::fs::read(&out).unwrap();

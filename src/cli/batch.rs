@@ -33,9 +33,9 @@ pub struct BatchArgs {
 }
 
 pub fn run(args: &BatchArgs) -> anyhow::Result<ExitCode> {
-    let config = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
+    let (config, strict) = match &args.config {
+        Some(p) => Config::from_file_with_stages(p)?,
+        None => (Config::default(), false),
     };
     let mut sessions = batch::gather(&args.inputs)?;
     let mut suffix = String::new();
@@ -46,7 +46,7 @@ pub fn run(args: &BatchArgs) -> anyhow::Result<ExitCode> {
     }
     std::fs::create_dir_all(&args.output)?;
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
-    let opts = BatchOptions { out_dir: args.output.clone(), config, jobs, force: args.force, import: ImportOptions::default() };
+    let opts = BatchOptions { out_dir: args.output.clone(), config, jobs, force: args.force, import: ImportOptions::default(), strict };
     let registry = biomcap::stages::registry();
     let total = sessions.len();
     let started = Instant::now();

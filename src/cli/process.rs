@@ -22,18 +22,19 @@ pub struct ProcessArgs {
 }
 
 pub fn run(args: &ProcessArgs) -> anyhow::Result<ExitCode> {
-    let mut config = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
+    let (mut config, mut strict) = match &args.config {
+        Some(p) => Config::from_file_with_stages(p)?,
+        None => (Config::default(), false),
     };
     if let Some(s) = &args.stages {
         config.stages = s.iter().map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect();
+        strict = true;
     }
     if args.output == args.input {
         anyhow::bail!("{}: the output must not replace the input", args.output.display());
     }
     let registry = biomcap::stages::registry();
-    let report = process_file(&args.input, &args.output, &config, &registry)?;
+    let report = process_file(&args.input, &args.output, &config, &registry, strict)?;
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }

@@ -91,7 +91,7 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Self {
-            stages: vec!["kinematics".into()],
+            stages: vec!["kinematics".into(), "kinetics".into()],
             subject: SubjectOverrides::default(),
             kinematics: KinematicsConfig::default(),
             kinetics: KineticsConfig::default(),
@@ -102,8 +102,10 @@ impl Default for Config {
 /// Every parameter with its default and a one-line comment (`biomcap config --default`).
 pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key is optional; the values shown are the defaults.
 
-# Stages to run, in any order: the runner orders them by what each needs.
-stages = ["kinematics"]
+# Stages to run, in any order: the runner orders them by what each needs. With this default list
+# a stage whose inputs the session lacks (no force plates, no marker model) is skipped with a note;
+# stages named in a configuration file or with --stages must run, or `process` fails saying why.
+stages = ["kinematics", "kinetics"]
 
 [subject]
 # Replace the session's subject measurements (SI units). Unset: taken from the session.
@@ -141,8 +143,16 @@ impl Config {
 
     /// Reads a configuration file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Ok(Self::from_file_with_stages(path)?.0)
+    }
+
+    /// Reads a configuration file, and says whether it names the stages itself (then they must
+    /// all run: see [`crate::pipeline::run`]).
+    pub fn from_file_with_stages(path: &Path) -> Result<(Self, bool), ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
-        Self::from_toml(&text, &path.display().to_string())
+        let config = Self::from_toml(&text, &path.display().to_string())?;
+        let names_stages = toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("stages"));
+        Ok((config, names_stages))
     }
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {

@@ -77,6 +77,9 @@ pub struct StageOutput {
 pub enum StageError {
     #[error("stage `{stage}`: {what}")]
     Failed { stage: &'static str, what: String },
+    /// An input the stage needs was not produced for this session (e.g. no marker model fitted).
+    #[error("stage `{stage}`: {what}")]
+    MissingInput { stage: &'static str, what: String },
 }
 
 /// One processing step.
@@ -167,11 +170,36 @@ pub struct PipelineRun {
 }
 
 /// Plans and runs the configured stages over `session`.
-pub fn run(session: &Session, config: &Config, registry: &[&dyn Stage]) -> Result<PipelineRun, PipelineError> {
-    let order = plan(&config.stages, registry, session)?;
+///
+/// `strict`: the user named the stages, so a stage that cannot run is an error. Otherwise (the
+/// default stage list) such a stage is skipped with a note saying why, so one configuration
+/// serves sessions with and without force plates.
+pub fn run(session: &Session, config: &Config, registry: &[&dyn Stage], strict: bool) -> Result<PipelineRun, PipelineError> {
     let mut out = PipelineRun::default();
+    let mut requested = config.stages.clone();
+    let order = loop {
+        match plan(&requested, registry, session) {
+            Ok(order) => break order,
+            Err(PipelineError::NeedsData { stage, needs }) if !strict => {
+                out.warnings.push(format!("{stage}: skipped: needs {needs}, which this session does not have"));
+                requested.retain(|s| s != stage);
+            }
+            Err(PipelineError::NeedsStage { stage, needs, provider }) if !strict => {
+                out.warnings.push(format!("{stage}: skipped: needs {needs} from stage `{provider}`"));
+                requested.retain(|s| s != stage);
+            }
+            Err(e) => return Err(e),
+        }
+    };
     for stage in order {
-        let o = stage.run(session, &out.derived, config)?;
+        let o = match stage.run(session, &out.derived, config) {
+            Ok(o) => o,
+            Err(StageError::MissingInput { stage, what }) if !strict => {
+                out.warnings.push(format!("{stage}: skipped: {what}"));
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
         out.derived.absorb(o.derived);
         out.warnings.extend(o.warnings.into_iter().map(|w| format!("{}: {w}", stage.name())));
         out.notes.extend(o.notes.into_iter().map(|n| format!("{}: {n}", stage.name())));

@@ -1,10 +1,11 @@
 //! The processing stages, each a pure function over the session (see [`crate::pipeline::Stage`]).
 
 pub mod kinematics;
+pub mod kinetics;
 
 use crate::pipeline::Stage;
 
 /// Every stage the pipeline knows, in no particular order (the runner orders them).
 pub fn registry() -> Vec<&'static dyn Stage> {
-    vec![&kinematics::Kinematics]
+    vec![&kinematics::Kinematics, &kinetics::Kinetics]
 }

@@ -1,0 +1,248 @@
+//! Stage `kinetics`: 3-D inverse dynamics with the measured force plates (METHODS.md §2),
+//! bottom-up from the feet, the free ends (hands, head) down to the lumbar joint.
+//!
+//! - Segment masses, centres of mass and cylinder inertias (2.3) from the body mass and each
+//!   segment's measured length (median over the trial) with the configured table.
+//! - Plate-to-foot assignment per contact (a run of frames with a valid CoP): the foot whose
+//!   centre (mid-point of its proximal and distal points) is nearest to the contact's mean CoP,
+//!   if within `kinetics.plate_foot_max_distance_m`. A foot on no plate is unknown at that frame,
+//!   never zero, so its leg's loads are invalid there.
+//! - Plate wrenches are taken at the sample nearest each marker frame (not re-filtered).
+//! - Untracked segments (e.g. arms in a lower-body set) make the loads that depend on them
+//!   unknown; they get nominal inertias only so the solver's inputs are complete.
+
+use crate::body::marker_model::SegmentFrames;
+use crate::body::segments::{SegmentId, SegmentTable, Sex};
+use crate::body::segment_properties;
+use crate::dynamics::chain::{BodyMotion, ExternalLoads, bottom_up};
+use crate::dynamics::kinematics::{PointTrack, SegmentPoses};
+use crate::dynamics::newton_euler::SegmentInertia;
+use crate::dynamics::{JointId, PerJoint, PerSegment, Side, Wrench};
+use crate::pipeline::products::JointLoadSeries;
+use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
+use crate::session::{Session, TimeBase, Vec3, nan3};
+use crate::units::{Kilograms, Metres};
+
+pub struct Kinetics;
+
+const NAME: &str = "kinetics";
+
+fn failed(what: String) -> StageError {
+    StageError::Failed { stage: NAME, what }
+}
+
+/// Short joint name used in `/kinetics/joints` (`ankle_l`, `lumbar`, …).
+pub fn joint_name(j: JointId) -> String {
+    let side = |s: Side| if s == Side::Left { "l" } else { "r" };
+    match j {
+        JointId::Ankle(s) => format!("ankle_{}", side(s)),
+        JointId::Knee(s) => format!("knee_{}", side(s)),
+        JointId::Hip(s) => format!("hip_{}", side(s)),
+        JointId::Lumbar => "lumbar".into(),
+        JointId::Neck => "neck".into(),
+        JointId::Shoulder(s) => format!("shoulder_{}", side(s)),
+        JointId::Elbow(s) => format!("elbow_{}", side(s)),
+        JointId::Wrist(s) => format!("wrist_{}", side(s)),
+    }
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// Per-frame wrench of each foot from the plates (see the module doc for the assignment).
+fn foot_wrenches(
+    session: &Session,
+    time: &TimeBase,
+    feet: [Option<&SegmentFrames>; 2],
+    max_distance: f64,
+    notes: &mut Vec<String>,
+) -> [Vec<Option<Wrench>>; 2] {
+    let n = time.len;
+    let mut out = [vec![None; n], vec![None; n]];
+    let centre = |s: &SegmentFrames, f: usize| -> Option<Vec3> {
+        (*s.valid.get(f)?).then(|| (s.proximal[f] + s.distal[f]) / 2.0)
+    };
+    for plate in &session.force_plates {
+        // The plate sample nearest each frame.
+        let sample: Vec<Option<(Vec3, Vec3, Vec3)>> = (0..n)
+            .map(|f| {
+                let k = ((time.time(f).0 - plate.time.start.0) * plate.time.rate.0).round();
+                if k < 0.0 {
+                    return None;
+                }
+                let k = k as usize;
+                (*plate.cop_valid.get(k)?).then(|| (plate.cop[k], plate.force[k], plate.free_moment[k]))
+            })
+            .collect();
+        let mut f = 0;
+        while f < n {
+            if sample[f].is_none() {
+                f += 1;
+                continue;
+            }
+            let start = f;
+            while f < n && sample[f].is_some() {
+                f += 1;
+            }
+            let run = start..f;
+            let cops: Vec<Vec3> = run.clone().filter_map(|i| sample[i].map(|s| s.0)).collect();
+            let mean_cop = cops.iter().sum::<Vec3>() / cops.len() as f64;
+            let distance = |foot: Option<&SegmentFrames>| -> Option<f64> {
+                let foot = foot?;
+                let d: Vec<f64> = run.clone().filter_map(|i| centre(foot, i)).map(|c| (c - mean_cop).norm()).collect();
+                median(d)
+            };
+            let (dl, dr) = (distance(feet[0]), distance(feet[1]));
+            let side = match (dl, dr) {
+                (Some(l), Some(r)) if l <= r && l <= max_distance => Some(0),
+                (Some(l), None) if l <= max_distance => Some(0),
+                (_, Some(r)) if r <= max_distance => Some(1),
+                _ => None,
+            };
+            match side {
+                Some(s) => {
+                    for i in run.clone() {
+                        if let Some((cop, force, free)) = sample[i] {
+                            out[s][i] = Some(Wrench::from_plate(cop, force, free));
+                        }
+                    }
+                    notes.push(format!(
+                        "plate {} contact {:.3}–{:.3} s assigned to the {} foot",
+                        plate.name,
+                        time.time(run.start).0,
+                        time.time(run.end - 1).0,
+                        if s == 0 { "left" } else { "right" }
+                    ));
+                }
+                None => notes.push(format!(
+                    "plate {} contact {:.3}–{:.3} s: no foot within {max_distance} m, not used",
+                    plate.name,
+                    time.time(run.start).0,
+                    time.time(run.end - 1).0
+                )),
+            }
+        }
+    }
+    out
+}
+
+/// Inverse dynamics of `segments` with the session's plates.
+pub fn inverse_dynamics(
+    session: &Session,
+    segments: &[SegmentFrames],
+    config: &Config,
+) -> Result<(JointLoadSeries, Vec<String>), StageError> {
+    let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
+        stage: NAME,
+        what: "needs the subject's body mass: the session has none; set subject.body_mass_kg in the configuration".into(),
+    })?;
+    let table = match config.kinetics.segment_table.as_str() {
+        "ae1992" => SegmentTable::Ae1992,
+        other => {
+            return Err(failed(format!(
+                "segment table {other} needs the subject's xiphion position, which no session carries yet; use ae1992"
+            )));
+        }
+    };
+    let first = segments.first().ok_or_else(|| failed("no segments".into()))?;
+    let time = first.time;
+    let by_id = |id: SegmentId| segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id));
+
+    let mut notes = Vec::new();
+    let mut inertia_error = None;
+    let inertia: PerSegment<SegmentInertia> = PerSegment::from_fn(|id| {
+        let length = by_id(id).and_then(|s| median(s.lengths())).unwrap_or(0.3);
+        match segment_properties(table, Sex::Male, id, Kilograms(mass), Metres(length)) {
+            Ok(p) => SegmentInertia { mass: p.mass.0, inertia_diag: Vec3::new(p.inertia.x, p.inertia.y, p.inertia.z) },
+            Err(e) => {
+                inertia_error.get_or_insert_with(|| e.to_string());
+                SegmentInertia { mass: 1.0, inertia_diag: Vec3::new(1.0, 1.0, 1.0) }
+            }
+        }
+    });
+    if let Some(e) = inertia_error {
+        return Err(failed(e));
+    }
+    let poses: PerSegment<Option<SegmentPoses>> = PerSegment::from_fn(|id| {
+        let s = by_id(id)?;
+        let length = median(s.lengths())?;
+        let com_fraction = segment_properties(table, Sex::Male, id, Kilograms(mass), Metres(length))
+            .ok()
+            .map(|p| p.com_from_origin.0 / length)?;
+        let com = (0..time.len)
+            .map(|f| if s.valid[f] { s.proximal[f] + (s.distal[f] - s.proximal[f]) * com_fraction } else { nan3() })
+            .collect();
+        Some(SegmentPoses { com, rotation: s.rotation.clone(), valid: s.valid.clone() })
+    });
+    let joints: PerJoint<Option<PointTrack>> = PerJoint::from_fn(|j| {
+        let s = by_id(j.distal())?;
+        Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
+    });
+    let motion = BodyMotion::from_poses(time.rate, &poses, joints).map_err(|e| failed(e.to_string()))?;
+
+    let feet = [by_id(SegmentId::Foot(Side::Left)), by_id(SegmentId::Foot(Side::Right))];
+    let [left, right] = foot_wrenches(session, &time, feet, config.kinetics.plate_foot_max_distance_m, &mut notes);
+    let external = ExternalLoads::feet(left, right);
+    let solved = bottom_up(&motion, &inertia, &external, session.meta.lab.vertical).map_err(|e| failed(e.to_string()))?;
+
+    let names: Vec<String> = JointId::ALL.iter().map(|j| joint_name(*j)).collect();
+    let nj = names.len();
+    let mut series = JointLoadSeries {
+        time,
+        solution: "bottom_up".into(),
+        names,
+        force: vec![nan3(); time.len * nj],
+        moment: vec![nan3(); time.len * nj],
+        moment_local: vec![nan3(); time.len * nj],
+        valid: vec![false; time.len * nj],
+    };
+    for (k, j) in JointId::ALL.iter().enumerate() {
+        let loads = solved.loads.get(*j);
+        let local = solved.loads.anatomical_moments(*j, &motion);
+        for f in 0..time.len {
+            let i = f * nj + k;
+            if let Some(l) = loads.get(f).filter(|l| l.valid) {
+                series.force[i] = l.force;
+                series.moment[i] = l.moment;
+                series.valid[i] = true;
+                if let Some(Some(a)) = local.get(f) {
+                    series.moment_local[i] = Vec3::new(a.flexion_extension, a.abduction_adduction, a.axial_rotation);
+                }
+            }
+        }
+    }
+    Ok((series, notes))
+}
+
+impl Stage for Kinetics {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+    fn about(&self) -> &'static str {
+        "3-D Newton–Euler inverse dynamics with the measured force plates"
+    }
+    fn needs(&self) -> &'static [Product] {
+        &[Product::Segments, Product::ForcePlates]
+    }
+    fn produces(&self) -> &'static [Product] {
+        &[Product::JointLoads]
+    }
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
+        let segments = derived.segments.as_deref().ok_or(StageError::MissingInput {
+            stage: NAME,
+            what: "no segment frames: the kinematics stage fitted no marker model to these markers (see its warning)".into(),
+        })?;
+        let (series, notes) = inverse_dynamics(session, segments, config)?;
+        Ok(StageOutput {
+            derived: Derived { joint_loads: Some(series), ..Derived::default() },
+            warnings: Vec::new(),
+            notes,
+        })
+    }
+}
