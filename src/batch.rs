@@ -445,7 +445,9 @@ mod tests {
             seen.extend(shard(sessions.clone(), k, 3));
         }
         seen.sort();
-        assert_eq!(seen, sessions);
+        let mut all = sessions;
+        all.sort();
+        assert_eq!(seen, all);
         assert!(parse_shard("3/3").is_err() && parse_shard("a/2").is_err() && parse_shard("1/0").is_err());
         assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
     }
