@@ -23,6 +23,9 @@ pub enum Side {
 }
 
 impl Side {
+    /// Left, then right.
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
     pub fn name(self) -> &'static str {
         match self {
             Side::Left => "left",
