@@ -7,6 +7,9 @@
 //!   centre (mid-point of its proximal and distal points) is nearest to the contact's mean CoP,
 //!   if within `kinetics.plate_foot_max_distance_m`. A foot on no plate is unknown at that frame,
 //!   never zero, so its leg's loads are invalid there.
+//! - Per-foot ground reactions (plates named `left`/`right`, e.g. from an OpenSim GRF file) are
+//!   already assigned: below the CoP threshold the (small) measured force is applied at the
+//!   foot's centre, so the leg's loads are known over the whole cycle, swing included.
 //! - Plate wrenches are taken at the sample nearest each marker frame (not re-filtered).
 //! - Untracked segments (e.g. arms in a lower-body set) make the loads that depend on them
 //!   unknown; they get nominal inertias only so the solver's inputs are complete.
@@ -69,6 +72,31 @@ fn foot_wrenches(
         (*s.valid.get(f)?).then(|| (s.proximal[f] + s.distal[f]) / 2.0)
     };
     for plate in &session.force_plates {
+        let per_foot = match plate.name.as_str() {
+            "left" => Some(0),
+            "right" => Some(1),
+            _ => None,
+        };
+        if let Some(s) = per_foot {
+            for (f, slot) in out[s].iter_mut().enumerate() {
+                let k = ((time.time(f).0 - plate.time.start.0) * plate.time.rate.0).round();
+                if k < 0.0 || k as usize >= plate.time.len {
+                    continue;
+                }
+                let k = k as usize;
+                if plate.cop_valid[k] {
+                    *slot = Some(Wrench::from_plate(plate.cop[k], plate.force[k], plate.free_moment[k]));
+                } else if plate.valid[k] {
+                    // Below the CoP threshold (foot off, or barely touching): the small measured
+                    // force, applied at the foot's centre since its point is unknown.
+                    if let Some(at) = feet[s].and_then(|foot| centre(foot, f)) {
+                        *slot = Some(Wrench::new(plate.force[k], Vec3::zeros(), at));
+                    }
+                }
+            }
+            notes.push(format!("per-foot ground reaction {} applied to the {} foot", plate.name, plate.name));
+            continue;
+        }
         // The plate sample nearest each frame.
         let sample: Vec<Option<(Vec3, Vec3, Vec3)>> = (0..n)
             .map(|f| {

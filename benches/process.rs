@@ -1,0 +1,60 @@
+//! `process` throughput in frames per second, per stage and for the whole run (load, stages,
+//! write), next to merely loading the session (the baseline), on real walking trials.
+//! Run: `cargo bench --bench process`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+use std::io::Cursor;
+use std::path::Path;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+
+use biomcap::import::{ImportOptions, import_path};
+use biomcap::mcap_io::{channels::RawChannels, load_bytes, write_to, FileContents};
+use biomcap::pipeline::{Config, Derived, Stage};
+use biomcap::stages::{kinematics::Kinematics, kinetics::Kinetics};
+
+fn session_bytes(rel: &str) -> (Vec<u8>, usize) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
+    let s = import_path(&path, &ImportOptions::default()).unwrap();
+    let frames = s.markers().unwrap().frames();
+    let raw = RawChannels::new(&s);
+    let mut out = Cursor::new(Vec::new());
+    write_to(&mut out, &raw.sources(), &FileContents { start_time_ns: s.meta.start_time_ns, ..Default::default() }).unwrap();
+    (out.into_inner(), frames)
+}
+
+fn bench(c: &mut Criterion) {
+    let config = Config::default();
+    let registry = biomcap::stages::registry();
+    for rel in ["c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d", "gait/biomechzoo/HC030A/Turn/HC030A22.c3d"] {
+        let (bytes, frames) = session_bytes(rel);
+        let session = load_bytes(&bytes).unwrap().session;
+        let after_kin = Kinematics.run(&session, &Derived::default(), &config).unwrap().derived;
+        let name = Path::new(rel).file_stem().unwrap().to_string_lossy().into_owned();
+        let mut g = c.benchmark_group(format!("process/{name}"));
+        g.throughput(Throughput::Elements(frames as u64));
+        g.sample_size(10);
+        g.bench_function("load MCAP (baseline)", |b| b.iter(|| black_box(load_bytes(&bytes).unwrap())));
+        g.bench_function("stage kinematics", |b| {
+            b.iter(|| black_box(Kinematics.run(&session, &Derived::default(), &config).unwrap()))
+        });
+        g.bench_function("stage kinetics", |b| b.iter(|| black_box(Kinetics.run(&session, &after_kin, &config).unwrap())));
+        g.bench_function("whole process (load, stages, write)", |b| {
+            b.iter(|| {
+                let (loaded, run) = biomcap::process::run_stages(&bytes, &config, &registry, false).unwrap();
+                let raw = RawChannels::new(&loaded.session);
+                let derived = biomcap::process::derived_channels(&loaded.session, &run.derived);
+                let mut sources = raw.sources();
+                sources.extend(derived.iter().map(|d| d.as_ref()));
+                let contents = FileContents { start_time_ns: loaded.session.meta.start_time_ns, ..Default::default() };
+                black_box(write_to(Cursor::new(Vec::new()), &sources, &contents).unwrap())
+            })
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
