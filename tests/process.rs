@@ -65,7 +65,14 @@ fn config_errors_and_missing_stage_inputs_are_precise() {
     let mot = common::data("gait/gait2354/subject01_walk1_grf.mot");
     ok(biomcap(&["import", mot.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
     let out = dir.path().join("out.mcap");
+    // The default stage list skips what the session cannot feed, and says so.
     let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let t = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("warning: kinematics: skipped: needs marker trajectories, which this session does not have"), "{t}");
+    std::fs::remove_file(&out).unwrap();
+    // Stages named by the user must run.
+    let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--stages", "kinematics"]);
     assert_eq!(o.status.code(), Some(1));
     let t = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(t.contains("stage `kinematics` needs marker trajectories, which this session does not have"), "{t}");
