@@ -60,7 +60,12 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         let rate = c.rate_hz.map(|r| format!("{r} Hz")).unwrap_or_default();
         let mut content = Vec::new();
         if let Some(n) = c.items {
-            content.push(format!("{n} points"));
+            let noun = match c.schema.as_str() {
+                "biomcap.v1.SegmentFrame" => "segments",
+                "biomcap.v1.JointLoadFrame" => "joints",
+                _ => "points",
+            };
+            content.push(format!("{n} {noun}"));
         }
         if let (Some(n), Some(_)) = (c.samples, c.rate_hz) {
             if n != c.messages {

@@ -75,7 +75,9 @@ impl ChannelSource for PointChannel<'_> {
         "biomcap.v1.PointFrame"
     }
     fn metadata(&self) -> BTreeMap<String, String> {
-        rate_metadata(&self.series.time, &self.series.unit)
+        let mut m = rate_metadata(&self.series.time, &self.series.unit);
+        m.insert("items".to_string(), self.series.names.len().to_string());
+        m
     }
     fn len(&self) -> usize {
         self.series.time.len
@@ -541,7 +543,9 @@ impl ChannelSource for SegmentChannel<'_> {
         "biomcap.v1.SegmentFrame"
     }
     fn metadata(&self) -> BTreeMap<String, String> {
-        self.segments.first().map(|s| rate_metadata(&s.time, "m")).unwrap_or_default()
+        let mut m = self.segments.first().map(|s| rate_metadata(&s.time, "m")).unwrap_or_default();
+        m.insert("items".to_string(), self.segments.len().to_string());
+        m
     }
     fn len(&self) -> usize {
         self.segments.first().map_or(0, |s| s.time.len)
@@ -599,6 +603,7 @@ impl ChannelSource for JointLoadChannel<'_> {
     fn metadata(&self) -> BTreeMap<String, String> {
         let mut m = rate_metadata(&self.series.time, "N, N.m");
         m.insert("solution".to_string(), self.series.solution.clone());
+        m.insert("items".to_string(), self.series.names.len().to_string());
         m
     }
     fn len(&self) -> usize {

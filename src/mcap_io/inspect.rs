@@ -23,7 +23,7 @@ pub struct ChannelInfo {
     /// Samples carried (more than `messages` for packed analog blocks).
     pub samples: Option<u64>,
     pub unit: Option<String>,
-    /// Number of named items (markers, points) per message, when known.
+    /// Number of named items (points, segments, joints) per message, when known.
     pub items: Option<usize>,
 }
 
@@ -137,7 +137,9 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
                 rate_hz: num("rate_hz"),
                 samples: md.get("samples").and_then(|v| v.parse().ok()),
                 unit: md.get("unit").cloned(),
-                items: info.filter(|i| i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs")).map(|i| i.names.len()),
+                items: md.get("items").and_then(|v| v.parse().ok()).or_else(|| {
+                    info.filter(|i| i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs")).map(|i| i.names.len())
+                }),
             }
         })
         .collect();
