@@ -49,11 +49,11 @@ fn sagittal_moments_match_plug_in_gait() {
                 let (mut a, mut b) = (Vec::new(), Vec::new());
                 for fr in 0..loads.time.len {
                     let i = fr * nj + k;
-                    if let (true, Some(v)) = (loads.valid[i], pig.get(fr, p)) {
-                        if loads.moment_local[i].x.is_finite() {
-                            a.push(sign * loads.moment_local[i].x / mass);
-                            b.push(v.x);
-                        }
+                    if let (true, Some(v)) = (loads.valid[i], pig.get(fr, p))
+                        && loads.moment_local[i].x.is_finite()
+                    {
+                        a.push(sign * loads.moment_local[i].x / mass);
+                        b.push(v.x);
                     }
                 }
                 if a.len() < 20 {
@@ -74,7 +74,7 @@ fn sagittal_moments_match_plug_in_gait() {
     // our 0.1 s fill limit change the left hip there (r 0.89 measured), so it gets 0.85.
     let bad: Vec<_> = all
         .iter()
-        .filter(|(f, _, r, _)| !(*r >= if f.contains("Hole") { 0.85 } else { 0.9 }))
+        .filter(|(f, _, r, _)| r.is_nan() || *r < if f.contains("Hole") { 0.85 } else { 0.9 })
         .collect();
     assert!(bad.is_empty(), "r below the limit: {bad:?}");
     let mut rs: Vec<f64> = all.iter().map(|c| c.2).collect();

@@ -55,7 +55,7 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
     }
     let _ = writeln!(s, "channels:");
     let w = i.channels.iter().map(|c| c.topic.len()).max().unwrap_or(5).max(5);
-    let _ = writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", "topic", "schema", "messages", "rate", "content");
+    let _ = writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  content", "topic", "schema", "messages", "rate");
     for c in &i.channels {
         let rate = c.rate_hz.map(|r| format!("{r} Hz")).unwrap_or_default();
         let mut content = Vec::new();
@@ -67,10 +67,10 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
             };
             content.push(format!("{n} {noun}"));
         }
-        if let (Some(n), Some(_)) = (c.samples, c.rate_hz) {
-            if n != c.messages {
-                content.push(format!("{n} samples"));
-            }
+        if let (Some(n), Some(_)) = (c.samples, c.rate_hz)
+            && n != c.messages
+        {
+            content.push(format!("{n} samples"));
         }
         if let Some(u) = &c.unit {
             content.push(u.clone());

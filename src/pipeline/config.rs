@@ -207,8 +207,8 @@ mod tests {
 
     #[test]
     fn every_parameter_is_documented() {
-        let mut full = Config::default();
-        full.subject = SubjectOverrides {
+        let full = Config {
+            subject: SubjectOverrides {
             body_mass_kg: Some(1.0),
             height_m: Some(1.0),
             leg_length_left_m: Some(1.0),
@@ -218,6 +218,8 @@ mod tests {
             ankle_width_left_m: Some(1.0),
             ankle_width_right_m: Some(1.0),
             other: [("InterAsisDistance".to_string(), 1.0)].into(),
+            },
+            ..Config::default()
         };
         let text = full.to_toml();
         for line in text.lines() {

@@ -113,10 +113,10 @@ impl SceneChannel<'_> {
                     color: color(0.3, 0.35, 0.45, 0.6),
                 });
             }
-            if let Some((cop, force)) = plate_sample(p, t) {
-                if let Some(dir) = force.try_normalize(1e-9) {
-                    grf.arrows.push(force_arrow(&cop, &dir, force.norm(), color(0.1, 0.6, 1.0, 1.0)));
-                }
+            if let Some((cop, force)) = plate_sample(p, t)
+                && let Some(dir) = force.try_normalize(1e-9)
+            {
+                grf.arrows.push(force_arrow(&cop, &dir, force.norm(), color(0.1, 0.6, 1.0, 1.0)));
             }
         }
         let mut entities = vec![markers, plates, grf];
