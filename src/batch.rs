@@ -392,7 +392,7 @@ pub fn write_summary(dir: &Path, suffix: &str, results: &[SessionResult]) -> Res
         let err = |source| BatchError::Write { path: path.clone(), source };
         let mut tmp = tempfile::Builder::new().prefix(".biomcap-").suffix(".partial").tempfile_in(dir).map_err(err)?;
         std::io::Write::write_all(&mut tmp, &data).map_err(err)?;
-        tmp.persist(&path).map_err(|e| err(e.error))?;
+        crate::mcap_io::writer::persist(tmp, &path).map_err(err)?;
         Ok(())
     };
     let json = serde_json::to_vec_pretty(results).unwrap_or_default();

@@ -565,7 +565,7 @@ impl ChannelSource for SegmentChannel<'_> {
                     .get(f)
                     .filter(|_| valid)
                     .map(|r| {
-                        let rot = nalgebra::Rotation3::from_matrix(r);
+                        let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
                         let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
                         [q.i, q.j, q.k, q.w]
                     })

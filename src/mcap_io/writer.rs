@@ -97,8 +97,20 @@ pub fn write_file(
     out.flush().map_err(io_err)?;
     drop(out);
     tmp.as_file().sync_all().map_err(io_err)?;
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    persist(tmp, path).map_err(io_err)?;
     Ok(summary)
+}
+
+/// Renames a finished temporary file into place, readable by others like any file the user
+/// creates (temporary files start private).
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))?;
+    }
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 /// Writes an MCAP file to any seekable sink (used by [`write_file`] and in-memory tests).
@@ -113,6 +125,9 @@ pub fn write_to<W: Write + Seek>(
         .library(crate::library_id())
         .compression(Some(mcap::Compression::Zstd))
         .chunk_size(Some(CHUNK_SIZE))
+        // zstd level 1: at the default level 3 compression was half of the import time (perf on
+        // HC030A22: 0.18 s → 0.12 s), for files about 15 % smaller.
+        .compression_level(1)
         // Single-threaded compression: the same input gives the same bytes on every machine.
         .compression_threads(0);
     let mut writer = options.create(sink)?;

@@ -211,7 +211,7 @@ impl ChannelSource for TransformChannel<'_> {
             .iter()
             .filter(|s| s.valid.get(f).copied().unwrap_or(false))
             .map(|s| {
-                let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&s.rotation[f]));
+                let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(s.rotation[f]));
                 fg::FrameTransform {
                     timestamp: ts,
                     parent_frame_id: LAB_FRAME.to_string(),
