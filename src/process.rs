@@ -131,6 +131,9 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     if let Some(s) = &d.segments {
         v.push(Box::new(SegmentChannel { segments: s }));
     }
+    if let Some(a) = &d.joint_angles {
+        v.push(Box::new(PointChannel { series: a, topic: "/kinematics/angles".into() }));
+    }
     if let Some(j) = &d.joint_loads {
         v.push(Box::new(JointLoadChannel { series: j }));
     }

@@ -81,3 +81,40 @@ fn sagittal_moments_match_plug_in_gait() {
     rs.sort_by(f64::total_cmp);
     println!("median r over {} comparisons: {:.3}, lowest {:.3}", rs.len(), rs[rs.len() / 2], rs[0]);
 }
+
+/// Sagittal joint angles against Plug-in Gait's: same sign for hip and ankle, opposite for the
+/// knee (Plug-in Gait counts knee flexion positive), and Plug-in Gait's ankle carries a constant
+/// offset from its foot definition (so only r is compared, not the level).
+#[test]
+fn sagittal_angles_match_plug_in_gait() {
+    let mut files = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
+    files.retain(|f| f.to_string_lossy().contains("Straight"));
+    files.push(common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d"));
+    let registry = biomcap::stages::registry();
+    let mut worst: f64 = 1.0;
+    for file in &files {
+        let session = import_path(file, &ImportOptions::default()).unwrap();
+        let out = run(&session, &Config::default(), &registry, true).unwrap();
+        let ours = out.derived.joint_angles.as_ref().unwrap();
+        let pig = session.points_of(PointKind::Angles).unwrap();
+        for side in ["l", "r"] {
+            for (joint, vicon, sign) in [("hip", "HipAngles", 1.0), ("knee", "KneeAngles", -1.0), ("ankle", "AnkleAngles", 1.0)] {
+                let prefix = if side == "l" { "L" } else { "R" };
+                let k = ours.index_of(&format!("{joint}_{side}")).unwrap();
+                let p = pig.index_of(&format!("{prefix}{vicon}")).unwrap();
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for f in 0..ours.frames() {
+                    if let (Some(x), Some(y)) = (ours.get(f, k), pig.get(f, p)) {
+                        a.push(sign * x.x);
+                        b.push(y.x);
+                    }
+                }
+                let r = pearson(&a, &b);
+                println!("{} {joint}_{side}: r = {r:.4} over {} frames", file.file_name().unwrap().to_string_lossy(), a.len());
+                assert!(a.len() > 100);
+                worst = worst.min(r);
+            }
+        }
+    }
+    assert!(worst >= 0.97, "lowest r {worst:.3}");
+}

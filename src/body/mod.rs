@@ -6,6 +6,7 @@
 //! mass, centre-of-mass offset and principal moments of inertia.
 
 pub mod inertia;
+pub mod joint_angles;
 pub mod joint_centres;
 pub mod marker_model;
 pub mod segments;

@@ -179,6 +179,21 @@ impl JointId {
         JointId::Wrist(Side::Right),
     ];
 
+    /// The short name used in derived channels (`ankle_l`, `lumbar`, `wrist_r`).
+    pub fn short_name(self) -> String {
+        let side = |s: Side| if s == Side::Left { "l" } else { "r" };
+        match self {
+            JointId::Ankle(s) => format!("ankle_{}", side(s)),
+            JointId::Knee(s) => format!("knee_{}", side(s)),
+            JointId::Hip(s) => format!("hip_{}", side(s)),
+            JointId::Lumbar => "lumbar".into(),
+            JointId::Neck => "neck".into(),
+            JointId::Shoulder(s) => format!("shoulder_{}", side(s)),
+            JointId::Elbow(s) => format!("elbow_{}", side(s)),
+            JointId::Wrist(s) => format!("wrist_{}", side(s)),
+        }
+    }
+
     /// Position in [`JointId::ALL`].
     pub fn index(self) -> usize {
         match self {

@@ -27,6 +27,8 @@ pub enum Product {
     JointCentres,
     /// Segment poses (`/kinematics/segments`).
     Segments,
+    /// Joint angles (`/kinematics/angles`).
+    JointAngles,
     /// Net joint loads (`/kinetics/joints`).
     JointLoads,
 }
@@ -41,6 +43,7 @@ impl Product {
             Product::FilteredMarkers => "filtered markers",
             Product::JointCentres => "joint centres",
             Product::Segments => "segment poses",
+            Product::JointAngles => "joint angles",
             Product::JointLoads => "joint moments",
         }
     }

@@ -33,13 +33,15 @@ pub struct Derived {
     pub segments: Option<Vec<SegmentFrames>>,
     /// Name of the marker model applied.
     pub marker_model: Option<String>,
+    /// Joint angles (rad): x flexion, y ab/adduction, z axial rotation.
+    pub joint_angles: Option<PointSeries>,
     pub joint_loads: Option<JointLoadSeries>,
 }
 
 impl Derived {
     /// Takes every product `other` has.
     pub fn absorb(&mut self, other: Derived) {
-        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads } = other;
+        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_angles, joint_loads } = other;
         if filtered_markers.is_some() {
             self.filtered_markers = filtered_markers;
         }
@@ -51,6 +53,9 @@ impl Derived {
         }
         if marker_model.is_some() {
             self.marker_model = marker_model;
+        }
+        if joint_angles.is_some() {
+            self.joint_angles = joint_angles;
         }
         if joint_loads.is_some() {
             self.joint_loads = joint_loads;

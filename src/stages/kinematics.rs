@@ -7,7 +7,11 @@
 //! A session whose markers fit no model, or whose model needs a static calibration trial, still
 //! gets its filtered markers; the stage says why it produced no joint centres.
 
-use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError};
+use crate::body::joint_angles::{cardan_zxy, relative};
+use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
+use crate::body::segments::SegmentId;
+use crate::dynamics::JointId;
+use crate::session::PointKind;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{PointSeries, Session, Vec3};
 use crate::signal::butterworth::butterworth_zero_lag_vec3;
@@ -77,7 +81,7 @@ impl Stage for Kinematics {
         &[Product::Markers]
     }
     fn produces(&self) -> &'static [Product] {
-        &[Product::FilteredMarkers, Product::JointCentres, Product::Segments]
+        &[Product::FilteredMarkers, Product::JointCentres, Product::Segments, Product::JointAngles]
     }
     fn run(&self, session: &Session, _derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let m = session.markers().ok_or_else(|| failed("the session has no markers".into()))?;
@@ -94,6 +98,7 @@ impl Stage for Kinematics {
                     body.segments.len()
                 ));
                 derived.marker_model = Some(body.model);
+                derived.joint_angles = Some(joint_angles(&body.segments));
                 derived.joint_centres = Some(body.joint_centres);
                 derived.segments = Some(body.segments);
             }
@@ -142,4 +147,30 @@ fn body_kinematics(
         Err(e) if config.kinematics.marker_model == "auto" => Ok(Err(e.to_string())),
         Err(e) => Err(failed(e.to_string())),
     }
+}
+
+/// Angles (rad) of every joint whose two segments are tracked, as a point series: x = flexion,
+/// y = ab/adduction, z = axial rotation ([`crate::body::joint_angles`]).
+pub fn joint_angles(segments: &[SegmentFrames]) -> PointSeries {
+    let by_id = |id: SegmentId| segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id));
+    let joints: Vec<(JointId, &SegmentFrames, &SegmentFrames)> = JointId::ALL
+        .iter()
+        .filter_map(|j| Some((*j, by_id(j.proximal())?, by_id(j.distal())?)))
+        .collect();
+    let time = segments.first().map_or(crate::session::TimeBase::new(Hz(0.0), Seconds(0.0), 0), |s| s.time);
+    let names = joints.iter().map(|(j, _, _)| j.short_name()).collect();
+    let mut out = PointSeries::new_invalid(PointKind::Scalars, time, names, "rad");
+    let n = joints.len();
+    for f in 0..time.len {
+        for (k, (_, p, d)) in joints.iter().enumerate() {
+            if !(p.valid[f] && d.valid[f]) {
+                continue;
+            }
+            if let Some((a, b, c)) = cardan_zxy(&relative(&p.rotation[f], &d.rotation[f])) {
+                out.values[f * n + k] = Vec3::new(a, b, c);
+                out.valid[f * n + k] = true;
+            }
+        }
+    }
+    out
 }

@@ -34,21 +34,6 @@ fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
 }
 
-/// Short joint name used in `/kinetics/joints` (`ankle_l`, `lumbar`, …).
-pub fn joint_name(j: JointId) -> String {
-    let side = |s: Side| if s == Side::Left { "l" } else { "r" };
-    match j {
-        JointId::Ankle(s) => format!("ankle_{}", side(s)),
-        JointId::Knee(s) => format!("knee_{}", side(s)),
-        JointId::Hip(s) => format!("hip_{}", side(s)),
-        JointId::Lumbar => "lumbar".into(),
-        JointId::Neck => "neck".into(),
-        JointId::Shoulder(s) => format!("shoulder_{}", side(s)),
-        JointId::Elbow(s) => format!("elbow_{}", side(s)),
-        JointId::Wrist(s) => format!("wrist_{}", side(s)),
-    }
-}
-
 fn median(mut v: Vec<f64>) -> Option<f64> {
     v.retain(|x| x.is_finite());
     if v.is_empty() {
@@ -219,7 +204,7 @@ pub fn inverse_dynamics(
     let external = ExternalLoads::feet(left, right);
     let solved = bottom_up(&motion, &inertia, &external, session.meta.lab.vertical).map_err(|e| failed(e.to_string()))?;
 
-    let names: Vec<String> = JointId::ALL.iter().map(|j| joint_name(*j)).collect();
+    let names: Vec<String> = JointId::ALL.iter().map(|j| j.short_name()).collect();
     let nj = names.len();
     let mut series = JointLoadSeries {
         time,
