@@ -188,6 +188,31 @@ pub fn harrington_hip(inputs: &HarringtonInputs, side: Side) -> Vec3 {
     Vec3::new(x, side.left_sign() * lateral, superior)
 }
 
+/// Hip joint centre of a model whose hip is a point fixed in the pelvis and scaled with it, as
+/// in OpenSim's musculoskeletal models (Gait2354: the hip joint's `location` in the pelvis body,
+/// scaled with the pelvis from marker distances). Offsets from mid-ASIS, as fractions of the
+/// pelvis depth PD (posterior) and width PW (lateral, inferior).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaledHipRatios {
+    /// Posterior offset / PD.
+    pub posterior: f64,
+    /// Lateral offset / PW.
+    pub lateral: f64,
+    /// Inferior offset / PW.
+    pub inferior: f64,
+}
+
+/// Hip joint centre in the Plug-in Gait pelvis frame (x forward, y left, z up; origin mid-ASIS)
+/// from [`ScaledHipRatios`]; `pelvis_width` and `pelvis_depth` in any length unit, the result in
+/// the same unit.
+pub fn scaled_hip(ratios: &ScaledHipRatios, pelvis_width: f64, pelvis_depth: f64, side: Side) -> Vec3 {
+    Vec3::new(
+        -ratios.posterior * pelvis_depth,
+        side.left_sign() * ratios.lateral * pelvis_width,
+        -ratios.inferior * pelvis_width,
+    )
+}
+
 /// Technical frame of a marker cluster: origin `a`, x along a→b, y in the plane (a, b, c)
 /// toward c. Used to carry a point calibrated in a static trial into a movement trial.
 pub fn cluster_frame(a: Vec3, b: Vec3, c: Vec3) -> Option<Matrix3<f64>> {
@@ -298,6 +323,20 @@ mod tests {
         };
         let l = harrington_hip(&i, Side::Left);
         assert!((l - Vec3::new(-45.9, 89.8, -85.9)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn scaled_hip_hand_computed() {
+        // PW 0.26 m, PD 0.20 m; ratios 0.5 / 0.3 / 0.4 → (−0.10, ±0.078, −0.104).
+        let k = ScaledHipRatios {
+            posterior: 0.5,
+            lateral: 0.3,
+            inferior: 0.4,
+        };
+        let l = scaled_hip(&k, 0.26, 0.20, Side::Left);
+        assert!((l - Vec3::new(-0.10, 0.078, -0.104)).norm() < 1e-12, "{l:?}");
+        let r = scaled_hip(&k, 0.26, 0.20, Side::Right);
+        assert!((r - Vec3::new(-0.10, -0.078, -0.104)).norm() < 1e-12, "{r:?}");
     }
 
     #[test]

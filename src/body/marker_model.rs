@@ -57,6 +57,10 @@
 //! - `harrington_hip` (`side`, `frame`, `asis_left`, `asis_right`, `psis_mid`, `use_leg_length`):
 //!   Harrington 2007; PW and PD are the trial means of the marker distances; the leg length
 //!   is used when `use_leg_length` (default true) and the subject has one, else the PW-only form.
+//! - `scaled_hip` (`side`, `frame`, `asis_left`, `asis_right`, `psis_mid`, `posterior`,
+//!   `lateral`, `inferior`): a hip fixed in the pelvis and scaled with it, as in OpenSim's
+//!   models: offsets from mid-ASIS of `posterior`·PD, `lateral`·PW and `inferior`·PW, with PW and
+//!   PD as for `harrington_hip` (see [`crate::body::joint_centres::scaled_hip`]).
 //! - `chord` (`proximal`, `wand`, `joint_marker`, `delta`, optional `wand_rotation`): PiG chord function
 //!   (see [`crate::body::joint_centres::chord`]): the point at `delta` from `joint_marker`, at a right
 //!   angle to `proximal`, in the plane of the three, away from the wand. `wand_rotation =
@@ -87,7 +91,7 @@ use nalgebra::Matrix3;
 use serde::Deserialize;
 
 use crate::body::joint_centres::{
-    self, DavisInputs, HarringtonInputs, Side, SignedAxis, chord, cluster_frame,
+    self, DavisInputs, HarringtonInputs, ScaledHipRatios, Side, SignedAxis, chord, cluster_frame,
     default_asis_trocanter, frame_from_directions, rotate_about, unit,
 };
 use crate::session::{PointKind, PointSeries, Subject, TimeBase, Vec3, nan3};
@@ -258,6 +262,19 @@ pub enum Construction {
         joint_marker: String,
         delta: Distance,
         wand_rotation: Option<AngleRef>,
+    },
+    ScaledHip {
+        side: Side,
+        frame: String,
+        asis_left: String,
+        asis_right: String,
+        psis_mid: String,
+        /// Posterior offset from mid-ASIS as a fraction of the pelvis depth PD.
+        posterior: f64,
+        /// Lateral offset from mid-ASIS as a fraction of the pelvis width PW.
+        lateral: f64,
+        /// Inferior offset from mid-ASIS as a fraction of the pelvis width PW.
+        inferior: f64,
     },
     Cluster {
         markers: [String; 3],
@@ -499,6 +516,12 @@ fn point_refs(c: &Construction) -> Vec<&str> {
             asis_right,
             psis_mid,
             ..
+        }
+        | Construction::ScaledHip {
+            asis_left,
+            asis_right,
+            psis_mid,
+            ..
         } => {
             vec![asis_left, asis_right, psis_mid]
         }
@@ -515,7 +538,8 @@ fn frame_refs(c: &Construction) -> Vec<&str> {
     match c {
         Construction::Offset { frame, .. }
         | Construction::DavisHip { frame, .. }
-        | Construction::HarringtonHip { frame, .. } => vec![frame],
+        | Construction::HarringtonHip { frame, .. }
+        | Construction::ScaledHip { frame, .. } => vec![frame],
         Construction::Cross { u, v, .. } => [u, v]
             .into_iter()
             .filter_map(|vr| match vr {
@@ -1110,6 +1134,34 @@ impl Evaluator<'_> {
         }
     }
 
+    /// Pelvis width PW (inter-ASIS: the subject's measurement, else the trial mean of the marker
+    /// distance) and depth PD (trial mean of the mid-ASIS to mid-PSIS distance), in metres.
+    fn pelvis_width_depth(&mut self, asis_left: &str, asis_right: &str, psis_mid: &str) -> (f64, f64) {
+        let n = self.n();
+        let asis_from_markers = self
+            .mean_distance(asis_left, asis_right)
+            .unwrap_or(f64::NAN);
+        let pw = self
+            .meas
+            .get_or(Measurement::InterAsisDistance, asis_from_markers);
+        let mid_asis: Track = {
+            let (l, r) = (self.track(asis_left), self.track(asis_right));
+            (0..n).map(|f| Some((l[f]? + r[f]?) / 2.0)).collect()
+        };
+        let psis = self.track(psis_mid);
+        let depths: Vec<f64> = mid_asis
+            .iter()
+            .zip(&psis)
+            .filter_map(|(a, b)| Some((a.as_ref()? - b.as_ref()?).norm()))
+            .collect();
+        let pd = if depths.is_empty() {
+            f64::NAN
+        } else {
+            depths.iter().sum::<f64>() / depths.len() as f64
+        };
+        (pw, pd)
+    }
+
     /// Mean over the samples where both are valid of |a − b| (m).
     fn mean_distance(&self, a: &str, b: &str) -> Option<f64> {
         let (ta, tb) = (self.track(a), self.track(b));
@@ -1207,27 +1259,7 @@ impl Evaluator<'_> {
                 psis_mid,
                 use_leg_length,
             } => {
-                let asis_from_markers = self
-                    .mean_distance(asis_left, asis_right)
-                    .unwrap_or(f64::NAN);
-                let pw = self
-                    .meas
-                    .get_or(Measurement::InterAsisDistance, asis_from_markers);
-                let mid_asis: Track = {
-                    let (l, r) = (self.track(asis_left), self.track(asis_right));
-                    (0..n).map(|f| Some((l[f]? + r[f]?) / 2.0)).collect()
-                };
-                let psis = self.track(psis_mid);
-                let depths: Vec<f64> = mid_asis
-                    .iter()
-                    .zip(&psis)
-                    .filter_map(|(a, b)| Some((a.as_ref()? - b.as_ref()?).norm()))
-                    .collect();
-                let pd = if depths.is_empty() {
-                    f64::NAN
-                } else {
-                    depths.iter().sum::<f64>() / depths.len() as f64
-                };
+                let (pw, pd) = self.pelvis_width_depth(asis_left, asis_right, psis_mid);
                 let ll = if *use_leg_length {
                     let l = self.meas.lookup(Measurement::LegLength(Side::Left));
                     let r = self.meas.lookup(Measurement::LegLength(Side::Right));
@@ -1255,6 +1287,30 @@ impl Evaluator<'_> {
                     },
                     *side,
                 ) * 1e-3;
+                self.apply_local(frame, local)?
+            }
+            Construction::ScaledHip {
+                side,
+                frame,
+                asis_left,
+                asis_right,
+                psis_mid,
+                posterior,
+                lateral,
+                inferior,
+            } => {
+                let (pw, pd) = self.pelvis_width_depth(asis_left, asis_right, psis_mid);
+                self.meas.used.insert("pelvis_depth".into(), pd);
+                let local = joint_centres::scaled_hip(
+                    &ScaledHipRatios {
+                        posterior: *posterior,
+                        lateral: *lateral,
+                        inferior: *inferior,
+                    },
+                    pw,
+                    pd,
+                    *side,
+                );
                 self.apply_local(frame, local)?
             }
             Construction::Chord {
