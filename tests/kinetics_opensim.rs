@@ -1,7 +1,8 @@
 //! Gait2354: our sagittal hip, knee and ankle moments against OpenSim's
 //! `reference_inverse_dynamics.sto` for the same trial (0.4–1.6 s). The Gait2354 marker set has
 //! no medial knee or ankle markers in the walking trial, so joint centres come through the
-//! static trial's calibration (as OpenSim scales its model from the static trial). Body mass:
+//! static trial's calibration (as OpenSim scales its model from the static trial); the hip is
+//! Gait2354's own, fixed in the pelvis and scaled with it. Body mass:
 //! the sum of the scaled model's body masses, 72.6 kg (`subject01_simbody.osim`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -54,6 +55,30 @@ fn gait2354_moments_match_opensim_reference() {
     let body = compute(&model, &filtered, &walk.meta.subject, &none, Some(&cal)).unwrap();
     let (loads, _) = inverse_dynamics(&walk, &body.segments, &Config::default()).unwrap();
 
+    // The hip centre is Gait2354's (FORMATS.md §3.3 Harrington is not used): in the static
+    // trial's pelvis frame it must sit where the scaled model puts its hip relative to its
+    // pelvis markers, (−94.4, ±85.5, −103.4) mm from mid-ASIS (x forward, y left, z up), within
+    // 2 mm (the static PW/PD against the model's marker distances, and the rounding).
+    let stat_body = compute(&model, stat.markers().unwrap(), &walk.meta.subject, &none, Some(&cal)).unwrap();
+    let m = stat.markers().unwrap();
+    let at = |n: &str, f: usize| m.get(f, m.index_of(n).unwrap()).unwrap();
+    for (jc, lateral) in [("LHJC", 85.5), ("RHJC", -85.5)] {
+        let k = stat_body.joint_centres.index_of(jc).unwrap();
+        let f = m.frames() / 2;
+        let (l, r, sac) = (at("L.ASIS", f), at("R.ASIS", f), at("V.Sacral", f));
+        let mid = (l + r) / 2.0;
+        let y = (l - r).normalize();
+        let x = ((mid - sac) - y * (mid - sac).dot(&y)).normalize();
+        let z = x.cross(&y);
+        let h = stat_body.joint_centres.get(f, k).unwrap() - mid;
+        let local = [h.dot(&x), h.dot(&y), h.dot(&z)].map(|v| v * 1e3);
+        println!("{jc} in the static pelvis frame: {local:.1?} mm");
+        let expect = [-94.4, lateral, -103.4];
+        for (a, b) in local.iter().zip(expect) {
+            assert!((a - b).abs() < 2.0, "{jc}: {local:?} mm, Gait2354 puts it at {expect:?}");
+        }
+    }
+
     let (time, cols) = reference();
     let nj = loads.names.len();
     let rate = loads.time.rate.0;
@@ -92,14 +117,22 @@ fn gait2354_moments_match_opensim_reference() {
         println!("{ours:<10} {r:>7.3} {rms:>9.2} {:>9.2} {:>6}", 100.0 * rms / bwh, a.len());
         rs.push((ours, r, a.len()));
     }
-    // Measured (see the closing note of issue 4): ankle 0.998/0.997, knee 0.984/0.885, hip
-    // 0.830/0.804 (right/left). The issue's target is 0.95 for all three; the hip and the left
-    // knee fall short — our Harrington hip centre and marker-built segments against OpenSim's
-    // scaled model and inverse kinematics are the likely causes, not yet separated. These limits
-    // guard what we reach today.
+    // Measured (issue 4), right/left. Before: ankle 0.998/0.997, knee 0.984/0.885, hip
+    // 0.830/0.804 (Harrington hip, thigh-carried knee). With Gait2354's own pelvis-scaled hip
+    // (models/gait2354.toml) the hip reaches 0.932/0.903 (stance 0.988/0.983); averaging the
+    // thigh- and shank-carried knee gives hip 0.940/0.924, knee 0.988/0.884, ankle 0.998/0.997.
+    // What is left: the hip in swing (r < 0 over the 26 swing frames, RMS 12 N·m: our moments
+    // follow from our kinematics, a hand-computed Σ r × m(a − g) agrees) and the left knee in
+    // late stance (ours 20–35 N·m smaller than OpenSim's flexion moment; not the knee centre's
+    // soft-tissue drift, not the axis it is resolved about, not timing).
     for (j, r, n) in &rs {
         assert!(*n >= 60, "{j}: only {n} frames");
-        let limit = if j.starts_with("ankle") { 0.99 } else if j.starts_with("knee") { 0.85 } else { 0.75 };
+        let limit = match *j {
+            "ankle_r" | "ankle_l" => 0.99,
+            "knee_r" => 0.98,
+            "knee_l" => 0.87,
+            _ => 0.91,
+        };
         assert!(*r >= limit, "{j}: r = {r:.3} < {limit}");
     }
 }
