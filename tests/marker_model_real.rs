@@ -287,7 +287,10 @@ fn gait2354_walk_with_static_calibration() {
     let err = compute(model, &walk, &Subject::default(), &none, None).unwrap_err();
     assert!(err.to_string().contains("static calibration"), "{err}");
     let cal = calibrate(model, &stat, &Subject::default(), &none).unwrap();
-    assert!(cal.local.contains_key("LKJC") && cal.local.contains_key("RAJC"));
+    // The knee is carried by both clusters (models/gait2354.toml), the ankle by the shank.
+    for p in ["LKJC_THIGH", "LKJC_SHANK", "RKJC_THIGH", "RKJC_SHANK", "LAJC", "RAJC"] {
+        assert!(cal.local.contains_key(p), "{p} not calibrated");
+    }
     let ks = compute(model, &stat, &Subject::default(), &none, None).unwrap();
     // The static trial reproduces itself through the clusters: hide its knee and ankle
     // markers, and the cluster-carried centres land on the midpoints.
@@ -325,13 +328,15 @@ fn gait2354_walk_with_static_calibration() {
         k.segments.iter().all(|s| s.valid.iter().all(|v| *v)),
         "no gaps in this file"
     );
-    // Cluster-carried knee and ankle centres: thigh-cluster soft-tissue motion shows (11 mm SD).
+    // Cluster-carried knee and ankle centres: soft-tissue motion shows. The thigh length runs
+    // from Gait2354's pelvis-scaled hip, which the thigh cluster does not rotate about as
+    // closely as Harrington's (SD of thigh_l 17.5 mm here, 11 mm from Harrington's hip).
     let mut fails = lengths_ok(
         label,
         &k,
         &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
         (0.30, 0.50),
-        12.0,
+        19.0,
         20.0,
     );
     fails.extend(lengths_ok(

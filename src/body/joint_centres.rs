@@ -205,7 +205,12 @@ pub struct ScaledHipRatios {
 /// Hip joint centre in the Plug-in Gait pelvis frame (x forward, y left, z up; origin mid-ASIS)
 /// from [`ScaledHipRatios`]; `pelvis_width` and `pelvis_depth` in any length unit, the result in
 /// the same unit.
-pub fn scaled_hip(ratios: &ScaledHipRatios, pelvis_width: f64, pelvis_depth: f64, side: Side) -> Vec3 {
+pub fn scaled_hip(
+    ratios: &ScaledHipRatios,
+    pelvis_width: f64,
+    pelvis_depth: f64,
+    side: Side,
+) -> Vec3 {
     Vec3::new(
         -ratios.posterior * pelvis_depth,
         side.left_sign() * ratios.lateral * pelvis_width,
@@ -334,9 +339,15 @@ mod tests {
             inferior: 0.4,
         };
         let l = scaled_hip(&k, 0.26, 0.20, Side::Left);
-        assert!((l - Vec3::new(-0.10, 0.078, -0.104)).norm() < 1e-12, "{l:?}");
+        assert!(
+            (l - Vec3::new(-0.10, 0.078, -0.104)).norm() < 1e-12,
+            "{l:?}"
+        );
         let r = scaled_hip(&k, 0.26, 0.20, Side::Right);
-        assert!((r - Vec3::new(-0.10, -0.078, -0.104)).norm() < 1e-12, "{r:?}");
+        assert!(
+            (r - Vec3::new(-0.10, -0.078, -0.104)).norm() < 1e-12,
+            "{r:?}"
+        );
     }
 
     #[test]

@@ -1136,7 +1136,12 @@ impl Evaluator<'_> {
 
     /// Pelvis width PW (inter-ASIS: the subject's measurement, else the trial mean of the marker
     /// distance) and depth PD (trial mean of the mid-ASIS to mid-PSIS distance), in metres.
-    fn pelvis_width_depth(&mut self, asis_left: &str, asis_right: &str, psis_mid: &str) -> (f64, f64) {
+    fn pelvis_width_depth(
+        &mut self,
+        asis_left: &str,
+        asis_right: &str,
+        psis_mid: &str,
+    ) -> (f64, f64) {
         let n = self.n();
         let asis_from_markers = self
             .mean_distance(asis_left, asis_right)
