@@ -15,3 +15,13 @@ if [ ! -d target/node-mcap-check/node_modules/@mcap/core ]; then
   cp "$shared"/node-mcap-check/package.json "$shared"/node-mcap-check/check.mjs target/node-mcap-check/
   (cd target/node-mcap-check && npm install --silent --no-audit --no-fund >/dev/null)
 fi
+# Headless Chromium for the `biomcap report` test (opens the page, takes a screenshot). Optional:
+# without it that test skips and says so.
+if [ ! -x /usr/bin/chromium ] && command -v apt-get >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+      || echo "setup-checkers: could not install chromium; the report screenshot test will skip" >&2
+  else
+    echo "setup-checkers: not root, chromium not installed; the report screenshot test will skip" >&2
+  fi
+fi

@@ -14,6 +14,7 @@ pub mod mcap_io;
 pub mod pipeline;
 pub mod process;
 pub mod proto;
+pub mod report;
 pub mod session;
 pub mod signal;
 pub mod stages;

@@ -9,7 +9,7 @@ use prost::Message as _;
 
 use crate::import::sha256_hex;
 use crate::mcap_io::channels::{
-    JointLoadChannel, PointChannel, RawChannels, RecordChannel, SegmentChannel, session_metadata, source_record,
+    EmgEnvelopeChannel, JointLoadChannel, PointChannel, RawChannels, RecordChannel, SegmentChannel, session_metadata, source_record,
 };
 use crate::mcap_io::loader::PROVENANCE_TOPIC;
 use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, WriteSummary, load_bytes, write_file};
@@ -30,6 +30,8 @@ pub enum ProcessError {
     },
     #[error(transparent)]
     Mcap(#[from] McapIoError),
+    #[error("emg.mvc_session {path}: {what}")]
+    MvcSession { path: std::path::PathBuf, what: String },
     #[error("{path}: {source}")]
     Pipeline {
         path: std::path::PathBuf,
@@ -108,9 +110,30 @@ pub fn run_stages(
 ) -> Result<(LoadedFile, PipelineRun), ProcessError> {
     let mut loaded = load_bytes(bytes)?;
     apply_subject_overrides(&mut loaded.session.meta.subject, &config.subject);
-    let run = crate::pipeline::run(&loaded.session, config, registry, strict)
+    let seed = Derived { emg_mvc: load_mvc(config)?, ..Derived::default() };
+    let run = crate::pipeline::run_seeded(&loaded.session, seed, config, registry, strict)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
     Ok((loaded, run))
+}
+
+/// The MVC maxima of `emg.mvc_session` (an MCAP session, or any file `import_path` reads), when
+/// configured and the stage `emg` is requested.
+pub fn load_mvc(config: &Config) -> Result<Option<crate::pipeline::products::MvcMaxima>, ProcessError> {
+    let path = config.emg.mvc_session.trim();
+    if path.is_empty() || !config.stages.iter().any(|s| s == "emg") {
+        return Ok(None);
+    }
+    let p = Path::new(path);
+    let bad = |what: String| ProcessError::MvcSession { path: p.to_path_buf(), what };
+    let is_mcap = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let session = if is_mcap {
+        let bytes = std::fs::read(p).map_err(|e| bad(format!("cannot read: {e}")))?;
+        load_bytes(&bytes).map_err(|e| bad(e.to_string()))?.session
+    } else {
+        crate::import::import_path(p, &crate::import::ImportOptions::default()).map_err(|e| bad(e.to_string()))?
+    };
+    let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    crate::stages::emg::mvc_maxima(&session, &name, &config.emg).map(Some).map_err(|e| bad(e.to_string()))
 }
 
 /// The derived channels of a run, in a fixed order, with the Foxglove scene and transforms.
@@ -133,6 +156,10 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     }
     if let Some(j) = &d.joint_loads {
         v.push(Box::new(JointLoadChannel { series: j }));
+    }
+    if let Some(e) = &d.emg {
+        v.push(Box::new(EmgEnvelopeChannel { envelopes: e }));
+        v.push(Box::new(crate::mcap_io::channels::emg_channels_record(e)));
     }
     v
 }

@@ -7,6 +7,7 @@ pub mod fatigue;
 pub mod import;
 pub mod info;
 pub mod process;
+pub mod report;
 
 use std::process::ExitCode;
 
@@ -34,6 +35,8 @@ pub enum Command {
     Batch(batch::BatchArgs),
     /// Show the processing configuration.
     Config(config::ConfigArgs),
+    /// Write a self-contained HTML report of a processed session.
+    Report(report::ReportArgs),
     /// Muscle fatigue: predict endurance and repetitions (Liu model), fit its parameters.
     Fatigue(fatigue::FatigueArgs),
 }
@@ -47,6 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Process(a) => process::run(&a),
         Command::Config(a) => config::run(&a),
         Command::Batch(a) => batch::run(&a),
+        Command::Report(a) => report::run(&a),
         Command::Fatigue(a) => fatigue::run(&a).map(|()| ExitCode::SUCCESS),
     }
 }

@@ -668,3 +668,81 @@ impl ChannelSource for RecordChannel {
         buf.extend_from_slice(&self.encoded);
     }
 }
+
+pub const EMG_ENVELOPE_TOPIC: &str = "/emg/envelope";
+pub const EMG_CHANNELS_TOPIC: &str = "/emg/channels";
+
+/// `/emg/envelope`: one `EmgEnvelopeFrame` per frame. The channel metadata carries each EMG
+/// channel's status and normalisation (`channel.<name>` = `ok; mvc 1.2e-4 V`), also published
+/// once as `/emg/channels` ([`emg_channels_record`]).
+pub struct EmgEnvelopeChannel<'a> {
+    pub envelopes: &'a crate::stages::emg::EmgEnvelopes,
+}
+
+impl ChannelSource for EmgEnvelopeChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(EMG_ENVELOPE_TOPIC)
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.EmgEnvelopeFrame"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = rate_metadata(&self.envelopes.time, "1");
+        for c in &self.envelopes.channels {
+            let mut s = format!("{}; {}", c.quality.status.as_str(), c.normalisation.kind());
+            if c.normalisation.divisor().is_finite() {
+                s.push_str(&format!(" {:.6e} {}", c.normalisation.divisor(), c.unit));
+            }
+            if !c.quality.reason.is_empty() {
+                s.push_str(&format!("; {}", c.quality.reason));
+            }
+            m.insert(format!("channel.{}", c.name), s);
+        }
+        m
+    }
+    fn len(&self) -> usize {
+        self.envelopes.time.len
+    }
+    fn time(&self, i: usize) -> Seconds {
+        self.envelopes.time.time(i)
+    }
+    fn encode(&self, f: usize, buf: &mut Vec<u8>) {
+        let e = self.envelopes;
+        let channels = e
+            .channels
+            .iter()
+            .map(|c| pb::EmgValue {
+                name: c.name.clone(),
+                value: c.values.get(f).copied().unwrap_or(f64::NAN),
+                valid: c.valid.get(f).copied().unwrap_or(false),
+            })
+            .collect();
+        let msg = pb::EmgEnvelopeFrame { frame: f as u64, time_s: e.time.time(f).0, channels };
+        msg.encode(buf).ok();
+    }
+}
+
+/// The `/emg/channels` record: status and normalisation of every EMG channel.
+pub fn emg_channels_record(e: &crate::stages::emg::EmgEnvelopes) -> RecordChannel {
+    let (lo, hi) = e.band_pass.map_or((0.0, 0.0), |(lo, hi)| (lo.0, hi.0));
+    let msg = pb::EmgChannels {
+        channels: e
+            .channels
+            .iter()
+            .map(|c| pb::EmgChannelInfo {
+                name: c.name.clone(),
+                unit: c.unit.clone(),
+                status: c.quality.status.as_str().to_string(),
+                reason: c.quality.reason.clone(),
+                normalisation: c.normalisation.kind().to_string(),
+                divisor: c.normalisation.divisor(),
+                rms: c.quality.rms,
+                mains_fraction: c.quality.mains_fraction,
+                spectral_flatness: c.quality.flatness,
+            })
+            .collect(),
+        band_low_hz: lo,
+        band_high_hz: hi,
+    };
+    RecordChannel { topic: EMG_CHANNELS_TOPIC, schema: "biomcap.v1.EmgChannels", encoded: msg.encode_to_vec() }
+}

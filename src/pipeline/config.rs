@@ -78,6 +78,37 @@ impl Default for KineticsConfig {
     }
 }
 
+/// Stage `emg`: the EMG linear envelope (METHODS.md §6, [`crate::stages::emg`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EmgConfig {
+    pub channels: Vec<String>,
+    pub band_pass: bool,
+    pub band_low_hz: f64,
+    pub band_high_hz: f64,
+    pub cutoff_hz: f64,
+    pub mvc_session: String,
+    pub rate_hz: f64,
+    pub mains_fraction: f64,
+    pub white_noise_flatness: f64,
+}
+
+impl Default for EmgConfig {
+    fn default() -> Self {
+        Self {
+            channels: Vec::new(),
+            band_pass: true,
+            band_low_hz: 20.0,
+            band_high_hz: 450.0,
+            cutoff_hz: 6.0,
+            mvc_session: String::new(),
+            rate_hz: 100.0,
+            mains_fraction: 0.5,
+            white_noise_flatness: 0.85,
+        }
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -86,15 +117,17 @@ pub struct Config {
     pub subject: SubjectOverrides,
     pub kinematics: KinematicsConfig,
     pub kinetics: KineticsConfig,
+    pub emg: EmgConfig,
 }
 
 impl Default for Config {
     fn default() -> Self {
         Self {
-            stages: vec!["kinematics".into(), "kinetics".into()],
+            stages: vec!["kinematics".into(), "kinetics".into(), "emg".into()],
             subject: SubjectOverrides::default(),
             kinematics: KinematicsConfig::default(),
             kinetics: KineticsConfig::default(),
+            emg: EmgConfig::default(),
         }
     }
 }
@@ -105,7 +138,7 @@ pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key 
 # Stages to run, in any order: the runner orders them by what each needs. With this default list
 # a stage whose inputs the session lacks (no force plates, no marker model) is skipped with a note;
 # stages named in a configuration file or with --stages must run, or `process` fails saying why.
-stages = ["kinematics", "kinetics"]
+stages = ["kinematics", "kinetics", "emg"]
 
 [subject]
 # Replace the session's subject measurements (SI units). Unset: taken from the session.
@@ -130,6 +163,17 @@ marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets
 segment_table = "ae1992"       # body-segment parameters: ae1992 (Ae, Tang & Yokoi 1992) or deleva1996
 force_cutoff_hz = 6.0          # low-pass of the plate wrenches before inverse dynamics, same as the markers (Hz)
 plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose centre is this close to the CoP (m)
+
+[emg]
+channels = []                  # EMG channel names; empty: names/descriptions with EMG or a muscle abbreviation, and unnamed inputs (Pin n, ...)
+band_pass = true               # zero-lag Butterworth band-pass before rectification (skipped with a note when the rate is too low)
+band_low_hz = 20.0             # band-pass lower edge (Hz)
+band_high_hz = 450.0           # band-pass upper edge (Hz)
+cutoff_hz = 6.0                # critically damped zero-lag low-pass of the rectified signal (Hz)
+mvc_session = ""               # MCAP session with the MVC trials: each channel divided by its maximum there; empty: by the session maximum (flagged)
+rate_hz = 100.0                # envelope rate when the session has no markers (else the marker rate)
+mains_fraction = 0.5           # a channel with this fraction of its power in 45-65 Hz is floating (mains hum)
+white_noise_flatness = 0.85    # a channel whose spectral flatness (20 Hz to 0.45 x rate) reaches this is floating (white noise)
 "#;
 
 impl Config {
@@ -174,6 +218,20 @@ impl Config {
         if !(t.force_cutoff_hz.is_finite() && t.force_cutoff_hz > 0.0) {
             return bad(format!("kinetics.force_cutoff_hz must be a positive frequency, got {}", t.force_cutoff_hz));
         }
+        let e = &self.emg;
+        for (key, v) in [("band_low_hz", e.band_low_hz), ("band_high_hz", e.band_high_hz), ("cutoff_hz", e.cutoff_hz), ("rate_hz", e.rate_hz)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("emg.{key} must be a positive frequency, got {v}"));
+            }
+        }
+        if e.band_low_hz >= e.band_high_hz {
+            return bad(format!("emg.band_low_hz ({}) must be below emg.band_high_hz ({})", e.band_low_hz, e.band_high_hz));
+        }
+        for (key, v) in [("mains_fraction", e.mains_fraction), ("white_noise_flatness", e.white_noise_flatness)] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return bad(format!("emg.{key} must be in (0, 1], got {v}"));
+            }
+        }
         if let Some(m) = self.subject.body_mass_kg.filter(|m| !(m.is_finite() && *m > 0.0)) {
             return bad(format!("subject.body_mass_kg must be positive, got {m}"));
         }
@@ -190,6 +248,7 @@ impl Config {
         let value = match stage {
             "kinematics" => toml::to_string(&self.kinematics),
             "kinetics" => toml::to_string(&self.kinetics),
+            "emg" => toml::to_string(&self.emg),
             _ => Ok(String::new()),
         };
         value.unwrap_or_default()

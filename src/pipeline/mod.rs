@@ -29,6 +29,8 @@ pub enum Product {
     Segments,
     /// Net joint loads (`/kinetics/joints`).
     JointLoads,
+    /// EMG linear envelopes (`/emg/envelope`).
+    EmgEnvelope,
 }
 
 impl Product {
@@ -42,6 +44,7 @@ impl Product {
             Product::JointCentres => "joint centres",
             Product::Segments => "segment poses",
             Product::JointLoads => "joint moments",
+            Product::EmgEnvelope => "EMG envelopes",
         }
     }
 
@@ -175,7 +178,20 @@ pub struct PipelineRun {
 /// default stage list) such a stage is skipped with a note saying why, so one configuration
 /// serves sessions with and without force plates.
 pub fn run(session: &Session, config: &Config, registry: &[&dyn Stage], strict: bool) -> Result<PipelineRun, PipelineError> {
-    let mut out = PipelineRun::default();
+    run_seeded(session, Derived::default(), config, registry, strict)
+}
+
+/// [`run`] starting from `seed`: inputs that are not in the session and that stages cannot read
+/// themselves (they do no I/O), loaded by the caller — e.g. [`Derived::emg_mvc`] from the MVC
+/// session named by `emg.mvc_session`.
+pub fn run_seeded(
+    session: &Session,
+    seed: Derived,
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+) -> Result<PipelineRun, PipelineError> {
+    let mut out = PipelineRun { derived: seed, ..PipelineRun::default() };
     let mut requested = config.stages.clone();
     let order = loop {
         match plan(&requested, registry, session) {

@@ -3,6 +3,7 @@
 
 pub use crate::body::marker_model::SegmentFrames;
 use crate::session::{PointSeries, TimeBase, Vec3};
+pub use crate::stages::emg::{EmgEnvelopes, MvcMaxima};
 
 /// Net loads at named joints over time (exerted by the proximal segment on the distal one, lab
 /// frame, moment about the joint centre). Frame-major: joint `j` at frame `f` is at
@@ -34,12 +35,17 @@ pub struct Derived {
     /// Name of the marker model applied.
     pub marker_model: Option<String>,
     pub joint_loads: Option<JointLoadSeries>,
+    /// EMG linear envelopes (stage `emg`).
+    pub emg: Option<EmgEnvelopes>,
+    /// Not a stage product: the MVC maxima that `process` computes from `emg.mvc_session` and
+    /// seeds the run with (see [`crate::pipeline::run_seeded`]).
+    pub emg_mvc: Option<MvcMaxima>,
 }
 
 impl Derived {
     /// Takes every product `other` has.
     pub fn absorb(&mut self, other: Derived) {
-        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads } = other;
+        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads, emg, emg_mvc } = other;
         if filtered_markers.is_some() {
             self.filtered_markers = filtered_markers;
         }
@@ -54,6 +60,12 @@ impl Derived {
         }
         if joint_loads.is_some() {
             self.joint_loads = joint_loads;
+        }
+        if emg.is_some() {
+            self.emg = emg;
+        }
+        if emg_mvc.is_some() {
+            self.emg_mvc = emg_mvc;
         }
     }
 }

@@ -15,6 +15,7 @@ pub mod derivative;
 pub mod gap_fill;
 pub mod recursive;
 pub mod resample;
+pub mod spectrum;
 
 use std::ops::Range;
 

@@ -1,0 +1,288 @@
+//! `biomcap report`: one self-contained HTML page per processed session (inline CSS and SVG, no
+//! external resources): the session and provenance tables, then plots of the measured vertical
+//! plate forces, the sagittal joint moments (`/kinetics/joints`) and the EMG envelopes
+//! (`/emg/envelope`) when the file has them.
+//!
+//! The raw channels come from [`crate::mcap_io::load_bytes`]; the derived topics are decoded here
+//! from their messages (the loader does not put them into a `Session`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use prost::Message as _;
+
+use crate::fatigue::plot::{Series, line_plot, xml_escape};
+use crate::mcap_io::channels::{EMG_CHANNELS_TOPIC, EMG_ENVELOPE_TOPIC};
+use crate::mcap_io::{LoadedFile, McapIoError, load_bytes};
+use crate::proto::v1 as pb;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Mcap(#[from] McapIoError),
+    #[error("{topic}: message {index}: {what}")]
+    Decode { topic: String, index: u64, what: String },
+}
+
+/// Named time series decoded from a derived topic: `time_s` and one column per name.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Columns {
+    pub time_s: Vec<f64>,
+    /// Values per name, NaN where invalid; every column as long as `time_s`.
+    pub columns: BTreeMap<String, Vec<f64>>,
+}
+
+impl Columns {
+    fn push_frame(&mut self, t: f64, values: impl Iterator<Item = (String, f64)>) {
+        let k = self.time_s.len();
+        self.time_s.push(t);
+        for (name, v) in values {
+            let col = self.columns.entry(name).or_insert_with(|| vec![f64::NAN; k]);
+            col.resize(k, f64::NAN);
+            col.push(v);
+        }
+        for col in self.columns.values_mut() {
+            col.resize(k + 1, f64::NAN);
+        }
+    }
+}
+
+/// What the report shows, decoded from a derived MCAP file.
+#[derive(Debug)]
+pub struct ReportData {
+    pub loaded: LoadedFile,
+    /// Sagittal (flexion) moment per joint (N·m), from `/kinetics/joints`.
+    pub joint_flexion: Columns,
+    /// Normalised envelope per EMG channel, from `/emg/envelope`.
+    pub emg: Columns,
+    /// `/emg/channels`, when present.
+    pub emg_channels: Option<pb::EmgChannels>,
+}
+
+fn decode_err(topic: &str, index: u64, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Decode { topic: topic.to_string(), index, what: e.to_string() }
+}
+
+/// Decodes what the report needs from the bytes of a derived MCAP file.
+pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
+    let loaded = load_bytes(bytes)?;
+    let mut joint_flexion = Columns::default();
+    let mut emg = Columns::default();
+    let mut emg_channels = None;
+    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| ReportError::Mcap(McapIoError::from(e)))?;
+    for msg in stream {
+        let msg = msg.map_err(|e| ReportError::Mcap(McapIoError::from(e)))?;
+        let topic = msg.channel.topic.as_str();
+        let index = {
+            let c = counts.entry(topic.to_string()).or_insert(0);
+            *c += 1;
+            *c - 1
+        };
+        match topic {
+            "/kinetics/joints" => {
+                let f = pb::JointLoadFrame::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?;
+                joint_flexion.push_frame(
+                    f.time_s,
+                    f.joints.into_iter().map(|j| (j.name, if j.valid { j.flexion } else { f64::NAN })),
+                );
+            }
+            EMG_ENVELOPE_TOPIC => {
+                let f = pb::EmgEnvelopeFrame::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?;
+                emg.push_frame(f.time_s, f.channels.into_iter().map(|c| (c.name, if c.valid { c.value } else { f64::NAN })));
+            }
+            EMG_CHANNELS_TOPIC => {
+                emg_channels =
+                    Some(pb::EmgChannels::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?);
+            }
+            _ => {}
+        }
+    }
+    Ok(ReportData { loaded, joint_flexion, emg, emg_channels })
+}
+
+/// Keeps at most `max` points of a series (every k-th), so a 2 kHz channel stays a small SVG.
+fn thin(x: &[f64], y: &[f64], max: usize) -> (Vec<f64>, Vec<f64>) {
+    let step = x.len().div_ceil(max.max(1)).max(1);
+    (x.iter().step_by(step).copied().collect(), y.iter().step_by(step).copied().collect())
+}
+
+const MAX_POINTS: usize = 1500;
+
+const STYLE: &str = "body{font-family:sans-serif;margin:2em;color:#222;max-width:70em}\
+table{border-collapse:collapse;margin:0.5em 0 1.5em}\
+td,th{border:1px solid #bbb;padding:0.2em 0.6em;text-align:left;vertical-align:top;font-size:0.9em}\
+th{background:#eee}h2{border-bottom:1px solid #ccc;margin-top:2em}\
+.plot svg{max-width:100%;height:auto}.warn{color:#a40}pre{white-space:pre-wrap;margin:0;font-size:0.85em}";
+
+fn row(out: &mut String, key: &str, value: &str) {
+    let _ = write!(out, "<tr><th>{}</th><td>{}</td></tr>", xml_escape(key), xml_escape(value));
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "—".to_string(), |v| format!("{v} {unit}"))
+}
+
+/// The SVG of a plot inside its `div`; `line_plot` returns a standalone document, so its XML
+/// declaration (if any) is dropped.
+fn plot(out: &mut String, svg: &str) {
+    let body = svg.trim_start();
+    let body = if body.starts_with("<?xml") { body.split_once("?>").map_or(body, |(_, rest)| rest) } else { body };
+    let _ = write!(out, "<div class=\"plot\">{body}</div>");
+}
+
+/// The whole HTML page; `title` is usually the file name.
+pub fn render_html(title: &str, d: &ReportData) -> String {
+    let s = &d.loaded.session;
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{t}</title><style>{STYLE}</style></head><body><h1>{t}</h1>",
+        t = xml_escape(title)
+    );
+
+    h.push_str("<h2>Session</h2><table>");
+    let sub = &s.meta.subject;
+    row(&mut h, "Subject", sub.name.as_deref().unwrap_or("—"));
+    row(&mut h, "Body mass", &opt(sub.body_mass, "kg"));
+    row(&mut h, "Height", &opt(sub.height, "m"));
+    let lab = &s.meta.lab;
+    row(
+        &mut h,
+        "Lab axes",
+        &format!(
+            "vertical {:?}, walking {}",
+            lab.vertical,
+            lab.walking.map_or_else(|| "unknown".to_string(), |w| format!("{w:?}"))
+        ),
+    );
+    row(&mut h, "Duration", &format!("{:.3} s", s.duration().0));
+    if let Some(m) = s.markers() {
+        row(&mut h, "Markers", &format!("{} at {} Hz, {} frames", m.names.len(), m.time.rate.0, m.frames()));
+    }
+    row(&mut h, "Force plates", &s.force_plates.len().to_string());
+    row(&mut h, "Analog channels", &s.analogs.len().to_string());
+    h.push_str("</table><h3>Sources</h3><table><tr><th>File</th><th>Format</th><th>Software</th><th>Size</th><th>SHA-256</th></tr>");
+    for src in &s.meta.sources {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td><code>{}</code></td></tr>",
+            xml_escape(&src.name),
+            xml_escape(&src.format),
+            xml_escape(src.software.as_deref().unwrap_or("")),
+            src.size,
+            xml_escape(&src.sha256)
+        );
+    }
+    h.push_str("</table>");
+    if !s.meta.warnings.is_empty() {
+        h.push_str("<h3>Import warnings</h3><ul>");
+        for w in &s.meta.warnings {
+            let _ = write!(h, "<li class=\"warn\">{}</li>", xml_escape(w));
+        }
+        h.push_str("</ul>");
+    }
+
+    h.push_str("<h2>Provenance</h2>");
+    match &d.loaded.provenance {
+        Some(p) => {
+            h.push_str("<table>");
+            row(&mut h, "Tool", &format!("{} {}", p.tool, p.version));
+            row(&mut h, "Input SHA-256", &p.input_sha256);
+            row(&mut h, "Stages", &p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
+            for st in &p.stages {
+                let _ = write!(h, "<tr><th>[{}]</th><td><pre>{}</pre></td></tr>", xml_escape(&st.name), xml_escape(&st.config_toml));
+            }
+            let _ = write!(h, "<tr><th>Configuration</th><td><pre>{}</pre></td></tr></table>", xml_escape(&p.config_toml));
+        }
+        None => h.push_str("<p class=\"warn\">No provenance: this file was not written by <code>biomcap process</code>.</p>"),
+    }
+
+    // Measured vertical force per plate.
+    if !s.force_plates.is_empty() {
+        h.push_str("<h2>Ground reaction force</h2>");
+        let (axis, sign) = (lab.vertical.index(), lab.vertical.sign());
+        let series: Vec<Series> = s
+            .force_plates
+            .iter()
+            .map(|p| {
+                let t: Vec<f64> = (0..p.time.len).map(|i| p.time.time(i).0).collect();
+                let fz: Vec<f64> = p
+                    .force
+                    .iter()
+                    .zip(&p.valid)
+                    .map(|(f, &ok)| if ok { sign * f[axis] } else { f64::NAN })
+                    .collect();
+                let (t, fz) = thin(&t, &fz, MAX_POINTS);
+                Series::from_xy(format!("plate {}", p.name), &t, &fz)
+            })
+            .collect();
+        plot(&mut h, &line_plot("Measured vertical force", "time (s)", "force (N)", &series));
+    }
+
+    // Sagittal joint moments.
+    let jf = &d.joint_flexion;
+    if !jf.time_s.is_empty() {
+        h.push_str("<h2>Joint moments (sagittal)</h2>");
+        for joint in ["hip", "knee", "ankle"] {
+            let series: Vec<Series> = ["l", "r"]
+                .iter()
+                .filter_map(|side| {
+                    let name = format!("{joint}_{side}");
+                    jf.columns.get(&name).map(|v| {
+                        let (t, y) = thin(&jf.time_s, v, MAX_POINTS);
+                        Series::from_xy(name, &t, &y)
+                    })
+                })
+                .collect();
+            if series.iter().any(|s| s.points.iter().any(|p| p.1.is_finite())) {
+                plot(&mut h, &line_plot(&format!("{joint} flexion moment"), "time (s)", "moment (N·m)", &series));
+            }
+        }
+    }
+
+    // EMG.
+    if let Some(ch) = &d.emg_channels {
+        h.push_str("<h2>EMG</h2><table><tr><th>Channel</th><th>Status</th><th>Normalisation</th><th>RMS</th><th>Mains fraction</th><th>Flatness</th><th>Reason</th></tr>");
+        for c in &ch.channels {
+            let class = if c.status == "ok" { "" } else { " class=\"warn\"" };
+            let _ = write!(
+                h,
+                "<tr{class}><td>{}</td><td>{}</td><td>{}{}</td><td>{:.3e} {}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td></tr>",
+                xml_escape(&c.name),
+                xml_escape(&c.status),
+                xml_escape(&c.normalisation),
+                if c.divisor.is_finite() { format!(" ({:.3e} {})", c.divisor, xml_escape(&c.unit)) } else { String::new() },
+                c.rms,
+                xml_escape(&c.unit),
+                c.mains_fraction,
+                c.spectral_flatness,
+                xml_escape(&c.reason)
+            );
+        }
+        h.push_str("</table>");
+        if ch.channels.iter().any(|c| c.normalisation == "session_max") {
+            h.push_str("<p class=\"warn\">Envelopes normalised by the session maximum (no MVC trial): 1 is this trial's peak, not 100 % MVC.</p>");
+        }
+    }
+    let valid: Vec<(&String, &Vec<f64>)> =
+        d.emg.columns.iter().filter(|(_, v)| v.iter().any(|x| x.is_finite())).collect();
+    for (i, group) in valid.chunks(6).enumerate() {
+        let series: Vec<Series> = group
+            .iter()
+            .map(|(name, v)| {
+                let (t, y) = thin(&d.emg.time_s, v, MAX_POINTS);
+                Series::from_xy(name.as_str(), &t, &y)
+            })
+            .collect();
+        plot(&mut h, &line_plot(&format!("EMG envelopes ({})", i + 1), "time (s)", "normalised envelope", &series));
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+/// Reads a derived file and renders its report.
+pub fn report_bytes(title: &str, bytes: &[u8]) -> Result<String, ReportError> {
+    Ok(render_html(title, &read_report_data(bytes)?))
+}
