@@ -12,7 +12,7 @@ use std::process::Command;
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::pipeline::Config;
 use biomcap::session::{AnalogChannel, Session, TimeBase};
-use biomcap::stages::emg::{ChannelStatus, EmgEnvelopes, band_pass_zero_lag, envelopes, select_channels};
+use biomcap::stages::emg::{BandPass, ChannelStatus, EmgEnvelopes, band_pass_zero_lag, envelopes, select_channels};
 use biomcap::units::{Hz, Seconds};
 
 fn noise(n: usize, seed: u64) -> Vec<f64> {
@@ -58,8 +58,8 @@ fn amplitude(t: f64) -> f64 {
 fn synthetic_burst_dead_and_mains_channels() {
     let fs = 2000.0;
     let n = 8000; // 4 s
-    // EMG-like carrier: white noise band-limited to 30–150 Hz, unit RMS, offset 0.3 V.
-    let carrier = band_pass_zero_lag(&noise(n, 3), Hz(30.0), Hz(150.0), Hz(fs)).unwrap();
+    // EMG-like carrier: white noise band-limited to 30–250 Hz, unit RMS, offset 0.3 V.
+    let carrier = band_pass_zero_lag(&noise(n, 3), BandPass { low: Hz(30.0), high: Some(Hz(250.0)) }, Hz(fs)).unwrap();
     let rms = (carrier.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
     let emg: Vec<f64> = carrier.iter().enumerate().map(|(i, c)| 0.3 + amplitude(i as f64 / fs) * c / rms).collect();
     let hum: Vec<f64> =
@@ -96,7 +96,8 @@ fn synthetic_burst_dead_and_mains_channels() {
         (at(1.0) + at(2.0) + at(3.0)) / (at(1.5) + at(2.5) + at(3.5))
     };
     println!("R_TA: r = {r:.4}, max {max:.4}, trough/peak {ratio:.3} (amplitude 0.2)");
-    assert!(r > 0.97, "r = {r}");
+    // The 6 Hz envelope of 220 Hz-wide noise fluctuates by about √(6/220) ≈ 17 %: r ≈ 0.95.
+    assert!(r > 0.93, "r = {r}");
     assert!((max - 1.0).abs() < 0.02, "session maximum normalised to 1, got {max}");
     assert!((ratio - 0.2).abs() < 0.08, "trough/peak {ratio}");
     assert!(ta.valid.iter().all(|&v| v));
@@ -110,14 +111,14 @@ fn synthetic_burst_dead_and_mains_channels() {
         assert!(warnings.iter().any(|w| w.contains(name)), "{warnings:?}");
     }
     assert!(by("R_GAS").quality.reason.contains("mains"));
-    assert!(by("Pin 1").quality.reason.contains("white noise"));
+    assert!(by("Pin 1").quality.reason.contains("white"), "{}", by("Pin 1").quality.reason);
 }
 
 #[test]
 fn mvc_maxima_normalise_to_percent_mvc() {
     let fs = 1000.0;
     let n = 4000;
-    let carrier = band_pass_zero_lag(&noise(n, 11), Hz(30.0), Hz(150.0), Hz(fs)).unwrap();
+    let carrier = band_pass_zero_lag(&noise(n, 11), BandPass { low: Hz(30.0), high: Some(Hz(150.0)) }, Hz(fs)).unwrap();
     let mut session = Session::default();
     session.analogs = vec![channel("VL", fs, carrier.clone())];
     let mut mvc = Session::default();
@@ -138,11 +139,13 @@ fn summary(e: &EmgEnvelopes) {
         let max = c.values.iter().copied().fold(f64::NAN, f64::max);
         let mean = c.values.iter().copied().filter(|v| v.is_finite()).sum::<f64>() / e.time.len as f64;
         println!(
-            "{:>8} {:>8} rms {:.3e} mains {:.3} flat {:.3} max {:.3} mean {:.3} {}",
+            "{:>8} {:>8} rms {:.3e} mains {:.3} <20Hz {:.3} median {:.0} Hz flat {:.3} max {:.3} mean {:.3} {}",
             c.name,
             c.quality.status.as_str(),
             c.quality.rms,
             c.quality.mains_fraction,
+            c.quality.low_fraction,
+            c.quality.median_frequency,
             c.quality.flatness,
             max,
             mean,
@@ -173,7 +176,7 @@ fn rajagopal_anc_ten_emg_channels() {
     summary(&e);
     let names: Vec<&str> = e.channels.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED"], "raw plate channels not picked");
-    assert_eq!(e.band_pass, Some((Hz(20.0), Hz(450.0))));
+    assert_eq!(e.band_pass, Some(BandPass { low: Hz(20.0), high: Some(Hz(450.0)) }));
     for n in names {
         assert_plausible(&e, n);
     }
@@ -226,5 +229,24 @@ fn process_writes_valid_emg_topics() {
         let loaded = biomcap::mcap_io::load_file(&out).unwrap();
         let p = loaded.provenance.unwrap();
         assert!(p.stages.iter().any(|s| s.name == "emg"), "{:?}", p.stages);
+    }
+}
+
+/// Sessions whose 'EMG' inputs the data notes call implausible (unconnected): PlugInC3D (EMG1–16
+/// at 5–8 V RMS, power near the Nyquist frequency) and FunctionalWalk (≈ 50 V RMS, white): every
+/// one is flagged floating, none normalised.
+#[test]
+fn unconnected_emg_inputs_are_flagged() {
+    for rel in ["c3d/c3d-org/sample09/PlugInC3D.c3d", "c3d/broken/FunctionalWalk.c3d"] {
+        let s = import_path(&common::data(rel), &ImportOptions::default()).unwrap();
+        let (e, _, notes) = envelopes(&s, &Config::default().emg, None).unwrap();
+        println!("{rel}: {notes:?}");
+        summary(&e);
+        let emg: Vec<_> = e.channels.iter().filter(|c| c.name.starts_with("EMG")).collect();
+        assert_eq!(emg.len(), 16, "{rel}");
+        for c in emg {
+            assert_eq!(c.quality.status, ChannelStatus::Floating, "{rel} {}: {:?}", c.name, c.quality);
+            assert_eq!(c.normalisation.kind(), "none");
+        }
     }
 }

@@ -724,7 +724,7 @@ impl ChannelSource for EmgEnvelopeChannel<'_> {
 
 /// The `/emg/channels` record: status and normalisation of every EMG channel.
 pub fn emg_channels_record(e: &crate::stages::emg::EmgEnvelopes) -> RecordChannel {
-    let (lo, hi) = e.band_pass.map_or((0.0, 0.0), |(lo, hi)| (lo.0, hi.0));
+    let (lo, hi) = e.band_pass.map_or((0.0, 0.0), |b| (b.low.0, b.high.map_or(0.0, |h| h.0)));
     let msg = pb::EmgChannels {
         channels: e
             .channels
@@ -739,6 +739,8 @@ pub fn emg_channels_record(e: &crate::stages::emg::EmgEnvelopes) -> RecordChanne
                 rms: c.quality.rms,
                 mains_fraction: c.quality.mains_fraction,
                 spectral_flatness: c.quality.flatness,
+                low_frequency_fraction: c.quality.low_fraction,
+                median_frequency_hz: c.quality.median_frequency,
             })
             .collect(),
         band_low_hz: lo,

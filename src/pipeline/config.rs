@@ -90,6 +90,8 @@ pub struct EmgConfig {
     pub mvc_session: String,
     pub rate_hz: f64,
     pub mains_fraction: f64,
+    pub low_frequency_fraction: f64,
+    pub max_median_frequency_hz: f64,
     pub white_noise_flatness: f64,
 }
 
@@ -104,6 +106,8 @@ impl Default for EmgConfig {
             mvc_session: String::new(),
             rate_hz: 100.0,
             mains_fraction: 0.5,
+            low_frequency_fraction: 0.4,
+            max_median_frequency_hz: 200.0,
             white_noise_flatness: 0.85,
         }
     }
@@ -173,6 +177,8 @@ cutoff_hz = 6.0                # critically damped zero-lag low-pass of the rect
 mvc_session = ""               # MCAP session with the MVC trials: each channel divided by its maximum there; empty: by the session maximum (flagged)
 rate_hz = 100.0                # envelope rate when the session has no markers (else the marker rate)
 mains_fraction = 0.5           # a channel with this fraction of its power in 45-65 Hz is floating (mains hum)
+low_frequency_fraction = 0.4   # a channel with this fraction of its power below 20 Hz is floating (drift, no EMG)
+max_median_frequency_hz = 200.0 # a channel whose median frequency reaches this is floating (white or aliased noise)
 white_noise_flatness = 0.85    # a channel whose spectral flatness (20 Hz to 0.45 x rate) reaches this is floating (white noise)
 "#;
 
@@ -219,7 +225,7 @@ impl Config {
             return bad(format!("kinetics.force_cutoff_hz must be a positive frequency, got {}", t.force_cutoff_hz));
         }
         let e = &self.emg;
-        for (key, v) in [("band_low_hz", e.band_low_hz), ("band_high_hz", e.band_high_hz), ("cutoff_hz", e.cutoff_hz), ("rate_hz", e.rate_hz)] {
+        for (key, v) in [("band_low_hz", e.band_low_hz), ("band_high_hz", e.band_high_hz), ("cutoff_hz", e.cutoff_hz), ("rate_hz", e.rate_hz), ("max_median_frequency_hz", e.max_median_frequency_hz)] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("emg.{key} must be a positive frequency, got {v}"));
             }
@@ -227,7 +233,7 @@ impl Config {
         if e.band_low_hz >= e.band_high_hz {
             return bad(format!("emg.band_low_hz ({}) must be below emg.band_high_hz ({})", e.band_low_hz, e.band_high_hz));
         }
-        for (key, v) in [("mains_fraction", e.mains_fraction), ("white_noise_flatness", e.white_noise_flatness)] {
+        for (key, v) in [("mains_fraction", e.mains_fraction), ("low_frequency_fraction", e.low_frequency_fraction), ("white_noise_flatness", e.white_noise_flatness)] {
             if !(v.is_finite() && v > 0.0 && v <= 1.0) {
                 return bad(format!("emg.{key} must be in (0, 1], got {v}"));
             }

@@ -35,6 +35,19 @@ impl PowerSpectrum {
         if total > 0.0 { self.band_power(Hz(lo.0.max(self.resolution.0 * 0.5)), hi) / total } else { 0.0 }
     }
 
+    /// Frequency below which half the power above DC lies (0 for a signal without power).
+    pub fn median_frequency(&self) -> Hz {
+        let total: f64 = self.power.iter().skip(1).sum();
+        let mut cum = 0.0;
+        for (k, p) in self.power.iter().enumerate().skip(1) {
+            cum += p;
+            if total > 0.0 && cum >= 0.5 * total {
+                return Hz(k as f64 * self.resolution.0);
+            }
+        }
+        Hz(0.0)
+    }
+
     /// Spectral flatness (Wiener entropy) over `[lo, hi]`: geometric over arithmetic mean of the
     /// bin powers, 1 for white noise, near 0 for a peaked spectrum; 0 when the band is empty or
     /// has no power.
@@ -160,6 +173,7 @@ mod tests {
         assert!((s.resolution.0 - fs / 256.0).abs() < 1e-12);
         assert!(s.fraction_in(Hz(45.0), Hz(55.0)) > 0.99, "{}", s.fraction_in(Hz(45.0), Hz(55.0)));
         assert!(s.flatness(Hz(20.0), Hz(450.0)) < 0.05);
+        assert!((s.median_frequency().0 - 50.0).abs() <= s.resolution.0);
         // Parseval (Hann window: mean power 0.5 × 3/8 × 8/3): the sum is the signal's variance.
         let total: f64 = s.power.iter().sum();
         assert!((total * 8.0 / 3.0 - 0.5).abs() < 0.02, "{total}");
@@ -173,6 +187,8 @@ mod tests {
         assert!(f > 0.9, "{f}");
         let mains = s.fraction_in(Hz(45.0), Hz(65.0));
         assert!(mains < 0.05, "{mains}");
+        // Half the power of white noise is below half the Nyquist frequency.
+        assert!((s.median_frequency().0 - 500.0).abs() < 30.0, "{:?}", s.median_frequency());
     }
 
     #[test]

@@ -15,10 +15,15 @@
 //! - *dead*: no variance, a flat line (≥ 90 % of samples equal to the previous one) or clipped
 //!   (≥ 1 % of the samples at the channel's extreme values, with ≥ 0.5 % at each end for
 //!   rail-to-rail clipping);
-//! - *floating* (electrode not on skin, amplifier input open): a Welch spectrum with ≥ 50 % of
-//!   its power in 45–65 Hz (mains hum at 50 or 60 Hz and the first sidebands), or a spectrum as
-//!   flat as white noise (flatness ≥ `emg.white_noise_flatness` over 20 Hz to 0.45 × the rate);
-//!   surface EMG has its power concentrated in 50–150 Hz and a flatness well under that.
+//! - *floating* (electrode not on skin, amplifier input open), from the Welch spectrum: ≥ 50 %
+//!   of the power in 45–65 Hz (mains hum at 50 or 60 Hz, `emg.mains_fraction`); ≥ 40 % below
+//!   20 Hz (drift with no EMG-band signal, `emg.low_frequency_fraction`); a median frequency
+//!   ≥ 200 Hz (white or aliased noise, `emg.max_median_frequency_hz`); or a spectrum as flat as
+//!   white noise (flatness ≥ 0.85 over 20 Hz to 0.45 × the rate, `emg.white_noise_flatness`).
+//!   Surface EMG has its power in 20–250 Hz with a median of 50–150 Hz: on the shipped
+//!   recordings (Rajagopal ANC, Vicon PiG) the real channels have ≤ 16 % below 20 Hz, ≤ 24 % at
+//!   45–65 Hz, medians 31–145 Hz and flatness ≤ 0.67; PiG's unconnected 'Pin n' inputs have
+//!   55–99 % below 20 Hz.
 //!
 //! Flagged channels are marked invalid in every frame and not normalised.
 
@@ -86,6 +91,10 @@ pub struct ChannelQuality {
     pub mains_fraction: f64,
     /// Spectral flatness over 20 Hz … 0.45 × the rate (1 = white noise).
     pub flatness: f64,
+    /// Fraction of the power (above DC) below 20 Hz: drift and movement artefact, not EMG.
+    pub low_fraction: f64,
+    /// Median frequency of the power spectrum (Hz).
+    pub median_frequency: f64,
 }
 
 /// How an envelope was scaled.
@@ -135,8 +144,8 @@ pub struct ChannelEnvelope {
 pub struct EmgEnvelopes {
     pub time: TimeBase,
     pub channels: Vec<ChannelEnvelope>,
-    /// Whether band-pass filtering was applied (false: disabled or the rate too low).
-    pub band_pass: Option<(Hz, Hz)>,
+    /// The filter applied before rectification (of the first channel's rate), if any.
+    pub band_pass: Option<BandPass>,
 }
 
 /// Maximum envelope per channel name in an MVC session, in the channels' units.
@@ -247,6 +256,8 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
         rms,
         mains_fraction: f64::NAN,
         flatness: f64::NAN,
+        low_fraction: f64::NAN,
+        median_frequency: f64::NAN,
     };
     if n < 16 {
         return dead(format!("only {n} valid samples"));
@@ -270,49 +281,73 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
         ));
     }
     let segment = (rate.0 / 4.0).round().max(8.0) as usize;
-    let (mains_fraction, flatness) = match welch_power(longest_run(x), rate, segment) {
-        Ok(s) => (s.fraction_in(Hz(45.0), Hz(65.0)), s.flatness(Hz(20.0), Hz(0.45 * rate.0))),
-        Err(_) => (f64::NAN, f64::NAN),
-    };
-    let status_reason = if mains_fraction >= config.mains_fraction {
+    let spectrum = welch_power(longest_run(x), rate, segment).ok();
+    let measure = |f: &dyn Fn(&crate::signal::spectrum::PowerSpectrum) -> f64| spectrum.as_ref().map_or(f64::NAN, f);
+    let mains_fraction = measure(&|s| s.fraction_in(Hz(45.0), Hz(65.0)));
+    let flatness = measure(&|s| s.flatness(Hz(20.0), Hz(0.45 * rate.0)));
+    let low_fraction = measure(&|s| s.fraction_in(Hz(0.0), Hz(20.0)));
+    let median_frequency = measure(&|s| s.median_frequency().0);
+    let reason = if mains_fraction >= config.mains_fraction {
         Some(format!("{:.0} % of the power at 45–65 Hz (mains hum)", 100.0 * mains_fraction))
+    } else if low_fraction >= config.low_frequency_fraction {
+        Some(format!("{:.0} % of the power below 20 Hz (drift, no EMG-band signal)", 100.0 * low_fraction))
+    } else if median_frequency >= config.max_median_frequency_hz {
+        Some(format!("median frequency {median_frequency:.0} Hz, above any surface EMG (white or aliased noise)"))
     } else if flatness >= config.white_noise_flatness {
         Some(format!("spectrum flat like white noise (flatness {flatness:.2})"))
     } else {
         None
     };
-    match status_reason {
-        Some(reason) => ChannelQuality { status: ChannelStatus::Floating, reason, rms, mains_fraction, flatness },
-        None => ChannelQuality { status: ChannelStatus::Ok, reason: String::new(), rms, mains_fraction, flatness },
-    }
+    let (status, reason) = match reason {
+        Some(r) => (ChannelStatus::Floating, r),
+        None => (ChannelStatus::Ok, String::new()),
+    };
+    ChannelQuality { status, reason, rms, mains_fraction, flatness, low_fraction, median_frequency }
 }
 
-/// Zero-lag band-pass `[lo, hi]`: the 2nd-order zero-lag Butterworth low-pass at `hi`, minus
-/// its own low-pass at `lo` (the complementary high-pass of a zero-phase filter is zero-phase).
-/// Runs between NaN gaps are filtered separately.
-pub fn band_pass_zero_lag(x: &[f64], lo: Hz, hi: Hz, rate: Hz) -> Result<Vec<f64>, crate::signal::FilterError> {
+/// The filter applied before rectification.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandPass {
+    pub low: Hz,
+    /// `None`: the rate is too low for the configured upper edge, so only the high-pass runs.
+    pub high: Option<Hz>,
+}
+
+/// Zero-lag band-pass: the 2nd-order zero-lag Butterworth low-pass at `band.high` (when given),
+/// minus its own low-pass at `band.low` (the complement of a zero-phase low-pass is a zero-phase
+/// high-pass). Runs between NaN gaps are filtered separately.
+pub fn band_pass_zero_lag(x: &[f64], band: BandPass, rate: Hz) -> Result<Vec<f64>, crate::signal::FilterError> {
     let r = filter_valid_runs(x, 3, |run| {
-        let low = butterworth_zero_lag(run, hi, rate)?;
-        let base = butterworth_zero_lag(&low, lo, rate)?;
+        let low = match band.high {
+            Some(hi) => butterworth_zero_lag(run, hi, rate)?,
+            None => run.to_vec(),
+        };
+        let base = butterworth_zero_lag(&low, band.low, rate)?;
         Ok(low.iter().zip(&base).map(|(a, b)| a - b).collect())
     })?;
     Ok(r.values)
 }
 
-/// The band-pass the configuration asks for, or `None` with the reason it is skipped.
-fn band_for(rate: Hz, config: &EmgConfig) -> Result<(Hz, Hz), String> {
+/// The band-pass the configuration asks for at `rate` (`None` when disabled), and a note when
+/// the upper edge had to be dropped.
+fn band_for(rate: Hz, config: &EmgConfig) -> (Option<BandPass>, Option<String>) {
     if !config.band_pass {
-        return Err("band-pass disabled (emg.band_pass = false)".into());
+        return (None, Some("band-pass disabled (emg.band_pass = false)".into()));
     }
     let (lo, hi) = (config.band_low_hz, config.band_high_hz);
-    // The dual-pass Butterworth correction raises the cut-off by 1.25: stay below Nyquist.
-    if hi * 1.25 >= 0.5 * rate.0 {
-        return Err(format!(
-            "band-pass {lo}–{hi} Hz skipped: the analog rate {} Hz is too low for a {hi} Hz cut-off",
-            rate.0
-        ));
+    // The dual-pass Butterworth correction raises the cut-off by 1.25: it must stay below Nyquist.
+    let fits = |f: f64| f * 1.25 < 0.5 * rate.0;
+    if !fits(lo) {
+        return (None, Some(format!("band-pass skipped: the analog rate {} Hz is too low for {lo} Hz", rate.0)));
     }
-    Ok((Hz(lo), Hz(hi)))
+    if !fits(hi) {
+        let note = format!(
+            "band-pass {lo}–{hi} Hz: the analog rate {} Hz is too low for the {hi} Hz edge, high-pass at {lo} Hz only",
+            rate.0
+        );
+        return (Some(BandPass { low: Hz(lo), high: None }), Some(note));
+    }
+    (Some(BandPass { low: Hz(lo), high: Some(Hz(hi)) }), None)
 }
 
 /// Unnormalised linear envelope of one raw channel at its own rate: offset removal, the band-pass
@@ -321,13 +356,13 @@ fn band_for(rate: Hz, config: &EmgConfig) -> Result<(Hz, Hz), String> {
 pub fn raw_envelope(
     samples: &[f64],
     rate: Hz,
-    band: Option<(Hz, Hz)>,
+    band: Option<BandPass>,
     cutoff: Hz,
 ) -> Result<(Vec<f64>, Vec<f64>), crate::signal::FilterError> {
     let mean = finite_mean(samples);
     let centred: Vec<f64> = samples.iter().map(|v| v - mean).collect();
     let filtered = match band {
-        Some((lo, hi)) => band_pass_zero_lag(&centred, lo, hi, rate)?,
+        Some(b) => band_pass_zero_lag(&centred, b, rate)?,
         None => centred.clone(),
     };
     let rectified: Vec<f64> = filtered.iter().map(|v| v.abs()).collect();
@@ -347,7 +382,7 @@ pub fn mvc_maxima(mvc: &Session, source: &str, config: &EmgConfig) -> Result<Mvc
     let mut max = BTreeMap::new();
     for i in picked {
         let Some(c) = mvc.analogs.get(i) else { continue };
-        let band = band_for(c.time.rate, config).ok();
+        let band = band_for(c.time.rate, config).0;
         let (env, centred) = raw_envelope(&c.samples, c.time.rate, band, Hz(config.cutoff_hz))
             .map_err(|e| failed(format!("MVC session {source}: channel {}: {e}", c.name)))?;
         if channel_quality(&centred, c.time.rate, config).status == ChannelStatus::Ok {
@@ -384,16 +419,13 @@ pub fn envelopes(
         .and_then(|&i| session.analogs.get(i))
         .ok_or_else(|| StageError::MissingInput { stage: NAME, what: "no EMG channels among the analog channels".into() })?;
     let time = output_time(session, &first.time, Hz(config.rate_hz));
-    let band = band_for(first.time.rate, config);
-    if let Err(why) = &band {
-        notes.push(why.clone());
-    }
-    let band = band.ok();
+    let (band, why) = band_for(first.time.rate, config);
+    notes.extend(why);
     let mut channels = Vec::new();
     for i in picked {
         let Some(c) = session.analogs.get(i) else { continue };
         let rate = c.time.rate;
-        let (env, centred) = raw_envelope(&c.samples, rate, band_for(rate, config).ok(), Hz(config.cutoff_hz))
+        let (env, centred) = raw_envelope(&c.samples, rate, band_for(rate, config).0, Hz(config.cutoff_hz))
             .map_err(|e| failed(format!("channel {}: {e}", c.name)))?;
         let quality = channel_quality(&centred, rate, config);
         let (values, normalisation) = if quality.status == ChannelStatus::Ok {
