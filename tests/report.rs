@@ -63,7 +63,8 @@ fn report_of_a_processed_pig_session() {
         "hip flexion moment",
         "knee flexion moment",
         "ankle flexion moment",
-        "EMG envelopes (1)",
+        "EMG envelopes, left",
+        "EMG envelopes, right",
         "R_TA",
         "floating",
     ] {

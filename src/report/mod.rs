@@ -152,9 +152,9 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
         &mut h,
         "Lab axes",
         &format!(
-            "vertical {:?}, walking {}",
+            "vertical {}, walking {}",
             lab.vertical,
-            lab.walking.map_or_else(|| "unknown".to_string(), |w| format!("{w:?}"))
+            lab.walking.map_or_else(|| "unknown".to_string(), |w| w.to_string())
         ),
     );
     row(&mut h, "Duration", &format!("{:.3} s", s.duration().0));
@@ -244,12 +244,12 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
 
     // EMG.
     if let Some(ch) = &d.emg_channels {
-        h.push_str("<h2>EMG</h2><table><tr><th>Channel</th><th>Status</th><th>Normalisation</th><th>RMS</th><th>Mains fraction</th><th>Flatness</th><th>Reason</th></tr>");
+        h.push_str("<h2>EMG</h2><table><tr><th>Channel</th><th>Status</th><th>Normalisation</th><th>RMS</th><th>45–65 Hz</th><th>&lt; 20 Hz</th><th>Median</th><th>Flatness</th><th>Reason</th></tr>");
         for c in &ch.channels {
             let class = if c.status == "ok" { "" } else { " class=\"warn\"" };
             let _ = write!(
                 h,
-                "<tr{class}><td>{}</td><td>{}</td><td>{}{}</td><td>{:.3e} {}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td></tr>",
+                "<tr{class}><td>{}</td><td>{}</td><td>{}{}</td><td>{:.3e} {}</td><td>{:.2}</td><td>{:.2}</td><td>{:.0} Hz</td><td>{:.2}</td><td>{}</td></tr>",
                 xml_escape(&c.name),
                 xml_escape(&c.status),
                 xml_escape(&c.normalisation),
@@ -257,6 +257,8 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
                 c.rms,
                 xml_escape(&c.unit),
                 c.mains_fraction,
+                c.low_frequency_fraction,
+                c.median_frequency_hz,
                 c.spectral_flatness,
                 xml_escape(&c.reason)
             );
@@ -266,17 +268,36 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
             h.push_str("<p class=\"warn\">Envelopes normalised by the session maximum (no MVC trial): 1 is this trial's peak, not 100 % MVC.</p>");
         }
     }
-    let valid: Vec<(&String, &Vec<f64>)> =
-        d.emg.columns.iter().filter(|(_, v)| v.iter().any(|x| x.is_finite())).collect();
-    for (i, group) in valid.chunks(6).enumerate() {
-        let series: Vec<Series> = group
+    // Valid channels, grouped by side (`L_…`/`Left…`, `R_…`/`Right…`, others), at most six a plot.
+    let side = |name: &str| {
+        let u = name.to_ascii_uppercase();
+        if u.starts_with("L_") || u.starts_with("LEFT") {
+            "left"
+        } else if u.starts_with("R_") || u.starts_with("RIGHT") {
+            "right"
+        } else {
+            "other"
+        }
+    };
+    for group_side in ["left", "right", "other"] {
+        let valid: Vec<(&String, &Vec<f64>)> = d
+            .emg
+            .columns
             .iter()
-            .map(|(name, v)| {
-                let (t, y) = thin(&d.emg.time_s, v, MAX_POINTS);
-                Series::from_xy(name.as_str(), &t, &y)
-            })
+            .filter(|(n, v)| side(n) == group_side && v.iter().any(|x| x.is_finite()))
             .collect();
-        plot(&mut h, &line_plot(&format!("EMG envelopes ({})", i + 1), "time (s)", "normalised envelope", &series));
+        for (i, group) in valid.chunks(6).enumerate() {
+            let series: Vec<Series> = group
+                .iter()
+                .map(|(name, v)| {
+                    let (t, y) = thin(&d.emg.time_s, v, MAX_POINTS);
+                    Series::from_xy(name.as_str(), &t, &y)
+                })
+                .collect();
+            let part = if valid.len() > 6 { format!(" {}", i + 1) } else { String::new() };
+            let title = format!("EMG envelopes, {group_side}{part}");
+            plot(&mut h, &line_plot(&title, "time (s)", "normalised envelope", &series));
+        }
     }
     h.push_str("</body></html>\n");
     h
