@@ -384,3 +384,88 @@ fn unconnected_emg_inputs_are_flagged() {
         }
     }
 }
+
+/// `emg.mvc_session` through `process`: the session used as its own MVC trial gives every ok
+/// channel normalisation `mvc` and a peak of 1, and the `/emg/channels` record says so.
+#[test]
+fn process_normalises_by_the_configured_mvc_session() {
+    use prost::Message as _;
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_biomcap");
+    let raw = dir.path().join("emg.mcap");
+    let out = dir.path().join("emg.derived.mcap");
+    let o = Command::new(bin)
+        .arg("import")
+        .arg(common::data("gait/rajagopal/emg_walk_raw.anc"))
+        .arg("-o")
+        .arg(&raw)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let cfg = dir.path().join("mvc.toml");
+    std::fs::write(
+        &cfg,
+        format!("[emg]\nmvc_session = {:?}\n", raw.display().to_string()),
+    )
+    .unwrap();
+    let o = Command::new(bin)
+        .arg("process")
+        .arg(&raw)
+        .arg("-o")
+        .arg(&out)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{text}");
+    assert!(text.contains("10 normalised by MVC (emg.mcap)"), "{text}");
+    assert!(!text.contains("session maximum"), "{text}");
+
+    let bytes = std::fs::read(&out).unwrap();
+    let mut info = None;
+    let mut peak = std::collections::BTreeMap::<String, f64>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/emg/channels" => {
+                info = Some(biomcap::proto::v1::EmgChannels::decode(m.data.as_ref()).unwrap())
+            }
+            "/emg/envelope" => {
+                for c in biomcap::proto::v1::EmgEnvelopeFrame::decode(m.data.as_ref())
+                    .unwrap()
+                    .channels
+                {
+                    let p = peak.entry(c.name).or_insert(f64::NAN);
+                    *p = p.max(c.value);
+                }
+            }
+            _ => {}
+        }
+    }
+    let info = info.unwrap();
+    assert_eq!(info.channels.len(), 10);
+    for c in &info.channels {
+        assert_eq!(c.normalisation, "mvc", "{}", c.name);
+        let p = peak[&c.name];
+        // The 2 kHz envelope peak, resampled to 100 Hz (anti-alias filter: ≤ 1 % overshoot), is the MVC maximum.
+        assert!(p > 0.9 && p < 1.01, "{}: peak {p}", c.name);
+    }
+
+    // A missing MVC file is an error naming the key.
+    std::fs::write(&cfg, "[emg]\nmvc_session = \"/nonexistent/mvc.mcap\"\n").unwrap();
+    let o = Command::new(bin)
+        .arg("process")
+        .arg(&raw)
+        .arg("-o")
+        .arg(&out)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && text.contains("emg.mvc_session"),
+        "{text}"
+    );
+}

@@ -26,6 +26,12 @@
 //!   55–99 % below 20 Hz.
 //!
 //! Flagged channels are marked invalid in every frame and not normalised.
+//!
+//! **MVC.** Stages do no I/O: `process` reads the session named by `emg.mvc_session` (MCAP, or
+//! any format `import_path` reads), computes [`mvc_maxima`] with the same chain and seeds the run
+//! with them ([`Derived::emg_mvc`], [`crate::pipeline::run_seeded`]). A channel with no MVC
+//! maximum (no MVC session, or the channel missing or flagged there) is divided by its own
+//! session maximum, and the stage warns that those values are not % MVC.
 
 use std::collections::BTreeMap;
 
