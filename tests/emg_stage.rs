@@ -2,7 +2,7 @@
 //! Stage `emg`: the envelope of a synthetic modulated burst tracks its known amplitude; dead and
 //! mains-only channels are flagged; on real recordings (Rajagopal 2016 ANC, Vicon PiG C3D) the
 //! named EMG channels give plausible envelopes and the unconnected 'Pin n' inputs are flagged;
-//! both sessions through `process` pass the Python MCAP checker.
+//! both sessions through `process` pass both MCAP checkers (Python and the Foxglove Node stack).
 
 mod common;
 
@@ -346,7 +346,7 @@ fn process_writes_valid_emg_topics() {
         );
         assert!(o.status.success(), "{text}");
         println!("{rel}:\n{text}");
-        common::python_check(&out, &["/emg/envelope", "/emg/channels"]);
+        common::check_both(&out, &["/emg/envelope", "/emg/channels"]);
         let loaded = biomcap::mcap_io::load_file(&out).unwrap();
         let p = loaded.provenance.unwrap();
         assert!(p.stages.iter().any(|s| s.name == "emg"), "{:?}", p.stages);
