@@ -729,4 +729,27 @@ mod tests {
                 .contains("R_TA")
         );
     }
+
+    #[test]
+    fn flat_and_clipped_channels_are_dead() {
+        let cfg = EmgConfig::default();
+        let rate = Hz(1000.0);
+        // Stuck at one value with a rare step: flat.
+        let stuck: Vec<f64> = (0..2000)
+            .map(|i| if i % 100 == 0 { 1.0 } else { 0.0 })
+            .collect();
+        let q = channel_quality(&stuck, rate, &cfg);
+        assert_eq!(q.status, ChannelStatus::Dead, "{q:?}");
+        assert!(q.reason.starts_with("flat"), "{}", q.reason);
+        // A 40 Hz wave driven into the rails: 2 % of the samples at each extreme.
+        let clipped: Vec<f64> = (0..2000)
+            .map(|i| {
+                (3.0 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 / 1000.0).sin())
+                    .clamp(-2.9, 2.9)
+            })
+            .collect();
+        let q = channel_quality(&clipped, rate, &cfg);
+        assert_eq!(q.status, ChannelStatus::Dead, "{q:?}");
+        assert!(q.reason.starts_with("clipped"), "{}", q.reason);
+    }
 }
