@@ -332,11 +332,14 @@ fn process_writes_valid_emg_topics() {
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        // The ANC session has no markers: stage emg alone.
+        let stages = if rel.ends_with(".anc") { "emg" } else { "kinematics,kinetics,emg" };
         let o = Command::new(bin)
             .arg("process")
             .arg(&raw)
             .arg("-o")
             .arg(&out)
+            .args(["--stages", stages])
             .output()
             .unwrap();
         let text = format!(
@@ -405,7 +408,7 @@ fn process_normalises_by_the_configured_mvc_session() {
     let cfg = dir.path().join("mvc.toml");
     std::fs::write(
         &cfg,
-        format!("[emg]\nmvc_session = {:?}\n", raw.display().to_string()),
+        format!("stages = [\"emg\"]\n[emg]\nmvc_session = {:?}\n", raw.display().to_string()),
     )
     .unwrap();
     let o = Command::new(bin)
@@ -453,7 +456,7 @@ fn process_normalises_by_the_configured_mvc_session() {
     }
 
     // A missing MVC file is an error naming the key.
-    std::fs::write(&cfg, "[emg]\nmvc_session = \"/nonexistent/mvc.mcap\"\n").unwrap();
+    std::fs::write(&cfg, "stages = [\"emg\"]\n[emg]\nmvc_session = \"/nonexistent/mvc.mcap\"\n").unwrap();
     let o = Command::new(bin)
         .arg("process")
         .arg(&raw)
