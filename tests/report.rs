@@ -79,6 +79,8 @@ fn report_of_a_processed_pig_session() {
         raw.as_os_str(),
         "-o".as_ref(),
         derived.as_os_str(),
+        "--stages".as_ref(),
+        "kinematics,kinetics,emg".as_ref(),
     ]);
     biomcap(&[
         "report".as_ref(),
