@@ -81,14 +81,16 @@ fn synthetic_burst_dead_and_mains_channels() {
         .enumerate()
         .map(|(i, e)| (2.0 * PI * 50.0 * i as f64 / fs).sin() + 0.01 * e)
         .collect();
-    let mut session = Session::default();
-    session.analogs = vec![
-        channel("Fz1", fs, vec![500.0; n]),
-        channel("R_TA", fs, emg),
-        channel("L_SOL", fs, vec![0.0; n]),
-        channel("R_GAS", fs, hum),
-        channel("Pin 1", fs, noise(n, 9)),
-    ];
+    let session = Session {
+        analogs: vec![
+            channel("Fz1", fs, vec![500.0; n]),
+            channel("R_TA", fs, emg),
+            channel("L_SOL", fs, vec![0.0; n]),
+            channel("R_GAS", fs, hum),
+            channel("Pin 1", fs, noise(n, 9)),
+        ],
+        ..Session::default()
+    };
     let config = Config::default();
     assert_eq!(
         select_channels(&session.analogs, &[]).unwrap(),
@@ -162,10 +164,14 @@ fn mvc_maxima_normalise_to_percent_mvc() {
         Hz(fs),
     )
     .unwrap();
-    let mut session = Session::default();
-    session.analogs = vec![channel("VL", fs, carrier.clone())];
-    let mut mvc = Session::default();
-    mvc.analogs = vec![channel("VL", fs, carrier.iter().map(|v| 4.0 * v).collect())];
+    let session = Session {
+        analogs: vec![channel("VL", fs, carrier.clone())],
+        ..Session::default()
+    };
+    let mvc = Session {
+        analogs: vec![channel("VL", fs, carrier.iter().map(|v| 4.0 * v).collect())],
+        ..Session::default()
+    };
     let config = Config::default();
     let maxima = biomcap::stages::emg::mvc_maxima(&mvc, "mvc.mcap", &config.emg).unwrap();
     let (e, warnings, _) = envelopes(&session, &config.emg, Some(&maxima)).unwrap();
@@ -333,7 +339,11 @@ fn process_writes_valid_emg_topics() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         // The ANC session has no markers: stage emg alone.
-        let stages = if rel.ends_with(".anc") { "emg" } else { "kinematics,kinetics,emg" };
+        let stages = if rel.ends_with(".anc") {
+            "emg"
+        } else {
+            "kinematics,kinetics,emg"
+        };
         let o = Command::new(bin)
             .arg("process")
             .arg(&raw)
@@ -408,7 +418,10 @@ fn process_normalises_by_the_configured_mvc_session() {
     let cfg = dir.path().join("mvc.toml");
     std::fs::write(
         &cfg,
-        format!("stages = [\"emg\"]\n[emg]\nmvc_session = {:?}\n", raw.display().to_string()),
+        format!(
+            "stages = [\"emg\"]\n[emg]\nmvc_session = {:?}\n",
+            raw.display().to_string()
+        ),
     )
     .unwrap();
     let o = Command::new(bin)
@@ -456,7 +469,11 @@ fn process_normalises_by_the_configured_mvc_session() {
     }
 
     // A missing MVC file is an error naming the key.
-    std::fs::write(&cfg, "stages = [\"emg\"]\n[emg]\nmvc_session = \"/nonexistent/mvc.mcap\"\n").unwrap();
+    std::fs::write(
+        &cfg,
+        "stages = [\"emg\"]\n[emg]\nmvc_session = \"/nonexistent/mvc.mcap\"\n",
+    )
+    .unwrap();
     let o = Command::new(bin)
         .arg("process")
         .arg(&raw)
