@@ -9,6 +9,7 @@ pub mod batch;
 pub mod body;
 pub mod dynamics;
 pub mod fatigue;
+pub mod gait;
 pub mod import;
 pub mod mcap_io;
 pub mod pipeline;

@@ -78,6 +78,31 @@ impl Default for KineticsConfig {
     }
 }
 
+/// Stages `gait_events` and `grf_estimate`: ground reactions from kinematics alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GrfEstimateConfig {
+    pub split: String,
+    pub event_method: String,
+    pub foot_speed_threshold_m_s: f64,
+    pub plate_threshold_n: f64,
+    pub floor_height_m: f64,
+    pub cop_min_force_n: f64,
+}
+
+impl Default for GrfEstimateConfig {
+    fn default() -> Self {
+        Self {
+            split: "com".into(),
+            event_method: "zeni".into(),
+            foot_speed_threshold_m_s: 0.8,
+            plate_threshold_n: 20.0,
+            floor_height_m: 0.0,
+            cop_min_force_n: 20.0,
+        }
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -86,6 +111,7 @@ pub struct Config {
     pub subject: SubjectOverrides,
     pub kinematics: KinematicsConfig,
     pub kinetics: KineticsConfig,
+    pub grf_estimate: GrfEstimateConfig,
 }
 
 impl Default for Config {
@@ -95,6 +121,7 @@ impl Default for Config {
             subject: SubjectOverrides::default(),
             kinematics: KinematicsConfig::default(),
             kinetics: KineticsConfig::default(),
+            grf_estimate: GrfEstimateConfig::default(),
         }
     }
 }
@@ -130,6 +157,14 @@ marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets
 segment_table = "ae1992"       # body-segment parameters: ae1992 (Ae, Tang & Yokoi 1992) or deleva1996
 force_cutoff_hz = 6.0          # low-pass of the plate wrenches before inverse dynamics, same as the markers (Hz)
 plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose centre is this close to the CoP (m)
+
+[grf_estimate]
+split = "com"                  # double-support split: com (METHODS.md 2.20-2.21) or ren2008 (smooth transition)
+event_method = "zeni"          # kinematic contact events: zeni (foot vs pelvis, Zeni 2008) or velocity (foot speed)
+foot_speed_threshold_m_s = 0.8 # velocity method: a foot is down while its centre moves slower than this (m/s)
+plate_threshold_n = 20.0       # plate events (validation): vertical force crossing this (N)
+floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
+cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 "#;
 
 impl Config {
@@ -174,6 +209,25 @@ impl Config {
         if !(t.force_cutoff_hz.is_finite() && t.force_cutoff_hz > 0.0) {
             return bad(format!("kinetics.force_cutoff_hz must be a positive frequency, got {}", t.force_cutoff_hz));
         }
+        let g = &self.grf_estimate;
+        if !matches!(g.split.as_str(), "com" | "ren2008") {
+            return bad(format!("grf_estimate.split must be com or ren2008, got {:?}", g.split));
+        }
+        if !matches!(g.event_method.as_str(), "zeni" | "velocity") {
+            return bad(format!("grf_estimate.event_method must be zeni or velocity, got {:?}", g.event_method));
+        }
+        for (key, v) in [
+            ("foot_speed_threshold_m_s", g.foot_speed_threshold_m_s),
+            ("plate_threshold_n", g.plate_threshold_n),
+            ("cop_min_force_n", g.cop_min_force_n),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("grf_estimate.{key} must be positive, got {v}"));
+            }
+        }
+        if !g.floor_height_m.is_finite() {
+            return bad(format!("grf_estimate.floor_height_m must be finite, got {}", g.floor_height_m));
+        }
         if let Some(m) = self.subject.body_mass_kg.filter(|m| !(m.is_finite() && *m > 0.0)) {
             return bad(format!("subject.body_mass_kg must be positive, got {m}"));
         }
@@ -190,6 +244,7 @@ impl Config {
         let value = match stage {
             "kinematics" => toml::to_string(&self.kinematics),
             "kinetics" => toml::to_string(&self.kinetics),
+            "gait_events" | "grf_estimate" => toml::to_string(&self.grf_estimate),
             _ => Ok(String::new()),
         };
         value.unwrap_or_default()

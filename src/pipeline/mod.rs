@@ -29,6 +29,10 @@ pub enum Product {
     Segments,
     /// Net joint loads (`/kinetics/joints`).
     JointLoads,
+    /// Touch-down and toe-off from kinematics (`/gait/events`).
+    GaitEvents,
+    /// Ground reactions from kinematics alone (`/grf/estimated/left|right`).
+    EstimatedGrf,
 }
 
 impl Product {
@@ -42,6 +46,8 @@ impl Product {
             Product::JointCentres => "joint centres",
             Product::Segments => "segment poses",
             Product::JointLoads => "joint moments",
+            Product::GaitEvents => "gait events",
+            Product::EstimatedGrf => "estimated ground reactions",
         }
     }
 

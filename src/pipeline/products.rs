@@ -34,12 +34,14 @@ pub struct Derived {
     /// Name of the marker model applied.
     pub marker_model: Option<String>,
     pub joint_loads: Option<JointLoadSeries>,
+    pub gait_events: Option<crate::gait::events::GaitEvents>,
+    pub estimated_grf: Option<crate::stages::grf_estimate::EstimatedGrf>,
 }
 
 impl Derived {
     /// Takes every product `other` has.
     pub fn absorb(&mut self, other: Derived) {
-        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads } = other;
+        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_loads, gait_events, estimated_grf } = other;
         if filtered_markers.is_some() {
             self.filtered_markers = filtered_markers;
         }
@@ -54,6 +56,12 @@ impl Derived {
         }
         if joint_loads.is_some() {
             self.joint_loads = joint_loads;
+        }
+        if gait_events.is_some() {
+            self.gait_events = gait_events;
+        }
+        if estimated_grf.is_some() {
+            self.estimated_grf = estimated_grf;
         }
     }
 }

@@ -59,7 +59,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 }
 
 /// Per-frame wrench of each foot from the plates (see the module doc for the assignment).
-fn foot_wrenches(
+pub(crate) fn foot_wrenches(
     session: &Session,
     time: &TimeBase,
     feet: [Option<&SegmentFrames>; 2],
@@ -160,16 +160,28 @@ fn foot_wrenches(
     out
 }
 
-/// Inverse dynamics of `segments` with the session's plates.
-pub fn inverse_dynamics(
-    session: &Session,
+/// The body's inertias and motion built from the kinematics stage's segment frames (module doc).
+pub(crate) struct BodyModel {
+    pub inertia: PerSegment<SegmentInertia>,
+    pub poses: PerSegment<Option<SegmentPoses>>,
+    pub motion: BodyMotion,
+}
+
+/// The segment frame named for `id`, if tracked.
+pub(crate) fn segment_by_id(segments: &[SegmentFrames], id: SegmentId) -> Option<&SegmentFrames> {
+    segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id))
+}
+
+/// Inertias (2.3) and differentiated motion of every tracked segment. With `lump_untracked_arms`,
+/// an untracked upper arm, forearm or hand moves with the upper trunk (its centre of mass at the
+/// trunk's, its joint centres there too), so a lower-body marker set still gives the lumbar load
+/// from the free ends, with the arms' mass carried by the trunk.
+pub(crate) fn body_model(
+    mass: f64,
     segments: &[SegmentFrames],
     config: &Config,
-) -> Result<(JointLoadSeries, Vec<String>), StageError> {
-    let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
-        stage: NAME,
-        what: "needs the subject's body mass: the session has none; set subject.body_mass_kg in the configuration".into(),
-    })?;
+    lump_untracked_arms: bool,
+) -> Result<BodyModel, StageError> {
     let table = match config.kinetics.segment_table.as_str() {
         "ae1992" => SegmentTable::Ae1992,
         other => {
@@ -180,9 +192,8 @@ pub fn inverse_dynamics(
     };
     let first = segments.first().ok_or_else(|| failed("no segments".into()))?;
     let time = first.time;
-    let by_id = |id: SegmentId| segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id));
+    let by_id = |id: SegmentId| segment_by_id(segments, id);
 
-    let mut notes = Vec::new();
     let mut inertia_error = None;
     let inertia: PerSegment<SegmentInertia> = PerSegment::from_fn(|id| {
         let length = by_id(id).and_then(|s| median(s.lengths())).unwrap_or(0.3);
@@ -197,7 +208,7 @@ pub fn inverse_dynamics(
     if let Some(e) = inertia_error {
         return Err(failed(e));
     }
-    let poses: PerSegment<Option<SegmentPoses>> = PerSegment::from_fn(|id| {
+    let mut poses: PerSegment<Option<SegmentPoses>> = PerSegment::from_fn(|id| {
         let s = by_id(id)?;
         let length = median(s.lengths())?;
         let com_fraction = segment_properties(table, Sex::Male, id, Kilograms(mass), Metres(length))
@@ -208,11 +219,41 @@ pub fn inverse_dynamics(
             .collect();
         Some(SegmentPoses { com, rotation: s.rotation.clone(), valid: s.valid.clone() })
     });
-    let joints: PerJoint<Option<PointTrack>> = PerJoint::from_fn(|j| {
+    let mut joints: PerJoint<Option<PointTrack>> = PerJoint::from_fn(|j| {
         let s = by_id(j.distal())?;
         Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
     });
+    if lump_untracked_arms && let Some(trunk) = poses[SegmentId::UpperTrunk].clone() {
+        for side in [Side::Left, Side::Right] {
+            for id in [SegmentId::UpperArm(side), SegmentId::Forearm(side), SegmentId::Hand(side)] {
+                if poses[id].is_none() {
+                    poses[id] = Some(trunk.clone());
+                    if let Some(j) = id.proximal_joint() {
+                        joints[j] = Some(PointTrack { position: trunk.com.clone(), valid: trunk.valid.clone() });
+                    }
+                }
+            }
+        }
+    }
     let motion = BodyMotion::from_poses(time.rate, &poses, joints).map_err(|e| failed(e.to_string()))?;
+    Ok(BodyModel { inertia, poses, motion })
+}
+
+/// Inverse dynamics of `segments` with the session's plates.
+pub fn inverse_dynamics(
+    session: &Session,
+    segments: &[SegmentFrames],
+    config: &Config,
+) -> Result<(JointLoadSeries, Vec<String>), StageError> {
+    let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
+        stage: NAME,
+        what: "needs the subject's body mass: the session has none; set subject.body_mass_kg in the configuration".into(),
+    })?;
+    let first = segments.first().ok_or_else(|| failed("no segments".into()))?;
+    let time = first.time;
+    let by_id = |id: SegmentId| segment_by_id(segments, id);
+    let mut notes = Vec::new();
+    let BodyModel { inertia, motion, .. } = body_model(mass, segments, config, false)?;
 
     let feet = [by_id(SegmentId::Foot(Side::Left)), by_id(SegmentId::Foot(Side::Right))];
     let [left, right] = foot_wrenches(session, &time, feet, config.kinetics.plate_foot_max_distance_m, &mut notes);

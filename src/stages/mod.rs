@@ -1,5 +1,6 @@
 //! The processing stages, each a pure function over the session (see [`crate::pipeline::Stage`]).
 
+pub mod grf_estimate;
 pub mod kinematics;
 pub mod kinetics;
 
@@ -7,5 +8,5 @@ use crate::pipeline::Stage;
 
 /// Every stage the pipeline knows, in no particular order (the runner orders them).
 pub fn registry() -> Vec<&'static dyn Stage> {
-    vec![&kinematics::Kinematics, &kinetics::Kinetics]
+    vec![&kinematics::Kinematics, &kinetics::Kinetics, &grf_estimate::GaitEventsStage, &grf_estimate::GrfEstimate]
 }

@@ -1,0 +1,315 @@
+//! Touch-down and toe-off per foot from the kinematics alone (METHODS.md §3), plate events from
+//! the vertical force for validation, and their comparison.
+//!
+//! Directions come from the pelvis's horizontal travel (any horizontal axis, either way), falling
+//! back to the session's walking axis. Two kinematic methods:
+//! - `zeni` (Zeni et al. 2008): touch-down at the maximum of the ankle's forward position relative
+//!   to the pelvis, toe-off at the minimum of the toe's. Each extremum is refined to sub-frame
+//!   time by a parabola through the three samples around it.
+//! - `velocity`: a foot is in contact while the horizontal speed of its centre (mid-point of ankle
+//!   and toe) is below a threshold; the crossings, linearly interpolated, are the events.
+
+use crate::body::marker_model::SegmentFrames;
+use crate::dynamics::Side;
+use crate::session::{Axis, ForcePlate, TimeBase, Vec3};
+
+/// The walking frame: unit vectors along progression, to the walker's left, and up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Directions {
+    pub forward: Vec3,
+    /// `up × forward`: positive to the walker's left.
+    pub lateral: Vec3,
+    pub up: Vec3,
+}
+
+impl Directions {
+    /// From a horizontal walking direction (any length) and the lab's vertical.
+    pub fn new(walking: Vec3, vertical: Axis) -> Option<Self> {
+        let up = vertical.unit();
+        let h = walking - up * walking.dot(&up);
+        let n = h.norm();
+        if !n.is_finite() || n < 1e-9 {
+            return None;
+        }
+        let forward = h / n;
+        Some(Self { forward, lateral: up.cross(&forward), up })
+    }
+
+    /// (anteroposterior, mediolateral, vertical) components of `v`.
+    pub fn components(&self, v: &Vec3) -> [f64; 3] {
+        [v.dot(&self.forward), v.dot(&self.lateral), v.dot(&self.up)]
+    }
+
+    /// The lab axis nearest to `forward`, for naming (e.g. "+Y").
+    pub fn forward_axis_name(&self) -> String {
+        let k = self.forward.iamax();
+        format!("{}{}", if self.forward[k] >= 0.0 { "+" } else { "−" }, ["X", "Y", "Z"].get(k).unwrap_or(&"?"))
+    }
+
+    /// From the travel of `track` (first to last valid sample) when it exceeds 0.5 m
+    /// horizontally, else from `walking`.
+    pub fn detect(track: &[Vec3], valid: &[bool], vertical: Axis, walking: Option<Axis>) -> Option<Self> {
+        let ok = |i: &usize| valid.get(*i).copied().unwrap_or(false) && track[*i].iter().all(|x| x.is_finite());
+        let first = (0..track.len()).find(ok);
+        let last = (0..track.len()).rev().find(ok);
+        if let (Some(a), Some(b)) = (first, last) {
+            let d = track[b] - track[a];
+            let up = vertical.unit();
+            if (d - up * d.dot(&up)).norm() >= 0.5 {
+                return Self::new(d, vertical);
+            }
+        }
+        Self::new(walking?.unit(), vertical)
+    }
+}
+
+/// Which contact event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventKind {
+    TouchDown,
+    ToeOff,
+}
+
+/// One contact event of one foot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitEvent {
+    pub side: Side,
+    pub kind: EventKind,
+    /// Seconds from the session start (sub-frame).
+    pub time: f64,
+}
+
+/// How kinematic events are detected (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventMethod {
+    Zeni,
+    /// Foot-centre horizontal speed threshold (m/s).
+    Velocity { speed_m_s: f64 },
+}
+
+/// Kinematic events of a trial, and the per-frame contact they imply.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitEvents {
+    pub time: TimeBase,
+    pub directions: Directions,
+    /// Sorted by time.
+    pub events: Vec<GaitEvent>,
+    /// Per side (left, right), per frame: `Some(true)` in contact, `Some(false)` in swing,
+    /// `None` before the first or after the last event of that foot.
+    pub contact: [Vec<Option<bool>>; 2],
+}
+
+/// Index of a side in `[left, right]` arrays.
+pub fn side_index(side: Side) -> usize {
+    if side == Side::Left { 0 } else { 1 }
+}
+
+fn point_ok(s: &SegmentFrames, f: usize) -> bool {
+    s.valid.get(f).copied().unwrap_or(false)
+}
+
+/// Sub-frame offset of a parabola's vertex through (−1, a), (0, b), (1, c), within ±0.5.
+fn parabolic_offset(a: f64, b: f64, c: f64) -> f64 {
+    let d = a - 2.0 * b + c;
+    if d.abs() < 1e-12 || !d.is_finite() {
+        return 0.0;
+    }
+    (0.5 * (a - c) / d).clamp(-0.5, 0.5)
+}
+
+/// Frames where `x` has a strict extremum (maximum if `max`) over ±`half` frames and all of
+/// them are finite, with the parabolic sub-frame time.
+fn extrema(x: &[f64], half: usize, max: bool, time: &TimeBase) -> Vec<f64> {
+    let mut out = Vec::new();
+    let sgn = if max { 1.0 } else { -1.0 };
+    for f in 1..x.len().saturating_sub(1) {
+        let lo = f.saturating_sub(half);
+        let hi = (f + half).min(x.len() - 1);
+        // An extremum at the window's edge of the trial is not an event (the trial cut it).
+        if f < half || f + half >= x.len() {
+            continue;
+        }
+        let window = &x[lo..=hi];
+        if window.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let v = sgn * x[f];
+        if window.iter().enumerate().all(|(i, w)| lo + i == f || sgn * w < v) {
+            let off = parabolic_offset(x[f - 1], x[f], x[f + 1]);
+            out.push(time.time(f).0 + off / time.rate.0);
+        }
+    }
+    out
+}
+
+/// Kinematic events for both feet (module doc). `feet` = [left, right]; `pelvis` the pelvis
+/// centre track used by Zeni's method and the direction.
+pub fn detect_events(
+    feet: [&SegmentFrames; 2],
+    pelvis: &[Vec3],
+    pelvis_valid: &[bool],
+    directions: Directions,
+    method: EventMethod,
+) -> GaitEvents {
+    let time = feet[0].time;
+    let n = time.len;
+    let mut events = Vec::new();
+    for (k, foot) in feet.iter().enumerate() {
+        let side = if k == 0 { Side::Left } else { Side::Right };
+        match method {
+            EventMethod::Zeni => {
+                let rel = |p: &[Vec3]| -> Vec<f64> {
+                    (0..n)
+                        .map(|f| {
+                            if point_ok(foot, f) && pelvis_valid.get(f).copied().unwrap_or(false) {
+                                (p[f] - pelvis[f]).dot(&directions.forward)
+                            } else {
+                                f64::NAN
+                            }
+                        })
+                        .collect()
+                };
+                let half = ((0.15 * time.rate.0).round() as usize).max(1);
+                for t in extrema(&rel(&foot.proximal), half, true, &time) {
+                    events.push(GaitEvent { side, kind: EventKind::TouchDown, time: t });
+                }
+                for t in extrema(&rel(&foot.distal), half, false, &time) {
+                    events.push(GaitEvent { side, kind: EventKind::ToeOff, time: t });
+                }
+            }
+            EventMethod::Velocity { speed_m_s } => {
+                let centre: Vec<Vec3> = (0..n).map(|f| (foot.proximal[f] + foot.distal[f]) / 2.0).collect();
+                let speed: Vec<f64> = (0..n)
+                    .map(|f| {
+                        let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+                        if b == a || !point_ok(foot, a) || !point_ok(foot, b) {
+                            return f64::NAN;
+                        }
+                        let v = (centre[b] - centre[a]) * (time.rate.0 / (b - a) as f64);
+                        (v - directions.up * v.dot(&directions.up)).norm()
+                    })
+                    .collect();
+                for f in 1..n {
+                    let (a, b) = (speed[f - 1], speed[f]);
+                    if !a.is_finite() || !b.is_finite() {
+                        continue;
+                    }
+                    let at = || time.time(f - 1).0 + (speed_m_s - a) / (b - a) / time.rate.0;
+                    if a >= speed_m_s && b < speed_m_s {
+                        events.push(GaitEvent { side, kind: EventKind::TouchDown, time: at() });
+                    } else if a < speed_m_s && b >= speed_m_s {
+                        events.push(GaitEvent { side, kind: EventKind::ToeOff, time: at() });
+                    }
+                }
+            }
+        }
+    }
+    events.sort_by(|a, b| a.time.total_cmp(&b.time));
+    let contact = [Side::Left, Side::Right].map(|side| contact_from_events(&events, side, &time));
+    GaitEvents { time, directions, events, contact }
+}
+
+/// Per-frame contact of one foot implied by its events: in contact from a touch-down to the next
+/// toe-off, in swing from a toe-off to the next touch-down; unknown before the first event and
+/// after the last.
+pub fn contact_from_events(events: &[GaitEvent], side: Side, time: &TimeBase) -> Vec<Option<bool>> {
+    let own: Vec<&GaitEvent> = events.iter().filter(|e| e.side == side).collect();
+    (0..time.len)
+        .map(|f| {
+            let t = time.time(f).0;
+            let before = own.iter().rev().find(|e| e.time <= t)?;
+            own.iter().find(|e| e.time > t)?;
+            Some(before.kind == EventKind::TouchDown)
+        })
+        .collect()
+}
+
+/// One contact on a plate: vertical force above the threshold from `on` to `off` (s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlateContact {
+    pub plate: String,
+    pub on: f64,
+    pub off: f64,
+}
+
+/// Runs of the plate's vertical force (along `vertical`) above `threshold_n`, with the crossing
+/// times linearly interpolated. Runs touching the recording's start or end are left out (their
+/// event is not seen).
+pub fn plate_contacts(plate: &ForcePlate, vertical: Axis, threshold_n: f64) -> Vec<PlateContact> {
+    let up = vertical.unit();
+    let fz: Vec<f64> = plate
+        .force
+        .iter()
+        .zip(&plate.valid)
+        .map(|(f, ok)| if *ok { f.dot(&up) } else { f64::NAN })
+        .collect();
+    let rate = plate.time.rate.0;
+    let t = |k: usize, a: f64, b: f64| plate.time.start.0 + (k as f64 - 1.0 + (threshold_n - a) / (b - a)) / rate;
+    let mut out = Vec::new();
+    let mut on: Option<f64> = None;
+    for k in 1..fz.len() {
+        let (a, b) = (fz[k - 1], fz[k]);
+        if !a.is_finite() || !b.is_finite() {
+            on = None;
+            continue;
+        }
+        if a < threshold_n && b >= threshold_n {
+            on = Some(t(k, a, b));
+        } else if a >= threshold_n && b < threshold_n {
+            if let Some(start) = on.take() {
+                out.push(PlateContact { plate: plate.name.clone(), on: start, off: t(k, a, b) });
+            }
+        }
+    }
+    out
+}
+
+/// A kinematic event against the plate's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventDifference {
+    pub side: Side,
+    pub kind: EventKind,
+    pub plate: String,
+    /// Plate event time (s).
+    pub plate_time: f64,
+    /// Kinematic − plate (ms).
+    pub difference_ms: f64,
+}
+
+/// For each plate contact, the foot whose kinematic contact overlaps it most, and that foot's
+/// nearest touch-down and toe-off (within `max_s`): kinematic − plate, in ms.
+pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64) -> Vec<EventDifference> {
+    let mut out = Vec::new();
+    for c in contacts {
+        let overlap = |k: usize| -> usize {
+            (0..events.time.len)
+                .filter(|&f| {
+                    let t = events.time.time(f).0;
+                    t >= c.on && t <= c.off && events.contact[k].get(f).copied().flatten() == Some(true)
+                })
+                .count()
+        };
+        let (l, r) = (overlap(0), overlap(1));
+        if l == 0 && r == 0 {
+            continue;
+        }
+        let side = if l >= r { Side::Left } else { Side::Right };
+        for (kind, at) in [(EventKind::TouchDown, c.on), (EventKind::ToeOff, c.off)] {
+            let nearest = events
+                .events
+                .iter()
+                .filter(|e| e.side == side && e.kind == kind)
+                .min_by(|a, b| (a.time - at).abs().total_cmp(&(b.time - at).abs()));
+            if let Some(e) = nearest.filter(|e| (e.time - at).abs() <= max_s) {
+                out.push(EventDifference {
+                    side,
+                    kind,
+                    plate: c.plate.clone(),
+                    plate_time: at,
+                    difference_ms: (e.time - at) * 1000.0,
+                });
+            }
+        }
+    }
+    out
+}

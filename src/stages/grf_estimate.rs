@@ -1,0 +1,241 @@
+//! Stages `gait_events` and `grf_estimate`: contact events from the kinematics, then ground
+//! reactions from the kinematics alone (METHODS.md §3).
+//!
+//! `grf_estimate`: the body model of the kinetics stage (untracked arms carried by the upper
+//! trunk), [`top_down`] to the net load the pelvis exerts on both thighs, then per frame:
+//! - single support: the swing leg's hip load from [`bottom_up`] with that foot free; the stance
+//!   leg takes the rest, and [`leg_down_series`]-style descent gives its foot's ground reaction;
+//!   the swing foot gets zero;
+//! - double support: the split of [`crate::gait::split`] (2.20–2.21 or Ren 2008), each share
+//!   taken down its own leg (each leg's own dynamics added);
+//! - flight: both zero; unknown contact: unknown.
+//!
+//! The whole-body centre of mass for 2.20–2.21 is the mass-weighted mean of the segments'.
+
+use crate::body::marker_model::SegmentFrames;
+use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
+use crate::dynamics::{JointId, SegmentId, Side, Wrench};
+use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
+use crate::gait::split::{Phase, SplitMethod, com_leading_share, phases, remainder, ren_trailing, split_double};
+use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
+use crate::session::{Session, TimeBase, Vec3, nan3};
+use crate::stages::kinetics::{body_model, segment_by_id};
+
+/// Ground reactions estimated from the kinematics, per foot and frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimatedGrf {
+    pub time: TimeBase,
+    pub split: SplitMethod,
+    pub directions: Directions,
+    /// Ground on foot, [left, right]: about the centre of pressure on the floor where the vertical
+    /// force allows one, else about the ankle centre. `None`: unknown.
+    pub feet: [Vec<Option<Wrench>>; 2],
+    /// Whether `feet[k][f]` is at a centre of pressure.
+    pub at_cop: [Vec<bool>; 2],
+    pub phase: Vec<Phase>,
+    /// Whole-body centre of mass (m).
+    pub com: Vec<Vec3>,
+}
+
+pub struct GaitEventsStage;
+pub struct GrfEstimate;
+
+const EVENTS: &str = "gait_events";
+const NAME: &str = "grf_estimate";
+
+fn other_side(s: Side) -> Side {
+    if s == Side::Left { Side::Right } else { Side::Left }
+}
+
+fn failed(stage: &'static str, what: String) -> StageError {
+    StageError::Failed { stage, what }
+}
+
+/// The pelvis centre track (mid-point of its proximal and distal points).
+fn pelvis_track(segments: &[SegmentFrames]) -> Option<(Vec<Vec3>, Vec<bool>)> {
+    let p = segment_by_id(segments, SegmentId::LowerTrunk)?;
+    Some(((0..p.time.len).map(|f| (p.proximal[f] + p.distal[f]) / 2.0).collect(), p.valid.clone()))
+}
+
+/// Kinematic events from the segment frames (both feet and the pelvis needed).
+pub fn gait_events(session: &Session, segments: &[SegmentFrames], config: &Config) -> Result<GaitEvents, StageError> {
+    let missing = |what: &str| StageError::MissingInput { stage: EVENTS, what: what.into() };
+    let left = segment_by_id(segments, SegmentId::Foot(Side::Left)).ok_or_else(|| missing("no left foot segment"))?;
+    let right = segment_by_id(segments, SegmentId::Foot(Side::Right)).ok_or_else(|| missing("no right foot segment"))?;
+    let (pelvis, valid) = pelvis_track(segments).ok_or_else(|| missing("no pelvis segment"))?;
+    let vertical = session.meta.lab.vertical;
+    let directions = Directions::detect(&pelvis, &valid, vertical, session.meta.lab.walking)
+        .ok_or_else(|| missing("no walking direction: the pelvis travels less than 0.5 m and the session names none"))?;
+    let method = match config.grf_estimate.event_method.as_str() {
+        "zeni" => EventMethod::Zeni,
+        "velocity" => EventMethod::Velocity { speed_m_s: config.grf_estimate.foot_speed_threshold_m_s },
+        other => return Err(failed(EVENTS, format!("unknown event method {other}; use zeni or velocity"))),
+    };
+    Ok(detect_events([left, right], &pelvis, &valid, directions, method))
+}
+
+/// Ground reactions from kinematics alone (module doc). `mass`: body mass (kg).
+pub fn estimate_grf(
+    session: &Session,
+    segments: &[SegmentFrames],
+    events: &GaitEvents,
+    config: &Config,
+    mass: f64,
+) -> Result<EstimatedGrf, StageError> {
+    let split = match config.grf_estimate.split.as_str() {
+        "com" => SplitMethod::Com,
+        "ren2008" => SplitMethod::Ren2008,
+        other => return Err(failed(NAME, format!("unknown split {other}; use com or ren2008"))),
+    };
+    let vertical = session.meta.lab.vertical;
+    let model = body_model(mass, segments, config, true)?;
+    let (motion, inertia) = (&model.motion, &model.inertia);
+    let n = motion.frames();
+    if events.time.len != n {
+        return Err(failed(NAME, format!("gait events have {} frames, the segments {n}", events.time.len)));
+    }
+    let td = top_down(motion, inertia, &ExternalLoads::unknown_feet(), vertical).map_err(|e| failed(NAME, e.to_string()))?;
+    let free_feet = ExternalLoads::unknown_feet()
+        .with(SegmentId::Foot(Side::Left), ExternalLoad::Free)
+        .with(SegmentId::Foot(Side::Right), ExternalLoad::Free);
+    let swing = bottom_up(motion, inertia, &free_feet, vertical).map_err(|e| failed(NAME, e.to_string()))?;
+    let swing_hip = |side: Side, f: usize| -> Option<Wrench> {
+        let c = motion.centre(JointId::Hip(side), f)?;
+        swing.loads.get(JointId::Hip(side)).get(f)?.to_wrench(c)
+    };
+
+    // Whole-body centre of mass.
+    let total: f64 = model.poses.iter().filter(|(_, p)| p.is_some()).map(|(id, _)| inertia[id].mass).sum();
+    let com: Vec<Vec3> = (0..n)
+        .map(|f| {
+            let mut sum = Vec3::zeros();
+            for (id, p) in model.poses.iter() {
+                let Some(p) = p else { continue };
+                if !p.valid.get(f).copied().unwrap_or(false) {
+                    return nan3();
+                }
+                sum += p.com[f] * inertia[id].mass;
+            }
+            sum / total
+        })
+        .collect();
+
+    let phase = phases(&events.contact);
+    let dirs = events.directions;
+    let down = |side: Side, f: usize, hip: &Wrench| -> Option<Wrench> {
+        leg_down(motion, inertia, side, f, hip, vertical).ok().flatten().map(|l| l.ground)
+    };
+    let foot_zero = |side: Side, f: usize| motion.centre(JointId::Ankle(side), f).map(Wrench::zero_at);
+    let mut feet: [Vec<Option<Wrench>>; 2] = [vec![None; n], vec![None; n]];
+    for f in 0..n {
+        let Some(hips) = td.hips.get(f).copied().flatten() else { continue };
+        let result: [Option<Wrench>; 2] = match phase[f] {
+            Phase::Single(stance) => {
+                let other = other_side(stance);
+                let stance_w = swing_hip(other, f).and_then(|sw| down(stance, f, &remainder(&hips, &sw)));
+                let mut r = [None, None];
+                r[side_index(stance)] = stance_w;
+                r[side_index(other)] = foot_zero(other, f);
+                r
+            }
+            Phase::Double { leading, start, end } => {
+                let trailing = other_side(leading);
+                let tau = (f - start) as f64 / (end - start).max(1) as f64;
+                let (lead_hip, trail_hip) = match (split, td.hips.get(start).copied().flatten()) {
+                    (SplitMethod::Ren2008, Some(h0)) => {
+                        let t = ren_trailing(&h0, &hips, tau, &dirs);
+                        (remainder(&hips, &t), t)
+                    }
+                    _ => {
+                        let towards = match (motion.centre(JointId::Ankle(leading), start), motion.centre(JointId::Ankle(trailing), start)) {
+                            (Some(a), Some(b)) if (a - b).dot(&dirs.lateral) < 0.0 => -1.0,
+                            _ => 1.0,
+                        };
+                        let share = com_leading_share(&com[start], &com[f], &com[end], &dirs, towards, tau);
+                        split_double(&hips, share)
+                    }
+                };
+                let mut r = [None, None];
+                r[side_index(leading)] = down(leading, f, &lead_hip);
+                r[side_index(trailing)] = down(trailing, f, &trail_hip);
+                r
+            }
+            Phase::Flight => [foot_zero(Side::Left, f), foot_zero(Side::Right, f)],
+            Phase::Unknown => [None, None],
+        };
+        feet[0][f] = result[0];
+        feet[1][f] = result[1];
+    }
+    let floor = config.grf_estimate.floor_height_m;
+    let mut at_cop = [vec![false; n], vec![false; n]];
+    for k in 0..2 {
+        for f in 0..n {
+            if let Some(w) = feet[k][f]
+                && let Some(c) = w.at_centre_of_pressure(vertical, floor, config.grf_estimate.cop_min_force_n)
+            {
+                feet[k][f] = Some(c);
+                at_cop[k][f] = true;
+            }
+        }
+    }
+    Ok(EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com })
+}
+
+fn segments_of<'a>(derived: &'a Derived, stage: &'static str) -> Result<&'a [SegmentFrames], StageError> {
+    derived.segments.as_deref().ok_or(StageError::MissingInput {
+        stage,
+        what: "no segment frames: the kinematics stage fitted no marker model to these markers".into(),
+    })
+}
+
+impl Stage for GaitEventsStage {
+    fn name(&self) -> &'static str {
+        EVENTS
+    }
+    fn about(&self) -> &'static str {
+        "touch-down and toe-off per foot from the kinematics"
+    }
+    fn needs(&self) -> &'static [Product] {
+        &[Product::Segments]
+    }
+    fn produces(&self) -> &'static [Product] {
+        &[Product::GaitEvents]
+    }
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
+        let events = gait_events(session, segments_of(derived, EVENTS)?, config)?;
+        let notes = vec![format!(
+            "{} events, walking along {}",
+            events.events.len(),
+            events.directions.forward_axis_name()
+        )];
+        Ok(StageOutput { derived: Derived { gait_events: Some(events), ..Derived::default() }, warnings: Vec::new(), notes })
+    }
+}
+
+impl Stage for GrfEstimate {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+    fn about(&self) -> &'static str {
+        "ground reaction forces from kinematics alone (top-down, double-support split)"
+    }
+    fn needs(&self) -> &'static [Product] {
+        &[Product::Segments, Product::GaitEvents]
+    }
+    fn produces(&self) -> &'static [Product] {
+        &[Product::EstimatedGrf]
+    }
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
+        let segments = segments_of(derived, NAME)?;
+        let events = derived.gait_events.as_ref().ok_or(StageError::MissingInput {
+            stage: NAME,
+            what: "no gait events".into(),
+        })?;
+        let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
+            stage: NAME,
+            what: "needs the subject's body mass; set subject.body_mass_kg in the configuration".into(),
+        })?;
+        let grf = estimate_grf(session, segments, events, config, mass)?;
+        Ok(StageOutput { derived: Derived { estimated_grf: Some(grf), ..Derived::default() }, warnings: Vec::new(), notes: Vec::new() })
+    }
+}
