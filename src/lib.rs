@@ -19,6 +19,7 @@ pub mod session;
 pub mod signal;
 pub mod stages;
 pub mod units;
+pub mod validate;
 pub mod viz;
 
 /// The crate version, recorded in every file we write.

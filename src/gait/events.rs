@@ -85,6 +85,9 @@ pub enum EventMethod {
     Zeni,
     /// Foot-centre horizontal speed threshold (m/s).
     Velocity { speed_m_s: f64 },
+    /// Touch-down from `Velocity`, toe-off from `Zeni` (each the better of the two on our
+    /// recordings: Zeni's touch-down comes ~40 ms early, the speed threshold's toe-off too).
+    Hybrid { speed_m_s: f64 },
 }
 
 /// Kinematic events of a trial, and the per-frame contact they imply.
@@ -156,8 +159,15 @@ pub fn detect_events(
     let mut events = Vec::new();
     for (k, foot) in feet.iter().enumerate() {
         let side = if k == 0 { Side::Left } else { Side::Right };
-        match method {
-            EventMethod::Zeni => {
+        let (zeni, speed) = match method {
+            EventMethod::Zeni => (true, None),
+            EventMethod::Velocity { speed_m_s } => (false, Some(speed_m_s)),
+            EventMethod::Hybrid { speed_m_s } => (true, Some(speed_m_s)),
+        };
+        let want_zeni_td = zeni && speed.is_none();
+        let want_speed_to = !zeni;
+        {
+            if zeni {
                 let rel = |p: &[Vec3]| -> Vec<f64> {
                     (0..n)
                         .map(|f| {
@@ -170,14 +180,16 @@ pub fn detect_events(
                         .collect()
                 };
                 let half = ((0.15 * time.rate.0).round() as usize).max(1);
-                for t in extrema(&rel(&foot.proximal), half, true, &time) {
-                    events.push(GaitEvent { side, kind: EventKind::TouchDown, time: t });
+                if want_zeni_td {
+                    for t in extrema(&rel(&foot.proximal), half, true, &time) {
+                        events.push(GaitEvent { side, kind: EventKind::TouchDown, time: t });
+                    }
                 }
                 for t in extrema(&rel(&foot.distal), half, false, &time) {
                     events.push(GaitEvent { side, kind: EventKind::ToeOff, time: t });
                 }
             }
-            EventMethod::Velocity { speed_m_s } => {
+            if let Some(speed_m_s) = speed {
                 let centre: Vec<Vec3> = (0..n).map(|f| (foot.proximal[f] + foot.distal[f]) / 2.0).collect();
                 let speed: Vec<f64> = (0..n)
                     .map(|f| {
@@ -197,7 +209,7 @@ pub fn detect_events(
                     let at = || time.time(f - 1).0 + (speed_m_s - a) / (b - a) / time.rate.0;
                     if a >= speed_m_s && b < speed_m_s {
                         events.push(GaitEvent { side, kind: EventKind::TouchDown, time: at() });
-                    } else if a < speed_m_s && b >= speed_m_s {
+                    } else if want_speed_to && a < speed_m_s && b >= speed_m_s {
                         events.push(GaitEvent { side, kind: EventKind::ToeOff, time: at() });
                     }
                 }

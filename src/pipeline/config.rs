@@ -94,7 +94,7 @@ impl Default for GrfEstimateConfig {
     fn default() -> Self {
         Self {
             split: "com".into(),
-            event_method: "zeni".into(),
+            event_method: "hybrid".into(),
             foot_speed_threshold_m_s: 0.8,
             plate_threshold_n: 20.0,
             floor_height_m: 0.0,
@@ -160,7 +160,7 @@ plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose c
 
 [grf_estimate]
 split = "com"                  # double-support split: com (METHODS.md 2.20-2.21) or ren2008 (smooth transition)
-event_method = "zeni"          # kinematic contact events: zeni (foot vs pelvis, Zeni 2008) or velocity (foot speed)
+event_method = "hybrid"        # contact events: hybrid (touch-down by foot speed, toe-off by Zeni), zeni (foot vs pelvis, Zeni 2008), velocity
 foot_speed_threshold_m_s = 0.8 # velocity method: a foot is down while its centre moves slower than this (m/s)
 plate_threshold_n = 20.0       # plate events (validation): vertical force crossing this (N)
 floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
@@ -213,8 +213,8 @@ impl Config {
         if !matches!(g.split.as_str(), "com" | "ren2008") {
             return bad(format!("grf_estimate.split must be com or ren2008, got {:?}", g.split));
         }
-        if !matches!(g.event_method.as_str(), "zeni" | "velocity") {
-            return bad(format!("grf_estimate.event_method must be zeni or velocity, got {:?}", g.event_method));
+        if !matches!(g.event_method.as_str(), "hybrid" | "zeni" | "velocity") {
+            return bad(format!("grf_estimate.event_method must be hybrid, zeni or velocity, got {:?}", g.event_method));
         }
         for (key, v) in [
             ("foot_speed_threshold_m_s", g.foot_speed_threshold_m_s),

@@ -69,7 +69,8 @@ pub fn gait_events(session: &Session, segments: &[SegmentFrames], config: &Confi
     let method = match config.grf_estimate.event_method.as_str() {
         "zeni" => EventMethod::Zeni,
         "velocity" => EventMethod::Velocity { speed_m_s: config.grf_estimate.foot_speed_threshold_m_s },
-        other => return Err(failed(EVENTS, format!("unknown event method {other}; use zeni or velocity"))),
+        "hybrid" => EventMethod::Hybrid { speed_m_s: config.grf_estimate.foot_speed_threshold_m_s },
+        other => return Err(failed(EVENTS, format!("unknown event method {other}; use hybrid, zeni or velocity"))),
     };
     Ok(detect_events([left, right], &pelvis, &valid, directions, method))
 }

@@ -172,15 +172,16 @@ pub(crate) fn segment_by_id(segments: &[SegmentFrames], id: SegmentId) -> Option
     segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id))
 }
 
-/// Inertias (2.3) and differentiated motion of every tracked segment. With `lump_untracked_arms`,
-/// an untracked upper arm, forearm or hand moves with the upper trunk (its centre of mass at the
-/// trunk's, its joint centres there too), so a lower-body marker set still gives the lumbar load
-/// from the free ends, with the arms' mass carried by the trunk.
+/// Inertias (2.3) and differentiated motion of every tracked segment. With `lump_untracked`, an
+/// untracked segment above the pelvis (upper trunk, head, arm segments) moves with its proximal
+/// neighbour (its centre of mass and proximal joint centre at the neighbour's centre of mass), so
+/// a lower-body marker set still gives the load at the hips from the free ends, with the missing
+/// segments' mass carried rigidly by their neighbour.
 pub(crate) fn body_model(
     mass: f64,
     segments: &[SegmentFrames],
     config: &Config,
-    lump_untracked_arms: bool,
+    lump_untracked: bool,
 ) -> Result<BodyModel, StageError> {
     let table = match config.kinetics.segment_table.as_str() {
         "ae1992" => SegmentTable::Ae1992,
@@ -223,15 +224,26 @@ pub(crate) fn body_model(
         let s = by_id(j.distal())?;
         Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
     });
-    if lump_untracked_arms && let Some(trunk) = poses[SegmentId::UpperTrunk].clone() {
-        for side in [Side::Left, Side::Right] {
-            for id in [SegmentId::UpperArm(side), SegmentId::Forearm(side), SegmentId::Hand(side)] {
-                if poses[id].is_none() {
-                    poses[id] = Some(trunk.clone());
-                    if let Some(j) = id.proximal_joint() {
-                        joints[j] = Some(PointTrack { position: trunk.com.clone(), valid: trunk.valid.clone() });
-                    }
-                }
+    if lump_untracked {
+        // Proximal neighbours first, so a chain of untracked segments ends on a tracked one.
+        let order = [
+            SegmentId::UpperTrunk,
+            SegmentId::Head,
+            SegmentId::UpperArm(Side::Left),
+            SegmentId::UpperArm(Side::Right),
+            SegmentId::Forearm(Side::Left),
+            SegmentId::Forearm(Side::Right),
+            SegmentId::Hand(Side::Left),
+            SegmentId::Hand(Side::Right),
+        ];
+        for id in order {
+            let Some(joint) = id.proximal_joint() else { continue };
+            if poses[id].is_some() {
+                continue;
+            }
+            if let Some(parent) = poses[joint.proximal()].clone() {
+                joints[joint] = Some(PointTrack { position: parent.com.clone(), valid: parent.valid.clone() });
+                poses[id] = Some(parent);
             }
         }
     }

@@ -1,0 +1,267 @@
+//! Estimated against measured ground reactions (METHODS.md §3 "Validation", thesis Tables
+//! 2.1–2.6): per foot stance on a plate, per phase (D1: this foot leading in double support, S:
+//! single support on it, D2: this foot trailing) and over the whole stance, per axis
+//! (anteroposterior, mediolateral, vertical from the detected walking direction): Pearson r, RMS
+//! (N), RMS as % of the estimated signal's range over the stance, RMS as % body weight.
+
+use std::fmt::Write;
+
+use serde::Serialize;
+
+use crate::dynamics::{Side, Wrench};
+use crate::gait::split::Phase;
+use crate::stages::grf_estimate::EstimatedGrf;
+
+/// g (m/s²) for body weight.
+pub const G: f64 = 9.80665;
+
+/// Agreement on one axis over one set of frames.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AxisStats {
+    pub r: f64,
+    pub rms_n: f64,
+    pub rms_pct_range: f64,
+    pub rms_pct_bw: f64,
+    pub frames: usize,
+}
+
+/// The validation's phase rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum StancePhase {
+    D1,
+    S,
+    D2,
+    Stance,
+}
+
+/// One phase row: [AP, ML, vertical].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseRow {
+    pub phase: StancePhase,
+    pub axes: [AxisStats; 3],
+}
+
+/// One foot's stance on a plate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FootStance {
+    pub side: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub rows: Vec<PhaseRow>,
+    /// Per frame of the stance: time (s), estimated and measured [AP, ML, V] (N).
+    #[serde(skip)]
+    pub series: Vec<(f64, [f64; 3], [f64; 3])>,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GrfValidation {
+    pub walking: String,
+    pub body_weight_n: f64,
+    pub split: String,
+    pub stances: Vec<FootStance>,
+}
+
+/// Pearson correlation; NaN for fewer than 3 samples or a constant signal.
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n < 3 {
+        return f64::NAN;
+    }
+    let (ma, mb) = (a[..n].iter().sum::<f64>() / n as f64, b[..n].iter().sum::<f64>() / n as f64);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma).powi(2);
+        sbb += (y - mb).powi(2);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+fn stats(est: &[f64], meas: &[f64], range: f64, bw: f64) -> AxisStats {
+    let n = est.len().min(meas.len());
+    let rms = if n == 0 {
+        f64::NAN
+    } else {
+        (est.iter().zip(meas).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt()
+    };
+    AxisStats { r: pearson(est, meas), rms_n: rms, rms_pct_range: 100.0 * rms / range, rms_pct_bw: 100.0 * rms / bw, frames: n }
+}
+
+/// Validates `estimated` against `measured` ([left, right] ground-on-foot wrenches per frame,
+/// `None` off the plates). A stance is a run of frames with measured vertical force ≥
+/// `threshold_n`, at least `min_stance_s` long, not touching the trial's ends.
+pub fn validate(
+    estimated: &EstimatedGrf,
+    measured: &[Vec<Option<Wrench>>; 2],
+    body_mass_kg: f64,
+    threshold_n: f64,
+    min_stance_s: f64,
+) -> GrfValidation {
+    let d = estimated.directions;
+    let bw = body_mass_kg * G;
+    let n = estimated.time.len;
+    let mut stances = Vec::new();
+    for (k, side) in [(0, Side::Left), (1, Side::Right)] {
+        let up = |f: usize| -> Option<[f64; 3]> {
+            let w = measured[k].get(f).copied().flatten()?;
+            let c = d.components(&w.force);
+            (c[2] >= threshold_n).then_some(c)
+        };
+        let mut f = 0;
+        while f < n {
+            if up(f).is_none() {
+                f += 1;
+                continue;
+            }
+            let start = f;
+            while f < n && up(f).is_some() {
+                f += 1;
+            }
+            let end = f; // exclusive
+            let long = (end - start) as f64 / estimated.time.rate.0 >= min_stance_s;
+            if start == 0 || end >= n || !long {
+                continue;
+            }
+            let mut series = Vec::new();
+            let mut by_phase: Vec<(StancePhase, usize)> = Vec::new();
+            for i in start..end {
+                let (Some(m), Some(e)) = (up(i), estimated.feet[k].get(i).copied().flatten()) else { continue };
+                let e = d.components(&e.force);
+                let phase = match estimated.phase.get(i) {
+                    Some(Phase::Double { leading, .. }) if *leading == side => Some(StancePhase::D1),
+                    Some(Phase::Double { .. }) => Some(StancePhase::D2),
+                    Some(Phase::Single(s)) if *s == side => Some(StancePhase::S),
+                    _ => None,
+                };
+                if let Some(p) = phase {
+                    by_phase.push((p, series.len()));
+                }
+                series.push((estimated.time.time(i).0, e, m));
+            }
+            if series.len() < 3 {
+                continue;
+            }
+            let ranges: [f64; 3] = std::array::from_fn(|a| {
+                let (lo, hi) = series.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s.1[a]), hi.max(s.1[a])));
+                hi - lo
+            });
+            let row = |phase: StancePhase, idx: &[usize]| -> PhaseRow {
+                PhaseRow {
+                    phase,
+                    axes: std::array::from_fn(|a| {
+                        let est: Vec<f64> = idx.iter().map(|&i| series[i].1[a]).collect();
+                        let meas: Vec<f64> = idx.iter().map(|&i| series[i].2[a]).collect();
+                        stats(&est, &meas, ranges[a], bw)
+                    }),
+                }
+            };
+            let mut rows = Vec::new();
+            for p in [StancePhase::D1, StancePhase::S, StancePhase::D2] {
+                let idx: Vec<usize> = by_phase.iter().filter(|(q, _)| *q == p).map(|(_, i)| *i).collect();
+                if !idx.is_empty() {
+                    rows.push(row(p, &idx));
+                }
+            }
+            let all: Vec<usize> = (0..series.len()).collect();
+            rows.push(row(StancePhase::Stance, &all));
+            stances.push(FootStance {
+                side: if side == Side::Left { "left".into() } else { "right".into() },
+                start_s: estimated.time.time(start).0,
+                end_s: estimated.time.time(end - 1).0,
+                rows,
+                series,
+            });
+        }
+    }
+    stances.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+    GrfValidation {
+        walking: d.forward_axis_name(),
+        body_weight_n: bw,
+        split: format!("{:?}", estimated.split).to_lowercase(),
+        stances,
+    }
+}
+
+/// The report as a text table, one block per stance (like the thesis's Tables 2.1–2.6).
+pub fn format_table(v: &GrfValidation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "walking along {}, body weight {:.0} N, split {}", v.walking, v.body_weight_n, v.split);
+    for st in &v.stances {
+        let _ = writeln!(s, "\n{} foot, stance {:.3}–{:.3} s", st.side, st.start_s, st.end_s);
+        let _ = writeln!(s, "{:<7} {:<4} {:>7} {:>9} {:>9} {:>8} {:>6}", "phase", "axis", "r", "RMS N", "RMS %rng", "RMS %BW", "n");
+        for row in &st.rows {
+            for (name, a) in ["AP", "ML", "V"].iter().zip(&row.axes) {
+                let _ = writeln!(
+                    s,
+                    "{:<7} {:<4} {:>7.3} {:>9.1} {:>9.1} {:>8.1} {:>6}",
+                    format!("{:?}", row.phase),
+                    name,
+                    a.r,
+                    a.rms_n,
+                    a.rms_pct_range,
+                    a.rms_pct_bw,
+                    a.frames
+                );
+            }
+        }
+    }
+    s
+}
+
+/// The measured ground reaction on each foot ([left, right]) at each frame of `segments`, with the
+/// kinetics stage's plate-to-foot assignment.
+pub fn measured_feet(
+    session: &crate::session::Session,
+    segments: &[crate::body::marker_model::SegmentFrames],
+    config: &crate::pipeline::Config,
+) -> Option<[Vec<Option<Wrench>>; 2]> {
+    use crate::body::segments::SegmentId;
+    use crate::stages::kinetics::{foot_wrenches, segment_by_id};
+    let time = segments.first()?.time;
+    let feet = [segment_by_id(segments, SegmentId::Foot(Side::Left)), segment_by_id(segments, SegmentId::Foot(Side::Right))];
+    let mut notes = Vec::new();
+    Some(foot_wrenches(session, &time, feet, config.kinetics.plate_foot_max_distance_m, &mut notes))
+}
+
+/// Body mass from the plates when the session has none: the vertical impulse of one complete
+/// stance of each foot over the stride time, `(J_left + J_right) / (g T)` (each foot's stance
+/// impulse is what it contributes per stride in steady walking). `None` without one complete
+/// stance per foot.
+pub fn body_mass_from_plates(measured: &[Vec<Option<Wrench>>; 2], estimated: &EstimatedGrf, stride_s: f64) -> Option<f64> {
+    let d = estimated.directions;
+    let dt = 1.0 / estimated.time.rate.0;
+    let mut total = 0.0;
+    for k in 0..2 {
+        let vz: Vec<f64> = measured[k]
+            .iter()
+            .map(|w| w.map(|w| d.components(&w.force)[2]).filter(|v| *v > 20.0).unwrap_or(0.0))
+            .collect();
+        // The first complete stance: a run of force not touching the trial's ends.
+        let n = vz.len();
+        let start = (1..n).find(|&f| vz[f] > 0.0 && vz[f - 1] == 0.0)?;
+        let end = (start..n).find(|&f| vz[f] == 0.0)?;
+        total += vz[start..end].iter().sum::<f64>() * dt;
+    }
+    (stride_s > 0.0).then(|| total / (G * stride_s))
+}
+
+/// Writes one SVG per axis (`{stem}_{side}_{start}_{axis}.svg`): estimated against measured.
+pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::io::Result<Vec<std::path::PathBuf>> {
+    use crate::fatigue::plot::{Series, line_plot};
+    std::fs::create_dir_all(dir)?;
+    let mut out = Vec::new();
+    for st in &v.stances {
+        for (a, axis) in ["anteroposterior", "mediolateral", "vertical"].iter().enumerate() {
+            let est: Vec<(f64, f64)> = st.series.iter().map(|s| (s.0, s.1[a])).collect();
+            let meas: Vec<(f64, f64)> = st.series.iter().map(|s| (s.0, s.2[a])).collect();
+            let series = [Series { name: format!("estimated ({})", v.split), points: est }, Series { name: "measured".into(), points: meas }];
+            let title = format!("{stem} {} foot, {axis} ground reaction", st.side);
+            let svg = line_plot(&title, "time (s)", "force (N)", &series);
+            let path = dir.join(format!("{stem}_{}_{}_{}_{axis}.svg", v.split, st.side, (st.start_s * 1000.0).round()));
+            std::fs::write(&path, svg)?;
+            out.push(path);
+        }
+    }
+    Ok(out)
+}

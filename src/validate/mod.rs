@@ -1,0 +1,3 @@
+//! Validation of estimates against measurements.
+
+pub mod grf;
