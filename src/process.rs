@@ -134,6 +134,12 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     if let Some(j) = &d.joint_loads {
         v.push(Box::new(JointLoadChannel { series: j }));
     }
+    if let Some(g) = &d.estimated_grf {
+        for plate in &g.plates {
+            let topic = format!("/grf/estimated/{}", plate.name);
+            v.push(Box::new(crate::mcap_io::channels::ForcePlateChannel { plate, block: 1, topic }));
+        }
+    }
     v
 }
 

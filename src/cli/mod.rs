@@ -7,6 +7,7 @@ pub mod fatigue;
 pub mod import;
 pub mod info;
 pub mod process;
+pub mod validate;
 
 use std::process::ExitCode;
 
@@ -36,6 +37,8 @@ pub enum Command {
     Config(config::ConfigArgs),
     /// Muscle fatigue: predict endurance and repetitions (Liu model), fit its parameters.
     Fatigue(fatigue::FatigueArgs),
+    /// Validate estimates against measurements (`validate grf`: GRF from kinematics vs plates).
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs a parsed command line.
@@ -48,5 +51,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Config(a) => config::run(&a),
         Command::Batch(a) => batch::run(&a),
         Command::Fatigue(a) => fatigue::run(&a).map(|()| ExitCode::SUCCESS),
+        Command::Validate(a) => validate::run(&a),
     }
 }

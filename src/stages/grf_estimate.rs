@@ -18,7 +18,7 @@ use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
 use crate::gait::split::{Phase, SplitMethod, com_leading_share, phases, remainder, ren_trailing, split_double};
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
-use crate::session::{Session, TimeBase, Vec3, nan3};
+use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
 use crate::stages::kinetics::{body_model, segment_by_id};
 
 /// Ground reactions estimated from the kinematics, per foot and frame.
@@ -35,6 +35,38 @@ pub struct EstimatedGrf {
     pub phase: Vec<Phase>,
     /// Whole-body centre of mass (m).
     pub com: Vec<Vec3>,
+    /// The same estimates as force plates named `left` and `right`, one sample per frame, for
+    /// `/grf/estimated/<side>` (the plates' message, so viewers overlay them).
+    pub plates: [ForcePlate; 2],
+}
+
+/// `feet` as a force plate: moment about the lab origin, CoP and free moment where `at_cop`.
+fn as_plate(name: &str, time: TimeBase, feet: &[Option<Wrench>], at_cop: &[bool]) -> ForcePlate {
+    let n = time.len;
+    let mut p = ForcePlate {
+        name: name.into(),
+        plate_type: 0,
+        corners: None,
+        time,
+        force: vec![nan3(); n],
+        moment: vec![nan3(); n],
+        cop: vec![nan3(); n],
+        free_moment: vec![nan3(); n],
+        valid: vec![false; n],
+        cop_valid: vec![false; n],
+    };
+    for f in 0..n {
+        let Some(w) = feet.get(f).copied().flatten() else { continue };
+        p.force[f] = w.force;
+        p.moment[f] = w.about(Vec3::zeros()).moment;
+        p.valid[f] = true;
+        if at_cop.get(f).copied().unwrap_or(false) {
+            p.cop[f] = w.point;
+            p.free_moment[f] = w.moment;
+            p.cop_valid[f] = true;
+        }
+    }
+    p
 }
 
 pub struct GaitEventsStage;
@@ -179,7 +211,8 @@ pub fn estimate_grf(
             }
         }
     }
-    Ok(EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com })
+    let plates = [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
+    Ok(EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com, plates })
 }
 
 fn segments_of<'a>(derived: &'a Derived, stage: &'static str) -> Result<&'a [SegmentFrames], StageError> {

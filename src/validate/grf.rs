@@ -265,3 +265,54 @@ pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::
     }
     Ok(out)
 }
+
+/// Why a session could not be validated.
+#[derive(Debug, thiserror::Error)]
+pub enum GrfValidationError {
+    #[error(transparent)]
+    Pipeline(#[from] crate::pipeline::PipelineError),
+    #[error(transparent)]
+    Stage(#[from] crate::pipeline::StageError),
+    #[error("{0}")]
+    Missing(String),
+}
+
+/// Runs kinematics, gait events and the estimate over `session` with `config`, and validates
+/// against its plates. Body mass: the session's, else from the plates
+/// ([`body_mass_from_plates`], returned as the second value `true`).
+pub fn validate_session(
+    session: &crate::session::Session,
+    config: &crate::pipeline::Config,
+) -> Result<(GrfValidation, bool), GrfValidationError> {
+    use crate::gait::events::EventKind;
+    use crate::stages::grf_estimate::{estimate_grf, gait_events};
+    let mut c = config.clone();
+    c.stages = vec!["kinematics".into()];
+    let registry = crate::stages::registry();
+    let run = crate::pipeline::run(session, &c, &registry, true)?;
+    let segments = run.derived.segments.ok_or_else(|| GrfValidationError::Missing("no segment frames: no marker model fitted".into()))?;
+    if session.force_plates.is_empty() {
+        return Err(GrfValidationError::Missing("the session has no force plates to validate against".into()));
+    }
+    let events = gait_events(session, &segments, config)?;
+    let measured = measured_feet(session, &segments, config).ok_or_else(|| GrfValidationError::Missing("no segments".into()))?;
+    let (mass, from_plates) = match session.meta.subject.body_mass {
+        Some(m) => (m, false),
+        None => {
+            let probe = estimate_grf(session, &segments, &events, config, 70.0)?;
+            let mut strides = Vec::new();
+            for side in [Side::Left, Side::Right] {
+                let td: Vec<f64> =
+                    events.events.iter().filter(|e| e.side == side && e.kind == EventKind::TouchDown).map(|e| e.time).collect();
+                strides.extend(td.windows(2).map(|w| w[1] - w[0]));
+            }
+            let stride = strides.iter().sum::<f64>() / strides.len().max(1) as f64;
+            let m = body_mass_from_plates(&measured, &probe, stride)
+                .filter(|m| m.is_finite() && *m > 0.0)
+                .ok_or_else(|| GrfValidationError::Missing("no body mass, and the plates hold no complete stance per foot to infer it".into()))?;
+            (m, true)
+        }
+    };
+    let est = estimate_grf(session, &segments, &events, config, mass)?;
+    Ok((validate(&est, &measured, mass, config.grf_estimate.plate_threshold_n, 0.3), from_plates))
+}

@@ -1,0 +1,67 @@
+//! `biomcap validate grf FILE.mcap [--json] [--svg DIR] [--config FILE.toml]`
+//!
+//! The raw session in the file is processed again (kinematics, gait events, estimate) with the
+//! configuration, and the estimate is compared with the file's force plates.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use biomcap::pipeline::Config;
+use biomcap::validate::grf::{format_table, validate_session, write_svgs};
+
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    #[command(subcommand)]
+    pub what: ValidateWhat,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum ValidateWhat {
+    /// Ground reactions estimated from kinematics against the force plates (thesis Tables 2.1–2.6).
+    Grf(GrfArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct GrfArgs {
+    /// An MCAP session (raw or derived) with markers and force plates.
+    pub input: PathBuf,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write SVG plots (estimated against measured, per stance and axis) into this directory.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+    /// Configuration file (TOML); `[grf_estimate]` selects the split and the event method.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
+    match &args.what {
+        ValidateWhat::Grf(a) => grf(a),
+    }
+}
+
+fn grf(args: &GrfArgs) -> anyhow::Result<ExitCode> {
+    let config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    let loaded = biomcap::mcap_io::load_file(&args.input)?;
+    let (v, mass_from_plates) =
+        validate_session(&loaded.session, &config).map_err(|e| anyhow::anyhow!("{}: {e}", args.input.display()))?;
+    if mass_from_plates {
+        eprintln!("note: no body mass in the session: taken from the plates ({:.1} kg)", v.body_weight_n / biomcap::validate::grf::G);
+    }
+    let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { format_table(&v) };
+    // A closed pipe (`| head`) ends the output quietly.
+    if std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes()).is_err() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    if let Some(dir) = &args.svg {
+        let stem = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "grf".into());
+        let written = write_svgs(&v, dir, &stem)?;
+        eprintln!("wrote {} plots to {}", written.len(), dir.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
