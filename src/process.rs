@@ -134,6 +134,13 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     if let Some(j) = &d.joint_loads {
         v.push(Box::new(JointLoadChannel { series: j }));
     }
+    if let Some(e) = &d.gait_events {
+        v.push(Box::new(crate::mcap_io::channels::GaitEventChannel { events: e }));
+        v.push(Box::new(crate::mcap_io::channels::GaitPhaseChannel {
+            time: e.time,
+            phases: crate::gait::split::phases(&e.contact),
+        }));
+    }
     if let Some(g) = &d.estimated_grf {
         for plate in &g.plates {
             let topic = format!("/grf/estimated/{}", plate.name);

@@ -668,3 +668,73 @@ impl ChannelSource for RecordChannel {
         buf.extend_from_slice(&self.encoded);
     }
 }
+
+/// `/gait/events`: one `GaitEvent` per kinematic contact event, in time order.
+pub struct GaitEventChannel<'a> {
+    pub events: &'a crate::gait::events::GaitEvents,
+}
+
+fn side_name(side: crate::dynamics::Side) -> &'static str {
+    if side == crate::dynamics::Side::Left { "left" } else { "right" }
+}
+
+impl ChannelSource for GaitEventChannel<'_> {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed("/gait/events")
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.GaitEvent"
+    }
+    fn len(&self) -> usize {
+        self.events.events.len()
+    }
+    fn time(&self, i: usize) -> Seconds {
+        Seconds(self.events.events.get(i).map_or(0.0, |e| e.time.max(0.0)))
+    }
+    fn encode(&self, i: usize, buf: &mut Vec<u8>) {
+        let Some(e) = self.events.events.get(i) else { return };
+        let kind = match e.kind {
+            crate::gait::events::EventKind::TouchDown => "touch_down",
+            crate::gait::events::EventKind::ToeOff => "toe_off",
+        };
+        pb::GaitEvent { time_s: e.time, side: side_name(e.side).into(), kind: kind.into() }.encode(buf).ok();
+    }
+}
+
+/// `/gait/phase`: one `GaitPhase` per frame.
+pub struct GaitPhaseChannel {
+    pub time: TimeBase,
+    pub phases: Vec<crate::gait::split::Phase>,
+}
+
+impl ChannelSource for GaitPhaseChannel {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed("/gait/phase")
+    }
+    fn schema_name(&self) -> &str {
+        "biomcap.v1.GaitPhase"
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        rate_metadata(&self.time, "")
+    }
+    fn len(&self) -> usize {
+        self.phases.len()
+    }
+    fn time(&self, f: usize) -> Seconds {
+        self.time.time(f)
+    }
+    fn encode(&self, f: usize, buf: &mut Vec<u8>) {
+        use crate::gait::split::Phase;
+        use crate::dynamics::Side;
+        let (phase, leading) = match self.phases.get(f) {
+            Some(Phase::Single(Side::Left)) => ("single_left", ""),
+            Some(Phase::Single(Side::Right)) => ("single_right", ""),
+            Some(Phase::Double { leading, .. }) => ("double", side_name(*leading)),
+            Some(Phase::Flight) => ("flight", ""),
+            _ => ("unknown", ""),
+        };
+        pb::GaitPhase { time_s: self.time.time(f).0, frame: f as u64, phase: phase.into(), leading: leading.into() }
+            .encode(buf)
+            .ok();
+    }
+}
