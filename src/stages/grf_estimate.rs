@@ -273,3 +273,109 @@ impl Stage for GrfEstimate {
         Ok(StageOutput { derived: Derived { estimated_grf: Some(grf), ..Derived::default() }, warnings: Vec::new(), notes: Vec::new() })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::events::GaitEvents;
+    use crate::units::{Hz, Seconds};
+    use nalgebra::Matrix3;
+
+    const N: usize = 60;
+    const MASS: f64 = 70.0;
+    const G: f64 = 9.80665;
+
+    /// A body gliding rigidly at 1 m/s along +X (no acceleration: the ground carries exactly the
+    /// body weight), left foot down over frames 0–39, right foot over 20–59.
+    fn gliding_body() -> (Session, Vec<SegmentFrames>, GaitEvents) {
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), N);
+        let seg = |id: SegmentId, p: [f64; 3], d: [f64; 3]| {
+            let at = |q: [f64; 3]| -> Vec<Vec3> { (0..N).map(|f| Vec3::new(q[0] + f as f64 / 100.0, q[1], q[2])).collect() };
+            SegmentFrames {
+                name: id.short_name().into(),
+                proximal_name: "p".into(),
+                distal_name: "d".into(),
+                time,
+                origin: at(p),
+                rotation: vec![Matrix3::identity(); N],
+                proximal: at(p),
+                distal: at(d),
+                valid: vec![true; N],
+            }
+        };
+        let mut segments = vec![
+            seg(SegmentId::LowerTrunk, [0.0, 0.0, 1.1], [0.0, 0.0, 0.95]),
+            seg(SegmentId::UpperTrunk, [0.0, 0.0, 1.1], [0.0, 0.0, 1.5]),
+            seg(SegmentId::Head, [0.0, 0.0, 1.5], [0.0, 0.0, 1.75]),
+        ];
+        for (side, y) in [(Side::Left, 1.0), (Side::Right, -1.0)] {
+            segments.push(seg(SegmentId::UpperArm(side), [0.0, 0.2 * y, 1.45], [0.0, 0.2 * y, 1.15]));
+            segments.push(seg(SegmentId::Forearm(side), [0.0, 0.2 * y, 1.15], [0.0, 0.2 * y, 0.9]));
+            segments.push(seg(SegmentId::Hand(side), [0.0, 0.2 * y, 0.9], [0.0, 0.2 * y, 0.8]));
+            segments.push(seg(SegmentId::Thigh(side), [0.0, 0.1 * y, 0.95], [0.0, 0.1 * y, 0.5]));
+            segments.push(seg(SegmentId::Shank(side), [0.0, 0.1 * y, 0.5], [0.0, 0.1 * y, 0.08]));
+            segments.push(seg(SegmentId::Foot(side), [0.0, 0.1 * y, 0.08], [0.15, 0.1 * y, 0.0]));
+        }
+        let contact = [
+            (0..N).map(|f| Some(f < 40)).collect(),
+            (0..N).map(|f| Some(f >= 20)).collect(),
+        ];
+        let directions = Directions::new(Vec3::x(), crate::session::Axis::PosZ).unwrap();
+        (Session::default(), segments, GaitEvents { time, directions, events: Vec::new(), contact })
+    }
+
+    fn vertical(w: &Option<Wrench>) -> f64 {
+        w.map_or(f64::NAN, |w| w.force.z)
+    }
+
+    #[test]
+    fn split_on_a_gliding_body_is_exact() {
+        let (session, segments, events) = gliding_body();
+        let mut config = Config::default();
+        let model = body_model(MASS, &segments, &config, true).unwrap();
+        let leg = |s: Side| G * [SegmentId::Thigh(s), SegmentId::Shank(s), SegmentId::Foot(s)].iter().map(|id| model.inertia[*id].mass).sum::<f64>();
+        let total: f64 = SegmentId::ALL.iter().map(|id| model.inertia[*id].mass).sum::<f64>() * G;
+        assert!((total - MASS * G).abs() < 1e-6 * total, "table masses sum to the body mass");
+        let above = total - leg(Side::Left) - leg(Side::Right);
+
+        let grf = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 0..N {
+            let (l, r) = (vertical(&grf.feet[0][f]), vertical(&grf.feet[1][f]));
+            assert!((l + r - total).abs() < 1e-6, "frame {f}: {l} + {r} ≠ {total}");
+            if f < 20 {
+                assert_eq!(grf.phase[f], Phase::Single(Side::Left));
+                assert!(r.abs() < 1e-9, "swing foot carries nothing");
+            } else if f < 40 {
+                // 2.20–2.21: the CoM travels uniformly along X, so the leading (right) share is
+                // the time fraction; the right leg adds its own weight.
+                let share = (f - 20) as f64 / 19.0;
+                assert!((r - (share * above + leg(Side::Right))).abs() < 1e-6, "frame {f}: {r}");
+            } else {
+                assert!(l.abs() < 1e-9 && (r - total).abs() < 1e-6);
+            }
+        }
+        config.grf_estimate.split = "ren2008".into();
+        let ren = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 20..40 {
+            let tau = (f - 20) as f64 / 19.0;
+            let trailing = 1.0 - 3.0 * tau * tau + 2.0 * tau.powi(3);
+            let l = vertical(&ren.feet[0][f]);
+            assert!((l - (trailing * above + leg(Side::Left))).abs() < 1e-6, "frame {f}: {l}");
+        }
+    }
+
+    #[test]
+    fn stages_skip_without_inputs() {
+        let config = Config::default();
+        let e = GaitEventsStage.run(&Session::default(), &Derived::default(), &config).unwrap_err();
+        assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
+        let e = GrfEstimate.run(&Session::default(), &Derived::default(), &config).unwrap_err();
+        assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
+        let (session, segments, _) = gliding_body();
+        // No body mass in the session: skipped, not failed.
+        let (_, _, events) = gliding_body();
+        let d = Derived { segments: Some(segments), gait_events: Some(events), ..Derived::default() };
+        let e = GrfEstimate.run(&session, &d, &config).unwrap_err();
+        assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
+    }
+}
