@@ -325,3 +325,97 @@ pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units::{Hz, Seconds};
+    use nalgebra::Matrix3;
+
+    /// Foot speed (m/s) at `t`: still, up to 2 m/s at slope 4, held, back to still.
+    fn speed(t: f64) -> f64 {
+        (4.0 * (t - 0.3)).clamp(0.0, 2.0).min((4.0 * (1.7 - t)).clamp(0.0, 2.0))
+    }
+
+    /// A foot moving along `dir` with [`speed`], 200 frames at 100 Hz.
+    fn foot(dir: Vec3) -> SegmentFrames {
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), 200);
+        // Position: the integral of the speed, finely summed.
+        let x: Vec<f64> = (0..200)
+            .map(|f| {
+                let t = f as f64 / 100.0;
+                let steps = 2000;
+                (0..steps).map(|k| speed((k as f64 + 0.5) * t / steps as f64) * t / steps as f64).sum()
+            })
+            .collect();
+        let p: Vec<Vec3> = x.iter().map(|x| dir * *x + Vec3::new(0.0, 0.0, 0.08)).collect();
+        SegmentFrames {
+            name: "foot_l".into(),
+            proximal_name: "a".into(),
+            distal_name: "t".into(),
+            time,
+            origin: p.clone(),
+            rotation: vec![Matrix3::identity(); 200],
+            proximal: p.clone(),
+            distal: p,
+            valid: vec![true; 200],
+        }
+    }
+
+    #[test]
+    fn velocity_events_at_the_threshold_crossings_in_any_direction() {
+        for dir in [Vec3::x(), -Vec3::x(), Vec3::y(), -Vec3::y()] {
+            let d = Directions::new(dir, Axis::PosZ).unwrap();
+            let f = foot(dir);
+            let pelvis = vec![Vec3::zeros(); 200];
+            let e = detect_events([&f, &f], &pelvis, &[true; 200], d, EventMethod::Velocity { speed_m_s: 0.8 });
+            let left: Vec<&GaitEvent> = e.events.iter().filter(|e| e.side == Side::Left).collect();
+            assert_eq!(left.len(), 2, "{dir:?}: {left:?}");
+            // Toe-off where the speed reaches 0.8 m/s rising (0.5 s), touch-down falling (1.5 s).
+            assert_eq!(left[0].kind, EventKind::ToeOff);
+            assert!((left[0].time - 0.5).abs() < 1e-3, "{}", left[0].time);
+            assert_eq!(left[1].kind, EventKind::TouchDown);
+            assert!((left[1].time - 1.5).abs() < 1e-3, "{}", left[1].time);
+            assert_eq!(e.contact[0][10], None);
+            assert_eq!(e.contact[0][100], Some(false));
+        }
+    }
+
+    #[test]
+    fn directions_follow_the_travel() {
+        let track: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.01, -0.2 * i as f64, 1.0)).collect();
+        let d = Directions::detect(&track, &[true; 10], Axis::PosZ, None).unwrap();
+        assert!((d.forward + Vec3::y()).norm() < 1e-12);
+        assert!((d.lateral - Vec3::x()).norm() < 1e-12, "left of −Y walking is +X");
+        assert_eq!(d.forward_axis_name(), "−Y");
+        // OpenSim: Y up, walking +X: left is −Z.
+        let d = Directions::new(Vec3::x(), Axis::PosY).unwrap();
+        assert!((d.lateral + Vec3::z()).norm() < 1e-12);
+        // Standing still: the session's axis.
+        let still = vec![Vec3::zeros(); 10];
+        assert!(Directions::detect(&still, &[true; 10], Axis::PosZ, None).is_none());
+        assert_eq!(Directions::detect(&still, &[true; 10], Axis::PosZ, Some(Axis::NegX)).unwrap().forward, -Vec3::x());
+    }
+
+    #[test]
+    fn plate_contact_times_are_interpolated() {
+        let n = 1000;
+        // 0 N, then a trapezoid rising 0→400 N over 0.2–0.3 s and falling over 0.7–0.8 s.
+        let fz = |t: f64| 400.0 * ((t - 0.2) / 0.1).clamp(0.0, 1.0).min(((0.8 - t) / 0.1).clamp(0.0, 1.0));
+        let plate = ForcePlate {
+            name: "1".into(),
+            plate_type: 2,
+            corners: None,
+            time: TimeBase::new(Hz(1000.0), Seconds(0.0), n),
+            force: (0..n).map(|k| Vec3::new(0.0, 0.0, fz(k as f64 / 1000.0))).collect(),
+            moment: vec![Vec3::zeros(); n],
+            cop: vec![Vec3::zeros(); n],
+            free_moment: vec![Vec3::zeros(); n],
+            valid: vec![true; n],
+            cop_valid: vec![true; n],
+        };
+        let c = plate_contacts(&plate, Axis::PosZ, 20.0);
+        assert_eq!(c.len(), 1);
+        assert!((c[0].on - 0.205).abs() < 1e-9 && (c[0].off - 0.795).abs() < 1e-9, "{c:?}");
+    }
+}
