@@ -2,6 +2,8 @@
 //! session with plates (issue 5), for both double-support splits; kinematic against plate events.
 //! Body mass: the session's where it has one (biomechZoo, PiG); from the plates for walking2,
 //! walking5 and Rajagopal (one complete stance impulse per foot over the kinematic stride time).
+//! Environment: GRF_EVENTS (event method), GRF_SPEED (foot speed threshold, m/s), GRF_SVG_DIR
+//! (write the SVG plots there).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -106,6 +108,9 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     let mut without: Vec<String> = Vec::new();
     for (name, session, segments) in &all {
         let mut config = Config::default();
+        if let Some(v) = std::env::var("GRF_SPEED").ok().and_then(|v| v.parse().ok()) {
+            config.grf_estimate.foot_speed_threshold_m_s = v;
+        }
         if let Ok(m) = std::env::var("GRF_EVENTS") {
             config.grf_estimate.event_method = m;
         }

@@ -22,14 +22,19 @@ pub fn files_with_ext(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         // Tolerate folders that vanish while we look (temporary folders of a running batch).
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for e in entries.flatten() {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
             } else if p
                 .extension()
-                .map(|x| exts.iter().any(|e| x.to_string_lossy().eq_ignore_ascii_case(e)))
+                .map(|x| {
+                    exts.iter()
+                        .any(|e| x.to_string_lossy().eq_ignore_ascii_case(e))
+                })
                 .unwrap_or(false)
             {
                 out.push(p);
@@ -47,24 +52,52 @@ fn root() -> PathBuf {
 /// Runs `../shared/tools/check-mcap.py` on `file`; panics with its output unless it passes.
 pub fn python_check(file: &Path, require: &[&str]) {
     let py = root().join(".venv-check/bin/python");
-    assert!(py.exists(), "Python checker missing: run scripts/setup-checkers.sh (the test command does)");
+    assert!(
+        py.exists(),
+        "Python checker missing: run scripts/setup-checkers.sh (the test command does)"
+    );
     let mut cmd = Command::new(py);
-    cmd.arg(root().join("../shared/tools/check-mcap.py")).arg(file);
+    cmd.arg(root().join("../shared/tools/check-mcap.py"))
+        .arg(file);
     for t in require {
         cmd.arg("--require-topic").arg(t);
     }
     let out = cmd.output().unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success() && text.contains("PASS"), "check-mcap.py failed on {}:\n{text}", file.display());
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success() && text.contains("PASS"),
+        "check-mcap.py failed on {}:\n{text}",
+        file.display()
+    );
 }
 
 /// Runs the Node checker (the Foxglove app's TypeScript MCAP stack) on `file`.
 pub fn node_check(file: &Path) {
     let dir = root().join("target/node-mcap-check");
-    assert!(dir.join("node_modules").exists(), "Node checker missing: run scripts/setup-checkers.sh (the test command does)");
-    let out = Command::new("node").arg(dir.join("check.mjs")).arg(file).current_dir(&dir).output().unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success() && text.contains("decoded:"), "node check failed on {}:\n{text}", file.display());
+    assert!(
+        dir.join("node_modules").exists(),
+        "Node checker missing: run scripts/setup-checkers.sh (the test command does)"
+    );
+    let out = Command::new("node")
+        .arg(dir.join("check.mjs"))
+        .arg(file)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success() && text.contains("decoded:"),
+        "node check failed on {}:\n{text}",
+        file.display()
+    );
 }
 
 /// Both checkers.
