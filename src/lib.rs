@@ -9,6 +9,7 @@ pub mod batch;
 pub mod body;
 pub mod dynamics;
 pub mod fatigue;
+pub mod gait;
 pub mod import;
 pub mod mcap_io;
 pub mod pipeline;
@@ -19,6 +20,7 @@ pub mod session;
 pub mod signal;
 pub mod stages;
 pub mod units;
+pub mod validate;
 pub mod viz;
 
 /// The crate version, recorded in every file we write.

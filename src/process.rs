@@ -164,6 +164,19 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
         v.push(Box::new(EmgEnvelopeChannel { envelopes: e }));
         v.push(Box::new(crate::mcap_io::channels::emg_channels_record(e)));
     }
+    if let Some(e) = &d.gait_events {
+        v.push(Box::new(crate::mcap_io::channels::GaitEventChannel { events: e }));
+        v.push(Box::new(crate::mcap_io::channels::GaitPhaseChannel {
+            time: e.time,
+            phases: crate::gait::split::phases(&e.contact),
+        }));
+    }
+    if let Some(g) = &d.estimated_grf {
+        for plate in &g.plates {
+            let topic = format!("/grf/estimated/{}", plate.name);
+            v.push(Box::new(crate::mcap_io::channels::ForcePlateChannel { plate, block: 1, topic }));
+        }
+    }
     v
 }
 

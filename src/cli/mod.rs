@@ -8,6 +8,7 @@ pub mod import;
 pub mod info;
 pub mod process;
 pub mod report;
+pub mod validate;
 
 use std::process::ExitCode;
 
@@ -39,6 +40,8 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Muscle fatigue: predict endurance and repetitions (Liu model), fit its parameters.
     Fatigue(fatigue::FatigueArgs),
+    /// Validate estimates against measurements (`validate grf`: GRF from kinematics vs plates).
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs a parsed command line.
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Batch(a) => batch::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Fatigue(a) => fatigue::run(&a).map(|()| ExitCode::SUCCESS),
+        Command::Validate(a) => validate::run(&a),
     }
 }

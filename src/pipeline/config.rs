@@ -78,6 +78,31 @@ impl Default for KineticsConfig {
     }
 }
 
+/// Stages `gait_events` and `grf_estimate`: ground reactions from kinematics alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GrfEstimateConfig {
+    pub split: String,
+    pub event_method: String,
+    pub foot_speed_threshold_m_s: f64,
+    pub plate_threshold_n: f64,
+    pub floor_height_m: f64,
+    pub cop_min_force_n: f64,
+}
+
+impl Default for GrfEstimateConfig {
+    fn default() -> Self {
+        Self {
+            split: "com".into(),
+            event_method: "hybrid".into(),
+            foot_speed_threshold_m_s: 0.8,
+            plate_threshold_n: 20.0,
+            floor_height_m: 0.0,
+            cop_min_force_n: 20.0,
+        }
+    }
+}
+
 /// Stage `emg`: the EMG linear envelope (METHODS.md §6, [`crate::stages::emg`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -122,16 +147,18 @@ pub struct Config {
     pub kinematics: KinematicsConfig,
     pub kinetics: KineticsConfig,
     pub emg: EmgConfig,
+    pub grf_estimate: GrfEstimateConfig,
 }
 
 impl Default for Config {
     fn default() -> Self {
         Self {
-            stages: vec!["kinematics".into(), "kinetics".into()],
+            stages: vec!["kinematics".into(), "kinetics".into(), "gait_events".into(), "grf_estimate".into()],
             subject: SubjectOverrides::default(),
             kinematics: KinematicsConfig::default(),
             kinetics: KineticsConfig::default(),
             emg: EmgConfig::default(),
+            grf_estimate: GrfEstimateConfig::default(),
         }
     }
 }
@@ -142,7 +169,7 @@ pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key 
 # Stages to run, in any order: the runner orders them by what each needs. With this default list
 # a stage whose inputs the session lacks (no force plates, no marker model) is skipped with a note;
 # stages named in a configuration file or with --stages must run, or `process` fails saying why.
-stages = ["kinematics", "kinetics"]      # add "emg" for the EMG envelopes (stage `emg`, section [emg])
+stages = ["kinematics", "kinetics", "gait_events", "grf_estimate"] # add "emg" for the EMG envelopes (section [emg])
 
 [subject]
 # Replace the session's subject measurements (SI units). Unset: taken from the session.
@@ -167,6 +194,14 @@ marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets
 segment_table = "ae1992"       # body-segment parameters: ae1992 (Ae, Tang & Yokoi 1992) or deleva1996
 force_cutoff_hz = 6.0          # low-pass of the plate wrenches before inverse dynamics, same as the markers (Hz)
 plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose centre is this close to the CoP (m)
+
+[grf_estimate]
+split = "com"                  # double-support split: com (METHODS.md 2.20-2.21) or ren2008 (smooth transition)
+event_method = "hybrid"        # contact events: hybrid (touch-down by foot speed, toe-off by Zeni), zeni (foot vs pelvis, Zeni 2008), velocity
+foot_speed_threshold_m_s = 0.8 # velocity method: a foot is down while its centre moves slower than this (m/s)
+plate_threshold_n = 20.0       # plate events (validation): vertical force crossing this (N)
+floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
+cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 
 [emg]
 channels = []                  # EMG channel names; empty: names/descriptions with EMG or a muscle abbreviation, and unnamed inputs (Pin n, ...)
@@ -224,6 +259,25 @@ impl Config {
         if !(t.force_cutoff_hz.is_finite() && t.force_cutoff_hz > 0.0) {
             return bad(format!("kinetics.force_cutoff_hz must be a positive frequency, got {}", t.force_cutoff_hz));
         }
+        let g = &self.grf_estimate;
+        if !matches!(g.split.as_str(), "com" | "ren2008") {
+            return bad(format!("grf_estimate.split must be com or ren2008, got {:?}", g.split));
+        }
+        if !matches!(g.event_method.as_str(), "hybrid" | "zeni" | "velocity") {
+            return bad(format!("grf_estimate.event_method must be hybrid, zeni or velocity, got {:?}", g.event_method));
+        }
+        for (key, v) in [
+            ("foot_speed_threshold_m_s", g.foot_speed_threshold_m_s),
+            ("plate_threshold_n", g.plate_threshold_n),
+            ("cop_min_force_n", g.cop_min_force_n),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("grf_estimate.{key} must be positive, got {v}"));
+            }
+        }
+        if !g.floor_height_m.is_finite() {
+            return bad(format!("grf_estimate.floor_height_m must be finite, got {}", g.floor_height_m));
+        }
         let e = &self.emg;
         for (key, v) in [("band_low_hz", e.band_low_hz), ("band_high_hz", e.band_high_hz), ("cutoff_hz", e.cutoff_hz), ("rate_hz", e.rate_hz), ("max_median_frequency_hz", e.max_median_frequency_hz)] {
             if !(v.is_finite() && v > 0.0) {
@@ -255,6 +309,7 @@ impl Config {
             "kinematics" => toml::to_string(&self.kinematics),
             "kinetics" => toml::to_string(&self.kinetics),
             "emg" => toml::to_string(&self.emg),
+            "gait_events" | "grf_estimate" => toml::to_string(&self.grf_estimate),
             _ => Ok(String::new()),
         };
         value.unwrap_or_default()
@@ -272,8 +327,8 @@ mod tests {
 
     #[test]
     fn every_parameter_is_documented() {
-        let full = Config {
-            subject: SubjectOverrides {
+        let mut full = Config::default();
+        full.subject = SubjectOverrides {
             body_mass_kg: Some(1.0),
             height_m: Some(1.0),
             leg_length_left_m: Some(1.0),
@@ -283,8 +338,6 @@ mod tests {
             ankle_width_left_m: Some(1.0),
             ankle_width_right_m: Some(1.0),
             other: [("InterAsisDistance".to_string(), 1.0)].into(),
-            },
-            ..Config::default()
         };
         let text = full.to_toml();
         for line in text.lines() {

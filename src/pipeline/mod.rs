@@ -33,6 +33,10 @@ pub enum Product {
     JointLoads,
     /// EMG linear envelopes (`/emg/envelope`).
     EmgEnvelope,
+    /// Touch-down and toe-off from kinematics (`/gait/events`).
+    GaitEvents,
+    /// Ground reactions from kinematics alone (`/grf/estimated/left|right`).
+    EstimatedGrf,
 }
 
 impl Product {
@@ -48,6 +52,8 @@ impl Product {
             Product::JointAngles => "joint angles",
             Product::JointLoads => "joint moments",
             Product::EmgEnvelope => "EMG envelopes",
+            Product::GaitEvents => "gait events",
+            Product::EstimatedGrf => "estimated ground reactions",
         }
     }
 

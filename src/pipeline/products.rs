@@ -42,13 +42,25 @@ pub struct Derived {
     /// Not a stage product: the MVC maxima that `process` computes from `emg.mvc_session` and
     /// seeds the run with (see [`crate::pipeline::run_seeded`]).
     pub emg_mvc: Option<MvcMaxima>,
+    pub gait_events: Option<crate::gait::events::GaitEvents>,
+    pub estimated_grf: Option<crate::stages::grf_estimate::EstimatedGrf>,
 }
 
 impl Derived {
     /// Takes every product `other` has.
     pub fn absorb(&mut self, other: Derived) {
-        let Derived { filtered_markers, joint_centres, segments, marker_model, joint_angles, joint_loads, emg, emg_mvc } =
-            other;
+        let Derived {
+            filtered_markers,
+            joint_centres,
+            segments,
+            marker_model,
+            joint_angles,
+            joint_loads,
+            emg,
+            emg_mvc,
+            gait_events,
+            estimated_grf,
+        } = other;
         if filtered_markers.is_some() {
             self.filtered_markers = filtered_markers;
         }
@@ -72,6 +84,12 @@ impl Derived {
         }
         if emg_mvc.is_some() {
             self.emg_mvc = emg_mvc;
+        }
+        if gait_events.is_some() {
+            self.gait_events = gait_events;
+        }
+        if estimated_grf.is_some() {
+            self.estimated_grf = estimated_grf;
         }
     }
 }
