@@ -52,7 +52,8 @@ fn main() {
     let (t1, m1, n) = run(&bin, &input, &tmp.join("j1"), 1);
     let (t2, m2, _) = run(&bin, &input, &tmp.join("j2"), 2);
     let _ = std::fs::remove_dir_all(&tmp);
-    let mem = |m: Option<u64>| m.map_or("n/a (no /usr/bin/time)".to_string(), |kb| format!("{:.1} MiB", kb as f64 / 1024.0));
+    let mem =
+        |m: Option<u64>| m.map_or("n/a (no /usr/bin/time)".to_string(), |kb| format!("{:.1} MiB", kb as f64 / 1024.0));
     println!("batch over {n} gait sessions:");
     println!("  -j 1: {t1:.2} s, {:.2} sessions/s, peak memory {}", n as f64 / t1, mem(m1));
     println!("  -j 2: {t2:.2} s, {:.2} sessions/s, peak memory {}", n as f64 / t2, mem(m2));

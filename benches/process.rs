@@ -11,7 +11,7 @@ use std::path::Path;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 use biomcap::import::{ImportOptions, import_path};
-use biomcap::mcap_io::{channels::RawChannels, load_bytes, write_to, FileContents};
+use biomcap::mcap_io::{FileContents, channels::RawChannels, load_bytes, write_to};
 use biomcap::pipeline::{Config, Derived, Stage};
 use biomcap::stages::{kinematics::Kinematics, kinetics::Kinetics};
 
@@ -21,7 +21,8 @@ fn session_bytes(rel: &str) -> (Vec<u8>, usize) {
     let frames = s.markers().unwrap().frames();
     let raw = RawChannels::new(&s);
     let mut out = Cursor::new(Vec::new());
-    write_to(&mut out, &raw.sources(), &FileContents { start_time_ns: s.meta.start_time_ns, ..Default::default() }).unwrap();
+    write_to(&mut out, &raw.sources(), &FileContents { start_time_ns: s.meta.start_time_ns, ..Default::default() })
+        .unwrap();
     (out.into_inner(), frames)
 }
 
@@ -40,7 +41,9 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage kinematics", |b| {
             b.iter(|| black_box(Kinematics.run(&session, &Derived::default(), &config).unwrap()))
         });
-        g.bench_function("stage kinetics", |b| b.iter(|| black_box(Kinetics.run(&session, &after_kin, &config).unwrap())));
+        g.bench_function("stage kinetics", |b| {
+            b.iter(|| black_box(Kinetics.run(&session, &after_kin, &config).unwrap()))
+        });
         g.bench_function("whole process (load, stages, write)", |b| {
             b.iter(|| {
                 let (loaded, run) = biomcap::process::run_stages(&bytes, &config, &registry, false).unwrap();

@@ -71,7 +71,8 @@ fn is_derived(p: &Path) -> bool {
 
 /// Every file under `dir`, recursively, sorted; hidden files and our temporary files skipped.
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), BatchError> {
-    let entries = std::fs::read_dir(dir).map_err(|e| BatchError::Input { path: dir.to_path_buf(), what: e.to_string() })?;
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| BatchError::Input { path: dir.to_path_buf(), what: e.to_string() })?;
     let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
     paths.sort();
     for p in paths {
@@ -114,7 +115,8 @@ fn sessions_in(files: &[PathBuf], root: &Path) -> Vec<SessionInput> {
 }
 
 fn read_manifest(path: &Path) -> Result<Vec<SessionInput>, BatchError> {
-    let text = std::fs::read_to_string(path).map_err(|e| BatchError::Input { path: path.to_path_buf(), what: e.to_string() })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| BatchError::Input { path: path.to_path_buf(), what: e.to_string() })?;
     let base = path.parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
@@ -137,9 +139,10 @@ fn read_manifest(path: &Path) -> Result<Vec<SessionInput>, BatchError> {
             }
         }
         let first = files[0].clone();
-        let relative = first.strip_prefix(base).map(Path::to_path_buf).unwrap_or_else(|_| {
-            first.file_name().map(PathBuf::from).unwrap_or_default()
-        });
+        let relative = first
+            .strip_prefix(base)
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|_| first.file_name().map(PathBuf::from).unwrap_or_default());
         out.push(SessionInput { files, relative });
     }
     Ok(out)
@@ -163,11 +166,15 @@ pub fn gather(inputs: &[String]) -> Result<Vec<SessionInput>, BatchError> {
             let root = path.parent().unwrap_or(Path::new(""));
             let s = sessions_in(&[path.to_path_buf()], root);
             if s.is_empty() {
-                return Err(BatchError::Input { path: path.to_path_buf(), what: "not a session file (.c3d, .csv, .trc, .mcap)".into() });
+                return Err(BatchError::Input {
+                    path: path.to_path_buf(),
+                    what: "not a session file (.c3d, .csv, .trc, .mcap)".into(),
+                });
             }
             out.extend(s);
         } else if input.contains(['*', '?', '[']) {
-            let matches = glob::glob(input).map_err(|e| BatchError::Input { path: path.to_path_buf(), what: e.to_string() })?;
+            let matches =
+                glob::glob(input).map_err(|e| BatchError::Input { path: path.to_path_buf(), what: e.to_string() })?;
             let mut files: Vec<PathBuf> = matches.filter_map(Result::ok).filter(|p| p.is_file()).collect();
             files.sort();
             let prefix: PathBuf = Path::new(input)
@@ -278,7 +285,12 @@ pub fn up_to_date(output: &Path, s: &SessionInput, config: &Config) -> bool {
 }
 
 /// Imports (if needed) and processes one session into `output`.
-fn run_one(s: &SessionInput, output: &Path, opts: &BatchOptions, registry: &[&dyn Stage]) -> Result<SessionResult, String> {
+fn run_one(
+    s: &SessionInput,
+    output: &Path,
+    opts: &BatchOptions,
+    registry: &[&dyn Stage],
+) -> Result<SessionResult, String> {
     let start = Instant::now();
     if let Some(dir) = output.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
@@ -399,8 +411,10 @@ pub fn write_summary(dir: &Path, suffix: &str, results: &[SessionResult]) -> Res
     write(format!("summary{suffix}.json"), json)?;
     let figure_names: BTreeSet<&String> = results.iter().flat_map(|r| r.figures.keys()).collect();
     let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> =
-        ["input", "output", "status", "error", "duration_s", "stages", "warnings"].iter().map(|s| s.to_string()).collect();
+    let mut header: Vec<String> = ["input", "output", "status", "error", "duration_s", "stages", "warnings"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     header.extend(figure_names.iter().map(|s| s.to_string()));
     w.write_record(&header).ok();
     for r in results {
@@ -438,7 +452,10 @@ mod tests {
     #[test]
     fn shards_cover_every_session_once() {
         let sessions: Vec<SessionInput> = (0..100)
-            .map(|i| SessionInput { files: vec![PathBuf::from(format!("{i}.c3d"))], relative: PathBuf::from(format!("s/{i}.c3d")) })
+            .map(|i| SessionInput {
+                files: vec![PathBuf::from(format!("{i}.c3d"))],
+                relative: PathBuf::from(format!("s/{i}.c3d")),
+            })
             .collect();
         let mut seen = Vec::new();
         for k in 0..3 {

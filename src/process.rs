@@ -9,7 +9,8 @@ use prost::Message as _;
 
 use crate::import::sha256_hex;
 use crate::mcap_io::channels::{
-    EmgEnvelopeChannel, JointLoadChannel, PointChannel, RawChannels, RecordChannel, SegmentChannel, session_metadata, source_record,
+    EmgEnvelopeChannel, JointLoadChannel, PointChannel, RawChannels, RecordChannel, SegmentChannel, session_metadata,
+    source_record,
 };
 use crate::mcap_io::loader::PROVENANCE_TOPIC;
 use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, WriteSummary, load_bytes, write_file};
@@ -202,7 +203,8 @@ pub fn process_file(
 
     let raw = RawChannels::new(session);
     let derived = derived_channels(session, &run.derived);
-    let prov = RecordChannel { topic: PROVENANCE_TOPIC, schema: "biomcap.v1.Provenance", encoded: provenance.encode_to_vec() };
+    let prov =
+        RecordChannel { topic: PROVENANCE_TOPIC, schema: "biomcap.v1.Provenance", encoded: provenance.encode_to_vec() };
     let mut sources = raw.sources();
     sources.push(&prov);
     sources.extend(derived.iter().map(|b| b.as_ref()));

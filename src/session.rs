@@ -405,25 +405,19 @@ impl Session {
         }
         // Per frame: mean of the markers valid in both the first and last usable frames, so that
         // a marker appearing half-way does not move the mean.
-        let usable: Vec<usize> = (0..m.frames())
-            .filter(|&f| (0..n).filter(|&p| m.valid[f * n + p]).count() * 2 >= n)
-            .collect();
+        let usable: Vec<usize> =
+            (0..m.frames()).filter(|&f| (0..n).filter(|&p| m.valid[f * n + p]).count() * 2 >= n).collect();
         let (&first, &last) = (usable.first()?, usable.last()?);
-        let common: Vec<usize> = (0..n)
-            .filter(|&p| m.valid[first * n + p] && m.valid[last * n + p])
-            .collect();
+        let common: Vec<usize> = (0..n).filter(|&p| m.valid[first * n + p] && m.valid[last * n + p]).collect();
         if common.is_empty() {
             return None;
         }
-        let mean = |f: usize| -> Vec3 {
-            common.iter().map(|&p| m.values[f * n + p]).sum::<Vec3>() / common.len() as f64
-        };
+        let mean =
+            |f: usize| -> Vec3 { common.iter().map(|&p| m.values[f * n + p]).sum::<Vec3>() / common.len() as f64 };
         let travel = mean(last) - mean(first);
         let v = self.meta.lab.vertical.index();
-        let (best, dist) = (0..3)
-            .filter(|&i| i != v)
-            .map(|i| (i, travel[i]))
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?;
+        let (best, dist) =
+            (0..3).filter(|&i| i != v).map(|i| (i, travel[i])).max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?;
         if dist.abs() < 0.5 {
             return None;
         }

@@ -116,7 +116,10 @@ fn batch_resume_reconfigure_kill_and_shards() {
     for f in &all {
         common::python_check(f, &["/provenance"]);
     }
-    let leftovers: Vec<_> = walk_all(&out2).into_iter().filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(".biomcap-")).collect();
+    let leftovers: Vec<_> = walk_all(&out2)
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(".biomcap-"))
+        .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 
     // Shards over N = 3 cover every input exactly once.

@@ -21,28 +21,16 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 /// Files that neither ezc3d nor py-c3d decode (data/README.md): they may be rejected.
-const MAY_FAIL: &[&str] = &[
-    "Empty.c3d",
-    "badParameterOffset.c3d",
-    "mocap36.c3d",
-    "bad_parameter_section.c3d",
-    "MACsample.c3d",
-];
+const MAY_FAIL: &[&str] =
+    &["Empty.c3d", "badParameterOffset.c3d", "mocap36.c3d", "bad_parameter_section.c3d", "MACsample.c3d"];
 
 #[test]
 fn every_c3d_imports_or_fails_cleanly() {
     let mut files = Vec::new();
     walk(Path::new("../shared/data"), &mut files);
     files.sort();
-    assert!(
-        files.len() >= 80,
-        "expected the shared corpus, found {} files",
-        files.len()
-    );
-    assert!(
-        files.iter().any(|p| p.to_string_lossy().contains("стекло")),
-        "non-ASCII path missing"
-    );
+    assert!(files.len() >= 80, "expected the shared corpus, found {} files", files.len());
+    assert!(files.iter().any(|p| p.to_string_lossy().contains("стекло")), "non-ASCII path missing");
     let opts = ImportOptions::default();
     let (mut ok, mut rejected) = (0, Vec::new());
     let mut must_fail_but_imported = Vec::new();
@@ -86,12 +74,6 @@ fn every_c3d_imports_or_fails_cleanly() {
     for r in &rejected {
         println!("  rejected: {r}");
     }
-    assert!(
-        must_fail_but_imported.is_empty(),
-        "{must_fail_but_imported:?}"
-    );
-    assert!(
-        unexpected.is_empty(),
-        "files ezc3d or py-c3d read were rejected: {unexpected:#?}"
-    );
+    assert!(must_fail_but_imported.is_empty(), "{must_fail_but_imported:?}");
+    assert!(unexpected.is_empty(), "files ezc3d or py-c3d read were rejected: {unexpected:#?}");
 }

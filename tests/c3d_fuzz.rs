@@ -23,11 +23,7 @@ fn corpus() -> &'static Vec<Vec<u8>> {
 fn mutate(bytes: &[u8], cut: Option<usize>, edits: &[(usize, u8, bool)]) -> Vec<u8> {
     let mut b = bytes.to_vec();
     for &(pos, val, near_start) in edits {
-        let len = if near_start {
-            b.len().min(8192)
-        } else {
-            b.len()
-        };
+        let len = if near_start { b.len().min(8192) } else { b.len() };
         if len > 0 {
             b[pos % len] = val;
         }
@@ -65,15 +61,9 @@ fn every_truncation_of_a_small_file_is_handled() {
     // Every 797th prefix of Eb015pi plus the boundary lengths around the header and parameters.
     let b = &corpus()[0];
     let mut cuts: Vec<usize> = (0..b.len()).step_by(797).collect();
-    cuts.extend([
-        0, 1, 2, 511, 512, 513, 515, 516, 1023, 1024, 1025, 5119, 5120, 5121,
-    ]);
+    cuts.extend([0, 1, 2, 511, 512, 513, 515, 516, 1023, 1024, 1025, 5119, 5120, 5121]);
     for c in cuts {
-        let r = import_bytes(
-            &b[..c.min(b.len())],
-            Path::new("cut.c3d"),
-            &ImportOptions::default(),
-        );
+        let r = import_bytes(&b[..c.min(b.len())], Path::new("cut.c3d"), &ImportOptions::default());
         if let Err(e) = r {
             assert!(e.to_string().starts_with("cut.c3d"), "{e}");
         }

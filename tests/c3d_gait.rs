@@ -34,11 +34,7 @@ fn contacts(p: &ForcePlate, threshold: f64) -> Vec<(usize, usize)> {
 }
 
 fn marker(m: &PointSeries, name: &str, frame: usize) -> Option<Vec3> {
-    m.get(
-        frame,
-        m.index_of(name)
-            .unwrap_or_else(|| panic!("no marker {name}")),
-    )
+    m.get(frame, m.index_of(name).unwrap_or_else(|| panic!("no marker {name}")))
 }
 
 /// Point frame nearest to plate sample `k`.
@@ -64,12 +60,7 @@ fn walking2_cop_lies_under_the_loaded_foot() {
     let mut feet = Vec::new();
     for p in &s.force_plates {
         let (a, b) = *contacts(p, 50.0).iter().max_by_key(|(a, b)| b - a).unwrap();
-        assert!(
-            b - a > 500,
-            "plate {}: contact of {} samples",
-            p.name,
-            b - a
-        );
+        assert!(b - a > 500, "plate {}: contact of {} samples", p.name, b - a);
         let mid = (a + b) / 2;
         assert!(p.cop_valid[mid]);
         let cop = p.cop[mid];
@@ -91,20 +82,9 @@ fn walking2_cop_lies_under_the_loaded_foot() {
         let toe1 = marker_near(m, &format!("{side}MT1"), frame, 5);
         let toe2 = marker_near(m, &format!("{side}MT2"), frame, 5);
         let toe_x = toe1.x.max(toe2.x);
-        println!(
-            "plate {} {side}: CoP x {:.3}, heel x {:.3}, forefoot x {:.3}",
-            p.name, cop.x, heel.x, toe_x
-        );
-        assert!(
-            cop.x > heel.x && cop.x < toe_x,
-            "plate {}: CoP {cop:?} not between heel and forefoot",
-            p.name
-        );
-        assert!(
-            (cop.y - (heel.y + toe2.y) / 2.0).abs() < 0.1,
-            "plate {}: CoP off the foot sideways",
-            p.name
-        );
+        println!("plate {} {side}: CoP x {:.3}, heel x {:.3}, forefoot x {:.3}", p.name, cop.x, heel.x, toe_x);
+        assert!(cop.x > heel.x && cop.x < toe_x, "plate {}: CoP {cop:?} not between heel and forefoot", p.name);
+        assert!((cop.y - (heel.y + toe2.y) / 2.0).abs() < 0.1, "plate {}: CoP off the foot sideways", p.name);
         assert!(cop.z.abs() < 0.01, "CoP on the floor");
         // Force on the subject: upward, of body-weight size at mid-stance.
         assert!(p.force[mid].z > 300.0);
@@ -128,10 +108,7 @@ fn biomechzoo_events_match_plate_contacts() {
         let m = s.markers().unwrap();
         let rate = m.time.rate.0;
         // Progression along Y (HC036A10 walks toward −Y, the others toward +Y).
-        assert!(
-            matches!(s.meta.lab.walking, Some(Axis::PosY | Axis::NegY)),
-            "{f}"
-        );
+        assert!(matches!(s.meta.lab.walking, Some(Axis::PosY | Axis::NegY)), "{f}");
         let tol = 2.0 / rate;
         for p in &s.force_plates {
             for (a, b) in contacts(p, 20.0) {
@@ -163,29 +140,15 @@ fn biomechzoo_events_match_plate_contacts() {
                 if a > 0 {
                     let t_on = p.time.time(a).0;
                     let d = near("Foot Strike", t_on);
-                    println!(
-                        "{f} plate {} {side}: strike at {t_on:.3}, nearest event {d:.4} s away",
-                        p.name
-                    );
-                    assert!(
-                        d <= tol,
-                        "{f} plate {}: {side} Foot Strike {d} s from the contact at {t_on}",
-                        p.name
-                    );
+                    println!("{f} plate {} {side}: strike at {t_on:.3}, nearest event {d:.4} s away", p.name);
+                    assert!(d <= tol, "{f} plate {}: {side} Foot Strike {d} s from the contact at {t_on}", p.name);
                     checked += 1;
                 }
                 if b + 1 < p.force.len() {
                     let t_off = p.time.time(b).0;
                     let d = near("Foot Off", t_off);
-                    println!(
-                        "{f} plate {} {side}: off at {t_off:.3}, nearest event {d:.4} s away",
-                        p.name
-                    );
-                    assert!(
-                        d <= tol,
-                        "{f} plate {}: {side} Foot Off {d} s from the contact end at {t_off}",
-                        p.name
-                    );
+                    println!("{f} plate {} {side}: off at {t_off:.3}, nearest event {d:.4} s away", p.name);
+                    assert!(d <= tol, "{f} plate {}: {side} Foot Off {d} s from the contact end at {t_off}", p.name);
                     checked += 1;
                 }
             }

@@ -30,10 +30,7 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
     assert_eq!(m.first_frame, Some(148));
     assert_eq!(m.sources.len(), 1);
     assert_eq!(m.sources[0].format, "c3d");
-    assert_eq!(
-        m.sources[0].software.as_deref(),
-        Some("Vicon Nexus 1.4.116.45512")
-    );
+    assert_eq!(m.sources[0].software.as_deref(), Some("Vicon Nexus 1.4.116.45512"));
     assert!(m.sources[0].sha256.starts_with("e0987bf422b3"));
     assert_eq!(m.subject.name.as_deref(), Some("BELT_C"));
     assert_eq!(m.subject.body_mass, Some(47.5));
@@ -45,14 +42,7 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
     // README: 193 points = 113 markers (incl. modelled) + 26 angles + 20 forces + 18 moments + 16 powers.
     let count = |k| s.points_of(k).map_or(0, |p| p.names.len());
     assert_eq!(
-        [
-            PointKind::Markers,
-            PointKind::Angles,
-            PointKind::Forces,
-            PointKind::Moments,
-            PointKind::Powers
-        ]
-        .map(count),
+        [PointKind::Markers, PointKind::Angles, PointKind::Forces, PointKind::Moments, PointKind::Powers].map(count),
         [113, 26, 20, 18, 16]
     );
     assert_eq!(s.points_of(PointKind::Angles).unwrap().unit, "rad");
@@ -61,10 +51,7 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
     // Knee flexion peaks in swing at roughly 60°: in radians after conversion.
     let a = s.points_of(PointKind::Angles).unwrap();
     let k = a.index_of("LKneeAngles").unwrap();
-    let peak = (0..a.frames())
-        .filter_map(|f| a.get(f, k))
-        .map(|v| v.x)
-        .fold(f64::MIN, f64::max);
+    let peak = (0..a.frames()).filter_map(|f| a.get(f, k)).map(|v| v.x).fold(f64::MIN, f64::max);
     assert!(peak > 0.7 && peak < 1.5, "knee flexion peak {peak} rad");
     // Markers in metres: the pelvis is about 0.9 m up.
     let mk = s.markers().unwrap();
@@ -72,11 +59,7 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
     let z = (0..mk.frames()).find_map(|f| mk.get(f, lasi)).unwrap().z;
     assert!(z > 0.6 && z < 1.2, "LASI z {z}");
     // 10 named EMG channels stay analogs; plate channels are consumed.
-    assert!(
-        s.analogs
-            .iter()
-            .any(|a| a.name == "R_RF" || a.name.contains("RF"))
-    );
+    assert!(s.analogs.iter().any(|a| a.name == "R_RF" || a.name.contains("RF")));
     assert!(!s.analogs.iter().any(|a| a.name == "Fz1"));
     assert_eq!(s.force_plates.len(), 2);
     assert_eq!(s.force_plates[0].name, "1");
@@ -85,14 +68,9 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
     // Events shifted by (first_frame − 1)/rate = 1.47 s; all inside the trial.
     assert_eq!(s.events.len(), 12);
     for e in &s.events {
-        assert!(
-            e.time.0 >= -0.5 && e.time.0 <= mk.time.duration().0 + 0.5,
-            "{e:?}"
-        );
+        assert!(e.time.0 >= -0.5 && e.time.0 <= mk.time.duration().0 + 0.5, "{e:?}");
     }
-    assert!(s.events.iter().any(|e| e.context == "Left"
-        && e.label == "Foot Strike"
-        && (e.time.0 - 0.55).abs() < 1e-6));
+    assert!(s.events.iter().any(|e| e.context == "Left" && e.label == "Foot Strike" && (e.time.0 - 0.55).abs() < 1e-6));
 }
 
 #[test]
@@ -115,10 +93,7 @@ fn header_events_and_time_base_of_eb015() {
     // First frame 1: no shift.
     assert!((s.events[1].time.0 - 5.40).abs() < 0.01);
     let m = s.markers().unwrap();
-    assert_eq!(
-        (m.time.rate.0, m.time.start.0, m.time.len),
-        (50.0, 0.0, 450)
-    );
+    assert_eq!((m.time.rate.0, m.time.start.0, m.time.len), (50.0, 0.0, 450));
     // 2 plates consume 12 of the 16 channels.
     assert_eq!(s.analogs.len(), 4);
     assert_eq!(s.analogs[0].time.len, 1800);
@@ -144,32 +119,14 @@ fn short_data_section_imports_complete_frames_with_a_warning() {
     let f = parse(&b, Path::new("x.c3d")).unwrap();
     let frame_bytes = f.layout.frame_bytes().unwrap();
     let keep = f.layout.offset + 100 * frame_bytes + frame_bytes / 2;
-    let s = import_bytes(
-        &b[..keep],
-        Path::new("short.c3d"),
-        &ImportOptions::default(),
-    )
-    .unwrap();
+    let s = import_bytes(&b[..keep], Path::new("short.c3d"), &ImportOptions::default()).unwrap();
     assert_eq!(s.markers().unwrap().frames(), 100);
     assert_eq!(s.force_plates[0].time.len, 400);
-    assert!(
-        s.meta
-            .warnings
-            .iter()
-            .any(|w| w.contains("100 complete frames of the 450"))
-    );
+    assert!(s.meta.warnings.iter().any(|w| w.contains("100 complete frames of the 450")));
     // No complete frame: a clean error naming the file and section.
-    let e = import_bytes(
-        &b[..f.layout.offset + 10],
-        Path::new("short.c3d"),
-        &ImportOptions::default(),
-    )
-    .unwrap_err();
+    let e = import_bytes(&b[..f.layout.offset + 10], Path::new("short.c3d"), &ImportOptions::default()).unwrap_err();
     let msg = e.to_string();
-    assert!(
-        msg.contains("short.c3d") && msg.contains("data section"),
-        "{msg}"
-    );
+    assert!(msg.contains("short.c3d") && msg.contains("data section"), "{msg}");
 }
 
 #[test]
@@ -199,22 +156,12 @@ fn optotrak_per_point_units_and_lying_frame_count() {
     let s = import("../shared/data/c3d/other-vendors/Optotrak.c3d");
     let m = s.markers().unwrap();
     assert_eq!((m.names.len(), m.frames()), (54, 29));
-    assert!(
-        s.meta
-            .warnings
-            .iter()
-            .any(|w| w.contains("29 complete frames of the 1149"))
-    );
+    assert!(s.meta.warnings.iter().any(|w| w.contains("29 complete frames of the 1149")));
 }
 
 #[test]
 fn channel_index_past_the_analog_count_skips_the_plate() {
     let s = import("../shared/data/c3d/broken/shd01.c3d");
     assert_eq!(s.force_plates.len(), 1);
-    assert!(
-        s.meta
-            .warnings
-            .iter()
-            .any(|w| w.contains("force plate 2") && w.contains("past the 6 analog"))
-    );
+    assert!(s.meta.warnings.iter().any(|w| w.contains("force plate 2") && w.contains("past the 6 analog")));
 }

@@ -21,30 +21,9 @@ const XLS_TABLE: [[f64; 6]; 6] = [
     [1.52665, 0.0139822, 0.0455234, -4.28428, -5.49421, 2.85602],
     [-0.00463659, 1.53861, -0.0185076, 17.1596, 5.66777, -9.63894],
     [8.94631e-05, -0.00913467, 5.98816, 13.233, 13.2503, -4.6095],
-    [
-        -5.90651e-06,
-        0.00229084,
-        -2.40358e-05,
-        741.871,
-        -0.539397,
-        -0.597239,
-    ],
-    [
-        0.00225257,
-        -0.00114751,
-        6.89594e-05,
-        -1.68202,
-        739.631,
-        2.04164,
-    ],
-    [
-        -0.00178189,
-        -0.00484506,
-        -0.00234191,
-        -3.25034,
-        -0.593824,
-        391.879,
-    ],
+    [-5.90651e-06, 0.00229084, -2.40358e-05, 741.871, -0.539397, -0.597239],
+    [0.00225257, -0.00114751, 6.89594e-05, -1.68202, 739.631, 2.04164],
+    [-0.00178189, -0.00484506, -0.00234191, -3.25034, -0.593824, 391.879],
 ];
 
 /// TYPE-4.XLS cells O6:O11: the TYPE-4 ANALOG:SCALE per channel; E11 ANALOG:OFFSET 2047,
@@ -144,26 +123,9 @@ fn cal_matrix_matches_the_spreadsheet_column_major() {
     assert!((cal[(1, 0)] - 0.014).abs() < 1e-6 && cal[(0, 1)].abs() < 0.01);
 
     for (row, raw, expected) in XLS_ROWS {
-        let volts: Vec<f64> = raw
-            .iter()
-            .zip(XLS_SCALE)
-            .map(|(r, s)| (r - 2047.0) * s)
-            .collect();
-        let w = plate_wrench_sample(
-            &PlateChannels::Type4 { cal: Box::new(cal) },
-            &volts,
-            Vec3::zeros(),
-            20.0,
-        )
-        .unwrap();
-        let got = [
-            w.force.x,
-            w.force.y,
-            w.force.z,
-            w.moment_centre.x,
-            w.moment_centre.y,
-            w.moment_centre.z,
-        ];
+        let volts: Vec<f64> = raw.iter().zip(XLS_SCALE).map(|(r, s)| (r - 2047.0) * s).collect();
+        let w = plate_wrench_sample(&PlateChannels::Type4 { cal: Box::new(cal) }, &volts, Vec3::zeros(), 20.0).unwrap();
+        let got = [w.force.x, w.force.y, w.force.z, w.moment_centre.x, w.moment_centre.y, w.moment_centre.z];
         let sum_v: f64 = volts.iter().map(|v| v.abs()).sum();
         for (j, (&g, &e)) in got.iter().zip(&expected).enumerate() {
             // 3-decimal rounding of the matrix: ≤ 0.0005 per element.
@@ -171,10 +133,7 @@ fn cal_matrix_matches_the_spreadsheet_column_major() {
             if j == 5 {
                 tol += 2.0 * 4.6095 * volts[2].abs();
             }
-            assert!(
-                (g - e).abs() <= tol,
-                "XLS row {row} output {j}: {g} vs {e} (tol {tol})"
-            );
+            assert!((g - e).abs() <= tol, "XLS row {row} output {j}: {g} vs {e} (tol {tol})");
         }
     }
 }
@@ -186,8 +145,7 @@ fn type4_and_type2_twins_agree() {
     let (p4, p2) = (&s4.force_plates[0], &s2.force_plates[0]);
     assert_eq!((p4.plate_type, p2.plate_type), (4, 2));
     assert_eq!(p4.time.rate.0, 1200.0);
-    let peak =
-        |p: &biomcap::session::ForcePlate| p.force.iter().map(|f| f.z).fold(f64::MIN, f64::max);
+    let peak = |p: &biomcap::session::ForcePlate| p.force.iter().map(|f| f.z).fold(f64::MIN, f64::max);
     let (z4, z2) = (peak(p4), peak(p2));
     // FORMATS.md §1.7: Fz −390.5 N (TYPE-4) vs −397.9 N (TYPE-2) in the plate frame.
     assert!((z4 - 390.5).abs() < 1.0, "TYPE-4 peak lab Fz {z4}");
@@ -212,17 +170,11 @@ fn type4_and_type2_twins_agree() {
     let mean_cop = sum_cop / n_cop as f64;
     println!("CoP TYPE-4 vs TYPE-2: mean {mean_cop} m, worst {worst_cop} m over {n_cop} samples");
     assert!(n_cop > 100);
-    assert!(
-        mean_cop < 0.02 && worst_cop < 0.03,
-        "CoP differs by {mean_cop} (mean), {worst_cop} m (worst)"
-    );
+    assert!(mean_cop < 0.02 && worst_cop < 0.03, "CoP differs by {mean_cop} (mean), {worst_cop} m (worst)");
     // The CoP lies on the plate.
     let c = p4.corners.unwrap();
     for k in (0..p4.cop.len()).filter(|&k| p4.cop_valid[k] && p4.force[k].z > 100.0) {
         let cop = p4.cop[k];
-        assert!(
-            cop.x > -0.01 && cop.x < c[0].x + 0.01 && cop.y > -0.01 && cop.y < 0.518,
-            "{cop:?}"
-        );
+        assert!(cop.x > -0.01 && cop.x < c[0].x + 0.01 && cop.y > -0.01 && cop.y < 0.518, "{cop:?}");
     }
 }

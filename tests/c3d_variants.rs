@@ -11,24 +11,13 @@ use biomcap::session::Session;
 fn load(p: &str) -> (C3dFile, Session) {
     let path = Path::new(p);
     let bytes = std::fs::read(path).unwrap();
-    (
-        parse(&bytes, path).unwrap(),
-        import_bytes(&bytes, path, &ImportOptions::default()).unwrap(),
-    )
+    (parse(&bytes, path).unwrap(), import_bytes(&bytes, path, &ImportOptions::default()).unwrap())
 }
 
 /// One ADC count of each analog channel after scaling.
 fn analog_count(f: &C3dFile) -> Vec<f64> {
-    let gen_scale = f
-        .get("ANALOG", "GEN_SCALE")
-        .and_then(|p| p.first_f64())
-        .unwrap();
-    f.get("ANALOG", "SCALE")
-        .unwrap()
-        .f64s()
-        .iter()
-        .map(|s| (s * gen_scale).abs())
-        .collect()
+    let gen_scale = f.get("ANALOG", "GEN_SCALE").and_then(|p| p.first_f64()).unwrap();
+    f.get("ANALOG", "SCALE").unwrap().f64s().iter().map(|s| (s * gen_scale).abs()).collect()
 }
 
 fn compare_all(dir: &str, files: &[&str]) {
@@ -45,44 +34,22 @@ fn compare_all(dir: &str, files: &[&str]) {
         assert_eq!(m.frames(), rm.frames(), "{name}: frames");
         assert_eq!(m.valid, rm.valid, "{name}: validity");
         let mut worst: f64 = 0.0;
-        for (a, b) in m
-            .values
-            .iter()
-            .zip(&rm.values)
-            .filter(|(a, _)| a.x.is_finite())
-        {
+        for (a, b) in m.values.iter().zip(&rm.values).filter(|(a, _)| a.x.is_finite()) {
             worst = worst.max((a - b).amax());
         }
-        assert!(
-            worst <= point_tol,
-            "{name}: markers differ by {worst} m (tolerance {point_tol})"
-        );
+        assert!(worst <= point_tol, "{name}: markers differ by {worst} m (tolerance {point_tol})");
         assert_eq!(s.analogs.len(), rs.analogs.len());
         let labels = rf.parameters.strings_concat("ANALOG", "LABELS");
         for (a, b) in s.analogs.iter().zip(&rs.analogs) {
             assert_eq!(a.name, b.name);
             let c = labels.iter().position(|l| *l == a.name).unwrap();
             let tol = counts[c] * 1.0001 + 1e-9;
-            let d = a
-                .samples
-                .iter()
-                .zip(&b.samples)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
-            assert!(
-                d <= tol,
-                "{name}: analog {} differs by {d} (one count = {tol})",
-                a.name
-            );
+            let d = a.samples.iter().zip(&b.samples).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            assert!(d <= tol, "{name}: analog {} differs by {d} (one count = {tol})", a.name);
         }
         assert_eq!(s.force_plates.len(), rs.force_plates.len());
         for (a, b) in s.force_plates.iter().zip(&rs.force_plates) {
-            let d = a
-                .force
-                .iter()
-                .zip(&b.force)
-                .map(|(x, y)| (x - y).amax())
-                .fold(0.0, f64::max);
+            let d = a.force.iter().zip(&b.force).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max);
             // Each force component comes from one channel: one count of the largest channel.
             let tol = counts.iter().cloned().fold(0.0, f64::max) * 1.0001;
             assert!(d <= tol, "{name}: plate {} force differs by {d} N", a.name);
@@ -100,14 +67,7 @@ fn compare_all(dir: &str, files: &[&str]) {
 fn sample01_six_encodings_agree() {
     compare_all(
         "../shared/data/c3d/c3d-org/sample01",
-        &[
-            "Eb015pi.c3d",
-            "Eb015pr.c3d",
-            "Eb015vi.c3d",
-            "Eb015vr.c3d",
-            "Eb015si.c3d",
-            "Eb015sr.c3d",
-        ],
+        &["Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015vr.c3d", "Eb015si.c3d", "Eb015sr.c3d"],
     );
 }
 
@@ -115,14 +75,7 @@ fn sample01_six_encodings_agree() {
 fn sample02_six_encodings_agree() {
     compare_all(
         "../shared/data/c3d/c3d-org/sample02",
-        &[
-            "pc_int.c3d",
-            "pc_real.c3d",
-            "DEC_INT.C3D",
-            "Dec_real.c3d",
-            "sgi_int.c3d",
-            "sgi_real.c3d",
-        ],
+        &["pc_int.c3d", "pc_real.c3d", "DEC_INT.C3D", "Dec_real.c3d", "sgi_int.c3d", "sgi_real.c3d"],
     );
 }
 
@@ -130,19 +83,11 @@ fn sample02_six_encodings_agree() {
 fn eb015_worked_residual_and_camera_mask() {
     for name in ["Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015si.c3d"] {
         let (f, s) = load(&format!("../shared/data/c3d/c3d-org/sample01/{name}"));
-        assert!(
-            (f.layout.scale.abs() - 0.08333).abs() < 1e-5,
-            "{name}: scale {}",
-            f.layout.scale
-        );
+        assert!((f.layout.scale.abs() - 0.08333).abs() < 1e-5, "{name}: scale {}", f.layout.scale);
         let m = s.markers().unwrap();
         // Point 0, frame 1 (index 0): word 4 = 0x3E10.
         let expected = 16.0 * f.layout.scale.abs() * 1e-3;
-        assert!(
-            (m.residual[0] - expected).abs() < 1e-12,
-            "{name}: residual {}",
-            m.residual[0]
-        );
+        assert!((m.residual[0] - expected).abs() < 1e-12, "{name}: residual {}", m.residual[0]);
         assert!((m.residual[0] - 1.333e-3).abs() < 1e-5);
         assert_eq!(m.camera_mask[0], 0x3E, "{name}");
         // Header facts (FORMATS.md §1.2).

@@ -28,7 +28,9 @@ fn import_info_export_on_the_sample_log() {
     let o = biomcap(&["info", out.to_str().unwrap()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    for needle in ["/markers", "/forceplate/1", "Foot Strike", "body_mass_kg=47.5", "PiG_Motion-FlatFoot-Full.c3d", "attachment:"] {
+    for needle in
+        ["/markers", "/forceplate/1", "Foot Strike", "body_mass_kg=47.5", "PiG_Motion-FlatFoot-Full.c3d", "attachment:"]
+    {
         assert!(t.contains(needle), "info lacks {needle}:\n{t}");
     }
     let o = biomcap(&["info", "--json", out.to_str().unwrap()]);

@@ -6,9 +6,9 @@
 
 use biomcap::dynamics::kinematics::rotation_from_vector;
 use biomcap::dynamics::{
-    AnatomicalMoment, BodyMotion, ExternalLoad, ExternalLoads, JointId, PerJoint, PerSegment,
-    PointTrack, STANDARD_GRAVITY, SegmentId, SegmentInertia, SegmentPoses, Side, Wrench, bottom_up,
-    euler_moment, gravity, leg_down, leg_down_series, top_down,
+    AnatomicalMoment, BodyMotion, ExternalLoad, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack,
+    STANDARD_GRAVITY, SegmentId, SegmentInertia, SegmentPoses, Side, Wrench, bottom_up, euler_moment, gravity,
+    leg_down, leg_down_series, top_down,
 };
 use biomcap::session::{Axis, Vec3};
 use biomcap::units::Hz;
@@ -61,42 +61,18 @@ fn joint_centre_rest(j: JointId) -> Vec3 {
 fn segment_rest(s: SegmentId) -> (Vec3, Matrix3<f64>) {
     let between = |a: JointId, b: Vec3, f: f64| joint_centre_rest(a) * (1.0 - f) + b * f;
     let com = match s {
-        SegmentId::Foot(side) => {
-            joint_centre_rest(JointId::Ankle(side)) + Vec3::new(0.07, 0.0, -0.04)
-        }
-        SegmentId::Shank(side) => between(
-            JointId::Knee(side),
-            joint_centre_rest(JointId::Ankle(side)),
-            0.43,
-        ),
-        SegmentId::Thigh(side) => between(
-            JointId::Hip(side),
-            joint_centre_rest(JointId::Knee(side)),
-            0.41,
-        ),
+        SegmentId::Foot(side) => joint_centre_rest(JointId::Ankle(side)) + Vec3::new(0.07, 0.0, -0.04),
+        SegmentId::Shank(side) => between(JointId::Knee(side), joint_centre_rest(JointId::Ankle(side)), 0.43),
+        SegmentId::Thigh(side) => between(JointId::Hip(side), joint_centre_rest(JointId::Knee(side)), 0.41),
         SegmentId::LowerTrunk => Vec3::new(-0.03, 0.01, 0.98),
         SegmentId::UpperTrunk => Vec3::new(-0.01, -0.005, 1.27),
-        SegmentId::UpperArm(side) => between(
-            JointId::Shoulder(side),
-            joint_centre_rest(JointId::Elbow(side)),
-            0.44,
-        ),
-        SegmentId::Forearm(side) => between(
-            JointId::Elbow(side),
-            joint_centre_rest(JointId::Wrist(side)),
-            0.42,
-        ),
-        SegmentId::Hand(side) => {
-            joint_centre_rest(JointId::Wrist(side)) + Vec3::new(0.06, 0.0, -0.02)
-        }
+        SegmentId::UpperArm(side) => between(JointId::Shoulder(side), joint_centre_rest(JointId::Elbow(side)), 0.44),
+        SegmentId::Forearm(side) => between(JointId::Elbow(side), joint_centre_rest(JointId::Wrist(side)), 0.42),
+        SegmentId::Hand(side) => joint_centre_rest(JointId::Wrist(side)) + Vec3::new(0.06, 0.0, -0.02),
         SegmentId::Head => Vec3::new(0.01, 0.0, 1.6),
     };
     let k = s.index() as f64;
-    let rot = rotation_from_vector(&Vec3::new(
-        0.3 * (k * 1.3).sin(),
-        0.25 * (k * 0.7).cos(),
-        0.4 * (k * 2.1).sin(),
-    ));
+    let rot = rotation_from_vector(&Vec3::new(0.3 * (k * 1.3).sin(), 0.25 * (k * 0.7).cos(), 0.4 * (k * 2.1).sin()));
     (com, rot)
 }
 
@@ -132,11 +108,7 @@ fn body(n: usize, vertical: Axis, offset: impl Fn(f64) -> Vec3) -> BodyMotion {
         })
     });
     let centres = PerJoint::from_fn(|j| {
-        Some(PointTrack::all_valid(
-            (0..n)
-                .map(|i| pl.q * joint_centre_rest(j) + offset(t(i)))
-                .collect(),
-        ))
+        Some(PointTrack::all_valid((0..n).map(|i| pl.q * joint_centre_rest(j) + offset(t(i))).collect()))
     });
     BodyMotion::from_poses(Hz(RATE), &poses, centres).unwrap()
 }
@@ -168,33 +140,19 @@ fn standing(vertical: Axis) -> Standing {
     let up = vertical.unit();
     let pl = Placement::for_vertical(vertical);
     let mass = total_mass(&inertia);
-    let com = SegmentId::ALL
-        .iter()
-        .map(|&s| motion.state(s, 5).unwrap().com * inertia[s].mass)
-        .sum::<Vec3>()
-        / mass;
+    let com = SegmentId::ALL.iter().map(|&s| motion.state(s, 5).unwrap().com * inertia[s].mass).sum::<Vec3>() / mass;
     let com_floor = com - up * com.dot(&up);
     let p = 0.6;
     let cop_r = com_floor + pl.q * Vec3::new(0.05, -0.12, 0.0);
     let cop_l = (com_floor - cop_r * (1.0 - p)) / p;
     let w = mass * STANDARD_GRAVITY;
-    let plates = [
-        Wrench::from_plate(cop_l, up * (p * w), up * 0.7),
-        Wrench::from_plate(cop_r, up * ((1.0 - p) * w), up * -0.7),
-    ];
-    Standing {
-        motion,
-        inertia,
-        plates,
-        n,
-    }
+    let plates =
+        [Wrench::from_plate(cop_l, up * (p * w), up * 0.7), Wrench::from_plate(cop_r, up * ((1.0 - p) * w), up * -0.7)];
+    Standing { motion, inertia, plates, n }
 }
 
 fn plate_loads(st: &Standing) -> ExternalLoads {
-    ExternalLoads::feet(
-        vec![Some(st.plates[0]); st.n],
-        vec![Some(st.plates[1]); st.n],
-    )
+    ExternalLoads::feet(vec![Some(st.plates[0]); st.n], vec![Some(st.plates[1]); st.n])
 }
 
 #[test]
@@ -236,58 +194,33 @@ fn standing_still_joint_loads_carry_the_weight_beyond_each_joint() {
             let a = anat[3].unwrap();
             let back = r * Vec3::new(a.abduction_adduction, a.axial_rotation, a.flexion_extension);
             assert!((back - bu.loads.get(joint)[3].moment).norm() < 1e-12 * weight);
-            assert!(
-                a.flexion_extension.abs() > 1e-3,
-                "{joint}: a static body still has moments"
-            );
+            assert!(a.flexion_extension.abs() > 1e-3, "{joint}: a static body still has moments");
         }
         println!(
             "standing ({vertical} up): worst relative force error {worst_f:.2e}, moment error {worst_m:.2e} (per body weight · m)"
         );
-        assert!(
-            worst_f < 1e-9 && worst_m < 1e-9,
-            "force {worst_f:e}, moment {worst_m:e}"
-        );
+        assert!(worst_f < 1e-9 && worst_m < 1e-9, "force {worst_f:e}, moment {worst_m:e}");
 
         // The joint forces in words: the vertical load at the left hip is the left plate's share
         // minus the left leg's weight, pushing down on the thigh; the lumbar joint holds up
         // the head, arms and torso.
         let m = |segs: &[SegmentId]| segs.iter().map(|&s| st.inertia[s].mass).sum::<f64>();
-        let left_leg = m(&[
-            SegmentId::Foot(Side::Left),
-            SegmentId::Shank(Side::Left),
-            SegmentId::Thigh(Side::Left),
-        ]);
+        let left_leg = m(&[SegmentId::Foot(Side::Left), SegmentId::Shank(Side::Left), SegmentId::Thigh(Side::Left)]);
         let hip_l = bu.loads.get(JointId::Hip(Side::Left))[4].force;
         let expected = -(0.6 * weight - left_leg * STANDARD_GRAVITY);
-        assert!(
-            (hip_l.dot(&vertical.unit()) - expected).abs() < 1e-9 * weight,
-            "{hip_l:?} vs {expected}"
-        );
+        assert!((hip_l.dot(&vertical.unit()) - expected).abs() < 1e-9 * weight, "{hip_l:?} vs {expected}");
         let lumbar = bu.loads.get(JointId::Lumbar)[4].force;
-        let upper = subtree(JointId::Lumbar)
-            .iter()
-            .map(|&s| st.inertia[s].mass)
-            .sum::<f64>();
+        let upper = subtree(JointId::Lumbar).iter().map(|&s| st.inertia[s].mass).sum::<f64>();
         assert!((lumbar - vertical.unit() * upper * STANDARD_GRAVITY).norm() < 1e-9 * weight);
 
         // The pelvis closes: plates and weight balance.
         for r in &bu.pelvis_residual {
             let r = r.unwrap();
-            assert!(
-                r.force.norm() < 1e-9 * weight && r.moment.norm() < 1e-9 * weight,
-                "{r:?}"
-            );
+            assert!(r.force.norm() < 1e-9 * weight && r.moment.norm() < 1e-9 * weight, "{r:?}");
         }
 
         // Top-down agrees with bottom-up at the hips.
-        let td = top_down(
-            &st.motion,
-            &st.inertia,
-            &ExternalLoads::unknown_feet(),
-            vertical,
-        )
-        .unwrap();
+        let td = top_down(&st.motion, &st.inertia, &ExternalLoads::unknown_feet(), vertical).unwrap();
         let mut worst: f64 = 0.0;
         for frame in 0..st.n {
             let mid = st.motion.mid_hip(frame).unwrap();
@@ -297,28 +230,13 @@ fn standing_still_joint_loads_carry_the_weight_beyond_each_joint() {
                 .iter()
                 .map(|&s| {
                     let j = JointId::Hip(s);
-                    bu.loads.get(j)[frame]
-                        .to_wrench(st.motion.centre(j, frame).unwrap())
-                        .unwrap()
+                    bu.loads.get(j)[frame].to_wrench(st.motion.centre(j, frame).unwrap()).unwrap()
                 })
                 .fold(Wrench::zero_at(mid), |acc, w| acc.plus(&w));
-            worst = worst.max(
-                (hips.force - sum.force)
-                    .norm()
-                    .max((hips.moment - sum.moment).norm())
-                    / weight,
-            );
-            for j in [
-                JointId::Lumbar,
-                JointId::Neck,
-                JointId::Shoulder(Side::Right),
-                JointId::Wrist(Side::Left),
-            ] {
+            worst = worst.max((hips.force - sum.force).norm().max((hips.moment - sum.moment).norm()) / weight);
+            for j in [JointId::Lumbar, JointId::Neck, JointId::Shoulder(Side::Right), JointId::Wrist(Side::Left)] {
                 let (a, b) = (td.loads.get(j)[frame], bu.loads.get(j)[frame]);
-                assert!(
-                    (a.force - b.force).norm() < 1e-12 * weight
-                        && (a.moment - b.moment).norm() < 1e-12 * weight
-                );
+                assert!((a.force - b.force).norm() < 1e-12 * weight && (a.moment - b.moment).norm() < 1e-12 * weight);
             }
             assert!(!td.loads.get(JointId::Knee(Side::Left))[frame].valid);
         }
@@ -335,51 +253,30 @@ fn top_down_then_leg_down_returns_the_plate_wrenches() {
         let st = standing(vertical);
         let weight = total_mass(&st.inertia) * STANDARD_GRAVITY;
         let bu = bottom_up(&st.motion, &st.inertia, &plate_loads(&st), vertical).unwrap();
-        let td = top_down(
-            &st.motion,
-            &st.inertia,
-            &ExternalLoads::unknown_feet(),
-            vertical,
-        )
-        .unwrap();
+        let td = top_down(&st.motion, &st.inertia, &ExternalLoads::unknown_feet(), vertical).unwrap();
         let mut worst: f64 = 0.0;
         let mut worst_cop: f64 = 0.0;
         for frame in 0..st.n {
             let hips = td.hips[frame].unwrap();
             let hip_r_centre = st.motion.centre(JointId::Hip(Side::Right), frame).unwrap();
-            let hip_r = bu.loads.get(JointId::Hip(Side::Right))[frame]
-                .to_wrench(hip_r_centre)
-                .unwrap();
+            let hip_r = bu.loads.get(JointId::Hip(Side::Right))[frame].to_wrench(hip_r_centre).unwrap();
             // Left share = the combined load minus the right hip's (from the right plate).
             let shares = [hips.plus(&hip_r.reaction()), hip_r];
             let mut total = Wrench::zero_at(Vec3::zeros());
             for (k, side) in Side::BOTH.into_iter().enumerate() {
-                let leg = leg_down(&st.motion, &st.inertia, side, frame, &shares[k], vertical)
-                    .unwrap()
-                    .unwrap();
+                let leg = leg_down(&st.motion, &st.inertia, side, frame, &shares[k], vertical).unwrap().unwrap();
                 let plate = st.plates[k];
                 let got = leg.ground.about(plate.point);
-                worst = worst.max(
-                    (got.force - plate.force)
-                        .norm()
-                        .max((got.moment - plate.moment).norm())
-                        / weight,
-                );
-                let cop = leg
-                    .ground
-                    .at_centre_of_pressure(vertical, 0.0, 1.0)
-                    .unwrap();
+                worst = worst.max((got.force - plate.force).norm().max((got.moment - plate.moment).norm()) / weight);
+                let cop = leg.ground.at_centre_of_pressure(vertical, 0.0, 1.0).unwrap();
                 worst_cop = worst_cop.max((cop.point - plate.point).norm());
                 assert!((cop.moment - plate.moment).norm() < 1e-9 * weight);
-                for (j, l) in [
-                    (JointId::Hip(side), leg.hip),
-                    (JointId::Knee(side), leg.knee),
-                    (JointId::Ankle(side), leg.ankle),
-                ] {
+                for (j, l) in
+                    [(JointId::Hip(side), leg.hip), (JointId::Knee(side), leg.knee), (JointId::Ankle(side), leg.ankle)]
+                {
                     let b = bu.loads.get(j)[frame];
                     assert!(
-                        (l.force - b.force).norm() < 1e-9 * weight
-                            && (l.moment - b.moment).norm() < 1e-9 * weight,
+                        (l.force - b.force).norm() < 1e-9 * weight && (l.moment - b.moment).norm() < 1e-9 * weight,
                         "{j}"
                     );
                 }
@@ -388,16 +285,7 @@ fn top_down_then_leg_down_returns_the_plate_wrenches() {
             // Any split of the combined load gives the same total ground reaction.
             let mut split_total = Wrench::zero_at(Vec3::zeros());
             for (side, d) in [(Side::Left, 0.3), (Side::Right, 0.7)] {
-                let leg = leg_down(
-                    &st.motion,
-                    &st.inertia,
-                    side,
-                    frame,
-                    &hips.scaled(d),
-                    vertical,
-                )
-                .unwrap()
-                .unwrap();
+                let leg = leg_down(&st.motion, &st.inertia, side, frame, &hips.scaled(d), vertical).unwrap().unwrap();
                 split_total = split_total.plus(&leg.ground);
             }
             assert!((split_total.force - total.force).norm() < 1e-9 * weight);
@@ -419,50 +307,27 @@ fn single_support_swing_leg_from_its_free_foot() {
     let inertia = inertia_table();
     let motion = body(n, vertical, |_| Vec3::zeros());
     let mass = total_mass(&inertia);
-    let com = SegmentId::ALL
-        .iter()
-        .map(|&s| motion.state(s, 0).unwrap().com * inertia[s].mass)
-        .sum::<Vec3>()
-        / mass;
-    let plate = Wrench::from_plate(
-        Vec3::new(com.x, com.y, 0.0),
-        Vec3::z() * mass * STANDARD_GRAVITY,
-        Vec3::zeros(),
-    );
+    let com = SegmentId::ALL.iter().map(|&s| motion.state(s, 0).unwrap().com * inertia[s].mass).sum::<Vec3>() / mass;
+    let plate = Wrench::from_plate(Vec3::new(com.x, com.y, 0.0), Vec3::z() * mass * STANDARD_GRAVITY, Vec3::zeros());
     let external = ExternalLoads::unknown_feet()
         .with(SegmentId::Foot(Side::Left), ExternalLoad::Free)
-        .with(
-            SegmentId::Foot(Side::Right),
-            ExternalLoad::Measured(vec![Some(plate); n]),
-        );
+        .with(SegmentId::Foot(Side::Right), ExternalLoad::Measured(vec![Some(plate); n]));
     let bu = bottom_up(&motion, &inertia, &external, vertical).unwrap();
     let td = top_down(&motion, &inertia, &external, vertical).unwrap();
     let swing: Vec<Option<Wrench>> = (0..n)
-        .map(|f| {
-            bu.loads.get(JointId::Hip(Side::Left))[f]
-                .to_wrench(motion.centre(JointId::Hip(Side::Left), f)?)
-        })
+        .map(|f| bu.loads.get(JointId::Hip(Side::Left))[f].to_wrench(motion.centre(JointId::Hip(Side::Left), f)?))
         .collect();
-    let stance: Vec<Option<Wrench>> = (0..n)
-        .map(|f| Some(td.hips[f]?.plus(&swing[f]?.reaction())))
-        .collect();
+    let stance: Vec<Option<Wrench>> = (0..n).map(|f| Some(td.hips[f]?.plus(&swing[f]?.reaction()))).collect();
     let legs = leg_down_series(&motion, &inertia, Side::Right, &stance, vertical).unwrap();
     let swing_leg = leg_down_series(&motion, &inertia, Side::Left, &swing, vertical).unwrap();
     let weight = mass * STANDARD_GRAVITY;
     for f in 0..n {
-        let g = legs[f]
-            .unwrap()
-            .ground
-            .at_centre_of_pressure(vertical, 0.0, 1.0)
-            .unwrap();
+        let g = legs[f].unwrap().ground.at_centre_of_pressure(vertical, 0.0, 1.0).unwrap();
         assert!((g.force - plate.force).norm() < 1e-9 * weight);
         assert!((g.point - plate.point).norm() < 1e-9);
         assert!(g.moment.norm() < 1e-9 * weight);
         let air = swing_leg[f].unwrap().ground;
-        assert!(
-            air.force.norm() < 1e-9 * weight && air.moment.norm() < 1e-9 * weight,
-            "{air:?}"
-        );
+        assert!(air.force.norm() < 1e-9 * weight && air.moment.norm() < 1e-9 * weight, "{air:?}");
     }
 }
 
@@ -523,11 +388,7 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
             rotation: (0..n)
                 .map(|i| {
                     let t = t(i);
-                    let phi = Vec3::new(
-                        0.8 * (2.0 * t + k).sin(),
-                        1.5 * t,
-                        0.5 * (3.0 * t).cos() * k.cos(),
-                    );
+                    let phi = Vec3::new(0.8 * (2.0 * t + k).sin(), 1.5 * t, 0.5 * (3.0 * t).cos() * k.cos());
                     rotation_from_vector(&phi) * rot
                 })
                 .collect(),
@@ -538,9 +399,7 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
         let c = joint_centre_rest(j);
         let k = j.index() as f64;
         Some(PointTrack::all_valid(
-            (0..n)
-                .map(|i| c + Vec3::new(0.2 * t(i), 0.02 * (t(i) * 4.0 + k).sin(), 0.0))
-                .collect(),
+            (0..n).map(|i| c + Vec3::new(0.2 * t(i), 0.02 * (t(i) * 4.0 + k).sin(), 0.0)).collect(),
         ))
     });
     let motion = BodyMotion::from_poses(Hz(RATE), &poses, centres).unwrap();
@@ -562,10 +421,7 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
         .collect();
     let external = ExternalLoads::unknown_feet()
         .with(SegmentId::Foot(Side::Left), ExternalLoad::Free)
-        .with(
-            SegmentId::Foot(Side::Right),
-            ExternalLoad::Measured(needed.clone()),
-        );
+        .with(SegmentId::Foot(Side::Right), ExternalLoad::Measured(needed.clone()));
     let bu = bottom_up(&motion, &inertia, &external, vertical).unwrap();
     let mut worst: f64 = 0.0;
     for r in &bu.pelvis_residual {
@@ -575,21 +431,12 @@ fn moving_body_closes_against_whole_body_momentum_balance() {
     let td = top_down(&motion, &inertia, &external, vertical).unwrap();
     for (f, want) in needed.iter().enumerate() {
         let swing_centre = motion.centre(JointId::Hip(Side::Left), f).unwrap();
-        let swing = bu.loads.get(JointId::Hip(Side::Left))[f]
-            .to_wrench(swing_centre)
-            .unwrap();
+        let swing = bu.loads.get(JointId::Hip(Side::Left))[f].to_wrench(swing_centre).unwrap();
         let stance = td.hips[f].unwrap().plus(&swing.reaction());
-        let leg = leg_down(&motion, &inertia, Side::Right, f, &stance, vertical)
-            .unwrap()
-            .unwrap();
+        let leg = leg_down(&motion, &inertia, Side::Right, f, &stance, vertical).unwrap().unwrap();
         let got = leg.ground.about(Vec3::zeros());
         let want = want.unwrap();
-        worst = worst.max(
-            (got.force - want.force)
-                .norm()
-                .max((got.moment - want.moment).norm())
-                / weight,
-        );
+        worst = worst.max((got.force - want.force).norm().max((got.moment - want.moment).norm()) / weight);
     }
     println!("moving body: worst relative closure error {worst:.2e}");
     assert!(worst < 1e-9, "{worst:e}");
@@ -609,11 +456,7 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
     // Torso pose missing at frame 7; the left hand's frame flips by 180° at frame 2.
     let mut poses = PerSegment::from_fn(|s| {
         let (com, rot) = segment_rest(s);
-        Some(SegmentPoses {
-            com: vec![com; st.n],
-            rotation: vec![rot; st.n],
-            valid: vec![true; st.n],
-        })
+        Some(SegmentPoses { com: vec![com; st.n], rotation: vec![rot; st.n], valid: vec![true; st.n] })
     });
     if let Some(p) = poses[SegmentId::UpperTrunk].as_mut() {
         p.valid[7] = false;
@@ -622,8 +465,7 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
     if let Some(p) = poses[SegmentId::Hand(Side::Left)].as_mut() {
         p.rotation[2] *= rotation_from_vector(&(Vec3::y() * std::f64::consts::PI));
     }
-    let centres =
-        PerJoint::from_fn(|j| Some(PointTrack::all_valid(vec![joint_centre_rest(j); st.n])));
+    let centres = PerJoint::from_fn(|j| Some(PointTrack::all_valid(vec![joint_centre_rest(j); st.n])));
     st.motion = BodyMotion::from_poses(Hz(RATE), &poses, centres).unwrap();
     let external = ExternalLoads::feet(left, vec![Some(st.plates[1]); st.n]);
     let bu = bottom_up(&st.motion, &st.inertia, &external, Axis::PosZ).unwrap();
@@ -631,32 +473,16 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
 
     let valid = |j: JointId| bu.loads.get(j).iter().map(|l| l.valid).collect::<Vec<_>>();
     let frames_valid = |bad: &[usize]| (0..st.n).map(|f| !bad.contains(&f)).collect::<Vec<_>>();
-    for j in [
-        JointId::Ankle(Side::Left),
-        JointId::Knee(Side::Left),
-        JointId::Hip(Side::Left),
-    ] {
+    for j in [JointId::Ankle(Side::Left), JointId::Knee(Side::Left), JointId::Hip(Side::Left)] {
         assert_eq!(valid(j), frames_valid(&[3, 4, 5]), "{j}");
-        assert!(
-            bu.loads.get(j)[4].force.iter().all(|x| x.is_nan()),
-            "{j}: unknown must be NaN"
-        );
+        assert!(bu.loads.get(j)[4].force.iter().all(|x| x.is_nan()), "{j}: unknown must be NaN");
     }
-    for j in [
-        JointId::Ankle(Side::Right),
-        JointId::Hip(Side::Right),
-        JointId::Neck,
-        JointId::Shoulder(Side::Right),
-    ] {
+    for j in [JointId::Ankle(Side::Right), JointId::Hip(Side::Right), JointId::Neck, JointId::Shoulder(Side::Right)] {
         assert_eq!(valid(j), frames_valid(&[]), "{j}");
     }
     // The flip: angular velocity unknown at frames 0–3, angular acceleration at 0–4.
     let flip = [0, 1, 2, 3, 4];
-    for j in [
-        JointId::Wrist(Side::Left),
-        JointId::Elbow(Side::Left),
-        JointId::Shoulder(Side::Left),
-    ] {
+    for j in [JointId::Wrist(Side::Left), JointId::Elbow(Side::Left), JointId::Shoulder(Side::Left)] {
         assert_eq!(valid(j), frames_valid(&flip), "{j}");
     }
     // The torso gap: its acceleration is unknown at frames 5–9.
@@ -668,46 +494,21 @@ fn unknown_inputs_make_dependent_loads_unknown_never_zero() {
     assert_eq!(hips_known, frames_valid(&lumbar_bad));
     // Where everything is known, the loads are still the standing ones.
     let l = bu.loads.get(JointId::Lumbar)[11];
-    let upper = subtree(JointId::Lumbar)
-        .iter()
-        .map(|&s| st.inertia[s].mass)
-        .sum::<f64>();
-    assert!(
-        (l.force - Vec3::z() * upper * STANDARD_GRAVITY).norm() < 1e-9 * upper * STANDARD_GRAVITY
-    );
+    let upper = subtree(JointId::Lumbar).iter().map(|&s| st.inertia[s].mass).sum::<f64>();
+    assert!((l.force - Vec3::z() * upper * STANDARD_GRAVITY).norm() < 1e-9 * upper * STANDARD_GRAVITY);
     // leg_down with an unknown input says so; a frame out of range is an error.
     assert!(
-        leg_down(
-            &st.motion,
-            &st.inertia,
-            Side::Left,
-            2,
-            &Wrench::zero_at(Vec3::new(f64::NAN, 0.0, 0.0)),
-            Axis::PosZ
-        )
-        .unwrap()
-        .is_none()
+        leg_down(&st.motion, &st.inertia, Side::Left, 2, &Wrench::zero_at(Vec3::new(f64::NAN, 0.0, 0.0)), Axis::PosZ)
+            .unwrap()
+            .is_none()
     );
-    assert!(
-        leg_down(
-            &st.motion,
-            &st.inertia,
-            Side::Left,
-            st.n,
-            &Wrench::zero_at(Vec3::zeros()),
-            Axis::PosZ
-        )
-        .is_err()
-    );
+    assert!(leg_down(&st.motion, &st.inertia, Side::Left, st.n, &Wrench::zero_at(Vec3::zeros()), Axis::PosZ).is_err());
 }
 
 #[test]
 fn mismatched_lengths_and_bad_masses_are_errors() {
     let st = standing(Axis::PosZ);
-    let short = ExternalLoads::feet(
-        vec![Some(st.plates[0]); st.n - 1],
-        vec![Some(st.plates[1]); st.n],
-    );
+    let short = ExternalLoads::feet(vec![Some(st.plates[0]); st.n - 1], vec![Some(st.plates[1]); st.n]);
     assert!(bottom_up(&st.motion, &st.inertia, &short, Axis::PosZ).is_err());
     let mut bad = st.inertia.clone();
     bad[SegmentId::Head].mass = -1.0;
@@ -716,11 +517,7 @@ fn mismatched_lengths_and_bad_masses_are_errors() {
     let centres = PerJoint::from_fn(|j| Some(PointTrack::all_valid(vec![joint_centre_rest(j); 3])));
     let poses = PerSegment::from_fn(|s| {
         let (com, rot) = segment_rest(s);
-        Some(SegmentPoses {
-            com: vec![com; 4],
-            rotation: vec![rot; 4],
-            valid: vec![true; 4],
-        })
+        Some(SegmentPoses { com: vec![com; 4], rotation: vec![rot; 4], valid: vec![true; 4] })
     });
     assert!(BodyMotion::from_poses(Hz(RATE), &poses, centres).is_err());
 }

@@ -5,8 +5,8 @@
 
 use biomcap::dynamics::kinematics::{rotation_from_vector, rotation_vector};
 use biomcap::dynamics::{
-    BodyMotion, ExternalLoad, ExternalLoads, PerJoint, PerSegment, PointTrack, SegmentId,
-    SegmentInertia, SegmentKinematics, SegmentPoses, Side, Wrench, bottom_up, leg_down, top_down,
+    BodyMotion, ExternalLoad, ExternalLoads, PerJoint, PerSegment, PointTrack, SegmentId, SegmentInertia,
+    SegmentKinematics, SegmentPoses, Side, Wrench, bottom_up, leg_down, top_down,
 };
 use biomcap::session::{Axis, Vec3};
 use biomcap::units::Hz;

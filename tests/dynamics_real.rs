@@ -10,8 +10,8 @@
 mod common;
 
 use biomcap::dynamics::{
-    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, SegmentId,
-    SegmentInertia, SegmentPoses, Side, Wrench, bottom_up,
+    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, SegmentId, SegmentInertia, SegmentPoses,
+    Side, Wrench, bottom_up,
 };
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::session::{PointKind, Vec3};
@@ -34,19 +34,11 @@ fn left_ankle_force_matches_plug_in_gait() {
     let n = markers.frames();
     let rate = markers.time.rate;
     let track = |name: &str| {
-        let p = markers
-            .index_of(name)
-            .unwrap_or_else(|| panic!("marker {name}"));
-        (0..n)
-            .map(|f| markers.get(f, p))
-            .collect::<Vec<Option<Vec3>>>()
+        let p = markers.index_of(name).unwrap_or_else(|| panic!("marker {name}"));
+        (0..n).map(|f| markers.get(f, p)).collect::<Vec<Option<Vec3>>>()
     };
     let (ank, hee, toe) = (track("LANK"), track("LHEE"), track("LTOE"));
-    let body_mass = session
-        .meta
-        .subject
-        .body_mass
-        .expect("body mass in the file");
+    let body_mass = session.meta.subject.body_mass.expect("body mass in the file");
     assert!((body_mass - 47.5).abs() < 0.5, "body mass {body_mass}");
 
     // Foot: Dempster's 1.45 % of body mass, centre of mass halfway between heel and toe, long
@@ -63,9 +55,7 @@ fn left_ankle_force_matches_plug_in_gait() {
             _ => None,
         };
         poses.com.push(pose.map_or(Vec3::zeros(), |p| p.0));
-        poses
-            .rotation
-            .push(pose.map_or(Matrix3::identity(), |p| p.1));
+        poses.rotation.push(pose.map_or(Matrix3::identity(), |p| p.1));
         poses.valid.push(pose.is_some());
     }
     let foot = SegmentId::Foot(Side::Left);
@@ -92,13 +82,8 @@ fn left_ankle_force_matches_plug_in_gait() {
                 .then(|| Wrench::from_plate(plate.cop[i], plate.force[i], plate.free_moment[i]))
         })
         .collect();
-    let inertia = PerSegment::from_fn(|_| {
-        SegmentInertia::new(0.0145 * body_mass, Vec3::new(1e-3, 3e-4, 1e-3))
-    });
-    let external = ExternalLoads::unknown_feet().with(
-        foot,
-        biomcap::dynamics::ExternalLoad::Measured(left.clone()),
-    );
+    let inertia = PerSegment::from_fn(|_| SegmentInertia::new(0.0145 * body_mass, Vec3::new(1e-3, 3e-4, 1e-3)));
+    let external = ExternalLoads::unknown_feet().with(foot, biomcap::dynamics::ExternalLoad::Measured(left.clone()));
     let bu = bottom_up(&motion, &inertia, &external, session.meta.lab.vertical).unwrap();
     let ankle = bu.loads.get(JointId::Ankle(Side::Left));
 
@@ -106,14 +91,10 @@ fn left_ankle_force_matches_plug_in_gait() {
     let pig = forces.index_of("LAnkleForce").expect("LAnkleForce");
     // Plug-in Gait normalises joint forces by body mass: the values are N/kg although this
     // file's POINT:FORCE_UNITS says "N" (a ratio of 47.5 to the plate-based force otherwise).
-    println!(
-        "Plug-in Gait forces unit as stored: {:?}; read as N/kg",
-        forces.unit
-    );
+    println!("Plug-in Gait forces unit as stored: {:?}; read as N/kg", forces.unit);
     let mut rel = vec![];
     for (f, load) in ankle.iter().enumerate() {
-        let (Some(ours), Some(theirs)) = (load.valid.then_some(load.force), forces.get(f, pig))
-        else {
+        let (Some(ours), Some(theirs)) = (load.valid.then_some(load.force), forces.get(f, pig)) else {
             continue;
         };
         let theirs = theirs.norm() * body_mass;
@@ -129,8 +110,5 @@ fn left_ankle_force_matches_plug_in_gait() {
         "left ankle |F| vs Plug-in Gait over {} stance frames: median relative difference {median:+.4}, 90th percentile |difference| {p90:.4}",
         rel.len()
     );
-    assert!(
-        median.abs() < 0.01 && p90 < 0.04,
-        "median {median}, p90 {p90}"
-    );
+    assert!(median.abs() < 0.01 && p90 < 0.04, "median {median}, p90 {p90}");
 }

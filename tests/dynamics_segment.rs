@@ -7,9 +7,8 @@ use std::f64::consts::PI;
 
 use biomcap::dynamics::kinematics::rotation_from_vector;
 use biomcap::dynamics::{
-    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, STANDARD_GRAVITY,
-    SegmentId, SegmentInertia, SegmentKinematics, SegmentPoses, Side, euler_moment, solve_segment,
-    top_down,
+    BodyMotion, ExternalLoads, JointId, PerJoint, PerSegment, PointTrack, STANDARD_GRAVITY, SegmentId, SegmentInertia,
+    SegmentKinematics, SegmentPoses, Side, euler_moment, solve_segment, top_down,
 };
 use biomcap::session::{Axis, Vec3};
 use biomcap::units::Hz;
@@ -43,11 +42,7 @@ fn free_falling_segment_has_no_load() {
     let mut worst: f64 = 0.0;
     for i in 0..t.len() {
         let s = k.state(i).expect("every frame valid");
-        assert!(
-            (s.com_acceleration - g).norm() < 1e-9,
-            "frame {i}: a = {:?}",
-            s.com_acceleration
-        );
+        assert!((s.com_acceleration - g).norm() < 1e-9, "frame {i}: a = {:?}", s.com_acceleration);
         let w = solve_segment(&inertia, &s, g, &[], s.com + Vec3::new(0.0, 0.0, 0.2));
         worst = worst.max(w.force.norm()).max(w.moment.norm());
     }
@@ -86,11 +81,8 @@ impl Pendulum {
     fn exact(&self, th: f64, thd: f64, thdd: f64) -> (Vec3, Vec3) {
         let m = self.inertia.mass;
         let d = self.d;
-        let a = Vec3::new(
-            0.0,
-            d * (thdd * th.cos() - thd * thd * th.sin()),
-            d * (thdd * th.sin() + thd * thd * th.cos()),
-        );
+        let a =
+            Vec3::new(0.0, d * (thdd * th.cos() - thd * thd * th.sin()), d * (thdd * th.sin() + thd * thd * th.cos()));
         let force = m * (a - Vec3::new(0.0, 0.0, -STANDARD_GRAVITY));
         let moment = Vec3::x() * (self.i_pivot() * thdd + m * STANDARD_GRAVITY * d * th.sin());
         (force, moment)
@@ -116,12 +108,7 @@ fn pendulum() -> Pendulum {
 
 /// Largest force and moment errors (N, N·m) over the interior frames (2 from each end left
 /// out) and over all frames, for the motion `theta(t) → (θ, θ̇, θ̈)` sampled at `rate` over `t`.
-fn pendulum_errors(
-    p: &Pendulum,
-    rate: f64,
-    t: &[f64],
-    theta: impl Fn(f64) -> (f64, f64, f64),
-) -> [f64; 4] {
+fn pendulum_errors(p: &Pendulum, rate: f64, t: &[f64], theta: impl Fn(f64) -> (f64, f64, f64)) -> [f64; 4] {
     let th: Vec<f64> = t.iter().map(|&t| theta(t).0).collect();
     let k = kin(&p.poses(&th), rate);
     let g = Vec3::new(0.0, 0.0, -STANDARD_GRAVITY);
@@ -147,12 +134,7 @@ fn pendulum_errors(
 /// the force error is about `m (h²/3) |G⁗|` and the moment error about the pivot
 /// `(I_G |θ⁗| + m d |G⁗|) h²/3`. Fourth derivatives of the exact motion are taken numerically
 /// (5-point, step 2 ms) from the analytic θ(t); returns the largest (force, moment) bound over `t`.
-fn truncation_bound(
-    p: &Pendulum,
-    rate: f64,
-    t: &[f64],
-    theta: impl Fn(f64) -> (f64, f64, f64),
-) -> (f64, f64) {
+fn truncation_bound(p: &Pendulum, rate: f64, t: &[f64], theta: impl Fn(f64) -> (f64, f64, f64)) -> (f64, f64) {
     let k = 2e-3;
     let d4 = |f: &dyn Fn(f64) -> Vec3, t: f64| {
         (f(t - 2.0 * k) - 4.0 * f(t - k) + 6.0 * f(t) - 4.0 * f(t + k) + f(t + 2.0 * k)) / k.powi(4)
@@ -196,18 +178,12 @@ fn free_pendulum_needs_no_moment_and_the_exact_pivot_force() {
         if let Some(prev) = previous {
             for (what, a, b) in [("force", prev[0], e[0]), ("moment", prev[1], e[1])] {
                 let ratio = a / b;
-                assert!(
-                    (3.5..4.5).contains(&ratio),
-                    "{what} error does not fall as h²: ratio {ratio}"
-                );
+                assert!((3.5..4.5).contains(&ratio), "{what} error does not fall as h²: ratio {ratio}");
             }
             // The end frames are only first order (one-sided difference of one-sided
             // differences): their error halves.
             let ratio = prev[3] / e[3];
-            assert!(
-                (1.6..4.5).contains(&ratio),
-                "end-frame moment error ratio {ratio}"
-            );
+            assert!((1.6..4.5).contains(&ratio), "end-frame moment error ratio {ratio}");
         }
         previous = Some(e);
     }
@@ -220,19 +196,14 @@ fn driven_pendulum_needs_the_prescribed_motor_moment() {
     let (amp, big_w) = (0.8, 2.0 * PI * 1.5);
     let theta = |t: f64| {
         let th = amp * (big_w * t).sin();
-        (
-            th,
-            amp * big_w * (big_w * t).cos(),
-            -amp * big_w * big_w * (big_w * t).sin(),
-        )
+        (th, amp * big_w * (big_w * t).cos(), -amp * big_w * big_w * (big_w * t).sin())
     };
     let mut previous: Option<[f64; 4]> = None;
     for rate in [100.0, 200.0] {
         let t = times(rate, (rate * 2.0) as usize + 1, 0.0);
         let e = pendulum_errors(&p, rate, &t, theta);
         let (bf, bm) = truncation_bound(&p, rate, &t, theta);
-        let peak_moment =
-            p.i_pivot() * amp * big_w * big_w + p.inertia.mass * STANDARD_GRAVITY * p.d;
+        let peak_moment = p.i_pivot() * amp * big_w * big_w + p.inertia.mass * STANDARD_GRAVITY * p.d;
         println!(
             "driven pendulum at {rate} Hz: interior |ΔF| = {:.3e} N (bound {bf:.3e}), |ΔM| = {:.3e} N·m (bound {bm:.3e}); all frames {:.3e} N, {:.3e} N·m (peak M ≈ {peak_moment:.2} N·m)",
             e[0], e[1], e[2], e[3]
@@ -242,10 +213,7 @@ fn driven_pendulum_needs_the_prescribed_motor_moment() {
         assert!(e[1] < 0.01 * peak_moment);
         if let Some(prev) = previous {
             let ratio = prev[1] / e[1];
-            assert!(
-                (3.5..4.5).contains(&ratio),
-                "moment error does not fall as h²: ratio {ratio}"
-            );
+            assert!((3.5..4.5).contains(&ratio), "moment error does not fall as h²: ratio {ratio}");
         }
         previous = Some(e);
     }
@@ -261,23 +229,13 @@ fn pendulum_through_the_chain_with_only_the_hand_tracked() {
     let span = 2.5 / w0;
     let n = (2.0 * span * rate).round() as usize + 1;
     let t = times(rate, n, -span);
-    let th: Vec<f64> = t
-        .iter()
-        .map(|&t| 4.0 * (w0 * t).exp().atan() - PI)
-        .collect();
+    let th: Vec<f64> = t.iter().map(|&t| 4.0 * (w0 * t).exp().atan() - PI).collect();
     let poses = PerSegment::from_fn(|s| (s == SEG).then(|| p.poses(&th)));
-    let centres = PerJoint::from_fn(|j| {
-        (j == JointId::Wrist(Side::Left)).then(|| PointTrack::all_valid(vec![p.pivot; n]))
-    });
+    let centres =
+        PerJoint::from_fn(|j| (j == JointId::Wrist(Side::Left)).then(|| PointTrack::all_valid(vec![p.pivot; n])));
     let motion = BodyMotion::from_poses(Hz(rate), &poses, centres).unwrap();
     let inertia = PerSegment::from_fn(|_| p.inertia);
-    let td = top_down(
-        &motion,
-        &inertia,
-        &ExternalLoads::unknown_feet(),
-        Axis::PosZ,
-    )
-    .unwrap();
+    let td = top_down(&motion, &inertia, &ExternalLoads::unknown_feet(), Axis::PosZ).unwrap();
     let wrist = td.loads.get(JointId::Wrist(Side::Left));
     let mut worst: f64 = 0.0;
     for (i, l) in wrist.iter().enumerate().skip(2).take(n - 4) {
@@ -286,21 +244,10 @@ fn pendulum_through_the_chain_with_only_the_hand_tracked() {
     }
     let theta = |t: f64| (4.0 * (w0 * t).exp().atan() - PI, 0.0, 0.0);
     let (_, bm) = truncation_bound(&p, rate, &t, theta);
-    println!(
-        "hand pendulum via top_down at {rate} Hz: largest wrist moment {worst:.3e} N·m (exact 0, bound {bm:.3e})"
-    );
+    println!("hand pendulum via top_down at {rate} Hz: largest wrist moment {worst:.3e} N·m (exact 0, bound {bm:.3e})");
     assert!(worst < 1.2 * bm, "wrist moment {worst}");
-    for j in JointId::ALL
-        .into_iter()
-        .filter(|&j| j != JointId::Wrist(Side::Left))
-    {
-        assert!(
-            td.loads
-                .get(j)
-                .iter()
-                .all(|l| !l.valid && l.force.x.is_nan()),
-            "{j} should be unknown"
-        );
+    for j in JointId::ALL.into_iter().filter(|&j| j != JointId::Wrist(Side::Left)) {
+        assert!(td.loads.get(j).iter().all(|l| !l.valid && l.force.x.is_nan()), "{j} should be unknown");
     }
     assert!(td.hips.iter().all(Option::is_none));
 }
@@ -312,10 +259,7 @@ fn spinning(omega_segment: Vec3, rate: f64, n: usize) -> (SegmentPoses, Matrix3<
     let t = times(rate, n, 0.0);
     let poses = SegmentPoses {
         com: vec![Vec3::new(0.5, 0.5, 1.2); n],
-        rotation: t
-            .iter()
-            .map(|&t| rotation_from_vector(&(omega * t)) * r0)
-            .collect(),
+        rotation: t.iter().map(|&t| rotation_from_vector(&(omega * t)) * r0).collect(),
         valid: vec![true; n],
     };
     (poses, r0)
@@ -331,11 +275,7 @@ fn spinning_about_a_principal_axis_needs_no_moment() {
         for i in 0..60 {
             let s = k.state(i).unwrap();
             let w = solve_segment(&inertia, &s, g, &[], s.com);
-            assert!(
-                w.moment.norm() < 1e-10,
-                "axis {axis:?} frame {i}: moment {:?}",
-                w.moment
-            );
+            assert!(w.moment.norm() < 1e-10, "axis {axis:?} frame {i}: moment {:?}", w.moment);
             assert!((w.force - Vec3::new(0.0, 0.0, 4.0 * STANDARD_GRAVITY)).norm() < 1e-10);
             assert!((s.angular_velocity.norm() - 12.0).abs() < 1e-10);
         }
@@ -349,10 +289,7 @@ fn spinning_about_a_non_principal_axis_needs_the_gyroscopic_moment() {
     let ws = Vec3::new(6.0, 8.0, -3.0);
     let iw = inertia.inertia_diag.component_mul(&ws);
     let gyro_segment = ws.cross(&iw);
-    assert!(
-        gyro_segment.norm() > 1.0,
-        "test needs a sizeable gyroscopic term"
-    );
+    assert!(gyro_segment.norm() > 1.0, "test needs a sizeable gyroscopic term");
     let rate = 200.0;
     let n = 80;
     let (poses, r0) = spinning(ws, rate, n);
@@ -368,30 +305,21 @@ fn spinning_about_a_non_principal_axis_needs_the_gyroscopic_moment() {
         worst = worst.max((w.moment - exact).norm());
         assert!((euler_moment(&inertia, &s) - exact).norm() < 1e-9);
     }
-    println!(
-        "non-principal spin: |ω × Iω| = {:.4} N·m, largest error {worst:.3e} N·m",
-        gyro_segment.norm()
-    );
+    println!("non-principal spin: |ω × Iω| = {:.4} N·m, largest error {worst:.3e} N·m", gyro_segment.norm());
     assert!(worst < 1e-9, "gyroscopic moment error {worst:e}");
 }
 
 #[test]
 fn bad_inputs_are_errors_not_panics() {
-    let mut poses = SegmentPoses {
-        com: vec![Vec3::zeros(); 5],
-        rotation: vec![Matrix3::identity(); 5],
-        valid: vec![true; 5],
-    };
+    let mut poses =
+        SegmentPoses { com: vec![Vec3::zeros(); 5], rotation: vec![Matrix3::identity(); 5], valid: vec![true; 5] };
     assert!(SegmentKinematics::from_poses(SEG, &poses, Hz(0.0)).is_err());
     assert!(SegmentKinematics::from_poses(SEG, &poses, Hz(f64::NAN)).is_err());
     poses.rotation[2] = Matrix3::identity() * 1.01;
     let err = SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).unwrap_err();
     assert!(err.to_string().contains("frame 2"), "{err}");
     poses.rotation[2] = -Matrix3::<f64>::identity();
-    assert!(
-        SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).is_err(),
-        "a reflection is not a rotation"
-    );
+    assert!(SegmentKinematics::from_poses(SEG, &poses, Hz(100.0)).is_err(), "a reflection is not a rotation");
     // An invalid frame's contents are not checked; its NaN stays out of the results.
     poses.rotation[2] = Matrix3::from_element(f64::NAN);
     poses.valid[2] = false;

@@ -21,18 +21,11 @@ fn printed_closed_form(p: &LiuParams, t: f64) -> (f64, f64, f64) {
 
 #[test]
 fn closed_form_matches_printed_equations() {
-    for p in [
-        participant_a(),
-        LiuParams::new(Newtons(249.0), 0.7, 0.05, 0.02).unwrap(),
-    ] {
+    for p in [participant_a(), LiuParams::new(Newtons(249.0), 0.7, 0.05, 0.02).unwrap()] {
         for t in [0.0, 0.05, 0.3, 1.0, 7.5, 60.0, 400.0] {
             let s = liu::maximal_effort(&p, Seconds(t));
             let (a, mf, uc) = printed_closed_form(&p, t);
-            assert!(
-                (s.active - a).abs() < 1e-9 * p.m0.0,
-                "t={t}: {} vs {a}",
-                s.active
-            );
+            assert!((s.active - a).abs() < 1e-9 * p.m0.0, "t={t}: {} vs {a}", s.active);
             assert!((s.fatigued - mf).abs() < 1e-9 * p.m0.0, "t={t}");
             assert!((s.uncommitted - uc).abs() < 1e-9 * p.m0.0, "t={t}");
         }
@@ -52,17 +45,8 @@ fn printed_5_8_sign_is_a_slip() {
 #[test]
 fn closed_form_matches_rk4_in_every_regime() {
     let p = participant_a();
-    let start = MotorUnits {
-        active: 120.0,
-        fatigued: 80.0,
-        uncommitted: 136.0,
-    };
-    for regime in [
-        Regime::Maximal,
-        Regime::Hold,
-        Regime::Exhausted,
-        Regime::Rest,
-    ] {
+    let start = MotorUnits { active: 120.0, fatigued: 80.0, uncommitted: 136.0 };
+    for regime in [Regime::Maximal, Regime::Hold, Regime::Exhausted, Regime::Rest] {
         for t in [0.2, 3.0, 90.0] {
             let exact = liu::evolve(&p, regime, &start, Seconds(t));
             let numeric = liu::integrate_rk4(&p, regime, &start, Seconds(t), Seconds(0.002));
@@ -88,15 +72,10 @@ fn closed_form_matches_rk4_in_every_regime() {
 /// protocol with RK4 and locating `M_uc = 0` by linear interpolation.
 #[test]
 fn sustained_endurance_matches_rk4_protocol() {
-    for p in [
-        participant_a(),
-        LiuParams::new(Newtons(300.0), 2.0, 0.04, 0.01).unwrap(),
-    ] {
+    for p in [participant_a(), LiuParams::new(Newtons(300.0), 2.0, 0.04, 0.01).unwrap()] {
         for x in [0.3, 0.5, 0.8] {
             let s = effort::sustained(&p, x).unwrap();
-            let SustainedOutcome::Fails { endurance, .. } = s.outcome else {
-                panic!("{:?}", s.outcome)
-            };
+            let SustainedOutcome::Fails { endurance, .. } = s.outcome else { panic!("{:?}", s.outcome) };
             let h = 1e-3;
             let mut st = MotorUnits::rested(p.m0);
             let mut t = 0.0;
@@ -118,11 +97,7 @@ fn sustained_endurance_matches_rk4_protocol() {
                 t += h;
             }
             // The numeric ramp overshoots the crossing by < h; so does the event.
-            assert!(
-                (t - endurance.0).abs() < 2.0 * h,
-                "x={x}: rk4 {t} vs {} (ramp {t_ramp_numeric})",
-                endurance.0
-            );
+            assert!((t - endurance.0).abs() < 2.0 * h, "x={x}: rk4 {t} vs {} (ramp {t_ramp_numeric})", endurance.0);
             // The trajectory is continuous and conserves M0; M_uc is 0 at the endurance time.
             let at = s.trajectory.state_at(endurance).unwrap();
             assert!(at.uncommitted.abs() < 1e-9 * p.m0.0);
@@ -135,16 +110,9 @@ fn sustained_endurance_matches_rk4_protocol() {
 #[test]
 fn intermittent_trajectory_is_consistent() {
     let p = participant_a();
-    let proto = IntermittentProtocol {
-        target_fraction: 0.5,
-        on: Seconds(20.0),
-        off: Seconds(10.0),
-    };
+    let proto = IntermittentProtocol { target_fraction: 0.5, on: Seconds(20.0), off: Seconds(10.0) };
     let r = effort::intermittent(&p, proto, 100).unwrap();
-    let c = r
-        .trajectory
-        .sample(Seconds(0.05), r.trajectory.finite_end())
-        .unwrap();
+    let c = r.trajectory.sample(Seconds(0.05), r.trajectory.finite_end()).unwrap();
     assert!(c.time.len() > 1000);
     for i in 0..c.time.len() {
         let sum = c.active[i] + c.fatigued[i] + c.uncommitted[i];

@@ -4,9 +4,7 @@
 use biomcap::fatigue::effort::{self, IntermittentProtocol};
 use biomcap::fatigue::fit;
 use biomcap::fatigue::liu::LiuParams;
-use biomcap::fatigue::three_compartment::{
-    self as cc, Compartments, FatigueRates, ThreeCompartmentParams,
-};
+use biomcap::fatigue::three_compartment::{self as cc, Compartments, FatigueRates, ThreeCompartmentParams};
 use biomcap::units::{Hz, Newtons, Seconds};
 use proptest::prelude::*;
 

@@ -5,15 +5,11 @@
 //! peak and scaled to 80 % MVC at that peak: walking does not reach MVC). The ANC is read by a minimal test-local reader (the ANC importer is not part of this
 //! stage); the activation pipeline proper belongs to the EMG stage.
 
-use biomcap::fatigue::three_compartment::{
-    self as cc, Compartments, JointRateTable, ThreeCompartmentParams,
-};
+use biomcap::fatigue::three_compartment::{self as cc, Compartments, JointRateTable, ThreeCompartmentParams};
 use biomcap::units::Hz;
 
 const PATH: &str = "../shared/data/gait/rajagopal/emg_walk_raw.anc";
-const EMG: [&str; 10] = [
-    "SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED",
-];
+const EMG: [&str; 10] = ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED"];
 
 /// (rate, channel name → samples) of the ANC text: header row `Name`, then `Rate`, `Range`, data.
 fn read_anc(text: &str) -> (f64, Vec<(String, Vec<f64>)>) {
@@ -27,14 +23,7 @@ fn read_anc(text: &str) -> (f64, Vec<(String, Vec<f64>)>) {
         .filter(|s| !s.is_empty())
         .map(str::to_string)
         .collect();
-    let rate: f64 = lines
-        .next()
-        .unwrap()
-        .split('\t')
-        .nth(1)
-        .unwrap()
-        .parse()
-        .unwrap();
+    let rate: f64 = lines.next().unwrap().split('\t').nth(1).unwrap().parse().unwrap();
     let _range = lines.next().unwrap();
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     for l in lines.filter(|l| !l.trim().is_empty()) {
@@ -87,10 +76,7 @@ fn walking_emg_drives_every_muscle_channel() {
         let integral_tl: f64 = act.iter().sum::<f64>() * dt;
         let integral_ma: f64 = tr.active.iter().sum::<f64>() * dt;
         let mf = tr.final_state.fatigued;
-        assert!(
-            (mf / (rates.f * integral_ma) - 1.0).abs() < 0.01,
-            "{name}: {mf} vs F∫M_A"
-        );
+        assert!((mf / (rates.f * integral_ma) - 1.0).abs() < 0.01, "{name}: {mf} vs F∫M_A");
         assert!(
             (integral_ma / integral_tl - 1.0).abs() < 0.1,
             "{name} ({joint:?}): ∫M_A {integral_ma} vs ∫TL {integral_tl}"
@@ -103,16 +89,11 @@ fn walking_emg_drives_every_muscle_channel() {
         let mut state = Compartments::fresh();
         let mut last = 0.0;
         for _ in 0..50 {
-            state = cc::integrate_activation(&p, Hz(rate), &act, state)
-                .unwrap()
-                .final_state;
+            state = cc::integrate_activation(&p, Hz(rate), &act, state).unwrap().final_state;
             assert!(state.fatigued > last);
             last = state.fatigued;
         }
-        assert!(
-            last > 40.0 * mf && last < 55.0 * mf,
-            "{name}: {last} after 50 trials, {mf} after one"
-        );
+        assert!(last > 40.0 * mf && last < 55.0 * mf, "{name}: {last} after 50 trials, {mf} after one");
     }
     assert_eq!(seen, 10);
 }

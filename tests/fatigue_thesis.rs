@@ -36,28 +36,16 @@ fn endurance(p: &LiuParams) -> f64 {
 /// Every participant's Table 5.3 iteration number follows from Table 5.1.
 #[test]
 fn table_5_3_iteration_numbers() {
-    let proto = IntermittentProtocol {
-        target_fraction: 0.5,
-        on: Seconds(20.0),
-        off: Seconds(10.0),
-    };
+    let proto = IntermittentProtocol { target_fraction: 0.5, on: Seconds(20.0), off: Seconds(10.0) };
     for (i, expected) in TABLE_5_3_ESTIMATED.iter().enumerate() {
         let r = effort::intermittent(&params(i), proto, 1000).unwrap();
-        let IntermittentOutcome::Fails {
-            completed_holds,
-            failure_time,
-            ..
-        } = r.outcome
-        else {
+        let IntermittentOutcome::Fails { completed_holds, failure_time, .. } = r.outcome else {
             panic!("{}: {:?}", TABLE_5_1[i].0, r.outcome)
         };
         assert_eq!(completed_holds, *expected, "participant {}", TABLE_5_1[i].0);
         // The failing hold is the next one, and it fails inside its on-time.
         let start = completed_holds as f64 * 30.0;
-        assert!(
-            failure_time.0 > start && failure_time.0 < start + 20.0,
-            "{failure_time:?}"
-        );
+        assert!(failure_time.0 > start && failure_time.0 < start + 20.0, "{failure_time:?}");
     }
 }
 
@@ -83,25 +71,12 @@ fn table_5_2_endurance_times_consistent_rows() {
     for i in [0usize, 2, 4] {
         let ours = endurance(&params(i));
         let printed = TABLE_5_2_ESTIMATED[i];
-        assert!(
-            ours <= printed + 1e-9 && ours > printed - 0.1,
-            "{}: ours {ours} printed {printed}",
-            TABLE_5_1[i].0
-        );
-        assert!(
-            (thesis_euler(&params(i), 0.1) - printed).abs() < 1e-6,
-            "{}",
-            TABLE_5_1[i].0
-        );
+        assert!(ours <= printed + 1e-9 && ours > printed - 0.1, "{}: ours {ours} printed {printed}", TABLE_5_1[i].0);
+        assert!((thesis_euler(&params(i), 0.1) - printed).abs() < 1e-6, "{}", TABLE_5_1[i].0);
     }
     let expected_exact = [54.448, 72.615, 79.560, 125.719, 75.866];
     for (i, e) in expected_exact.iter().enumerate() {
-        assert!(
-            (endurance(&params(i)) - e).abs() < 1e-3,
-            "{}: {}",
-            TABLE_5_1[i].0,
-            endurance(&params(i))
-        );
+        assert!((endurance(&params(i)) - e).abs() < 1e-3, "{}: {}", TABLE_5_1[i].0, endurance(&params(i)));
     }
 }
 
@@ -112,19 +87,12 @@ fn table_5_2_rows_b_and_d_are_inconsistent() {
         let (name, _, _, f, _) = TABLE_5_1[i];
         let bound = 0.5 / (f * 0.5);
         let printed = TABLE_5_2_ESTIMATED[i];
-        assert!(
-            printed < bound - 5.0,
-            "{name}: printed {printed} bound {bound}"
-        );
+        assert!(printed < bound - 5.0, "{name}: printed {printed} bound {bound}");
         // The bound is a real bound: it holds for the printed R and for R → 0.
         let mut p = params(i);
         assert!(endurance(&p) > bound);
         p.r = 1e-12;
-        assert!(
-            endurance(&p) >= bound && endurance(&p) - bound < 0.2,
-            "{}",
-            endurance(&p)
-        );
+        assert!(endurance(&p) >= bound && endurance(&p) - bound < 0.2, "{}", endurance(&p));
     }
 }
 

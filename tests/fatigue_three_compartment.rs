@@ -19,10 +19,7 @@ fn published_closed_form_is_m_r_zero_under_perfect_tracking() {
     for joint in Joint::ALL {
         let FatigueRates { f, r } = table.get(joint);
         for tl in LOADS {
-            let et = cc::published_endurance(FatigueRates { f, r }, tl)
-                .unwrap()
-                .unwrap()
-                .0;
+            let et = cc::published_endurance(FatigueRates { f, r }, tl).unwrap().unwrap().0;
             let h = 0.01;
             let (mut mf, mut t) = (0.0f64, 0.0f64);
             let d = |mf: f64| f * tl - r * mf;
@@ -56,14 +53,8 @@ fn controller_endurance_matches_published_closed_form_with_fast_gains() {
         let p = ThreeCompartmentParams::new(table.get(joint), 100.0, 100.0).unwrap();
         for tl in LOADS {
             let published = cc::published_endurance(p.rates, tl).unwrap().unwrap().0;
-            let simulated = cc::simulated_endurance(&p, tl, Hz(100.0), Seconds(2.0 * published))
-                .unwrap()
-                .unwrap()
-                .0;
-            assert!(
-                (simulated - published).abs() < 0.1,
-                "{joint:?} {tl}: simulated {simulated} published {published}"
-            );
+            let simulated = cc::simulated_endurance(&p, tl, Hz(100.0), Seconds(2.0 * published)).unwrap().unwrap().0;
+            assert!((simulated - published).abs() < 0.1, "{joint:?} {tl}: simulated {simulated} published {published}");
         }
     }
 }
@@ -78,14 +69,8 @@ fn default_gains_match_exact_controller_solution() {
         for tl in LOADS {
             let published = cc::published_endurance(p.rates, tl).unwrap().unwrap().0;
             let exact = cc::controller_endurance(&p, tl).unwrap().unwrap().0;
-            let simulated = cc::simulated_endurance(&p, tl, Hz(100.0), Seconds(2.0 * published))
-                .unwrap()
-                .unwrap()
-                .0;
-            assert!(
-                (simulated - exact).abs() < 0.01,
-                "{joint:?} {tl}: simulated {simulated} exact {exact}"
-            );
+            let simulated = cc::simulated_endurance(&p, tl, Hz(100.0), Seconds(2.0 * published)).unwrap().unwrap().0;
+            assert!((simulated - exact).abs() < 0.01, "{joint:?} {tl}: simulated {simulated} exact {exact}");
             let lag = exact - published;
             assert!(lag > 0.1 && lag < 0.45, "{joint:?} {tl}: lag {lag}");
         }
@@ -105,10 +90,7 @@ fn published_values_in_parameters_md() {
         (Joint::Hand, 106.0),
         (Joint::General, 108.0),
     ] {
-        let ours = cc::published_endurance(table.get(joint), 0.5)
-            .unwrap()
-            .unwrap()
-            .0;
+        let ours = cc::published_endurance(table.get(joint), 0.5).unwrap().unwrap().0;
         assert!((ours - et).abs() / et < 0.006, "{joint:?}: {ours} vs {et}");
     }
     // Sustainable below R/(F + R).
@@ -118,14 +100,9 @@ fn published_values_in_parameters_md() {
 
 #[test]
 fn trials_accumulate_through_the_final_state() {
-    let p = ThreeCompartmentParams::with_default_gains(
-        JointRateTable::frey_law_2012().get(Joint::Elbow),
-    )
-    .unwrap();
+    let p = ThreeCompartmentParams::with_default_gains(JointRateTable::frey_law_2012().get(Joint::Elbow)).unwrap();
     let rate = Hz(50.0);
-    let trial: Vec<f64> = (0..1500)
-        .map(|i| if i < 1000 { 0.4 } else { 0.0 })
-        .collect();
+    let trial: Vec<f64> = (0..1500).map(|i| if i < 1000 { 0.4 } else { 0.0 }).collect();
     let whole: Vec<f64> = trial.iter().chain(trial.iter()).copied().collect();
     let one = cc::integrate_activation(&p, rate, &trial, Compartments::fresh()).unwrap();
     let two = cc::integrate_activation(&p, rate, &trial, one.final_state).unwrap();
@@ -142,10 +119,7 @@ fn trials_accumulate_through_the_final_state() {
 
 #[test]
 fn invalid_samples_hold_the_state() {
-    let p = ThreeCompartmentParams::with_default_gains(
-        JointRateTable::frey_law_2012().get(Joint::Knee),
-    )
-    .unwrap();
+    let p = ThreeCompartmentParams::with_default_gains(JointRateTable::frey_law_2012().get(Joint::Knee)).unwrap();
     let mut act = vec![0.5; 300];
     for a in act.iter_mut().skip(100).take(50) {
         *a = f64::NAN;

@@ -19,9 +19,7 @@ use biomcap::session::Session;
 use biomcap::stages::grf_estimate::{estimate_grf, gait_events};
 use biomcap::stages::kinematics::condition_markers;
 use biomcap::units::{Hz, Seconds};
-use biomcap::validate::grf::{
-    StancePhase, body_mass_from_plates, format_table, measured_feet, validate,
-};
+use biomcap::validate::grf::{StancePhase, body_mass_from_plates, format_table, measured_feet, validate};
 
 fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     let opts = ImportOptions::default();
@@ -41,17 +39,11 @@ fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
         "gait/opensim-core/walking5.c3d".into(),
     ]);
     let registry = biomcap::stages::registry();
-    let config = Config {
-        stages: vec!["kinematics".into()],
-        ..Config::default()
-    };
+    let config = Config { stages: vec!["kinematics".into()], ..Config::default() };
     for rel in c3d {
         let s = import_path(&common::data(&rel), &opts).unwrap();
         let o = run(&s, &config, &registry, true).unwrap();
-        let segs = o
-            .derived
-            .segments
-            .unwrap_or_else(|| panic!("{rel}: no segments"));
+        let segs = o.derived.segments.unwrap_or_else(|| panic!("{rel}: no segments"));
         out.push((rel, s, segs));
     }
     let g = |f: &str| common::data(&format!("gait/rajagopal/{f}"));
@@ -68,16 +60,9 @@ fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
 
 fn stride(events: &GaitEvents) -> f64 {
     let mut strides = Vec::new();
-    for side in [
-        biomcap::dynamics::Side::Left,
-        biomcap::dynamics::Side::Right,
-    ] {
-        let td: Vec<f64> = events
-            .events
-            .iter()
-            .filter(|e| e.side == side && e.kind == EventKind::TouchDown)
-            .map(|e| e.time)
-            .collect();
+    for side in [biomcap::dynamics::Side::Left, biomcap::dynamics::Side::Right] {
+        let td: Vec<f64> =
+            events.events.iter().filter(|e| e.side == side && e.kind == EventKind::TouchDown).map(|e| e.time).collect();
         strides.extend(td.windows(2).map(|w| w[1] - w[0]));
     }
     strides.iter().sum::<f64>() / strides.len() as f64
@@ -90,11 +75,7 @@ fn median(mut v: Vec<f64>) -> f64 {
         return f64::NAN;
     }
     let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
 }
 
 #[test]
@@ -118,29 +99,18 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         // Plate events.
         let mut contacts = Vec::new();
         for p in &session.force_plates {
-            contacts.extend(plate_contacts(
-                p,
-                session.meta.lab.vertical,
-                config.grf_estimate.plate_threshold_n,
-            ));
+            contacts.extend(plate_contacts(p, session.meta.lab.vertical, config.grf_estimate.plate_threshold_n));
         }
         let diffs = compare_events(&events, &contacts, 0.15);
         for d in &diffs {
-            let key = if d.kind == EventKind::TouchDown {
-                "touch-down"
-            } else {
-                "toe-off"
-            };
+            let key = if d.kind == EventKind::TouchDown { "touch-down" } else { "toe-off" };
             deltas.entry(key).or_default().push(d.difference_ms);
         }
         println!(
             "{name}: walking {}, events {}, Δ ms {:?}",
             events.directions.forward_axis_name(),
             events.events.len(),
-            diffs
-                .iter()
-                .map(|d| format!("{:?} {:?} {:+.0}", d.side, d.kind, d.difference_ms))
-                .collect::<Vec<_>>()
+            diffs.iter().map(|d| format!("{:?} {:?} {:+.0}", d.side, d.kind, d.difference_ms)).collect::<Vec<_>>()
         );
         let measured = measured_feet(session, segments, &config).unwrap();
         for split in ["com", "ren2008"] {
@@ -159,15 +129,8 @@ fn estimated_grf_against_plates_on_every_walking_session() {
             let est = estimate_grf(session, segments, &events, &config, mass).unwrap();
             let v = validate(&est, &measured, mass, 20.0, 0.3);
             if v.stances.is_empty() {
-                let known = est
-                    .feet
-                    .iter()
-                    .map(|f| f.iter().filter(|w| w.is_some()).count())
-                    .collect::<Vec<_>>();
-                let on = measured
-                    .iter()
-                    .map(|f| f.iter().filter(|w| w.is_some()).count())
-                    .collect::<Vec<_>>();
+                let known = est.feet.iter().map(|f| f.iter().filter(|w| w.is_some()).count()).collect::<Vec<_>>();
+                let on = measured.iter().map(|f| f.iter().filter(|w| w.is_some()).count()).collect::<Vec<_>>();
                 println!(
                     "{name} ({split}): no stance on a plate with an estimate (estimated frames {known:?}, measured {on:?})"
                 );
@@ -178,11 +141,8 @@ fn estimated_grf_against_plates_on_every_walking_session() {
                 println!("{}", format_table(&v));
             }
             for a in 0..3 {
-                let stance: Vec<_> = v
-                    .stances
-                    .iter()
-                    .filter_map(|s| s.rows.iter().find(|r| r.phase == StancePhase::Stance))
-                    .collect();
+                let stance: Vec<_> =
+                    v.stances.iter().filter_map(|s| s.rows.iter().find(|r| r.phase == StancePhase::Stance)).collect();
                 let mean = |f: &dyn Fn(&biomcap::validate::grf::AxisStats) -> f64| {
                     stance.iter().map(|row| f(&row.axes[a])).sum::<f64>() / stance.len() as f64
                 };
@@ -190,23 +150,12 @@ fn estimated_grf_against_plates_on_every_walking_session() {
                 bw.entry(split).or_default()[a].push(mean(&|s| s.rms_pct_bw));
             }
             if let Some(dir) = &svg_dir {
-                biomcap::validate::grf::write_svgs(
-                    &v,
-                    std::path::Path::new(dir),
-                    &name.replace('/', "_"),
-                )
-                .unwrap();
+                biomcap::validate::grf::write_svgs(&v, std::path::Path::new(dir), &name.replace('/', "_")).unwrap();
             }
         }
     }
-    println!(
-        "\nsummary: median over {} sessions of the per-session mean over stances on a plate",
-        all.len()
-    );
-    println!(
-        "{:<8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8}",
-        "split", "r AP", "r ML", "r V", "%BW AP", "%BW ML", "%BW V"
-    );
+    println!("\nsummary: median over {} sessions of the per-session mean over stances on a plate", all.len());
+    println!("{:<8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8}", "split", "r AP", "r ML", "r V", "%BW AP", "%BW ML", "%BW V");
     for split in ["com", "ren2008"] {
         let rr = &r[split];
         let bb = &bw[split];
@@ -223,18 +172,10 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     let mut abs_median = BTreeMap::new();
     for (k, d) in &deltas {
         let abs: Vec<f64> = d.iter().map(|x| x.abs()).collect();
-        println!(
-            "{k}: n {} median Δ {:+.1} ms, median |Δ| {:.1} ms",
-            d.len(),
-            median(d.clone()),
-            median(abs.clone())
-        );
+        println!("{k}: n {} median Δ {:+.1} ms, median |Δ| {:.1} ms", d.len(), median(d.clone()), median(abs.clone()));
         abs_median.insert(*k, median(abs));
     }
-    assert!(
-        without.is_empty(),
-        "sessions without a validated stance: {without:?}"
-    );
+    assert!(without.is_empty(), "sessions without a validated stance: {without:?}");
     // Issue 5's targets: r ≥ 0.97 V, ≥ 0.95 AP, ≥ 0.80 ML, V RMS ≤ 8 %BW, events ≤ 20 ms. What we
     // reach (see the printed summary) falls short on r and RMS; these limits guard it.
     let com_r = &r["com"];
@@ -242,12 +183,6 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     assert!(median(com_r[0].clone()) >= 0.90, "AP r");
     assert!(median(com_r[1].clone()) >= 0.70, "ML r");
     assert!(median(bw["com"][2].clone()) <= 11.5, "vertical RMS %BW");
-    assert!(
-        median(r["ren2008"][2].clone()) >= 0.94,
-        "ren2008 vertical r"
-    );
-    assert!(
-        abs_median["touch-down"] <= 21.0 && abs_median["toe-off"] <= 11.0,
-        "event timing {abs_median:?}"
-    );
+    assert!(median(r["ren2008"][2].clone()) >= 0.94, "ren2008 vertical r");
+    assert!(abs_median["touch-down"] <= 21.0 && abs_median["toe-off"] <= 11.0, "event timing {abs_median:?}");
 }

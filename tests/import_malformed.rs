@@ -139,8 +139,7 @@ fn join_fields(f: &[String], delim: Option<char>) -> String {
 /// Asserts the import fails naming the file, the line and (when given) the column.
 fn expect_error(case: &Case, bytes: &[u8], what: &str, line: usize, column: Option<usize>) {
     let path = PathBuf::from(format!("damaged/{}", name(&case.file)));
-    let e = (case.import)(bytes, &path)
-        .expect_err(&format!("{what} of {} must fail", name(&case.file)));
+    let e = (case.import)(bytes, &path).expect_err(&format!("{what} of {} must fail", name(&case.file)));
     let msg = e.to_string();
     assert!(msg.contains(&name(&case.file)), "{what}: {msg}");
     assert_eq!(e.line, line, "{what}: {msg}");
@@ -163,11 +162,7 @@ fn text_in_a_number_field() {
     for case in cases() {
         let mut l = lines(&String::from_utf8_lossy(&std::fs::read(&case.file).unwrap()));
         let mut f = split(&l[case.line - 1], case.delim);
-        assert!(
-            f[case.column - 1].trim().parse::<f64>().is_ok(),
-            "{}: pick a numeric cell",
-            name(&case.file)
-        );
+        assert!(f[case.column - 1].trim().parse::<f64>().is_ok(), "{}: pick a numeric cell", name(&case.file));
         f[case.column - 1] = "abc".into();
         l[case.line - 1] = join_fields(&f, case.delim);
         expect_error(&case, &join(&l), "text in a number", case.line, Some(case.column));
@@ -224,13 +219,7 @@ fn a_deleted_header_line() {
         for &(k, expected_line) in case.header_deletions {
             let mut m = l.clone();
             m.remove(k - 1);
-            expect_error(
-                &case,
-                &join(&m),
-                &format!("deleting header line {k}"),
-                expected_line,
-                None,
-            );
+            expect_error(&case, &join(&m), &format!("deleting header line {k}"), expected_line, None);
         }
     }
 }

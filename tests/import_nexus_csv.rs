@@ -13,11 +13,7 @@ fn data() -> PathBuf {
 }
 
 fn merged() -> Session {
-    import::import_paths(
-        &[data().join("markers.csv"), data().join("analogs.csv")],
-        &ImportOptions::default(),
-    )
-    .unwrap()
+    import::import_paths(&[data().join("markers.csv"), data().join("analogs.csv")], &ImportOptions::default()).unwrap()
 }
 
 /// Tolerance of a value printed in the CSV: 6 significant digits, except values below 1e-4,
@@ -50,8 +46,7 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
     assert_eq!(m.valid.iter().filter(|v| !**v).count(), 305);
 
     assert_eq!(s.analogs.len(), 38);
-    let a =
-        |name: &str| s.analogs.iter().find(|a| a.name == name).unwrap_or_else(|| panic!("{name}"));
+    let a = |name: &str| s.analogs.iter().find(|a| a.name == name).unwrap_or_else(|| panic!("{name}"));
     let v1 = a("Voltage.1");
     assert_eq!(v1.time.rate, Hz(2000.0));
     assert_eq!(v1.time.len, 11600);
@@ -59,7 +54,7 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
     for (name, i, c3d) in [
         ("Voltage.1", 0, -2.20515728e-02),
         ("Voltage.1", 1, -1.99153423e-02),
-        ("Sensor 1.EMG1", 0, -2.60891229e-05), // Delt_ant.EMG1 in the C3D
+        ("Sensor 1.EMG1", 0, -2.60891229e-05),     // Delt_ant.EMG1 in the C3D
         ("Sensor 9.EMG9", 11599, -5.75785409e-04), // Supra.EMG9
         ("Sensor 12.IM EMG12", 2, 2.25318263e-06), // Pec.IM EMG12
         ("Voltage.6", 11599, 0.0),
@@ -73,12 +68,9 @@ fn markers_and_analogs_match_values_read_from_the_c3d() {
 #[test]
 fn slower_devices_are_reported_as_sample_and_hold() {
     let s = merged();
-    let held: Vec<&String> =
-        s.meta.warnings.iter().filter(|w| w.contains("sample-and-hold")).collect();
+    let held: Vec<&String> = s.meta.warnings.iter().filter(|w| w.contains("sample-and-hold")).collect();
     assert_eq!(held.len(), 3, "{held:?}");
-    assert!(
-        held[0].contains("Imported Analog EMG - Voltage") && held[0].contains("every 2 samples")
-    );
+    assert!(held[0].contains("Imported Analog EMG - Voltage") && held[0].contains("every 2 samples"));
     // Delsys EMG channels are true 2 kHz: not flagged.
     assert!(!held.iter().any(|w| w.contains("Trigno EMG 2.0 - Sensor 1:")));
 }
@@ -89,24 +81,17 @@ fn slower_devices_are_reported_as_sample_and_hold() {
 fn delimiter_variants_import_identically() {
     let bytes = std::fs::read(data().join("markers.csv")).unwrap();
     let text = String::from_utf8(bytes.clone()).unwrap();
-    let reference =
-        nexus_csv::import_bytes(&bytes, Path::new("markers.csv"), &ImportOptions::default())
-            .unwrap();
+    let reference = nexus_csv::import_bytes(&bytes, Path::new("markers.csv"), &ImportOptions::default()).unwrap();
     let semicolon = text.replace(',', ";").replace('.', ",");
     let tab = text.replace(',', "\t");
     let bom = format!("\u{feff}{text}");
     let padded: String = text.lines().map(|l| format!("{l},,,\n")).collect();
-    for (name, variant) in
-        [("semicolon.csv", semicolon), ("tab.txt", tab), ("bom.csv", bom), ("padded.csv", padded)]
-    {
-        let s =
-            nexus_csv::import_bytes(variant.as_bytes(), Path::new(name), &ImportOptions::default())
-                .unwrap();
+    for (name, variant) in [("semicolon.csv", semicolon), ("tab.txt", tab), ("bom.csv", bom), ("padded.csv", padded)] {
+        let s = nexus_csv::import_bytes(variant.as_bytes(), Path::new(name), &ImportOptions::default()).unwrap();
         let (a, b) = (s.markers().unwrap(), reference.markers().unwrap());
         assert_eq!(a.names, b.names, "{name}");
         assert_eq!(a.valid, b.valid, "{name}");
-        let same =
-            a.values.iter().zip(&b.values).all(|(x, y)| x == y || (x.x.is_nan() && y.x.is_nan()));
+        let same = a.values.iter().zip(&b.values).all(|(x, y)| x == y || (x.x.is_nan() && y.x.is_nan()));
         assert!(same, "{name}");
     }
 }
@@ -117,12 +102,8 @@ fn delimiter_variants_import_identically() {
 fn csv_session_agrees_with_the_c3d_importer() {
     let s = merged();
     let c3d_path = data().join("markers_analogs.c3d");
-    let c = import::c3d::import_bytes(
-        &std::fs::read(&c3d_path).unwrap(),
-        &c3d_path,
-        &ImportOptions::default(),
-    )
-    .unwrap();
+    let c =
+        import::c3d::import_bytes(&std::fs::read(&c3d_path).unwrap(), &c3d_path, &ImportOptions::default()).unwrap();
     let (m, cm) = (s.markers().unwrap(), c.markers().unwrap());
     assert_eq!(m.names, cm.names);
     assert_eq!(m.time, cm.time);
@@ -131,10 +112,7 @@ fn csv_session_agrees_with_the_c3d_importer() {
         if m.valid[i] {
             let d: Vec3 = x - y;
             for k in 0..3 {
-                assert!(
-                    d[k].abs() <= printed_tolerance(y[k] * 1000.0) / 1000.0,
-                    "marker sample {i}: {x} vs {y}"
-                );
+                assert!(d[k].abs() <= printed_tolerance(y[k] * 1000.0) / 1000.0, "marker sample {i}: {x} vs {y}");
             }
         }
     }

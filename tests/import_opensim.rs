@@ -54,10 +54,7 @@ fn mean_vertical(s: &Session, t0: f64, t1: f64) -> f64 {
 /// Total mass of the scaled gait2354 model: the sum of its bodies' `<mass>` elements.
 fn osim_mass() -> f64 {
     let xml = std::fs::read_to_string(gait("gait2354", "subject01_simbody.osim")).unwrap();
-    xml.split("<mass>")
-        .skip(1)
-        .map(|s| s.split("</mass>").next().unwrap().trim().parse::<f64>().unwrap())
-        .sum()
+    xml.split("<mass>").skip(1).map(|s| s.split("</mass>").next().unwrap().trim().parse::<f64>().unwrap()).sum()
 }
 
 #[test]
@@ -74,11 +71,7 @@ fn gait2354_cycle_average_grf_is_body_weight() {
     assert_eq!(m.time.rate, Hz(60.0));
     // R.ASIS frame 1 = (617.24762, 1055.27502, 170.78198) mm, kept as recorded (Y-up), in m.
     let v = m.get(0, 0).unwrap();
-    assert!(
-        (v.x - 0.61724762).abs() < 1e-12
-            && (v.y - 1.05527502).abs() < 1e-12
-            && (v.z - 0.17078198).abs() < 1e-12
-    );
+    assert!((v.x - 0.61724762).abs() < 1e-12 && (v.y - 1.05527502).abs() < 1e-12 && (v.z - 0.17078198).abs() < 1e-12);
     assert_eq!(s.meta.sources.len(), 2);
 
     // Feet named from subject01_walk1_grf.xml; time stamps rounded to 1e-4 s at 600 Hz.
@@ -153,19 +146,12 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     // TRC is near its lowest and nearly still, while in mid-swing it moves fast.
     let heel = m.index_of("R.Heel").unwrap();
     let frame_at = |t: f64| ((t - m.time.start.0) * m.time.rate.0).round() as usize;
-    let speed = |f: usize| {
-        (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0
-    };
-    let min_height =
-        (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.y).fold(f64::INFINITY, f64::min);
+    let speed = |f: usize| (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0;
+    let min_height = (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.y).fold(f64::INFINITY, f64::min);
     for &t in &ron {
         let f = frame_at(t + 0.05);
         let h = m.get(f, heel).unwrap().y;
-        eprintln!(
-            "right contact {t:.3} s: heel {:.3} m above its minimum, speed {:.2} m/s",
-            h - min_height,
-            speed(f)
-        );
+        eprintln!("right contact {t:.3} s: heel {:.3} m above its minimum, speed {:.2} m/s", h - min_height, speed(f));
         assert!(h - min_height < 0.03);
         assert!(speed(f) < 0.5);
         // A clock off by 0.15 s would put the onset in late swing, where the heel is moving.
@@ -192,9 +178,7 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     let ft = |i: usize| r.time.time(i).0;
     let fy = |p: &ForcePlate| p.force.iter().map(|f| f.y).collect::<Vec<f64>>();
     let (ry, ly) = (fy(r), fy(l));
-    for (channel, mot, from, to) in
-        [("F1Z", &ry, 0.0, 1.2), ("F2Z", &ly, 0.5, 1.8), ("F3Z", &ry, 1.2, 2.3)]
-    {
+    for (channel, mot, from, to) in [("F1Z", &ry, 0.0, 1.2), ("F2Z", &ly, 0.5, 1.8), ("F3Z", &ry, 1.2, 2.3)] {
         let a = s.analogs.iter().find(|a| a.name == channel).unwrap();
         let at = |i: usize| a.time.time(i).0;
         let (t_anc, t_mot) = (onset_10(&at, &a.samples, from, to), onset_10(&ft, mot, from, to));
@@ -215,9 +199,7 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     for name in ["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX", "GMED"] {
         let a = s.analogs.iter().find(|a| a.name == name).unwrap();
         let mean = a.samples.iter().sum::<f64>() / a.samples.len() as f64;
-        let rms = (a.samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-            / a.samples.len() as f64)
-            .sqrt();
+        let rms = (a.samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / a.samples.len() as f64).sqrt();
         eprintln!("{name}: RMS {:.2} mV at the ADC", rms * 1e3);
         // Amplified surface EMG: between 1 mV and 1 V at the converter.
         assert!((1e-3..1.0).contains(&rms), "{name} RMS {rms} V");
@@ -236,8 +218,7 @@ fn other_mot_sto_columns_become_analog_channels() {
     assert!((knee.time.rate.0 - 60.0).abs() < 0.01, "{:?}", knee.time);
     assert!(knee.samples.iter().all(|x| x.abs() < 2.0), "converted from degrees");
     assert_eq!(ik.analogs.iter().find(|a| a.name == "pelvis_tx").unwrap().unit, "m");
-    let id =
-        import::import_path(&gait("gait2354", "reference_inverse_dynamics.sto"), &opts).unwrap();
+    let id = import::import_path(&gait("gait2354", "reference_inverse_dynamics.sto"), &opts).unwrap();
     assert_eq!(id.analogs.iter().find(|a| a.name == "knee_angle_r_moment").unwrap().unit, "N.m");
     assert_eq!(id.analogs.iter().find(|a| a.name == "pelvis_ty_force").unwrap().unit, "N");
     assert_eq!(id.meta.sources[0].format, "sto");
@@ -281,10 +262,7 @@ fn comma_separated_resaves_import_identically() {
         }
         assert_eq!(a.force_plates.len(), b.force_plates.len(), "{file}");
         for (p, q) in a.force_plates.iter().zip(&b.force_plates) {
-            assert_eq!(
-                (&p.name, p.time, &p.valid, &p.cop_valid),
-                (&q.name, q.time, &q.valid, &q.cop_valid)
-            );
+            assert_eq!((&p.name, p.time, &p.valid, &p.cop_valid), (&q.name, q.time, &q.valid, &q.cop_valid));
             assert!(p.force.iter().zip(&q.force).all(|(x, y)| x == y), "{file}");
         }
     }
@@ -295,8 +273,7 @@ fn comma_separated_resaves_import_identically() {
 /// onto the floor (Y = 0), and must stay valid.
 #[test]
 fn trc_zero_coordinates_stay_valid() {
-    let s = import::import_path(&gait("rajagopal", "static_walk_1.trc"), &ImportOptions::default())
-        .unwrap();
+    let s = import::import_path(&gait("rajagopal", "static_walk_1.trc"), &ImportOptions::default()).unwrap();
     let m = s.markers().unwrap();
     assert_eq!((m.names.len(), m.frames()), (64, 287));
     assert!(m.valid.iter().all(|v| *v));
@@ -319,8 +296,7 @@ fn trc_empty_fields_are_gaps() {
     f[5..8].iter_mut().for_each(String::clear);
     lines[15] = f.join("\t");
     let damaged = lines.join("\n");
-    let s = import::opensim::import_trc_bytes(damaged.as_bytes(), &path, &ImportOptions::default())
-        .unwrap();
+    let s = import::opensim::import_trc_bytes(damaged.as_bytes(), &path, &ImportOptions::default()).unwrap();
     let m = s.markers().unwrap();
     assert_eq!(m.get(9, 1), None);
     assert!(m.values[9 * 41 + 1].x.is_nan());

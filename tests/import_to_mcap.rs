@@ -133,6 +133,14 @@ fn dynamometer_csv_and_offsets() {
     ]));
     let s = load_file(&out2).unwrap().session;
     assert_eq!(s.meta.sources[1].time_offset.0, -0.05);
-    let o = biomcap(&["import", trc.to_str().unwrap(), mot.to_str().unwrap(), "--offsets", "0", "-o", out2.to_str().unwrap()]);
+    let o = biomcap(&[
+        "import",
+        trc.to_str().unwrap(),
+        mot.to_str().unwrap(),
+        "--offsets",
+        "0",
+        "-o",
+        out2.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
 }

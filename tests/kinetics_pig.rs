@@ -31,7 +31,10 @@ fn sagittal_moments_match_plug_in_gait() {
         files.push(common::data(&format!("c3d/vicon-pig/{f}")));
     }
     let registry = biomcap::stages::registry();
-    println!("{:<32} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}   (r; RMS N·m/kg)", "session", "hip_l", "knee_l", "ank_l", "hip_r", "knee_r", "ank_r");
+    println!(
+        "{:<32} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6}   (r; RMS N·m/kg)",
+        "session", "hip_l", "knee_l", "ank_l", "hip_r", "knee_r", "ank_r"
+    );
     let mut all = Vec::new();
     for file in &files {
         let session = import_path(file, &ImportOptions::default()).unwrap();
@@ -41,7 +44,9 @@ fn sagittal_moments_match_plug_in_gait() {
         let mass = session.meta.subject.body_mass.unwrap();
         let mut cells = Vec::new();
         for side in ["l", "r"] {
-            for (joint, vicon, sign) in [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)] {
+            for (joint, vicon, sign) in
+                [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)]
+            {
                 let prefix = if side == "l" { "L" } else { "R" };
                 let k = loads.names.iter().position(|n| *n == format!("{joint}_{side}")).unwrap();
                 let p = pig.index_of(&format!("{prefix}{vicon}")).unwrap();
@@ -63,7 +68,12 @@ fn sagittal_moments_match_plug_in_gait() {
                 let r = pearson(&a, &b);
                 let rms = (a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
                 cells.push((format!("{r:.3}/{rms:.2}"), Some(r)));
-                all.push((file.file_name().unwrap().to_string_lossy().into_owned(), format!("{joint}_{side}"), r, a.len()));
+                all.push((
+                    file.file_name().unwrap().to_string_lossy().into_owned(),
+                    format!("{joint}_{side}"),
+                    r,
+                    a.len(),
+                ));
             }
         }
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
@@ -72,10 +82,8 @@ fn sagittal_moments_match_plug_in_gait() {
     assert!(all.len() >= 50, "{} comparisons", all.len());
     // `-Hole` is the same trial as `-Full` with its marker gaps left unfilled: gaps longer than
     // our 0.1 s fill limit change the left hip there (r 0.89 measured), so it gets 0.85.
-    let bad: Vec<_> = all
-        .iter()
-        .filter(|(f, _, r, _)| r.is_nan() || *r < if f.contains("Hole") { 0.85 } else { 0.9 })
-        .collect();
+    let bad: Vec<_> =
+        all.iter().filter(|(f, _, r, _)| r.is_nan() || *r < if f.contains("Hole") { 0.85 } else { 0.9 }).collect();
     assert!(bad.is_empty(), "r below the limit: {bad:?}");
     let mut rs: Vec<f64> = all.iter().map(|c| c.2).collect();
     rs.sort_by(f64::total_cmp);
@@ -98,7 +106,9 @@ fn sagittal_angles_match_plug_in_gait() {
         let ours = out.derived.joint_angles.as_ref().unwrap();
         let pig = session.points_of(PointKind::Angles).unwrap();
         for side in ["l", "r"] {
-            for (joint, vicon, sign) in [("hip", "HipAngles", 1.0), ("knee", "KneeAngles", -1.0), ("ankle", "AnkleAngles", 1.0)] {
+            for (joint, vicon, sign) in
+                [("hip", "HipAngles", 1.0), ("knee", "KneeAngles", -1.0), ("ankle", "AnkleAngles", 1.0)]
+            {
                 let prefix = if side == "l" { "L" } else { "R" };
                 let k = ours.index_of(&format!("{joint}_{side}")).unwrap();
                 let p = pig.index_of(&format!("{prefix}{vicon}")).unwrap();
@@ -110,7 +120,11 @@ fn sagittal_angles_match_plug_in_gait() {
                     }
                 }
                 let r = pearson(&a, &b);
-                println!("{} {joint}_{side}: r = {r:.4} over {} frames", file.file_name().unwrap().to_string_lossy(), a.len());
+                println!(
+                    "{} {joint}_{side}: r = {r:.4} over {} frames",
+                    file.file_name().unwrap().to_string_lossy(),
+                    a.len()
+                );
                 assert!(a.len() > 100);
                 worst = worst.min(r);
             }

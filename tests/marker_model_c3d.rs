@@ -31,19 +31,13 @@ fn run(rel: &str, expect_model: &str) {
         let sd = (l.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / l.len() as f64).sqrt();
         // Over every frame HC036A10's right shank spreads 10.1 mm (soft tissue over the knee).
         let sd_limit = if expect_model == "fullbody-2009" { 0.015 } else { 0.012 };
-        assert!(
-            mean > 0.25 && mean < 0.5 && sd < sd_limit,
-            "{rel} {seg}: {mean} ± {sd}"
-        );
+        assert!(mean > 0.25 && mean < 0.5 && sd < sd_limit, "{rel} {seg}: {mean} ± {sd}");
     }
 }
 
 #[test]
 fn pig_full_motion_file() {
-    run(
-        "c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d",
-        "plug-in-gait-full",
-    );
+    run("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d", "plug-in-gait-full");
 }
 
 #[test]

@@ -5,9 +5,7 @@
 use std::collections::BTreeMap;
 
 use biomcap::body::joint_centres::{DavisInputs, Side, davis_hip};
-use biomcap::body::marker_model::{
-    ModelError, SEGMENT_NAMES, builtin, builtin_models, compute, parse, select_model,
-};
+use biomcap::body::marker_model::{ModelError, SEGMENT_NAMES, builtin, builtin_models, compute, parse, select_model};
 use biomcap::session::{PointKind, PointSeries, Subject, TimeBase, Vec3};
 use biomcap::units::{Hz, Seconds};
 
@@ -31,8 +29,8 @@ fn series(names: &[&str], frames: &[Vec<Option<Vec3>>]) -> PointSeries {
 }
 
 const PIG_LOWER: [&str; 16] = [
-    "LASI", "RASI", "LPSI", "RPSI", "LTHI", "LKNE", "LTIB", "LANK", "LTOE", "RTHI", "RKNE", "RTIB",
-    "RANK", "RTOE", "LHEE", "RHEE",
+    "LASI", "RASI", "LPSI", "RPSI", "LTHI", "LKNE", "LTIB", "LANK", "LTOE", "RTHI", "RKNE", "RTIB", "RANK", "RTOE",
+    "LHEE", "RHEE",
 ];
 
 /// A standing subject in a Vicon-like lab (x forward, y left, z up), metres.
@@ -77,12 +75,7 @@ fn shipped_models_parse_and_use_standard_segment_names() {
     for m in &models {
         assert!(!m.segments.is_empty(), "{}", m.name);
         for s in &m.segments {
-            assert!(
-                SEGMENT_NAMES.contains(&s.name.as_str()),
-                "{}: {}",
-                m.name,
-                s.name
-            );
+            assert!(SEGMENT_NAMES.contains(&s.name.as_str()), "{}: {}", m.name, s.name);
         }
     }
     let full = builtin("plug-in-gait-full").unwrap().unwrap();
@@ -97,12 +90,7 @@ fn davis_hip_through_the_model_matches_hand_computation() {
     // Pelvis frame here: origin (0,0,1), x = forward (sacrum is straight behind), y = left.
     // Inter-ASIS from the markers: 0.24 m; ASIS–troc default 0.1288·900 − 48.56 = 67.36 mm.
     let local = davis_hip(
-        &DavisInputs {
-            mean_leg_length: 900.0,
-            inter_asis: 240.0,
-            asis_trocanter: 67.36,
-            marker_radius: 7.0,
-        },
+        &DavisInputs { mean_leg_length: 900.0, inter_asis: 240.0, asis_trocanter: 67.36, marker_radius: 7.0 },
         Side::Left,
     );
     let expect = Vec3::new(0.0, 0.0, 1.0) + local * 1e-3;
@@ -112,10 +100,7 @@ fn davis_hip_through_the_model_matches_hand_computation() {
     assert!((k.measurements["inter_asis_distance"] - 0.24).abs() < 1e-12);
     assert!((k.measurements["asis_trocanter_distance_left"] - 0.06736).abs() < 1e-12);
     // The chord: |KJC − KNE| = KneeWidth/2 + r.
-    let kjc = k
-        .joint_centres
-        .get(0, k.joint_centres.index_of("LKJC").unwrap())
-        .unwrap();
+    let kjc = k.joint_centres.get(0, k.joint_centres.index_of("LKJC").unwrap()).unwrap();
     assert!(((kjc - Vec3::new(0.0, 0.14, 0.5)).norm() - 0.057).abs() < 1e-12);
     // Medial of the knee marker.
     assert!(kjc.y < 0.14);
@@ -127,12 +112,7 @@ fn davis_hip_through_the_model_matches_hand_computation() {
         assert!((r.determinant() - 1.0).abs() < 1e-12);
         let y = (s.proximal[0] - s.distal[0]).normalize();
         assert!((r.column(1) - y).norm() < 1e-12, "{}", s.name);
-        assert!(
-            r.column(2).y < -0.5,
-            "{}: z should point right (−y): {:?}",
-            s.name,
-            r.column(2)
-        );
+        assert!(r.column(2).y < -0.5, "{}: z should point right (−y): {:?}", s.name, r.column(2));
         assert_eq!(s.origin[0], s.proximal[0]);
     }
 }
@@ -173,22 +153,8 @@ fn sacrum_alternative_is_used_when_psis_are_absent() {
     row[2] = Some(Vec3::new(-0.16, 0.0, 1.0));
     names.remove(3);
     row.remove(3);
-    let a = compute(
-        &model,
-        &series(&names, &[row]),
-        &pig_subject(),
-        &BTreeMap::new(),
-        None,
-    )
-    .unwrap();
-    let b = compute(
-        &model,
-        &series(&PIG_LOWER, &[standing()]),
-        &pig_subject(),
-        &BTreeMap::new(),
-        None,
-    )
-    .unwrap();
+    let a = compute(&model, &series(&names, &[row]), &pig_subject(), &BTreeMap::new(), None).unwrap();
+    let b = compute(&model, &series(&PIG_LOWER, &[standing()]), &pig_subject(), &BTreeMap::new(), None).unwrap();
     for p in 0..a.joint_centres.names.len() {
         assert!((a.joint_centres.values[p] - b.joint_centres.values[p]).norm() < 1e-12);
     }
@@ -200,18 +166,8 @@ fn missing_marker_and_measurement_are_named() {
     let names: Vec<&str> = PIG_LOWER.iter().copied().filter(|n| *n != "LKNE").collect();
     let mut row = standing();
     row.remove(5);
-    let err = compute(
-        &model,
-        &series(&names, &[row]),
-        &pig_subject(),
-        &BTreeMap::new(),
-        None,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(&err, ModelError::MissingMarker { marker, .. } if marker == "LKNE"),
-        "{err}"
-    );
+    let err = compute(&model, &series(&names, &[row]), &pig_subject(), &BTreeMap::new(), None).unwrap_err();
+    assert!(matches!(&err, ModelError::MissingMarker { marker, .. } if marker == "LKNE"), "{err}");
     assert!(err.to_string().contains("plug-in-gait-lower") && err.to_string().contains("LKNE"));
 
     let mut subject = pig_subject();
@@ -237,12 +193,7 @@ fn missing_marker_and_measurement_are_named() {
     let k = compute(&model, &m, &subject, &BTreeMap::new(), None).unwrap();
     assert!((k.marker_radius - 0.005).abs() < 1e-15);
     ov.insert("marker_radius".into(), 0.0095);
-    assert_eq!(
-        compute(&model, &m, &subject, &ov, None)
-            .unwrap()
-            .marker_radius,
-        0.0095
-    );
+    assert_eq!(compute(&model, &m, &subject, &ov, None).unwrap().marker_radius, 0.0095);
 }
 
 #[test]
@@ -253,15 +204,8 @@ fn bad_model_files_are_rejected_with_context() {
     let e = parse(&format!("{ok_head}[[point]]\nname = \"A\"\nkind = \"midpoint\"\nof = [\"B\", \"C\"]\n[[point]]\nname = \"B\"\nkind = \"marker\"\nmarker = \"M\"\n"), "x.toml").unwrap_err();
     assert!(e.to_string().contains("before it is defined"), "{e}");
     let e = parse(&format!("{ok_head}[[point]]\nname = \"A\"\nkind = \"chord\"\nproximal = \"P\"\nwand = \"W\"\njoint_marker = \"K\"\ndelta = {{ measurement = \"knee_breadth\" }}\n"), "x.toml").unwrap_err();
-    assert!(
-        e.to_string().contains("unknown measurement knee_breadth"),
-        "{e}"
-    );
-    let e = parse(
-        &format!("{ok_head}[[point]]\nname = \"A\"\nkind = \"teleport\"\n"),
-        "x.toml",
-    )
-    .unwrap_err();
+    assert!(e.to_string().contains("unknown measurement knee_breadth"), "{e}");
+    let e = parse(&format!("{ok_head}[[point]]\nname = \"A\"\nkind = \"teleport\"\n"), "x.toml").unwrap_err();
     assert!(matches!(e, ModelError::Parse { .. }), "{e}");
     let e = parse(&format!("{ok_head}[[segment]]\nname = \"s\"\nproximal = \"A\"\ndistal = \"B\"\nthird = {{ axis = \"-y\", from = \"A\", to = \"C\" }}\n"), "x.toml").unwrap_err();
     assert!(e.to_string().contains("same axis"), "{e}");
@@ -276,24 +220,15 @@ fn model_selection_prefers_the_most_complete_model() {
     let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let mut full: Vec<&str> = PIG_LOWER.to_vec();
     full.extend([
-        "LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "LSHO", "LELB", "LWRA",
-        "LWRB", "LFIN", "RSHO", "RELB", "RWRA", "RWRB", "RFIN",
+        "LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "LSHO", "LELB", "LWRA", "LWRB", "LFIN", "RSHO",
+        "RELB", "RWRA", "RWRB", "RFIN",
     ]);
-    assert_eq!(
-        select_model(&models, &names(&full)).unwrap().name,
-        "plug-in-gait-full"
-    );
-    assert_eq!(
-        select_model(&models, &names(&PIG_LOWER)).unwrap().name,
-        "plug-in-gait-lower"
-    );
+    assert_eq!(select_model(&models, &names(&full)).unwrap().name, "plug-in-gait-full");
+    assert_eq!(select_model(&models, &names(&PIG_LOWER)).unwrap().name, "plug-in-gait-lower");
     let fb = [
-        "LASI", "RASI", "LPSI", "RPSI", "LLFC", "LMFC", "RLFC", "RMFC", "LLMAL", "LMMAL", "RLMAL",
-        "RMMAL", "LMT2", "RMT2", "C7", "T10", "CLAV", "STRN", "LHJC", "RHJC",
+        "LASI", "RASI", "LPSI", "RPSI", "LLFC", "LMFC", "RLFC", "RMFC", "LLMAL", "LMMAL", "RLMAL", "RMMAL", "LMT2",
+        "RMT2", "C7", "T10", "CLAV", "STRN", "LHJC", "RHJC",
     ];
-    assert_eq!(
-        select_model(&models, &names(&fb)).unwrap().name,
-        "fullbody-2009"
-    );
+    assert_eq!(select_model(&models, &names(&fb)).unwrap().name, "fullbody-2009");
     assert!(select_model(&models, &names(&["LASI", "RASI"])).is_none());
 }

@@ -12,9 +12,7 @@ mod marker_model_util;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use biomcap::body::marker_model::{
-    BodyKinematics, builtin, builtin_models, calibrate, compute, select_model,
-};
+use biomcap::body::marker_model::{BodyKinematics, builtin, builtin_models, calibrate, compute, select_model};
 use biomcap::session::Subject;
 use marker_model_util::*;
 
@@ -36,16 +34,10 @@ fn lengths_ok(
         let (ml, sl, _) = length_stats(label, k, l);
         let (mr, sr, _) = length_stats(label, k, r);
         if !(sl * 1e3 < max_sd_mm && sr * 1e3 < max_sd_mm) {
-            fails.push(format!(
-                "{label}: {l}/{r} SD {:.1} {:.1} mm",
-                sl * 1e3,
-                sr * 1e3
-            ));
+            fails.push(format!("{label}: {l}/{r} SD {:.1} {:.1} mm", sl * 1e3, sr * 1e3));
         }
         if !(ml > range.0 && ml < range.1 && mr > range.0 && mr < range.1) {
-            fails.push(format!(
-                "{label}: {l} {ml:.3} m, {r} {mr:.3} m outside {range:?}"
-            ));
+            fails.push(format!("{label}: {l} {ml:.3} m, {r} {mr:.3} m outside {range:?}"));
         }
         let d = (ml - mr).abs() * 1e3;
         println!("{label}: {l}/{r} left−right {d:.1} mm");
@@ -67,12 +59,8 @@ fn near(
 ) {
     match distance_to(label, k, ours, m, theirs) {
         Some(d) if d < tol_mm => {}
-        Some(d) => fails.push(format!(
-            "{label}: {ours} is {d:.1} mm from the file's {theirs} (limit {tol_mm})"
-        )),
-        None => fails.push(format!(
-            "{label}: no common valid samples for {ours}/{theirs}"
-        )),
+        Some(d) => fails.push(format!("{label}: {ours} is {d:.1} mm from the file's {theirs} (limit {tol_mm})")),
+        None => fails.push(format!("{label}: no common valid samples for {ours}/{theirs}")),
     }
 }
 
@@ -85,10 +73,7 @@ fn pig_session(csv: &str, processing: &str) -> (biomcap::session::PointSeries, S
 #[test]
 fn plug_in_gait_full_on_vicon_pig_motion() {
     let label = "PiG_Motion-FlatFoot-Full";
-    let (m, s) = pig_session(
-        "pig_motion_flatfoot_full.csv",
-        "pig_motion_flatfoot_full.processing.json",
-    );
+    let (m, s) = pig_session("pig_motion_flatfoot_full.csv", "pig_motion_flatfoot_full.processing.json");
     let models = builtin_models().unwrap();
     let chosen = select_model(&models, &m.names).unwrap();
     assert_eq!(chosen.name, "plug-in-gait-full");
@@ -96,21 +81,9 @@ fn plug_in_gait_full_on_vicon_pig_motion() {
     assert_eq!(k.segments.len(), 15);
     for seg in &k.segments {
         let n = seg.valid.iter().filter(|v| **v).count();
-        assert!(
-            n * 10 >= seg.valid.len() * 9,
-            "{label}: {} valid in {n} of {}",
-            seg.name,
-            seg.valid.len()
-        );
+        assert!(n * 10 >= seg.valid.len() * 9, "{label}: {} valid in {n} of {}", seg.name, seg.valid.len());
     }
-    let mut fails = lengths_ok(
-        label,
-        &k,
-        &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
-        (0.28, 0.50),
-        10.0,
-        20.0,
-    );
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.28, 0.50), 10.0, 20.0);
     fails.extend(lengths_ok(
         label,
         &k,
@@ -119,14 +92,7 @@ fn plug_in_gait_full_on_vicon_pig_motion() {
         8.0,
         20.0,
     ));
-    fails.extend(lengths_ok(
-        label,
-        &k,
-        &[("foot_l", "foot_r"), ("hand_l", "hand_r")],
-        (0.03, 0.25),
-        8.0,
-        20.0,
-    ));
+    fails.extend(lengths_ok(label, &k, &[("foot_l", "foot_r"), ("hand_l", "hand_r")], (0.03, 0.25), 8.0, 20.0));
     for n in ["pelvis", "torso", "head"] {
         length_stats(label, &k, n);
     }
@@ -155,26 +121,13 @@ fn plug_in_gait_full_on_vicon_pig_motion() {
 #[test]
 fn plug_in_gait_on_biomechzoo_straight_walk() {
     let label = "biomechzoo HC002D06";
-    let (m, s) = pig_session(
-        "biomechzoo_hc002d06.csv",
-        "biomechzoo_hc002d06.processing.json",
-    );
+    let (m, s) = pig_session("biomechzoo_hc002d06.csv", "biomechzoo_hc002d06.processing.json");
     let models = builtin_models().unwrap();
     let chosen = select_model(&models, &m.names).unwrap();
     assert_eq!(chosen.name, "plug-in-gait-full");
     let k = compute(chosen, &m, &s, &BTreeMap::new(), None).unwrap();
-    assert!(
-        (k.marker_radius - 0.005).abs() < 1e-12,
-        "MarkerDiameter 10 mm"
-    );
-    let mut fails = lengths_ok(
-        label,
-        &k,
-        &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
-        (0.25, 0.45),
-        10.0,
-        20.0,
-    );
+    assert!((k.marker_radius - 0.005).abs() < 1e-12, "MarkerDiameter 10 mm");
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.25, 0.45), 10.0, 20.0);
     fails.extend(lengths_ok(
         label,
         &k,
@@ -206,10 +159,7 @@ fn plug_in_gait_on_biomechzoo_straight_walk() {
     // Lower-body model on the same data gives the same legs.
     let lower = builtin("plug-in-gait-lower").unwrap().unwrap();
     let kl = compute(&lower, &m, &s, &BTreeMap::new(), None).unwrap();
-    let (a, b) = (
-        segment(&k, "thigh_l").lengths(),
-        segment(&kl, "thigh_l").lengths(),
-    );
+    let (a, b) = (segment(&k, "thigh_l").lengths(), segment(&kl, "thigh_l").lengths());
     assert_eq!(a, b);
 }
 
@@ -222,14 +172,8 @@ fn fullbody_2009_on_opensim_walking() {
         assert_eq!(chosen.name, "fullbody-2009", "{label}");
         let k = compute(chosen, &m, &Subject::default(), &BTreeMap::new(), None).unwrap();
         // Nexus's own stored centres move by up to 13 mm SD (shank_r, walking5).
-        let mut fails = lengths_ok(
-            label,
-            &k,
-            &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
-            (0.30, 0.52),
-            15.0,
-            20.0,
-        );
+        let mut fails =
+            lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.52), 15.0, 20.0);
         for n in ["pelvis", "torso", "foot_l", "foot_r"] {
             length_stats(label, &k, n);
         }
@@ -243,23 +187,9 @@ fn fullbody_2009_on_opensim_walking() {
         }
         let kr = compute(chosen, &raw, &Subject::default(), &BTreeMap::new(), None).unwrap();
         // Harrington against Nexus's FULLBODY_2009 hip (another regression): ~5 cm apart.
-        for (n, tol) in [
-            ("LHJC", 60.0),
-            ("RHJC", 60.0),
-            ("LKJC", 10.0),
-            ("RKJC", 10.0),
-            ("LAJC", 10.0),
-            ("RAJC", 10.0),
-        ] {
-            near(
-                &mut fails,
-                &format!("{label} (from raw markers)"),
-                &kr,
-                n,
-                &raw,
-                &format!("nexus_{n}"),
-                tol,
-            );
+        for (n, tol) in [("LHJC", 60.0), ("RHJC", 60.0), ("LKJC", 10.0), ("RKJC", 10.0), ("LAJC", 10.0), ("RAJC", 10.0)]
+        {
+            near(&mut fails, &format!("{label} (from raw markers)"), &kr, n, &raw, &format!("nexus_{n}"), tol);
         }
         fails.extend(lengths_ok(
             &format!("{label} raw"),
@@ -302,43 +232,21 @@ fn gait2354_walk_with_static_calibration() {
     }
     let kh = compute(model, &hidden, &Subject::default(), &none, Some(&cal)).unwrap();
     for jc in ["LKJC", "RKJC", "LAJC", "RAJC"] {
-        let (a, b) = (
-            ks.joint_centres.index_of(jc).unwrap(),
-            kh.joint_centres.index_of(jc).unwrap(),
-        );
+        let (a, b) = (ks.joint_centres.index_of(jc).unwrap(), kh.joint_centres.index_of(jc).unwrap());
         let d: Vec<f64> = (0..stat.frames())
-            .map(|f| {
-                (ks.joint_centres.get(f, a).unwrap() - kh.joint_centres.get(f, b).unwrap()).norm()
-            })
+            .map(|f| (ks.joint_centres.get(f, a).unwrap() - kh.joint_centres.get(f, b).unwrap()).norm())
             .collect();
         let worst = d.iter().copied().fold(0.0, f64::max);
         let (mean, _) = mean_sd(&d);
-        println!(
-            "gait2354 static: {jc} through its cluster: mean {:.2} mm, worst {:.2} mm",
-            mean * 1e3,
-            worst * 1e3
-        );
-        assert!(
-            mean < 2e-3 && worst < 10e-3,
-            "{jc}: mean {mean} worst {worst}"
-        );
+        println!("gait2354 static: {jc} through its cluster: mean {:.2} mm, worst {:.2} mm", mean * 1e3, worst * 1e3);
+        assert!(mean < 2e-3 && worst < 10e-3, "{jc}: mean {mean} worst {worst}");
     }
     let k = compute(model, &walk, &Subject::default(), &none, Some(&cal)).unwrap();
-    assert!(
-        k.segments.iter().all(|s| s.valid.iter().all(|v| *v)),
-        "no gaps in this file"
-    );
+    assert!(k.segments.iter().all(|s| s.valid.iter().all(|v| *v)), "no gaps in this file");
     // Cluster-carried knee and ankle centres: soft-tissue motion shows. The thigh length runs
     // from Gait2354's pelvis-scaled hip, which the thigh cluster does not rotate about as
     // closely as Harrington's (SD of thigh_l 17.5 mm here, 11 mm from Harrington's hip).
-    let mut fails = lengths_ok(
-        label,
-        &k,
-        &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
-        (0.30, 0.50),
-        19.0,
-        20.0,
-    );
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 19.0, 20.0);
     fails.extend(lengths_ok(
         "gait2354 static",
         &ks,
@@ -365,14 +273,7 @@ fn rajagopal_walk_with_static_calibration() {
     let none = BTreeMap::new();
     let cal = calibrate(model, &stat, &Subject::default(), &none).unwrap();
     let k = compute(model, &walk, &Subject::default(), &none, Some(&cal)).unwrap();
-    let mut fails = lengths_ok(
-        label,
-        &k,
-        &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")],
-        (0.30, 0.50),
-        8.0,
-        25.0,
-    );
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 25.0);
     // Arms: approximate centres (see models/rajagopal.toml).
     fails.extend(lengths_ok(
         label,
@@ -389,31 +290,12 @@ fn rajagopal_walk_with_static_calibration() {
     let ks = compute(model, &stat, &Subject::default(), &none, None).unwrap();
     for (ours, theirs) in [("RHJC", "R_HJC"), ("LHJC", "L_HJC")] {
         // The file's hip centres come from another method: ~3.5 cm apart (mostly posterior).
-        near(
-            &mut fails,
-            "rajagopal static",
-            &ks,
-            ours,
-            &stat,
-            theirs,
-            40.0,
-        );
+        near(&mut fails, "rajagopal static", &ks, ours, &stat, theirs, 40.0);
     }
-    for (ours, theirs) in [
-        ("RKJC", "R.KneeJoint"),
-        ("LKJC", "L.KneeJoint"),
-        ("RAJC", "R.AnkleJoint"),
-        ("LAJC", "L.AnkleJoint"),
-    ] {
-        near(
-            &mut fails,
-            "rajagopal static",
-            &ks,
-            ours,
-            &stat,
-            theirs,
-            10.0,
-        );
+    for (ours, theirs) in
+        [("RKJC", "R.KneeJoint"), ("LKJC", "L.KneeJoint"), ("RAJC", "R.AnkleJoint"), ("LAJC", "L.AnkleJoint")]
+    {
+        near(&mut fails, "rajagopal static", &ks, ours, &stat, theirs, 10.0);
     }
     fails.extend(lengths_ok(
         "rajagopal static",

@@ -62,13 +62,31 @@ fn synthetic() -> Session {
     s.meta.first_frame = Some(63);
     s.meta.subject.body_mass = Some(47.5);
     s.meta.subject.name = Some("A22".into());
-    s.meta.sources.push(SourceFile { name: "x.c3d".into(), sha256: "ab".repeat(32), size: 10, format: "c3d".into(), ..Default::default() });
+    s.meta.sources.push(SourceFile {
+        name: "x.c3d".into(),
+        sha256: "ab".repeat(32),
+        size: 10,
+        format: "c3d".into(),
+        ..Default::default()
+    });
     s.meta.warnings.push("a warning".into());
     s.points.push(markers);
     s.force_plates.push(plate);
     s.analogs.push(emg);
-    s.events.push(Event { time: Seconds(0.215), context: "Left".into(), label: "Foot Strike".into(), description: String::new(), subject: "A22".into() });
-    s.events.push(Event { time: Seconds(-0.1), context: "Right".into(), label: "Foot Off".into(), description: String::new(), subject: "A22".into() });
+    s.events.push(Event {
+        time: Seconds(0.215),
+        context: "Left".into(),
+        label: "Foot Strike".into(),
+        description: String::new(),
+        subject: "A22".into(),
+    });
+    s.events.push(Event {
+        time: Seconds(-0.1),
+        context: "Right".into(),
+        label: "Foot Off".into(),
+        description: String::new(),
+        subject: "A22".into(),
+    });
     s
 }
 
@@ -125,7 +143,9 @@ fn export_columns_and_invalid_cells() {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(&header[..4], ["time_s", "frame", "unit", "LASI.x"]);
-    assert!(header.contains(&"RASI.z") && header.contains(&"RASI.valid") && !header.iter().any(|h| h.ends_with(".name")));
+    assert!(
+        header.contains(&"RASI.z") && header.contains(&"RASI.valid") && !header.iter().any(|h| h.ends_with(".name"))
+    );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 50);
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
@@ -156,7 +176,12 @@ fn export_columns_and_invalid_cells() {
 fn info_reports_channels_subject_events() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("a.mcap");
-    mcap_io::write_session(&synthetic(), &p, vec![mcap_io::Attachment { name: "x.c3d".into(), media_type: "application/x-c3d".into(), data: vec![1, 2, 3] }]).unwrap();
+    mcap_io::write_session(
+        &synthetic(),
+        &p,
+        vec![mcap_io::Attachment { name: "x.c3d".into(), media_type: "application/x-c3d".into(), data: vec![1, 2, 3] }],
+    )
+    .unwrap();
     let info = inspect(&std::fs::read(&p).unwrap()).unwrap();
     assert_eq!(info.start_time_utc, "2000-01-01T00:00:00.000Z");
     assert!(info.library.starts_with("biomcap "));

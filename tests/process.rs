@@ -69,7 +69,10 @@ fn config_errors_and_missing_stage_inputs_are_precise() {
     let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     let t = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{t}");
-    assert!(t.contains("warning: kinematics: skipped: needs marker trajectories, which this session does not have"), "{t}");
+    assert!(
+        t.contains("warning: kinematics: skipped: needs marker trajectories, which this session does not have"),
+        "{t}"
+    );
     std::fs::remove_file(&out).unwrap();
     // Stages named by the user must run.
     let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--stages", "kinematics"]);
@@ -80,7 +83,8 @@ fn config_errors_and_missing_stage_inputs_are_precise() {
 
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, "[kinematics]\ncutoff = 5\n").unwrap();
-    let o = biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--config", cfg.to_str().unwrap()]);
+    let o =
+        biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--config", cfg.to_str().unwrap()]);
     let t = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.code() == Some(1) && t.contains("c.toml") && t.contains("cutoff"), "{t}");
 

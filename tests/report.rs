@@ -9,15 +9,8 @@ use std::path::Path;
 use std::process::Command;
 
 fn biomcap(args: &[&std::ffi::OsStr]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_biomcap"))
-        .args(args)
-        .output()
-        .unwrap();
-    let t = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = Command::new(env!("CARGO_BIN_EXE_biomcap")).args(args).output().unwrap();
+    let t = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{t}");
     t
 }
@@ -38,25 +31,15 @@ fn check_well_formed(html: &str) {
             continue;
         }
         let self_closed = tag.ends_with('/');
-        let name: String = tag
-            .trim_start_matches('/')
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric())
-            .collect();
+        let name: String = tag.trim_start_matches('/').chars().take_while(|c| c.is_ascii_alphanumeric()).collect();
         assert!(!name.is_empty(), "bad tag <{tag}>");
         if tag.starts_with('/') {
-            let open = stack
-                .pop()
-                .unwrap_or_else(|| panic!("</{name}> without an opening tag"));
+            let open = stack.pop().unwrap_or_else(|| panic!("</{name}> without an opening tag"));
             assert_eq!(open, name, "</{name}> closes <{open}>");
         } else if !self_closed && !VOID.contains(&name.as_str()) {
             stack.push(name);
         }
-        assert_eq!(
-            tag.matches('"').count() % 2,
-            0,
-            "unbalanced quotes in <{tag}>"
-        );
+        assert_eq!(tag.matches('"').count() % 2, 0, "unbalanced quotes in <{tag}>");
     }
     assert!(stack.is_empty(), "unclosed: {stack:?}");
 }
@@ -68,12 +51,7 @@ fn report_of_a_processed_pig_session() {
     let derived = dir.path().join("pig.derived.mcap");
     let html = dir.path().join("report.html");
     let c3d = common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d");
-    biomcap(&[
-        "import".as_ref(),
-        c3d.as_os_str(),
-        "-o".as_ref(),
-        raw.as_os_str(),
-    ]);
+    biomcap(&["import".as_ref(), c3d.as_os_str(), "-o".as_ref(), raw.as_os_str()]);
     biomcap(&[
         "process".as_ref(),
         raw.as_os_str(),
@@ -82,12 +60,7 @@ fn report_of_a_processed_pig_session() {
         "--stages".as_ref(),
         "kinematics,kinetics,emg".as_ref(),
     ]);
-    biomcap(&[
-        "report".as_ref(),
-        derived.as_os_str(),
-        "-o".as_ref(),
-        html.as_os_str(),
-    ]);
+    biomcap(&["report".as_ref(), derived.as_os_str(), "-o".as_ref(), html.as_os_str()]);
     let text = std::fs::read_to_string(&html).unwrap();
     check_well_formed(&text);
     for needle in [
@@ -104,11 +77,7 @@ fn report_of_a_processed_pig_session() {
     ] {
         assert!(text.contains(needle), "report lacks {needle:?}");
     }
-    assert!(
-        text.matches("<svg").count() >= 5,
-        "{} plots",
-        text.matches("<svg").count()
-    );
+    assert!(text.matches("<svg").count() >= 5, "{} plots", text.matches("<svg").count());
     for external in ["src=\"http", "href=\"http", "<script", "<link", "url("] {
         assert!(!text.contains(external), "external resource {external:?}");
     }
@@ -127,13 +96,7 @@ fn chromium_screenshot(html: &Path, keep: Option<&Path>) {
     let shot = html.with_file_name("report.png");
     let profile = tempfile::tempdir().unwrap();
     let o = Command::new(chromium)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--hide-scrollbars",
-            "--window-size=1280,2400",
-        ])
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--window-size=1280,2400"])
         .arg(format!("--user-data-dir={}", profile.path().display()))
         .arg("--enable-logging=stderr")
         .arg("--v=0")
@@ -144,15 +107,10 @@ fn chromium_screenshot(html: &Path, keep: Option<&Path>) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "chromium failed: {err}");
     let png = std::fs::read(&shot).unwrap();
-    assert!(
-        png.starts_with(b"\x89PNG") && png.len() > 10_000,
-        "screenshot of {} bytes",
-        png.len()
-    );
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000, "screenshot of {} bytes", png.len());
     // Page errors (bad markup, blocked resources) appear as console messages from the file URL.
     for line in err.lines() {
-        let page_error =
-            line.contains("CONSOLE") || line.contains("Uncaught") || line.contains("net::ERR_");
+        let page_error = line.contains("CONSOLE") || line.contains("Uncaught") || line.contains("net::ERR_");
         assert!(!page_error, "chromium reported: {line}");
     }
     if let Some(dest) = keep {

@@ -15,11 +15,7 @@ fn read_anc(path: &str) -> (f64, Vec<String>, Vec<Vec<f64>>) {
     let mut rate = 0.0;
     let mut columns: Vec<Vec<f64>> = Vec::new();
     for line in text.lines() {
-        let cells: Vec<&str> = line
-            .split('\t')
-            .map(str::trim)
-            .filter(|c| !c.is_empty())
-            .collect();
+        let cells: Vec<&str> = line.split('\t').map(str::trim).filter(|c| !c.is_empty()).collect();
         match cells.first() {
             Some(&"Name") => {
                 names = cells[1..].iter().map(|s| s.to_string()).collect();
@@ -42,11 +38,7 @@ fn envelope_of_real_emg() {
     let (fs, names, columns) = read_anc("../shared/data/gait/rajagopal/emg_walk_raw.anc");
     assert_eq!(fs, 2000.0);
     let from = TimeBase::new(Hz(fs), Seconds(0.0), columns[0].len());
-    let to = TimeBase::new(
-        Hz(100.0),
-        Seconds(0.0),
-        (from.duration().0 * 100.0) as usize + 1,
-    );
+    let to = TimeBase::new(Hz(100.0), Seconds(0.0), (from.duration().0 * 100.0) as usize + 1);
     for muscle in ["SOL", "GAS", "TA", "VL", "GMAX"] {
         let raw = &columns[names.iter().position(|n| n == muscle).unwrap()];
         let mean = raw.iter().sum::<f64>() / raw.len() as f64;
@@ -56,10 +48,7 @@ fn envelope_of_real_emg() {
         // DC gain 1: the envelope keeps the rectified signal's mean.
         let mean_r = rectified.iter().sum::<f64>() / rectified.len() as f64;
         let mean_e = envelope.iter().sum::<f64>() / envelope.len() as f64;
-        assert!(
-            (mean_e / mean_r - 1.0).abs() < 0.03,
-            "{muscle}: {mean_e} vs {mean_r}"
-        );
+        assert!((mean_e / mean_r - 1.0).abs() < 0.03, "{muscle}: {mean_e} vs {mean_r}");
 
         // No overshoot: the kernel is non-negative, so away from the padded ends the envelope
         // stays within the range of the rectified signal and is never negative.

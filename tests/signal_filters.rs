@@ -5,17 +5,14 @@ use std::f64::consts::PI;
 
 use biomcap::signal::recursive::single_pass;
 use biomcap::signal::{
-    FilterError, butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag,
-    butterworth_zero_lag_gaps, critically_damped_single_pass, critically_damped_zero_lag,
-    critically_damped_zero_lag_gaps,
+    FilterError, butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag, butterworth_zero_lag_gaps,
+    critically_damped_single_pass, critically_damped_zero_lag, critically_damped_zero_lag_gaps,
 };
 use biomcap::units::Hz;
 
 fn sine(freq: f64, fs: f64, seconds: f64) -> Vec<f64> {
     let n = (seconds * fs).round() as usize;
-    (0..n)
-        .map(|i| (2.0 * PI * freq * i as f64 / fs).sin())
-        .collect()
+    (0..n).map(|i| (2.0 * PI * freq * i as f64 / fs).sin()).collect()
 }
 
 /// Amplitude of the `freq` component of `y` over samples `range` (a whole number of cycles),
@@ -47,17 +44,9 @@ fn butterworth_is_minus_3db_at_cutoff() {
     let g = gain(|x| butterworth_zero_lag(x, Hz(fc), Hz(fs)).unwrap(), fc, fs);
     assert!((g / HALF_POWER - 1.0).abs() < 0.01, "gain at cut-off {g}");
     // Passband and stopband.
-    let g_low = gain(
-        |x| butterworth_zero_lag(x, Hz(fc), Hz(fs)).unwrap(),
-        1.0,
-        fs,
-    );
+    let g_low = gain(|x| butterworth_zero_lag(x, Hz(fc), Hz(fs)).unwrap(), 1.0, fs);
     assert!(g_low > 0.999, "gain at 1 Hz {g_low}");
-    let g5 = gain(
-        |x| butterworth_zero_lag(x, Hz(fc), Hz(fs)).unwrap(),
-        5.0 * fc,
-        fs,
-    );
+    let g5 = gain(|x| butterworth_zero_lag(x, Hz(fc), Hz(fs)).unwrap(), 5.0 * fc, fs);
     assert!(g5 < 0.005, "gain at 5 × cut-off {g5}");
 }
 
@@ -74,24 +63,10 @@ fn butterworth_correction_deviation_at_low_sampling_rate() {
 #[test]
 fn single_pass_filters_are_minus_3db_at_cutoff() {
     let (fc, fs) = (6.0, 1000.0);
-    let g = gain(
-        |x| butterworth_single_pass(x, Hz(fc), Hz(fs)).unwrap(),
-        fc,
-        fs,
-    );
-    assert!(
-        (g / HALF_POWER - 1.0).abs() < 0.002,
-        "Butterworth single pass {g}"
-    );
-    let g = gain(
-        |x| critically_damped_single_pass(x, Hz(fc), Hz(fs)).unwrap(),
-        fc,
-        fs,
-    );
-    assert!(
-        (g / HALF_POWER - 1.0).abs() < 0.01,
-        "critically damped single pass {g}"
-    );
+    let g = gain(|x| butterworth_single_pass(x, Hz(fc), Hz(fs)).unwrap(), fc, fs);
+    assert!((g / HALF_POWER - 1.0).abs() < 0.002, "Butterworth single pass {g}");
+    let g = gain(|x| critically_damped_single_pass(x, Hz(fc), Hz(fs)).unwrap(), fc, fs);
+    assert!((g / HALF_POWER - 1.0).abs() < 0.01, "critically damped single pass {g}");
 }
 
 #[test]
@@ -110,11 +85,8 @@ fn best_lag(x: &[f64], y: &[f64], max_lag: i64) -> i64 {
     let n = x.len() as i64;
     (-max_lag..=max_lag)
         .max_by(|&a, &b| {
-            let corr = |lag: i64| -> f64 {
-                (max_lag..n - max_lag)
-                    .map(|i| x[i as usize] * y[(i + lag) as usize])
-                    .sum()
-            };
+            let corr =
+                |lag: i64| -> f64 { (max_lag..n - max_lag).map(|i| x[i as usize] * y[(i + lag) as usize]).sum() };
             corr(a).total_cmp(&corr(b))
         })
         .unwrap()
@@ -136,22 +108,12 @@ fn zero_lag_filters_have_no_lag() {
 #[test]
 fn critically_damped_is_minus_3db_at_cutoff_and_does_not_overshoot() {
     let (fc, fs) = (6.0, 1000.0);
-    let g = gain(
-        |x| critically_damped_zero_lag(x, Hz(fc), Hz(fs)).unwrap(),
-        fc,
-        fs,
-    );
+    let g = gain(|x| critically_damped_zero_lag(x, Hz(fc), Hz(fs)).unwrap(), fc, fs);
     assert!((g / HALF_POWER - 1.0).abs() < 0.01, "gain at cut-off {g}");
-    let g5 = gain(
-        |x| critically_damped_zero_lag(x, Hz(fc), Hz(fs)).unwrap(),
-        5.0 * fc,
-        fs,
-    );
+    let g5 = gain(|x| critically_damped_zero_lag(x, Hz(fc), Hz(fs)).unwrap(), 5.0 * fc, fs);
     assert!(g5 < 0.1, "gain at 5 × cut-off {g5}");
 
-    let step: Vec<f64> = (0..4000)
-        .map(|i| if i < 2000 { 0.0 } else { 1.0 })
-        .collect();
+    let step: Vec<f64> = (0..4000).map(|i| if i < 2000 { 0.0 } else { 1.0 }).collect();
     let y = critically_damped_zero_lag(&step, Hz(fc), Hz(fs)).unwrap();
     let max = y.iter().cloned().fold(f64::MIN, f64::max);
     let min = y.iter().cloned().fold(f64::MAX, f64::min);
@@ -165,15 +127,10 @@ fn critically_damped_is_minus_3db_at_cutoff_and_does_not_overshoot() {
 fn reflected_padding_keeps_a_ramp_at_the_ends() {
     let fs = 100.0;
     let x: Vec<f64> = (0..300).map(|i| 0.5 + 2.0 * i as f64 / fs).collect();
-    for y in [
-        butterworth_zero_lag(&x, Hz(6.0), Hz(fs)).unwrap(),
-        critically_damped_zero_lag(&x, Hz(6.0), Hz(fs)).unwrap(),
-    ] {
-        let worst = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+    for y in
+        [butterworth_zero_lag(&x, Hz(6.0), Hz(fs)).unwrap(), critically_damped_zero_lag(&x, Hz(6.0), Hz(fs)).unwrap()]
+    {
+        let worst = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "largest deviation from the ramp {worst}");
     }
     // Padding with zeros instead pulls the ends away from the ramp, so the check discriminates.
@@ -189,11 +146,7 @@ fn reflected_padding_keeps_a_ramp_at_the_ends() {
     // Short signal: padded with the whole signal, still a ramp.
     let short = &x[..20];
     let y = butterworth_zero_lag(short, Hz(6.0), Hz(fs)).unwrap();
-    let worst = short
-        .iter()
-        .zip(&y)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let worst = short.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-9, "short ramp {worst}");
 }
 
@@ -209,19 +162,13 @@ fn gaps_are_kept_and_runs_filtered_separately() {
     let r = butterworth_zero_lag_gaps(&x, Hz(6.0), Hz(fs)).unwrap();
     assert!(r.values[150..170].iter().all(|v| v.is_nan()));
     assert!(r.values[300..303].iter().all(|v| v.is_nan()));
-    assert_eq!(
-        (r.runs_filtered, r.runs_too_short, r.samples_dropped),
-        (3, 1, 1)
-    );
+    assert_eq!((r.runs_filtered, r.runs_too_short, r.samples_dropped), (3, 1, 1));
     let first = butterworth_zero_lag(&x[..150], Hz(6.0), Hz(fs)).unwrap();
     assert_eq!(&r.values[..150], &first[..]);
     let cd = critically_damped_zero_lag_gaps(&x, Hz(6.0), Hz(fs)).unwrap();
     assert!(cd.values[160].is_nan() && cd.values[100].is_finite());
     // The plain filter refuses a signal with a gap, naming the sample.
-    assert!(matches!(
-        butterworth_zero_lag(&x, Hz(6.0), Hz(fs)),
-        Err(FilterError::NonFinite { index: 150, .. })
-    ));
+    assert!(matches!(butterworth_zero_lag(&x, Hz(6.0), Hz(fs)), Err(FilterError::NonFinite { index: 150, .. })));
 }
 
 /// Minimal TRC reader for this test: marker names from line 4, samples from line 6 on, blank
@@ -230,22 +177,12 @@ fn read_trc(path: &str) -> (f64, Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let rate: f64 = lines[2].split('\t').next().unwrap().trim().parse().unwrap();
-    let names: Vec<String> = lines[3]
-        .split('\t')
-        .skip(2)
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().to_string())
-        .collect();
+    let names: Vec<String> =
+        lines[3].split('\t').skip(2).filter(|s| !s.trim().is_empty()).map(|s| s.trim().to_string()).collect();
     let rows = lines[5..]
         .iter()
         .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.split('\t')
-                .skip(2)
-                .take(3 * names.len())
-                .map(|c| c.trim().parse().unwrap_or(f64::NAN))
-                .collect()
-        })
+        .map(|l| l.split('\t').skip(2).take(3 * names.len()).map(|c| c.trim().parse().unwrap_or(f64::NAN)).collect())
         .collect();
     (rate, names, rows)
 }
@@ -259,9 +196,7 @@ fn second_difference(v: &[f64]) -> Vec<f64> {
 }
 
 fn third_difference(v: &[f64]) -> Vec<f64> {
-    v.windows(4)
-        .map(|w| w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0])
-        .collect()
+    v.windows(4).map(|w| w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).collect()
 }
 
 /// gait2354 `subject01_walk1.trc` (60 Hz, mm, 151 frames, no gaps). The markers differ in how
@@ -281,12 +216,8 @@ fn real_gait_markers_are_smoothed_at_6_hz() {
             let raw: Vec<f64> = rows.iter().map(|r| r[3 * p + axis]).collect();
             let filtered = butterworth_zero_lag_gaps(&raw, Hz(6.0), Hz(fs)).unwrap();
             assert_eq!(filtered.runs_too_short, 0);
-            let (raw, y): (Vec<f64>, Vec<f64>) = raw
-                .iter()
-                .zip(&filtered.values)
-                .filter(|(a, _)| a.is_finite())
-                .map(|(a, b)| (*a, *b))
-                .unzip();
+            let (raw, y): (Vec<f64>, Vec<f64>) =
+                raw.iter().zip(&filtered.values).filter(|(a, _)| a.is_finite()).map(|(a, b)| (*a, *b)).unzip();
             let dev: Vec<f64> = raw.iter().zip(&y).map(|(a, b)| a - b).collect();
             let rms_dev = rms(&dev);
             let max_dev = dev.iter().map(|d| d.abs()).fold(0.0, f64::max);
@@ -297,10 +228,7 @@ fn real_gait_markers_are_smoothed_at_6_hz() {
             }
             worst_max = worst_max.max(max_dev);
             let jerk_ratio = rms(&third_difference(&raw)) / rms(&third_difference(&y));
-            assert!(
-                jerk_ratio > 1.0,
-                "{marker} axis {axis} got rougher ({jerk_ratio})"
-            );
+            assert!(jerk_ratio > 1.0, "{marker} axis {axis} got rougher ({jerk_ratio})");
             if marker == "R.ASIS" || marker == "R.Shank.Front" {
                 let accel_ratio = rms(&second_difference(&raw)) / rms(&second_difference(&y));
                 println!(
@@ -315,8 +243,5 @@ fn real_gait_markers_are_smoothed_at_6_hz() {
     println!("all markers: deviation RMS ≤ {worst_rms:.2} mm, max ≤ {worst_max:.2} mm");
     // The largest deviations (5–8 mm) are the midfoot markers at foot contacts (frames 53, 102),
     // real content above 6 Hz, not end effects.
-    assert!(
-        worst_rms < 2.0 && worst_max < 10.0,
-        "{worst_rms} {worst_max}"
-    );
+    assert!(worst_rms < 2.0 && worst_max < 10.0, "{worst_rms} {worst_max}");
 }

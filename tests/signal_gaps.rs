@@ -4,8 +4,7 @@
 
 use biomcap::session::Vec3;
 use biomcap::signal::{
-    GapFillOptions, UnfilledReason, butterworth_zero_lag_gaps, derivative, fill_gaps,
-    fill_gaps_vec3,
+    GapFillOptions, UnfilledReason, butterworth_zero_lag_gaps, derivative, fill_gaps, fill_gaps_vec3,
 };
 use biomcap::units::Hz;
 
@@ -16,20 +15,13 @@ fn read_nexus_markers(path: &str) -> (f64, Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let rate: f64 = lines[1].split(',').next().unwrap().trim().parse().unwrap();
-    let names: Vec<String> = lines[2]
-        .split(',')
-        .skip(2)
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().to_string())
-        .collect();
+    let names: Vec<String> =
+        lines[2].split(',').skip(2).filter(|s| !s.trim().is_empty()).map(|s| s.trim().to_string()).collect();
     let mut columns = vec![Vec::new(); 3 * names.len()];
     for line in lines[5..].iter().take_while(|l| !l.trim().is_empty()) {
         let cells: Vec<&str> = line.split(',').collect();
         for (c, column) in columns.iter_mut().enumerate() {
-            let v = cells
-                .get(c + 2)
-                .and_then(|s| s.trim().parse().ok())
-                .unwrap_or(f64::NAN);
+            let v = cells.get(c + 2).and_then(|s| s.trim().parse().ok()).unwrap_or(f64::NAN);
             column.push(v);
         }
     }
@@ -62,32 +54,14 @@ fn real_gaps_are_filled_or_reported() {
     let opts = GapFillOptions::default();
     let (mut total_gaps, mut filled, mut too_long, mut edge, mut samples_filled) = (0, 0, 0, 0, 0);
     for (p, name) in names.iter().enumerate() {
-        let values: Vec<Vec3> = (0..frames)
-            .map(|f| {
-                Vec3::new(
-                    columns[3 * p][f],
-                    columns[3 * p + 1][f],
-                    columns[3 * p + 2][f],
-                )
-            })
-            .collect();
-        let valid: Vec<bool> = values
-            .iter()
-            .map(|v| v.iter().all(|c| c.is_finite()))
-            .collect();
-        let x: Vec<f64> = values
-            .iter()
-            .zip(&valid)
-            .map(|(v, &ok)| if ok { v.x } else { f64::NAN })
-            .collect();
+        let values: Vec<Vec3> =
+            (0..frames).map(|f| Vec3::new(columns[3 * p][f], columns[3 * p + 1][f], columns[3 * p + 2][f])).collect();
+        let valid: Vec<bool> = values.iter().map(|v| v.iter().all(|c| c.is_finite())).collect();
+        let x: Vec<f64> = values.iter().zip(&valid).map(|(v, &ok)| if ok { v.x } else { f64::NAN }).collect();
         let runs = nan_runs(&x);
         let (out, mask, report) = fill_gaps_vec3(&values, &valid, Hz(fs), &opts).unwrap();
         // Every gap is accounted for, exactly once.
-        assert_eq!(
-            report.gaps_filled + report.gaps_left.len(),
-            runs.len(),
-            "{name}"
-        );
+        assert_eq!(report.gaps_filled + report.gaps_left.len(), runs.len(), "{name}");
         for &(start, len) in &runs {
             let left = report.gaps_left.iter().find(|g| g.start == start);
             let at_edge = start == 0 || start + len == frames;
@@ -117,26 +91,15 @@ fn real_gaps_are_filled_or_reported() {
         total_gaps += runs.len();
         filled += report.gaps_filled;
         samples_filled += report.samples_filled;
-        too_long += report
-            .gaps_left
-            .iter()
-            .filter(|g| g.reason == UnfilledReason::TooLong)
-            .count();
-        edge += report
-            .gaps_left
-            .iter()
-            .filter(|g| g.reason == UnfilledReason::AtEdge)
-            .count();
+        too_long += report.gaps_left.iter().filter(|g| g.reason == UnfilledReason::TooLong).count();
+        edge += report.gaps_left.iter().filter(|g| g.reason == UnfilledReason::AtEdge).count();
     }
     println!(
         "{} markers: {total_gaps} gaps, {filled} filled ({samples_filled} samples), \
          {too_long} too long, {edge} at an edge",
         names.len()
     );
-    assert!(
-        total_gaps > 0 && filled > 0,
-        "the file is expected to have short gaps"
-    );
+    assert!(total_gaps > 0 && filled > 0, "the file is expected to have short gaps");
 }
 
 /// Cut 8-sample (80 ms) holes into fully visible stretches of real trajectories (every 50th
@@ -186,22 +149,14 @@ fn artificial_holes_in_real_data_are_filled_accurately() {
 #[test]
 fn derivative_of_filtered_real_marker() {
     let (fs, _names, columns) = read_nexus_markers("../shared/data/nexus-csv/markers.csv");
-    let column = columns
-        .iter()
-        .find(|c| c.iter().any(|v| v.is_nan()))
-        .unwrap();
-    let filtered = butterworth_zero_lag_gaps(column, Hz(6.0), Hz(fs))
-        .unwrap()
-        .values;
+    let column = columns.iter().find(|c| c.iter().any(|v| v.is_nan())).unwrap();
+    let filtered = butterworth_zero_lag_gaps(column, Hz(6.0), Hz(fs)).unwrap().values;
     let v = derivative(&filtered, Hz(fs)).unwrap();
     for (a, b) in filtered.iter().zip(&v) {
         assert_eq!(a.is_nan(), b.is_nan());
     }
     let start = filtered.iter().position(|x| x.is_finite()).unwrap();
-    let len = filtered[start..]
-        .iter()
-        .take_while(|x| x.is_finite())
-        .count();
+    let len = filtered[start..].iter().take_while(|x| x.is_finite()).count();
     assert!(len > 20);
     let run = &filtered[start..start + len];
     let vel = &v[start..start + len];

@@ -54,35 +54,21 @@ pub(crate) fn segment_inertia(
 ) -> Result<CylinderInertia, BodyError> {
     for (what, value) in [("mass", mass.0), ("length", length.0)] {
         if !(value.is_finite() && value > 0.0) {
-            return Err(BodyError::InvalidValue {
-                segment,
-                what,
-                value,
-            });
+            return Err(BodyError::InvalidValue { segment, what, value });
         }
     }
     let (radius, method) = match gyration {
         Some(k) => (
             std::f64::consts::SQRT_2 * k.longitudinal * length.0,
-            InertiaMethod::LongitudinalRadiusOfGyration {
-                fraction: k.longitudinal,
-            },
+            InertiaMethod::LongitudinalRadiusOfGyration { fraction: k.longitudinal },
         ),
         None => (
             (mass.0 / (SEGMENT_DENSITY * std::f64::consts::PI * length.0)).sqrt(),
-            InertiaMethod::UniformDensity {
-                density: SEGMENT_DENSITY,
-            },
+            InertiaMethod::UniformDensity { density: SEGMENT_DENSITY },
         ),
     };
     let (x, y, z) = cylinder_inertia(mass, length, Metres(radius));
-    Ok(CylinderInertia {
-        x,
-        y,
-        z,
-        radius: Metres(radius),
-        method,
-    })
+    Ok(CylinderInertia { x, y, z, radius: Metres(radius), method })
 }
 
 #[cfg(test)]
@@ -108,18 +94,11 @@ mod tests {
 
     #[test]
     fn gyration_radius_reproduces_longitudinal_moment() {
-        let k = RadiiOfGyration {
-            sagittal: 0.3,
-            transverse: 0.3,
-            longitudinal: 0.15,
-        };
+        let k = RadiiOfGyration { sagittal: 0.3, transverse: 0.3, longitudinal: 0.15 };
         let c = segment_inertia("test", Kilograms(8.0), Metres(0.45), Some(k)).unwrap();
         // I_y of the cylinder equals m (k_y l)².
         assert!((c.y - 8.0 * (0.15f64 * 0.45).powi(2)).abs() < 1e-12);
-        assert!(matches!(
-            c.method,
-            InertiaMethod::LongitudinalRadiusOfGyration { .. }
-        ));
+        assert!(matches!(c.method, InertiaMethod::LongitudinalRadiusOfGyration { .. }));
         assert!(segment_inertia("test", Kilograms(-1.0), Metres(0.45), Some(k)).is_err());
     }
 }

@@ -57,10 +57,7 @@ impl SignedAxis {
 /// its axis; the third axis completes a right-handed frame. The columns of the result are the
 /// frame's x, y and z axes in the lab frame. `None` when the axes name the same index or the
 /// directions are (near) parallel.
-pub fn frame_from_directions(
-    primary: (SignedAxis, Vec3),
-    secondary: (SignedAxis, Vec3),
-) -> Option<Matrix3<f64>> {
+pub fn frame_from_directions(primary: (SignedAxis, Vec3), secondary: (SignedAxis, Vec3)) -> Option<Matrix3<f64>> {
     let (pa, pv) = primary;
     let (sa, sv) = secondary;
     if pa.index == sa.index {
@@ -91,11 +88,7 @@ pub fn chord(j: Vec3, w: Vec3, k: Vec3, delta: f64) -> Option<Vec3> {
     let d = jk.norm();
     let e = unit(jk)?;
     let toward_wand = unit((w - k) - e * (w - k).dot(&e))?;
-    let (side, delta) = if delta >= 0.0 {
-        (-1.0, delta)
-    } else {
-        (1.0, -delta)
-    };
+    let (side, delta) = if delta >= 0.0 { (-1.0, delta) } else { (1.0, -delta) };
     if delta.is_nan() || delta >= d {
         return None;
     }
@@ -205,12 +198,7 @@ pub struct ScaledHipRatios {
 /// Hip joint centre in the Plug-in Gait pelvis frame (x forward, y left, z up; origin mid-ASIS)
 /// from [`ScaledHipRatios`]; `pelvis_width` and `pelvis_depth` in any length unit, the result in
 /// the same unit.
-pub fn scaled_hip(
-    ratios: &ScaledHipRatios,
-    pelvis_width: f64,
-    pelvis_depth: f64,
-    side: Side,
-) -> Vec3 {
+pub fn scaled_hip(ratios: &ScaledHipRatios, pelvis_width: f64, pelvis_depth: f64, side: Side) -> Vec3 {
     Vec3::new(
         -ratios.posterior * pelvis_depth,
         side.left_sign() * ratios.lateral * pelvis_width,
@@ -221,14 +209,8 @@ pub fn scaled_hip(
 /// Technical frame of a marker cluster: origin `a`, x along a→b, y in the plane (a, b, c)
 /// toward c. Used to carry a point calibrated in a static trial into a movement trial.
 pub fn cluster_frame(a: Vec3, b: Vec3, c: Vec3) -> Option<Matrix3<f64>> {
-    let x = SignedAxis {
-        index: 0,
-        positive: true,
-    };
-    let y = SignedAxis {
-        index: 1,
-        positive: true,
-    };
+    let x = SignedAxis { index: 0, positive: true };
+    let y = SignedAxis { index: 1, positive: true };
     frame_from_directions((x, b - a), (y, c - a))
 }
 
@@ -282,12 +264,7 @@ mod tests {
     #[test]
     fn davis_hand_computed() {
         // Leg 800 mm, inter-ASIS 200 mm, ASIS–troc 54.48 mm, radius 7 mm.
-        let i = DavisInputs {
-            mean_leg_length: 800.0,
-            inter_asis: 200.0,
-            asis_trocanter: 54.48,
-            marker_radius: 7.0,
-        };
+        let i = DavisInputs { mean_leg_length: 800.0, inter_asis: 200.0, asis_trocanter: 54.48, marker_radius: 7.0 };
         // C = 0.115·800 − 15.3 = 76.7
         // cos 0.314 = 0.951105, sin 0.314 = 0.308866, cos 0.5 = 0.877583, sin 0.5 = 0.479426
         // X = −61.48·0.951105 + 76.7·0.877583·0.308866 = −58.4739 + 20.7897 = −37.6842
@@ -312,20 +289,13 @@ mod tests {
     fn harrington_reference() {
         // PW 250, PD 150, LL 900 (mm):
         // x = −0.24·150 − 9.9 = −45.9; sup = −40 − 36 − 7.1 = −83.1; lat = 42 + 40 + 7.9 = 89.9
-        let i = HarringtonInputs {
-            pelvis_width: 250.0,
-            pelvis_depth: 150.0,
-            leg_length: Some(900.0),
-        };
+        let i = HarringtonInputs { pelvis_width: 250.0, pelvis_depth: 150.0, leg_length: Some(900.0) };
         let r = harrington_hip(&i, Side::Right);
         assert!((r - Vec3::new(-45.9, -89.9, -83.1)).norm() < 1e-9, "{r:?}");
         let l = harrington_hip(&i, Side::Left);
         assert!((l - Vec3::new(-45.9, 89.9, -83.1)).norm() < 1e-9);
         // PW-only: sup = −75 − 10.9 = −85.9; lat = 82.5 + 7.3 = 89.8
-        let i = HarringtonInputs {
-            leg_length: None,
-            ..i
-        };
+        let i = HarringtonInputs { leg_length: None, ..i };
         let l = harrington_hip(&i, Side::Left);
         assert!((l - Vec3::new(-45.9, 89.8, -85.9)).norm() < 1e-9);
     }
@@ -333,32 +303,18 @@ mod tests {
     #[test]
     fn scaled_hip_hand_computed() {
         // PW 0.26 m, PD 0.20 m; ratios 0.5 / 0.3 / 0.4 → (−0.10, ±0.078, −0.104).
-        let k = ScaledHipRatios {
-            posterior: 0.5,
-            lateral: 0.3,
-            inferior: 0.4,
-        };
+        let k = ScaledHipRatios { posterior: 0.5, lateral: 0.3, inferior: 0.4 };
         let l = scaled_hip(&k, 0.26, 0.20, Side::Left);
-        assert!(
-            (l - Vec3::new(-0.10, 0.078, -0.104)).norm() < 1e-12,
-            "{l:?}"
-        );
+        assert!((l - Vec3::new(-0.10, 0.078, -0.104)).norm() < 1e-12, "{l:?}");
         let r = scaled_hip(&k, 0.26, 0.20, Side::Right);
-        assert!(
-            (r - Vec3::new(-0.10, -0.078, -0.104)).norm() < 1e-12,
-            "{r:?}"
-        );
+        assert!((r - Vec3::new(-0.10, -0.078, -0.104)).norm() < 1e-12, "{r:?}");
     }
 
     #[test]
     fn frames_are_right_handed_and_orthonormal() {
         let y = SignedAxis::parse("y").unwrap();
         let mx = SignedAxis::parse("-x").unwrap();
-        let r = frame_from_directions(
-            (y, Vec3::new(0.0, 2.0, 0.1)),
-            (mx, Vec3::new(1.0, 0.3, 0.0)),
-        )
-        .unwrap();
+        let r = frame_from_directions((y, Vec3::new(0.0, 2.0, 0.1)), (mx, Vec3::new(1.0, 0.3, 0.0))).unwrap();
         assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
         assert!((r.determinant() - 1.0).abs() < 1e-12);
         assert!(r.column(0).x < 0.0);

@@ -120,59 +120,28 @@ pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
 
 /// The models shipped in `models/`, as (file name, TOML text).
 pub const BUILTIN_MODELS: [(&str, &str); 5] = [
-    (
-        "plug-in-gait-full.toml",
-        include_str!("../../models/plug-in-gait-full.toml"),
-    ),
-    (
-        "plug-in-gait-lower.toml",
-        include_str!("../../models/plug-in-gait-lower.toml"),
-    ),
-    (
-        "fullbody-2009.toml",
-        include_str!("../../models/fullbody-2009.toml"),
-    ),
+    ("plug-in-gait-full.toml", include_str!("../../models/plug-in-gait-full.toml")),
+    ("plug-in-gait-lower.toml", include_str!("../../models/plug-in-gait-lower.toml")),
+    ("fullbody-2009.toml", include_str!("../../models/fullbody-2009.toml")),
     ("gait2354.toml", include_str!("../../models/gait2354.toml")),
-    (
-        "rajagopal.toml",
-        include_str!("../../models/rajagopal.toml"),
-    ),
+    ("rajagopal.toml", include_str!("../../models/rajagopal.toml")),
 ];
 
 /// What went wrong reading or applying a marker model.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ModelError {
     #[error("marker model file {source_name}: {message}")]
-    Parse {
-        source_name: String,
-        message: String,
-    },
+    Parse { source_name: String, message: String },
     #[error("marker model {model}: {message}")]
     Invalid { model: String, message: String },
-    #[error(
-        "marker model {model} needs marker {marker} (for {needed_by}), which the file does not have"
-    )]
-    MissingMarker {
-        model: String,
-        marker: String,
-        needed_by: String,
-    },
-    #[error(
-        "marker model {model} needs subject measurement {vsk_name} (or config override subject.{key})"
-    )]
-    MissingMeasurement {
-        model: String,
-        vsk_name: String,
-        key: String,
-    },
+    #[error("marker model {model} needs marker {marker} (for {needed_by}), which the file does not have")]
+    MissingMarker { model: String, marker: String, needed_by: String },
+    #[error("marker model {model} needs subject measurement {vsk_name} (or config override subject.{key})")]
+    MissingMeasurement { model: String, vsk_name: String, key: String },
     #[error("marker model {model}: point {point} needs a static calibration trial (cluster)")]
     NeedsCalibration { model: String, point: String },
     #[error("marker model {model}: calibration of {point} failed: {message}")]
-    Calibration {
-        model: String,
-        point: String,
-        message: String,
-    },
+    Calibration { model: String, point: String, message: String },
     #[error("marker model {model}: no marker series is empty of frames or points")]
     Empty { model: String },
 }
@@ -351,10 +320,8 @@ pub struct SegmentDef {
 
 /// Parses and validates a model file. `source_name` names the file in errors.
 pub fn parse(text: &str, source_name: &str) -> Result<MarkerModel, ModelError> {
-    let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Parse {
-        source_name: source_name.to_string(),
-        message: e.to_string(),
-    })?;
+    let file: ModelFile = toml::from_str(text)
+        .map_err(|e| ModelError::Parse { source_name: source_name.to_string(), message: e.to_string() })?;
     let model = MarkerModel {
         name: file.name,
         description: file.description,
@@ -369,10 +336,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<MarkerModel, ModelError> {
 
 /// All shipped models, parsed.
 pub fn builtin_models() -> Result<Vec<MarkerModel>, ModelError> {
-    BUILTIN_MODELS
-        .iter()
-        .map(|(file, text)| parse(text, file))
-        .collect()
+    BUILTIN_MODELS.iter().map(|(file, text)| parse(text, file)).collect()
 }
 
 /// A shipped model by name.
@@ -381,18 +345,12 @@ pub fn builtin(name: &str) -> Result<Option<MarkerModel>, ModelError> {
 }
 
 fn validate(m: &MarkerModel) -> Result<(), ModelError> {
-    let bad = |message: String| ModelError::Invalid {
-        model: m.name.clone(),
-        message,
-    };
+    let bad = |message: String| ModelError::Invalid { model: m.name.clone(), message };
     if m.name.trim().is_empty() {
         return Err(bad("empty name".into()));
     }
     if !(m.marker_radius.is_finite() && m.marker_radius >= 0.0 && m.marker_radius < 0.05) {
-        return Err(bad(format!(
-            "marker_radius {} m is not plausible",
-            m.marker_radius
-        )));
+        return Err(bad(format!("marker_radius {} m is not plausible", m.marker_radius)));
     }
     let point_names: BTreeSet<&str> = m.points.iter().map(|p| p.name.as_str()).collect();
     // Points may use only points defined earlier (no cycles) and frames defined anywhere whose
@@ -402,10 +360,7 @@ fn validate(m: &MarkerModel) -> Result<(), ModelError> {
     for (i, p) in m.points.iter().enumerate() {
         for r in point_refs(&p.construction) {
             if point_names.contains(r) && !seen.contains(r) && first_index(r) >= Some(i) {
-                return Err(bad(format!(
-                    "point {} uses point {r} before it is defined",
-                    p.name
-                )));
+                return Err(bad(format!("point {} uses point {r} before it is defined", p.name)));
             }
         }
         for f in frame_refs(&p.construction) {
@@ -414,19 +369,13 @@ fn validate(m: &MarkerModel) -> Result<(), ModelError> {
             };
             for r in frame_def_refs(fd) {
                 if point_names.contains(r) && !seen.contains(r) {
-                    return Err(bad(format!(
-                        "frame {f} (used by point {}) uses point {r} defined later",
-                        p.name
-                    )));
+                    return Err(bad(format!("frame {f} (used by point {}) uses point {r} defined later", p.name)));
                 }
             }
         }
         match &p.construction {
             Construction::Midpoint { of } if of.len() < 2 => {
-                return Err(bad(format!(
-                    "midpoint {} needs at least two points",
-                    p.name
-                )));
+                return Err(bad(format!("midpoint {} needs at least two points", p.name)));
             }
             Construction::Offset { along, .. } if SignedAxis::parse(along).is_none() => {
                 return Err(bad(format!("point {}: bad axis {along}", p.name)));
@@ -440,16 +389,10 @@ fn validate(m: &MarkerModel) -> Result<(), ModelError> {
                 return Err(bad(format!("point {}: unknown measurement {meas}", p.name)));
             }
         }
-        if let Construction::Chord {
-            wand_rotation: Some(a),
-            ..
-        } = &p.construction
+        if let Construction::Chord { wand_rotation: Some(a), .. } = &p.construction
             && Measurement::from_key(&a.measurement).is_none()
         {
-            return Err(bad(format!(
-                "point {}: unknown measurement {}",
-                p.name, a.measurement
-            )));
+            return Err(bad(format!("point {}: unknown measurement {}", p.name, a.measurement)));
         }
         seen.insert(p.name.as_str());
     }
@@ -465,25 +408,16 @@ fn validate(m: &MarkerModel) -> Result<(), ModelError> {
         if !dup.insert(s.name.as_str()) {
             return Err(bad(format!("segment {} defined twice", s.name)));
         }
-        let long = AxisDef {
-            axis: "y".into(),
-            from: String::new(),
-            to: String::new(),
-        };
+        let long = AxisDef { axis: "y".into(), from: String::new(), to: String::new() };
         check_axes(&m.name, &s.name, &long, &s.third)?;
     }
     Ok(())
 }
 
 fn check_axes(model: &str, owner: &str, a: &AxisDef, b: &AxisDef) -> Result<(), ModelError> {
-    let bad = |message: String| ModelError::Invalid {
-        model: model.to_string(),
-        message,
-    };
-    let pa =
-        SignedAxis::parse(&a.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", a.axis)))?;
-    let pb =
-        SignedAxis::parse(&b.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", b.axis)))?;
+    let bad = |message: String| ModelError::Invalid { model: model.to_string(), message };
+    let pa = SignedAxis::parse(&a.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", a.axis)))?;
+    let pb = SignedAxis::parse(&b.axis).ok_or_else(|| bad(format!("{owner}: bad axis {}", b.axis)))?;
     if pa.index == pb.index {
         return Err(bad(format!("{owner}: both directions name the same axis")));
     }
@@ -506,31 +440,12 @@ fn point_refs(c: &Construction) -> Vec<&str> {
             }
             r
         }
-        Construction::DavisHip {
-            asis_left,
-            asis_right,
-            ..
-        } => vec![asis_left, asis_right],
-        Construction::HarringtonHip {
-            asis_left,
-            asis_right,
-            psis_mid,
-            ..
-        }
-        | Construction::ScaledHip {
-            asis_left,
-            asis_right,
-            psis_mid,
-            ..
-        } => {
+        Construction::DavisHip { asis_left, asis_right, .. } => vec![asis_left, asis_right],
+        Construction::HarringtonHip { asis_left, asis_right, psis_mid, .. }
+        | Construction::ScaledHip { asis_left, asis_right, psis_mid, .. } => {
             vec![asis_left, asis_right, psis_mid]
         }
-        Construction::Chord {
-            proximal,
-            wand,
-            joint_marker,
-            ..
-        } => vec![proximal, wand, joint_marker],
+        Construction::Chord { proximal, wand, joint_marker, .. } => vec![proximal, wand, joint_marker],
     }
 }
 
@@ -552,13 +467,7 @@ fn frame_refs(c: &Construction) -> Vec<&str> {
 }
 
 fn frame_def_refs(f: &FrameDef) -> [&str; 5] {
-    [
-        &f.origin,
-        &f.primary.from,
-        &f.primary.to,
-        &f.secondary.from,
-        &f.secondary.to,
-    ]
+    [&f.origin, &f.primary.from, &f.primary.to, &f.secondary.from, &f.secondary.to]
 }
 
 fn distances(c: &Construction) -> Vec<&Distance> {
@@ -598,40 +507,16 @@ type SidedEntry = (&'static str, &'static str, fn(Side) -> Measurement);
 
 const SIDED: [SidedEntry; 11] = [
     ("leg_length", "LegLength", Measurement::LegLength),
-    (
-        "asis_trocanter_distance",
-        "AsisTrocanterDistance",
-        Measurement::AsisTrocanterDistance,
-    ),
+    ("asis_trocanter_distance", "AsisTrocanterDistance", Measurement::AsisTrocanterDistance),
     ("knee_width", "KneeWidth", Measurement::KneeWidth),
     ("ankle_width", "AnkleWidth", Measurement::AnkleWidth),
-    (
-        "tibial_torsion",
-        "TibialTorsion",
-        Measurement::TibialTorsion,
-    ),
-    (
-        "shoulder_offset",
-        "ShoulderOffset",
-        Measurement::ShoulderOffset,
-    ),
+    ("tibial_torsion", "TibialTorsion", Measurement::TibialTorsion),
+    ("shoulder_offset", "ShoulderOffset", Measurement::ShoulderOffset),
     ("elbow_width", "ElbowWidth", Measurement::ElbowWidth),
     ("wrist_width", "WristWidth", Measurement::WristWidth),
-    (
-        "hand_thickness",
-        "HandThickness",
-        Measurement::HandThickness,
-    ),
-    (
-        "thigh_rotation",
-        "ThighRotation",
-        Measurement::ThighRotation,
-    ),
-    (
-        "shank_rotation",
-        "ShankRotation",
-        Measurement::ShankRotation,
-    ),
+    ("hand_thickness", "HandThickness", Measurement::HandThickness),
+    ("thigh_rotation", "ThighRotation", Measurement::ThighRotation),
+    ("shank_rotation", "ShankRotation", Measurement::ShankRotation),
 ];
 
 impl Measurement {
@@ -645,10 +530,7 @@ impl Measurement {
         } else {
             (key.strip_suffix("_right")?, Side::Right)
         };
-        SIDED
-            .iter()
-            .find(|(k, _, _)| *k == stem)
-            .map(|(_, _, f)| f(side))
+        SIDED.iter().find(|(k, _, _)| *k == stem).map(|(_, _, f)| f(side))
     }
 
     fn parts(self) -> (&'static str, &'static str, Option<Side>) {
@@ -709,17 +591,12 @@ impl Measurement {
             Measurement::AnkleWidth(Side::Right) => s.ankle_width_right,
             _ => None,
         };
-        typed
-            .or_else(|| other_value(s, &self.processing_name()))
-            .filter(|v| v.is_finite())
+        typed.or_else(|| other_value(s, &self.processing_name())).filter(|v| v.is_finite())
     }
 }
 
 fn other_value(s: &Subject, name: &str) -> Option<f64> {
-    s.other
-        .iter()
-        .find(|(k, _)| k.eq_ignore_ascii_case(name))
-        .map(|(_, v)| *v)
+    s.other.iter().find(|(k, _)| k.eq_ignore_ascii_case(name)).map(|(_, v)| *v)
 }
 
 /// The measurements available to one evaluation, with their provenance resolved.
@@ -742,13 +619,11 @@ impl Measurements<'_> {
     }
 
     fn get(&mut self, m: Measurement) -> Result<f64, ModelError> {
-        let v = self
-            .lookup(m)
-            .ok_or_else(|| ModelError::MissingMeasurement {
-                model: self.model.to_string(),
-                vsk_name: m.vsk_name(),
-                key: m.key(),
-            })?;
+        let v = self.lookup(m).ok_or_else(|| ModelError::MissingMeasurement {
+            model: self.model.to_string(),
+            vsk_name: m.vsk_name(),
+            key: m.key(),
+        })?;
         self.used.insert(m.key(), v);
         Ok(v)
     }
@@ -778,16 +653,8 @@ impl Measurements<'_> {
 /// Marker radius (m): override `marker_radius`, else the subject's `MarkerDiameter`/2 (a value
 /// above 0.2 is taken as millimetres, since Nexus writes PROCESSING:MarkerDiameter in mm and a
 /// unit-less name may escape the importer's conversion), else the model default.
-pub fn marker_radius(
-    model: &MarkerModel,
-    subject: &Subject,
-    overrides: &BTreeMap<String, f64>,
-) -> f64 {
-    if let Some(r) = overrides
-        .get("marker_radius")
-        .copied()
-        .filter(|r| r.is_finite() && *r >= 0.0)
-    {
+pub fn marker_radius(model: &MarkerModel, subject: &Subject, overrides: &BTreeMap<String, f64>) -> f64 {
+    if let Some(r) = overrides.get("marker_radius").copied().filter(|r| r.is_finite() && *r >= 0.0) {
         return r;
     }
     match other_value(subject, "MarkerDiameter").filter(|d| d.is_finite() && *d > 0.0) {
@@ -822,10 +689,7 @@ pub struct SegmentFrames {
 impl SegmentFrames {
     /// Proximal–distal distance per valid sample (m).
     pub fn lengths(&self) -> Vec<f64> {
-        (0..self.valid.len())
-            .filter(|&i| self.valid[i])
-            .map(|i| (self.proximal[i] - self.distal[i]).norm())
-            .collect()
+        (0..self.valid.len()).filter(|&i| self.valid[i]).map(|i| (self.proximal[i] - self.distal[i]).norm()).collect()
     }
 }
 
@@ -875,11 +739,7 @@ fn resolve_plan<'m>(
         v
     };
     let available = |r: &str, chosen: &BTreeMap<&str, &PointDef>| -> bool {
-        if point_names.contains(r) {
-            chosen.contains_key(r)
-        } else {
-            markers.contains(r)
-        }
+        if point_names.contains(r) { chosen.contains_key(r) } else { markers.contains(r) }
     };
     for name in names_in_order {
         for p in model.points.iter().filter(|p| p.name == name) {
@@ -900,10 +760,7 @@ fn resolve_plan<'m>(
                         // The most useful thing to say: the markers are there, the static is not.
                         first_missing.insert(
                             name,
-                            ModelError::NeedsCalibration {
-                                model: model.name.clone(),
-                                point: name.to_string(),
-                            },
+                            ModelError::NeedsCalibration { model: model.name.clone(), point: name.to_string() },
                         );
                         continue;
                     }
@@ -918,11 +775,8 @@ fn resolve_plan<'m>(
                 }
             }
             if missing.is_none() {
-                missing = refs
-                    .iter()
-                    .chain(frame_inputs.iter())
-                    .find(|r| !available(r, &chosen))
-                    .map(|r| r.to_string());
+                missing =
+                    refs.iter().chain(frame_inputs.iter()).find(|r| !available(r, &chosen)).map(|r| r.to_string());
             }
             match missing {
                 None => {
@@ -932,19 +786,13 @@ fn resolve_plan<'m>(
                 Some(m) if m.is_empty() => {}
                 Some(m) => {
                     let err = if point_names.contains(m.as_str()) {
-                        first_missing.get(m.as_str()).cloned().unwrap_or(
-                            ModelError::MissingMarker {
-                                model: model.name.clone(),
-                                marker: m.clone(),
-                                needed_by: name.to_string(),
-                            },
-                        )
-                    } else {
-                        ModelError::MissingMarker {
+                        first_missing.get(m.as_str()).cloned().unwrap_or(ModelError::MissingMarker {
                             model: model.name.clone(),
-                            marker: m,
+                            marker: m.clone(),
                             needed_by: name.to_string(),
-                        }
+                        })
+                    } else {
+                        ModelError::MissingMarker { model: model.name.clone(), marker: m, needed_by: name.to_string() }
                     };
                     first_missing.entry(name).or_insert(err);
                 }
@@ -954,12 +802,10 @@ fn resolve_plan<'m>(
     // Every point and every segment's inputs must resolve.
     for p in &model.points {
         if !chosen.contains_key(p.name.as_str()) {
-            return Err(first_missing
-                .remove(p.name.as_str())
-                .unwrap_or(ModelError::Invalid {
-                    model: model.name.clone(),
-                    message: format!("point {} cannot be built", p.name),
-                }));
+            return Err(first_missing.remove(p.name.as_str()).unwrap_or(ModelError::Invalid {
+                model: model.name.clone(),
+                message: format!("point {} cannot be built", p.name),
+            }));
         }
     }
     for s in &model.segments {
@@ -982,32 +828,20 @@ pub fn applies_to(model: &MarkerModel, marker_names: &[String]) -> Result<(), Mo
     let set: BTreeSet<&str> = marker_names.iter().map(String::as_str).collect();
     let fake = Calibration {
         model: model.name.clone(),
-        local: model
-            .points
-            .iter()
-            .map(|p| (p.name.clone(), Vec3::zeros()))
-            .collect(),
+        local: model.points.iter().map(|p| (p.name.clone(), Vec3::zeros())).collect(),
     };
     resolve_plan(model, &set, Some(&fake), false).map(|_| ())
 }
 
 /// Picks the model for a marker set: among those that apply, the one with the most segments,
 /// then the most joint centres, then the first in `models`. `None` when none applies.
-pub fn select_model<'a>(
-    models: &'a [MarkerModel],
-    marker_names: &[String],
-) -> Option<&'a MarkerModel> {
+pub fn select_model<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> Option<&'a MarkerModel> {
     let mut best: Option<(&MarkerModel, (usize, usize))> = None;
     for m in models {
         if applies_to(m, marker_names).is_err() {
             continue;
         }
-        let joints: BTreeSet<&str> = m
-            .points
-            .iter()
-            .filter(|p| p.joint)
-            .map(|p| p.name.as_str())
-            .collect();
+        let joints: BTreeSet<&str> = m.points.iter().filter(|p| p.joint).map(|p| p.name.as_str()).collect();
         let score = (m.segments.len(), joints.len());
         if best.is_none_or(|(_, s)| score > s) {
             best = Some((m, score));
@@ -1057,13 +891,7 @@ impl Evaluator<'_> {
     fn marker_track(&self, name: &str) -> Track {
         let n = self.n();
         match self.markers.index_of(name) {
-            Some(p) => (0..n)
-                .map(|f| {
-                    self.markers
-                        .get(f, p)
-                        .filter(|v| v.iter().all(|c| c.is_finite()))
-                })
-                .collect(),
+            Some(p) => (0..n).map(|f| self.markers.get(f, p).filter(|v| v.iter().all(|c| c.is_finite()))).collect(),
             None => vec![None; n],
         }
     }
@@ -1072,31 +900,19 @@ impl Evaluator<'_> {
         if let Some(f) = self.frames.get(name) {
             return Ok(f.clone());
         }
-        let fd = self
-            .model
-            .frames
-            .iter()
-            .find(|f| f.name == name)
-            .ok_or_else(|| ModelError::Invalid {
-                model: self.model.name.clone(),
-                message: format!("unknown frame {name}"),
-            })?;
+        let fd = self.model.frames.iter().find(|f| f.name == name).ok_or_else(|| ModelError::Invalid {
+            model: self.model.name.clone(),
+            message: format!("unknown frame {name}"),
+        })?;
         let v = self.build_frame(&fd.origin, &fd.primary, &fd.secondary)?;
         self.frames.insert(name.to_string(), v.clone());
         Ok(v)
     }
 
-    fn build_frame(
-        &self,
-        origin: &str,
-        primary: &AxisDef,
-        secondary: &AxisDef,
-    ) -> Result<PoseTrack, ModelError> {
+    fn build_frame(&self, origin: &str, primary: &AxisDef, secondary: &AxisDef) -> Result<PoseTrack, ModelError> {
         let axis = |a: &str| {
-            SignedAxis::parse(a).ok_or_else(|| ModelError::Invalid {
-                model: self.model.name.clone(),
-                message: format!("bad axis {a}"),
-            })
+            SignedAxis::parse(a)
+                .ok_or_else(|| ModelError::Invalid { model: self.model.name.clone(), message: format!("bad axis {a}") })
         };
         let (pa, sa) = (axis(&primary.axis)?, axis(&secondary.axis)?);
         let o = self.track(origin);
@@ -1105,10 +921,7 @@ impl Evaluator<'_> {
         Ok((0..self.n())
             .map(|f| {
                 let r = frame_from_directions((pa, p1[f]? - p0[f]?), (sa, s1[f]? - s0[f]?))?;
-                Some(Pose {
-                    origin: o[f]?,
-                    rotation: r,
-                })
+                Some(Pose { origin: o[f]?, rotation: r })
             })
             .collect())
     }
@@ -1126,55 +939,32 @@ impl Evaluator<'_> {
                 })?;
                 let fr = self.frame(frame)?;
                 let s = if ax.positive { 1.0 } else { -1.0 };
-                Ok(fr
-                    .iter()
-                    .map(|o| o.map(|p| p.rotation.column(ax.index) * s))
-                    .collect())
+                Ok(fr.iter().map(|o| o.map(|p| p.rotation.column(ax.index) * s)).collect())
             }
         }
     }
 
     /// Pelvis width PW (inter-ASIS: the subject's measurement, else the trial mean of the marker
     /// distance) and depth PD (trial mean of the mid-ASIS to mid-PSIS distance), in metres.
-    fn pelvis_width_depth(
-        &mut self,
-        asis_left: &str,
-        asis_right: &str,
-        psis_mid: &str,
-    ) -> (f64, f64) {
+    fn pelvis_width_depth(&mut self, asis_left: &str, asis_right: &str, psis_mid: &str) -> (f64, f64) {
         let n = self.n();
-        let asis_from_markers = self
-            .mean_distance(asis_left, asis_right)
-            .unwrap_or(f64::NAN);
-        let pw = self
-            .meas
-            .get_or(Measurement::InterAsisDistance, asis_from_markers);
+        let asis_from_markers = self.mean_distance(asis_left, asis_right).unwrap_or(f64::NAN);
+        let pw = self.meas.get_or(Measurement::InterAsisDistance, asis_from_markers);
         let mid_asis: Track = {
             let (l, r) = (self.track(asis_left), self.track(asis_right));
             (0..n).map(|f| Some((l[f]? + r[f]?) / 2.0)).collect()
         };
         let psis = self.track(psis_mid);
-        let depths: Vec<f64> = mid_asis
-            .iter()
-            .zip(&psis)
-            .filter_map(|(a, b)| Some((a.as_ref()? - b.as_ref()?).norm()))
-            .collect();
-        let pd = if depths.is_empty() {
-            f64::NAN
-        } else {
-            depths.iter().sum::<f64>() / depths.len() as f64
-        };
+        let depths: Vec<f64> =
+            mid_asis.iter().zip(&psis).filter_map(|(a, b)| Some((a.as_ref()? - b.as_ref()?).norm())).collect();
+        let pd = if depths.is_empty() { f64::NAN } else { depths.iter().sum::<f64>() / depths.len() as f64 };
         (pw, pd)
     }
 
     /// Mean over the samples where both are valid of |a − b| (m).
     fn mean_distance(&self, a: &str, b: &str) -> Option<f64> {
         let (ta, tb) = (self.track(a), self.track(b));
-        let d: Vec<f64> = ta
-            .iter()
-            .zip(&tb)
-            .filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).norm()))
-            .collect();
+        let d: Vec<f64> = ta.iter().zip(&tb).filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).norm())).collect();
         (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
     }
 
@@ -1195,56 +985,31 @@ impl Evaluator<'_> {
                     })
                     .collect()
             }
-            Construction::Offset {
-                from,
-                frame,
-                along,
-                distance,
-            } => {
+            Construction::Offset { from, frame, along, distance } => {
                 let ax = SignedAxis::parse(along).ok_or_else(|| ModelError::Invalid {
                     model: model.clone(),
                     message: format!("bad axis {along}"),
                 })?;
-                let d = self.meas.distance(distance, self.radius)?
-                    * if ax.positive { 1.0 } else { -1.0 };
+                let d = self.meas.distance(distance, self.radius)? * if ax.positive { 1.0 } else { -1.0 };
                 let base = self.track(from);
                 let fr = self.frame(frame)?;
-                (0..n)
-                    .map(|f| Some(base[f]? + fr[f]?.rotation.column(ax.index) * d))
-                    .collect()
+                (0..n).map(|f| Some(base[f]? + fr[f]?.rotation.column(ax.index) * d)).collect()
             }
-            Construction::Cross {
-                origin,
-                u,
-                v,
-                distance,
-            } => {
+            Construction::Cross { origin, u, v, distance } => {
                 let d = self.meas.distance(distance, self.radius)?;
                 let o = self.track(origin);
                 let (u, v) = (self.vector(u)?, self.vector(v)?);
-                (0..n)
-                    .map(|f| Some(o[f]? + unit(u[f]?.cross(&v[f]?))? * d))
-                    .collect()
+                (0..n).map(|f| Some(o[f]? + unit(u[f]?.cross(&v[f]?))? * d)).collect()
             }
-            Construction::DavisHip {
-                side,
-                frame,
-                asis_left,
-                asis_right,
-            } => {
+            Construction::DavisHip { side, frame, asis_left, asis_right } => {
                 let ll_l = self.meas.get(Measurement::LegLength(Side::Left))?;
                 let ll_r = self.meas.get(Measurement::LegLength(Side::Right))?;
                 let ll_side = if *side == Side::Left { ll_l } else { ll_r };
-                let asis_from_markers = self
-                    .mean_distance(asis_left, asis_right)
-                    .unwrap_or(f64::NAN);
-                let inter_asis = self
+                let asis_from_markers = self.mean_distance(asis_left, asis_right).unwrap_or(f64::NAN);
+                let inter_asis = self.meas.get_or(Measurement::InterAsisDistance, asis_from_markers);
+                let troc = self
                     .meas
-                    .get_or(Measurement::InterAsisDistance, asis_from_markers);
-                let troc = self.meas.get_or(
-                    Measurement::AsisTrocanterDistance(*side),
-                    default_asis_trocanter(ll_side * 1e3) * 1e-3,
-                );
+                    .get_or(Measurement::AsisTrocanterDistance(*side), default_asis_trocanter(ll_side * 1e3) * 1e-3);
                 let local = joint_centres::davis_hip(
                     &DavisInputs {
                         mean_leg_length: (ll_l + ll_r) / 2.0 * 1e3,
@@ -1256,26 +1021,15 @@ impl Evaluator<'_> {
                 ) * 1e-3;
                 self.apply_local(frame, local)?
             }
-            Construction::HarringtonHip {
-                side,
-                frame,
-                asis_left,
-                asis_right,
-                psis_mid,
-                use_leg_length,
-            } => {
+            Construction::HarringtonHip { side, frame, asis_left, asis_right, psis_mid, use_leg_length } => {
                 let (pw, pd) = self.pelvis_width_depth(asis_left, asis_right, psis_mid);
                 let ll = if *use_leg_length {
                     let l = self.meas.lookup(Measurement::LegLength(Side::Left));
                     let r = self.meas.lookup(Measurement::LegLength(Side::Right));
                     match (l, r) {
                         (Some(l), Some(r)) => {
-                            self.meas
-                                .used
-                                .insert(Measurement::LegLength(Side::Left).key(), l);
-                            self.meas
-                                .used
-                                .insert(Measurement::LegLength(Side::Right).key(), r);
+                            self.meas.used.insert(Measurement::LegLength(Side::Left).key(), l);
+                            self.meas.used.insert(Measurement::LegLength(Side::Right).key(), r);
                             Some((l + r) / 2.0 * 1e3)
                         }
                         _ => None,
@@ -1285,73 +1039,40 @@ impl Evaluator<'_> {
                 };
                 self.meas.used.insert("pelvis_depth".into(), pd);
                 let local = joint_centres::harrington_hip(
-                    &HarringtonInputs {
-                        pelvis_width: pw * 1e3,
-                        pelvis_depth: pd * 1e3,
-                        leg_length: ll,
-                    },
+                    &HarringtonInputs { pelvis_width: pw * 1e3, pelvis_depth: pd * 1e3, leg_length: ll },
                     *side,
                 ) * 1e-3;
                 self.apply_local(frame, local)?
             }
-            Construction::ScaledHip {
-                side,
-                frame,
-                asis_left,
-                asis_right,
-                psis_mid,
-                posterior,
-                lateral,
-                inferior,
-            } => {
+            Construction::ScaledHip { side, frame, asis_left, asis_right, psis_mid, posterior, lateral, inferior } => {
                 let (pw, pd) = self.pelvis_width_depth(asis_left, asis_right, psis_mid);
                 self.meas.used.insert("pelvis_depth".into(), pd);
                 let local = joint_centres::scaled_hip(
-                    &ScaledHipRatios {
-                        posterior: *posterior,
-                        lateral: *lateral,
-                        inferior: *inferior,
-                    },
+                    &ScaledHipRatios { posterior: *posterior, lateral: *lateral, inferior: *inferior },
                     pw,
                     pd,
                     *side,
                 );
                 self.apply_local(frame, local)?
             }
-            Construction::Chord {
-                proximal,
-                wand,
-                joint_marker,
-                delta,
-                wand_rotation,
-            } => {
+            Construction::Chord { proximal, wand, joint_marker, delta, wand_rotation } => {
                 let d = self.meas.distance(delta, self.radius)?;
                 let angle = match wand_rotation {
                     Some(a) => {
-                        let m = Measurement::from_key(&a.measurement).ok_or_else(|| {
-                            ModelError::Invalid {
-                                model: model.clone(),
-                                message: format!("unknown measurement {}", a.measurement),
-                            }
+                        let m = Measurement::from_key(&a.measurement).ok_or_else(|| ModelError::Invalid {
+                            model: model.clone(),
+                            message: format!("unknown measurement {}", a.measurement),
                         })?;
                         // PiG treats an absent rotation offset as zero.
                         a.sign * self.meas.get_or(m, 0.0)
                     }
                     None => 0.0,
                 };
-                let (j, w, k) = (
-                    self.track(proximal),
-                    self.track(wand),
-                    self.track(joint_marker),
-                );
+                let (j, w, k) = (self.track(proximal), self.track(wand), self.track(joint_marker));
                 (0..n)
                     .map(|f| {
                         let (j, w, k) = (j[f]?, w[f]?, k[f]?);
-                        let w = if angle != 0.0 {
-                            k + rotate_about(w - k, j - k, angle)?
-                        } else {
-                            w
-                        };
+                        let w = if angle != 0.0 { k + rotate_about(w - k, j - k, angle)? } else { w };
                         chord(j, w, k, d)
                     })
                     .collect()
@@ -1361,14 +1082,9 @@ impl Evaluator<'_> {
                     .calibration
                     .and_then(|c| c.local.get(&p.name))
                     .copied()
-                    .ok_or_else(|| ModelError::NeedsCalibration {
-                        model: model.clone(),
-                        point: p.name.clone(),
-                    })?;
+                    .ok_or_else(|| ModelError::NeedsCalibration { model: model.clone(), point: p.name.clone() })?;
                 let [a, b, c] = [0, 1, 2].map(|i| self.marker_track(&markers[i]));
-                (0..n)
-                    .map(|f| Some(a[f]? + cluster_frame(a[f]?, b[f]?, c[f]?)? * local))
-                    .collect()
+                (0..n).map(|f| Some(a[f]? + cluster_frame(a[f]?, b[f]?, c[f]?)? * local)).collect()
             }
         })
     }
@@ -1377,21 +1093,13 @@ impl Evaluator<'_> {
         if !local.iter().all(|c| c.is_finite()) {
             return Ok(vec![None; self.n()]);
         }
-        Ok(self
-            .frame(frame)?
-            .iter()
-            .map(|o| o.map(|p| p.origin + p.rotation * local))
-            .collect())
+        Ok(self.frame(frame)?.iter().map(|o| o.map(|p| p.origin + p.rotation * local)).collect())
     }
 
     fn segment(&self, s: &SegmentDef) -> Result<SegmentFrames, ModelError> {
         let prox = self.track(&s.proximal);
         let dist = self.track(&s.distal);
-        let long = AxisDef {
-            axis: "y".into(),
-            from: s.distal.clone(),
-            to: s.proximal.clone(),
-        };
+        let long = AxisDef { axis: "y".into(), from: s.distal.clone(), to: s.proximal.clone() };
         let fr = self.build_frame(&s.proximal, &long, &s.third)?;
         let n = self.n();
         let mut out = SegmentFrames {
@@ -1426,19 +1134,12 @@ fn evaluator<'a>(
     calibration: Option<&'a Calibration>,
 ) -> Result<Evaluator<'a>, ModelError> {
     if markers.frames() == 0 || markers.names.is_empty() {
-        return Err(ModelError::Empty {
-            model: model.name.clone(),
-        });
+        return Err(ModelError::Empty { model: model.name.clone() });
     }
     Ok(Evaluator {
         model,
         markers,
-        meas: Measurements {
-            model: &model.name,
-            subject,
-            overrides,
-            used: BTreeMap::new(),
-        },
+        meas: Measurements { model: &model.name, subject, overrides, used: BTreeMap::new() },
         radius: marker_radius(model, subject, overrides),
         points: BTreeMap::new(),
         frames: BTreeMap::new(),
@@ -1483,8 +1184,7 @@ pub fn compute(
         }
     }
     let n = markers.frames();
-    let mut jc =
-        PointSeries::new_invalid(PointKind::Markers, markers.time, joint_names.clone(), "m");
+    let mut jc = PointSeries::new_invalid(PointKind::Markers, markers.time, joint_names.clone(), "m");
     for (pi, name) in joint_names.iter().enumerate() {
         let t = ev.track(name);
         for (f, v) in t.iter().enumerate().take(n) {
@@ -1495,11 +1195,7 @@ pub fn compute(
             }
         }
     }
-    let segments = model
-        .segments
-        .iter()
-        .map(|s| ev.segment(s))
-        .collect::<Result<Vec<_>, _>>()?;
+    let segments = model.segments.iter().map(|s| ev.segment(s)).collect::<Result<Vec<_>, _>>()?;
     Ok(BodyKinematics {
         model: model.name.clone(),
         joint_centres: jc,
@@ -1522,10 +1218,7 @@ pub fn calibrate(
     let plan = resolve_plan(model, &names, None, true)?;
     let mut ev = evaluator(model, static_markers, subject, overrides, None)?;
     run(&mut ev, &plan)?;
-    let mut cal = Calibration {
-        model: model.name.clone(),
-        local: BTreeMap::new(),
-    };
+    let mut cal = Calibration { model: model.name.clone(), local: BTreeMap::new() };
     for p in &model.points {
         let Construction::Cluster { markers } = &p.construction else {
             continue;

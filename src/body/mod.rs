@@ -17,9 +17,7 @@ use thiserror::Error;
 use crate::units::{Kilograms, Metres};
 
 pub use inertia::{CylinderInertia, InertiaMethod, SEGMENT_DENSITY, cylinder_inertia};
-pub use segments::{
-    RadiiOfGyration, SegmentId, SegmentKind, SegmentParameters, SegmentTable, Sex, Side,
-};
+pub use segments::{RadiiOfGyration, SegmentId, SegmentKind, SegmentParameters, SegmentTable, Sex, Side};
 
 /// Why segment properties could not be computed.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -29,22 +27,14 @@ pub enum BodyError {
     #[error("segment {segment}: length {length} m is not a positive finite number")]
     InvalidLength { segment: &'static str, length: f64 },
     #[error("segment {segment}: {what} {value} is not a positive finite number")]
-    InvalidValue {
-        segment: &'static str,
-        what: &'static str,
-        value: f64,
-    },
+    InvalidValue { segment: &'static str, what: &'static str, value: f64 },
     #[error(
         "de Leva 1996 upper trunk: xiphion fraction {0} must be strictly between 0 and 1 (length \
          suprasternale→xiphion over suprasternale→omphalion)"
     )]
     InvalidXiphionFraction(f64),
     #[error("{table}: mass fractions sum to {sum}, not 1 within {tolerance}")]
-    MassFractionSum {
-        table: &'static str,
-        sum: f64,
-        tolerance: f64,
-    },
+    MassFractionSum { table: &'static str, sum: f64, tolerance: f64 },
 }
 
 /// Mass, centre of mass and inertia of one segment of one subject.
@@ -73,21 +63,12 @@ pub fn segment_properties(
         return Err(BodyError::InvalidBodyMass(body_mass.0));
     }
     if !(length.0.is_finite() && length.0 > 0.0) {
-        return Err(BodyError::InvalidLength {
-            segment: segment.name(),
-            length: length.0,
-        });
+        return Err(BodyError::InvalidLength { segment: segment.name(), length: length.0 });
     }
     let p = table.parameters(sex, segment.kind())?;
     let mass = Kilograms(p.mass_fraction * body_mass.0);
     let inertia = inertia::segment_inertia(segment.name(), mass, length, p.gyration)?;
-    Ok(SegmentProperties {
-        segment,
-        mass,
-        com_from_origin: Metres(p.com_fraction * length.0),
-        length,
-        inertia,
-    })
+    Ok(SegmentProperties { segment, mass, com_from_origin: Metres(p.com_fraction * length.0), length, inertia })
 }
 
 #[cfg(test)]
@@ -106,18 +87,10 @@ mod tests {
         .unwrap();
         assert!((p.mass.0 - 7.7).abs() < 1e-12);
         assert!((p.com_from_origin.0 - 0.475 * 0.42).abs() < 1e-12);
-        assert_eq!(
-            p.inertia.method,
-            InertiaMethod::UniformDensity {
-                density: SEGMENT_DENSITY
-            }
-        );
+        assert_eq!(p.inertia.method, InertiaMethod::UniformDensity { density: SEGMENT_DENSITY });
         // r = sqrt(7.7 / (1050 π 0.42)) = 0.07456 m.
         assert!((p.inertia.radius.0 - 0.074_56).abs() < 1e-5);
-        assert!(
-            (p.inertia.x - 7.7 * (3.0 * p.inertia.radius.0.powi(2) + 0.42f64.powi(2)) / 12.0).abs()
-                < 1e-12
-        );
+        assert!((p.inertia.x - 7.7 * (3.0 * p.inertia.radius.0.powi(2) + 0.42f64.powi(2)) / 12.0).abs() < 1e-12);
     }
 
     #[test]
@@ -126,17 +99,9 @@ mod tests {
         let t = SegmentTable::Ae1992;
         assert!(segment_properties(t, Sex::Male, seg, Kilograms(0.0), Metres(0.2)).is_err());
         assert!(segment_properties(t, Sex::Male, seg, Kilograms(70.0), Metres(f64::NAN)).is_err());
-        let bad = SegmentTable::DeLeva1996 {
-            xiphion_fraction: 1.0,
-        };
+        let bad = SegmentTable::DeLeva1996 { xiphion_fraction: 1.0 };
         assert!(matches!(
-            segment_properties(
-                bad,
-                Sex::Male,
-                SegmentId::UpperTrunk,
-                Kilograms(70.0),
-                Metres(0.4)
-            ),
+            segment_properties(bad, Sex::Male, SegmentId::UpperTrunk, Kilograms(70.0), Metres(0.4)),
             Err(BodyError::InvalidXiphionFraction(_))
         ));
     }

@@ -66,10 +66,7 @@ impl SegmentKind {
 
     /// Whether the body has one of these per side.
     pub fn is_paired(self) -> bool {
-        !matches!(
-            self,
-            SegmentKind::LowerTrunk | SegmentKind::UpperTrunk | SegmentKind::Head
-        )
+        !matches!(self, SegmentKind::LowerTrunk | SegmentKind::UpperTrunk | SegmentKind::Head)
     }
 }
 
@@ -236,11 +233,9 @@ const fn row(
         mass_fraction: mass_pct / 100.0,
         com_fraction: com_pct / 100.0,
         gyration: match gyration_pct {
-            Some([s, t, l]) => Some(RadiiOfGyration {
-                sagittal: s / 100.0,
-                transverse: t / 100.0,
-                longitudinal: l / 100.0,
-            }),
+            Some([s, t, l]) => {
+                Some(RadiiOfGyration { sagittal: s / 100.0, transverse: t / 100.0, longitudinal: l / 100.0 })
+            }
             None => None,
         },
         origin,
@@ -255,65 +250,26 @@ const fn row(
 fn ae_1992(kind: SegmentKind) -> (SegmentParameters, SegmentParameters) {
     use SegmentKind as K;
     match kind {
-        K::Head => (
-            row(6.9, 82.1, None, "vertex", "tragion"),
-            row(7.5, 75.9, None, "vertex", "tragion"),
-        ),
+        K::Head => (row(6.9, 82.1, None, "vertex", "tragion"), row(7.5, 75.9, None, "vertex", "tragion")),
         K::UpperTrunk => (
             row(30.2, 42.8, None, "suprasternale", "10th-rib midpoint"),
             row(26.7, 43.8, None, "suprasternale", "10th-rib midpoint"),
         ),
         K::LowerTrunk => (
-            row(
-                18.7,
-                60.9,
-                None,
-                "10th-rib midpoint",
-                "greater-trochanter midpoint",
-            ),
-            row(
-                19.0,
-                59.7,
-                None,
-                "10th-rib midpoint",
-                "greater-trochanter midpoint",
-            ),
+            row(18.7, 60.9, None, "10th-rib midpoint", "greater-trochanter midpoint"),
+            row(19.0, 59.7, None, "10th-rib midpoint", "greater-trochanter midpoint"),
         ),
         K::UpperArm => (
             row(2.7, 52.9, None, "acromion", "elbow (radial head)"),
             row(2.6, 52.3, None, "acromion", "elbow (radial head)"),
         ),
         K::Forearm => (
-            row(
-                1.6,
-                41.5,
-                None,
-                "elbow (radial head)",
-                "wrist (styloid midpoint)",
-            ),
-            row(
-                1.5,
-                42.3,
-                None,
-                "elbow (radial head)",
-                "wrist (styloid midpoint)",
-            ),
+            row(1.6, 41.5, None, "elbow (radial head)", "wrist (styloid midpoint)"),
+            row(1.5, 42.3, None, "elbow (radial head)", "wrist (styloid midpoint)"),
         ),
         K::Hand => (
-            row(
-                0.6,
-                89.1,
-                None,
-                "wrist (styloid midpoint)",
-                "finger base (MP line)",
-            ),
-            row(
-                0.6,
-                90.8,
-                None,
-                "wrist (styloid midpoint)",
-                "finger base (MP line)",
-            ),
+            row(0.6, 89.1, None, "wrist (styloid midpoint)", "finger base (MP line)"),
+            row(0.6, 90.8, None, "wrist (styloid midpoint)", "finger base (MP line)"),
         ),
         K::Thigh => (
             row(11.0, 47.5, None, "greater trochanter (hip)", "knee"),
@@ -324,20 +280,8 @@ fn ae_1992(kind: SegmentKind) -> (SegmentParameters, SegmentParameters) {
             row(5.3, 41.0, None, "knee", "ankle (malleoli midpoint)"),
         ),
         K::Foot => (
-            row(
-                1.1,
-                100.0 - 59.5,
-                None,
-                "heel (pternion)",
-                "toe tip (acropodion)",
-            ),
-            row(
-                1.1,
-                100.0 - 59.4,
-                None,
-                "heel (pternion)",
-                "toe tip (acropodion)",
-            ),
+            row(1.1, 100.0 - 59.5, None, "heel (pternion)", "toe tip (acropodion)"),
+            row(1.1, 100.0 - 59.4, None, "heel (pternion)", "toe tip (acropodion)"),
         ),
     }
 }
@@ -419,13 +363,10 @@ fn combine(a: &SegmentParameters, b: &SegmentParameters, rho: f64) -> SegmentPar
     let gyration = match (a.gyration, b.gyration) {
         (Some(ka), Some(kb)) => {
             let about_com = |ra: f64, rb: f64| {
-                let i = ma * ((ra * la).powi(2) + (ca - c).powi(2))
-                    + mb * ((rb * lb).powi(2) + (cb - c).powi(2));
+                let i = ma * ((ra * la).powi(2) + (ca - c).powi(2)) + mb * ((rb * lb).powi(2) + (cb - c).powi(2));
                 (i / m).sqrt()
             };
-            let longitudinal =
-                ((ma * (ka.longitudinal * la).powi(2) + mb * (kb.longitudinal * lb).powi(2)) / m)
-                    .sqrt();
+            let longitudinal = ((ma * (ka.longitudinal * la).powi(2) + mb * (kb.longitudinal * lb).powi(2)) / m).sqrt();
             Some(RadiiOfGyration {
                 sagittal: about_com(ka.sagittal, kb.sagittal),
                 transverse: about_com(ka.transverse, kb.transverse),
@@ -434,13 +375,7 @@ fn combine(a: &SegmentParameters, b: &SegmentParameters, rho: f64) -> SegmentPar
         }
         _ => None,
     };
-    SegmentParameters {
-        mass_fraction: m,
-        com_fraction: c,
-        gyration,
-        origin: a.origin,
-        end: b.end,
-    }
+    SegmentParameters { mass_fraction: m, com_fraction: c, gyration, origin: a.origin, end: b.end }
 }
 
 impl SegmentTable {
@@ -472,10 +407,7 @@ impl SegmentTable {
 
     /// Sum of the mass fractions over the 15 segments.
     pub fn mass_fraction_sum(&self, sex: Sex) -> Result<f64, BodyError> {
-        SegmentId::ALL
-            .iter()
-            .map(|s| self.parameters(sex, s.kind()).map(|p| p.mass_fraction))
-            .sum()
+        SegmentId::ALL.iter().map(|s| self.parameters(sex, s.kind()).map(|p| p.mass_fraction)).sum()
     }
 
     /// Checks that the 15 mass fractions sum to 1 within 0.5 %.
@@ -485,11 +417,7 @@ impl SegmentTable {
         if (sum - 1.0).abs() <= tolerance {
             Ok(())
         } else {
-            Err(BodyError::MassFractionSum {
-                table: self.id(),
-                sum,
-                tolerance,
-            })
+            Err(BodyError::MassFractionSum { table: self.id(), sum, tolerance })
         }
     }
 }
@@ -498,9 +426,7 @@ impl SegmentTable {
 mod tests {
     use super::*;
 
-    const DE_LEVA: SegmentTable = SegmentTable::DeLeva1996 {
-        xiphion_fraction: 0.45,
-    };
+    const DE_LEVA: SegmentTable = SegmentTable::DeLeva1996 { xiphion_fraction: 0.45 };
 
     #[test]
     fn fifteen_distinct_segments() {
@@ -510,11 +436,7 @@ mod tests {
         assert_eq!(names.len(), 15);
         let paired = SegmentId::ALL.iter().filter(|s| s.side().is_some()).count();
         assert_eq!(paired, 12);
-        assert!(
-            SegmentId::ALL
-                .iter()
-                .all(|s| s.side().is_some() == s.kind().is_paired())
-        );
+        assert!(SegmentId::ALL.iter().all(|s| s.side().is_some() == s.kind().is_paired()));
     }
 
     #[test]
@@ -540,23 +462,15 @@ mod tests {
         assert_eq!(foot.origin, "heel (pternion)");
         // The trunk split sums to the whole trunk (48.9 % M, 45.7 % F).
         for (sex, whole) in [(Sex::Male, 0.489), (Sex::Female, 0.457)] {
-            let u = t
-                .parameters(sex, SegmentKind::UpperTrunk)
-                .unwrap()
-                .mass_fraction;
-            let l = t
-                .parameters(sex, SegmentKind::LowerTrunk)
-                .unwrap()
-                .mass_fraction;
+            let u = t.parameters(sex, SegmentKind::UpperTrunk).unwrap().mass_fraction;
+            let l = t.parameters(sex, SegmentKind::LowerTrunk).unwrap().mass_fraction;
             assert!((u + l - whole).abs() < 1e-12);
         }
     }
 
     #[test]
     fn de_leva_upper_trunk_combination() {
-        let p = DE_LEVA
-            .parameters(Sex::Male, SegmentKind::UpperTrunk)
-            .unwrap();
+        let p = DE_LEVA.parameters(Sex::Male, SegmentKind::UpperTrunk).unwrap();
         assert!((p.mass_fraction - 0.3229).abs() < 1e-12);
         assert_eq!((p.origin, p.end), ("SUPR", "OMPH"));
         // Centre of mass: (15.96·0.2999·0.45 + 16.33·(0.45 + 0.4502·0.55)) / 32.29.

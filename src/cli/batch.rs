@@ -46,16 +46,23 @@ pub fn run(args: &BatchArgs) -> anyhow::Result<ExitCode> {
     }
     std::fs::create_dir_all(&args.output)?;
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
-    let opts = BatchOptions { out_dir: args.output.clone(), config, jobs, force: args.force, import: ImportOptions::default(), strict };
+    let opts = BatchOptions {
+        out_dir: args.output.clone(),
+        config,
+        jobs,
+        force: args.force,
+        import: ImportOptions::default(),
+        strict,
+    };
     let registry = biomcap::stages::registry();
     let total = sessions.len();
     let started = Instant::now();
 
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(total as u64);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} sessions  {per_sec}  ETA {eta}  {msg}",
-        ) {
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} sessions  {per_sec}  ETA {eta}  {msg}")
+        {
             b.set_style(style);
         }
         b

@@ -39,7 +39,8 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
                 .with_context(|| format!("{}: cannot create", path.display()))?;
             let s = export_topic(&bytes, &args.topic, &mut tmp).with_context(ctx)?;
             tmp.flush()?;
-            biomcap::mcap_io::writer::persist(tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
+            biomcap::mcap_io::writer::persist(tmp, path)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
             eprintln!("wrote {} ({} rows, {} columns)", path.display(), s.rows, s.columns);
         }
     }

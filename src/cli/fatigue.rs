@@ -104,26 +104,15 @@ pub fn run_to_string(args: &FatigueArgs) -> anyhow::Result<String> {
 /// The library request described by `predict` arguments.
 pub fn predict_request(a: &PredictArgs) -> anyhow::Result<PredictRequest> {
     if a.target > 1.0 && a.target <= 100.0 {
-        bail!(
-            "--target is a fraction of M0 in (0, 1]; for {} % pass --target {}",
-            a.target,
-            a.target / 100.0
-        );
+        bail!("--target is a fraction of M0 in (0, 1]; for {} % pass --target {}", a.target, a.target / 100.0);
     }
     let params = LiuParams::new(Newtons(a.m0), a.b, a.f, a.r)?;
     let protocol = match (a.on, a.off) {
-        (Some(on), Some(off)) => Protocol::Intermittent {
-            on: Seconds(on),
-            off: Seconds(off),
-        },
+        (Some(on), Some(off)) => Protocol::Intermittent { on: Seconds(on), off: Seconds(off) },
         (None, None) => Protocol::Sustained,
         _ => bail!("--on and --off must be given together"),
     };
-    Ok(PredictRequest {
-        params,
-        target_fraction: a.target,
-        protocol,
-    })
+    Ok(PredictRequest { params, target_fraction: a.target, protocol })
 }
 
 fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
@@ -132,11 +121,7 @@ fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
         let svg = predict::curves_svg(&report)?;
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     }
-    Ok(if a.json {
-        predict::render_json(&report)? + "\n"
-    } else {
-        predict::render_text(&report)
-    })
+    Ok(if a.json { predict::render_json(&report)? + "\n" } else { predict::render_text(&report) })
 }
 
 /// The force magnitude over time from a session's `/dynamometer` channel (optionally one
@@ -156,7 +141,11 @@ fn dynamometer_series(path: &std::path::Path, label: Option<&str>) -> anyhow::Re
         force.push(f.norm());
     }
     let Some(&t0) = time.first() else {
-        bail!("{}: no dynamometer samples{}", path.display(), label.map(|l| format!(" labelled {l:?}")).unwrap_or_default());
+        bail!(
+            "{}: no dynamometer samples{}",
+            path.display(),
+            label.map(|l| format!(" labelled {l:?}")).unwrap_or_default()
+        );
     };
     time.iter_mut().for_each(|t| *t -= t0);
     Ok(force_csv::ForceSeries { time, force })
@@ -178,9 +167,5 @@ fn run_fit(a: &FitArgs) -> anyhow::Result<String> {
         let svg = fit::fit_plot_svg(&series.time, &series.force, &report);
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     }
-    Ok(if a.json {
-        render_fit_json(&report)? + "\n"
-    } else {
-        render_fit_text(&report)
-    })
+    Ok(if a.json { render_fit_json(&report)? + "\n" } else { render_fit_text(&report) })
 }

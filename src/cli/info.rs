@@ -29,7 +29,11 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn mb(bytes: u64) -> String {
-    if bytes >= 1 << 20 { format!("{:.1} MiB", bytes as f64 / (1 << 20) as f64) } else { format!("{:.1} KiB", bytes as f64 / 1024.0) }
+    if bytes >= 1 << 20 {
+        format!("{:.1} MiB", bytes as f64 / (1 << 20) as f64)
+    } else {
+        format!("{:.1} KiB", bytes as f64 / 1024.0)
+    }
 }
 
 /// The text a person reads.
@@ -75,7 +79,8 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         if let Some(u) = &c.unit {
             content.push(u.clone());
         }
-        let _ = writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", c.topic, c.schema, c.messages, rate, content.join(", "));
+        let _ =
+            writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", c.topic, c.schema, c.messages, rate, content.join(", "));
     }
     if !i.events.is_empty() {
         let _ = writeln!(s, "events:    {}", i.events.len());
@@ -98,7 +103,14 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         Some(p) => {
             let stages: Vec<&str> = p.stages.iter().map(|st| st.name.as_str()).collect();
             let sha = p.input_sha256.get(..12).unwrap_or(&p.input_sha256);
-            let _ = writeln!(s, "provenance: {} {}, input sha256 {}…, stages: {}", p.tool, p.version, sha, stages.join(", "));
+            let _ = writeln!(
+                s,
+                "provenance: {} {}, input sha256 {}…, stages: {}",
+                p.tool,
+                p.version,
+                sha,
+                stages.join(", ")
+            );
         }
         None => {
             let _ = writeln!(s, "provenance: none (raw import)");

@@ -16,20 +16,11 @@ pub struct ReportArgs {
 }
 
 pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
-    let bytes = std::fs::read(&args.file)
-        .with_context(|| format!("{}: cannot read", args.file.display()))?;
-    let title = args
-        .file
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let html = biomcap::report::report_bytes(&title, &bytes)
-        .with_context(|| args.file.display().to_string())?;
+    let bytes = std::fs::read(&args.file).with_context(|| format!("{}: cannot read", args.file.display()))?;
+    let title = args.file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let html = biomcap::report::report_bytes(&title, &bytes).with_context(|| args.file.display().to_string())?;
     let path = &args.output;
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let mut tmp = tempfile::Builder::new()
         .prefix(".biomcap-")
         .suffix(".partial")
@@ -37,8 +28,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("{}: cannot create", path.display()))?;
     tmp.write_all(html.as_bytes())?;
     tmp.flush()?;
-    tmp.persist(path)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    tmp.persist(path).with_context(|| format!("{}: cannot write", path.display()))?;
     eprintln!("wrote {} ({} bytes)", path.display(), html.len());
     Ok(ExitCode::SUCCESS)
 }

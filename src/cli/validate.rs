@@ -48,29 +48,21 @@ fn grf(args: &GrfArgs) -> anyhow::Result<ExitCode> {
         None => Config::default(),
     };
     let loaded = biomcap::mcap_io::load_file(&args.input)?;
-    let (v, mass_from_plates) = validate_session(&loaded.session, &config)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.input.display()))?;
+    let (v, mass_from_plates) =
+        validate_session(&loaded.session, &config).map_err(|e| anyhow::anyhow!("{}: {e}", args.input.display()))?;
     if mass_from_plates {
         eprintln!(
             "note: no body mass in the session: taken from the plates ({:.1} kg)",
             v.body_weight_n / biomcap::validate::grf::G
         );
     }
-    let text = if args.json {
-        serde_json::to_string_pretty(&v)? + "\n"
-    } else {
-        format_table(&v)
-    };
+    let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { format_table(&v) };
     // A closed pipe (`| head`) ends the output quietly.
     if std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes()).is_err() {
         return Ok(ExitCode::SUCCESS);
     }
     if let Some(dir) = &args.svg {
-        let stem = args
-            .input
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "grf".into());
+        let stem = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "grf".into());
         let written = write_svgs(&v, dir, &stem)?;
         eprintln!("wrote {} plots to {}", written.len(), dir.display());
     }

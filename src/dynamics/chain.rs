@@ -12,8 +12,7 @@
 use super::kinematics::{PointTrack, SegmentKinematics, SegmentPoses, SegmentState};
 use super::newton_euler::{SegmentInertia, residual, solve_segment};
 use super::{
-    AnatomicalMoment, DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side,
-    Wrench, gravity,
+    AnatomicalMoment, DynamicsError, JointId, JointLoad, PerJoint, PerSegment, SegmentId, Side, Wrench, gravity,
 };
 use crate::session::{Axis, Vec3};
 use crate::units::Hz;
@@ -49,10 +48,7 @@ impl BodyMotion {
         }
         for (joint, c) in joint_centres.iter() {
             let Some(c) = c else { continue };
-            for (field, got) in [
-                ("centre", c.position.len()),
-                ("centre validity", c.valid.len()),
-            ] {
+            for (field, got) in [("centre", c.position.len()), ("centre validity", c.valid.len())] {
                 if got != frames {
                     return Err(DynamicsError::LengthMismatch {
                         what: format!("{joint} {field}"),
@@ -62,11 +58,7 @@ impl BodyMotion {
                 }
             }
         }
-        Ok(Self {
-            frames,
-            segments,
-            joint_centres,
-        })
+        Ok(Self { frames, segments, joint_centres })
     }
 
     /// Differentiates every segment's poses ([`SegmentKinematics::from_poses`]) and checks
@@ -76,10 +68,7 @@ impl BodyMotion {
         poses: &PerSegment<Option<SegmentPoses>>,
         joint_centres: PerJoint<Option<PointTrack>>,
     ) -> Result<Self, DynamicsError> {
-        let frames = poses
-            .iter()
-            .find_map(|(_, p)| p.as_ref().map(|p| p.com.len()))
-            .unwrap_or(0);
+        let frames = poses.iter().find_map(|(_, p)| p.as_ref().map(|p| p.com.len())).unwrap_or(0);
         let mut segments: PerSegment<Option<SegmentKinematics>> = PerSegment::from_fn(|_| None);
         for (seg, p) in poses.iter() {
             if let Some(p) = p {
@@ -114,11 +103,7 @@ impl BodyMotion {
 
     /// Midpoint of the two hip joint centres: the reference point of [`TopDown::hips`].
     pub fn mid_hip(&self, frame: usize) -> Option<Vec3> {
-        Some(
-            (self.centre(JointId::Hip(Side::Left), frame)?
-                + self.centre(JointId::Hip(Side::Right), frame)?)
-                / 2.0,
-        )
+        Some((self.centre(JointId::Hip(Side::Left), frame)? + self.centre(JointId::Hip(Side::Right), frame)?) / 2.0)
     }
 }
 
@@ -213,11 +198,7 @@ impl JointLoads {
     /// The moments at `joint` resolved along the axes of its distal segment
     /// ([`AnatomicalMoment::resolve`]), one per frame; `None` where the load or the distal
     /// segment's orientation is unknown.
-    pub fn anatomical_moments(
-        &self,
-        joint: JointId,
-        motion: &BodyMotion,
-    ) -> Vec<Option<AnatomicalMoment>> {
+    pub fn anatomical_moments(&self, joint: JointId, motion: &BodyMotion) -> Vec<Option<AnatomicalMoment>> {
         self.0[joint]
             .iter()
             .enumerate()
@@ -300,10 +281,7 @@ struct Known {
 
 impl Known {
     fn new() -> Self {
-        Known {
-            loads: [Wrench::zero_at(Vec3::zeros()); 4],
-            len: 0,
-        }
+        Known { loads: [Wrench::zero_at(Vec3::zeros()); 4], len: 0 }
     }
     fn push(&mut self, w: Wrench) {
         if let Some(slot) = self.loads.get_mut(self.len) {
@@ -354,10 +332,7 @@ fn solve_proximal(
         let centre = motion.centre(joint, frame)?;
         let state = motion.state(segment, frame)?;
         let known = known_loads(motion, external, loads, segment, frame)?;
-        Some(JointLoad::from_wrench(
-            &solve_segment(&inertia[segment], &state, g, known.as_slice(), centre),
-            centre,
-        ))
+        Some(JointLoad::from_wrench(&solve_segment(&inertia[segment], &state, g, known.as_slice(), centre), centre))
     };
     solve().unwrap_or_else(JointLoad::unknown)
 }
@@ -406,10 +381,7 @@ pub fn bottom_up(
             r.is_finite().then_some(r)
         })
         .collect();
-    Ok(BottomUp {
-        loads,
-        pelvis_residual,
-    })
+    Ok(BottomUp { loads, pelvis_residual })
 }
 
 /// Inverse dynamics without ground reactions (METHODS.md §2, §3): the free ends (hands, head) and
@@ -431,12 +403,7 @@ pub fn top_down(
             let state = motion.state(SegmentId::LowerTrunk, frame)?;
             let lumbar_centre = motion.centre(JointId::Lumbar, frame)?;
             let mut known = Known::new();
-            known.push(
-                loads.0[JointId::Lumbar]
-                    .get(frame)?
-                    .to_wrench(lumbar_centre)?
-                    .reaction(),
-            );
+            known.push(loads.0[JointId::Lumbar].get(frame)?.to_wrench(lumbar_centre)?.reaction());
             match external.at(SegmentId::LowerTrunk, frame) {
                 Applied::Nothing => {}
                 Applied::Load(w) => known.push(w),
@@ -444,13 +411,7 @@ pub fn top_down(
             }
             let mid = motion.mid_hip(frame)?;
             // The load the thighs must exert on the pelvis; the pelvis exerts its reaction on them.
-            let from_thighs = solve_segment(
-                &inertia[SegmentId::LowerTrunk],
-                &state,
-                g,
-                known.as_slice(),
-                mid,
-            );
+            let from_thighs = solve_segment(&inertia[SegmentId::LowerTrunk], &state, g, known.as_slice(), mid);
             let w = from_thighs.reaction();
             w.is_finite().then_some(w)
         })
@@ -472,26 +433,12 @@ pub fn leg_down(
     vertical: Axis,
 ) -> Result<Option<LegDown>, DynamicsError> {
     if frame >= motion.frames() {
-        return Err(DynamicsError::FrameOutOfRange {
-            frame,
-            frames: motion.frames(),
-        });
+        return Err(DynamicsError::FrameOutOfRange { frame, frames: motion.frames() });
     }
-    for seg in [
-        SegmentId::Thigh(side),
-        SegmentId::Shank(side),
-        SegmentId::Foot(side),
-    ] {
+    for seg in [SegmentId::Thigh(side), SegmentId::Shank(side), SegmentId::Foot(side)] {
         inertia[seg].check(seg)?;
     }
-    Ok(leg_down_frame(
-        motion,
-        inertia,
-        side,
-        frame,
-        hip_load,
-        gravity(vertical),
-    ))
+    Ok(leg_down_frame(motion, inertia, side, frame, hip_load, gravity(vertical)))
 }
 
 fn leg_down_frame(
@@ -513,25 +460,13 @@ fn leg_down_frame(
     // distal neighbour exerts on it, whose reaction is the distal joint's load.
     let step = |seg: SegmentId, from_proximal: &Wrench, at: Vec3| -> Option<Wrench> {
         let state = motion.state(seg, frame)?;
-        let from_distal = solve_segment(
-            &inertia[seg],
-            &state,
-            g,
-            std::slice::from_ref(from_proximal),
-            at,
-        );
+        let from_distal = solve_segment(&inertia[seg], &state, g, std::slice::from_ref(from_proximal), at);
         Some(from_distal.reaction())
     };
     let knee = step(SegmentId::Thigh(side), &hip, knee_centre)?;
     let ankle = step(SegmentId::Shank(side), &knee, ankle_centre)?;
     let foot_state = motion.state(SegmentId::Foot(side), frame)?;
-    let ground = solve_segment(
-        &inertia[SegmentId::Foot(side)],
-        &foot_state,
-        g,
-        &[ankle],
-        ankle_centre,
-    );
+    let ground = solve_segment(&inertia[SegmentId::Foot(side)], &foot_state, g, &[ankle], ankle_centre);
     let out = LegDown {
         hip: JointLoad::from_wrench(&hip, hip_centre),
         knee: JointLoad::from_wrench(&knee, knee_centre),
@@ -557,11 +492,7 @@ pub fn leg_down_series(
             got: hip_loads.len(),
         });
     }
-    for seg in [
-        SegmentId::Thigh(side),
-        SegmentId::Shank(side),
-        SegmentId::Foot(side),
-    ] {
+    for seg in [SegmentId::Thigh(side), SegmentId::Shank(side), SegmentId::Foot(side)] {
         inertia[seg].check(seg)?;
     }
     let g = gravity(vertical);

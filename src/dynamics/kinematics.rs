@@ -127,19 +127,12 @@ impl SegmentKinematics {
     /// Differentiates `poses` sampled at `rate` (see the module documentation for the scheme).
     /// Errors: a bad rate, fields of different lengths, or a valid frame whose rotation matrix is
     /// not a proper rotation to [`ROTATION_TOLERANCE`].
-    pub fn from_poses(
-        segment: SegmentId,
-        poses: &SegmentPoses,
-        rate: Hz,
-    ) -> Result<Self, DynamicsError> {
+    pub fn from_poses(segment: SegmentId, poses: &SegmentPoses, rate: Hz) -> Result<Self, DynamicsError> {
         if !(rate.0.is_finite() && rate.0 > 0.0) {
             return Err(DynamicsError::BadRate { rate: rate.0 });
         }
         let n = poses.com.len();
-        for (what, got) in [
-            ("rotation", poses.rotation.len()),
-            ("valid", poses.valid.len()),
-        ] {
+        for (what, got) in [("rotation", poses.rotation.len()), ("valid", poses.valid.len())] {
             if got != n {
                 return Err(DynamicsError::LengthMismatch {
                     what: format!("{segment} poses: {what}"),
@@ -165,22 +158,10 @@ impl SegmentKinematics {
         let (angular_velocity, omega_ok) = angular_velocity(&poses.rotation, &valid, rate);
         let (angular_acceleration, alpha_ok) = differentiate(&angular_velocity, &omega_ok, rate);
 
-        let all_ok: Vec<bool> = (0..n)
-            .map(|i| valid[i] && acc_ok[i] && alpha_ok[i])
-            .collect();
+        let all_ok: Vec<bool> = (0..n).map(|i| valid[i] && acc_ok[i] && alpha_ok[i]).collect();
         let nan_m = Matrix3::from_element(f64::NAN);
-        let com = poses
-            .com
-            .iter()
-            .zip(&valid)
-            .map(|(c, ok)| if *ok { *c } else { nan3() })
-            .collect();
-        let rotation = poses
-            .rotation
-            .iter()
-            .zip(&valid)
-            .map(|(r, ok)| if *ok { *r } else { nan_m })
-            .collect();
+        let com = poses.com.iter().zip(&valid).map(|(c, ok)| if *ok { *c } else { nan3() }).collect();
+        let rotation = poses.rotation.iter().zip(&valid).map(|(r, ok)| if *ok { *r } else { nan_m }).collect();
         Ok(Self {
             com,
             com_velocity,
@@ -239,12 +220,7 @@ fn check_rotation(segment: SegmentId, frame: usize, r: &Matrix3<f64>) -> Result<
     let deviation = (r.transpose() * r - Matrix3::identity()).abs().max();
     let det = r.determinant();
     if deviation > ROTATION_TOLERANCE || det <= 0.0 {
-        return Err(DynamicsError::NotARotation {
-            segment: segment.to_string(),
-            frame,
-            deviation,
-            det,
-        });
+        return Err(DynamicsError::NotARotation { segment: segment.to_string(), frame, deviation, det });
     }
     Ok(())
 }
@@ -285,11 +261,7 @@ pub fn differentiate(x: &[Vec3], valid: &[bool], rate: Hz) -> (Vec<Vec3>, Vec<bo
 }
 
 /// Lab-frame angular velocity from sampled lab-from-segment rotations (see the module docs).
-pub fn angular_velocity(
-    rotation: &[Matrix3<f64>],
-    valid: &[bool],
-    rate: Hz,
-) -> (Vec<Vec3>, Vec<bool>) {
+pub fn angular_velocity(rotation: &[Matrix3<f64>], valid: &[bool], rate: Hz) -> (Vec<Vec3>, Vec<bool>) {
     let n = rotation.len().min(valid.len());
     let half_rate = rate.0 / 2.0;
     let mut out = vec![nan3(); rotation.len()];
@@ -326,11 +298,7 @@ pub fn angular_velocity(
 /// π (the inverse of the exponential map). `atan2` keeps small angles accurate. `None` for
 /// non-finite input.
 pub fn rotation_vector(q: &Matrix3<f64>) -> Option<(Vec3, f64)> {
-    let v = Vec3::new(
-        q[(2, 1)] - q[(1, 2)],
-        q[(0, 2)] - q[(2, 0)],
-        q[(1, 0)] - q[(0, 1)],
-    ) * 0.5;
+    let v = Vec3::new(q[(2, 1)] - q[(1, 2)], q[(0, 2)] - q[(2, 0)], q[(1, 0)] - q[(0, 1)]) * 0.5;
     let s = v.norm();
     let c = (q.trace() - 1.0) / 2.0;
     let angle = s.atan2(c);
@@ -338,11 +306,7 @@ pub fn rotation_vector(q: &Matrix3<f64>) -> Option<(Vec3, f64)> {
         return None;
     }
     // v = sin(angle) · axis; angle / sin(angle) → 1 + angle²/6 as angle → 0.
-    let factor = if s > 1e-8 {
-        angle / s
-    } else {
-        1.0 + angle * angle / 6.0
-    };
+    let factor = if s > 1e-8 { angle / s } else { 1.0 + angle * angle / 6.0 };
     Some((v * factor, angle))
 }
 
@@ -358,11 +322,7 @@ mod tests {
 
     #[test]
     fn rotation_vector_round_trip() {
-        for phi in [
-            Vec3::new(0.3, -0.2, 0.5),
-            Vec3::new(1e-10, 0.0, -2e-10),
-            Vec3::new(0.0, 2.5, 0.0),
-        ] {
+        for phi in [Vec3::new(0.3, -0.2, 0.5), Vec3::new(1e-10, 0.0, -2e-10), Vec3::new(0.0, 2.5, 0.0)] {
             let (back, angle) = rotation_vector(&rotation_from_vector(&phi)).unwrap();
             assert!((back - phi).norm() < 1e-14, "{phi:?} → {back:?}");
             assert!((angle - phi.norm()).abs() < 1e-14);
@@ -382,10 +342,7 @@ mod tests {
         for (i, vi) in v.iter().enumerate() {
             let t = i as f64 / rate.0;
             assert!(ok[i]);
-            assert!(
-                (vi - Vec3::new(2.0 - 6.0 * t, 2.0 * t, -1.0)).norm() < 1e-12,
-                "frame {i}: {vi:?}"
-            );
+            assert!((vi - Vec3::new(2.0 - 6.0 * t, 2.0 * t, -1.0)).norm() < 1e-12, "frame {i}: {vi:?}");
         }
     }
 

@@ -47,8 +47,8 @@ use nalgebra::Matrix3;
 use crate::session::{Axis, Vec3, nan3};
 
 pub use chain::{
-    BodyMotion, BottomUp, ExternalLoad, ExternalLoads, JointLoads, LegDown, TopDown, bottom_up,
-    leg_down, leg_down_series, top_down,
+    BodyMotion, BottomUp, ExternalLoad, ExternalLoads, JointLoads, LegDown, TopDown, bottom_up, leg_down,
+    leg_down_series, top_down,
 };
 pub use kinematics::{PointTrack, SegmentKinematics, SegmentPoses, SegmentState};
 pub use newton_euler::{SegmentInertia, euler_moment, residual, solve_segment};
@@ -322,66 +322,38 @@ pub struct Wrench {
 
 impl Wrench {
     pub fn new(force: Vec3, moment: Vec3, point: Vec3) -> Self {
-        Self {
-            force,
-            moment,
-            point,
-        }
+        Self { force, moment, point }
     }
 
     /// No load (expressed about `point`).
     pub fn zero_at(point: Vec3) -> Self {
-        Self {
-            force: Vec3::zeros(),
-            moment: Vec3::zeros(),
-            point,
-        }
+        Self { force: Vec3::zeros(), moment: Vec3::zeros(), point }
     }
 
     /// A force-plate reading: the force applied at the centre of pressure plus the free moment.
     pub fn from_plate(cop: Vec3, force: Vec3, free_moment: Vec3) -> Self {
-        Self {
-            force,
-            moment: free_moment,
-            point: cop,
-        }
+        Self { force, moment: free_moment, point: cop }
     }
 
     /// The same load with its moment taken about `point`: `M_p = M + (point_old − p) × F`.
     pub fn about(&self, point: Vec3) -> Wrench {
-        Wrench {
-            force: self.force,
-            moment: self.moment + (self.point - point).cross(&self.force),
-            point,
-        }
+        Wrench { force: self.force, moment: self.moment + (self.point - point).cross(&self.force), point }
     }
 
     /// Both loads together, about `self.point`.
     pub fn plus(&self, other: &Wrench) -> Wrench {
         let o = other.about(self.point);
-        Wrench {
-            force: self.force + o.force,
-            moment: self.moment + o.moment,
-            point: self.point,
-        }
+        Wrench { force: self.force + o.force, moment: self.moment + o.moment, point: self.point }
     }
 
     /// The reaction (what the loaded body exerts back), about the same point.
     pub fn reaction(&self) -> Wrench {
-        Wrench {
-            force: -self.force,
-            moment: -self.moment,
-            point: self.point,
-        }
+        Wrench { force: -self.force, moment: -self.moment, point: self.point }
     }
 
     /// Force and moment multiplied by `k` (same point): a share of a load, METHODS.md 2.20–2.21.
     pub fn scaled(&self, k: f64) -> Wrench {
-        Wrench {
-            force: self.force * k,
-            moment: self.moment * k,
-            point: self.point,
-        }
+        Wrench { force: self.force * k, moment: self.moment * k, point: self.point }
     }
 
     /// All components finite.
@@ -393,12 +365,7 @@ impl Wrench {
     /// `floor_height` along `vertical`: the point of that plane about which the moment is purely
     /// vertical (the free moment). `None` when the vertical force is below `min_vertical_force`
     /// (N), where the centre of pressure is not defined.
-    pub fn at_centre_of_pressure(
-        &self,
-        vertical: Axis,
-        floor_height: f64,
-        min_vertical_force: f64,
-    ) -> Option<Wrench> {
+    pub fn at_centre_of_pressure(&self, vertical: Axis, floor_height: f64, min_vertical_force: f64) -> Option<Wrench> {
         let up = vertical.unit();
         let fz = self.force.dot(&up);
         if !fz.is_finite() || fz.abs() < min_vertical_force || fz == 0.0 {
@@ -429,31 +396,18 @@ pub struct JointLoad {
 impl JointLoad {
     /// An unknown load (NaN).
     pub fn unknown() -> Self {
-        Self {
-            force: nan3(),
-            moment: nan3(),
-            valid: false,
-        }
+        Self { force: nan3(), moment: nan3(), valid: false }
     }
 
     /// The load of `wrench` (proximal on distal) taken about `centre`.
     pub fn from_wrench(wrench: &Wrench, centre: Vec3) -> Self {
         let w = wrench.about(centre);
-        if w.is_finite() {
-            Self {
-                force: w.force,
-                moment: w.moment,
-                valid: true,
-            }
-        } else {
-            Self::unknown()
-        }
+        if w.is_finite() { Self { force: w.force, moment: w.moment, valid: true } } else { Self::unknown() }
     }
 
     /// As a wrench about the joint centre `centre`, `None` when unknown.
     pub fn to_wrench(&self, centre: Vec3) -> Option<Wrench> {
-        self.valid
-            .then(|| Wrench::new(self.force, self.moment, centre))
+        self.valid.then(|| Wrench::new(self.force, self.moment, centre))
     }
 }
 
@@ -476,11 +430,7 @@ impl AnatomicalMoment {
     /// `rotation`: components `Rᵀ · M`.
     pub fn resolve(moment: &Vec3, rotation: &Matrix3<f64>) -> Self {
         let m = rotation.transpose() * moment;
-        Self {
-            flexion_extension: m.z,
-            abduction_adduction: m.x,
-            axial_rotation: m.y,
-        }
+        Self { flexion_extension: m.z, abduction_adduction: m.x, axial_rotation: m.y }
     }
 }
 
@@ -490,26 +440,13 @@ pub enum DynamicsError {
     #[error("sampling rate {rate} Hz is not a positive finite number")]
     BadRate { rate: f64 },
     #[error("{what}: {got} samples, expected {expected}")]
-    LengthMismatch {
-        what: String,
-        expected: usize,
-        got: usize,
-    },
+    LengthMismatch { what: String, expected: usize, got: usize },
     #[error(
         "{segment}: frame {frame}: rotation matrix is not a proper rotation (|RᵀR − I| = {deviation:e}, det = {det})"
     )]
-    NotARotation {
-        segment: String,
-        frame: usize,
-        deviation: f64,
-        det: f64,
-    },
+    NotARotation { segment: String, frame: usize, deviation: f64, det: f64 },
     #[error("{segment}: mass {mass} kg or inertia {inertia:?} kg·m² is not positive and finite")]
-    BadInertia {
-        segment: SegmentId,
-        mass: f64,
-        inertia: [f64; 3],
-    },
+    BadInertia { segment: SegmentId, mass: f64, inertia: [f64; 3] },
     #[error("frame {frame} is outside the trial ({frames} frames)")]
     FrameOutOfRange { frame: usize, frames: usize },
 }

@@ -36,11 +36,7 @@ impl SegmentInertia {
             Err(DynamicsError::BadInertia {
                 segment,
                 mass: self.mass,
-                inertia: [
-                    self.inertia_diag.x,
-                    self.inertia_diag.y,
-                    self.inertia_diag.z,
-                ],
+                inertia: [self.inertia_diag.x, self.inertia_diag.y, self.inertia_diag.z],
             })
         }
     }
@@ -59,12 +55,7 @@ pub fn euler_moment(inertia: &SegmentInertia, state: &SegmentState) -> Vec3 {
 
 /// The load missing for the segment to move as observed, about its centre of mass: the sum of
 /// the `loads` plus this residual satisfies Newton (2.1) and Euler (2.8) exactly.
-pub fn residual(
-    inertia: &SegmentInertia,
-    state: &SegmentState,
-    gravity: Vec3,
-    loads: &[Wrench],
-) -> Wrench {
+pub fn residual(inertia: &SegmentInertia, state: &SegmentState, gravity: Vec3, loads: &[Wrench]) -> Wrench {
     let g = state.com;
     let mut force = inertia.mass * (state.com_acceleration - gravity);
     let mut moment = euler_moment(inertia, state);

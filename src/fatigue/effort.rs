@@ -30,11 +30,7 @@ pub enum EffortError {
     #[error("target fraction {0} of M0 is outside (0, 1]")]
     Target(f64),
     #[error("{name} = {value} s is invalid: must be finite and {requirement}")]
-    Duration {
-        name: &'static str,
-        value: f64,
-        requirement: &'static str,
-    },
+    Duration { name: &'static str, value: f64, requirement: &'static str },
     #[error("curve sampling step {0} s must be finite and > 0")]
     SampleStep(f64),
 }
@@ -72,11 +68,7 @@ impl Trajectory {
     /// End of the last finite segment (the start of an infinite last segment).
     pub fn finite_end(&self) -> Seconds {
         self.segments.last().map_or(Seconds(0.0), |s| {
-            if s.duration.0.is_finite() {
-                Seconds(s.start.0 + s.duration.0)
-            } else {
-                s.start
-            }
+            if s.duration.0.is_finite() { Seconds(s.start.0 + s.duration.0) } else { s.start }
         })
     }
 
@@ -85,21 +77,13 @@ impl Trajectory {
         if t.0.is_nan() || t.0 < 0.0 {
             return None;
         }
-        let idx = self
-            .segments
-            .partition_point(|s| s.start.0 <= t.0)
-            .checked_sub(1)?;
+        let idx = self.segments.partition_point(|s| s.start.0 <= t.0).checked_sub(1)?;
         let seg = self.segments.get(idx)?;
         let dt = t.0 - seg.start.0;
         if dt > seg.duration.0 * (1.0 + 1e-12) + 1e-12 {
             return None;
         }
-        Some(liu::evolve(
-            &self.params,
-            seg.regime,
-            &seg.initial,
-            Seconds(dt),
-        ))
+        Some(liu::evolve(&self.params, seg.regime, &seg.initial, Seconds(dt)))
     }
 
     /// Samples `[0, until]` every `step` seconds (the step grows if more than
@@ -108,11 +92,7 @@ impl Trajectory {
         if !(step.0.is_finite() && step.0 > 0.0) {
             return Err(EffortError::SampleStep(step.0));
         }
-        let until = if until.0.is_finite() && until.0 > 0.0 {
-            until.0
-        } else {
-            0.0
-        };
+        let until = if until.0.is_finite() && until.0 > 0.0 { until.0 } else { 0.0 };
         let n_wanted = (until / step.0).floor() + 1.0;
         let (n, h) = if n_wanted > MAX_CURVE_SAMPLES as f64 {
             (MAX_CURVE_SAMPLES, until / (MAX_CURVE_SAMPLES - 1) as f64)
@@ -183,11 +163,7 @@ pub enum HoldFailure {
 pub enum IntermittentOutcome {
     /// `completed_holds` holds were completed; hold number `completed_holds + 1` failed at
     /// `failure_time` (from the first onset).
-    Fails {
-        completed_holds: u64,
-        failure_time: Seconds,
-        failure: HoldFailure,
-    },
+    Fails { completed_holds: u64, failure_time: Seconds, failure: HoldFailure },
     /// The cycle settles to a periodic state that never fails (detected after `holds_simulated`
     /// holds), or `max_holds` holds were completed.
     NoFailure { holds_simulated: u64 },
@@ -202,11 +178,7 @@ pub struct Intermittent {
 }
 
 fn check_target(x: f64) -> Result<(), EffortError> {
-    if x.is_finite() && x > 0.0 && x <= 1.0 {
-        Ok(())
-    } else {
-        Err(EffortError::Target(x))
-    }
+    if x.is_finite() && x > 0.0 && x <= 1.0 { Ok(()) } else { Err(EffortError::Target(x)) }
 }
 
 /// First time in `(0, window]` at which maximal effort from `s0` brings `M_A` up to `target`
@@ -223,9 +195,7 @@ fn ramp_time(p: &LiuParams, s0: &MotorUnits, target: f64, window: f64) -> Option
     let slow_steps = if window > fast_end { 20_000 } else { 0 };
     let grid = (1..=fast_steps)
         .map(|i| fast_end * i as f64 / fast_steps as f64)
-        .chain(
-            (1..=slow_steps).map(|i| fast_end + (window - fast_end) * i as f64 / slow_steps as f64),
-        );
+        .chain((1..=slow_steps).map(|i| fast_end + (window - fast_end) * i as f64 / slow_steps as f64));
     let mut lo = 0.0;
     for hi in grid {
         if active_at(hi) >= target {
@@ -256,11 +226,7 @@ fn hold_failure_time(p: &LiuParams, active: f64, fatigued: f64, limit: f64) -> O
     }
     let inflow = p.f * active;
     if p.r == 0.0 {
-        return if inflow > 0.0 {
-            Some((limit - fatigued) / inflow)
-        } else {
-            None
-        };
+        return if inflow > 0.0 { Some((limit - fatigued) / inflow) } else { None };
     }
     let settle = inflow / p.r;
     if settle <= limit {
@@ -283,23 +249,12 @@ pub fn sustained(p: &LiuParams, target_fraction: f64) -> Result<Sustained, Effor
     let m0 = p.m0.0;
     let target = target_fraction * m0;
     let rest = MotorUnits::rested(p.m0);
-    let mut traj = Trajectory {
-        params: *p,
-        segments: Vec::new(),
-    };
+    let mut traj = Trajectory { params: *p, segments: Vec::new() };
     let Some(t_ramp) = ramp_time(p, &rest, target, ramp_horizon(p)) else {
         // Report the peak seen on the horizon: the maximum of the sampled ramp.
         let horizon = ramp_horizon(p);
         let peak = (0..=2000)
-            .map(|i| {
-                liu::evolve(
-                    p,
-                    Regime::Maximal,
-                    &rest,
-                    Seconds(horizon * i as f64 / 2000.0),
-                )
-                .active
-            })
+            .map(|i| liu::evolve(p, Regime::Maximal, &rest, Seconds(horizon * i as f64 / 2000.0)).active)
             .fold(0.0, f64::max);
         traj.segments.push(Segment {
             regime: Regime::Maximal,
@@ -309,9 +264,7 @@ pub fn sustained(p: &LiuParams, target_fraction: f64) -> Result<Sustained, Effor
         });
         return Ok(Sustained {
             target_fraction,
-            outcome: SustainedOutcome::Unreachable {
-                peak: Newtons(peak),
-            },
+            outcome: SustainedOutcome::Unreachable { peak: Newtons(peak) },
             trajectory: traj,
         });
     };
@@ -334,9 +287,7 @@ pub fn sustained(p: &LiuParams, target_fraction: f64) -> Result<Sustained, Effor
                 duration: Seconds(f64::INFINITY),
                 initial: at_target,
             });
-            SustainedOutcome::Indefinite {
-                ramp: Seconds(t_ramp),
-            }
+            SustainedOutcome::Indefinite { ramp: Seconds(t_ramp) }
         }
         Some(t_hold) => {
             traj.segments.push(Segment {
@@ -346,28 +297,17 @@ pub fn sustained(p: &LiuParams, target_fraction: f64) -> Result<Sustained, Effor
                 initial: at_target,
             });
             let end = t_ramp + t_hold;
-            let at_failure = MotorUnits {
-                active: target,
-                fatigued: limit,
-                uncommitted: 0.0,
-            };
+            let at_failure = MotorUnits { active: target, fatigued: limit, uncommitted: 0.0 };
             traj.segments.push(Segment {
                 regime: Regime::Exhausted,
                 start: Seconds(end),
                 duration: Seconds(f64::INFINITY),
                 initial: at_failure,
             });
-            SustainedOutcome::Fails {
-                ramp: Seconds(t_ramp),
-                endurance: Seconds(end),
-            }
+            SustainedOutcome::Fails { ramp: Seconds(t_ramp), endurance: Seconds(end) }
         }
     };
-    Ok(Sustained {
-        target_fraction,
-        outcome,
-        trajectory: traj,
-    })
+    Ok(Sustained { target_fraction, outcome, trajectory: traj })
 }
 
 /// Default cap on simulated holds for [`intermittent`].
@@ -390,51 +330,31 @@ pub fn intermittent(
     let on = protocol.on.0;
     let off = protocol.off.0;
     if !(on.is_finite() && on > 0.0) {
-        return Err(EffortError::Duration {
-            name: "on",
-            value: on,
-            requirement: "> 0",
-        });
+        return Err(EffortError::Duration { name: "on", value: on, requirement: "> 0" });
     }
     if !(off.is_finite() && off >= 0.0) {
-        return Err(EffortError::Duration {
-            name: "off",
-            value: off,
-            requirement: ">= 0",
-        });
+        return Err(EffortError::Duration { name: "off", value: off, requirement: ">= 0" });
     }
     let m0 = p.m0.0;
     let target = protocol.target_fraction * m0;
     let limit = m0 - target;
-    let mut traj = Trajectory {
-        params: *p,
-        segments: Vec::new(),
-    };
+    let mut traj = Trajectory { params: *p, segments: Vec::new() };
     let mut state = MotorUnits::rested(p.m0);
     let mut t0 = 0.0;
     let mut completed = 0u64;
     let mut previous_start_fatigue = f64::NEG_INFINITY;
     let push = |traj: &mut Trajectory, regime, start: f64, duration: f64, initial| {
         if duration > 0.0 {
-            traj.segments.push(Segment {
-                regime,
-                start: Seconds(start),
-                duration: Seconds(duration),
-                initial,
-            });
+            traj.segments.push(Segment { regime, start: Seconds(start), duration: Seconds(duration), initial });
         }
     };
     let outcome = loop {
         if completed >= max_holds {
-            break IntermittentOutcome::NoFailure {
-                holds_simulated: completed,
-            };
+            break IntermittentOutcome::NoFailure { holds_simulated: completed };
         }
         let start_fatigue = state.fatigued;
         if completed > 0 && (start_fatigue - previous_start_fatigue).abs() <= 1e-12 * m0 {
-            break IntermittentOutcome::NoFailure {
-                holds_simulated: completed,
-            };
+            break IntermittentOutcome::NoFailure { holds_simulated: completed };
         }
         previous_start_fatigue = start_fatigue;
         let Some(t_ramp) = ramp_time(p, &state, target, on) else {
@@ -453,18 +373,8 @@ pub fn intermittent(
         match hold_failure_time(p, target, at_target.fatigued, limit) {
             Some(t_fail) if t_fail < hold_len => {
                 push(&mut traj, Regime::Hold, t0 + t_ramp, t_fail, at_target);
-                let at_failure = MotorUnits {
-                    active: target,
-                    fatigued: limit,
-                    uncommitted: 0.0,
-                };
-                push(
-                    &mut traj,
-                    Regime::Exhausted,
-                    t0 + t_ramp + t_fail,
-                    hold_len - t_fail,
-                    at_failure,
-                );
+                let at_failure = MotorUnits { active: target, fatigued: limit, uncommitted: 0.0 };
+                push(&mut traj, Regime::Exhausted, t0 + t_ramp + t_fail, hold_len - t_fail, at_failure);
                 break IntermittentOutcome::Fails {
                     completed_holds: completed,
                     failure_time: Seconds(t0 + t_ramp + t_fail),
@@ -482,11 +392,7 @@ pub fn intermittent(
             }
         }
     };
-    Ok(Intermittent {
-        protocol,
-        outcome,
-        trajectory: traj,
-    })
+    Ok(Intermittent { protocol, outcome, trajectory: traj })
 }
 
 #[cfg(test)]
@@ -504,9 +410,7 @@ mod tests {
     fn unreachable_target() {
         let p = LiuParams::new(Newtons(100.0), 5.0, 0.5, 0.01).unwrap();
         let s = sustained(&p, 0.99).unwrap();
-        let SustainedOutcome::Unreachable { peak } = s.outcome else {
-            panic!("{:?}", s.outcome)
-        };
+        let SustainedOutcome::Unreachable { peak } = s.outcome else { panic!("{:?}", s.outcome) };
         assert!(peak.0 < 99.0 && peak.0 > 50.0);
     }
 
@@ -515,33 +419,17 @@ mod tests {
         let p = LiuParams::new(Newtons(100.0), 5.0, 0.02, 0.005).unwrap();
         assert!(sustained(&p, 0.0).is_err());
         assert!(sustained(&p, 1.5).is_err());
-        let bad = IntermittentProtocol {
-            target_fraction: 0.5,
-            on: Seconds(0.0),
-            off: Seconds(10.0),
-        };
+        let bad = IntermittentProtocol { target_fraction: 0.5, on: Seconds(0.0), off: Seconds(10.0) };
         assert!(intermittent(&p, bad, 10).is_err());
-        let bad = IntermittentProtocol {
-            target_fraction: 0.5,
-            on: Seconds(20.0),
-            off: Seconds(f64::NAN),
-        };
+        let bad = IntermittentProtocol { target_fraction: 0.5, on: Seconds(20.0), off: Seconds(f64::NAN) };
         assert!(intermittent(&p, bad, 10).is_err());
     }
 
     #[test]
     fn long_rests_never_fail() {
         let p = LiuParams::new(Newtons(100.0), 5.0, 0.02, 0.005).unwrap();
-        let proto = IntermittentProtocol {
-            target_fraction: 0.3,
-            on: Seconds(5.0),
-            off: Seconds(600.0),
-        };
+        let proto = IntermittentProtocol { target_fraction: 0.3, on: Seconds(5.0), off: Seconds(600.0) };
         let r = intermittent(&p, proto, 1000).unwrap();
-        assert!(
-            matches!(r.outcome, IntermittentOutcome::NoFailure { .. }),
-            "{:?}",
-            r.outcome
-        );
+        assert!(matches!(r.outcome, IntermittentOutcome::NoFailure { .. }), "{:?}", r.outcome);
     }
 }

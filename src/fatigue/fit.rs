@@ -28,32 +28,16 @@ pub enum FitError {
     #[error("time at sample {index} is not finite")]
     NonFiniteTime { index: usize },
     #[error("time does not increase at sample {index} ({previous} s then {current} s)")]
-    TimeNotIncreasing {
-        index: usize,
-        previous: f64,
-        current: f64,
-    },
+    TimeNotIncreasing { index: usize, previous: f64, current: f64 },
     #[error("force signal is flat (range {range} N): nothing to fit")]
     FlatSignal { range: f64 },
     #[error("force signal has no positive peak (max {peak} N)")]
     NoPositivePeak { peak: f64 },
-    #[error(
-        "no start converged in {iterations} iterations ({starts} starts); best R² = {best_r_squared:.3}"
-    )]
-    NotConverged {
-        starts: usize,
-        iterations: usize,
-        best_r_squared: f64,
-    },
+    #[error("no start converged in {iterations} iterations ({starts} starts); best R² = {best_r_squared:.3}")]
+    NotConverged { starts: usize, iterations: usize, best_r_squared: f64 },
     #[error("parameter {parameter} = {value:.4e} is not identifiable from this record: {reason}")]
-    Unidentifiable {
-        parameter: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
-    #[error(
-        "fit converged but explains too little of the signal: R² = {r_squared:.3} < {min_r_squared}"
-    )]
+    Unidentifiable { parameter: &'static str, value: f64, reason: &'static str },
+    #[error("fit converged but explains too little of the signal: R² = {r_squared:.3} < {min_r_squared}")]
     PoorFit { r_squared: f64, min_r_squared: f64 },
 }
 
@@ -70,11 +54,7 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        Self {
-            max_iterations: 200,
-            cost_tolerance: 1e-12,
-            min_r_squared: 0.5,
-        }
+        Self { max_iterations: 200, cost_tolerance: 1e-12, min_r_squared: 0.5 }
     }
 }
 
@@ -127,12 +107,7 @@ const LOG_MAX: f64 = 27.6; // ln 1e12
 const MIN_SAMPLES: usize = 8;
 
 fn params_of(theta: &Vector4<f64>) -> LiuParams {
-    LiuParams {
-        m0: Newtons(theta[0].exp()),
-        b: theta[1].exp(),
-        f: theta[2].exp(),
-        r: theta[3].exp(),
-    }
+    LiuParams { m0: Newtons(theta[0].exp()), b: theta[1].exp(), f: theta[2].exp(), r: theta[3].exp() }
 }
 
 struct Data {
@@ -143,11 +118,7 @@ struct Data {
 impl Data {
     fn cost(&self, theta: &Vector4<f64>) -> f64 {
         let p = params_of(theta);
-        self.t
-            .iter()
-            .zip(&self.y)
-            .map(|(&t, &y)| (y - model_force(&p, t)).powi(2))
-            .sum()
+        self.t.iter().zip(&self.y).map(|(&t, &y)| (y - model_force(&p, t)).powi(2)).sum()
     }
 }
 
@@ -212,20 +183,10 @@ fn levenberg_marquardt(data: &Data, start: Vector4<f64>, opts: &FitOptions) -> S
                 cost = new_cost;
                 lambda = (lambda / 3.0).max(1e-12);
                 if relative < opts.cost_tolerance {
-                    return StartResult {
-                        theta,
-                        cost,
-                        iterations: iter,
-                        convergence: Some(Convergence::CostStalled),
-                    };
+                    return StartResult { theta, cost, iterations: iter, convergence: Some(Convergence::CostStalled) };
                 }
                 if step < 1e-10 {
-                    return StartResult {
-                        theta,
-                        cost,
-                        iterations: iter,
-                        convergence: Some(Convergence::StepTiny),
-                    };
+                    return StartResult { theta, cost, iterations: iter, convergence: Some(Convergence::StepTiny) };
                 }
                 break;
             }
@@ -240,12 +201,7 @@ fn levenberg_marquardt(data: &Data, start: Vector4<f64>, opts: &FitOptions) -> S
             }
         }
     }
-    StartResult {
-        theta,
-        cost,
-        iterations: opts.max_iterations,
-        convergence: None,
-    }
+    StartResult { theta, cost, iterations: opts.max_iterations, convergence: None }
 }
 
 /// Starting points from the shape of the signal: M0 ≈ peak, B ≈ 1/(time to 63 % of the peak),
@@ -255,55 +211,33 @@ fn starts(data: &Data) -> Vec<Vector4<f64>> {
     let n = data.y.len();
     let duration = data.t.last().copied().unwrap_or(1.0).max(1e-9);
     let dt = (duration / n.max(1) as f64).max(1e-9);
-    let (i_peak, peak) =
-        data.y
-            .iter()
-            .copied()
-            .enumerate()
-            .fold(
-                (0, f64::NEG_INFINITY),
-                |acc, (i, y)| if y > acc.1 { (i, y) } else { acc },
-            );
-    let t63 = data
+    let (i_peak, peak) = data
         .y
         .iter()
-        .zip(&data.t)
-        .find(|(y, _)| **y >= 0.632 * peak)
-        .map_or(dt, |(_, t)| *t);
+        .copied()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |acc, (i, y)| if y > acc.1 { (i, y) } else { acc });
+    let t63 = data.y.iter().zip(&data.t).find(|(y, _)| **y >= 0.632 * peak).map_or(dt, |(_, t)| *t);
     let b = 1.0 / t63.max(dt);
     let tail = (n / 10).max(1);
     let end: f64 = data.y.iter().rev().take(tail).sum::<f64>() / tail as f64;
     let q = (end / peak).clamp(0.01, 0.99);
     let t_peak = data.t.get(i_peak).copied().unwrap_or(0.0);
     let threshold = end + (peak - end) / std::f64::consts::E;
-    let tau = data
-        .y
-        .iter()
-        .zip(&data.t)
-        .skip(i_peak)
-        .find(|(y, _)| **y <= threshold)
-        .map_or(duration, |(_, t)| t - t_peak);
+    let tau =
+        data.y.iter().zip(&data.t).skip(i_peak).find(|(y, _)| **y <= threshold).map_or(duration, |(_, t)| t - t_peak);
     let k = 1.0 / tau.max(dt);
     let make = |b: f64, k: f64| Vector4::new(peak.ln(), b.ln(), (k * (1.0 - q)).ln(), (k * q).ln());
-    [
-        (1.0, 1.0),
-        (1.0 / 3.0, 1.0),
-        (3.0, 1.0),
-        (1.0, 1.0 / 3.0),
-        (1.0, 3.0),
-    ]
-    .iter()
-    .map(|(sb, sk)| make(b * sb, k * sk))
-    .collect()
+    [(1.0, 1.0), (1.0 / 3.0, 1.0), (3.0, 1.0), (1.0, 1.0 / 3.0), (1.0, 3.0)]
+        .iter()
+        .map(|(sb, sk)| make(b * sb, k * sk))
+        .collect()
 }
 
 /// Fits (5.7) to `force(times)`; see the module doc for the method.
 pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitReport, FitError> {
     if times.len() != force.len() {
-        return Err(FitError::LengthMismatch {
-            times: times.len(),
-            force: force.len(),
-        });
+        return Err(FitError::LengthMismatch { times: times.len(), force: force.len() });
     }
     for (i, w) in times.windows(2).enumerate() {
         if let [a, b] = w {
@@ -311,11 +245,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
                 return Err(FitError::NonFiniteTime { index: i + 1 });
             }
             if b <= a {
-                return Err(FitError::TimeNotIncreasing {
-                    index: i + 1,
-                    previous: *a,
-                    current: *b,
-                });
+                return Err(FitError::TimeNotIncreasing { index: i + 1, previous: *a, current: *b });
             }
         }
     }
@@ -323,16 +253,10 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
         Some(t) if t.is_finite() => *t,
         Some(_) => return Err(FitError::NonFiniteTime { index: 0 }),
         None => {
-            return Err(FitError::TooFewSamples {
-                valid: 0,
-                needed: MIN_SAMPLES,
-            });
+            return Err(FitError::TooFewSamples { valid: 0, needed: MIN_SAMPLES });
         }
     };
-    let mut data = Data {
-        t: Vec::new(),
-        y: Vec::new(),
-    };
+    let mut data = Data { t: Vec::new(), y: Vec::new() };
     for (&t, &y) in times.iter().zip(force) {
         if y.is_finite() {
             data.t.push(t - onset);
@@ -341,17 +265,9 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
     }
     let used = data.y.len();
     if used < MIN_SAMPLES {
-        return Err(FitError::TooFewSamples {
-            valid: used,
-            needed: MIN_SAMPLES,
-        });
+        return Err(FitError::TooFewSamples { valid: used, needed: MIN_SAMPLES });
     }
-    let (lo, hi) = data
-        .y
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| {
-            (l.min(y), h.max(y))
-        });
+    let (lo, hi) = data.y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
     if hi <= 0.0 {
         return Err(FitError::NoPositivePeak { peak: hi });
     }
@@ -362,10 +278,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
     let total: f64 = data.y.iter().map(|y| (y - mean).powi(2)).sum();
 
     let starts = starts(&data);
-    let results: Vec<StartResult> = starts
-        .iter()
-        .map(|s| levenberg_marquardt(&data, *s, opts))
-        .collect();
+    let results: Vec<StartResult> = starts.iter().map(|s| levenberg_marquardt(&data, *s, opts)).collect();
     let converged: Vec<&StartResult> = results.iter().filter(|r| r.convergence.is_some()).collect();
     let r2 = |cost: f64| 1.0 - cost / total;
     let Some(best) = converged.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)) else {
@@ -386,11 +299,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
         ("R", params.r, best.theta[3]),
     ] {
         if log <= LOG_MIN + 1e-6 || log >= LOG_MAX - 1e-6 {
-            return Err(FitError::Unidentifiable {
-                parameter: name,
-                value,
-                reason: "ran to the search bound",
-            });
+            return Err(FitError::Unidentifiable { parameter: name, value, reason: "ran to the search bound" });
         }
     }
     let duration = data.t.last().copied().unwrap_or(0.0);
@@ -417,10 +326,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
     }
     let r_squared = r2(best.cost);
     if r_squared.is_nan() || r_squared < opts.min_r_squared {
-        return Err(FitError::PoorFit {
-            r_squared,
-            min_r_squared: opts.min_r_squared,
-        });
+        return Err(FitError::PoorFit { r_squared, min_r_squared: opts.min_r_squared });
     }
     let convergence = best.convergence.unwrap_or(Convergence::NoFurtherDecrease);
     Ok(FitReport {
@@ -439,10 +345,7 @@ pub fn fit_liu(times: &[f64], force: &[f64], opts: &FitOptions) -> Result<FitRep
 
 /// SVG of the measured force and the fitted (5.7) curve.
 pub fn fit_plot_svg(times: &[f64], force: &[f64], report: &FitReport) -> String {
-    let fitted: Vec<(f64, f64)> = times
-        .iter()
-        .map(|&t| (t, model_force(&report.params, t - report.onset.0)))
-        .collect();
+    let fitted: Vec<(f64, f64)> = times.iter().map(|&t| (t, model_force(&report.params, t - report.onset.0))).collect();
     let measured = Series::from_xy("measured", times, force);
     let model = Series {
         name: format!(
@@ -451,10 +354,5 @@ pub fn fit_plot_svg(times: &[f64], force: &[f64], report: &FitReport) -> String 
         ),
         points: fitted,
     };
-    plot::line_plot(
-        "Maximal sustained effort: measured vs fitted (5.7)",
-        "time [s]",
-        "force [N]",
-        &[measured, model],
-    )
+    plot::line_plot("Maximal sustained effort: measured vs fitted (5.7)", "time [s]", "force [N]", &[measured, model])
 }

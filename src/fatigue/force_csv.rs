@@ -13,11 +13,7 @@ pub enum ForceCsvError {
     #[error("header lacks a `{column}` column (found: {found})")]
     MissingColumn { column: &'static str, found: String },
     #[error("line {line}, column `{column}`: cannot parse {value:?} as a number")]
-    Number {
-        line: u64,
-        column: &'static str,
-        value: String,
-    },
+    Number { line: u64, column: &'static str, value: String },
 }
 
 /// Time (s) and force (N) columns of a CSV text.
@@ -29,25 +25,13 @@ pub struct ForceSeries {
 
 /// Parses a `time_s,force_N` CSV text.
 pub fn parse_force_csv(text: &str) -> Result<ForceSeries, ForceCsvError> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(text.as_bytes());
-    let headers = reader
-        .headers()
-        .map_err(|e| ForceCsvError::Syntax {
-            line: 1,
-            message: e.to_string(),
-        })?
-        .clone();
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes());
+    let headers = reader.headers().map_err(|e| ForceCsvError::Syntax { line: 1, message: e.to_string() })?.clone();
     let find = |name: &'static str| {
-        headers
-            .iter()
-            .position(|h| h.eq_ignore_ascii_case(name))
-            .ok_or_else(|| ForceCsvError::MissingColumn {
-                column: name,
-                found: headers.iter().collect::<Vec<_>>().join(","),
-            })
+        headers.iter().position(|h| h.eq_ignore_ascii_case(name)).ok_or_else(|| ForceCsvError::MissingColumn {
+            column: name,
+            found: headers.iter().collect::<Vec<_>>().join(","),
+        })
     };
     let i_time = find("time_s")?;
     let i_force = find("force_N")?;
@@ -66,11 +50,7 @@ pub fn parse_force_csv(text: &str) -> Result<ForceSeries, ForceCsvError> {
             .parse()
             .ok()
             .filter(|t: &f64| t.is_finite())
-            .ok_or_else(|| ForceCsvError::Number {
-                line,
-                column: "time_s",
-                value: time_field.to_string(),
-            })?;
+            .ok_or_else(|| ForceCsvError::Number { line, column: "time_s", value: time_field.to_string() })?;
         let force_field = record.get(i_force).unwrap_or("");
         let force = if force_field.is_empty() || force_field.eq_ignore_ascii_case("nan") {
             f64::NAN
@@ -93,8 +73,7 @@ mod tests {
 
     #[test]
     fn parses_columns_in_any_order_with_gaps() {
-        let s = parse_force_csv("force_N, time_s ,x\n1.5,0.0,a\n,0.01,b\nNaN,0.02,c\n2,0.03,d\n")
-            .unwrap();
+        let s = parse_force_csv("force_N, time_s ,x\n1.5,0.0,a\n,0.01,b\nNaN,0.02,c\n2,0.03,d\n").unwrap();
         assert_eq!(s.time, vec![0.0, 0.01, 0.02, 0.03]);
         assert_eq!(s.force[0], 1.5);
         assert!(s.force[1].is_nan() && s.force[2].is_nan());
@@ -104,24 +83,8 @@ mod tests {
     #[test]
     fn reports_line_and_column() {
         let e = parse_force_csv("time_s,force_N\n0,1\n0.1,abc\n").unwrap_err();
-        assert_eq!(
-            e,
-            ForceCsvError::Number {
-                line: 3,
-                column: "force_N",
-                value: "abc".into()
-            }
-        );
-        assert!(matches!(
-            parse_force_csv("t,f\n0,1\n"),
-            Err(ForceCsvError::MissingColumn {
-                column: "time_s",
-                ..
-            })
-        ));
-        assert!(matches!(
-            parse_force_csv("time_s,force_N\n,1\n"),
-            Err(ForceCsvError::Number { line: 2, .. })
-        ));
+        assert_eq!(e, ForceCsvError::Number { line: 3, column: "force_N", value: "abc".into() });
+        assert!(matches!(parse_force_csv("t,f\n0,1\n"), Err(ForceCsvError::MissingColumn { column: "time_s", .. })));
+        assert!(matches!(parse_force_csv("time_s,force_N\n,1\n"), Err(ForceCsvError::Number { line: 2, .. })));
     }
 }

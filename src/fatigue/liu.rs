@@ -29,20 +29,9 @@ use crate::units::{Newtons, Seconds};
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum LiuError {
     #[error("Liu model parameter {name} = {value} is invalid: {reason}")]
-    Parameter {
-        name: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
-    #[error(
-        "Liu model state is invalid: {reason} (M_A = {active}, M_F = {fatigued}, M_uc = {uncommitted})"
-    )]
-    State {
-        reason: &'static str,
-        active: f64,
-        fatigued: f64,
-        uncommitted: f64,
-    },
+    Parameter { name: &'static str, value: f64, reason: &'static str },
+    #[error("Liu model state is invalid: {reason} (M_A = {active}, M_F = {fatigued}, M_uc = {uncommitted})")]
+    State { reason: &'static str, active: f64, fatigued: f64, uncommitted: f64 },
 }
 
 /// Person-specific parameters of the Liu model (the thesis's Table 5.1 columns).
@@ -70,23 +59,11 @@ impl LiuParams {
     pub fn validate(&self) -> Result<(), LiuError> {
         let check = |name: &'static str, value: f64, strictly_positive: bool| {
             if !value.is_finite() {
-                Err(LiuError::Parameter {
-                    name,
-                    value,
-                    reason: "not finite",
-                })
+                Err(LiuError::Parameter { name, value, reason: "not finite" })
             } else if strictly_positive && value <= 0.0 {
-                Err(LiuError::Parameter {
-                    name,
-                    value,
-                    reason: "must be > 0",
-                })
+                Err(LiuError::Parameter { name, value, reason: "must be > 0" })
             } else if value < 0.0 {
-                Err(LiuError::Parameter {
-                    name,
-                    value,
-                    reason: "must be >= 0",
-                })
+                Err(LiuError::Parameter { name, value, reason: "must be >= 0" })
             } else {
                 Ok(())
             }
@@ -101,11 +78,7 @@ impl LiuParams {
     /// The plateau of maximal effort, `M0 R/(F + R)` (5.7 as t → ∞); M0 when F = R = 0.
     pub fn plateau(&self) -> Newtons {
         let k = self.f + self.r;
-        if k == 0.0 {
-            self.m0
-        } else {
-            Newtons(self.m0.0 * self.r / k)
-        }
+        if k == 0.0 { self.m0 } else { Newtons(self.m0.0 * self.r / k) }
     }
 }
 
@@ -123,11 +96,7 @@ pub struct MotorUnits {
 impl MotorUnits {
     /// The initial state (5.4): everything uncommitted.
     pub fn rested(m0: Newtons) -> Self {
-        Self {
-            active: 0.0,
-            fatigued: 0.0,
-            uncommitted: m0.0,
-        }
+        Self { active: 0.0, fatigued: 0.0, uncommitted: m0.0 }
     }
 
     /// `M_A + M_F + M_uc`, which every regime conserves.
@@ -173,11 +142,7 @@ pub enum Regime {
 
 /// Moves the active pool to M_uc, the instantaneous start of a rest (5.17: `M_A = 0`).
 pub fn release(state: MotorUnits) -> MotorUnits {
-    MotorUnits {
-        active: 0.0,
-        fatigued: state.fatigued,
-        uncommitted: state.uncommitted + state.active,
-    }
+    MotorUnits { active: 0.0, fatigued: state.fatigued, uncommitted: state.uncommitted + state.active }
 }
 
 /// Time derivatives `(dM_A/dt, dM_F/dt, dM_uc/dt)` in a regime (N/s).
@@ -186,35 +151,19 @@ pub fn derivatives(p: &LiuParams, regime: Regime, s: &MotorUnits) -> MotorUnits 
         Regime::Maximal => {
             let d_uc = -p.b * s.uncommitted;
             let d_f = p.f * s.active - p.r * s.fatigued;
-            MotorUnits {
-                active: -d_uc - d_f,
-                fatigued: d_f,
-                uncommitted: d_uc,
-            }
+            MotorUnits { active: -d_uc - d_f, fatigued: d_f, uncommitted: d_uc }
         }
         Regime::Hold => {
             let d_f = p.f * s.active - p.r * s.fatigued;
-            MotorUnits {
-                active: 0.0,
-                fatigued: d_f,
-                uncommitted: -d_f,
-            }
+            MotorUnits { active: 0.0, fatigued: d_f, uncommitted: -d_f }
         }
         Regime::Exhausted => {
             let d_f = p.f * s.active - p.r * s.fatigued;
-            MotorUnits {
-                active: -d_f,
-                fatigued: d_f,
-                uncommitted: 0.0,
-            }
+            MotorUnits { active: -d_f, fatigued: d_f, uncommitted: 0.0 }
         }
         Regime::Rest => {
             let d_f = -p.r * s.fatigued;
-            MotorUnits {
-                active: 0.0,
-                fatigued: d_f,
-                uncommitted: -d_f,
-            }
+            MotorUnits { active: 0.0, fatigued: d_f, uncommitted: -d_f }
         }
     }
 }
@@ -241,39 +190,23 @@ pub fn evolve(p: &LiuParams, regime: Regime, s: &MotorUnits, dt: Seconds) -> Mot
             // (1 − e^(−kt))/k and (e^(−kt) − e^(−Bt))/(B − k) = e^(−kt)·t·φ((B − k)t).
             let fatigued = s.fatigued * ekt + p.f * total * t * one_minus_exp_over(k * t)
                 - p.f * s.uncommitted * ekt * t * one_minus_exp_over((p.b - k) * t);
-            MotorUnits {
-                active: total - uc - fatigued,
-                fatigued,
-                uncommitted: uc,
-            }
+            MotorUnits { active: total - uc - fatigued, fatigued, uncommitted: uc }
         }
         Regime::Hold => {
             let ert = (-p.r * t).exp();
             let fatigued = s.fatigued * ert + p.f * s.active * t * one_minus_exp_over(p.r * t);
-            MotorUnits {
-                active: s.active,
-                fatigued,
-                uncommitted: s.total() - s.active - fatigued,
-            }
+            MotorUnits { active: s.active, fatigued, uncommitted: s.total() - s.active - fatigued }
         }
         Regime::Exhausted => {
             let sum = s.active + s.fatigued;
             let ekt = (-k * t).exp();
             // dM_F/dt = F·sum − k·M_F.
             let fatigued = s.fatigued * ekt + p.f * sum * t * one_minus_exp_over(k * t);
-            MotorUnits {
-                active: sum - fatigued,
-                fatigued,
-                uncommitted: s.uncommitted,
-            }
+            MotorUnits { active: sum - fatigued, fatigued, uncommitted: s.uncommitted }
         }
         Regime::Rest => {
             let fatigued = s.fatigued * (-p.r * t).exp();
-            MotorUnits {
-                active: s.active,
-                fatigued,
-                uncommitted: s.total() - s.active - fatigued,
-            }
+            MotorUnits { active: s.active, fatigued, uncommitted: s.total() - s.active - fatigued }
         }
     }
 }
@@ -296,11 +229,9 @@ pub fn rk4_step(p: &LiuParams, regime: Regime, s: &MotorUnits, h: f64) -> MotorU
     let k4 = derivatives(p, regime, &add(s, &k3, h));
     MotorUnits {
         active: s.active + h / 6.0 * (k1.active + 2.0 * k2.active + 2.0 * k3.active + k4.active),
-        fatigued: s.fatigued
-            + h / 6.0 * (k1.fatigued + 2.0 * k2.fatigued + 2.0 * k3.fatigued + k4.fatigued),
+        fatigued: s.fatigued + h / 6.0 * (k1.fatigued + 2.0 * k2.fatigued + 2.0 * k3.fatigued + k4.fatigued),
         uncommitted: s.uncommitted
-            + h / 6.0
-                * (k1.uncommitted + 2.0 * k2.uncommitted + 2.0 * k3.uncommitted + k4.uncommitted),
+            + h / 6.0 * (k1.uncommitted + 2.0 * k2.uncommitted + 2.0 * k3.uncommitted + k4.uncommitted),
     }
 }
 
@@ -318,11 +249,7 @@ pub fn integrate_rk4(
     if !(total.is_finite() && total > 0.0) {
         return *s;
     }
-    let h_max = if max_step.0.is_finite() && max_step.0 > 0.0 {
-        max_step.0
-    } else {
-        total
-    };
+    let h_max = if max_step.0.is_finite() && max_step.0 > 0.0 { max_step.0 } else { total };
     let steps = (total / h_max).ceil().clamp(1.0, 1e9) as u64;
     let h = total / steps as f64;
     let mut state = *s;
@@ -353,22 +280,10 @@ mod tests {
     #[test]
     fn every_regime_conserves_the_pool() {
         let p = participant_a();
-        let s = MotorUnits {
-            active: 100.0,
-            fatigued: 50.0,
-            uncommitted: 186.0,
-        };
-        for regime in [
-            Regime::Maximal,
-            Regime::Hold,
-            Regime::Exhausted,
-            Regime::Rest,
-        ] {
+        let s = MotorUnits { active: 100.0, fatigued: 50.0, uncommitted: 186.0 };
+        for regime in [Regime::Maximal, Regime::Hold, Regime::Exhausted, Regime::Rest] {
             let d = derivatives(&p, regime, &s);
-            assert!(
-                (d.active + d.fatigued + d.uncommitted).abs() < 1e-12,
-                "{regime:?}"
-            );
+            assert!((d.active + d.fatigued + d.uncommitted).abs() < 1e-12, "{regime:?}");
             let e = evolve(&p, regime, &s, Seconds(37.0));
             assert!((e.total() - 336.0).abs() < 1e-9, "{regime:?}");
         }

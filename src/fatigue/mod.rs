@@ -29,9 +29,5 @@ pub mod three_compartment;
 /// (e.g. `B − F − R` in 5.7); writing them through this function keeps them finite and exact
 /// when the rates coincide.
 pub(crate) fn one_minus_exp_over(x: f64) -> f64 {
-    if x.abs() < 1e-8 {
-        1.0 - x / 2.0
-    } else {
-        -(-x).exp_m1() / x
-    }
+    if x.abs() < 1e-8 { 1.0 - x / 2.0 } else { -(-x).exp_m1() / x }
 }

@@ -15,10 +15,7 @@ pub struct Series {
 impl Series {
     /// A series from parallel x and y slices (the shorter length wins).
     pub fn from_xy(name: impl Into<String>, x: &[f64], y: &[f64]) -> Self {
-        Self {
-            name: name.into(),
-            points: x.iter().copied().zip(y.iter().copied()).collect(),
-        }
+        Self { name: name.into(), points: x.iter().copied().zip(y.iter().copied()).collect() }
     }
 }
 
@@ -28,9 +25,7 @@ const LEFT: f64 = 80.0;
 const RIGHT: f64 = 30.0;
 const TOP: f64 = 50.0;
 const BOTTOM: f64 = 60.0;
-const PALETTE: [&str; 8] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-];
+const PALETTE: [&str; 8] = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
 
 /// Escapes the five XML special characters.
 pub fn xml_escape(s: &str) -> String {
@@ -55,11 +50,7 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / target.max(1) as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * mag);
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
     (first..=last).take(100).map(|i| i as f64 * step).collect()
@@ -105,11 +96,7 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
     let (x0, x1) = range(series, |p| p.0);
     let (ymin, ymax) = range(series, |p| p.1);
     // Include zero on the y axis when the data are all on one side and close to it.
-    let (ymin, ymax) = if ymin > 0.0 && ymin < 0.5 * ymax {
-        (0.0, ymax)
-    } else {
-        (ymin, ymax)
-    };
+    let (ymin, ymax) = if ymin > 0.0 && ymin < 0.5 * ymax { (0.0, ymax) } else { (ymin, ymax) };
     // 4 % headroom so that lines at the extremes stay off the frame.
     let pad = 0.04 * (ymax - ymin);
     let (y0, y1) = (if ymin == 0.0 { 0.0 } else { ymin - pad }, ymax + pad);
@@ -151,10 +138,7 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
             format_tick(t)
         );
     }
-    let _ = writeln!(
-        svg,
-        r#"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
-    );
+    let _ = writeln!(svg, r#"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#);
     let _ = writeln!(
         svg,
         r#"<text x="{:.2}" y="{:.2}" text-anchor="middle">{}</text>"#,
@@ -183,10 +167,7 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
             } else if let Some(p) = run.first() {
                 let mut xy = p.split(',');
                 let (cx, cy) = (xy.next().unwrap_or("0"), xy.next().unwrap_or("0"));
-                let _ = writeln!(
-                    svg,
-                    r#"<circle cx="{cx}" cy="{cy}" r="1.5" fill="{colour}"/>"#
-                );
+                let _ = writeln!(svg, r#"<circle cx="{cx}" cy="{cy}" r="1.5" fill="{colour}"/>"#);
             }
             run.clear();
         };
@@ -200,11 +181,7 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
         flush(&mut run, &mut svg);
     }
     // Legend, top right, on a translucent box sized to the longest name (~7 px per character).
-    let longest = series
-        .iter()
-        .map(|s| s.name.chars().count())
-        .max()
-        .unwrap_or(0) as f64;
+    let longest = series.iter().map(|s| s.name.chars().count()).max().unwrap_or(0) as f64;
     let box_w = (longest * 7.0 + 45.0).min(pw - 10.0);
     let box_h = 18.0 * series.len() as f64 + 8.0;
     let lx = LEFT + pw - box_w - 5.0;
@@ -238,10 +215,7 @@ mod tests {
 
     #[test]
     fn ticks_are_nice() {
-        assert_eq!(
-            nice_ticks(0.0, 10.0, 5),
-            vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
-        );
+        assert_eq!(nice_ticks(0.0, 10.0, 5), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
         assert_eq!(nice_ticks(0.0, 1.0, 4), vec![0.0, 0.5, 1.0]);
         assert!(nice_ticks(1.0, 1.0, 5).is_empty());
     }
@@ -250,13 +224,7 @@ mod tests {
     fn gaps_split_polylines_and_text_is_escaped() {
         let s = Series {
             name: "a<b".into(),
-            points: vec![
-                (0.0, 1.0),
-                (1.0, 2.0),
-                (2.0, f64::NAN),
-                (3.0, 1.0),
-                (4.0, 0.5),
-            ],
+            points: vec![(0.0, 1.0), (1.0, 2.0), (2.0, f64::NAN), (3.0, 1.0), (4.0, 0.5)],
         };
         let svg = line_plot("T&t", "x", "y", &[s]);
         assert_eq!(svg.matches("<polyline").count(), 2);

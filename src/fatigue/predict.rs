@@ -7,8 +7,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::fatigue::effort::{
-    self, EffortError, HoldFailure, IntermittentOutcome, IntermittentProtocol, SustainedOutcome,
-    Trajectory,
+    self, EffortError, HoldFailure, IntermittentOutcome, IntermittentProtocol, SustainedOutcome, Trajectory,
 };
 use crate::fatigue::fit::FitReport;
 use crate::fatigue::liu::LiuParams;
@@ -62,11 +61,7 @@ pub fn predict_report(req: &PredictRequest) -> Result<PredictReport, EffortError
             (PredictOutcome::Sustained(s.outcome), s.trajectory)
         }
         Protocol::Intermittent { on, off } => {
-            let proto = IntermittentProtocol {
-                target_fraction: req.target_fraction,
-                on,
-                off,
-            };
+            let proto = IntermittentProtocol { target_fraction: req.target_fraction, on, off };
             let s = effort::intermittent(&req.params, proto, effort::DEFAULT_MAX_HOLDS)?;
             (PredictOutcome::Intermittent(s.outcome), s.trajectory)
         }
@@ -82,10 +77,7 @@ pub fn predict_report(req: &PredictRequest) -> Result<PredictReport, EffortError
 }
 
 fn params_line(p: &LiuParams) -> String {
-    format!(
-        "Liu model: M0 = {:.1} N, B = {} 1/s, F = {} 1/s, R = {} 1/s",
-        p.m0.0, p.b, p.f, p.r
-    )
+    format!("Liu model: M0 = {:.1} N, B = {} 1/s, F = {} 1/s, R = {} 1/s", p.m0.0, p.b, p.f, p.r)
 }
 
 /// Human-readable report.
@@ -95,11 +87,7 @@ pub fn render_text(r: &PredictReport) -> String {
     let pct = 100.0 * r.target_fraction;
     match r.protocol {
         Protocol::Sustained => {
-            let _ = writeln!(
-                s,
-                "Protocol: sustained {pct:.1} % of M0 ({:.1} N)",
-                r.target_force.0
-            );
+            let _ = writeln!(s, "Protocol: sustained {pct:.1} % of M0 ({:.1} N)", r.target_force.0);
         }
         Protocol::Intermittent { on, off } => {
             let _ = writeln!(
@@ -116,40 +104,21 @@ pub fn render_text(r: &PredictReport) -> String {
         }
         PredictOutcome::Sustained(SustainedOutcome::Indefinite { ramp }) => {
             let _ = writeln!(s, "Ramp to target: {:.3} s", ramp.0);
-            let _ = writeln!(
-                s,
-                "Endurance time: unlimited (F·X <= R·(1 - X): fatigue settles below the limit)"
-            );
+            let _ = writeln!(s, "Endurance time: unlimited (F·X <= R·(1 - X): fatigue settles below the limit)");
         }
         PredictOutcome::Sustained(SustainedOutcome::Unreachable { peak }) => {
-            let _ = writeln!(
-                s,
-                "Target not reachable: peak maximal force is {:.1} N",
-                peak.0
-            );
+            let _ = writeln!(s, "Target not reachable: peak maximal force is {:.1} N", peak.0);
         }
-        PredictOutcome::Intermittent(IntermittentOutcome::Fails {
-            completed_holds,
-            failure_time,
-            failure,
-        }) => {
+        PredictOutcome::Intermittent(IntermittentOutcome::Fails { completed_holds, failure_time, failure }) => {
             let _ = writeln!(s, "Completed holds (iteration number): {completed_holds}");
             let why = match failure {
                 HoldFailure::PoolExhausted => "uncommitted motor units exhausted",
                 HoldFailure::TargetNotReached => "target not reached",
             };
-            let _ = writeln!(
-                s,
-                "Hold {} failed at {:.2} s: {why}",
-                completed_holds + 1,
-                failure_time.0
-            );
+            let _ = writeln!(s, "Hold {} failed at {:.2} s: {why}", completed_holds + 1, failure_time.0);
         }
         PredictOutcome::Intermittent(IntermittentOutcome::NoFailure { holds_simulated }) => {
-            let _ = writeln!(
-                s,
-                "No failure: the cycle is sustainable ({holds_simulated} holds simulated)"
-            );
+            let _ = writeln!(s, "No failure: the cycle is sustainable ({holds_simulated} holds simulated)");
         }
     }
     s
@@ -174,11 +143,7 @@ pub fn curves_svg(r: &PredictReport) -> Result<String, EffortError> {
         }
         PredictOutcome::Sustained(SustainedOutcome::Unreachable { .. }) => {
             let k = r.params.f + r.params.r;
-            if k > 0.0 {
-                (3.0 / k).min(1e5)
-            } else {
-                10.0 / r.params.b
-            }
+            if k > 0.0 { (3.0 / k).min(1e5) } else { 10.0 / r.params.b }
         }
         PredictOutcome::Intermittent(_) => r.trajectory.finite_end().0,
     };
@@ -190,23 +155,14 @@ pub fn curves_svg(r: &PredictReport) -> Result<String, EffortError> {
         Series::from_xy("M_F (fatigued)", &c.time, &c.fatigued),
     ];
     let title = format!("Motor units at {:.0} % of M0", 100.0 * r.target_fraction);
-    Ok(plot::line_plot(
-        &title,
-        "time [s]",
-        "motor units [N]",
-        &series,
-    ))
+    Ok(plot::line_plot(&title, "time [s]", "motor units [N]", &series))
 }
 
 /// Human-readable fit report.
 pub fn render_fit_text(r: &FitReport) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{}", params_line(&r.params));
-    let _ = writeln!(
-        s,
-        "RMS residual: {:.3} N, R² = {:.4}",
-        r.rms_residual.0, r.r_squared
-    );
+    let _ = writeln!(s, "RMS residual: {:.3} N, R² = {:.4}", r.rms_residual.0, r.r_squared);
     let _ = writeln!(
         s,
         "Converged ({:?}) after {} iterations; {} of {} starts converged",

@@ -35,22 +35,11 @@ use crate::units::{Hz, Seconds};
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ThreeCompartmentError {
     #[error("3CC parameter {name} = {value} is invalid: {reason}")]
-    Parameter {
-        name: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
+    Parameter { name: &'static str, value: f64, reason: &'static str },
     #[error("sample rate {0} Hz must be finite and > 0")]
     SampleRate(f64),
-    #[error(
-        "initial state is invalid: {reason} (M_R = {resting}, M_A = {active}, M_F = {fatigued})"
-    )]
-    InitialState {
-        reason: &'static str,
-        resting: f64,
-        active: f64,
-        fatigued: f64,
-    },
+    #[error("initial state is invalid: {reason} (M_R = {resting}, M_A = {active}, M_F = {fatigued})")]
+    InitialState { reason: &'static str, resting: f64, active: f64, fatigued: f64 },
     #[error("target load {0} is outside (0, 1)")]
     TargetLoad(f64),
 }
@@ -91,12 +80,9 @@ impl ThreeCompartmentParams {
 
     /// Checks the invariants of [`ThreeCompartmentParams::new`].
     pub fn validate(&self) -> Result<(), ThreeCompartmentError> {
-        for (name, value, positive) in [
-            ("F", self.rates.f, false),
-            ("R", self.rates.r, false),
-            ("L_D", self.l_d, true),
-            ("L_R", self.l_r, true),
-        ] {
+        for (name, value, positive) in
+            [("F", self.rates.f, false), ("R", self.rates.r, false), ("L_D", self.l_d, true), ("L_R", self.l_r, true)]
+        {
             let reason = if !value.is_finite() {
                 Some("not finite")
             } else if positive && value <= 0.0 {
@@ -107,11 +93,7 @@ impl ThreeCompartmentParams {
                 None
             };
             if let Some(reason) = reason {
-                return Err(ThreeCompartmentError::Parameter {
-                    name,
-                    value,
-                    reason,
-                });
+                return Err(ThreeCompartmentError::Parameter { name, value, reason });
             }
         }
         Ok(())
@@ -129,11 +111,7 @@ pub struct Compartments {
 impl Compartments {
     /// All units resting.
     pub fn fresh() -> Self {
-        Self {
-            resting: 1.0,
-            active: 0.0,
-            fatigued: 0.0,
-        }
+        Self { resting: 1.0, active: 0.0, fatigued: 0.0 }
     }
 
     /// Residual capacity `RC = M_A + M_R`, the fraction of MVC still available.
@@ -164,25 +142,13 @@ impl Compartments {
 /// The controller C(t) of the module table (1/s).
 pub fn controller(p: &ThreeCompartmentParams, s: &Compartments, target_load: f64) -> f64 {
     let gap = target_load - s.active;
-    if s.active < target_load {
-        if s.resting > gap {
-            p.l_d * gap
-        } else {
-            p.l_d * s.resting
-        }
-    } else {
-        p.l_r * gap
-    }
+    if s.active < target_load { if s.resting > gap { p.l_d * gap } else { p.l_d * s.resting } } else { p.l_r * gap }
 }
 
 fn derivatives(p: &ThreeCompartmentParams, s: &Compartments, tl: f64) -> Compartments {
     let c = controller(p, s, tl);
     let d_f = p.rates.f * s.active - p.rates.r * s.fatigued;
-    Compartments {
-        resting: -c + p.rates.r * s.fatigued,
-        active: c - p.rates.f * s.active,
-        fatigued: d_f,
-    }
+    Compartments { resting: -c + p.rates.r * s.fatigued, active: c - p.rates.f * s.active, fatigued: d_f }
 }
 
 fn rk4_step(p: &ThreeCompartmentParams, s: &Compartments, tl: f64, h: f64) -> Compartments {
@@ -296,20 +262,13 @@ pub fn integrate_activation(
 }
 
 fn check_load(tl: f64) -> Result<(), ThreeCompartmentError> {
-    if tl.is_finite() && tl > 0.0 && tl < 1.0 {
-        Ok(())
-    } else {
-        Err(ThreeCompartmentError::TargetLoad(tl))
-    }
+    if tl.is_finite() && tl > 0.0 && tl < 1.0 { Ok(()) } else { Err(ThreeCompartmentError::TargetLoad(tl)) }
 }
 
 /// The published endurance time at a constant load TL (fraction of MVC):
 /// `−ln(1 − R(1 − TL)/(F TL))/R`, `(1 − TL)/(F TL)` when R = 0. None when the load is
 /// sustainable for ever (`TL ≤ R/(F + R)`). Event: `M_R = 0` with `M_A ≡ TL` (see module doc).
-pub fn published_endurance(
-    rates: FatigueRates,
-    tl: f64,
-) -> Result<Option<Seconds>, ThreeCompartmentError> {
+pub fn published_endurance(rates: FatigueRates, tl: f64) -> Result<Option<Seconds>, ThreeCompartmentError> {
     check_load(tl)?;
     let FatigueRates { f, r } = rates;
     if !(f.is_finite() && r.is_finite() && f >= 0.0 && r >= 0.0) {
@@ -326,11 +285,7 @@ pub fn published_endurance(
         return Ok(Some(Seconds((1.0 - tl) / (f * tl))));
     }
     let arg = 1.0 - r * (1.0 - tl) / (f * tl);
-    if arg <= 0.0 {
-        Ok(None)
-    } else {
-        Ok(Some(Seconds(-arg.ln() / r)))
-    }
+    if arg <= 0.0 { Ok(None) } else { Ok(Some(Seconds(-arg.ln() / r))) }
 }
 
 /// Exact endurance of the controller model with finite L_D at a constant load TL from the fresh
@@ -340,10 +295,7 @@ pub fn published_endurance(
 /// `λ = L_D + F`, `a = L_D/λ`, and
 /// `M_F(t) = a TL F [(1 − e^(−Rt))/R − (e^(−Rt) − e^(−λt))/(λ − R)]`, increasing in t; the root
 /// is bracketed by doubling and bisected to 1e-9 s. None when `a TL F/R ≤ 1 − TL`.
-pub fn controller_endurance(
-    p: &ThreeCompartmentParams,
-    tl: f64,
-) -> Result<Option<Seconds>, ThreeCompartmentError> {
+pub fn controller_endurance(p: &ThreeCompartmentParams, tl: f64) -> Result<Option<Seconds>, ThreeCompartmentError> {
     p.validate()?;
     check_load(tl)?;
     let (f, r) = (p.rates.f, p.rates.r);
@@ -355,9 +307,7 @@ pub fn controller_endurance(
     }
     let fatigued = |t: f64| {
         let ert = (-r * t).exp();
-        a * tl
-            * f
-            * (t * one_minus_exp_over(r * t) - ert * t * one_minus_exp_over((lambda - r) * t))
+        a * tl * f * (t * one_minus_exp_over(r * t) - ert * t * one_minus_exp_over((lambda - r) * t))
     };
     let mut hi = 1.0;
     while fatigued(hi) < limit {
@@ -430,15 +380,8 @@ pub enum Joint {
 }
 
 impl Joint {
-    pub const ALL: [Joint; 7] = [
-        Joint::Ankle,
-        Joint::Knee,
-        Joint::Trunk,
-        Joint::Shoulder,
-        Joint::Elbow,
-        Joint::Hand,
-        Joint::General,
-    ];
+    pub const ALL: [Joint; 7] =
+        [Joint::Ankle, Joint::Knee, Joint::Trunk, Joint::Shoulder, Joint::Elbow, Joint::Hand, Joint::General];
 }
 
 /// A joint → (F, R) table.
@@ -467,12 +410,7 @@ impl JointRateTable {
     /// The rates for `joint`; the General row when the table lacks it.
     pub fn get(&self, joint: Joint) -> FatigueRates {
         let find = |j: Joint| self.entries.iter().find(|(k, _)| *k == j).map(|(_, r)| *r);
-        find(joint)
-            .or_else(|| find(Joint::General))
-            .unwrap_or(FatigueRates {
-                f: 0.00970,
-                r: 0.00091,
-            })
+        find(joint).or_else(|| find(Joint::General)).unwrap_or(FatigueRates { f: 0.00970, r: 0.00091 })
     }
 
     /// Replaces (or adds) the rates of `joint`.
@@ -484,10 +422,7 @@ impl JointRateTable {
     }
 
     /// Model parameters (default gains) for a muscle channel name, with the joint used.
-    pub fn params_for_muscle(
-        &self,
-        name: &str,
-    ) -> Result<(Joint, ThreeCompartmentParams), ThreeCompartmentError> {
+    pub fn params_for_muscle(&self, name: &str) -> Result<(Joint, ThreeCompartmentParams), ThreeCompartmentError> {
         let (joint, rates) = self.for_muscle(name);
         Ok((joint, ThreeCompartmentParams::with_default_gains(rates)?))
     }
@@ -527,16 +462,17 @@ pub fn joint_for_muscle(name: &str) -> Option<Joint> {
     }
     let n = n.trim_matches(|c: char| c == '_' || c == ' ' || c.is_ascii_digit());
     let joint = match n {
-        "gmax" | "glut_max" | "gluteus_maximus" | "gmed" | "glut_med" | "il" | "iliacus"
-        | "psoas" | "iliopsoas" => Joint::General,
-        "bfsh" | "bifemsh" | "vas" | "vas_int" | "vas_med" | "vas_lat" | "vasti" | "sm"
-        | "semimem" | "semiten" | "rf" | "rect_fem" | "bifemlh" | "hamstrings" | "vl" | "vm"
-        | "mh" | "bf" | "st" => Joint::Knee,
-        "sol" | "soleus" | "ta" | "tib_ant" | "gas" | "med_gas" | "lat_gas" | "gastroc" | "gl"
-        | "pe" | "e5" => Joint::Ankle,
+        "gmax" | "glut_max" | "gluteus_maximus" | "gmed" | "glut_med" | "il" | "iliacus" | "psoas" | "iliopsoas" => {
+            Joint::General
+        }
+        "bfsh" | "bifemsh" | "vas" | "vas_int" | "vas_med" | "vas_lat" | "vasti" | "sm" | "semimem" | "semiten"
+        | "rf" | "rect_fem" | "bifemlh" | "hamstrings" | "vl" | "vm" | "mh" | "bf" | "st" => Joint::Knee,
+        "sol" | "soleus" | "ta" | "tib_ant" | "gas" | "med_gas" | "lat_gas" | "gastroc" | "gl" | "pe" | "e5" => {
+            Joint::Ankle
+        }
         "da" | "dp" | "delt" | "deltoid" => Joint::Shoulder,
-        "br" | "brachialis" | "brd" | "tla" | "blo" | "bic_long" | "tlo" | "tri_long"
-        | "tri_lat" | "tri_med" | "bic_short" => Joint::Elbow,
+        "br" | "brachialis" | "brd" | "tla" | "blo" | "bic_long" | "tlo" | "tri_long" | "tri_lat" | "tri_med"
+        | "bic_short" => Joint::Elbow,
         _ => return None,
     };
     Some(joint)
@@ -556,25 +492,14 @@ mod tests {
         assert_eq!(joint_for_muscle("mystery"), None);
         let t = JointRateTable::frey_law_2012();
         assert_eq!(t.for_muscle("mystery").0, Joint::General);
-        assert_eq!(
-            t.get(Joint::Shoulder),
-            FatigueRates {
-                f: 0.0182,
-                r: 0.00168
-            }
-        );
+        assert_eq!(t.get(Joint::Shoulder), FatigueRates { f: 0.0182, r: 0.00168 });
     }
 
     #[test]
     fn rejects_bad_inputs() {
-        let p =
-            ThreeCompartmentParams::with_default_gains(FatigueRates { f: 0.01, r: 0.001 }).unwrap();
+        let p = ThreeCompartmentParams::with_default_gains(FatigueRates { f: 0.01, r: 0.001 }).unwrap();
         assert!(integrate_activation(&p, Hz(0.0), &[0.5], Compartments::fresh()).is_err());
-        let bad = Compartments {
-            resting: 0.5,
-            active: 0.0,
-            fatigued: 0.0,
-        };
+        let bad = Compartments { resting: 0.5, active: 0.0, fatigued: 0.0 };
         assert!(integrate_activation(&p, Hz(100.0), &[0.5], bad).is_err());
         assert!(ThreeCompartmentParams::new(FatigueRates { f: -1.0, r: 0.0 }, 10.0, 10.0).is_err());
         assert!(published_endurance(FatigueRates { f: 0.01, r: 0.001 }, 1.0).is_err());

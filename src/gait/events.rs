@@ -32,11 +32,7 @@ impl Directions {
             return None;
         }
         let forward = h / n;
-        Some(Self {
-            forward,
-            lateral: up.cross(&forward),
-            up,
-        })
+        Some(Self { forward, lateral: up.cross(&forward), up })
     }
 
     /// (anteroposterior, mediolateral, vertical) components of `v`.
@@ -47,24 +43,13 @@ impl Directions {
     /// The lab axis nearest to `forward`, for naming (e.g. "+Y").
     pub fn forward_axis_name(&self) -> String {
         let k = self.forward.iamax();
-        format!(
-            "{}{}",
-            if self.forward[k] >= 0.0 { "+" } else { "−" },
-            ["X", "Y", "Z"].get(k).unwrap_or(&"?")
-        )
+        format!("{}{}", if self.forward[k] >= 0.0 { "+" } else { "−" }, ["X", "Y", "Z"].get(k).unwrap_or(&"?"))
     }
 
     /// From the travel of `track` (first to last valid sample) when it exceeds 0.5 m
     /// horizontally, else from `walking`.
-    pub fn detect(
-        track: &[Vec3],
-        valid: &[bool],
-        vertical: Axis,
-        walking: Option<Axis>,
-    ) -> Option<Self> {
-        let ok = |i: &usize| {
-            valid.get(*i).copied().unwrap_or(false) && track[*i].iter().all(|x| x.is_finite())
-        };
+    pub fn detect(track: &[Vec3], valid: &[bool], vertical: Axis, walking: Option<Axis>) -> Option<Self> {
+        let ok = |i: &usize| valid.get(*i).copied().unwrap_or(false) && track[*i].iter().all(|x| x.is_finite());
         let first = (0..track.len()).find(ok);
         let last = (0..track.len()).rev().find(ok);
         if let (Some(a), Some(b)) = (first, last) {
@@ -156,11 +141,7 @@ fn extrema(x: &[f64], half: usize, max: bool, time: &TimeBase) -> Vec<f64> {
             continue;
         }
         let v = sgn * x[f];
-        if window
-            .iter()
-            .enumerate()
-            .all(|(i, w)| lo + i == f || sgn * w < v)
-        {
+        if window.iter().enumerate().all(|(i, w)| lo + i == f || sgn * w < v) {
             let off = parabolic_offset(x[f - 1], x[f], x[f + 1]);
             out.push(time.time(f).0 + off / time.rate.0);
         }
@@ -205,25 +186,15 @@ pub fn detect_events(
                 let half = ((0.15 * time.rate.0).round() as usize).max(1);
                 if want_zeni_td {
                     for t in extrema(&rel(&foot.proximal), half, true, &time) {
-                        events.push(GaitEvent {
-                            side,
-                            kind: EventKind::TouchDown,
-                            time: t,
-                        });
+                        events.push(GaitEvent { side, kind: EventKind::TouchDown, time: t });
                     }
                 }
                 for t in extrema(&rel(&foot.distal), half, false, &time) {
-                    events.push(GaitEvent {
-                        side,
-                        kind: EventKind::ToeOff,
-                        time: t,
-                    });
+                    events.push(GaitEvent { side, kind: EventKind::ToeOff, time: t });
                 }
             }
             if let Some(speed_m_s) = speed {
-                let centre: Vec<Vec3> = (0..n)
-                    .map(|f| (foot.proximal[f] + foot.distal[f]) / 2.0)
-                    .collect();
+                let centre: Vec<Vec3> = (0..n).map(|f| (foot.proximal[f] + foot.distal[f]) / 2.0).collect();
                 let speed: Vec<f64> = (0..n)
                     .map(|f| {
                         let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
@@ -241,17 +212,9 @@ pub fn detect_events(
                     }
                     let at = || time.time(f - 1).0 + (speed_m_s - a) / (b - a) / time.rate.0;
                     if a >= speed_m_s && b < speed_m_s {
-                        events.push(GaitEvent {
-                            side,
-                            kind: EventKind::TouchDown,
-                            time: at(),
-                        });
+                        events.push(GaitEvent { side, kind: EventKind::TouchDown, time: at() });
                     } else if want_speed_to && a < speed_m_s && b >= speed_m_s {
-                        events.push(GaitEvent {
-                            side,
-                            kind: EventKind::ToeOff,
-                            time: at(),
-                        });
+                        events.push(GaitEvent { side, kind: EventKind::ToeOff, time: at() });
                     }
                 }
             }
@@ -259,12 +222,7 @@ pub fn detect_events(
     }
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
     let contact = [Side::Left, Side::Right].map(|side| contact_from_events(&events, side, &time));
-    GaitEvents {
-        time,
-        directions,
-        events,
-        contact,
-    }
+    GaitEvents { time, directions, events, contact }
 }
 
 /// Per-frame contact of one foot implied by its events: in contact from a touch-down to the next
@@ -295,16 +253,10 @@ pub struct PlateContact {
 /// event is not seen).
 pub fn plate_contacts(plate: &ForcePlate, vertical: Axis, threshold_n: f64) -> Vec<PlateContact> {
     let up = vertical.unit();
-    let fz: Vec<f64> = plate
-        .force
-        .iter()
-        .zip(&plate.valid)
-        .map(|(f, ok)| if *ok { f.dot(&up) } else { f64::NAN })
-        .collect();
+    let fz: Vec<f64> =
+        plate.force.iter().zip(&plate.valid).map(|(f, ok)| if *ok { f.dot(&up) } else { f64::NAN }).collect();
     let rate = plate.time.rate.0;
-    let t = |k: usize, a: f64, b: f64| {
-        plate.time.start.0 + (k as f64 - 1.0 + (threshold_n - a) / (b - a)) / rate
-    };
+    let t = |k: usize, a: f64, b: f64| plate.time.start.0 + (k as f64 - 1.0 + (threshold_n - a) / (b - a)) / rate;
     let mut out = Vec::new();
     let mut on: Option<f64> = None;
     for k in 1..fz.len() {
@@ -319,11 +271,7 @@ pub fn plate_contacts(plate: &ForcePlate, vertical: Axis, threshold_n: f64) -> V
             && b < threshold_n
             && let Some(start) = on.take()
         {
-            out.push(PlateContact {
-                plate: plate.name.clone(),
-                on: start,
-                off: t(k, a, b),
-            });
+            out.push(PlateContact { plate: plate.name.clone(), on: start, off: t(k, a, b) });
         }
     }
     out
@@ -343,20 +291,14 @@ pub struct EventDifference {
 
 /// For each plate contact, the foot whose kinematic contact overlaps it most, and that foot's
 /// nearest touch-down and toe-off (within `max_s`): kinematic − plate, in ms.
-pub fn compare_events(
-    events: &GaitEvents,
-    contacts: &[PlateContact],
-    max_s: f64,
-) -> Vec<EventDifference> {
+pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64) -> Vec<EventDifference> {
     let mut out = Vec::new();
     for c in contacts {
         let overlap = |k: usize| -> usize {
             (0..events.time.len)
                 .filter(|&f| {
                     let t = events.time.time(f).0;
-                    t >= c.on
-                        && t <= c.off
-                        && events.contact[k].get(f).copied().flatten() == Some(true)
+                    t >= c.on && t <= c.off && events.contact[k].get(f).copied().flatten() == Some(true)
                 })
                 .count()
         };
@@ -393,9 +335,7 @@ mod tests {
 
     /// Foot speed (m/s) at `t`: still, up to 2 m/s at slope 4, held, back to still.
     fn speed(t: f64) -> f64 {
-        (4.0 * (t - 0.3))
-            .clamp(0.0, 2.0)
-            .min((4.0 * (1.7 - t)).clamp(0.0, 2.0))
+        (4.0 * (t - 0.3)).clamp(0.0, 2.0).min((4.0 * (1.7 - t)).clamp(0.0, 2.0))
     }
 
     /// A foot moving along `dir` with [`speed`], 200 frames at 100 Hz.
@@ -406,15 +346,10 @@ mod tests {
             .map(|f| {
                 let t = f as f64 / 100.0;
                 let steps = 2000;
-                (0..steps)
-                    .map(|k| speed((k as f64 + 0.5) * t / steps as f64) * t / steps as f64)
-                    .sum()
+                (0..steps).map(|k| speed((k as f64 + 0.5) * t / steps as f64) * t / steps as f64).sum()
             })
             .collect();
-        let p: Vec<Vec3> = x
-            .iter()
-            .map(|x| dir * *x + Vec3::new(0.0, 0.0, 0.08))
-            .collect();
+        let p: Vec<Vec3> = x.iter().map(|x| dir * *x + Vec3::new(0.0, 0.0, 0.08)).collect();
         SegmentFrames {
             name: "foot_l".into(),
             proximal_name: "a".into(),
@@ -434,13 +369,7 @@ mod tests {
             let d = Directions::new(dir, Axis::PosZ).unwrap();
             let f = foot(dir);
             let pelvis = vec![Vec3::zeros(); 200];
-            let e = detect_events(
-                [&f, &f],
-                &pelvis,
-                &[true; 200],
-                d,
-                EventMethod::Velocity { speed_m_s: 0.8 },
-            );
+            let e = detect_events([&f, &f], &pelvis, &[true; 200], d, EventMethod::Velocity { speed_m_s: 0.8 });
             let left: Vec<&GaitEvent> = e.events.iter().filter(|e| e.side == Side::Left).collect();
             assert_eq!(left.len(), 2, "{dir:?}: {left:?}");
             // Toe-off where the speed reaches 0.8 m/s rising (0.5 s), touch-down falling (1.5 s).
@@ -455,15 +384,10 @@ mod tests {
 
     #[test]
     fn directions_follow_the_travel() {
-        let track: Vec<Vec3> = (0..10)
-            .map(|i| Vec3::new(0.01, -0.2 * i as f64, 1.0))
-            .collect();
+        let track: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.01, -0.2 * i as f64, 1.0)).collect();
         let d = Directions::detect(&track, &[true; 10], Axis::PosZ, None).unwrap();
         assert!((d.forward + Vec3::y()).norm() < 1e-12);
-        assert!(
-            (d.lateral - Vec3::x()).norm() < 1e-12,
-            "left of −Y walking is +X"
-        );
+        assert!((d.lateral - Vec3::x()).norm() < 1e-12, "left of −Y walking is +X");
         assert_eq!(d.forward_axis_name(), "−Y");
         // OpenSim: Y up, walking +X: left is −Z.
         let d = Directions::new(Vec3::x(), Axis::PosY).unwrap();
@@ -471,32 +395,20 @@ mod tests {
         // Standing still: the session's axis.
         let still = vec![Vec3::zeros(); 10];
         assert!(Directions::detect(&still, &[true; 10], Axis::PosZ, None).is_none());
-        assert_eq!(
-            Directions::detect(&still, &[true; 10], Axis::PosZ, Some(Axis::NegX))
-                .unwrap()
-                .forward,
-            -Vec3::x()
-        );
+        assert_eq!(Directions::detect(&still, &[true; 10], Axis::PosZ, Some(Axis::NegX)).unwrap().forward, -Vec3::x());
     }
 
     #[test]
     fn plate_contact_times_are_interpolated() {
         let n = 1000;
         // 0 N, then a trapezoid rising 0→400 N over 0.2–0.3 s and falling over 0.7–0.8 s.
-        let fz = |t: f64| {
-            400.0
-                * ((t - 0.2) / 0.1)
-                    .clamp(0.0, 1.0)
-                    .min(((0.8 - t) / 0.1).clamp(0.0, 1.0))
-        };
+        let fz = |t: f64| 400.0 * ((t - 0.2) / 0.1).clamp(0.0, 1.0).min(((0.8 - t) / 0.1).clamp(0.0, 1.0));
         let plate = ForcePlate {
             name: "1".into(),
             plate_type: 2,
             corners: None,
             time: TimeBase::new(Hz(1000.0), Seconds(0.0), n),
-            force: (0..n)
-                .map(|k| Vec3::new(0.0, 0.0, fz(k as f64 / 1000.0)))
-                .collect(),
+            force: (0..n).map(|k| Vec3::new(0.0, 0.0, fz(k as f64 / 1000.0))).collect(),
             moment: vec![Vec3::zeros(); n],
             cop: vec![Vec3::zeros(); n],
             free_moment: vec![Vec3::zeros(); n],
@@ -505,9 +417,6 @@ mod tests {
         };
         let c = plate_contacts(&plate, Axis::PosZ, 20.0);
         assert_eq!(c.len(), 1);
-        assert!(
-            (c[0].on - 0.205).abs() < 1e-9 && (c[0].off - 0.795).abs() < 1e-9,
-            "{c:?}"
-        );
+        assert!((c[0].on - 0.205).abs() < 1e-9 && (c[0].off - 0.795).abs() < 1e-9, "{c:?}");
     }
 }

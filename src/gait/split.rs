@@ -64,11 +64,7 @@ pub fn phases(contact: &[Vec<Option<bool>>; 2]) -> Vec<Phase> {
                 };
                 if let Some(leading) = leading {
                     for p in &mut out[start..=end] {
-                        *p = Phase::Double {
-                            leading,
-                            start,
-                            end,
-                        };
+                        *p = Phase::Double { leading, start, end };
                     }
                 }
                 continue;
@@ -100,33 +96,19 @@ pub fn com_leading_share(
     let m_total = towards_leading * (end - start).dot(&directions.lateral);
     let m1 = towards_leading * (now - start).dot(&directions.lateral);
     let total = m_total + n_total;
-    let share = if total.is_finite() && total > 1e-6 {
-        (m1 + n1) / total
-    } else {
-        time_fraction
-    };
-    if share.is_finite() {
-        share.clamp(0.0, 1.0)
-    } else {
-        time_fraction.clamp(0.0, 1.0)
-    }
+    let share = if total.is_finite() && total > 1e-6 { (m1 + n1) / total } else { time_fraction };
+    if share.is_finite() { share.clamp(0.0, 1.0) } else { time_fraction.clamp(0.0, 1.0) }
 }
 
 /// The Ren et al. (2008) trailing hip load (module doc): `at_touch_down` is the net hip load at the
 /// interval's first frame, `now` the current one (its point is kept), `tau` ∈ [0, 1].
-pub fn ren_trailing(
-    at_touch_down: &Wrench,
-    now: &Wrench,
-    tau: f64,
-    directions: &Directions,
-) -> Wrench {
+pub fn ren_trailing(at_touch_down: &Wrench, now: &Wrench, tau: f64, directions: &Directions) -> Wrench {
     let tau = tau.clamp(0.0, 1.0);
     let horizontal = (-(2.0 * tau).powi(2)).exp();
     let cubic = 1.0 - 3.0 * tau * tau + 2.0 * tau.powi(3);
     let [ap, ml, v] = directions.components(&at_touch_down.force);
-    let force = directions.forward * (ap * horizontal)
-        + directions.lateral * (ml * horizontal)
-        + directions.up * (v * cubic);
+    let force =
+        directions.forward * (ap * horizontal) + directions.lateral * (ml * horizontal) + directions.up * (v * cubic);
     // The moment at touch-down, about the current reference point, decays as a whole.
     let moment = at_touch_down.about(now.point).moment * cubic;
     Wrench::new(force, moment, now.point)
@@ -163,10 +145,7 @@ mod tests {
         assert_eq!(com_leading_share(&a, &a, &b, &d, 1.0, 0.5), 0.0);
         assert_eq!(com_leading_share(&a, &b, &b, &d, 1.0, 0.5), 1.0);
         // Overshoot clamps.
-        assert_eq!(
-            com_leading_share(&a, &Vec3::new(-0.05, 0.21, 1.0), &b, &d, 1.0, 0.5),
-            1.0
-        );
+        assert_eq!(com_leading_share(&a, &Vec3::new(-0.05, 0.21, 1.0), &b, &d, 1.0, 0.5), 1.0);
         // No travel: time fraction.
         assert_eq!(com_leading_share(&a, &a, &a, &d, 1.0, 0.25), 0.25);
     }
@@ -174,11 +153,7 @@ mod tests {
     #[test]
     fn ren_decays_from_touch_down_to_zero() {
         let d = dirs();
-        let w = Wrench::new(
-            Vec3::new(0.0, 100.0, 700.0),
-            Vec3::new(1.0, 2.0, 3.0),
-            Vec3::zeros(),
-        );
+        let w = Wrench::new(Vec3::new(0.0, 100.0, 700.0), Vec3::new(1.0, 2.0, 3.0), Vec3::zeros());
         let t0 = ren_trailing(&w, &w, 0.0, &d);
         assert!((t0.force - w.force).norm() < 1e-9 && (t0.moment - w.moment).norm() < 1e-9);
         let t1 = ren_trailing(&w, &w, 1.0, &d);
@@ -190,31 +165,13 @@ mod tests {
 
     #[test]
     fn phases_from_contact() {
-        let c = |v: &[u8]| {
-            v.iter()
-                .map(|x| if *x == 2 { None } else { Some(*x == 1) })
-                .collect::<Vec<_>>()
-        };
+        let c = |v: &[u8]| v.iter().map(|x| if *x == 2 { None } else { Some(*x == 1) }).collect::<Vec<_>>();
         let contact = [c(&[1, 1, 1, 1, 0, 0, 1, 1]), c(&[0, 0, 1, 1, 1, 1, 1, 2])];
         let p = phases(&contact);
         assert_eq!(p[0], Phase::Single(Side::Left));
-        assert_eq!(
-            p[2],
-            Phase::Double {
-                leading: Side::Right,
-                start: 2,
-                end: 3
-            }
-        );
+        assert_eq!(p[2], Phase::Double { leading: Side::Right, start: 2, end: 3 });
         assert_eq!(p[4], Phase::Single(Side::Right));
-        assert_eq!(
-            p[6],
-            Phase::Double {
-                leading: Side::Left,
-                start: 6,
-                end: 6
-            }
-        );
+        assert_eq!(p[6], Phase::Double { leading: Side::Left, start: 6, end: 6 });
         assert_eq!(p[7], Phase::Unknown);
     }
 }

@@ -21,11 +21,7 @@ use crate::units::{Hz, Seconds};
 const FORMAT: &str = "anc";
 
 /// Imports an ANC file.
-pub fn import_bytes(
-    bytes: &[u8],
-    path: &Path,
-    _opts: &ImportOptions,
-) -> Result<Session, ParseError> {
+pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<Session, ParseError> {
     let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
@@ -52,19 +48,16 @@ pub fn import_bytes(
             k += 2;
         }
     }
-    let name_idx =
-        name_idx.ok_or_else(|| ctx.err(lines.len().max(1), 1, "no `Name` line (channel names)"))?;
+    let name_idx = name_idx.ok_or_else(|| ctx.err(lines.len().max(1), 1, "no `Name` line (channel names)"))?;
     let header = |key: &str| pairs.iter().find(|p| p.0.eq_ignore_ascii_case(key));
     let header_number = |key: &str| -> Result<f64, ParseError> {
-        let (_, v, n, c) = header(key).ok_or_else(|| {
-            ctx.err(lines.get(name_idx).map_or(1, |l| l.0), 1, format!("header has no `{key}:`"))
-        })?;
+        let (_, v, n, c) = header(key)
+            .ok_or_else(|| ctx.err(lines.get(name_idx).map_or(1, |l| l.0), 1, format!("header has no `{key}:`")))?;
         ctx.number(v, *n, *c, false)
     };
     let bits = header_number("BitDepth")?;
     if !(1.0..=32.0).contains(&bits) || bits.fract() != 0.0 {
-        let (_, _, n, c) =
-            header("BitDepth").map_or((String::new(), String::new(), 1, 1), Clone::clone);
+        let (_, _, n, c) = header("BitDepth").map_or((String::new(), String::new(), 1, 1), Clone::clone);
         return Err(ctx.err(n, c, format!("BitDepth {bits} is not 1–32")));
     }
     let declared_channels = header_number("#Channels").ok();
@@ -73,11 +66,7 @@ pub fn import_bytes(
 
     let row = |k: usize, key: &str| -> Result<(usize, Vec<&str>), ParseError> {
         let &(n, line) = lines.get(name_idx + k).ok_or_else(|| {
-            ctx.err(
-                lines.get(name_idx).map_or(1, |l| l.0) + k,
-                1,
-                format!("file ends before the `{key}` line"),
-            )
+            ctx.err(lines.get(name_idx).map_or(1, |l| l.0) + k, 1, format!("file ends before the `{key}` line"))
         })?;
         let fields = text::trim_trailing_empty(text::split(line, '\t'));
         if fields.first().copied() != Some(key) {
@@ -94,23 +83,13 @@ pub fn import_bytes(
     }
     for (line, v, what) in [(rate_line, &rates, "Rate"), (range_line, &ranges, "Range")] {
         if v.len() != nch {
-            return Err(ctx.err(
-                line,
-                v.len().min(nch) + 2,
-                format!("{} {what} entries for {nch} channels", v.len()),
-            ));
+            return Err(ctx.err(line, v.len().min(nch) + 2, format!("{} {what} entries for {nch} channels", v.len())));
         }
     }
-    let rates: Vec<f64> = rates
-        .iter()
-        .enumerate()
-        .map(|(c, f)| ctx.number(f, rate_line, c + 2, false))
-        .collect::<Result<_, _>>()?;
-    let ranges: Vec<f64> = ranges
-        .iter()
-        .enumerate()
-        .map(|(c, f)| ctx.number(f, range_line, c + 2, false))
-        .collect::<Result<_, _>>()?;
+    let rates: Vec<f64> =
+        rates.iter().enumerate().map(|(c, f)| ctx.number(f, rate_line, c + 2, false)).collect::<Result<_, _>>()?;
+    let ranges: Vec<f64> =
+        ranges.iter().enumerate().map(|(c, f)| ctx.number(f, range_line, c + 2, false)).collect::<Result<_, _>>()?;
     let mut warnings = Vec::new();
     if generation.is_some_and(|g| g != 2.0) {
         warnings.push(format!(
@@ -146,32 +125,22 @@ pub fn import_bytes(
     if times.is_empty() {
         return Err(ctx.err(range_line + 1, 1, "no data rows"));
     }
-    let row_rate =
-        precise_rate.or_else(|| rates.first().copied()).filter(|r| *r > 0.0 && r.is_finite());
+    let row_rate = precise_rate.or_else(|| rates.first().copied()).filter(|r| *r > 0.0 && r.is_finite());
     let row_rate = match (row_rate, text::time_grid(&times)) {
         (Some(r), _) => r,
         (None, Some(TimeGrid::Uniform { rate, .. } | TimeGrid::Resample { rate, .. })) => rate,
         (None, None) => {
-            return Err(ctx.err(
-                range_line + 1,
-                1,
-                "no usable rate (PreciseRate, Rate or time column)",
-            ));
+            return Err(ctx.err(range_line + 1, 1, "no usable rate (PreciseRate, Rate or time column)"));
         }
     };
     if rates.iter().any(|r| (r - row_rate).abs() > 1e-6 * row_rate) {
-        warnings.push(format!(
-            "ANC channel rates {rates:?} differ from the row rate {row_rate} Hz; row rate used"
-        ));
+        warnings.push(format!("ANC channel rates {rates:?} differ from the row rate {row_rate} Hz; row rate used"));
     }
     match text::time_grid(&times) {
         Some(TimeGrid::Uniform { rate, .. }) if (rate - row_rate).abs() <= 1e-3 * row_rate => {}
-        _ => warnings.push(format!(
-            "ANC time column is not a uniform {row_rate} Hz grid; the header rate is used"
-        )),
+        _ => warnings.push(format!("ANC time column is not a uniform {row_rate} Hz grid; the header rate is used")),
     }
-    let time =
-        TimeBase::new(Hz(row_rate), Seconds(times.first().copied().unwrap_or(0.0)), times.len());
+    let time = TimeBase::new(Hz(row_rate), Seconds(times.first().copied().unwrap_or(0.0)), times.len());
     let full_scale = 2f64.powi(bits as i32 - 1);
     let analogs = names
         .iter()
@@ -203,8 +172,7 @@ mod tests {
     fn counts_to_volts() {
         let anc = "File_Type:\tAnalog R/C ASCII\tGeneration#:\t2\nBitDepth:\t16\tPreciseRate:\t1000.0\n\n\
 Name\tA\tB\t\nRate\t1000\t1000\t\nRange\t5000\t1000\t\n0.000\t32768\t-16384\t\n0.001\t0\t1\t\n";
-        let s =
-            import_bytes(anc.as_bytes(), Path::new("x.anc"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(anc.as_bytes(), Path::new("x.anc"), &ImportOptions::default()).unwrap();
         assert_eq!(s.analogs.len(), 2);
         // 32768 counts = full scale = 5 V; −16384 at ±1 V range = −0.5 V.
         assert_eq!(s.analogs[0].samples[0], 5.0);

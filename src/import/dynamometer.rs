@@ -40,16 +40,11 @@ struct Layout {
 }
 
 /// Imports a dynamometer CSV into `Session::dynamometer`.
-pub fn import_bytes(
-    bytes: &[u8],
-    path: &Path,
-    _opts: &ImportOptions,
-) -> Result<Session, ParseError> {
+pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<Session, ParseError> {
     let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
-    let mut it =
-        lines.iter().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let mut it = lines.iter().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let &(hline, htext) = it.next().ok_or_else(|| ctx.err(1, 1, "no header line (time_s,…)"))?;
     let header = text::split(htext, ',');
     if header.first().copied() != Some("time_s") {
@@ -80,14 +75,8 @@ pub fn import_bytes(
         return Err(ctx.err(hline, 2, "force_x_N, force_y_N and force_z_N must all be present"));
     }
     let has_torque = layout.torque[0].is_some();
-    if (layout.torque[1].is_some() || layout.torque[2].is_some())
-        && layout.torque.iter().any(Option::is_none)
-    {
-        return Err(ctx.err(
-            hline,
-            2,
-            "torque_x_Nm, torque_y_Nm and torque_z_Nm must all be present",
-        ));
+    if (layout.torque[1].is_some() || layout.torque[2].is_some()) && layout.torque.iter().any(Option::is_none) {
+        return Err(ctx.err(hline, 2, "torque_x_Nm, torque_y_Nm and torque_z_Nm must all be present"));
     }
     let width = header.len();
     let mut times = Vec::new();
@@ -97,20 +86,15 @@ pub fn import_bytes(
     for &(n, line) in it {
         let fields = text::split(line, ',');
         if fields.len() != width {
-            return Err(ctx.err(
-                n,
-                fields.len().min(width) + 1,
-                format!("{} fields, expected {width}", fields.len()),
-            ));
+            return Err(ctx.err(n, fields.len().min(width) + 1, format!("{} fields, expected {width}", fields.len())));
         }
         times.push(ctx.number(fields.first().copied().unwrap_or(""), n, 1, false)?);
         let vec = |cols: &[Option<usize>; 3]| -> Result<Vec3, ParseError> {
             let mut v = Vec3::zeros();
             for (k, c) in cols.iter().enumerate() {
                 if let Some(c) = *c {
-                    v[k] = ctx
-                        .optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)?
-                        .unwrap_or(f64::NAN);
+                    v[k] =
+                        ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)?.unwrap_or(f64::NAN);
                 }
             }
             if v.iter().any(|x| x.is_nan()) { Ok(session::nan3()) } else { Ok(v) }
@@ -119,20 +103,14 @@ pub fn import_bytes(
         if has_torque {
             torque.push(vec(&layout.torque)?);
         }
-        labels.push(
-            layout.label.and_then(|c| fields.get(c)).map_or(String::new(), |s| s.to_string()),
-        );
+        labels.push(layout.label.and_then(|c| fields.get(c)).map_or(String::new(), |s| s.to_string()));
     }
     if times.is_empty() {
         return Err(ctx.err(hline + 1, 1, "no data rows"));
     }
     let mut warnings = Vec::new();
     let grid = match times.len() {
-        1 => TimeGrid::Uniform {
-            start: times.first().copied().unwrap_or(0.0),
-            rate: 1.0,
-            max_error: 0.0,
-        },
+        1 => TimeGrid::Uniform { start: times.first().copied().unwrap_or(0.0), rate: 1.0, max_error: 0.0 },
         _ => text::time_grid(&times).ok_or_else(|| {
             let bad = times
                 .windows(2)
@@ -150,9 +128,7 @@ pub fn import_bytes(
             label: labels,
         },
         TimeGrid::Resample { start, rate, len } => {
-            warnings.push(format!(
-                "dynamometer time stamps are not uniform; resampled linearly at {rate:.4} Hz"
-            ));
+            warnings.push(format!("dynamometer time stamps are not uniform; resampled linearly at {rate:.4} Hz"));
             let time = TimeBase::new(Hz(rate), Seconds(start), len);
             let res = |v: &[Vec3]| -> Vec<Vec3> {
                 let comp = |k: usize| -> Vec<f64> { v.iter().map(|x| x[k]).collect() };
@@ -173,12 +149,7 @@ pub fn import_bytes(
                 force: res(&force),
                 torque: has_torque.then(|| res(&torque)),
                 label: (0..len)
-                    .map(|i| {
-                        labels
-                            .get(text::previous_index(&times, time.time(i).0))
-                            .cloned()
-                            .unwrap_or_default()
-                    })
+                    .map(|i| labels.get(text::previous_index(&times, time.time(i).0)).cloned().unwrap_or_default())
                     .collect(),
             }
         }
@@ -200,8 +171,7 @@ mod tests {
     fn single_axis_with_labels_and_resampling() {
         let csv = "# synthetic\ntime_s,force_N,label\n0.0,10,rest\n0.1,20,push\n0.3,40,push\n";
         assert!(is_dynamometer_csv(csv.as_bytes()));
-        let s =
-            import_bytes(csv.as_bytes(), Path::new("d.csv"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(csv.as_bytes(), Path::new("d.csv"), &ImportOptions::default()).unwrap();
         let d = s.dynamometer.unwrap();
         assert_eq!(d.time.len, 4);
         assert!((d.time.rate.0 - 10.0).abs() < 1e-9);

@@ -18,9 +18,7 @@ pub enum MergeError {
     OffsetCount { offsets: usize, sessions: usize },
     #[error("{what} present in both {first} and {second}")]
     Conflict { what: String, first: String, second: String },
-    #[error(
-        "{first} is {first_vertical}-up but {second} is {second_vertical}-up; convert one first"
-    )]
+    #[error("{first} is {first_vertical}-up but {second} is {second_vertical}-up; convert one first")]
     Vertical { first: String, first_vertical: String, second: String, second_vertical: String },
 }
 
@@ -115,11 +113,7 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
         }
         if let Some(d) = s.dynamometer {
             if out.dynamometer.is_some() {
-                return Err(MergeError::Conflict {
-                    what: "dynamometer".into(),
-                    first: dyn_from,
-                    second: name,
-                });
+                return Err(MergeError::Conflict { what: "dynamometer".into(), first: dyn_from, second: name });
             }
             out.dynamometer = Some(d);
             dyn_from = name.clone();
@@ -190,13 +184,7 @@ fn merge_subject(into: &mut Subject, from: Subject, source: &str, warnings: &mut
     field(&mut into.knee_width_left, from.knee_width_left, "left knee width", source, warnings);
     field(&mut into.knee_width_right, from.knee_width_right, "right knee width", source, warnings);
     field(&mut into.ankle_width_left, from.ankle_width_left, "left ankle width", source, warnings);
-    field(
-        &mut into.ankle_width_right,
-        from.ankle_width_right,
-        "right ankle width",
-        source,
-        warnings,
-    );
+    field(&mut into.ankle_width_right, from.ankle_width_right, "right ankle width", source, warnings);
     for (k, v) in from.other {
         let mut cur = into.other.get(&k).copied();
         field(&mut cur, Some(v), &k, source, warnings);
@@ -227,8 +215,7 @@ mod tests {
 
     #[test]
     fn offsets_and_conflicts() {
-        let m = merge(vec![one("a.anc", "X"), one("b.anc", "Y")], &[Seconds(0.0), Seconds(0.5)])
-            .unwrap();
+        let m = merge(vec![one("a.anc", "X"), one("b.anc", "Y")], &[Seconds(0.0), Seconds(0.5)]).unwrap();
         assert_eq!(m.analogs[1].time.start, Seconds(0.5));
         assert_eq!(m.meta.sources[1].time_offset, Seconds(0.5));
         assert_eq!(m.meta.sources.len(), 2);

@@ -38,9 +38,7 @@ pub enum ImportError {
         #[source]
         source: std::io::Error,
     },
-    #[error(
-        "{path}: unsupported input format (expected .c3d, .csv, .txt, .trc, .mot, .sto or .anc)"
-    )]
+    #[error("{path}: unsupported input format (expected .c3d, .csv, .txt, .trc, .mot, .sto or .anc)")]
     UnknownFormat { path: PathBuf },
     #[error(transparent)]
     C3d(#[from] c3d::C3dError),
@@ -145,8 +143,7 @@ fn external_loads_for(mot: &Path) -> Option<String> {
             return None;
         }
         let text = std::fs::read_to_string(&p).ok()?;
-        (text.contains("<ExternalLoads")
-            && opensim::external_loads_datafile(&text).as_deref() == Some(name.as_str()))
-        .then_some(text)
+        (text.contains("<ExternalLoads") && opensim::external_loads_datafile(&text).as_deref() == Some(name.as_str()))
+            .then_some(text)
     })
 }

@@ -15,9 +15,7 @@ use std::path::Path;
 
 use crate::import::text::{self, Ctx, ParseError};
 use crate::import::{ImportOptions, source_file};
-use crate::session::{
-    self, AnalogChannel, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3,
-};
+use crate::session::{self, AnalogChannel, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
 use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
 
 const FORMAT: &str = "nexus-csv";
@@ -71,17 +69,12 @@ struct Section {
 
 impl Section {
     fn column(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
-        (0..self.rows)
-            .map(move |r| self.values.get(r * self.width + c).copied().unwrap_or(f64::NAN))
+        (0..self.rows).map(move |r| self.values.get(r * self.width + c).copied().unwrap_or(f64::NAN))
     }
 }
 
 /// Imports a Nexus CSV/TXT export.
-pub fn import_bytes(
-    bytes: &[u8],
-    path: &Path,
-    opts: &ImportOptions,
-) -> Result<Session, ParseError> {
+pub fn import_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Session, ParseError> {
     let ctx = Ctx { path, format: FORMAT };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
@@ -112,18 +105,17 @@ pub fn import_bytes(
                 return Err(ctx.err(
                     n,
                     1,
-                    format!("expected a section name (Trajectories, Devices, Model Outputs, Joints, Segments), found {:?}", head.first().copied().unwrap_or("")),
+                    format!(
+                        "expected a section name (Trajectories, Devices, Model Outputs, Joints, Segments), found {:?}",
+                        head.first().copied().unwrap_or("")
+                    ),
                 ));
             }
             i += 1;
         }
     }
     if sections.is_empty() {
-        return Err(ctx.err(
-            1,
-            1,
-            "no section header (Trajectories, Devices, Model Outputs, Joints or Segments)",
-        ));
+        return Err(ctx.err(1, 1, "no section header (Trajectories, Devices, Model Outputs, Joints or Segments)"));
     }
     build_session(&ctx, bytes, sections, opts)
 }
@@ -142,9 +134,7 @@ fn parse_section(
     let get = |k: usize, what: &str| -> Result<(usize, Vec<&str>), ParseError> {
         match lines.get(start + k) {
             Some(&(n, l)) if !text::is_blank(l) || k == 4 => Ok((n, text::split(l, delim))),
-            Some(&(n, _)) => {
-                Err(ctx.err(n, 1, format!("blank line where the {what} line should be")))
-            }
+            Some(&(n, _)) => Err(ctx.err(n, 1, format!("blank line where the {what} line should be"))),
             None => Err(ctx.err(keyword_line + k, 1, format!("file ends before the {what} line"))),
         }
     };
@@ -152,19 +142,13 @@ fn parse_section(
     let rate_text = rate_fields.first().copied().unwrap_or("");
     let rate = text::parse_number(rate_text, comma_decimal)
         .filter(|r| *r > 0.0 && r.is_finite())
-        .ok_or_else(|| {
-        ctx.err(rate_line, 1, format!("expected the sample rate in Hz, found {rate_text:?}"))
-    })?;
+        .ok_or_else(|| ctx.err(rate_line, 1, format!("expected the sample rate in Hz, found {rate_text:?}")))?;
     let (names_line, names) = get(2, "object-name")?;
     let (comp_line, comps) = get(3, "component (Frame, Sub Frame, …)")?;
     let c0 = comps.first().copied().unwrap_or("");
     let legacy = c0.eq_ignore_ascii_case("Field #") || c0.eq_ignore_ascii_case("Field#");
     if !legacy && !c0.eq_ignore_ascii_case("Frame") {
-        return Err(ctx.err(
-            comp_line,
-            1,
-            format!("expected `Frame` (component line), found {c0:?}"),
-        ));
+        return Err(ctx.err(comp_line, 1, format!("expected `Frame` (component line), found {c0:?}")));
     }
     let has_sub = comps.get(1).is_some_and(|c| c.eq_ignore_ascii_case("Sub Frame"));
     let data_col = if has_sub { 2 } else { 1 };
@@ -176,14 +160,8 @@ fn parse_section(
         vec![String::new(); width]
     } else {
         let (units_line, u) = get(4, "units")?;
-        if u.iter().take(data_col).any(|f| !f.is_empty())
-            || u.get(data_col).is_none_or(|f| f.is_empty())
-        {
-            return Err(ctx.err(
-                units_line,
-                1,
-                "expected the units line (empty Frame/Sub Frame cells, then units)",
-            ));
+        if u.iter().take(data_col).any(|f| !f.is_empty()) || u.get(data_col).is_none_or(|f| f.is_empty()) {
+            return Err(ctx.err(units_line, 1, "expected the units line (empty Frame/Sub Frame cells, then units)"));
         }
         (0..width).map(|c| u.get(c).map_or(String::new(), |s| s.to_string())).collect()
     };
@@ -198,8 +176,7 @@ fn parse_section(
             return Err(ctx.err(names_line, c + 1, "first data column has no object name"));
         }
     }
-    let components: Vec<String> =
-        (0..width).map(|c| comps.get(c).map_or(String::new(), |s| s.to_string())).collect();
+    let components: Vec<String> = (0..width).map(|c| comps.get(c).map_or(String::new(), |s| s.to_string())).collect();
 
     let mut k = start + if legacy { 4 } else { 5 };
     let mut values = Vec::new();
@@ -210,40 +187,26 @@ fn parse_section(
         }
         let fields = text::split(line, delim);
         if fields.len() < width {
-            return Err(ctx.err(
-                n,
-                fields.len() + 1,
-                format!("{} fields, expected {width}", fields.len()),
-            ));
+            return Err(ctx.err(n, fields.len() + 1, format!("{} fields, expected {width}", fields.len())));
         }
         if let Some(extra) = fields.iter().skip(width).position(|f| !f.is_empty()) {
-            return Err(ctx.err(
-                n,
-                width + extra + 1,
-                format!("more than the {width} fields of the component line"),
-            ));
+            return Err(ctx.err(n, width + extra + 1, format!("more than the {width} fields of the component line")));
         }
         let int = |c: usize| -> Result<u64, ParseError> {
             let f = fields.get(c).copied().unwrap_or("");
-            f.parse::<u64>()
-                .map_err(|_| ctx.err(n, c + 1, format!("expected a frame number, found {f:?}")))
+            f.parse::<u64>().map_err(|_| ctx.err(n, c + 1, format!("expected a frame number, found {f:?}")))
         };
         let frame = int(0)?;
         let sub = if has_sub { int(1)? } else { 0 };
         frames.push((frame, sub, n));
         for c in data_col..width {
-            let v =
-                ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, comma_decimal)?;
+            let v = ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, comma_decimal)?;
             values.push(v.unwrap_or(f64::NAN));
         }
         k += 1;
     }
     let Some(&(first_frame, first_sub, _)) = frames.first() else {
-        return Err(ctx.err(
-            lines.get(k).map_or(keyword_line + 5, |l| l.0),
-            1,
-            "section has no data rows",
-        ));
+        return Err(ctx.err(lines.get(k).map_or(keyword_line + 5, |l| l.0), 1, "section has no data rows"));
     };
     // Sub frames per frame: largest Sub Frame + 1; rows must run (frame, 0..spf) in order.
     let spf = frames.iter().map(|f| f.1).max().unwrap_or(0) + 1;
@@ -255,11 +218,7 @@ fn parse_section(
     for &(f, s, n) in &frames {
         if (f, s) != expect {
             let col = if f != expect.0 { 1 } else { 2 };
-            return Err(ctx.err(
-                n,
-                col,
-                format!("frame {f}.{s} out of sequence, expected {}.{}", expect.0, expect.1),
-            ));
+            return Err(ctx.err(n, col, format!("frame {f}.{s} out of sequence, expected {}.{}", expect.0, expect.1)));
         }
         expect = if s + 1 < spf { (f, s + 1) } else { (f + 1, 0) };
     }
@@ -269,9 +228,7 @@ fn parse_section(
     let mut full = vec![f64::NAN; rows.saturating_mul(width)];
     for r in 0..rows {
         for c in 0..data_width {
-            if let (Some(dst), Some(src)) =
-                (full.get_mut(r * width + data_col + c), values.get(r * data_width + c))
-            {
+            if let (Some(dst), Some(src)) = (full.get_mut(r * width + data_col + c), values.get(r * data_width + c)) {
                 *dst = *src;
             }
         }
@@ -319,14 +276,7 @@ struct PointsBuilder {
 impl PointsBuilder {
     /// Adds a point (its values frame by frame) to the series of `kind`. Returns a warning
     /// when it cannot be added (unit or time base differs from the series', or duplicate name).
-    fn add(
-        &mut self,
-        kind: PointKind,
-        time: TimeBase,
-        unit: &str,
-        name: String,
-        values: Vec<Vec3>,
-    ) -> Option<String> {
+    fn add(&mut self, kind: PointKind, time: TimeBase, unit: &str, name: String, values: Vec<Vec3>) -> Option<String> {
         let s = match self.series.iter().position(|s| s.kind == kind) {
             Some(i) => self.series.get_mut(i)?,
             None => {
@@ -366,8 +316,7 @@ impl PointsBuilder {
                     for (f, v) in col.iter().enumerate().take(p.time.len) {
                         let i = f * n + j;
                         if v.iter().all(|x| x.is_finite())
-                            && let (Some(slot), Some(ok)) =
-                                (out.values.get_mut(i), out.valid.get_mut(i))
+                            && let (Some(slot), Some(ok)) = (out.values.get_mut(i), out.valid.get_mut(i))
                         {
                             *slot = *v;
                             *ok = true;
@@ -424,8 +373,7 @@ fn build_session(
 
     for sec in &sections {
         let frame_rate = camera_rate.unwrap_or(sec.rate / sec.sub_frames as f64);
-        let start = (sec.first_frame as f64 - first_frame as f64) / frame_rate
-            + sec.first_sub as f64 / sec.rate;
+        let start = (sec.first_frame as f64 - first_frame as f64) / frame_rate + sec.first_sub as f64 / sec.rate;
         let time = TimeBase::new(Hz(sec.rate), Seconds(start), sec.rows);
         if sec.kind == SectionKind::Devices
             && let Some(cr) = camera_rate
@@ -460,11 +408,7 @@ fn build_session(
                         1e-3
                     } else {
                         length_scale(unit).ok_or_else(|| {
-                            ctx.err(
-                                sec.line + 4,
-                                cx + 1,
-                                format!("unknown length unit {unit:?} for {}", g.name),
-                            )
+                            ctx.err(sec.line + 4, cx + 1, format!("unknown length unit {unit:?} for {}", g.name))
                         })?
                     };
                     let mut partial = 0usize;
@@ -482,14 +426,10 @@ fn build_session(
                         })
                         .collect();
                     if partial > 0 {
-                        warnings.push(format!(
-                            "{}: {partial} frames with only some coordinates; marked invalid",
-                            g.name
-                        ));
+                        warnings
+                            .push(format!("{}: {partial} frames with only some coordinates; marked invalid", g.name));
                     }
-                    if let Some(w) =
-                        points.add(PointKind::Markers, time, "m", name.to_string(), values)
-                    {
+                    if let Some(w) = points.add(PointKind::Markers, time, "m", name.to_string(), values) {
                         warnings.push(w);
                     }
                 }
@@ -503,11 +443,7 @@ fn build_session(
                         s.meta.subject_prefixes.push(p.to_string());
                     }
                     if g.columns.len() % 3 != 0 {
-                        warnings.push(format!(
-                            "model output {} spans {} columns; skipped",
-                            g.name,
-                            g.columns.len()
-                        ));
+                        warnings.push(format!("model output {} spans {} columns; skipped", g.name, g.columns.len()));
                         continue;
                     }
                     for (j, trip) in g.columns.chunks(3).enumerate() {
@@ -585,9 +521,8 @@ fn devices(
         let (Some(fg), Some(mg), Some(pg)) = (find("Force"), find("Moment"), find("CoP")) else {
             continue;
         };
-        let unit_of = |g: &Group| {
-            g.columns.first().and_then(|c| sec.units.get(*c)).map_or(String::new(), |u| u.clone())
-        };
+        let unit_of =
+            |g: &Group| g.columns.first().and_then(|c| sec.units.get(*c)).map_or(String::new(), |u| u.clone());
         let mscale = moment_scale(&unit_of(mg)).map_or(1e-3, |m| m.0);
         let pscale = length_scale(&unit_of(pg)).unwrap_or(1e-3);
         let vec_of = |g: &Group, scale: f64| -> Vec<Vec3> {
@@ -623,8 +558,7 @@ fn devices(
         let mut held = Vec::new();
         for &c in &g.columns {
             let channel = sec.components.get(c).map_or("", String::as_str);
-            let name =
-                if channel.is_empty() { out.to_string() } else { format!("{out}.{channel}") };
+            let name = if channel.is_empty() { out.to_string() } else { format!("{out}.{channel}") };
             let samples: Vec<f64> = sec.column(c).collect();
             if let Some(k) = hold_factor(&samples) {
                 held.push(k);
@@ -692,19 +626,13 @@ fn nexus_plate(
     device: &str,
     warnings: &mut Vec<String>,
 ) -> ForcePlate {
-    let loaded: Vec<f64> = force
-        .iter()
-        .map(|f| f[vertical])
-        .filter(|v| v.is_finite() && v.abs() >= opts.cop_threshold.0)
-        .collect();
-    let mean =
-        if loaded.is_empty() { 0.0 } else { loaded.iter().sum::<f64>() / loaded.len() as f64 };
+    let loaded: Vec<f64> =
+        force.iter().map(|f| f[vertical]).filter(|v| v.is_finite() && v.abs() >= opts.cop_threshold.0).collect();
+    let mean = if loaded.is_empty() { 0.0 } else { loaded.iter().sum::<f64>() / loaded.len() as f64 };
     if mean < 0.0 {
         force.iter_mut().for_each(|f| *f = -*f);
         moment.iter_mut().for_each(|m| *m = -*m);
-        warnings.push(format!(
-            "{device}: vertical force negative (force on the plate); sign flipped to the reaction"
-        ));
+        warnings.push(format!("{device}: vertical force negative (force on the plate); sign flipped to the reaction"));
     }
     let n = time.len;
     let mut plate = ForcePlate {
@@ -724,8 +652,7 @@ fn nexus_plate(
         let m = moment.get(k).copied().unwrap_or_else(nan3);
         let p = cop.get(k).copied().unwrap_or_else(nan3);
         let valid = f.iter().chain(m.iter()).all(|x| x.is_finite());
-        let cop_valid =
-            valid && p.iter().all(|x| x.is_finite()) && f[vertical] >= opts.cop_threshold.0;
+        let cop_valid = valid && p.iter().all(|x| x.is_finite()) && f[vertical] >= opts.cop_threshold.0;
         plate.force.push(if valid { f } else { nan3() });
         plate.moment.push(if valid { m } else { nan3() });
         plate.cop.push(if cop_valid { p } else { nan3() });
@@ -750,8 +677,7 @@ mod tests {
     fn semicolon_comma_decimal_with_bom_and_gaps() {
         let csv = "\u{feff}Trajectories;;;;\n100;;;;\n;;S:A;;\nFrame;Sub Frame;X;Y;Z\n;;mm;mm;mm\n\
 5;0;1,5;2;3\n6;0;;;\n7;0;4;5;6\n";
-        let s =
-            import_bytes(csv.as_bytes(), Path::new("a.csv"), &ImportOptions::default()).unwrap();
+        let s = import_bytes(csv.as_bytes(), Path::new("a.csv"), &ImportOptions::default()).unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.names, vec!["A"]);
         assert_eq!(s.meta.subject_prefixes, vec!["S"]);
@@ -764,9 +690,9 @@ mod tests {
 
     #[test]
     fn legacy_tab_layout() {
-        let txt = "Title:\tx\nDate:\t1\nTRAJECTORIES\n100\tHz\n\tLASI\t\t\nField #\tX\tY\tZ\n1\t10\t20\t30\n2\t11\t21\t31\n";
-        let s =
-            import_bytes(txt.as_bytes(), Path::new("a.txt"), &ImportOptions::default()).unwrap();
+        let txt =
+            "Title:\tx\nDate:\t1\nTRAJECTORIES\n100\tHz\n\tLASI\t\t\nField #\tX\tY\tZ\n1\t10\t20\t30\n2\t11\t21\t31\n";
+        let s = import_bytes(txt.as_bytes(), Path::new("a.txt"), &ImportOptions::default()).unwrap();
         let m = s.markers().unwrap();
         assert_eq!(m.frames(), 2);
         assert_eq!(m.get(1, 0), Some(Vec3::new(0.011, 0.021, 0.031)));
@@ -782,12 +708,7 @@ Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz,1\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm,V\
         for sub in 0..10 {
             rows.push_str(&format!("1,{sub},0,0,-100,0,0,5000,100,200,0,{}\n", sub / 2));
         }
-        let s = import_bytes(
-            format!("{csv}{rows}").as_bytes(),
-            Path::new("m.csv"),
-            &ImportOptions::default(),
-        )
-        .unwrap();
+        let s = import_bytes(format!("{csv}{rows}").as_bytes(), Path::new("m.csv"), &ImportOptions::default()).unwrap();
         let a = s.points_of(PointKind::Angles).unwrap();
         assert_eq!(a.names, vec!["LKneeAngles", "HED.R"]);
         assert!((a.values[0].x - std::f64::consts::PI).abs() < 1e-12);

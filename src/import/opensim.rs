@@ -9,9 +9,7 @@ use std::path::Path;
 
 use crate::import::text::{self, Ctx, ParseError, TimeGrid};
 use crate::import::{ImportOptions, source_file};
-use crate::session::{
-    self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3,
-};
+use crate::session::{self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
 use crate::units::{Hz, Seconds, length_scale};
 
 // ---------------------------------------------------------------------------------------------
@@ -22,19 +20,12 @@ use crate::units::{Hz, Seconds, length_scale};
 /// names (each followed by two empty cells); line 5 the `X1 Y1 Z1 …` labels; the data rows are
 /// `Frame#, Time, x, y, z, …`, tab- or comma-delimited, with empty fields for missing markers.
 /// The time base starts at the first row's `Time`; `meta.first_frame` is its `Frame#`.
-pub fn import_trc_bytes(
-    bytes: &[u8],
-    path: &Path,
-    _opts: &ImportOptions,
-) -> Result<Session, ParseError> {
+pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<Session, ParseError> {
     let ctx = Ctx { path, format: "trc" };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
     let header_line = |i: usize, what: &str| -> Result<(usize, &str), ParseError> {
-        lines
-            .get(i)
-            .copied()
-            .ok_or_else(|| ctx.err(i + 1, 1, format!("file ends before the {what} line")))
+        lines.get(i).copied().ok_or_else(|| ctx.err(i + 1, 1, format!("file ends before the {what} line")))
     };
     let (n1, l1) = header_line(0, "PathFileType")?;
     if !l1.trim_start().starts_with("PathFileType") {
@@ -55,19 +46,15 @@ pub fn import_trc_bytes(
         ));
     }
     let value_of = |key: &str| -> Option<(usize, &str)> {
-        keys.iter()
-            .position(|k| k.eq_ignore_ascii_case(key))
-            .and_then(|i| values.get(i).map(|v| (i + 1, *v)))
+        keys.iter().position(|k| k.eq_ignore_ascii_case(key)).and_then(|i| values.get(i).map(|v| (i + 1, *v)))
     };
-    let (rate_col, rate_text) =
-        value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
+    let (rate_col, rate_text) = value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
     let rate = ctx.number(rate_text, n3, rate_col, false)?;
     if !(rate > 0.0 && rate.is_finite()) {
         return Err(ctx.err(n3, rate_col, format!("DataRate {rate} is not a positive rate")));
     }
     let (units_col, units) = value_of("Units").ok_or_else(|| ctx.err(n3, 1, "no Units value"))?;
-    let scale = length_scale(units)
-        .ok_or_else(|| ctx.err(n3, units_col, format!("unknown length unit {units:?}")))?;
+    let scale = length_scale(units).ok_or_else(|| ctx.err(n3, units_col, format!("unknown length unit {units:?}")))?;
     let header_markers = value_of("NumMarkers").and_then(|(_, v)| text::parse_number(v, false));
     let header_frames = value_of("NumFrames").and_then(|(_, v)| text::parse_number(v, false));
 
@@ -83,11 +70,7 @@ pub fn import_trc_bytes(
             continue;
         }
         if (c - 2) % 3 != 0 {
-            return Err(ctx.err(
-                n4,
-                c + 1,
-                format!("marker name {f:?} is not at the start of an X,Y,Z group"),
-            ));
+            return Err(ctx.err(n4, c + 1, format!("marker name {f:?} is not at the start of an X,Y,Z group")));
         }
         names.push(f.to_string());
     }
@@ -99,10 +82,7 @@ pub fn import_trc_bytes(
     if let Some(h) = header_markers
         && h as usize != names.len()
     {
-        warnings.push(format!(
-            "TRC header says NumMarkers {h}, line {n4} names {} markers",
-            names.len()
-        ));
+        warnings.push(format!("TRC header says NumMarkers {h}, line {n4} names {} markers", names.len()));
     }
 
     let width = 2 + 3 * names.len();
@@ -120,11 +100,7 @@ pub fn import_trc_bytes(
             return Err(ctx.err(
                 n,
                 fields.len().min(width) + 1,
-                format!(
-                    "{} fields, expected {width} (Frame#, Time, 3 × {} markers)",
-                    fields.len(),
-                    names.len()
-                ),
+                format!("{} fields, expected {width} (Frame#, Time, 3 × {} markers)", fields.len(), names.len()),
             ));
         }
         let frame = ctx.number(fields.first().copied().unwrap_or(""), n, 1, false)?;
@@ -136,9 +112,7 @@ pub fn import_trc_bytes(
             let mut present = 0;
             for k in 0..3 {
                 let c = 2 + 3 * m + k;
-                if let Some(x) =
-                    ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)?
-                {
+                if let Some(x) = ctx.optional_number(fields.get(c).copied().unwrap_or(""), n, c + 1, false)? {
                     v[k] = x * scale;
                     present += 1;
                 }
@@ -153,11 +127,7 @@ pub fn import_trc_bytes(
                     valid.push(false);
                 }
                 _ => {
-                    return Err(ctx.err(
-                        n,
-                        3 + 3 * m,
-                        format!("marker {marker} has only {present} of 3 coordinates"),
-                    ));
+                    return Err(ctx.err(n, 3 + 3 * m, format!("marker {marker} has only {present} of 3 coordinates")));
                 }
             }
         }
@@ -168,10 +138,7 @@ pub fn import_trc_bytes(
     if let Some(h) = header_frames
         && h as usize != frames.len()
     {
-        warnings.push(format!(
-            "TRC header says NumFrames {h}, the file has {} data rows",
-            frames.len()
-        ));
+        warnings.push(format!("TRC header says NumFrames {h}, the file has {} data rows", frames.len()));
     }
     let start = times.first().copied().unwrap_or(0.0);
     if let Some(TimeGrid::Resample { .. }) = text::time_grid(&times) {
@@ -181,9 +148,7 @@ pub fn import_trc_bytes(
     } else if let Some(TimeGrid::Uniform { rate: r, .. }) = text::time_grid(&times)
         && (r - rate).abs() > 0.01 * rate
     {
-        warnings.push(format!(
-            "TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"
-        ));
+        warnings.push(format!("TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"));
     }
     let time = TimeBase::new(Hz(rate), Seconds(start), frames.len());
     let mut markers = PointSeries::new_invalid(PointKind::Markers, time, names, "m");
@@ -304,8 +269,7 @@ pub fn import_mot_bytes(
     opts: &ImportOptions,
     external_loads: Option<&str>,
 ) -> Result<Session, ParseError> {
-    let format =
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto")) { "sto" } else { "mot" };
+    let format = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto")) { "sto" } else { "mot" };
     let ctx = Ctx { path, format };
     let text = text::decode(bytes);
     let lines = text::numbered_lines(&text);
@@ -324,17 +288,14 @@ pub fn import_mot_bytes(
         return Err(ctx.err(lines.len().max(1), 1, "no `endheader` line"));
     };
     let mut rest = lines.iter().skip(end + 1).filter(|(_, l)| !l.trim().is_empty());
-    let &(label_line, label_text) = rest.next().ok_or_else(|| {
-        ctx.err(lines.get(end).map_or(1, |l| l.0) + 1, 1, "file ends before the column-label line")
-    })?;
+    let &(label_line, label_text) = rest
+        .next()
+        .ok_or_else(|| ctx.err(lines.get(end).map_or(1, |l| l.0) + 1, 1, "file ends before the column-label line"))?;
     // Whitespace (tabs or spaces; OpenSim labels have no spaces), or commas in a file
     // re-saved by a spreadsheet.
-    let delim =
-        if label_text.contains(',') && !label_text.contains('\t') { Some(',') } else { None };
-    let labels: Vec<String> = text::trim_trailing_empty(text::split_fields(label_text, delim))
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let delim = if label_text.contains(',') && !label_text.contains('\t') { Some(',') } else { None };
+    let labels: Vec<String> =
+        text::trim_trailing_empty(text::split_fields(label_text, delim)).iter().map(|s| s.to_string()).collect();
     if !labels.first().is_some_and(|l| l.eq_ignore_ascii_case("time")) {
         return Err(ctx.err(label_line, 1, "first column label must be `time`"));
     }
@@ -348,10 +309,7 @@ pub fn import_mot_bytes(
             return Err(ctx.err(
                 n,
                 fields.len().min(ncol) + 1,
-                format!(
-                    "{} fields, expected {ncol} (one per label on line {label_line})",
-                    fields.len()
-                ),
+                format!("{} fields, expected {ncol} (one per label on line {label_line})", fields.len()),
             ));
         }
         for (c, (f, col)) in fields.iter().zip(columns.iter_mut()).enumerate() {
@@ -366,16 +324,12 @@ pub fn import_mot_bytes(
     if let Some(h) = header.rows
         && h != rows
     {
-        warnings.push(format!(
-            "{format} header says {h} rows, the file has {rows} data rows (data used)"
-        ));
+        warnings.push(format!("{format} header says {h} rows, the file has {rows} data rows (data used)"));
     }
     if let Some(h) = header.columns
         && h != ncol
     {
-        warnings.push(format!(
-            "{format} header says {h} columns, the label line has {ncol} (labels used)"
-        ));
+        warnings.push(format!("{format} header says {h} columns, the label line has {ncol} (labels used)"));
     }
 
     let times = columns.first().cloned().unwrap_or_default();
@@ -422,29 +376,20 @@ pub fn import_mot_bytes(
     let mut plates = Vec::new();
     for g in &groups {
         let cols = |prefix: &str| -> Option<[usize; 3]> {
-            Some([
-                index_of(&format!("{prefix}x"))?,
-                index_of(&format!("{prefix}y"))?,
-                index_of(&format!("{prefix}z"))?,
-            ])
+            Some([index_of(&format!("{prefix}x"))?, index_of(&format!("{prefix}y"))?, index_of(&format!("{prefix}z"))?])
         };
         let (Some(fc), Some(pc)) = (cols(&g.force), cols(&g.point)) else {
-            warnings.push(format!(
-                "external force {:?}: columns {}x/y/z or {}x/y/z not found",
-                g.name, g.force, g.point
-            ));
+            warnings
+                .push(format!("external force {:?}: columns {}x/y/z or {}x/y/z not found", g.name, g.force, g.point));
             continue;
         };
         let tc = cols(&g.torque);
         if tc.is_none() {
-            warnings.push(format!(
-                "external force {:?}: no torque columns {}x/y/z; torque taken as 0",
-                g.name, g.torque
-            ));
+            warnings
+                .push(format!("external force {:?}: no torque columns {}x/y/z; torque taken as 0", g.name, g.torque));
         }
-        let series = |c: [usize; 3]| -> [Vec<f64>; 3] {
-            c.map(|i| on_grid(columns.get(i).map_or(&[][..], Vec::as_slice)))
-        };
+        let series =
+            |c: [usize; 3]| -> [Vec<f64>; 3] { c.map(|i| on_grid(columns.get(i).map_or(&[][..], Vec::as_slice))) };
         let f = series(fc);
         let p = series(pc);
         let t = tc.map(series);
@@ -475,8 +420,7 @@ pub fn import_mot_bytes(
             let point = v3(&p, k);
             let torque = t.as_ref().map_or(Vec3::zeros(), |t| v3(t, k));
             let valid = force.iter().chain(torque.iter()).all(|x| x.is_finite());
-            let cop_valid =
-                valid && point.iter().all(|x| x.is_finite()) && force.y >= opts.cop_threshold.0;
+            let cop_valid = valid && point.iter().all(|x| x.is_finite()) && force.y >= opts.cop_threshold.0;
             plate.force.push(if valid { force } else { nan3() });
             plate.moment.push(if !valid {
                 nan3()
@@ -499,10 +443,7 @@ pub fn import_mot_bytes(
             continue;
         }
         let (unit, scale) = column_unit(label, header.in_degrees);
-        let samples = on_grid(columns.get(c).map_or(&[][..], Vec::as_slice))
-            .into_iter()
-            .map(|x| x * scale)
-            .collect();
+        let samples = on_grid(columns.get(c).map_or(&[][..], Vec::as_slice)).into_iter().map(|x| x * scale).collect();
         analogs.push(AnalogChannel {
             name: label.clone(),
             description: format!("{format} column {label}"),
@@ -643,13 +584,7 @@ time\tf_vx\tf_vy\tf_vz\tf_px\tf_py\tf_pz\tground_torque_x\tground_torque_y\tgrou
 0\t0\t100\t0\t1\t0\t2\t0\t3\t0\n0.01\t0\t100\t0\t1\t0\t2\t0\t3\t0\n0.02\t0\t5\t0\t1\t0\t2\t0\t3\t0\n";
         let xml = "<ExternalForce name=\"right\"><force_identifier>f_v</force_identifier>\
 <point_identifier>f_p</point_identifier><torque_identifier>ground_torque_</torque_identifier></ExternalForce>";
-        let s = import_mot_bytes(
-            mot.as_bytes(),
-            Path::new("x.mot"),
-            &ImportOptions::default(),
-            Some(xml),
-        )
-        .unwrap();
+        let s = import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), Some(xml)).unwrap();
         assert_eq!(s.force_plates.len(), 1);
         let p = &s.force_plates[0];
         assert_eq!(p.name, "right");
@@ -665,9 +600,7 @@ time\tf_vx\tf_vy\tf_vz\tf_px\tf_py\tf_pz\tground_torque_x\tground_torque_y\tgrou
     fn simm_header_and_degrees() {
         let mot = "name x\ndatacolumns 3\ndatarows 5\nrange 0 1\nendheader\ntime knee_angle_r pelvis_tx\n\
 0 90 1\n0.5 180 2\n1 0 3\n";
-        let mut s =
-            import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), None)
-                .unwrap();
+        let mut s = import_mot_bytes(mot.as_bytes(), Path::new("x.mot"), &ImportOptions::default(), None).unwrap();
         assert_eq!(s.analogs.len(), 2);
         assert_eq!(s.analogs[0].unit, "rad");
         // datarows says 5; three rows are used and the mismatch is noted.

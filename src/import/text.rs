@@ -25,26 +25,13 @@ pub struct Ctx<'a> {
 
 impl Ctx<'_> {
     pub fn err(&self, line: usize, column: usize, message: impl Into<String>) -> ParseError {
-        ParseError {
-            path: self.path.to_path_buf(),
-            format: self.format,
-            line,
-            column,
-            message: message.into(),
-        }
+        ParseError { path: self.path.to_path_buf(), format: self.format, line, column, message: message.into() }
     }
 
     /// Parses a decimal number; `comma_decimal` accepts `1,5` for 1.5 (`;`-delimited locales).
-    pub fn number(
-        &self,
-        field: &str,
-        line: usize,
-        column: usize,
-        comma_decimal: bool,
-    ) -> Result<f64, ParseError> {
-        parse_number(field, comma_decimal).ok_or_else(|| {
-            self.err(line, column, format!("expected a number, found {:?}", truncate(field, 40)))
-        })
+    pub fn number(&self, field: &str, line: usize, column: usize, comma_decimal: bool) -> Result<f64, ParseError> {
+        parse_number(field, comma_decimal)
+            .ok_or_else(|| self.err(line, column, format!("expected a number, found {:?}", truncate(field, 40))))
     }
 
     /// Parses a number, or `None` for an empty field (a gap).
@@ -55,11 +42,7 @@ impl Ctx<'_> {
         column: usize,
         comma_decimal: bool,
     ) -> Result<Option<f64>, ParseError> {
-        if field.trim().is_empty() {
-            Ok(None)
-        } else {
-            self.number(field, line, column, comma_decimal).map(Some)
-        }
+        if field.trim().is_empty() { Ok(None) } else { self.number(field, line, column, comma_decimal).map(Some) }
     }
 }
 
@@ -176,21 +159,14 @@ pub enum TimeGrid {
 pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
     let (&first, &last) = (times.first()?, times.last()?);
     let n = times.len();
-    if n < 2
-        || last.partial_cmp(&first) != Some(std::cmp::Ordering::Greater)
-        || times.iter().any(|t| !t.is_finite())
-    {
+    if n < 2 || last.partial_cmp(&first) != Some(std::cmp::Ordering::Greater) || times.iter().any(|t| !t.is_finite()) {
         return None;
     }
     if times.windows(2).any(|w| w[1] <= w[0]) {
         return None;
     }
     let rate = (n - 1) as f64 / (last - first);
-    let max_error = times
-        .iter()
-        .enumerate()
-        .map(|(i, &t)| (t - (first + i as f64 / rate)).abs())
-        .fold(0.0, f64::max);
+    let max_error = times.iter().enumerate().map(|(i, &t)| (t - (first + i as f64 / rate)).abs()).fold(0.0, f64::max);
     // Rounded stamps are off the grid by the rounding only; anything beyond a tenth of a
     // period is real jitter or a gap.
     if max_error < 0.1 / rate {

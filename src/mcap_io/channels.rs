@@ -15,9 +15,7 @@ use prost::Message as _;
 
 use super::writer::ChannelSource;
 use crate::proto::v1 as pb;
-use crate::session::{
-    AnalogChannel, Dynamometer, Event, ForcePlate, PointSeries, Session, TimeBase, Vec3,
-};
+use crate::session::{AnalogChannel, Dynamometer, Event, ForcePlate, PointSeries, Session, TimeBase, Vec3};
 use crate::units::{Hz, Seconds};
 
 pub const SESSION_TOPIC: &str = "/session";
@@ -40,10 +38,7 @@ pub fn block_size(rate: Hz, frame_rate: Option<Hz>) -> usize {
 
 /// Topic-safe form of a channel name: `/` and whitespace become `_`.
 pub fn topic_name(name: &str) -> String {
-    name.trim()
-        .chars()
-        .map(|c| if c == '/' || c.is_whitespace() { '_' } else { c })
-        .collect()
+    name.trim().chars().map(|c| if c == '/' || c.is_whitespace() { '_' } else { c }).collect()
 }
 
 fn v3(v: &Vec3) -> pb::Vector3 {
@@ -103,12 +98,7 @@ impl ChannelSource for PointChannel<'_> {
                 }
             })
             .collect();
-        let msg = pb::PointFrame {
-            frame: f as u64,
-            time_s: s.time.time(f).0,
-            unit: s.unit.clone(),
-            points,
-        };
+        let msg = pb::PointFrame { frame: f as u64, time_s: s.time.time(f).0, unit: s.unit.clone(), points };
         msg.encode(buf).ok();
     }
 }
@@ -148,9 +138,8 @@ impl ChannelSource for ForcePlateChannel<'_> {
 pub fn encode_plate_block(plate: &ForcePlate, first: usize, count: usize) -> pb::ForcePlateFrame {
     let end = (first + count).min(plate.time.len);
     let range = first..end;
-    let col = |v: &[Vec3], k: usize| -> Vec<f64> {
-        range.clone().map(|i| v.get(i).map_or(f64::NAN, |x| x[k])).collect()
-    };
+    let col =
+        |v: &[Vec3], k: usize| -> Vec<f64> { range.clone().map(|i| v.get(i).map_or(f64::NAN, |x| x[k])).collect() };
     let at = |v: &[Vec3]| v.get(first).map(v3);
     let flag = |v: &[bool]| -> Vec<bool> { range.clone().map(|i| v.get(i).copied().unwrap_or(false)).collect() };
     pb::ForcePlateFrame {
@@ -336,11 +325,8 @@ pub struct RawChannels<'a> {
 impl<'a> RawChannels<'a> {
     pub fn new(session: &'a Session) -> Self {
         let frame_rate = session.markers().or(session.points.first()).map(|p| p.time.rate);
-        let points = session
-            .points
-            .iter()
-            .map(|p| PointChannel { series: p, topic: Cow::Borrowed(p.kind.topic()) })
-            .collect();
+        let points =
+            session.points.iter().map(|p| PointChannel { series: p, topic: Cow::Borrowed(p.kind.topic()) }).collect();
         let plates = session
             .force_plates
             .iter()
@@ -422,12 +408,8 @@ pub fn session_record(session: &Session) -> pb::Session {
         series.push(series_info(p.kind.topic().to_string(), &p.time, &p.unit, p.names.clone()));
     }
     for p in &session.force_plates {
-        let mut info = series_info(
-            format!("{FORCEPLATE_PREFIX}{}", topic_name(&p.name)),
-            &p.time,
-            "",
-            vec![p.name.clone()],
-        );
+        let mut info =
+            series_info(format!("{FORCEPLATE_PREFIX}{}", topic_name(&p.name)), &p.time, "", vec![p.name.clone()]);
         info.plate_type = u32::from(p.plate_type);
         if let Some(c) = &p.corners {
             info.corners = c.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
@@ -639,12 +621,8 @@ impl ChannelSource for JointLoadChannel<'_> {
                 }
             })
             .collect();
-        let msg = pb::JointLoadFrame {
-            frame: f as u64,
-            time_s: s.time.time(f).0,
-            solution: s.solution.clone(),
-            joints,
-        };
+        let msg =
+            pb::JointLoadFrame { frame: f as u64, time_s: s.time.time(f).0, solution: s.solution.clone(), joints };
         msg.encode(buf).ok();
     }
 }
@@ -809,8 +787,8 @@ impl ChannelSource for GaitPhaseChannel {
         self.time.time(f)
     }
     fn encode(&self, f: usize, buf: &mut Vec<u8>) {
-        use crate::gait::split::Phase;
         use crate::dynamics::Side;
+        use crate::gait::split::Phase;
         let (phase, leading) = match self.phases.get(f) {
             Some(Phase::Single(Side::Left)) => ("single_left", ""),
             Some(Phase::Single(Side::Right)) => ("single_right", ""),

@@ -149,8 +149,7 @@ fn block_fields(desc: &MessageDescriptor) -> Option<Vec<prost_reflect::FieldDesc
     if !matches!(rate.kind(), Kind::Double | Kind::Float) || rate.is_list() {
         return None;
     }
-    let fields: Vec<_> =
-        desc.fields().filter(|f| f.is_list() && !f.is_map() && is_scalar_kind(&f.kind())).collect();
+    let fields: Vec<_> = desc.fields().filter(|f| f.is_list() && !f.is_map() && is_scalar_kind(&f.kind())).collect();
     (!fields.is_empty()).then_some(fields)
 }
 
@@ -172,18 +171,18 @@ pub fn export_topic<W: Write>(bytes: &[u8], topic: &str, out: W) -> Result<Expor
         topics.sort();
         McapIoError::Invalid { path: None, what: format!("no topic {topic}; topics: {}", topics.join(", ")) }
     })?;
-    let schema = channel.schema.as_ref().ok_or_else(|| McapIoError::Invalid {
-        path: None,
-        what: format!("topic {topic} has no schema"),
-    })?;
+    let schema = channel
+        .schema
+        .as_ref()
+        .ok_or_else(|| McapIoError::Invalid { path: None, what: format!("topic {topic} has no schema") })?;
     if schema.encoding != "protobuf" {
         return Err(McapIoError::Invalid {
             path: None,
             what: format!("topic {topic}: schema encoding {} is not protobuf", schema.encoding),
         });
     }
-    let pool = DescriptorPool::decode(schema.data.as_ref())
-        .map_err(|e| McapIoError::Schema(format!("topic {topic}: {e}")))?;
+    let pool =
+        DescriptorPool::decode(schema.data.as_ref()).map_err(|e| McapIoError::Schema(format!("topic {topic}: {e}")))?;
     let desc = pool
         .get_message_by_name(&schema.name)
         .ok_or_else(|| McapIoError::Schema(format!("topic {topic}: {} not in its schema", schema.name)))?;
@@ -232,10 +231,7 @@ pub fn export_topic<W: Write>(bytes: &[u8], topic: &str, out: W) -> Result<Expor
                 for k in 0..n {
                     let offset = if rate > 0.0 { (k as f64 * 1e9 / rate).round() as i128 } else { 0 };
                     let time = (t_ns + offset) as f64 / 1e9;
-                    let cells = lists
-                        .iter()
-                        .filter_map(|(c, v)| v.get(k).and_then(cell).map(|s| (*c, s)))
-                        .collect();
+                    let cells = lists.iter().filter_map(|(c, v)| v.get(k).and_then(cell).map(|s| (*c, s))).collect();
                     table.rows.push((time, cells));
                 }
             }

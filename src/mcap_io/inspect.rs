@@ -107,9 +107,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             };
             match topic {
                 SESSION_TOPIC => session = Some(pb::Session::decode(msg.data.as_ref()).map_err(bad)?),
-                PROVENANCE_TOPIC => {
-                    provenance = Some(pb::Provenance::decode(msg.data.as_ref()).map_err(bad)?)
-                }
+                PROVENANCE_TOPIC => provenance = Some(pb::Provenance::decode(msg.data.as_ref()).map_err(bad)?),
                 EVENTS_TOPIC => {
                     let e = pb::Event::decode(msg.data.as_ref()).map_err(bad)?;
                     events.push(EventInfo { time_s: e.time_s, context: e.context, label: e.label });
@@ -118,10 +116,8 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             }
         }
     }
-    let series: BTreeMap<String, &pb::SeriesInfo> = session
-        .as_ref()
-        .map(|s| s.series.iter().map(|i| (i.topic.clone(), i)).collect())
-        .unwrap_or_default();
+    let series: BTreeMap<String, &pb::SeriesInfo> =
+        session.as_ref().map(|s| s.series.iter().map(|i| (i.topic.clone(), i)).collect()).unwrap_or_default();
 
     let mut channels: Vec<ChannelInfo> = summary
         .channels
@@ -138,7 +134,8 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
                 samples: md.get("samples").and_then(|v| v.parse().ok()),
                 unit: md.get("unit").cloned(),
                 items: md.get("items").and_then(|v| v.parse().ok()).or_else(|| {
-                    info.filter(|i| i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs")).map(|i| i.names.len())
+                    info.filter(|i| i.topic.starts_with("/markers") || i.topic.starts_with("/model_outputs"))
+                        .map(|i| i.names.len())
                 }),
             }
         })
@@ -188,11 +185,8 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
         warnings = s.warnings.clone();
     }
     let metadata = summary.metadata_indexes.iter().map(|m| m.name.clone()).collect();
-    let attachments = summary
-        .attachment_indexes
-        .iter()
-        .map(|a| (a.name.clone(), a.media_type.clone(), a.data_size))
-        .collect();
+    let attachments =
+        summary.attachment_indexes.iter().map(|a| (a.name.clone(), a.media_type.clone(), a.data_size)).collect();
     Ok(FileInfo {
         library,
         bytes: bytes.len() as u64,
@@ -235,12 +229,7 @@ pub fn utc_string(ns: u64) -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z",
-        rem / 3600,
-        (rem % 3600) / 60,
-        rem % 60
-    )
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
 #[cfg(test)]

@@ -6,13 +6,12 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-
 use super::McapIoError;
 use super::channels::{ANALOG_PREFIX, DYNAMOMETER_TOPIC, EVENTS_TOPIC, FORCEPLATE_PREFIX, SESSION_TOPIC};
 use crate::proto::v1 as pb;
 use crate::session::{
-    AnalogChannel, Axis, Dynamometer, Event, ForcePlate, LabAxes, PointKind, PointSeries, Session,
-    SessionMeta, SourceFile, Subject, TimeBase, Vec3,
+    AnalogChannel, Axis, Dynamometer, Event, ForcePlate, LabAxes, PointKind, PointSeries, Session, SessionMeta,
+    SourceFile, Subject, TimeBase, Vec3,
 };
 use crate::units::{Hz, Seconds};
 
@@ -32,8 +31,7 @@ pub struct LoadedFile {
 
 /// Reads and loads an MCAP file.
 pub fn load_file(path: &Path) -> Result<LoadedFile, McapIoError> {
-    let bytes = std::fs::read(path)
-        .map_err(|source| McapIoError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| McapIoError::Io { path: path.to_path_buf(), source })?;
     load_bytes(&bytes).map_err(|e| e.with_path(path))
 }
 
@@ -235,9 +233,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         let info = infos.get(topic.as_str());
         let corners = info.and_then(|i| {
             let c = &i.corners;
-            (c.len() == 12).then(|| {
-                [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2]))
-            })
+            (c.len() == 12).then(|| [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2])))
         });
         session.force_plates.push(ForcePlate {
             name: acc.name,

@@ -37,11 +37,7 @@ impl SchemaRegistry {
 }
 
 /// Post-order walk: dependencies before the files that import them.
-fn collect(
-    file: &FileDescriptor,
-    seen: &mut HashSet<String>,
-    out: &mut Vec<prost_types::FileDescriptorProto>,
-) {
+fn collect(file: &FileDescriptor, seen: &mut HashSet<String>, out: &mut Vec<prost_types::FileDescriptorProto>) {
     if !seen.insert(file.name().to_string()) {
         return;
     }

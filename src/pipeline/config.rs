@@ -220,8 +220,8 @@ white_noise_flatness = 0.85    # a channel whose spectral flatness (20 Hz to 0.4
 impl Config {
     /// Parses a configuration; `origin` names the source in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let c: Config =
-            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        let c: Config = toml::from_str(text)
+            .map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
         c.validate(origin)?;
         Ok(c)
     }
@@ -234,7 +234,8 @@ impl Config {
     /// Reads a configuration file, and says whether it names the stages itself (then they must
     /// all run: see [`crate::pipeline::run`]).
     pub fn from_file_with_stages(path: &Path) -> Result<(Self, bool), ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
         let config = Self::from_toml(&text, &path.display().to_string())?;
         let names_stages = toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("stages"));
         Ok((config, names_stages))
@@ -264,7 +265,10 @@ impl Config {
             return bad(format!("grf_estimate.split must be com or ren2008, got {:?}", g.split));
         }
         if !matches!(g.event_method.as_str(), "hybrid" | "zeni" | "velocity") {
-            return bad(format!("grf_estimate.event_method must be hybrid, zeni or velocity, got {:?}", g.event_method));
+            return bad(format!(
+                "grf_estimate.event_method must be hybrid, zeni or velocity, got {:?}",
+                g.event_method
+            ));
         }
         for (key, v) in [
             ("foot_speed_threshold_m_s", g.foot_speed_threshold_m_s),
@@ -279,15 +283,28 @@ impl Config {
             return bad(format!("grf_estimate.floor_height_m must be finite, got {}", g.floor_height_m));
         }
         let e = &self.emg;
-        for (key, v) in [("band_low_hz", e.band_low_hz), ("band_high_hz", e.band_high_hz), ("cutoff_hz", e.cutoff_hz), ("rate_hz", e.rate_hz), ("max_median_frequency_hz", e.max_median_frequency_hz)] {
+        for (key, v) in [
+            ("band_low_hz", e.band_low_hz),
+            ("band_high_hz", e.band_high_hz),
+            ("cutoff_hz", e.cutoff_hz),
+            ("rate_hz", e.rate_hz),
+            ("max_median_frequency_hz", e.max_median_frequency_hz),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("emg.{key} must be a positive frequency, got {v}"));
             }
         }
         if e.band_low_hz >= e.band_high_hz {
-            return bad(format!("emg.band_low_hz ({}) must be below emg.band_high_hz ({})", e.band_low_hz, e.band_high_hz));
+            return bad(format!(
+                "emg.band_low_hz ({}) must be below emg.band_high_hz ({})",
+                e.band_low_hz, e.band_high_hz
+            ));
         }
-        for (key, v) in [("mains_fraction", e.mains_fraction), ("low_frequency_fraction", e.low_frequency_fraction), ("white_noise_flatness", e.white_noise_flatness)] {
+        for (key, v) in [
+            ("mains_fraction", e.mains_fraction),
+            ("low_frequency_fraction", e.low_frequency_fraction),
+            ("white_noise_flatness", e.white_noise_flatness),
+        ] {
             if !(v.is_finite() && v > 0.0 && v <= 1.0) {
                 return bad(format!("emg.{key} must be in (0, 1], got {v}"));
             }
@@ -327,17 +344,19 @@ mod tests {
 
     #[test]
     fn every_parameter_is_documented() {
-        let mut full = Config::default();
-        full.subject = SubjectOverrides {
-            body_mass_kg: Some(1.0),
-            height_m: Some(1.0),
-            leg_length_left_m: Some(1.0),
-            leg_length_right_m: Some(1.0),
-            knee_width_left_m: Some(1.0),
-            knee_width_right_m: Some(1.0),
-            ankle_width_left_m: Some(1.0),
-            ankle_width_right_m: Some(1.0),
-            other: [("InterAsisDistance".to_string(), 1.0)].into(),
+        let full = Config {
+            subject: SubjectOverrides {
+                body_mass_kg: Some(1.0),
+                height_m: Some(1.0),
+                leg_length_left_m: Some(1.0),
+                leg_length_right_m: Some(1.0),
+                knee_width_left_m: Some(1.0),
+                knee_width_right_m: Some(1.0),
+                ankle_width_left_m: Some(1.0),
+                ankle_width_right_m: Some(1.0),
+                other: [("InterAsisDistance".to_string(), 1.0)].into(),
+            },
+            ..Config::default()
         };
         let text = full.to_toml();
         for line in text.lines() {

@@ -186,7 +186,12 @@ pub struct PipelineRun {
 /// `strict`: the user named the stages, so a stage that cannot run is an error. Otherwise (the
 /// default stage list) such a stage is skipped with a note saying why, so one configuration
 /// serves sessions with and without force plates.
-pub fn run(session: &Session, config: &Config, registry: &[&dyn Stage], strict: bool) -> Result<PipelineRun, PipelineError> {
+pub fn run(
+    session: &Session,
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+) -> Result<PipelineRun, PipelineError> {
     run_seeded(session, Derived::default(), config, registry, strict)
 }
 

@@ -22,11 +22,7 @@ pub enum ReportError {
     #[error(transparent)]
     Mcap(#[from] McapIoError),
     #[error("{topic}: message {index}: {what}")]
-    Decode {
-        topic: String,
-        index: u64,
-        what: String,
-    },
+    Decode { topic: String, index: u64, what: String },
 }
 
 /// Named time series decoded from a derived topic: `time_s` and one column per name.
@@ -42,10 +38,7 @@ impl Columns {
         let k = self.time_s.len();
         self.time_s.push(t);
         for (name, v) in values {
-            let col = self
-                .columns
-                .entry(name)
-                .or_insert_with(|| vec![f64::NAN; k]);
+            let col = self.columns.entry(name).or_insert_with(|| vec![f64::NAN; k]);
             col.resize(k, f64::NAN);
             col.push(v);
         }
@@ -68,11 +61,7 @@ pub struct ReportData {
 }
 
 fn decode_err(topic: &str, index: u64, e: impl std::fmt::Display) -> ReportError {
-    ReportError::Decode {
-        topic: topic.to_string(),
-        index,
-        what: e.to_string(),
-    }
+    ReportError::Decode { topic: topic.to_string(), index, what: e.to_string() }
 }
 
 /// Decodes what the report needs from the bytes of a derived MCAP file.
@@ -82,8 +71,7 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
     let mut emg = Columns::default();
     let mut emg_channels = None;
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
-    let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| ReportError::Mcap(McapIoError::from(e)))?;
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| ReportError::Mcap(McapIoError::from(e)))?;
     for msg in stream {
         let msg = msg.map_err(|e| ReportError::Mcap(McapIoError::from(e)))?;
         let topic = msg.channel.topic.as_str();
@@ -94,49 +82,33 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
         };
         match topic {
             "/kinetics/joints" => {
-                let f = pb::JointLoadFrame::decode(msg.data.as_ref())
-                    .map_err(|e| decode_err(topic, index, e))?;
+                let f = pb::JointLoadFrame::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?;
                 joint_flexion.push_frame(
                     f.time_s,
-                    f.joints
-                        .into_iter()
-                        .map(|j| (j.name, if j.valid { j.flexion } else { f64::NAN })),
+                    f.joints.into_iter().map(|j| (j.name, if j.valid { j.flexion } else { f64::NAN })),
                 );
             }
             EMG_ENVELOPE_TOPIC => {
-                let f = pb::EmgEnvelopeFrame::decode(msg.data.as_ref())
-                    .map_err(|e| decode_err(topic, index, e))?;
+                let f = pb::EmgEnvelopeFrame::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?;
                 emg.push_frame(
                     f.time_s,
-                    f.channels
-                        .into_iter()
-                        .map(|c| (c.name, if c.valid { c.value } else { f64::NAN })),
+                    f.channels.into_iter().map(|c| (c.name, if c.valid { c.value } else { f64::NAN })),
                 );
             }
             EMG_CHANNELS_TOPIC => {
-                emg_channels = Some(
-                    pb::EmgChannels::decode(msg.data.as_ref())
-                        .map_err(|e| decode_err(topic, index, e))?,
-                );
+                emg_channels =
+                    Some(pb::EmgChannels::decode(msg.data.as_ref()).map_err(|e| decode_err(topic, index, e))?);
             }
             _ => {}
         }
     }
-    Ok(ReportData {
-        loaded,
-        joint_flexion,
-        emg,
-        emg_channels,
-    })
+    Ok(ReportData { loaded, joint_flexion, emg, emg_channels })
 }
 
 /// Keeps at most `max` points of a series (every k-th), so a 2 kHz channel stays a small SVG.
 fn thin(x: &[f64], y: &[f64], max: usize) -> (Vec<f64>, Vec<f64>) {
     let step = x.len().div_ceil(max.max(1)).max(1);
-    (
-        x.iter().step_by(step).copied().collect(),
-        y.iter().step_by(step).copied().collect(),
-    )
+    (x.iter().step_by(step).copied().collect(), y.iter().step_by(step).copied().collect())
 }
 
 const MAX_POINTS: usize = 1500;
@@ -148,12 +120,7 @@ th{background:#eee}h2{border-bottom:1px solid #ccc;margin-top:2em}\
 .plot svg{max-width:100%;height:auto}.warn{color:#a40}pre{white-space:pre-wrap;margin:0;font-size:0.85em}";
 
 fn row(out: &mut String, key: &str, value: &str) {
-    let _ = write!(
-        out,
-        "<tr><th>{}</th><td>{}</td></tr>",
-        xml_escape(key),
-        xml_escape(value)
-    );
+    let _ = write!(out, "<tr><th>{}</th><td>{}</td></tr>", xml_escape(key), xml_escape(value));
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -164,11 +131,7 @@ fn opt(v: Option<f64>, unit: &str) -> String {
 /// declaration (if any) is dropped.
 fn plot(out: &mut String, svg: &str) {
     let body = svg.trim_start();
-    let body = if body.starts_with("<?xml") {
-        body.split_once("?>").map_or(body, |(_, rest)| rest)
-    } else {
-        body
-    };
+    let body = if body.starts_with("<?xml") { body.split_once("?>").map_or(body, |(_, rest)| rest) } else { body };
     let _ = write!(out, "<div class=\"plot\">{body}</div>");
 }
 
@@ -194,22 +157,12 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
         &format!(
             "vertical {}, walking {}",
             lab.vertical,
-            lab.walking
-                .map_or_else(|| "unknown".to_string(), |w| w.to_string())
+            lab.walking.map_or_else(|| "unknown".to_string(), |w| w.to_string())
         ),
     );
     row(&mut h, "Duration", &format!("{:.3} s", s.duration().0));
     if let Some(m) = s.markers() {
-        row(
-            &mut h,
-            "Markers",
-            &format!(
-                "{} at {} Hz, {} frames",
-                m.names.len(),
-                m.time.rate.0,
-                m.frames()
-            ),
-        );
+        row(&mut h, "Markers", &format!("{} at {} Hz, {} frames", m.names.len(), m.time.rate.0, m.frames()));
     }
     row(&mut h, "Force plates", &s.force_plates.len().to_string());
     row(&mut h, "Analog channels", &s.analogs.len().to_string());
@@ -242,11 +195,19 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
             row(&mut h, "Input SHA-256", &p.input_sha256);
             row(&mut h, "Stages", &p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
             for st in &p.stages {
-                let _ = write!(h, "<tr><th>[{}]</th><td><pre>{}</pre></td></tr>", xml_escape(&st.name), xml_escape(&st.config_toml));
+                let _ = write!(
+                    h,
+                    "<tr><th>[{}]</th><td><pre>{}</pre></td></tr>",
+                    xml_escape(&st.name),
+                    xml_escape(&st.config_toml)
+                );
             }
-            let _ = write!(h, "<tr><th>Configuration</th><td><pre>{}</pre></td></tr></table>", xml_escape(&p.config_toml));
+            let _ =
+                write!(h, "<tr><th>Configuration</th><td><pre>{}</pre></td></tr></table>", xml_escape(&p.config_toml));
         }
-        None => h.push_str("<p class=\"warn\">No provenance: this file was not written by <code>biomcap process</code>.</p>"),
+        None => h.push_str(
+            "<p class=\"warn\">No provenance: this file was not written by <code>biomcap process</code>.</p>",
+        ),
     }
 
     // Measured vertical force per plate.
@@ -258,20 +219,13 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
             .iter()
             .map(|p| {
                 let t: Vec<f64> = (0..p.time.len).map(|i| p.time.time(i).0).collect();
-                let fz: Vec<f64> = p
-                    .force
-                    .iter()
-                    .zip(&p.valid)
-                    .map(|(f, &ok)| if ok { sign * f[axis] } else { f64::NAN })
-                    .collect();
+                let fz: Vec<f64> =
+                    p.force.iter().zip(&p.valid).map(|(f, &ok)| if ok { sign * f[axis] } else { f64::NAN }).collect();
                 let (t, fz) = thin(&t, &fz, MAX_POINTS);
                 Series::from_xy(format!("plate {}", p.name), &t, &fz)
             })
             .collect();
-        plot(
-            &mut h,
-            &line_plot("Measured vertical force", "time (s)", "force (N)", &series),
-        );
+        plot(&mut h, &line_plot("Measured vertical force", "time (s)", "force (N)", &series));
     }
 
     // Sagittal joint moments.
@@ -289,19 +243,8 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
                     })
                 })
                 .collect();
-            if series
-                .iter()
-                .any(|s| s.points.iter().any(|p| p.1.is_finite()))
-            {
-                plot(
-                    &mut h,
-                    &line_plot(
-                        &format!("{joint} flexion moment"),
-                        "time (s)",
-                        "moment (N·m)",
-                        &series,
-                    ),
-                );
+            if series.iter().any(|s| s.points.iter().any(|p| p.1.is_finite())) {
+                plot(&mut h, &line_plot(&format!("{joint} flexion moment"), "time (s)", "moment (N·m)", &series));
             }
         }
     }
@@ -310,11 +253,7 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
     if let Some(ch) = &d.emg_channels {
         h.push_str("<h2>EMG</h2><table><tr><th>Channel</th><th>Status</th><th>Normalisation</th><th>RMS</th><th>45–65 Hz</th><th>&lt; 20 Hz</th><th>Median</th><th>Flatness</th><th>Reason</th></tr>");
         for c in &ch.channels {
-            let class = if c.status == "ok" {
-                ""
-            } else {
-                " class=\"warn\""
-            };
+            let class = if c.status == "ok" { "" } else { " class=\"warn\"" };
             let _ = write!(
                 h,
                 "<tr{class}><td>{}</td><td>{}</td><td>{}{}</td><td>{:.3e} {}</td><td>{:.2}</td><td>{:.2}</td><td>{:.0} Hz</td><td>{:.2}</td><td>{}</td></tr>",
@@ -352,12 +291,8 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
         }
     };
     for group_side in ["left", "right", "other"] {
-        let valid: Vec<(&String, &Vec<f64>)> = d
-            .emg
-            .columns
-            .iter()
-            .filter(|(n, v)| side(n) == group_side && v.iter().any(|x| x.is_finite()))
-            .collect();
+        let valid: Vec<(&String, &Vec<f64>)> =
+            d.emg.columns.iter().filter(|(n, v)| side(n) == group_side && v.iter().any(|x| x.is_finite())).collect();
         for (i, group) in valid.chunks(6).enumerate() {
             let series: Vec<Series> = group
                 .iter()
@@ -366,16 +301,9 @@ pub fn render_html(title: &str, d: &ReportData) -> String {
                     Series::from_xy(name.as_str(), &t, &y)
                 })
                 .collect();
-            let part = if valid.len() > 6 {
-                format!(" {}", i + 1)
-            } else {
-                String::new()
-            };
+            let part = if valid.len() > 6 { format!(" {}", i + 1) } else { String::new() };
             let title = format!("EMG envelopes, {group_side}{part}");
-            plot(
-                &mut h,
-                &line_plot(&title, "time (s)", "normalised envelope", &series),
-            );
+            plot(&mut h, &line_plot(&title, "time (s)", "normalised envelope", &series));
         }
     }
     h.push_str("</body></html>\n");

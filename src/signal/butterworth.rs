@@ -5,18 +5,13 @@
 
 use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
 use super::{
-    FilterError, RunsFiltered, check_rate, filter_valid_runs, finite_mask, masked_nan, per_axis,
-    reject_non_finite,
+    FilterError, RunsFiltered, check_rate, filter_valid_runs, finite_mask, masked_nan, per_axis, reject_non_finite,
 };
 use crate::session::Vec3;
 use crate::units::Hz;
 
 /// Butterworth coefficients for `passes` passes (see [`SecondOrderCoefficients::low_pass`]).
-pub fn butterworth_coefficients(
-    cutoff: Hz,
-    rate: Hz,
-    passes: u32,
-) -> Result<SecondOrderCoefficients, FilterError> {
+pub fn butterworth_coefficients(cutoff: Hz, rate: Hz, passes: u32) -> Result<SecondOrderCoefficients, FilterError> {
     SecondOrderCoefficients::low_pass(LowPassKind::Butterworth, cutoff, rate, passes)
 }
 
@@ -32,11 +27,7 @@ pub fn butterworth_zero_lag(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>,
 
 /// [`butterworth_zero_lag`] applied to each run of valid samples between NaN gaps; gaps stay
 /// NaN and runs of fewer than 3 samples become NaN (counted in the result).
-pub fn butterworth_zero_lag_gaps(
-    x: &[f64],
-    cutoff: Hz,
-    rate: Hz,
-) -> Result<RunsFiltered, FilterError> {
+pub fn butterworth_zero_lag_gaps(x: &[f64], cutoff: Hz, rate: Hz) -> Result<RunsFiltered, FilterError> {
     let c = butterworth_coefficients(cutoff, rate, 2)?;
     let fs = check_rate(rate)?;
     filter_valid_runs(x, MIN_SAMPLES, |run| recursive::zero_lag(run, &c, fs))
@@ -52,9 +43,7 @@ pub fn butterworth_zero_lag_vec3(
     rate: Hz,
 ) -> Result<(Vec<Vec3>, Vec<bool>), FilterError> {
     let input = masked_nan(values, valid)?;
-    let out = per_axis(&input, |channel| {
-        butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values)
-    })?;
+    let out = per_axis(&input, |channel| butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values))?;
     let mask = finite_mask(&out);
     Ok((out, mask))
 }
@@ -75,9 +64,7 @@ mod tests {
     #[test]
     fn vec3_series_with_mask() {
         let fs = 100.0;
-        let values: Vec<Vec3> = (0..200)
-            .map(|i| Vec3::new(1.0, 2.0 * i as f64 / fs, -3.0))
-            .collect();
+        let values: Vec<Vec3> = (0..200).map(|i| Vec3::new(1.0, 2.0 * i as f64 / fs, -3.0)).collect();
         let mut valid = vec![true; 200];
         valid[50] = false;
         valid[52] = false; // sample 51: run of one, dropped

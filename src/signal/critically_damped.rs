@@ -24,21 +24,13 @@ pub fn critically_damped_coefficients(
 
 /// Zero-lag (forward + backward) critically damped low-pass of a signal without gaps, padded
 /// like [`super::butterworth_zero_lag`].
-pub fn critically_damped_zero_lag(
-    x: &[f64],
-    cutoff: Hz,
-    rate: Hz,
-) -> Result<Vec<f64>, FilterError> {
+pub fn critically_damped_zero_lag(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>, FilterError> {
     let c = critically_damped_coefficients(cutoff, rate, 2)?;
     recursive::zero_lag(x, &c, check_rate(rate)?)
 }
 
 /// [`critically_damped_zero_lag`] applied to each run of valid samples between NaN gaps.
-pub fn critically_damped_zero_lag_gaps(
-    x: &[f64],
-    cutoff: Hz,
-    rate: Hz,
-) -> Result<RunsFiltered, FilterError> {
+pub fn critically_damped_zero_lag_gaps(x: &[f64], cutoff: Hz, rate: Hz) -> Result<RunsFiltered, FilterError> {
     let c = critically_damped_coefficients(cutoff, rate, 2)?;
     let fs = check_rate(rate)?;
     filter_valid_runs(x, MIN_SAMPLES, |run| recursive::zero_lag(run, &c, fs))
@@ -46,11 +38,7 @@ pub fn critically_damped_zero_lag_gaps(
 
 /// One causal critically damped pass with the one-pass correction `C = (√2 − 1)^(−1/2)`, so it
 /// is at −3 dB at `cutoff`. It lags the input.
-pub fn critically_damped_single_pass(
-    x: &[f64],
-    cutoff: Hz,
-    rate: Hz,
-) -> Result<Vec<f64>, FilterError> {
+pub fn critically_damped_single_pass(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f64>, FilterError> {
     let c = critically_damped_coefficients(cutoff, rate, 1)?;
     reject_non_finite(x)?;
     Ok(recursive::single_pass(x, &c))

@@ -58,10 +58,7 @@ mod tests {
         let a = second_derivative(&x, Hz(fs)).unwrap();
         for (i, (vi, ai)) in v.iter().zip(&a).enumerate() {
             let t = i as f64 / fs;
-            assert!(
-                (vi - (-2.0 + 10.0 * t)).abs() < 1e-9,
-                "velocity at {i}: {vi}"
-            );
+            assert!((vi - (-2.0 + 10.0 * t)).abs() < 1e-9, "velocity at {i}: {vi}");
             assert!((ai - 10.0).abs() < 1e-9, "acceleration at {i}: {ai}");
         }
     }
@@ -78,10 +75,7 @@ mod tests {
         let exact = -2.0 + 10.0 * (n as f64 / fs);
         let ours = derivative(&x, Hz(fs)).unwrap()[n];
         assert!((ours - exact).abs() < 1e-9);
-        assert!(
-            (printed - exact).abs() > 100.0,
-            "printed {printed} vs exact {exact}"
-        );
+        assert!((printed - exact).abs() > 100.0, "printed {printed} vs exact {exact}");
         assert!((printed - exact + x[n - 2] * fs).abs() < 1e-9);
     }
 

@@ -29,10 +29,7 @@ pub struct GapFillOptions {
 
 impl Default for GapFillOptions {
     fn default() -> Self {
-        Self {
-            max_gap: Seconds(0.1),
-            support: 3,
-        }
+        Self { max_gap: Seconds(0.1), support: 3 }
     }
 }
 
@@ -106,11 +103,7 @@ fn max_gap_samples(max_gap: Seconds, rate: f64) -> Result<usize, FilterError> {
 
 /// Fills the short gaps of one channel (NaN = missing). Returns the filled signal and the
 /// report. Errors: invalid rate or `max_gap`, infinite sample.
-pub fn fill_gaps(
-    x: &[f64],
-    rate: Hz,
-    options: &GapFillOptions,
-) -> Result<(Vec<f64>, GapFillReport), FilterError> {
+pub fn fill_gaps(x: &[f64], rate: Hz, options: &GapFillOptions) -> Result<(Vec<f64>, GapFillReport), FilterError> {
     let fs = check_rate(rate)?;
     reject_infinite(x)?;
     let max_len = max_gap_samples(options.max_gap, fs)?;
@@ -132,25 +125,15 @@ pub fn fill_gaps(
         // `support + max_len` samples of it, so that flicker (a sample or two between short
         // gaps) does not prevent filling while support never comes from far away.
         let window = support + max_len;
-        let before: Vec<usize> = (start.saturating_sub(window)..start)
-            .rev()
-            .filter(|&i| x[i].is_finite())
-            .take(support)
-            .collect();
-        let after: Vec<usize> = (end..(end + window).min(x.len()))
-            .filter(|&i| x[i].is_finite())
-            .take(support)
-            .collect();
+        let before: Vec<usize> =
+            (start.saturating_sub(window)..start).rev().filter(|&i| x[i].is_finite()).take(support).collect();
+        let after: Vec<usize> =
+            (end..(end + window).min(x.len())).filter(|&i| x[i].is_finite()).take(support).collect();
         if before.len() < 2 || after.len() < 2 {
             leave(UnfilledReason::TooFewNeighbours);
             continue;
         }
-        let knots: Vec<f64> = before
-            .iter()
-            .rev()
-            .chain(&after)
-            .map(|&i| i as f64)
-            .collect();
+        let knots: Vec<f64> = before.iter().rev().chain(&after).map(|&i| i as f64).collect();
         let values: Vec<f64> = before.iter().rev().chain(&after).map(|&i| x[i]).collect();
         let Some(spline) = NotAKnotSpline::new(&knots, &values) else {
             leave(UnfilledReason::TooFewNeighbours);
@@ -187,10 +170,7 @@ pub fn fill_gaps_vec3(
         // Same NaN pattern on every axis, so every axis gives the same report.
         report = r;
     }
-    let mask: Vec<bool> = out
-        .iter()
-        .map(|v| v.iter().all(|c| c.is_finite()))
-        .collect();
+    let mask: Vec<bool> = out.iter().map(|v| v.iter().all(|c| c.is_finite())).collect();
     Ok((out, mask, report))
 }
 
@@ -223,28 +203,19 @@ impl NotAKnotSpline {
             a[i][i - 1] = h[i - 1];
             a[i][i] = 2.0 * (h[i - 1] + h[i]);
             a[i][i + 1] = h[i];
-            b[i] =
-                6.0 * ((values[i + 1] - values[i]) / h[i] - (values[i] - values[i - 1]) / h[i - 1]);
+            b[i] = 6.0 * ((values[i + 1] - values[i]) / h[i] - (values[i] - values[i - 1]) / h[i - 1]);
         }
         // Not-a-knot at knot n−2.
         a[n - 1][n - 3] = h[n - 2];
         a[n - 1][n - 2] = -(h[n - 3] + h[n - 2]);
         a[n - 1][n - 1] = h[n - 3];
         let m = solve_dense(a, b)?;
-        Some(Self {
-            knots: knots.to_vec(),
-            values: values.to_vec(),
-            m,
-        })
+        Some(Self { knots: knots.to_vec(), values: values.to_vec(), m })
     }
 
     fn eval(&self, t: f64) -> f64 {
         let n = self.knots.len();
-        let i = self
-            .knots
-            .windows(2)
-            .position(|w| t <= w[1])
-            .unwrap_or(n - 2);
+        let i = self.knots.windows(2).position(|w| t <= w[1]).unwrap_or(n - 2);
         let (x0, x1) = (self.knots[i], self.knots[i + 1]);
         let (y0, y1) = (self.values[i], self.values[i + 1]);
         let (m0, m1) = (self.m[i], self.m[i + 1]);
@@ -263,9 +234,7 @@ fn solve_dense(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
     let matrix = nalgebra::DMatrix::from_fn(n, n, |r, c| a[r][c]);
     let rhs = nalgebra::DVector::from_vec(b);
     let m = matrix.lu().solve(&rhs)?;
-    m.iter()
-        .all(|v| v.is_finite())
-        .then(|| m.iter().copied().collect())
+    m.iter().all(|v| v.is_finite()).then(|| m.iter().copied().collect())
 }
 
 #[cfg(test)]
@@ -285,16 +254,10 @@ mod tests {
             *v = f64::NAN;
         }
         for support in [2, 3, 5] {
-            let opts = GapFillOptions {
-                support,
-                ..Default::default()
-            };
+            let opts = GapFillOptions { support, ..Default::default() };
             let (filled, report) = fill_gaps(&x, Hz(fs), &opts).unwrap();
             for (i, (f, t)) in filled.iter().zip(&truth).enumerate() {
-                assert!(
-                    (f - t).abs() < 1e-10,
-                    "support {support}, sample {i}: {f} vs {t}"
-                );
+                assert!((f - t).abs() < 1e-10, "support {support}, sample {i}: {f} vs {t}");
             }
             assert_eq!((report.gaps_filled, report.samples_filled), (1, 8));
             assert!(report.gaps_left.is_empty());
@@ -331,11 +294,8 @@ mod tests {
         }
         assert_eq!(report.gaps_filled, 4);
         assert_eq!(report.samples_filled, 13);
-        let left: Vec<(usize, usize, UnfilledReason)> = report
-            .gaps_left
-            .iter()
-            .map(|g| (g.start, g.len, g.reason))
-            .collect();
+        let left: Vec<(usize, usize, UnfilledReason)> =
+            report.gaps_left.iter().map(|g| (g.start, g.len, g.reason)).collect();
         assert_eq!(
             left,
             vec![
@@ -365,8 +325,7 @@ mod tests {
         valid[11] = false;
         values[11] = crate::session::nan3();
         values[20].y = f64::NAN; // valid flag but NaN coordinate: treated as missing
-        let (filled, mask, report) =
-            fill_gaps_vec3(&values, &valid, Hz(fs), &GapFillOptions::default()).unwrap();
+        let (filled, mask, report) = fill_gaps_vec3(&values, &valid, Hz(fs), &GapFillOptions::default()).unwrap();
         assert!(mask.iter().all(|&m| m));
         for (f, t) in filled.iter().zip(&truth) {
             assert!((f - t).norm() < 1e-10);
@@ -377,10 +336,7 @@ mod tests {
 
     #[test]
     fn bad_parameters() {
-        let opts = GapFillOptions {
-            max_gap: Seconds(-1.0),
-            ..Default::default()
-        };
+        let opts = GapFillOptions { max_gap: Seconds(-1.0), ..Default::default() };
         assert!(fill_gaps(&[1.0, 2.0], Hz(100.0), &opts).is_err());
         assert!(fill_gaps(&[1.0, f64::NEG_INFINITY], Hz(100.0), &Default::default()).is_err());
     }

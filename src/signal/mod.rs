@@ -25,17 +25,14 @@ use crate::session::Vec3;
 use crate::units::Hz;
 
 pub use butterworth::{
-    butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag,
-    butterworth_zero_lag_gaps,
+    butterworth_coefficients, butterworth_single_pass, butterworth_zero_lag, butterworth_zero_lag_gaps,
 };
 pub use critically_damped::{
     critically_damped_coefficients, critically_damped_single_pass, critically_damped_zero_lag,
     critically_damped_zero_lag_gaps,
 };
 pub use derivative::{derivative, second_derivative};
-pub use gap_fill::{
-    GapFillOptions, GapFillReport, UnfilledGap, UnfilledReason, fill_gaps, fill_gaps_vec3,
-};
+pub use gap_fill::{GapFillOptions, GapFillReport, UnfilledGap, UnfilledReason, fill_gaps, fill_gaps_vec3};
 pub use recursive::{LowPassKind, SecondOrderCoefficients};
 pub use resample::{block_average, downsample, resample_linear};
 
@@ -52,12 +49,7 @@ pub enum FilterError {
         "cut-off {cutoff} Hz corrected for {passes} passes is {corrected} Hz, at or above the \
          Nyquist frequency {nyquist} Hz: use a lower cut-off or a higher sampling rate"
     )]
-    CorrectedCutoffAboveNyquist {
-        cutoff: f64,
-        corrected: f64,
-        nyquist: f64,
-        passes: u32,
-    },
+    CorrectedCutoffAboveNyquist { cutoff: f64, corrected: f64, nyquist: f64, passes: u32 },
     #[error("number of filter passes must be at least 1, got {passes}")]
     InvalidPasses { passes: u32 },
     #[error("sample {index} is not finite ({value}); filter each valid run separately")]
@@ -65,35 +57,20 @@ pub enum FilterError {
     #[error("signal has {len} samples, at least {min} are needed")]
     TooShort { len: usize, min: usize },
     #[error("{what}: {got} entries where {expected} were expected")]
-    LengthMismatch {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    LengthMismatch { what: &'static str, expected: usize, got: usize },
     #[error("parameter {name} = {value} is out of range ({expected})")]
-    InvalidParameter {
-        name: &'static str,
-        value: f64,
-        expected: &'static str,
-    },
+    InvalidParameter { name: &'static str, value: f64, expected: &'static str },
 }
 
 /// Checks that a sampling rate is positive and finite and returns it in hertz.
 pub(crate) fn check_rate(rate: Hz) -> Result<f64, FilterError> {
-    if rate.0.is_finite() && rate.0 > 0.0 {
-        Ok(rate.0)
-    } else {
-        Err(FilterError::InvalidRate { rate: rate.0 })
-    }
+    if rate.0.is_finite() && rate.0 > 0.0 { Ok(rate.0) } else { Err(FilterError::InvalidRate { rate: rate.0 }) }
 }
 
 /// Returns an error for the first infinite sample (NaN is allowed: it marks a gap).
 pub(crate) fn reject_infinite(x: &[f64]) -> Result<(), FilterError> {
     match x.iter().position(|v| v.is_infinite()) {
-        Some(index) => Err(FilterError::NonFinite {
-            index,
-            value: x[index],
-        }),
+        Some(index) => Err(FilterError::NonFinite { index, value: x[index] }),
         None => Ok(()),
     }
 }
@@ -101,10 +78,7 @@ pub(crate) fn reject_infinite(x: &[f64]) -> Result<(), FilterError> {
 /// Returns an error for the first non-finite sample (NaN included).
 pub(crate) fn reject_non_finite(x: &[f64]) -> Result<(), FilterError> {
     match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite {
-            index,
-            value: x[index],
-        }),
+        Some(index) => Err(FilterError::NonFinite { index, value: x[index] }),
         None => Ok(()),
     }
 }
@@ -147,21 +121,13 @@ pub struct RunsFiltered {
 /// shorter than `min_len` become NaN and are counted in the result.
 ///
 /// `filter` gets a run of finite samples and must return as many samples.
-pub fn filter_valid_runs<F>(
-    x: &[f64],
-    min_len: usize,
-    mut filter: F,
-) -> Result<RunsFiltered, FilterError>
+pub fn filter_valid_runs<F>(x: &[f64], min_len: usize, mut filter: F) -> Result<RunsFiltered, FilterError>
 where
     F: FnMut(&[f64]) -> Result<Vec<f64>, FilterError>,
 {
     reject_infinite(x)?;
-    let mut out = RunsFiltered {
-        values: vec![f64::NAN; x.len()],
-        runs_filtered: 0,
-        runs_too_short: 0,
-        samples_dropped: 0,
-    };
+    let mut out =
+        RunsFiltered { values: vec![f64::NAN; x.len()], runs_filtered: 0, runs_too_short: 0, samples_dropped: 0 };
     for run in valid_runs(x) {
         let len = run.len();
         if len < min_len {
@@ -210,31 +176,18 @@ where
 /// samples (mask false, or any coordinate NaN) become NaN in every coordinate.
 pub fn masked_nan(values: &[Vec3], valid: &[bool]) -> Result<Vec<Vec3>, FilterError> {
     if valid.len() != values.len() {
-        return Err(FilterError::LengthMismatch {
-            what: "validity mask",
-            expected: values.len(),
-            got: valid.len(),
-        });
+        return Err(FilterError::LengthMismatch { what: "validity mask", expected: values.len(), got: valid.len() });
     }
     Ok(values
         .iter()
         .zip(valid)
-        .map(|(v, &ok)| {
-            if ok && v.iter().all(|c| !c.is_nan()) {
-                *v
-            } else {
-                crate::session::nan3()
-            }
-        })
+        .map(|(v, &ok)| if ok && v.iter().all(|c| !c.is_nan()) { *v } else { crate::session::nan3() })
         .collect())
 }
 
 /// Validity mask of a 3-D series: every coordinate finite.
 pub fn finite_mask(values: &[Vec3]) -> Vec<bool> {
-    values
-        .iter()
-        .map(|v| v.iter().all(|c| c.is_finite()))
-        .collect()
+    values.iter().map(|v| v.iter().all(|c| c.is_finite())).collect()
 }
 
 #[cfg(test)]
@@ -254,18 +207,12 @@ mod tests {
         let r = filter_valid_runs(&x, 2, |run| Ok(run.iter().map(|v| v * 10.0).collect())).unwrap();
         assert_eq!(&r.values[..3], &[10.0, 20.0, 30.0]);
         assert!(r.values[3].is_nan() && r.values[4].is_nan());
-        assert_eq!(
-            (r.runs_filtered, r.runs_too_short, r.samples_dropped),
-            (1, 1, 1)
-        );
+        assert_eq!((r.runs_filtered, r.runs_too_short, r.samples_dropped), (1, 1, 1));
     }
 
     #[test]
     fn infinite_rejected() {
         let x = [1.0, f64::INFINITY];
-        assert!(matches!(
-            filter_valid_runs(&x, 1, |r| Ok(r.to_vec())),
-            Err(FilterError::NonFinite { index: 1, .. })
-        ));
+        assert!(matches!(filter_valid_runs(&x, 1, |r| Ok(r.to_vec())), Err(FilterError::NonFinite { index: 1, .. })));
     }
 }

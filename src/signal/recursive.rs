@@ -51,12 +51,7 @@ impl SecondOrderCoefficients {
     ///
     /// Errors: rate or cut-off not positive and finite, cut-off at or above `f_s/2`, or the
     /// corrected cut-off `f*` at or above `f_s/2` (the tangent would wrap around).
-    pub fn low_pass(
-        kind: LowPassKind,
-        cutoff: Hz,
-        rate: Hz,
-        passes: u32,
-    ) -> Result<Self, FilterError> {
+    pub fn low_pass(kind: LowPassKind, cutoff: Hz, rate: Hz, passes: u32) -> Result<Self, FilterError> {
         let fs = check_rate(rate)?;
         let fc = cutoff.0;
         if !(fc.is_finite() && fc > 0.0) {
@@ -67,19 +62,11 @@ impl SecondOrderCoefficients {
         }
         let nyquist = fs / 2.0;
         if fc >= nyquist {
-            return Err(FilterError::CutoffAboveNyquist {
-                cutoff: fc,
-                nyquist,
-            });
+            return Err(FilterError::CutoffAboveNyquist { cutoff: fc, nyquist });
         }
         let corrected = fc * kind.correction(passes);
         if corrected >= nyquist {
-            return Err(FilterError::CorrectedCutoffAboveNyquist {
-                cutoff: fc,
-                corrected,
-                nyquist,
-                passes,
-            });
+            return Err(FilterError::CorrectedCutoffAboveNyquist { cutoff: fc, corrected, nyquist, passes });
         }
         let omega = (std::f64::consts::PI * corrected / fs).tan();
         let k1 = match kind {
@@ -162,16 +149,9 @@ pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
 ///
 /// Errors: fewer than [`MIN_SAMPLES`] samples, or any non-finite sample (split at gaps first,
 /// e.g. with [`super::filter_valid_runs`]).
-pub fn zero_lag(
-    x: &[f64],
-    c: &SecondOrderCoefficients,
-    rate: f64,
-) -> Result<Vec<f64>, FilterError> {
+pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<f64>, FilterError> {
     if x.len() < MIN_SAMPLES {
-        return Err(FilterError::TooShort {
-            len: x.len(),
-            min: MIN_SAMPLES,
-        });
+        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
     }
     reject_non_finite(x)?;
     let pad = padding_len(x.len(), rate);
@@ -205,8 +185,7 @@ mod tests {
 
     #[test]
     fn ramp_passes_a_single_pass_delayed() {
-        let c = SecondOrderCoefficients::low_pass(LowPassKind::Butterworth, Hz(5.0), Hz(100.0), 1)
-            .unwrap();
+        let c = SecondOrderCoefficients::low_pass(LowPassKind::Butterworth, Hz(5.0), Hz(100.0), 1).unwrap();
         let x: Vec<f64> = (0..50).map(|i| 1.0 + 0.3 * i as f64).collect();
         let y = single_pass(&x, &c);
         let d = c.dc_group_delay();
@@ -248,13 +227,7 @@ mod tests {
             Err(FilterError::InvalidPasses { .. })
         ));
         let c = SecondOrderCoefficients::low_pass(bw, Hz(6.0), Hz(100.0), 2).unwrap();
-        assert!(matches!(
-            zero_lag(&[1.0, 2.0], &c, 100.0),
-            Err(FilterError::TooShort { .. })
-        ));
-        assert!(matches!(
-            zero_lag(&[1.0, f64::NAN, 2.0], &c, 100.0),
-            Err(FilterError::NonFinite { index: 1, .. })
-        ));
+        assert!(matches!(zero_lag(&[1.0, 2.0], &c, 100.0), Err(FilterError::TooShort { .. })));
+        assert!(matches!(zero_lag(&[1.0, f64::NAN, 2.0], &c, 100.0), Err(FilterError::NonFinite { index: 1, .. })));
     }
 }

@@ -16,11 +16,7 @@ fn check_len(x: &[f64], time: &TimeBase) -> Result<(), FilterError> {
     if x.len() == time.len {
         Ok(())
     } else {
-        Err(FilterError::LengthMismatch {
-            what: "samples vs time base",
-            expected: time.len,
-            got: x.len(),
-        })
+        Err(FilterError::LengthMismatch { what: "samples vs time base", expected: time.len, got: x.len() })
     }
 }
 
@@ -28,11 +24,7 @@ fn check_start(start: Seconds) -> Result<(), FilterError> {
     if start.0.is_finite() {
         Ok(())
     } else {
-        Err(FilterError::InvalidParameter {
-            name: "time base start",
-            value: start.0,
-            expected: "a finite time",
-        })
+        Err(FilterError::InvalidParameter { name: "time base start", value: start.0, expected: "a finite time" })
     }
 }
 
@@ -75,31 +67,17 @@ pub fn resample_linear(x: &[f64], from: TimeBase, to: TimeBase) -> Result<Vec<f6
 /// result starts half a block (`(factor − 1)/(2 f_s)`) after `from.start`; an incomplete last
 /// block is dropped. A block containing NaN gives NaN. The block mean is itself the
 /// anti-alias filter (a moving average, first zero at the new rate).
-pub fn block_average(
-    x: &[f64],
-    from: TimeBase,
-    factor: usize,
-) -> Result<(Vec<f64>, TimeBase), FilterError> {
+pub fn block_average(x: &[f64], from: TimeBase, factor: usize) -> Result<(Vec<f64>, TimeBase), FilterError> {
     check_len(x, &from)?;
     let fs = check_rate(from.rate)?;
     check_start(from.start)?;
     reject_infinite(x)?;
     if factor == 0 {
-        return Err(FilterError::InvalidParameter {
-            name: "block factor",
-            value: 0.0,
-            expected: "at least 1",
-        });
+        return Err(FilterError::InvalidParameter { name: "block factor", value: 0.0, expected: "at least 1" });
     }
-    let values: Vec<f64> = x
-        .chunks_exact(factor)
-        .map(|b| b.iter().sum::<f64>() / factor as f64)
-        .collect();
-    let time = TimeBase::new(
-        Hz(fs / factor as f64),
-        Seconds(from.start.0 + (factor as f64 - 1.0) / (2.0 * fs)),
-        values.len(),
-    );
+    let values: Vec<f64> = x.chunks_exact(factor).map(|b| b.iter().sum::<f64>() / factor as f64).collect();
+    let time =
+        TimeBase::new(Hz(fs / factor as f64), Seconds(from.start.0 + (factor as f64 - 1.0) / (2.0 * fs)), values.len());
     Ok((values, time))
 }
 
@@ -107,12 +85,7 @@ pub fn block_average(
 /// `anti_alias` (default 0.4 × the target rate, i.e. 80 % of its Nyquist frequency) applied to
 /// each valid run, then [`resample_linear`]. When the target rate is not lower than the source
 /// rate no filter is applied. Runs too short to filter become NaN.
-pub fn downsample(
-    x: &[f64],
-    from: TimeBase,
-    to: TimeBase,
-    anti_alias: Option<Hz>,
-) -> Result<Vec<f64>, FilterError> {
+pub fn downsample(x: &[f64], from: TimeBase, to: TimeBase, anti_alias: Option<Hz>) -> Result<Vec<f64>, FilterError> {
     check_len(x, &from)?;
     let fs = check_rate(from.rate)?;
     let target = check_rate(to.rate)?;
@@ -186,8 +159,7 @@ mod tests {
         let x: Vec<f64> = (0..from.len)
             .map(|i| {
                 let t = from.time(i).0;
-                (2.0 * std::f64::consts::PI * 2.0 * t).sin()
-                    + 0.5 * (2.0 * std::f64::consts::PI * 470.0 * t).sin()
+                (2.0 * std::f64::consts::PI * 2.0 * t).sin() + 0.5 * (2.0 * std::f64::consts::PI * 470.0 * t).sin()
             })
             .collect();
         let to = TimeBase::new(Hz(100.0), Seconds(0.0), 400);

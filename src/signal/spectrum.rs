@@ -32,11 +32,7 @@ impl PowerSpectrum {
     /// signal without power.
     pub fn fraction_in(&self, lo: Hz, hi: Hz) -> f64 {
         let total: f64 = self.power.iter().skip(1).sum();
-        if total > 0.0 {
-            self.band_power(Hz(lo.0.max(self.resolution.0 * 0.5)), hi) / total
-        } else {
-            0.0
-        }
+        if total > 0.0 { self.band_power(Hz(lo.0.max(self.resolution.0 * 0.5)), hi) / total } else { 0.0 }
     }
 
     /// Frequency below which half the power above DC lies (0 for a signal without power).
@@ -118,21 +114,14 @@ pub fn welch_power(x: &[f64], rate: Hz, segment_len: usize) -> Result<PowerSpect
     reject_non_finite(x)?;
     const MIN: usize = 8;
     if x.len() < MIN {
-        return Err(FilterError::TooShort {
-            len: x.len(),
-            min: MIN,
-        });
+        return Err(FilterError::TooShort { len: x.len(), min: MIN });
     }
-    let mut n = segment_len
-        .max(MIN)
-        .checked_next_power_of_two()
-        .unwrap_or(MIN);
+    let mut n = segment_len.max(MIN).checked_next_power_of_two().unwrap_or(MIN);
     while n > x.len() {
         n /= 2;
     }
-    let window: Vec<f64> = (0..n)
-        .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos())
-        .collect();
+    let window: Vec<f64> =
+        (0..n).map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos()).collect();
     let mut power = vec![0.0; n / 2 + 1];
     let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
     let mut segments = 0usize;
@@ -156,10 +145,7 @@ pub fn welch_power(x: &[f64], rate: Hz, segment_len: usize) -> Result<PowerSpect
     for p in &mut power {
         *p *= scale;
     }
-    Ok(PowerSpectrum {
-        resolution: Hz(fs / n as f64),
-        power,
-    })
+    Ok(PowerSpectrum { resolution: Hz(fs / n as f64), power })
 }
 
 #[cfg(test)]
@@ -182,16 +168,10 @@ mod tests {
     #[test]
     fn a_tone_lands_in_its_bin() {
         let fs = 1000.0;
-        let x: Vec<f64> = (0..4000)
-            .map(|i| (2.0 * std::f64::consts::PI * 50.0 * i as f64 / fs).sin())
-            .collect();
+        let x: Vec<f64> = (0..4000).map(|i| (2.0 * std::f64::consts::PI * 50.0 * i as f64 / fs).sin()).collect();
         let s = welch_power(&x, Hz(fs), 256).unwrap();
         assert!((s.resolution.0 - fs / 256.0).abs() < 1e-12);
-        assert!(
-            s.fraction_in(Hz(45.0), Hz(55.0)) > 0.99,
-            "{}",
-            s.fraction_in(Hz(45.0), Hz(55.0))
-        );
+        assert!(s.fraction_in(Hz(45.0), Hz(55.0)) > 0.99, "{}", s.fraction_in(Hz(45.0), Hz(55.0)));
         assert!(s.flatness(Hz(20.0), Hz(450.0)) < 0.05);
         assert!((s.median_frequency().0 - 50.0).abs() <= s.resolution.0);
         // Parseval (Hann window: mean power 0.5 × 3/8 × 8/3): the sum is the signal's variance.
@@ -208,11 +188,7 @@ mod tests {
         let mains = s.fraction_in(Hz(45.0), Hz(65.0));
         assert!(mains < 0.05, "{mains}");
         // Half the power of white noise is below half the Nyquist frequency.
-        assert!(
-            (s.median_frequency().0 - 500.0).abs() < 30.0,
-            "{:?}",
-            s.median_frequency()
-        );
+        assert!((s.median_frequency().0 - 500.0).abs() < 30.0, "{:?}", s.median_frequency());
     }
 
     #[test]
@@ -221,12 +197,6 @@ mod tests {
         assert!(welch_power(&[1.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], Hz(100.0), 8).is_err());
         assert!(welch_power(&[0.0; 16], Hz(0.0), 8).is_err());
         let s = welch_power(&[0.0; 16], Hz(100.0), 8).unwrap();
-        assert_eq!(
-            (
-                s.fraction_in(Hz(1.0), Hz(50.0)),
-                s.flatness(Hz(1.0), Hz(50.0))
-            ),
-            (0.0, 0.0)
-        );
+        assert_eq!((s.fraction_in(Hz(1.0), Hz(50.0)), s.flatness(Hz(1.0), Hz(50.0))), (0.0, 0.0));
     }
 }

@@ -38,9 +38,7 @@ use std::collections::BTreeMap;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{AnalogChannel, Session, TimeBase};
 use crate::signal::spectrum::welch_power;
-use crate::signal::{
-    butterworth_zero_lag, critically_damped_zero_lag, downsample, filter_valid_runs,
-};
+use crate::signal::{butterworth_zero_lag, critically_damped_zero_lag, downsample, filter_valid_runs};
 use crate::units::Hz;
 
 pub use crate::pipeline::config::EmgConfig;
@@ -52,12 +50,11 @@ const NAME: &str = "emg";
 /// Muscle abbreviations recognised in channel names (lower-limb, trunk and upper-limb muscles of
 /// the usual gait and EMG protocols).
 pub const MUSCLES: &[&str] = &[
-    "SOL", "GAS", "GL", "GM", "GAL", "GAM", "GASLAT", "GASMED", "TA", "TIBANT", "PL", "PB", "PE",
-    "PER", "MH", "LH", "BF", "BFL", "BFS", "ST", "SM", "SEMT", "VL", "VM", "VI", "RF", "REF",
-    "GMAX", "GMED", "GMIN", "GLMAX", "GLMED", "ADD", "ADDL", "ADDM", "TFL", "IL", "ILIO", "SART",
-    "GRA", "HAM", "QUAD", "ES", "ERS", "RA", "EO", "IO", "LD", "DELT", "DA", "DM", "DP", "BIC",
-    "BB", "TRI", "TB", "BR", "TRAP", "PEC", "SUPRA", "INFRA", "SUBSCAP", "FCR", "FCU", "ECR",
-    "ECU",
+    "SOL", "GAS", "GL", "GM", "GAL", "GAM", "GASLAT", "GASMED", "TA", "TIBANT", "PL", "PB", "PE", "PER", "MH", "LH",
+    "BF", "BFL", "BFS", "ST", "SM", "SEMT", "VL", "VM", "VI", "RF", "REF", "GMAX", "GMED", "GMIN", "GLMAX", "GLMED",
+    "ADD", "ADDL", "ADDM", "TFL", "IL", "ILIO", "SART", "GRA", "HAM", "QUAD", "ES", "ERS", "RA", "EO", "IO", "LD",
+    "DELT", "DA", "DM", "DP", "BIC", "BB", "TRI", "TB", "BR", "TRAP", "PEC", "SUPRA", "INFRA", "SUBSCAP", "FCR", "FCU",
+    "ECR", "ECU",
 ];
 
 /// Words in a description that name a muscle.
@@ -199,11 +196,9 @@ fn name_tokens(name: &str) -> Vec<String> {
         .filter(|t| !matches!(t.as_str(), "L" | "R" | "LEFT" | "RIGHT" | "LT" | "RT"))
         .flat_map(|t| {
             // `LRF`, `RightTA`: a side letter or word glued to an abbreviation.
-            let stripped = ["LEFT", "RIGHT", "L", "R"].iter().find_map(|p| {
-                t.strip_prefix(p)
-                    .filter(|rest| MUSCLES.contains(rest))
-                    .map(str::to_string)
-            });
+            let stripped = ["LEFT", "RIGHT", "L", "R"]
+                .iter()
+                .find_map(|p| t.strip_prefix(p).filter(|rest| MUSCLES.contains(rest)).map(str::to_string));
             std::iter::once(t).chain(stripped)
         })
         .collect()
@@ -211,15 +206,8 @@ fn name_tokens(name: &str) -> Vec<String> {
 
 /// A force-plate channel name: `Fx1`, `F1X`, `FP1_FZ`, `Mz2`, `PF2-MX`, `Cx`, …
 fn is_force_plate_channel(name: &str) -> bool {
-    let n: String = name
-        .chars()
-        .filter(|c| c.is_ascii_alphanumeric())
-        .collect::<String>()
-        .to_ascii_uppercase();
-    let n = n
-        .trim_start_matches("FP")
-        .trim_start_matches("PF")
-        .trim_start_matches(|c: char| c.is_ascii_digit());
+    let n: String = name.chars().filter(|c| c.is_ascii_alphanumeric()).collect::<String>().to_ascii_uppercase();
+    let n = n.trim_start_matches("FP").trim_start_matches("PF").trim_start_matches(|c: char| c.is_ascii_digit());
     let b = n.as_bytes();
     let axis = |c: u8| matches!(c, b'X' | b'Y' | b'Z');
     let kind = |c: u8| matches!(c, b'F' | b'M' | b'C');
@@ -236,11 +224,7 @@ fn is_generic_input(name: &str) -> bool {
     let upper = name.to_ascii_uppercase();
     let letters: String = upper.chars().filter(|c| c.is_ascii_alphabetic()).collect();
     let has_digit = upper.chars().any(|c| c.is_ascii_digit());
-    has_digit
-        && matches!(
-            letters.as_str(),
-            "PIN" | "CHANNEL" | "CH" | "SENSOR" | "VOLTAGE" | "ANALOG" | "AI" | "EMG"
-        )
+    has_digit && matches!(letters.as_str(), "PIN" | "CHANNEL" | "CH" | "SENSOR" | "VOLTAGE" | "ANALOG" | "AI" | "EMG")
 }
 
 /// Whether `c` looks like an EMG channel (the automatic rule of the module documentation).
@@ -252,12 +236,8 @@ pub fn looks_like_emg(c: &AnalogChannel) -> bool {
     let desc = c.description.to_ascii_lowercase();
     name_up.contains("EMG")
         || desc.contains("emg")
-        || name_tokens(&c.name)
-            .iter()
-            .any(|t| MUSCLES.contains(&t.as_str()))
-        || MUSCLE_WORDS
-            .iter()
-            .any(|w| desc.contains(w) || c.name.to_ascii_lowercase().contains(w))
+        || name_tokens(&c.name).iter().any(|t| MUSCLES.contains(&t.as_str()))
+        || MUSCLE_WORDS.iter().any(|w| desc.contains(w) || c.name.to_ascii_lowercase().contains(w))
         || (is_generic_input(&c.name) && matches!(c.unit.as_str(), "V" | "mV" | "uV" | "µV" | ""))
 }
 
@@ -266,12 +246,7 @@ pub fn looks_like_emg(c: &AnalogChannel) -> bool {
 /// Errors: a named channel the session does not have (the message lists what it has).
 pub fn select_channels(analogs: &[AnalogChannel], names: &[String]) -> Result<Vec<usize>, String> {
     if names.is_empty() {
-        return Ok(analogs
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| looks_like_emg(c))
-            .map(|(i, _)| i)
-            .collect());
+        return Ok(analogs.iter().enumerate().filter(|(_, c)| looks_like_emg(c)).map(|(i, _)| i).collect());
     }
     names
         .iter()
@@ -288,31 +263,21 @@ pub fn select_channels(analogs: &[AnalogChannel], names: &[String]) -> Result<Ve
 
 /// Mean of the finite samples (0 when there are none).
 fn finite_mean(x: &[f64]) -> f64 {
-    let (s, n) = x
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    let (s, n) = x.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
     if n == 0 { 0.0 } else { s / n as f64 }
 }
 
 /// The longest run of finite samples (the spectrum needs one without gaps).
 fn longest_run(x: &[f64]) -> &[f64] {
     let runs = crate::signal::valid_runs(x);
-    runs.into_iter()
-        .max_by_key(|r| r.len())
-        .and_then(|r| x.get(r))
-        .unwrap_or(&[])
+    runs.into_iter().max_by_key(|r| r.len()).and_then(|r| x.get(r)).unwrap_or(&[])
 }
 
 /// Quality checks of one channel (see the module documentation); `x` has its offset removed.
 pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQuality {
     let finite: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
     let n = finite.len();
-    let rms = if n == 0 {
-        0.0
-    } else {
-        (finite.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt()
-    };
+    let rms = if n == 0 { 0.0 } else { (finite.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt() };
     let dead = |reason: String| ChannelQuality {
         status: ChannelStatus::Dead,
         reason,
@@ -331,16 +296,9 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
     let repeats = finite.windows(2).filter(|w| w[0] == w[1]).count();
     let flat = repeats as f64 / (n - 1) as f64;
     if flat >= 0.9 {
-        return dead(format!(
-            "flat: {:.0} % of samples repeat the previous one",
-            100.0 * flat
-        ));
+        return dead(format!("flat: {:.0} % of samples repeat the previous one", 100.0 * flat));
     }
-    let (lo, hi) = finite
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     let at_lo = finite.iter().filter(|&&v| v == lo).count() as f64 / n as f64;
     let at_hi = finite.iter().filter(|&&v| v == hi).count() as f64 / n as f64;
     if at_lo >= 0.005 && at_hi >= 0.005 && at_lo + at_hi >= 0.01 {
@@ -352,31 +310,19 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
     }
     let segment = (rate.0 / 4.0).round().max(8.0) as usize;
     let spectrum = welch_power(longest_run(x), rate, segment).ok();
-    let measure = |f: &dyn Fn(&crate::signal::spectrum::PowerSpectrum) -> f64| {
-        spectrum.as_ref().map_or(f64::NAN, f)
-    };
+    let measure = |f: &dyn Fn(&crate::signal::spectrum::PowerSpectrum) -> f64| spectrum.as_ref().map_or(f64::NAN, f);
     let mains_fraction = measure(&|s| s.fraction_in(Hz(45.0), Hz(65.0)));
     let flatness = measure(&|s| s.flatness(Hz(20.0), Hz(0.45 * rate.0)));
     let low_fraction = measure(&|s| s.fraction_in(Hz(0.0), Hz(20.0)));
     let median_frequency = measure(&|s| s.median_frequency().0);
     let reason = if mains_fraction >= config.mains_fraction {
-        Some(format!(
-            "{:.0} % of the power at 45–65 Hz (mains hum)",
-            100.0 * mains_fraction
-        ))
+        Some(format!("{:.0} % of the power at 45–65 Hz (mains hum)", 100.0 * mains_fraction))
     } else if low_fraction >= config.low_frequency_fraction {
-        Some(format!(
-            "{:.0} % of the power below 20 Hz (drift, no EMG-band signal)",
-            100.0 * low_fraction
-        ))
+        Some(format!("{:.0} % of the power below 20 Hz (drift, no EMG-band signal)", 100.0 * low_fraction))
     } else if median_frequency >= config.max_median_frequency_hz {
-        Some(format!(
-            "median frequency {median_frequency:.0} Hz, above any surface EMG (white or aliased noise)"
-        ))
+        Some(format!("median frequency {median_frequency:.0} Hz, above any surface EMG (white or aliased noise)"))
     } else if flatness >= config.white_noise_flatness {
-        Some(format!(
-            "spectrum flat like white noise (flatness {flatness:.2})"
-        ))
+        Some(format!("spectrum flat like white noise (flatness {flatness:.2})"))
     } else {
         None
     };
@@ -384,15 +330,7 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
         Some(r) => (ChannelStatus::Floating, r),
         None => (ChannelStatus::Ok, String::new()),
     };
-    ChannelQuality {
-        status,
-        reason,
-        rms,
-        mains_fraction,
-        flatness,
-        low_fraction,
-        median_frequency,
-    }
+    ChannelQuality { status, reason, rms, mains_fraction, flatness, low_fraction, median_frequency }
 }
 
 /// The filter applied before rectification.
@@ -406,11 +344,7 @@ pub struct BandPass {
 /// Zero-lag band-pass: the 2nd-order zero-lag Butterworth low-pass at `band.high` (when given),
 /// minus its own low-pass at `band.low` (the complement of a zero-phase low-pass is a zero-phase
 /// high-pass). Runs between NaN gaps are filtered separately.
-pub fn band_pass_zero_lag(
-    x: &[f64],
-    band: BandPass,
-    rate: Hz,
-) -> Result<Vec<f64>, crate::signal::FilterError> {
+pub fn band_pass_zero_lag(x: &[f64], band: BandPass, rate: Hz) -> Result<Vec<f64>, crate::signal::FilterError> {
     let r = filter_valid_runs(x, 3, |run| {
         let low = match band.high {
             Some(hi) => butterworth_zero_lag(run, hi, rate)?,
@@ -426,43 +360,22 @@ pub fn band_pass_zero_lag(
 /// the upper edge had to be dropped.
 fn band_for(rate: Hz, config: &EmgConfig) -> (Option<BandPass>, Option<String>) {
     if !config.band_pass {
-        return (
-            None,
-            Some("band-pass disabled (emg.band_pass = false)".into()),
-        );
+        return (None, Some("band-pass disabled (emg.band_pass = false)".into()));
     }
     let (lo, hi) = (config.band_low_hz, config.band_high_hz);
     // The dual-pass Butterworth correction raises the cut-off by 1.25: it must stay below Nyquist.
     let fits = |f: f64| f * 1.25 < 0.5 * rate.0;
     if !fits(lo) {
-        return (
-            None,
-            Some(format!(
-                "band-pass skipped: the analog rate {} Hz is too low for {lo} Hz",
-                rate.0
-            )),
-        );
+        return (None, Some(format!("band-pass skipped: the analog rate {} Hz is too low for {lo} Hz", rate.0)));
     }
     if !fits(hi) {
         let note = format!(
             "band-pass {lo}–{hi} Hz: the analog rate {} Hz is too low for the {hi} Hz edge, high-pass at {lo} Hz only",
             rate.0
         );
-        return (
-            Some(BandPass {
-                low: Hz(lo),
-                high: None,
-            }),
-            Some(note),
-        );
+        return (Some(BandPass { low: Hz(lo), high: None }), Some(note));
     }
-    (
-        Some(BandPass {
-            low: Hz(lo),
-            high: Some(Hz(hi)),
-        }),
-        None,
-    )
+    (Some(BandPass { low: Hz(lo), high: Some(Hz(hi)) }), None)
 }
 
 /// Unnormalised linear envelope of one raw channel at its own rate: offset removal, the band-pass
@@ -481,27 +394,18 @@ pub fn raw_envelope(
         None => centred.clone(),
     };
     let rectified: Vec<f64> = filtered.iter().map(|v| v.abs()).collect();
-    let env = filter_valid_runs(&rectified, 3, |run| {
-        critically_damped_zero_lag(run, cutoff, rate)
-    })?;
+    let env = filter_valid_runs(&rectified, 3, |run| critically_damped_zero_lag(run, cutoff, rate))?;
     Ok((env.values, centred))
 }
 
 /// Maximum of the finite values (NaN when none).
 fn finite_max(x: &[f64]) -> f64 {
-    x.iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(f64::NAN, f64::max)
+    x.iter().copied().filter(|v| v.is_finite()).fold(f64::NAN, f64::max)
 }
 
 /// The maximum envelope of every EMG channel of an MVC session (channels that fail the quality
 /// checks are left out), for [`Derived::emg_mvc`].
-pub fn mvc_maxima(
-    mvc: &Session,
-    source: &str,
-    config: &EmgConfig,
-) -> Result<MvcMaxima, StageError> {
+pub fn mvc_maxima(mvc: &Session, source: &str, config: &EmgConfig) -> Result<MvcMaxima, StageError> {
     let picked = select_channels(&mvc.analogs, &config.channels).unwrap_or_default();
     let mut max = BTreeMap::new();
     for i in picked {
@@ -518,10 +422,7 @@ pub fn mvc_maxima(
             }
         }
     }
-    Ok(MvcMaxima {
-        source: source.to_string(),
-        max,
-    })
+    Ok(MvcMaxima { source: source.to_string(), max })
 }
 
 /// The output time base: the markers' when the session has them, else `fallback` over the
@@ -543,13 +444,10 @@ pub fn envelopes(
     let picked = select_channels(&session.analogs, &config.channels).map_err(failed)?;
     let mut notes = Vec::new();
     let mut warnings = Vec::new();
-    let first = picked
-        .first()
-        .and_then(|&i| session.analogs.get(i))
-        .ok_or_else(|| StageError::MissingInput {
-            stage: NAME,
-            what: "no EMG channels among the analog channels".into(),
-        })?;
+    let first = picked.first().and_then(|&i| session.analogs.get(i)).ok_or_else(|| StageError::MissingInput {
+        stage: NAME,
+        what: "no EMG channels among the analog channels".into(),
+    })?;
     let time = output_time(session, &first.time, Hz(config.rate_hz));
     let (band, why) = band_for(first.time.rate, config);
     notes.extend(why);
@@ -559,21 +457,12 @@ pub fn envelopes(
             continue;
         };
         let rate = c.time.rate;
-        let (env, centred) = raw_envelope(
-            &c.samples,
-            rate,
-            band_for(rate, config).0,
-            Hz(config.cutoff_hz),
-        )
-        .map_err(|e| failed(format!("channel {}: {e}", c.name)))?;
+        let (env, centred) = raw_envelope(&c.samples, rate, band_for(rate, config).0, Hz(config.cutoff_hz))
+            .map_err(|e| failed(format!("channel {}: {e}", c.name)))?;
         let quality = channel_quality(&centred, rate, config);
         let (values, normalisation) = if quality.status == ChannelStatus::Ok {
-            let resampled = downsample(&env, c.time, time, None).map_err(|e| {
-                failed(format!(
-                    "channel {}: resampling to {} Hz: {e}",
-                    c.name, time.rate.0
-                ))
-            })?;
+            let resampled = downsample(&env, c.time, time, None)
+                .map_err(|e| failed(format!("channel {}: resampling to {} Hz: {e}", c.name, time.rate.0)))?;
             let session_max = finite_max(&env);
             let norm = match mvc.and_then(|m| m.max.get(&c.name)) {
                 Some(&max) => Normalisation::Mvc { max },
@@ -581,10 +470,7 @@ pub fn envelopes(
                 None => Normalisation::None,
             };
             let d = norm.divisor();
-            let v = resampled
-                .iter()
-                .map(|v| if d.is_finite() { v / d } else { f64::NAN })
-                .collect();
+            let v = resampled.iter().map(|v| if d.is_finite() { v / d } else { f64::NAN }).collect();
             (v, norm)
         } else {
             warnings.push(format!(
@@ -605,12 +491,7 @@ pub fn envelopes(
             valid,
         });
     }
-    let by = |k: &str| {
-        channels
-            .iter()
-            .filter(|c| c.normalisation.kind() == k)
-            .count()
-    };
+    let by = |k: &str| channels.iter().filter(|c| c.normalisation.kind() == k).count();
     let (n_mvc, n_session) = (by("mvc"), by("session_max"));
     if n_session > 0 {
         warnings.push(format!(
@@ -628,15 +509,7 @@ pub fn envelopes(
         config.cutoff_hz,
         time.rate.0
     ));
-    Ok((
-        EmgEnvelopes {
-            time,
-            channels,
-            band_pass: band,
-        },
-        warnings,
-        notes,
-    ))
+    Ok((EmgEnvelopes { time, channels, band_pass: band }, warnings, notes))
 }
 
 impl Stage for EmgStage {
@@ -652,22 +525,10 @@ impl Stage for EmgStage {
     fn produces(&self) -> &'static [Product] {
         &[Product::EmgEnvelope]
     }
-    fn run(
-        &self,
-        session: &Session,
-        derived: &Derived,
-        config: &Config,
-    ) -> Result<StageOutput, StageError> {
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let (env, warnings, notes) = envelopes(session, &config.emg, derived.emg_mvc.as_ref())?;
-        let derived = Derived {
-            emg: Some(env),
-            ..Derived::default()
-        };
-        Ok(StageOutput {
-            derived,
-            warnings,
-            notes,
-        })
+        let derived = Derived { emg: Some(env), ..Derived::default() };
+        Ok(StageOutput { derived, warnings, notes })
     }
 }
 
@@ -688,46 +549,19 @@ mod tests {
 
     #[test]
     fn automatic_pick() {
-        let yes = [
-            "R_RF",
-            "L_TA",
-            "SOL",
-            "GMAX",
-            "Pin 3",
-            "Delt_ant.EMG1",
-            "EMG7",
-            "LGAS",
-            "Channel_08",
-        ];
+        let yes = ["R_RF", "L_TA", "SOL", "GMAX", "Pin 3", "Delt_ant.EMG1", "EMG7", "LGAS", "Channel_08"];
         for n in yes {
             assert!(looks_like_emg(&analog(n, "", "V")), "{n}");
         }
-        assert!(looks_like_emg(&analog(
-            "A3",
-            "Right Tibialis Anterior",
-            "mV"
-        )));
-        let no = [
-            "Fx1",
-            "F1X",
-            "Mz2",
-            "FP1_FZ",
-            "PF2-MX",
-            "Cx",
-            "LeftFootSwitch",
-            "TAPIS 3",
-        ];
+        assert!(looks_like_emg(&analog("A3", "Right Tibialis Anterior", "mV")));
+        let no = ["Fx1", "F1X", "Mz2", "FP1_FZ", "PF2-MX", "Cx", "LeftFootSwitch", "TAPIS 3"];
         for n in no {
             assert!(!looks_like_emg(&analog(n, "", "N")), "{n}");
         }
         let a = [analog("Fz1", "", "N"), analog("R_TA", "", "V")];
         assert_eq!(select_channels(&a, &[]).unwrap(), vec![1]);
         assert_eq!(select_channels(&a, &["Fz1".into()]).unwrap(), vec![0]);
-        assert!(
-            select_channels(&a, &["X".into()])
-                .unwrap_err()
-                .contains("R_TA")
-        );
+        assert!(select_channels(&a, &["X".into()]).unwrap_err().contains("R_TA"));
     }
 
     #[test]
@@ -735,18 +569,13 @@ mod tests {
         let cfg = EmgConfig::default();
         let rate = Hz(1000.0);
         // Stuck at one value with a rare step: flat.
-        let stuck: Vec<f64> = (0..2000)
-            .map(|i| if i % 100 == 0 { 1.0 } else { 0.0 })
-            .collect();
+        let stuck: Vec<f64> = (0..2000).map(|i| if i % 100 == 0 { 1.0 } else { 0.0 }).collect();
         let q = channel_quality(&stuck, rate, &cfg);
         assert_eq!(q.status, ChannelStatus::Dead, "{q:?}");
         assert!(q.reason.starts_with("flat"), "{}", q.reason);
         // A 40 Hz wave driven into the rails: 2 % of the samples at each extreme.
         let clipped: Vec<f64> = (0..2000)
-            .map(|i| {
-                (3.0 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 / 1000.0).sin())
-                    .clamp(-2.9, 2.9)
-            })
+            .map(|i| (3.0 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 / 1000.0).sin()).clamp(-2.9, 2.9))
             .collect();
         let q = channel_quality(&clipped, rate, &cfg);
         assert_eq!(q.status, ChannelStatus::Dead, "{q:?}");

@@ -16,9 +16,7 @@ use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
-use crate::gait::split::{
-    Phase, SplitMethod, com_leading_share, phases, remainder, ren_trailing, split_double,
-};
+use crate::gait::split::{Phase, SplitMethod, com_leading_share, phases, remainder, ren_trailing, split_double};
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
 use crate::stages::kinetics::{body_model, segment_by_id};
@@ -80,11 +78,7 @@ const EVENTS: &str = "gait_events";
 const NAME: &str = "grf_estimate";
 
 fn other_side(s: Side) -> Side {
-    if s == Side::Left {
-        Side::Right
-    } else {
-        Side::Left
-    }
+    if s == Side::Left { Side::Right } else { Side::Left }
 }
 
 fn failed(stage: &'static str, what: String) -> StageError {
@@ -94,54 +88,29 @@ fn failed(stage: &'static str, what: String) -> StageError {
 /// The pelvis centre track (mid-point of its proximal and distal points).
 fn pelvis_track(segments: &[SegmentFrames]) -> Option<(Vec<Vec3>, Vec<bool>)> {
     let p = segment_by_id(segments, SegmentId::LowerTrunk)?;
-    Some((
-        (0..p.time.len)
-            .map(|f| (p.proximal[f] + p.distal[f]) / 2.0)
-            .collect(),
-        p.valid.clone(),
-    ))
+    Some(((0..p.time.len).map(|f| (p.proximal[f] + p.distal[f]) / 2.0).collect(), p.valid.clone()))
 }
 
 /// Kinematic events from the segment frames (both feet and the pelvis needed).
-pub fn gait_events(
-    session: &Session,
-    segments: &[SegmentFrames],
-    config: &Config,
-) -> Result<GaitEvents, StageError> {
-    let missing = |what: &str| StageError::MissingInput {
-        stage: EVENTS,
-        what: what.into(),
-    };
-    let left = segment_by_id(segments, SegmentId::Foot(Side::Left))
-        .ok_or_else(|| missing("no left foot segment"))?;
-    let right = segment_by_id(segments, SegmentId::Foot(Side::Right))
-        .ok_or_else(|| missing("no right foot segment"))?;
+pub fn gait_events(session: &Session, segments: &[SegmentFrames], config: &Config) -> Result<GaitEvents, StageError> {
+    let missing = |what: &str| StageError::MissingInput { stage: EVENTS, what: what.into() };
+    let left = segment_by_id(segments, SegmentId::Foot(Side::Left)).ok_or_else(|| missing("no left foot segment"))?;
+    let right =
+        segment_by_id(segments, SegmentId::Foot(Side::Right)).ok_or_else(|| missing("no right foot segment"))?;
     let (pelvis, valid) = pelvis_track(segments).ok_or_else(|| missing("no pelvis segment"))?;
     let vertical = session.meta.lab.vertical;
-    let directions = Directions::detect(&pelvis, &valid, vertical, session.meta.lab.walking)
-        .ok_or_else(|| missing("no walking direction: the pelvis travels less than 0.5 m and the session names none"))?;
+    let directions = Directions::detect(&pelvis, &valid, vertical, session.meta.lab.walking).ok_or_else(|| {
+        missing("no walking direction: the pelvis travels less than 0.5 m and the session names none")
+    })?;
     let method = match config.grf_estimate.event_method.as_str() {
         "zeni" => EventMethod::Zeni,
-        "velocity" => EventMethod::Velocity {
-            speed_m_s: config.grf_estimate.foot_speed_threshold_m_s,
-        },
-        "hybrid" => EventMethod::Hybrid {
-            speed_m_s: config.grf_estimate.foot_speed_threshold_m_s,
-        },
+        "velocity" => EventMethod::Velocity { speed_m_s: config.grf_estimate.foot_speed_threshold_m_s },
+        "hybrid" => EventMethod::Hybrid { speed_m_s: config.grf_estimate.foot_speed_threshold_m_s },
         other => {
-            return Err(failed(
-                EVENTS,
-                format!("unknown event method {other}; use hybrid, zeni or velocity"),
-            ));
+            return Err(failed(EVENTS, format!("unknown event method {other}; use hybrid, zeni or velocity")));
         }
     };
-    Ok(detect_events(
-        [left, right],
-        &pelvis,
-        &valid,
-        directions,
-        method,
-    ))
+    Ok(detect_events([left, right], &pelvis, &valid, directions, method))
 }
 
 /// Ground reactions from kinematics alone (module doc). `mass`: body mass (kg).
@@ -156,10 +125,7 @@ pub fn estimate_grf(
         "com" => SplitMethod::Com,
         "ren2008" => SplitMethod::Ren2008,
         other => {
-            return Err(failed(
-                NAME,
-                format!("unknown split {other}; use com or ren2008"),
-            ));
+            return Err(failed(NAME, format!("unknown split {other}; use com or ren2008")));
         }
     };
     let vertical = session.meta.lab.vertical;
@@ -167,33 +133,21 @@ pub fn estimate_grf(
     let (motion, inertia) = (&model.motion, &model.inertia);
     let n = motion.frames();
     if events.time.len != n {
-        return Err(failed(
-            NAME,
-            format!(
-                "gait events have {} frames, the segments {n}",
-                events.time.len
-            ),
-        ));
+        return Err(failed(NAME, format!("gait events have {} frames, the segments {n}", events.time.len)));
     }
-    let td = top_down(motion, inertia, &ExternalLoads::unknown_feet(), vertical)
-        .map_err(|e| failed(NAME, e.to_string()))?;
+    let td =
+        top_down(motion, inertia, &ExternalLoads::unknown_feet(), vertical).map_err(|e| failed(NAME, e.to_string()))?;
     let free_feet = ExternalLoads::unknown_feet()
         .with(SegmentId::Foot(Side::Left), ExternalLoad::Free)
         .with(SegmentId::Foot(Side::Right), ExternalLoad::Free);
-    let swing = bottom_up(motion, inertia, &free_feet, vertical)
-        .map_err(|e| failed(NAME, e.to_string()))?;
+    let swing = bottom_up(motion, inertia, &free_feet, vertical).map_err(|e| failed(NAME, e.to_string()))?;
     let swing_hip = |side: Side, f: usize| -> Option<Wrench> {
         let c = motion.centre(JointId::Hip(side), f)?;
         swing.loads.get(JointId::Hip(side)).get(f)?.to_wrench(c)
     };
 
     // Whole-body centre of mass.
-    let total: f64 = model
-        .poses
-        .iter()
-        .filter(|(_, p)| p.is_some())
-        .map(|(id, _)| inertia[id].mass)
-        .sum();
+    let total: f64 = model.poses.iter().filter(|(_, p)| p.is_some()).map(|(id, _)| inertia[id].mass).sum();
     let com: Vec<Vec3> = (0..n)
         .map(|f| {
             let mut sum = Vec3::zeros();
@@ -211,13 +165,9 @@ pub fn estimate_grf(
     let phase = phases(&events.contact);
     let dirs = events.directions;
     let down = |side: Side, f: usize, hip: &Wrench| -> Option<Wrench> {
-        leg_down(motion, inertia, side, f, hip, vertical)
-            .ok()
-            .flatten()
-            .map(|l| l.ground)
+        leg_down(motion, inertia, side, f, hip, vertical).ok().flatten().map(|l| l.ground)
     };
-    let foot_zero =
-        |side: Side, f: usize| motion.centre(JointId::Ankle(side), f).map(Wrench::zero_at);
+    let foot_zero = |side: Side, f: usize| motion.centre(JointId::Ankle(side), f).map(Wrench::zero_at);
     let mut feet: [Vec<Option<Wrench>>; 2] = [vec![None; n], vec![None; n]];
     for f in 0..n {
         let Some(hips) = td.hips.get(f).copied().flatten() else {
@@ -226,18 +176,13 @@ pub fn estimate_grf(
         let result: [Option<Wrench>; 2] = match phase[f] {
             Phase::Single(stance) => {
                 let other = other_side(stance);
-                let stance_w =
-                    swing_hip(other, f).and_then(|sw| down(stance, f, &remainder(&hips, &sw)));
+                let stance_w = swing_hip(other, f).and_then(|sw| down(stance, f, &remainder(&hips, &sw)));
                 let mut r = [None, None];
                 r[side_index(stance)] = stance_w;
                 r[side_index(other)] = foot_zero(other, f);
                 r
             }
-            Phase::Double {
-                leading,
-                start,
-                end,
-            } => {
+            Phase::Double { leading, start, end } => {
                 let trailing = other_side(leading);
                 let tau = (f - start) as f64 / (end - start).max(1) as f64;
                 let (lead_hip, trail_hip) = match (split, td.hips.get(start).copied().flatten()) {
@@ -253,8 +198,7 @@ pub fn estimate_grf(
                             (Some(a), Some(b)) if (a - b).dot(&dirs.lateral) < 0.0 => -1.0,
                             _ => 1.0,
                         };
-                        let share =
-                            com_leading_share(&com[start], &com[f], &com[end], &dirs, towards, tau);
+                        let share = com_leading_share(&com[start], &com[f], &com[end], &dirs, towards, tau);
                         split_double(&hips, share)
                     }
                 };
@@ -274,38 +218,22 @@ pub fn estimate_grf(
     for k in 0..2 {
         for f in 0..n {
             if let Some(w) = feet[k][f]
-                && let Some(c) =
-                    w.at_centre_of_pressure(vertical, floor, config.grf_estimate.cop_min_force_n)
+                && let Some(c) = w.at_centre_of_pressure(vertical, floor, config.grf_estimate.cop_min_force_n)
             {
                 feet[k][f] = Some(c);
                 at_cop[k][f] = true;
             }
         }
     }
-    let plates = [
-        as_plate("left", events.time, &feet[0], &at_cop[0]),
-        as_plate("right", events.time, &feet[1], &at_cop[1]),
-    ];
-    Ok(EstimatedGrf {
-        time: events.time,
-        split,
-        directions: dirs,
-        feet,
-        at_cop,
-        phase,
-        com,
-        plates,
-    })
+    let plates =
+        [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
+    Ok(EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com, plates })
 }
 
-fn segments_of<'a>(
-    derived: &'a Derived,
-    stage: &'static str,
-) -> Result<&'a [SegmentFrames], StageError> {
+fn segments_of<'a>(derived: &'a Derived, stage: &'static str) -> Result<&'a [SegmentFrames], StageError> {
     derived.segments.as_deref().ok_or(StageError::MissingInput {
         stage,
-        what: "no segment frames: the kinematics stage fitted no marker model to these markers"
-            .into(),
+        what: "no segment frames: the kinematics stage fitted no marker model to these markers".into(),
     })
 }
 
@@ -322,23 +250,12 @@ impl Stage for GaitEventsStage {
     fn produces(&self) -> &'static [Product] {
         &[Product::GaitEvents]
     }
-    fn run(
-        &self,
-        session: &Session,
-        derived: &Derived,
-        config: &Config,
-    ) -> Result<StageOutput, StageError> {
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let events = gait_events(session, segments_of(derived, EVENTS)?, config)?;
-        let notes = vec![format!(
-            "{} events, walking along {}",
-            events.events.len(),
-            events.directions.forward_axis_name()
-        )];
+        let notes =
+            vec![format!("{} events, walking along {}", events.events.len(), events.directions.forward_axis_name())];
         Ok(StageOutput {
-            derived: Derived {
-                gait_events: Some(events),
-                ..Derived::default()
-            },
+            derived: Derived { gait_events: Some(events), ..Derived::default() },
             warnings: Vec::new(),
             notes,
         })
@@ -358,36 +275,19 @@ impl Stage for GrfEstimate {
     fn produces(&self) -> &'static [Product] {
         &[Product::EstimatedGrf]
     }
-    fn run(
-        &self,
-        session: &Session,
-        derived: &Derived,
-        config: &Config,
-    ) -> Result<StageOutput, StageError> {
+    fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let segments = segments_of(derived, NAME)?;
         let events = derived
             .gait_events
             .as_ref()
-            .ok_or(StageError::MissingInput {
-                stage: NAME,
-                what: "no gait events".into(),
-            })?;
-        let mass = session
-            .meta
-            .subject
-            .body_mass
-            .ok_or(StageError::MissingInput {
-                stage: NAME,
-                what:
-                    "needs the subject's body mass; set subject.body_mass_kg in the configuration"
-                        .into(),
-            })?;
+            .ok_or(StageError::MissingInput { stage: NAME, what: "no gait events".into() })?;
+        let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
+            stage: NAME,
+            what: "needs the subject's body mass; set subject.body_mass_kg in the configuration".into(),
+        })?;
         let grf = estimate_grf(session, segments, events, config, mass)?;
         Ok(StageOutput {
-            derived: Derived {
-                estimated_grf: Some(grf),
-                ..Derived::default()
-            },
+            derived: Derived { estimated_grf: Some(grf), ..Derived::default() },
             warnings: Vec::new(),
             notes: Vec::new(),
         })
@@ -410,11 +310,8 @@ mod tests {
     fn gliding_body() -> (Session, Vec<SegmentFrames>, GaitEvents) {
         let time = TimeBase::new(Hz(100.0), Seconds(0.0), N);
         let seg = |id: SegmentId, p: [f64; 3], d: [f64; 3]| {
-            let at = |q: [f64; 3]| -> Vec<Vec3> {
-                (0..N)
-                    .map(|f| Vec3::new(q[0] + f as f64 / 100.0, q[1], q[2]))
-                    .collect()
-            };
+            let at =
+                |q: [f64; 3]| -> Vec<Vec3> { (0..N).map(|f| Vec3::new(q[0] + f as f64 / 100.0, q[1], q[2])).collect() };
             SegmentFrames {
                 name: id.short_name().into(),
                 proximal_name: "p".into(),
@@ -433,52 +330,16 @@ mod tests {
             seg(SegmentId::Head, [0.0, 0.0, 1.5], [0.0, 0.0, 1.75]),
         ];
         for (side, y) in [(Side::Left, 1.0), (Side::Right, -1.0)] {
-            segments.push(seg(
-                SegmentId::UpperArm(side),
-                [0.0, 0.2 * y, 1.45],
-                [0.0, 0.2 * y, 1.15],
-            ));
-            segments.push(seg(
-                SegmentId::Forearm(side),
-                [0.0, 0.2 * y, 1.15],
-                [0.0, 0.2 * y, 0.9],
-            ));
-            segments.push(seg(
-                SegmentId::Hand(side),
-                [0.0, 0.2 * y, 0.9],
-                [0.0, 0.2 * y, 0.8],
-            ));
-            segments.push(seg(
-                SegmentId::Thigh(side),
-                [0.0, 0.1 * y, 0.95],
-                [0.0, 0.1 * y, 0.5],
-            ));
-            segments.push(seg(
-                SegmentId::Shank(side),
-                [0.0, 0.1 * y, 0.5],
-                [0.0, 0.1 * y, 0.08],
-            ));
-            segments.push(seg(
-                SegmentId::Foot(side),
-                [0.0, 0.1 * y, 0.08],
-                [0.15, 0.1 * y, 0.0],
-            ));
+            segments.push(seg(SegmentId::UpperArm(side), [0.0, 0.2 * y, 1.45], [0.0, 0.2 * y, 1.15]));
+            segments.push(seg(SegmentId::Forearm(side), [0.0, 0.2 * y, 1.15], [0.0, 0.2 * y, 0.9]));
+            segments.push(seg(SegmentId::Hand(side), [0.0, 0.2 * y, 0.9], [0.0, 0.2 * y, 0.8]));
+            segments.push(seg(SegmentId::Thigh(side), [0.0, 0.1 * y, 0.95], [0.0, 0.1 * y, 0.5]));
+            segments.push(seg(SegmentId::Shank(side), [0.0, 0.1 * y, 0.5], [0.0, 0.1 * y, 0.08]));
+            segments.push(seg(SegmentId::Foot(side), [0.0, 0.1 * y, 0.08], [0.15, 0.1 * y, 0.0]));
         }
-        let contact = [
-            (0..N).map(|f| Some(f < 40)).collect(),
-            (0..N).map(|f| Some(f >= 20)).collect(),
-        ];
+        let contact = [(0..N).map(|f| Some(f < 40)).collect(), (0..N).map(|f| Some(f >= 20)).collect()];
         let directions = Directions::new(Vec3::x(), crate::session::Axis::PosZ).unwrap();
-        (
-            Session::default(),
-            segments,
-            GaitEvents {
-                time,
-                directions,
-                events: Vec::new(),
-                contact,
-            },
-        )
+        (Session::default(), segments, GaitEvents { time, directions, events: Vec::new(), contact })
     }
 
     fn vertical(w: &Option<Wrench>) -> f64 {
@@ -496,24 +357,14 @@ mod tests {
                 .map(|id| model.inertia[*id].mass)
                 .sum::<f64>()
         };
-        let total: f64 = SegmentId::ALL
-            .iter()
-            .map(|id| model.inertia[*id].mass)
-            .sum::<f64>()
-            * G;
-        assert!(
-            (total - MASS * G).abs() < 1e-6 * total,
-            "table masses sum to the body mass"
-        );
+        let total: f64 = SegmentId::ALL.iter().map(|id| model.inertia[*id].mass).sum::<f64>() * G;
+        assert!((total - MASS * G).abs() < 1e-6 * total, "table masses sum to the body mass");
         let above = total - leg(Side::Left) - leg(Side::Right);
 
         let grf = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
         for f in 0..N {
             let (l, r) = (vertical(&grf.feet[0][f]), vertical(&grf.feet[1][f]));
-            assert!(
-                (l + r - total).abs() < 1e-6,
-                "frame {f}: {l} + {r} ≠ {total}"
-            );
+            assert!((l + r - total).abs() < 1e-6, "frame {f}: {l} + {r} ≠ {total}");
             if f < 20 {
                 assert_eq!(grf.phase[f], Phase::Single(Side::Left));
                 assert!(r.abs() < 1e-9, "swing foot carries nothing");
@@ -521,10 +372,7 @@ mod tests {
                 // 2.20–2.21: the CoM travels uniformly along X, so the leading (right) share is
                 // the time fraction; the right leg adds its own weight.
                 let share = (f - 20) as f64 / 19.0;
-                assert!(
-                    (r - (share * above + leg(Side::Right))).abs() < 1e-6,
-                    "frame {f}: {r}"
-                );
+                assert!((r - (share * above + leg(Side::Right))).abs() < 1e-6, "frame {f}: {r}");
             } else {
                 assert!(l.abs() < 1e-9 && (r - total).abs() < 1e-6);
             }
@@ -535,32 +383,21 @@ mod tests {
             let tau = (f - 20) as f64 / 19.0;
             let trailing = 1.0 - 3.0 * tau * tau + 2.0 * tau.powi(3);
             let l = vertical(&ren.feet[0][f]);
-            assert!(
-                (l - (trailing * above + leg(Side::Left))).abs() < 1e-6,
-                "frame {f}: {l}"
-            );
+            assert!((l - (trailing * above + leg(Side::Left))).abs() < 1e-6, "frame {f}: {l}");
         }
     }
 
     #[test]
     fn stages_skip_without_inputs() {
         let config = Config::default();
-        let e = GaitEventsStage
-            .run(&Session::default(), &Derived::default(), &config)
-            .unwrap_err();
+        let e = GaitEventsStage.run(&Session::default(), &Derived::default(), &config).unwrap_err();
         assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
-        let e = GrfEstimate
-            .run(&Session::default(), &Derived::default(), &config)
-            .unwrap_err();
+        let e = GrfEstimate.run(&Session::default(), &Derived::default(), &config).unwrap_err();
         assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
         let (session, segments, _) = gliding_body();
         // No body mass in the session: skipped, not failed.
         let (_, _, events) = gliding_body();
-        let d = Derived {
-            segments: Some(segments),
-            gait_events: Some(events),
-            ..Derived::default()
-        };
+        let d = Derived { segments: Some(segments), gait_events: Some(events), ..Derived::default() };
         let e = GrfEstimate.run(&session, &d, &config).unwrap_err();
         assert!(matches!(e, StageError::MissingInput { .. }), "{e}");
     }

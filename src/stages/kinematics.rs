@@ -11,8 +11,8 @@ use crate::body::joint_angles::{cardan_zxy, relative};
 use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
 use crate::body::segments::SegmentId;
 use crate::dynamics::JointId;
-use crate::session::PointKind;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
+use crate::session::PointKind;
 use crate::session::{PointSeries, Session, Vec3};
 use crate::signal::butterworth::butterworth_zero_lag_vec3;
 use crate::signal::gap_fill::{GapFillOptions, fill_gaps_vec3};
@@ -114,16 +114,17 @@ fn choose_model(config: &Config, names: &[String]) -> Result<Result<MarkerModel,
     let wanted = config.kinematics.marker_model.as_str();
     let models = marker_model::builtin_models().map_err(|e| failed(format!("shipped marker models: {e}")))?;
     if wanted == "auto" {
-        return Ok(marker_model::select_model(&models, names)
-            .cloned()
-            .ok_or_else(|| "the markers fit none of the shipped marker models (set kinematics.marker_model)".to_string()));
+        return Ok(marker_model::select_model(&models, names).cloned().ok_or_else(|| {
+            "the markers fit none of the shipped marker models (set kinematics.marker_model)".to_string()
+        }));
     }
     if let Some(m) = models.iter().find(|m| m.name == wanted) {
         return Ok(Ok(m.clone()));
     }
     // A path to a model file.
-    let text = std::fs::read_to_string(wanted)
-        .map_err(|e| failed(format!("kinematics.marker_model {wanted:?}: not a shipped model, and cannot read it as a file: {e}")))?;
+    let text = std::fs::read_to_string(wanted).map_err(|e| {
+        failed(format!("kinematics.marker_model {wanted:?}: not a shipped model, and cannot read it as a file: {e}"))
+    })?;
     marker_model::parse(&text, wanted).map(Ok).map_err(|e| failed(e.to_string()))
 }
 
@@ -153,10 +154,8 @@ fn body_kinematics(
 /// y = ab/adduction, z = axial rotation ([`crate::body::joint_angles`]).
 pub fn joint_angles(segments: &[SegmentFrames]) -> PointSeries {
     let by_id = |id: SegmentId| segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id));
-    let joints: Vec<(JointId, &SegmentFrames, &SegmentFrames)> = JointId::ALL
-        .iter()
-        .filter_map(|j| Some((*j, by_id(j.proximal())?, by_id(j.distal())?)))
-        .collect();
+    let joints: Vec<(JointId, &SegmentFrames, &SegmentFrames)> =
+        JointId::ALL.iter().filter_map(|j| Some((*j, by_id(j.proximal())?, by_id(j.distal())?))).collect();
     let time = segments.first().map_or(crate::session::TimeBase::new(Hz(0.0), Seconds(0.0), 0), |s| s.time);
     let names = joints.iter().map(|(j, _, _)| j.short_name()).collect();
     let mut out = PointSeries::new_invalid(PointKind::Scalars, time, names, "rad");

@@ -15,8 +15,8 @@
 //!   unknown; they get nominal inertias only so the solver's inputs are complete.
 
 use crate::body::marker_model::SegmentFrames;
-use crate::body::segments::{SegmentId, SegmentTable, Sex};
 use crate::body::segment_properties;
+use crate::body::segments::{SegmentId, SegmentTable, Sex};
 use crate::dynamics::chain::{BodyMotion, ExternalLoads, bottom_up};
 use crate::dynamics::kinematics::{PointTrack, SegmentPoses};
 use crate::dynamics::newton_euler::SegmentInertia;
@@ -244,7 +244,8 @@ pub fn inverse_dynamics(
 ) -> Result<(JointLoadSeries, Vec<String>), StageError> {
     let mass = session.meta.subject.body_mass.ok_or(StageError::MissingInput {
         stage: NAME,
-        what: "needs the subject's body mass: the session has none; set subject.body_mass_kg in the configuration".into(),
+        what: "needs the subject's body mass: the session has none; set subject.body_mass_kg in the configuration"
+            .into(),
     })?;
     let first = segments.first().ok_or_else(|| failed("no segments".into()))?;
     let time = first.time;
@@ -255,7 +256,8 @@ pub fn inverse_dynamics(
     let feet = [by_id(SegmentId::Foot(Side::Left)), by_id(SegmentId::Foot(Side::Right))];
     let [left, right] = foot_wrenches(session, &time, feet, config.kinetics.plate_foot_max_distance_m, &mut notes);
     let external = ExternalLoads::feet(left, right);
-    let solved = bottom_up(&motion, &inertia, &external, session.meta.lab.vertical).map_err(|e| failed(e.to_string()))?;
+    let solved =
+        bottom_up(&motion, &inertia, &external, session.meta.lab.vertical).map_err(|e| failed(e.to_string()))?;
 
     let names: Vec<String> = JointId::ALL.iter().map(|j| j.short_name()).collect();
     let nj = names.len();
@@ -302,7 +304,8 @@ impl Stage for Kinetics {
     fn run(&self, session: &Session, derived: &Derived, config: &Config) -> Result<StageOutput, StageError> {
         let segments = derived.segments.as_deref().ok_or(StageError::MissingInput {
             stage: NAME,
-            what: "no segment frames: the kinematics stage fitted no marker model to these markers (see its warning)".into(),
+            what: "no segment frames: the kinematics stage fitted no marker model to these markers (see its warning)"
+                .into(),
         })?;
         let (series, notes) = inverse_dynamics(session, segments, config)?;
         Ok(StageOutput {

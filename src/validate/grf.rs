@@ -68,10 +68,7 @@ pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
     if n < 3 {
         return f64::NAN;
     }
-    let (ma, mb) = (
-        a[..n].iter().sum::<f64>() / n as f64,
-        b[..n].iter().sum::<f64>() / n as f64,
-    );
+    let (ma, mb) = (a[..n].iter().sum::<f64>() / n as f64, b[..n].iter().sum::<f64>() / n as f64);
     let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
     for (x, y) in a.iter().zip(b) {
         sab += (x - ma) * (y - mb);
@@ -86,12 +83,7 @@ fn stats(est: &[f64], meas: &[f64], range: f64, bw: f64) -> AxisStats {
     let rms = if n == 0 {
         f64::NAN
     } else {
-        (est.iter()
-            .zip(meas)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt()
+        (est.iter().zip(meas).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt()
     };
     AxisStats {
         r: pearson(est, meas),
@@ -140,15 +132,12 @@ pub fn validate(
             let mut series = Vec::new();
             let mut by_phase: Vec<(StancePhase, usize)> = Vec::new();
             for i in start..end {
-                let (Some(m), Some(e)) = (up(i), estimated.feet[k].get(i).copied().flatten())
-                else {
+                let (Some(m), Some(e)) = (up(i), estimated.feet[k].get(i).copied().flatten()) else {
                     continue;
                 };
                 let e = d.components(&e.force);
                 let phase = match estimated.phase.get(i) {
-                    Some(Phase::Double { leading, .. }) if *leading == side => {
-                        Some(StancePhase::D1)
-                    }
+                    Some(Phase::Double { leading, .. }) if *leading == side => Some(StancePhase::D1),
                     Some(Phase::Double { .. }) => Some(StancePhase::D2),
                     Some(Phase::Single(s)) if *s == side => Some(StancePhase::S),
                     _ => None,
@@ -164,9 +153,7 @@ pub fn validate(
             let ranges: [f64; 3] = std::array::from_fn(|a| {
                 let (lo, hi) = series
                     .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-                        (lo.min(s.1[a]), hi.max(s.1[a]))
-                    });
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s.1[a]), hi.max(s.1[a])));
                 hi - lo
             });
             let row = |phase: StancePhase, idx: &[usize]| -> PhaseRow {
@@ -181,11 +168,7 @@ pub fn validate(
             };
             let mut rows = Vec::new();
             for p in [StancePhase::D1, StancePhase::S, StancePhase::D2] {
-                let idx: Vec<usize> = by_phase
-                    .iter()
-                    .filter(|(q, _)| *q == p)
-                    .map(|(_, i)| *i)
-                    .collect();
+                let idx: Vec<usize> = by_phase.iter().filter(|(q, _)| *q == p).map(|(_, i)| *i).collect();
                 if !idx.is_empty() {
                     rows.push(row(p, &idx));
                 }
@@ -193,11 +176,7 @@ pub fn validate(
             let all: Vec<usize> = (0..series.len()).collect();
             rows.push(row(StancePhase::Stance, &all));
             stances.push(FootStance {
-                side: if side == Side::Left {
-                    "left".into()
-                } else {
-                    "right".into()
-                },
+                side: if side == Side::Left { "left".into() } else { "right".into() },
                 start_s: estimated.time.time(start).0,
                 end_s: estimated.time.time(end - 1).0,
                 rows,
@@ -217,17 +196,9 @@ pub fn validate(
 /// The report as a text table, one block per stance (like the thesis's Tables 2.1–2.6).
 pub fn format_table(v: &GrfValidation) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "walking along {}, body weight {:.0} N, split {}",
-        v.walking, v.body_weight_n, v.split
-    );
+    let _ = writeln!(s, "walking along {}, body weight {:.0} N, split {}", v.walking, v.body_weight_n, v.split);
     for st in &v.stances {
-        let _ = writeln!(
-            s,
-            "\n{} foot, stance {:.3}–{:.3} s",
-            st.side, st.start_s, st.end_s
-        );
+        let _ = writeln!(s, "\n{} foot, stance {:.3}–{:.3} s", st.side, st.start_s, st.end_s);
         let _ = writeln!(
             s,
             "{:<7} {:<4} {:>7} {:>9} {:>9} {:>8} {:>6}",
@@ -262,18 +233,10 @@ pub fn measured_feet(
     use crate::body::segments::SegmentId;
     use crate::stages::kinetics::{foot_wrenches, segment_by_id};
     let time = segments.first()?.time;
-    let feet = [
-        segment_by_id(segments, SegmentId::Foot(Side::Left)),
-        segment_by_id(segments, SegmentId::Foot(Side::Right)),
-    ];
+    let feet =
+        [segment_by_id(segments, SegmentId::Foot(Side::Left)), segment_by_id(segments, SegmentId::Foot(Side::Right))];
     let mut notes = Vec::new();
-    Some(foot_wrenches(
-        session,
-        &time,
-        feet,
-        config.kinetics.plate_foot_max_distance_m,
-        &mut notes,
-    ))
+    Some(foot_wrenches(session, &time, feet, config.kinetics.plate_foot_max_distance_m, &mut notes))
 }
 
 /// Body mass from the plates when the session has none: the vertical impulse of one complete
@@ -289,14 +252,8 @@ pub fn body_mass_from_plates(
     let dt = 1.0 / estimated.time.rate.0;
     let mut total = 0.0;
     for foot in measured {
-        let vz: Vec<f64> = foot
-            .iter()
-            .map(|w| {
-                w.map(|w| d.components(&w.force)[2])
-                    .filter(|v| *v > 20.0)
-                    .unwrap_or(0.0)
-            })
-            .collect();
+        let vz: Vec<f64> =
+            foot.iter().map(|w| w.map(|w| d.components(&w.force)[2]).filter(|v| *v > 20.0).unwrap_or(0.0)).collect();
         // The first complete stance: a run of force not touching the trial's ends.
         let n = vz.len();
         let start = (1..n).find(|&f| vz[f] > 0.0 && vz[f - 1] == 0.0)?;
@@ -307,39 +264,21 @@ pub fn body_mass_from_plates(
 }
 
 /// Writes one SVG per axis (`{stem}_{side}_{start}_{axis}.svg`): estimated against measured.
-pub fn write_svgs(
-    v: &GrfValidation,
-    dir: &std::path::Path,
-    stem: &str,
-) -> std::io::Result<Vec<std::path::PathBuf>> {
+pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::io::Result<Vec<std::path::PathBuf>> {
     use crate::fatigue::plot::{Series, line_plot};
     std::fs::create_dir_all(dir)?;
     let mut out = Vec::new();
     for st in &v.stances {
-        for (a, axis) in ["anteroposterior", "mediolateral", "vertical"]
-            .iter()
-            .enumerate()
-        {
+        for (a, axis) in ["anteroposterior", "mediolateral", "vertical"].iter().enumerate() {
             let est: Vec<(f64, f64)> = st.series.iter().map(|s| (s.0, s.1[a])).collect();
             let meas: Vec<(f64, f64)> = st.series.iter().map(|s| (s.0, s.2[a])).collect();
             let series = [
-                Series {
-                    name: format!("estimated ({})", v.split),
-                    points: est,
-                },
-                Series {
-                    name: "measured".into(),
-                    points: meas,
-                },
+                Series { name: format!("estimated ({})", v.split), points: est },
+                Series { name: "measured".into(), points: meas },
             ];
             let title = format!("{stem} {} foot, {axis} ground reaction", st.side);
             let svg = line_plot(&title, "time (s)", "force (N)", &series);
-            let path = dir.join(format!(
-                "{stem}_{}_{}_{}_{axis}.svg",
-                v.split,
-                st.side,
-                (st.start_s * 1000.0).round()
-            ));
+            let path = dir.join(format!("{stem}_{}_{}_{}_{axis}.svg", v.split, st.side, (st.start_s * 1000.0).round()));
             std::fs::write(&path, svg)?;
             out.push(path);
         }
@@ -371,17 +310,16 @@ pub fn validate_session(
     c.stages = vec!["kinematics".into()];
     let registry = crate::stages::registry();
     let run = crate::pipeline::run(session, &c, &registry, true)?;
-    let segments = run.derived.segments.ok_or_else(|| {
-        GrfValidationError::Missing("no segment frames: no marker model fitted".into())
-    })?;
+    let segments = run
+        .derived
+        .segments
+        .ok_or_else(|| GrfValidationError::Missing("no segment frames: no marker model fitted".into()))?;
     if session.force_plates.is_empty() {
-        return Err(GrfValidationError::Missing(
-            "the session has no force plates to validate against".into(),
-        ));
+        return Err(GrfValidationError::Missing("the session has no force plates to validate against".into()));
     }
     let events = gait_events(session, &segments, config)?;
-    let measured = measured_feet(session, &segments, config)
-        .ok_or_else(|| GrfValidationError::Missing("no segments".into()))?;
+    let measured =
+        measured_feet(session, &segments, config).ok_or_else(|| GrfValidationError::Missing("no segments".into()))?;
     let (mass, from_plates) = match session.meta.subject.body_mass {
         Some(m) => (m, false),
         None => {
@@ -397,26 +335,16 @@ pub fn validate_session(
                 strides.extend(td.windows(2).map(|w| w[1] - w[0]));
             }
             let stride = strides.iter().sum::<f64>() / strides.len().max(1) as f64;
-            let m = body_mass_from_plates(&measured, &probe, stride)
-                .filter(|m| m.is_finite() && *m > 0.0)
-                .ok_or_else(|| {
+            let m = body_mass_from_plates(&measured, &probe, stride).filter(|m| m.is_finite() && *m > 0.0).ok_or_else(
+                || {
                     GrfValidationError::Missing(
-                        "no body mass, and the plates hold no complete stance per foot to infer it"
-                            .into(),
+                        "no body mass, and the plates hold no complete stance per foot to infer it".into(),
                     )
-                })?;
+                },
+            )?;
             (m, true)
         }
     };
     let est = estimate_grf(session, &segments, &events, config, mass)?;
-    Ok((
-        validate(
-            &est,
-            &measured,
-            mass,
-            config.grf_estimate.plate_threshold_n,
-            0.3,
-        ),
-        from_plates,
-    ))
+    Ok((validate(&est, &measured, mass, config.grf_estimate.plate_threshold_n, 0.3), from_plates))
 }

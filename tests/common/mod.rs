@@ -31,10 +31,7 @@ pub fn files_with_ext(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
                 stack.push(p);
             } else if p
                 .extension()
-                .map(|x| {
-                    exts.iter()
-                        .any(|e| x.to_string_lossy().eq_ignore_ascii_case(e))
-                })
+                .map(|x| exts.iter().any(|e| x.to_string_lossy().eq_ignore_ascii_case(e)))
                 .unwrap_or(false)
             {
                 out.push(p);
@@ -52,27 +49,15 @@ fn root() -> PathBuf {
 /// Runs `../shared/tools/check-mcap.py` on `file`; panics with its output unless it passes.
 pub fn python_check(file: &Path, require: &[&str]) {
     let py = root().join(".venv-check/bin/python");
-    assert!(
-        py.exists(),
-        "Python checker missing: run scripts/setup-checkers.sh (the test command does)"
-    );
+    assert!(py.exists(), "Python checker missing: run scripts/setup-checkers.sh (the test command does)");
     let mut cmd = Command::new(py);
-    cmd.arg(root().join("../shared/tools/check-mcap.py"))
-        .arg(file);
+    cmd.arg(root().join("../shared/tools/check-mcap.py")).arg(file);
     for t in require {
         cmd.arg("--require-topic").arg(t);
     }
     let out = cmd.output().unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(
-        out.status.success() && text.contains("PASS"),
-        "check-mcap.py failed on {}:\n{text}",
-        file.display()
-    );
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("PASS"), "check-mcap.py failed on {}:\n{text}", file.display());
 }
 
 /// Runs the Node checker (the Foxglove app's TypeScript MCAP stack) on `file`.
@@ -82,22 +67,9 @@ pub fn node_check(file: &Path) {
         dir.join("node_modules").exists(),
         "Node checker missing: run scripts/setup-checkers.sh (the test command does)"
     );
-    let out = Command::new("node")
-        .arg(dir.join("check.mjs"))
-        .arg(file)
-        .current_dir(&dir)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(
-        out.status.success() && text.contains("decoded:"),
-        "node check failed on {}:\n{text}",
-        file.display()
-    );
+    let out = Command::new("node").arg(dir.join("check.mjs")).arg(file).current_dir(&dir).output().unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("decoded:"), "node check failed on {}:\n{text}", file.display());
 }
 
 /// Both checkers.

@@ -33,9 +33,7 @@ impl DataLayout {
 
     /// Words per frame, `None` on overflow.
     pub fn frame_words(&self) -> Option<usize> {
-        self.points
-            .checked_mul(4)?
-            .checked_add(self.samples_per_frame.checked_mul(self.analog_channels)?)
+        self.points.checked_mul(4)?.checked_add(self.samples_per_frame.checked_mul(self.analog_channels)?)
     }
 
     /// Bytes per frame, `None` on overflow.
@@ -126,11 +124,8 @@ pub fn decode(bytes: &[u8], layout: &DataLayout, p: Processor) -> (PointData, An
         } else {
             for c in point_part.chunks_exact(8) {
                 let w = |o: usize| p.i16([c[o], c[o + 1]]);
-                let xyz = [
-                    f64::from(w(0)) * layout.scale,
-                    f64::from(w(2)) * layout.scale,
-                    f64::from(w(4)) * layout.scale,
-                ];
+                let xyz =
+                    [f64::from(w(0)) * layout.scale, f64::from(w(2)) * layout.scale, f64::from(w(4)) * layout.scale];
                 push_point(&mut pts, xyz, w(6), abs_scale);
             }
             if layout.analog_unsigned {
@@ -149,9 +144,7 @@ pub fn decode(bytes: &[u8], layout: &DataLayout, p: Processor) -> (PointData, An
 
 #[inline]
 fn push_point(pts: &mut PointData, xyz: [f64; 3], w4: i16, abs_scale: f64) {
-    let finite = xyz
-        .iter()
-        .all(|v| v.is_finite() && v.abs() < CORTEX_MISSING);
+    let finite = xyz.iter().all(|v| v.is_finite() && v.abs() < CORTEX_MISSING);
     if w4 < 0 || !finite {
         pts.xyz.push([f64::NAN; 3]);
         pts.residual.push(f64::NAN);
@@ -192,20 +185,7 @@ mod tests {
     #[test]
     fn decode_float_frame_with_invalid_and_cortex() {
         let mut b = Vec::new();
-        for v in [
-            1.0f32,
-            2.0,
-            3.0,
-            15888.0,
-            0.0,
-            0.0,
-            0.0,
-            65535.0,
-            9_999_999.0,
-            1.0,
-            1.0,
-            0.0,
-        ] {
+        for v in [1.0f32, 2.0, 3.0, 15888.0, 0.0, 0.0, 0.0, 65535.0, 9_999_999.0, 1.0, 1.0, 0.0] {
             b.extend_from_slice(&v.to_le_bytes());
         }
         b.extend_from_slice(&0.5f32.to_le_bytes());

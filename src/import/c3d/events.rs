@@ -8,38 +8,19 @@ use crate::session::Event;
 use crate::units::Seconds;
 
 /// Events of the EVENT group then the header, shifted by `shift` seconds (subtracted).
-pub fn events(
-    params: &Parameters,
-    header: &Header,
-    shift: f64,
-    warnings: &mut Vec<String>,
-) -> Vec<Event> {
+pub fn events(params: &Parameters, header: &Header, shift: f64, warnings: &mut Vec<String>) -> Vec<Event> {
     let mut out = Vec::new();
     if let Some(times) = params.get("EVENT", "TIMES") {
         let t = times.f64s();
         let n_times = t.len() / 2;
-        let used = params
-            .get("EVENT", "USED")
-            .and_then(|p| p.first_u16())
-            .map_or(n_times, usize::from);
+        let used = params.get("EVENT", "USED").and_then(|p| p.first_u16()).map_or(n_times, usize::from);
         if used > n_times {
-            warnings.push(format!(
-                "EVENT:USED = {used} but EVENT:TIMES holds {n_times} events; reading {n_times}"
-            ));
+            warnings.push(format!("EVENT:USED = {used} but EVENT:TIMES holds {n_times} events; reading {n_times}"));
         }
         let n = used.min(n_times);
-        let col = |name: &str| {
-            params
-                .get("EVENT", name)
-                .map(|p| p.strings())
-                .unwrap_or_default()
-        };
-        let (contexts, labels, descriptions, subjects) = (
-            col("CONTEXTS"),
-            col("LABELS"),
-            col("DESCRIPTIONS"),
-            col("SUBJECTS"),
-        );
+        let col = |name: &str| params.get("EVENT", name).map(|p| p.strings()).unwrap_or_default();
+        let (contexts, labels, descriptions, subjects) =
+            (col("CONTEXTS"), col("LABELS"), col("DESCRIPTIONS"), col("SUBJECTS"));
         let at = |v: &Vec<String>, i: usize| v.get(i).cloned().unwrap_or_default();
         for i in 0..n {
             let (label, context) = (at(&labels, i), at(&contexts, i));
@@ -48,9 +29,7 @@ pub fn events(
                 continue; // an unused slot
             }
             if !time.is_finite() {
-                warnings.push(format!(
-                    "EVENT {i} ({context} {label}) has a non-finite time; skipped"
-                ));
+                warnings.push(format!("EVENT {i} ({context} {label}) has a non-finite time; skipped"));
                 continue;
             }
             out.push(Event {

@@ -43,21 +43,11 @@ pub struct PlateWrench {
 /// Computes one sample's plate-frame wrench from the plate's scaled channel values
 /// (`ch.len()` is 6 or 8 as the type needs). `origin` is FORCE_PLATFORM:ORIGIN as stored.
 /// The CoP is computed where `|Fz| > threshold`.
-pub fn plate_wrench_sample(
-    kind: &PlateChannels,
-    ch: &[f64],
-    origin: Vec3,
-    threshold: f64,
-) -> Option<PlateWrench> {
+pub fn plate_wrench_sample(kind: &PlateChannels, ch: &[f64], origin: Vec3, threshold: f64) -> Option<PlateWrench> {
     let prepared = PreparedPlate::new(kind, origin);
     let w = prepared.wrench(ch, threshold)?;
     let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
-    Some(PlateWrench {
-        force: v(w.force),
-        moment_centre: v(w.moment_centre),
-        cop: v(w.cop),
-        tz: w.tz,
-    })
+    Some(PlateWrench { force: v(w.force), moment_centre: v(w.moment_centre), cop: v(w.cop), tz: w.tz })
 }
 
 /// Plate-frame wrench on plain arrays (the per-sample hot path).
@@ -87,11 +77,7 @@ pub(super) struct PreparedPlate {
 
 #[inline]
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 #[inline]
@@ -107,9 +93,7 @@ impl PreparedPlate {
         let (kind, r0) = match kind {
             PlateChannels::Type1 => (PreparedKind::Type1, [0.0; 3]),
             PlateChannels::Type2 => (PreparedKind::Type2, [o.x, o.y, o.z]),
-            PlateChannels::Type3 { a, b, az0 } => {
-                (PreparedKind::Type3 { a: *a, b: *b }, [0.0, 0.0, *az0])
-            }
+            PlateChannels::Type3 { a, b, az0 } => (PreparedKind::Type3 { a: *a, b: *b }, [0.0, 0.0, *az0]),
             PlateChannels::Type4 { cal } => {
                 let mut m = [[0.0; 6]; 6];
                 for (i, row) in m.iter_mut().enumerate() {
@@ -155,30 +139,19 @@ impl PreparedPlate {
                     return None;
                 };
                 let f = [fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4];
-                let m = [
-                    b * (fz1 + fz2 - fz3 - fz4),
-                    a * (-fz1 + fz2 + fz3 - fz4),
-                    b * (-fx12 + fx34) + a * (fy14 - fy23),
-                ];
+                let m =
+                    [b * (fz1 + fz2 - fz3 - fz4), a * (-fz1 + fz2 + fz3 - fz4), b * (-fx12 + fx34) + a * (fy14 - fy23)];
                 (f, sub(m, cross(self.r0, f)))
             }
         };
         let (cop, tz) = if force[2].abs() > threshold && force[2].is_finite() {
             let px = -moment_centre[1] / force[2];
             let py = moment_centre[0] / force[2];
-            (
-                [px, py, 0.0],
-                moment_centre[2] - (px * force[1] - py * force[0]),
-            )
+            ([px, py, 0.0], moment_centre[2] - (px * force[1] - py * force[0]))
         } else {
             ([f64::NAN; 3], f64::NAN)
         };
-        Some(RawWrench {
-            force,
-            moment_centre,
-            cop,
-            tz,
-        })
+        Some(RawWrench { force, moment_centre, cop, tz })
     }
 }
 
@@ -197,10 +170,7 @@ impl LabTransform {
                 *x = r[(i, j)];
             }
         }
-        LabTransform {
-            r: m,
-            centre: [centre.x, centre.y, centre.z],
-        }
+        LabTransform { r: m, centre: [centre.x, centre.y, centre.z] }
     }
 
     #[inline]
@@ -223,11 +193,7 @@ impl LabTransform {
         let c = cross(self.centre, f);
         let m = [c[0] + mc[0], c[1] + mc[1], c[2] + mc[2]];
         let p = self.rotate(w.cop);
-        let cop = [
-            self.centre[0] + p[0],
-            self.centre[1] + p[1],
-            self.centre[2] + p[2],
-        ];
+        let cop = [self.centre[0] + p[0], self.centre[1] + p[1], self.centre[2] + p[2]];
         let tz = self.rotate([0.0, 0.0, w.tz]);
         (f, m, cop, tz)
     }
@@ -265,8 +231,8 @@ mod tests {
         assert!((w.tz - 2.0).abs() < 1e-9);
         // Below threshold: no CoP.
         let ch = [0.0, 0.0, -5.0, 0.0, 0.0, 0.0];
-        let w = plate_wrench_sample(&PlateChannels::Type2, &ch, Vec3::zeros(), 20.0)
-            .unwrap_or_else(|| panic!("wrench"));
+        let w =
+            plate_wrench_sample(&PlateChannels::Type2, &ch, Vec3::zeros(), 20.0).unwrap_or_else(|| panic!("wrench"));
         assert!(w.cop.x.is_nan() && w.tz.is_nan());
     }
 
@@ -290,21 +256,13 @@ mod tests {
     fn kistler_centre_load() {
         // Equal 200 N on each sensor: CoP at the centre, no moment.
         let ch = [0.0, 0.0, 0.0, 0.0, -200.0, -200.0, -200.0, -200.0];
-        let k = PlateChannels::Type3 {
-            a: 120.0,
-            b: 200.0,
-            az0: -50.0,
-        };
+        let k = PlateChannels::Type3 { a: 120.0, b: 200.0, az0: -50.0 };
         let w = plate_wrench_sample(&k, &ch, Vec3::zeros(), 20.0).unwrap_or_else(|| panic!("w"));
         assert!((w.force.z + 800.0).abs() < 1e-9);
         assert!(w.cop.norm() < 1e-9);
         // All load on sensor 1 (+x, +y quadrant): CoP at (a, b).
         let ch = [0.0, 0.0, 0.0, 0.0, -800.0, 0.0, 0.0, 0.0];
         let w = plate_wrench_sample(&k, &ch, Vec3::zeros(), 20.0).unwrap_or_else(|| panic!("w"));
-        assert!(
-            (w.cop - Vec3::new(120.0, 200.0, 0.0)).norm() < 1e-9,
-            "{:?}",
-            w.cop
-        );
+        assert!((w.cop - Vec3::new(120.0, 200.0, 0.0)).norm() < 1e-9, "{:?}", w.cop);
     }
 }

@@ -39,28 +39,13 @@ pub enum C3dError {
     #[error("{path}: not a C3D file: {what}")]
     NotC3d { path: PathBuf, what: String },
     #[error("{path}: truncated {section}: {what}")]
-    Truncated {
-        path: PathBuf,
-        section: &'static str,
-        what: String,
-    },
-    #[error(
-        "{path}: parameter header: unsupported processor type byte {byte} (expected 84 Intel, 85 DEC or 86 MIPS)"
-    )]
+    Truncated { path: PathBuf, section: &'static str, what: String },
+    #[error("{path}: parameter header: unsupported processor type byte {byte} (expected 84 Intel, 85 DEC or 86 MIPS)")]
     UnsupportedProcessor { path: PathBuf, byte: u8 },
     #[error("{path}: parameter {group}:{name}: {what}")]
-    BadParameter {
-        path: PathBuf,
-        group: String,
-        name: String,
-        what: String,
-    },
+    BadParameter { path: PathBuf, group: String, name: String, what: String },
     #[error("{path}: {section}: {what}")]
-    Invalid {
-        path: PathBuf,
-        section: &'static str,
-        what: String,
-    },
+    Invalid { path: PathBuf, section: &'static str, what: String },
 }
 
 /// A C3D file as stored: header, parameters, and the decoded frames in file units.
@@ -106,10 +91,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<C3dFile, C3dError> {
         } else {
             return Err(C3dError::NotC3d {
                 path: path_buf(),
-                what: format!(
-                    "header byte 2 is {:#04x}, expected 0x50",
-                    bytes.get(1).copied().unwrap_or(0)
-                ),
+                what: format!("header byte 2 is {:#04x}, expected 0x50", bytes.get(1).copied().unwrap_or(0)),
             });
         }
     }
@@ -137,10 +119,8 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<C3dFile, C3dError> {
             what: format!("header points to block {pblock}, past the end of the file"),
         });
     };
-    let processor = Processor::from_byte(phead[3]).ok_or(C3dError::UnsupportedProcessor {
-        path: path_buf(),
-        byte: phead[3],
-    })?;
+    let processor =
+        Processor::from_byte(phead[3]).ok_or(C3dError::UnsupportedProcessor { path: path_buf(), byte: phead[3] })?;
     let header = Header::decode(file, processor).ok_or_else(|| C3dError::Truncated {
         path: path_buf(),
         section: "header",
@@ -149,31 +129,15 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<C3dFile, C3dError> {
     let nblocks = usize::from(phead[2].max(1));
     let declared_end = pstart + nblocks * header::BLOCK;
     let header_data_off = usize::from(header.data_start).saturating_sub(1) * header::BLOCK;
-    let hard_end = if header_data_off > pstart {
-        header_data_off.max(declared_end)
-    } else {
-        file.len()
-    }
-    .min(file.len());
-    let parameters = Parameters::parse(
-        file,
-        pstart,
-        hard_end,
-        declared_end,
-        processor,
-        &mut warnings,
-    );
+    let hard_end =
+        if header_data_off > pstart { header_data_off.max(declared_end) } else { file.len() }.min(file.len());
+    let parameters = Parameters::parse(file, pstart, hard_end, declared_end, processor, &mut warnings);
     if parameters.groups.is_empty() {
         warnings.push("no parameters: layout taken from the header".into());
     }
 
-    let layout_info = to_session::layout(file, &header, &parameters, &mut warnings).map_err(
-        |(section, what)| C3dError::Invalid {
-            path: path_buf(),
-            section,
-            what,
-        },
-    )?;
+    let layout_info = to_session::layout(file, &header, &parameters, &mut warnings)
+        .map_err(|(section, what)| C3dError::Invalid { path: path_buf(), section, what })?;
     let (layout, point_rate, analog_rate, declared_frames) = layout_info;
     if layout.frames == 0 && declared_frames > 0 && layout.frame_bytes().unwrap_or(0) > 0 {
         return Err(C3dError::Truncated {

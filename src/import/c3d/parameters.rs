@@ -49,10 +49,7 @@ pub struct Parameters {
 /// Decodes fixed-width C3D text: UTF-8 when valid, else Latin-1; trailing spaces and NULs
 /// trimmed (labels are space- or NUL-padded).
 pub fn decode_text(bytes: &[u8]) -> String {
-    let end = bytes
-        .iter()
-        .rposition(|&b| b != b' ' && b != 0)
-        .map_or(0, |i| i + 1);
+    let end = bytes.iter().rposition(|&b| b != b' ' && b != 0).map_or(0, |i| i + 1);
     let bytes = &bytes[..end];
     let s = match std::str::from_utf8(bytes) {
         Ok(s) => s.to_string(),
@@ -86,9 +83,7 @@ impl Parameter {
             return Vec::new();
         };
         match self.dims.first() {
-            Some(&w) if self.dims.len() >= 2 && w > 0 => {
-                bytes.chunks(usize::from(w)).map(decode_text).collect()
-            }
+            Some(&w) if self.dims.len() >= 2 && w > 0 => bytes.chunks(usize::from(w)).map(decode_text).collect(),
             Some(0) if self.dims.len() >= 2 => Vec::new(),
             _ => vec![decode_text(bytes)],
         }
@@ -116,16 +111,9 @@ impl Parameter {
             ParamValue::Char(_) => Vec::new(),
             ParamValue::Byte(v) => v.iter().map(|&x| u16::from(x)).collect(),
             ParamValue::Int(v) => v.iter().map(|&x| x as u16).collect(),
-            ParamValue::Float(v) => v
-                .iter()
-                .map(|&x| {
-                    if x.is_finite() && x > 0.0 {
-                        x.round().min(65535.0) as u16
-                    } else {
-                        0
-                    }
-                })
-                .collect(),
+            ParamValue::Float(v) => {
+                v.iter().map(|&x| if x.is_finite() && x > 0.0 { x.round().min(65535.0) as u16 } else { 0 }).collect()
+            }
         }
     }
 
@@ -141,17 +129,12 @@ impl Parameter {
 impl Parameters {
     /// The group named `group` (case-insensitive).
     pub fn group(&self, group: &str) -> Option<&Group> {
-        self.groups
-            .iter()
-            .find(|g| g.name.eq_ignore_ascii_case(group))
+        self.groups.iter().find(|g| g.name.eq_ignore_ascii_case(group))
     }
 
     /// Parameter `group:name` (case-insensitive).
     pub fn get(&self, group: &str, name: &str) -> Option<&Parameter> {
-        self.group(group)?
-            .parameters
-            .iter()
-            .find(|p| p.name.eq_ignore_ascii_case(name))
+        self.group(group)?.parameters.iter().find(|p| p.name.eq_ignore_ascii_case(name))
     }
 
     /// Strings of `group:name`, then `name2`, `name3`, … concatenated (LABELS, LABELS2, …).
@@ -211,9 +194,7 @@ impl Parameters {
             let name_len = usize::from(name_len_raw.unsigned_abs());
             let id = id_byte as i8;
             let Some(name_bytes) = bytes.get(pos + 2..pos + 2 + name_len) else {
-                warnings.push(format!(
-                    "parameter section: record at byte {pos} runs past the file"
-                ));
+                warnings.push(format!("parameter section: record at byte {pos} runs past the file"));
                 break;
             };
             let name = decode_text(name_bytes);
@@ -229,16 +210,10 @@ impl Parameters {
                 break;
             };
             let body = off_pos + 2;
-            let next = if offset == 0 {
-                None
-            } else {
-                Some(off_pos + usize::from(offset))
-            };
+            let next = if offset == 0 { None } else { Some(off_pos + usize::from(offset)) };
             let record_end = next.filter(|&n| n <= end).unwrap_or(end);
             if !warned_overflow && pos >= declared_end {
-                warnings.push(format!(
-                    "parameter section: record {name} lies past the declared parameter blocks"
-                ));
+                warnings.push(format!("parameter section: record {name} lies past the declared parameter blocks"));
                 warned_overflow = true;
             }
             let natural_end;
@@ -250,24 +225,14 @@ impl Parameters {
                     g.name = name.clone();
                     g.description = description;
                 } else {
-                    groups.push(Group {
-                        id: gid,
-                        name: name.clone(),
-                        description,
-                        parameters: Vec::new(),
-                    });
+                    groups.push(Group { id: gid, name: name.clone(), description, parameters: Vec::new() });
                 }
             } else if id > 0 {
                 match read_parameter(bytes, body, record_end, p) {
                     Some((dims, value, description, nat)) => {
                         natural_end = nat;
-                        let param = Parameter {
-                            name: name.clone(),
-                            dims,
-                            value,
-                            description,
-                            locked: name_len_raw < 0,
-                        };
+                        let param =
+                            Parameter { name: name.clone(), dims, value, description, locked: name_len_raw < 0 };
                         orphans.push((id as u8, param));
                     }
                     None => {
@@ -278,9 +243,7 @@ impl Parameters {
                     }
                 }
             } else {
-                warnings.push(format!(
-                    "parameter section: record {name} has group id 0; skipped"
-                ));
+                warnings.push(format!("parameter section: record {name} has group id 0; skipped"));
                 natural_end = None;
             }
             match next {
@@ -340,10 +303,7 @@ fn read_description(bytes: &[u8], at: usize, end: usize) -> (String, Option<usiz
         // mocap36: the length byte is missing; what follows is the next record.
         return (String::new(), None);
     }
-    (
-        bytes.get(at + 1..stop).map(decode_text).unwrap_or_default(),
-        Some(stop),
-    )
+    (bytes.get(at + 1..stop).map(decode_text).unwrap_or_default(), Some(stop))
 }
 
 type ParsedParameter = (Vec<u8>, ParamValue, String, Option<usize>);
@@ -353,9 +313,7 @@ fn read_parameter(bytes: &[u8], body: usize, end: usize, p: Processor) -> Option
     let ndims = usize::from(*bytes.get(body + 1)?);
     let dims: Vec<u8> = bytes.get(body + 2..body + 2 + ndims)?.to_vec();
     // Checked: a corrupt record may claim up to 255 dimensions of 255.
-    let count = dims
-        .iter()
-        .try_fold(1usize, |acc, &d| acc.checked_mul(usize::from(d)))?;
+    let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(usize::from(d)))?;
     let data_at = body + 2 + ndims;
     let elem = usize::from(type_code.unsigned_abs());
     let data_len = count.checked_mul(elem)?;
@@ -368,11 +326,7 @@ fn read_parameter(bytes: &[u8], body: usize, end: usize, p: Processor) -> Option
         -1 => ParamValue::Char(data.to_vec()),
         1 => ParamValue::Byte(data.to_vec()),
         2 => ParamValue::Int(data.chunks_exact(2).map(|c| p.i16([c[0], c[1]])).collect()),
-        4 => ParamValue::Float(
-            data.chunks_exact(4)
-                .map(|c| p.f32([c[0], c[1], c[2], c[3]]))
-                .collect(),
-        ),
+        4 => ParamValue::Float(data.chunks_exact(4).map(|c| p.f32([c[0], c[1], c[2], c[3]])).collect()),
         _ => return None,
     };
     let (description, nat) = read_description(bytes, data_end, end.max(data_end));

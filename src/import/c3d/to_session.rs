@@ -13,9 +13,7 @@ use super::header::{BLOCK, Header};
 use super::parameters::{ParamValue, Parameters};
 use super::{C3dError, C3dFile};
 use crate::import::ImportOptions;
-use crate::session::{
-    self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3,
-};
+use crate::session::{self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
 use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
 
 type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)>;
@@ -23,26 +21,14 @@ type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)
 /// Decides the data layout: parameters first, header as fallback, warnings on disagreement.
 /// Returns the layout (frames clamped to the complete frames present), point rate, analog rate and
 /// the declared frame count.
-pub(super) fn layout(
-    file: &[u8],
-    h: &Header,
-    prm: &Parameters,
-    warnings: &mut Vec<String>,
-) -> LayoutResult {
+pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut Vec<String>) -> LayoutResult {
     let pu16 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_u16());
-    let pf64 = |g: &str, n: &str| {
-        prm.get(g, n)
-            .and_then(|p| p.first_f64())
-            .filter(|v| v.is_finite())
-    };
+    let pf64 = |g: &str, n: &str| prm.get(g, n).and_then(|p| p.first_f64()).filter(|v| v.is_finite());
 
     let points = match pu16("POINT", "USED") {
         Some(n) => {
             if n != h.point_count {
-                warnings.push(format!(
-                    "POINT:USED = {n} but header word 2 = {}; using POINT:USED",
-                    h.point_count
-                ));
+                warnings.push(format!("POINT:USED = {n} but header word 2 = {}; using POINT:USED", h.point_count));
             }
             usize::from(n)
         }
@@ -52,19 +38,14 @@ pub(super) fn layout(
         Some(s) => {
             let hs = f64::from(h.scale);
             if (s - hs).abs() > 1e-6 * s.abs().max(1e-12) {
-                warnings.push(format!(
-                    "POINT:SCALE = {s} but the header says {hs}; using POINT:SCALE"
-                ));
+                warnings.push(format!("POINT:SCALE = {s} but the header says {hs}; using POINT:SCALE"));
             }
             s
         }
         None => f64::from(h.scale),
     };
     if !scale.is_finite() {
-        return Err((
-            "POINT:SCALE",
-            format!("scale factor {scale} is not a number"),
-        ));
+        return Err(("POINT:SCALE", format!("scale factor {scale} is not a number")));
     }
     let float = scale < 0.0;
     if scale == 0.0 && points > 0 {
@@ -87,44 +68,30 @@ pub(super) fn layout(
     }
     let offset = (usize::from(data_start) - 1) * BLOCK;
     if offset > file.len() {
-        return Err((
-            "header",
-            format!("data section starts at block {data_start}, past the end of the file"),
-        ));
+        return Err(("header", format!("data section starts at block {data_start}, past the end of the file")));
     }
 
     let analog_channels = match pu16("ANALOG", "USED") {
         Some(n) => usize::from(n),
-        None if h.analog_samples_per_frame > 0 => {
-            usize::from(h.analog_words_per_frame / h.analog_samples_per_frame)
-        }
+        None if h.analog_samples_per_frame > 0 => usize::from(h.analog_words_per_frame / h.analog_samples_per_frame),
         None => 0,
     };
     let header_spf = usize::from(h.analog_samples_per_frame);
-    let mut point_rate = pf64("POINT", "RATE")
-        .filter(|&r| r > 0.0)
-        .unwrap_or_else(|| {
-            let hr = f64::from(h.frame_rate);
-            if prm.get("POINT", "RATE").is_some() || !prm.groups.is_empty() {
-                warnings.push(format!(
-                    "POINT:RATE missing or not positive; using the header rate {hr} Hz"
-                ));
-            }
-            hr
-        });
+    let mut point_rate = pf64("POINT", "RATE").filter(|&r| r > 0.0).unwrap_or_else(|| {
+        let hr = f64::from(h.frame_rate);
+        if prm.get("POINT", "RATE").is_some() || !prm.groups.is_empty() {
+            warnings.push(format!("POINT:RATE missing or not positive; using the header rate {hr} Hz"));
+        }
+        hr
+    });
     let hr = f64::from(h.frame_rate);
     if point_rate > 0.0 && hr > 0.0 && (point_rate - hr).abs() > 1e-3 * point_rate {
-        warnings.push(format!(
-            "POINT:RATE = {point_rate} Hz but the header says {hr} Hz; using POINT:RATE"
-        ));
+        warnings.push(format!("POINT:RATE = {point_rate} Hz but the header says {hr} Hz; using POINT:RATE"));
     }
     let analog_rate_param = pf64("ANALOG", "RATE").filter(|&r| r > 0.0);
     let mut samples_per_frame = header_spf.max(1);
     if analog_channels > 0 {
-        match (
-            analog_rate_param,
-            point_rate > 0.0 && point_rate.is_finite(),
-        ) {
+        match (analog_rate_param, point_rate > 0.0 && point_rate.is_finite()) {
             (Some(ar), true) => {
                 let ratio = ar / point_rate;
                 let r = ratio.round();
@@ -168,24 +135,16 @@ pub(super) fn layout(
         .zip(trial_field(prm, "ACTUAL_END_FIELD"))
         .filter(|(s, e)| e >= s)
         .map(|(s, e)| (e - s) as usize + 1);
-    let long_frames = pf64("POINT", "LONG_FRAMES")
-        .filter(|&v| v > 0.0)
-        .map(|v| v.round() as usize);
+    let long_frames = pf64("POINT", "LONG_FRAMES").filter(|&v| v > 0.0).map(|v| v.round() as usize);
     let point_frames = prm.get("POINT", "FRAMES").and_then(|p| match &p.value {
-        ParamValue::Float(v) => v
-            .first()
-            .filter(|x| x.is_finite() && **x >= 0.0)
-            .map(|&x| x.round() as usize),
+        ParamValue::Float(v) => v.first().filter(|x| x.is_finite() && **x >= 0.0).map(|&x| x.round() as usize),
         _ => p.first_u16().map(usize::from),
     });
     let declared = match point_frames {
-        Some(65535) | None => trial_frames.or(long_frames).or(point_frames).unwrap_or(
-            if prm.groups.is_empty() || h.last_frame != 65535 {
-                header_frames
-            } else {
-                65535
-            },
-        ),
+        Some(65535) | None => trial_frames
+            .or(long_frames)
+            .or(point_frames)
+            .unwrap_or(if prm.groups.is_empty() || h.last_frame != 65535 { header_frames } else { 65535 }),
         Some(n) => n,
     };
     let declared = declared.min(u32::MAX as usize);
@@ -200,9 +159,7 @@ pub(super) fn layout(
         scale,
         analog_unsigned: false,
     };
-    let frame_bytes = layout
-        .frame_bytes()
-        .ok_or(("data section", "frame size overflows".to_string()))?;
+    let frame_bytes = layout.frame_bytes().ok_or(("data section", "frame size overflows".to_string()))?;
     let available = file.len() - offset;
     if let Some(complete) = available.checked_div(frame_bytes) {
         if complete < declared {
@@ -214,29 +171,23 @@ pub(super) fn layout(
     } else if declared > available {
         // Frames without points or analogs need no bytes; a count beyond the file's size is corrupt.
         layout.frames = 0;
-        warnings.push(format!(
-            "{declared} frames declared with no point or analog data; ignored"
-        ));
+        warnings.push(format!("{declared} frames declared with no point or analog data; ignored"));
     }
 
     // ANALOG:FORMAT; without it, offsets near 32767 in a 16-bit file mean unsigned (§1.5).
     if !float {
-        let format = prm
-            .get("ANALOG", "FORMAT")
-            .map(|p| p.string().to_ascii_uppercase());
+        let format = prm.get("ANALOG", "FORMAT").map(|p| p.string().to_ascii_uppercase());
         layout.analog_unsigned = match format.as_deref() {
             Some("UNSIGNED") => true,
             Some(_) => false,
             None => {
-                let offsets: Vec<u16> = prm
-                    .series("ANALOG", "OFFSET")
-                    .iter()
-                    .flat_map(|p| p.u16s())
-                    .collect();
-                let hint =
-                    !offsets.is_empty() && offsets.iter().all(|&o| (30000..=35000).contains(&o));
+                let offsets: Vec<u16> = prm.series("ANALOG", "OFFSET").iter().flat_map(|p| p.u16s()).collect();
+                let hint = !offsets.is_empty() && offsets.iter().all(|&o| (30000..=35000).contains(&o));
                 if hint {
-                    warnings.push("ANALOG:FORMAT missing and every OFFSET is near 32767: reading analog values as unsigned".into());
+                    warnings.push(
+                        "ANALOG:FORMAT missing and every OFFSET is near 32767: reading analog values as unsigned"
+                            .into(),
+                    );
                 }
                 hint
             }
@@ -271,14 +222,7 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             _ => (std::f64::consts::PI / 180.0, "rad".into()),
         },
         PointKind::Moments => match moment_scale(u) {
-            Some((s, per_kg)) => (
-                s,
-                if per_kg {
-                    "N.m/kg".into()
-                } else {
-                    "N.m".into()
-                },
-            ),
+            Some((s, per_kg)) => (s, if per_kg { "N.m/kg".into() } else { "N.m".into() }),
             None if u.is_empty() => (1e-3, "N.m".into()),
             None => (1.0, normalise_unit(u)),
         },
@@ -286,25 +230,13 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             let n = normalise_unit(u);
             (1.0, if n.is_empty() { "N".into() } else { n })
         }
-        PointKind::Powers => (
-            1.0,
-            if u.is_empty() {
-                "W".into()
-            } else {
-                normalise_unit(u)
-            },
-        ),
+        PointKind::Powers => (1.0, if u.is_empty() { "W".into() } else { normalise_unit(u) }),
         PointKind::Scalars => (1.0, normalise_unit(u)),
     }
 }
 
 /// Builds the session from a parsed file.
-pub(super) fn build(
-    f: &C3dFile,
-    bytes: &[u8],
-    path: &Path,
-    opts: &ImportOptions,
-) -> Result<Session, C3dError> {
+pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<Session, C3dError> {
     let prm = &f.parameters;
     let mut warnings = f.warnings.clone();
     let mut s = Session::default();
@@ -312,32 +244,21 @@ pub(super) fn build(
 
     // Source and software.
     let version = text("MANUFACTURER", "VERSION_LABEL").or_else(|| {
-        prm.get("MANUFACTURER", "VERSION")
-            .and_then(|p| match &p.value {
-                ParamValue::Char(_) => Some(p.string()).filter(|t| !t.is_empty()),
-                _ => {
-                    let v = p.f64s();
-                    (!v.is_empty()).then(|| {
-                        v.iter()
-                            .map(|x| format!("{x}"))
-                            .collect::<Vec<_>>()
-                            .join(".")
-                    })
-                }
-            })
+        prm.get("MANUFACTURER", "VERSION").and_then(|p| match &p.value {
+            ParamValue::Char(_) => Some(p.string()).filter(|t| !t.is_empty()),
+            _ => {
+                let v = p.f64s();
+                (!v.is_empty()).then(|| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join("."))
+            }
+        })
     });
     // "Vicon" + "Vicon Nexus" + version → "Vicon Nexus <version>": no repeated company name.
     let product = text("MANUFACTURER", "SOFTWARE");
-    let company = text("MANUFACTURER", "COMPANY").filter(|c| {
-        !product
-            .as_deref()
-            .is_some_and(|p| p.starts_with(c.as_str()))
-    });
+    let company =
+        text("MANUFACTURER", "COMPANY").filter(|c| !product.as_deref().is_some_and(|p| p.starts_with(c.as_str())));
     let software: Vec<String> = [company, product, version].into_iter().flatten().collect();
     let software = (!software.is_empty()).then(|| software.join(" "));
-    s.meta
-        .sources
-        .push(crate::import::source_file(path, bytes, "c3d", software));
+    s.meta.sources.push(crate::import::source_file(path, bytes, "c3d", software));
     s.meta.start_time_ns = session::DEFAULT_START_TIME_NS;
     let first_frame = trial_field(prm, "ACTUAL_START_FIELD")
         .filter(|&v| v > 0)
@@ -349,22 +270,11 @@ pub(super) fn build(
         return Err(C3dError::Invalid {
             path: path.to_path_buf(),
             section: "POINT:RATE",
-            what: format!(
-                "no usable frame rate (POINT:RATE and header give {})",
-                f.point_rate
-            ),
+            what: format!("no usable frame rate (POINT:RATE and header give {})", f.point_rate),
         });
     }
-    let point_rate = if f.point_rate > 0.0 && f.point_rate.is_finite() {
-        f.point_rate
-    } else {
-        1.0
-    };
-    let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() {
-        f.analog_rate
-    } else {
-        point_rate
-    };
+    let point_rate = if f.point_rate > 0.0 && f.point_rate.is_finite() { f.point_rate } else { 1.0 };
+    let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() { f.analog_rate } else { point_rate };
 
     // Lab axes.
     if let Some(y) = text("POINT", "Y_SCREEN").and_then(|t| Axis::parse(&t)) {
@@ -391,9 +301,7 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         return;
     }
     let frames = f.points.frames;
-    let motion_analysis = prm
-        .get("MANUFACTURER", "COMPANY")
-        .is_some_and(|p| p.string().starts_with("Motion Analysis"));
+    let motion_analysis = prm.get("MANUFACTURER", "COMPANY").is_some_and(|p| p.string().starts_with("Motion Analysis"));
     let mut raw_labels = prm.strings_concat("POINT", "LABELS");
     if motion_analysis {
         let d = prm.strings_concat("POINT", "DESCRIPTIONS");
@@ -402,10 +310,7 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         }
     }
     if raw_labels.len() < n && !prm.groups.is_empty() {
-        warnings.push(format!(
-            "POINT:USED = {n} but only {} labels; the rest are named POINT<n>",
-            raw_labels.len()
-        ));
+        warnings.push(format!("POINT:USED = {n} but only {} labels; the rest are named POINT<n>", raw_labels.len()));
     }
     raw_labels.resize(n, String::new());
     raw_labels.truncate(n);
@@ -425,12 +330,7 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             .iter()
             .find(|p| label.starts_with(p.as_str()) && label.len() > p.len())
             .cloned()
-            .or_else(|| {
-                label
-                    .find(':')
-                    .filter(|&i| i > 0 && i + 1 < label.len())
-                    .map(|i| label[..=i].to_string())
-            });
+            .or_else(|| label.find(':').filter(|&i| i > 0 && i + 1 < label.len()).map(|i| label[..=i].to_string()));
         match prefix {
             Some(p) => {
                 let rest = label[p.len()..].to_string();
@@ -445,13 +345,7 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
     let mut names: Vec<String> = raw_labels
         .iter()
         .enumerate()
-        .map(|(i, l)| {
-            if l.is_empty() {
-                format!("POINT{}", i + 1)
-            } else {
-                strip(l, &mut found)
-            }
-        })
+        .map(|(i, l)| if l.is_empty() { format!("POINT{}", i + 1) } else { strip(l, &mut found) })
         .collect();
     for p in prefixes.iter() {
         if !found.contains(p) {
@@ -478,38 +372,21 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
     let kinds: Vec<PointKind> = raw_labels
         .iter()
         .zip(&names)
-        .map(|(raw, name)| {
-            kind_of
-                .get(raw)
-                .or_else(|| kind_of.get(name))
-                .copied()
-                .unwrap_or(PointKind::Markers)
-        })
+        .map(|(raw, name)| kind_of.get(raw).or_else(|| kind_of.get(name)).copied().unwrap_or(PointKind::Markers))
         .collect();
 
     // Units: one string, or one per point (Optotrak).
     let units = prm.strings_concat("POINT", "UNITS");
-    let unit_scale = |u: &str| -> Option<f64> {
-        if u.trim().is_empty() {
-            None
-        } else {
-            length_scale(u)
-        }
-    };
+    let unit_scale = |u: &str| -> Option<f64> { if u.trim().is_empty() { None } else { length_scale(u) } };
     let global = units.first().map(String::as_str).unwrap_or("");
     let global_scale = unit_scale(global).unwrap_or_else(|| {
         if !global.trim().is_empty() {
-            warnings.push(format!(
-                "POINT:UNITS {global:?} is not a length unit; assuming mm"
-            ));
+            warnings.push(format!("POINT:UNITS {global:?} is not a length unit; assuming mm"));
         }
         1e-3
     });
     let per_point: Vec<f64> = if units.len() == n && n > 1 {
-        units
-            .iter()
-            .map(|u| unit_scale(u).unwrap_or(global_scale))
-            .collect()
+        units.iter().map(|u| unit_scale(u).unwrap_or(global_scale)).collect()
     } else {
         vec![global_scale; n]
     };
@@ -523,9 +400,7 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             PointKind::Scalars => "SCALAR_UNITS",
             PointKind::Markers => "UNITS",
         };
-        prm.get("POINT", name)
-            .map(|p| p.string())
-            .unwrap_or_default()
+        prm.get("POINT", name).map(|p| p.string()).unwrap_or_default()
     };
 
     let time = TimeBase::new(Hz(rate), Seconds(0.0), frames);
@@ -552,27 +427,13 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         for fr in 0..frames {
             for &i in &idx {
                 let k = fr * n + i;
-                let sc = if kind == PointKind::Markers {
-                    per_point[i]
-                } else {
-                    qscale
-                };
-                let (xyz, ok) = (
-                    p.xyz.get(k).copied().unwrap_or([f64::NAN; 3]),
-                    p.valid.get(k).copied().unwrap_or(false),
-                );
-                series.values.push(if ok {
-                    Vec3::new(xyz[0] * sc, xyz[1] * sc, xyz[2] * sc)
-                } else {
-                    nan3()
-                });
+                let sc = if kind == PointKind::Markers { per_point[i] } else { qscale };
+                let (xyz, ok) =
+                    (p.xyz.get(k).copied().unwrap_or([f64::NAN; 3]), p.valid.get(k).copied().unwrap_or(false));
+                series.values.push(if ok { Vec3::new(xyz[0] * sc, xyz[1] * sc, xyz[2] * sc) } else { nan3() });
                 series.valid.push(ok);
-                series
-                    .residual
-                    .push(p.residual.get(k).map_or(f64::NAN, |r| r * res_scale));
-                series
-                    .camera_mask
-                    .push(p.camera_mask.get(k).copied().unwrap_or(0));
+                series.residual.push(p.residual.get(k).map_or(f64::NAN, |r| r * res_scale));
+                series.camera_mask.push(p.camera_mask.get(k).copied().unwrap_or(0));
             }
         }
         s.points.push(series);
@@ -596,9 +457,7 @@ fn make_unique(names: &mut [String], what: &str, warnings: &mut Vec<String>) {
                 k += 1;
                 candidate = format!("{name}#{k}");
             }
-            warnings.push(format!(
-                "duplicate {what} label {name:?} renamed {candidate:?}"
-            ));
+            warnings.push(format!("duplicate {what} label {name:?} renamed {candidate:?}"));
             seen.insert(candidate.clone(), 0);
             *name = candidate;
         }
@@ -612,33 +471,21 @@ pub(super) struct AnalogScaling {
     pub gen_scale: f64,
 }
 
-pub(super) fn analog_scaling(
-    f: &C3dFile,
-    prm: &Parameters,
-    warnings: &mut Vec<String>,
-) -> AnalogScaling {
+pub(super) fn analog_scaling(f: &C3dFile, prm: &Parameters, warnings: &mut Vec<String>) -> AnalogScaling {
     let a = f.analog.channels;
-    let gen_scale = prm
-        .get("ANALOG", "GEN_SCALE")
-        .and_then(|p| p.first_f64())
-        .filter(|v| v.is_finite());
+    let gen_scale = prm.get("ANALOG", "GEN_SCALE").and_then(|p| p.first_f64()).filter(|v| v.is_finite());
     if gen_scale.is_none() && a > 0 {
         warnings.push("ANALOG:GEN_SCALE missing; using 1".into());
     }
     let mut scale = prm.f64s_concat("ANALOG", "SCALE");
     if scale.len() < a {
-        warnings.push(format!(
-            "ANALOG:SCALE has {} values for {a} channels; using 1 for the rest",
-            scale.len()
-        ));
+        warnings.push(format!("ANALOG:SCALE has {} values for {a} channels; using 1 for the rest", scale.len()));
         scale.resize(a, 1.0);
     }
     // OFFSET follows ANALOG:FORMAT in float files too: Vicon Workstation DEC-REAL files store
     // OFFSET −32768 (i.e. u16 32768) with FORMAT UNSIGNED and raw floats around 32768.
     let unsigned = f.layout.analog_unsigned
-        || prm
-            .get("ANALOG", "FORMAT")
-            .is_some_and(|p| p.string().eq_ignore_ascii_case("UNSIGNED"));
+        || prm.get("ANALOG", "FORMAT").is_some_and(|p| p.string().eq_ignore_ascii_case("UNSIGNED"));
     let mut offset: Vec<f64> = Vec::new();
     for p in prm.series("ANALOG", "OFFSET") {
         match &p.value {
@@ -648,34 +495,18 @@ pub(super) fn analog_scaling(
     }
     if offset.len() < a {
         if !offset.is_empty() || !prm.groups.is_empty() {
-            warnings.push(format!(
-                "ANALOG:OFFSET has {} values for {a} channels; using 0 for the rest",
-                offset.len()
-            ));
+            warnings.push(format!("ANALOG:OFFSET has {} values for {a} channels; using 0 for the rest", offset.len()));
         }
         offset.resize(a, 0.0);
     }
-    AnalogScaling {
-        offset,
-        scale,
-        gen_scale: gen_scale.unwrap_or(1.0),
-    }
+    AnalogScaling { offset, scale, gen_scale: gen_scale.unwrap_or(1.0) }
 }
 
 /// Scaled values of channel `c` (0-based), one per analog sample.
 fn scaled_channel(f: &C3dFile, sc: &AnalogScaling, c: usize) -> Vec<f64> {
     let a = f.analog.channels;
-    let (o, k) = (
-        sc.offset.get(c).copied().unwrap_or(0.0),
-        sc.scale.get(c).copied().unwrap_or(1.0) * sc.gen_scale,
-    );
-    f.analog
-        .raw
-        .iter()
-        .skip(c)
-        .step_by(a.max(1))
-        .map(|&r| (r - o) * k)
-        .collect()
+    let (o, k) = (sc.offset.get(c).copied().unwrap_or(0.0), sc.scale.get(c).copied().unwrap_or(1.0) * sc.gen_scale);
+    f.analog.raw.iter().skip(c).step_by(a.max(1)).map(|&r| (r - o) * k).collect()
 }
 
 /// Corners farther than this from the lab origin are corrupt (FP_Type1.c3d plates 2–4).
@@ -698,39 +529,19 @@ fn plates(
 ) -> Vec<bool> {
     let a = f.analog.channels;
     let mut consumed = vec![false; a];
-    let used = prm
-        .get("FORCE_PLATFORM", "USED")
-        .and_then(|p| p.first_u16())
-        .map_or(0, usize::from);
+    let used = prm.get("FORCE_PLATFORM", "USED").and_then(|p| p.first_u16()).map_or(0, usize::from);
     if used == 0 {
         return consumed;
     }
     let sc = analog_scaling(f, prm, &mut Vec::new());
-    let types = prm
-        .get("FORCE_PLATFORM", "TYPE")
-        .map(|p| p.u16s())
-        .unwrap_or_default();
+    let types = prm.get("FORCE_PLATFORM", "TYPE").map(|p| p.u16s()).unwrap_or_default();
     let channel_p = prm.get("FORCE_PLATFORM", "CHANNEL");
     let channels = channel_p.map(|p| p.u16s()).unwrap_or_default();
-    let stride = channel_p
-        .and_then(|p| p.dims.first())
-        .map_or(6, |&d| usize::from(d).max(1));
-    let corners = prm
-        .get("FORCE_PLATFORM", "CORNERS")
-        .map(|p| p.f64s())
-        .unwrap_or_default();
-    let origins = prm
-        .get("FORCE_PLATFORM", "ORIGIN")
-        .map(|p| p.f64s())
-        .unwrap_or_default();
-    let cal = prm
-        .get("FORCE_PLATFORM", "CAL_MATRIX")
-        .map(|p| p.f64s())
-        .unwrap_or_default();
-    let units = prm
-        .get("POINT", "UNITS")
-        .map(|p| p.string())
-        .unwrap_or_default();
+    let stride = channel_p.and_then(|p| p.dims.first()).map_or(6, |&d| usize::from(d).max(1));
+    let corners = prm.get("FORCE_PLATFORM", "CORNERS").map(|p| p.f64s()).unwrap_or_default();
+    let origins = prm.get("FORCE_PLATFORM", "ORIGIN").map(|p| p.f64s()).unwrap_or_default();
+    let cal = prm.get("FORCE_PLATFORM", "CAL_MATRIX").map(|p| p.f64s()).unwrap_or_default();
+    let units = prm.get("POINT", "UNITS").map(|p| p.string()).unwrap_or_default();
     let ls = length_scale(&units).unwrap_or(1e-3);
     let threshold = opts.cop_threshold.0;
     let samples = f.analog.samples;
@@ -740,37 +551,24 @@ fn plates(
     for plate in 0..used {
         let number = plate + 1;
         let Some(&ty) = types.get(plate) else {
-            warnings.push(format!(
-                "force plate {number}: no FORCE_PLATFORM:TYPE; skipped"
-            ));
+            warnings.push(format!("force plate {number}: no FORCE_PLATFORM:TYPE; skipped"));
             continue;
         };
         let n_ch = match ty {
             1 | 2 | 4 => 6,
             3 => 8,
             _ => {
-                warnings.push(format!(
-                    "force plate {number}: TYPE {ty} is not supported (1–4); skipped"
-                ));
+                warnings.push(format!("force plate {number}: TYPE {ty} is not supported (1–4); skipped"));
                 continue;
             }
         };
-        let chans: Vec<usize> = (0..n_ch)
-            .map(|k| {
-                channels
-                    .get(plate * stride + k)
-                    .map_or(0, |&c| usize::from(c))
-            })
-            .collect();
+        let chans: Vec<usize> =
+            (0..n_ch).map(|k| channels.get(plate * stride + k).map_or(0, |&c| usize::from(c))).collect();
         // A channel feeds one plate: a plate reusing consumed channels is a corrupt declaration,
         // and refusing it bounds the plates' memory by the analog data's size.
-        if let Some(&c) = chans
-            .iter()
-            .find(|&&c| c >= 1 && consumed.get(c - 1).copied().unwrap_or(false))
-        {
-            warnings.push(format!(
-                "force plate {number}: analog channel {c} already belongs to another plate; skipped"
-            ));
+        if let Some(&c) = chans.iter().find(|&&c| c >= 1 && consumed.get(c - 1).copied().unwrap_or(false)) {
+            warnings
+                .push(format!("force plate {number}: analog channel {c} already belongs to another plate; skipped"));
             continue;
         }
         if chans.iter().any(|&c| c == 0 || c > a) {
@@ -780,34 +578,25 @@ fn plates(
             continue;
         }
         let Some(c) = corners.get(plate * 12..plate * 12 + 12) else {
-            warnings.push(format!(
-                "force plate {number}: FORCE_PLATFORM:CORNERS missing; skipped"
-            ));
+            warnings.push(format!("force plate {number}: FORCE_PLATFORM:CORNERS missing; skipped"));
             continue;
         };
         let cn = |i: usize| Vec3::new(c[3 * i], c[3 * i + 1], c[3 * i + 2]);
         let cs = [cn(0), cn(1), cn(2), cn(3)];
-        if cs.iter().any(|v| {
-            !v.iter()
-                .all(|x| x.is_finite() && (x * ls).abs() < MAX_CORNER_M)
-        }) {
+        if cs.iter().any(|v| !v.iter().all(|x| x.is_finite() && (x * ls).abs() < MAX_CORNER_M)) {
             warnings.push(format!(
                 "force plate {number}: FORCE_PLATFORM:CORNERS {c:?} are not plausible lab positions; skipped"
             ));
             continue;
         }
         let Some((r, centre)) = plate_frame(&cs) else {
-            warnings.push(format!(
-                "force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"
-            ));
+            warnings.push(format!("force plate {number}: degenerate FORCE_PLATFORM:CORNERS; skipped"));
             continue;
         };
         let origin = match origins.get(plate * 3..plate * 3 + 3) {
             Some(o) => Vec3::new(o[0], o[1], o[2]),
             None => {
-                warnings.push(format!(
-                    "force plate {number}: FORCE_PLATFORM:ORIGIN missing; using 0"
-                ));
+                warnings.push(format!("force plate {number}: FORCE_PLATFORM:ORIGIN missing; using 0"));
                 Vec3::zeros()
             }
         };
@@ -821,11 +610,7 @@ fn plates(
                         [origin.x, origin.y, origin.z]
                     ));
                 }
-                PlateChannels::Type3 {
-                    a: origin.x.abs(),
-                    b: origin.y.abs(),
-                    az0: -origin.z.abs(),
-                }
+                PlateChannels::Type3 { a: origin.x.abs(), b: origin.y.abs(), az0: -origin.z.abs() }
             }
             _ => {
                 // CAL_MATRIX (6,6,n) holds one matrix per TYPE-4 plate... or per plate: use the
@@ -834,18 +619,13 @@ fn plates(
                 let k = if per_plate { plate } else { type4_index };
                 type4_index += 1;
                 let Some(m) = cal_matrix(&cal, k) else {
-                    warnings.push(format!(
-                        "force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"
-                    ));
+                    warnings.push(format!("force plate {number}: TYPE 4 without FORCE_PLATFORM:CAL_MATRIX; skipped"));
                     continue;
                 };
                 PlateChannels::Type4 { cal: Box::new(m) }
             }
         };
-        let data: Vec<Vec<f64>> = chans
-            .iter()
-            .map(|&c| scaled_channel(f, &sc, c - 1))
-            .collect();
+        let data: Vec<Vec<f64>> = chans.iter().map(|&c| scaled_channel(f, &sc, c - 1)).collect();
         let origin_used = if ty == 3 { Vec3::zeros() } else { origin };
         let prepared = PreparedPlate::new(&kind, origin_used);
         let lab = LabTransform::new(&r, centre);
@@ -867,12 +647,9 @@ fn plates(
             for (slot, d) in ch.iter_mut().zip(&data) {
                 *slot = d.get(k).copied().unwrap_or(f64::NAN);
             }
-            let w = prepared.wrench(&ch[..n_ch], threshold).filter(|w| {
-                w.force
-                    .iter()
-                    .chain(&w.moment_centre)
-                    .all(|v| v.is_finite())
-            });
+            let w = prepared
+                .wrench(&ch[..n_ch], threshold)
+                .filter(|w| w.force.iter().chain(&w.moment_centre).all(|v| v.is_finite()));
             match w {
                 Some(w) => {
                     let (f_lab, m_lab, cop, tz) = lab.apply(&w);
@@ -909,14 +686,7 @@ fn plates(
     consumed
 }
 
-fn analogs(
-    f: &C3dFile,
-    prm: &Parameters,
-    rate: f64,
-    consumed: &[bool],
-    s: &mut Session,
-    warnings: &mut Vec<String>,
-) {
+fn analogs(f: &C3dFile, prm: &Parameters, rate: f64, consumed: &[bool], s: &mut Session, warnings: &mut Vec<String>) {
     let a = f.analog.channels;
     if a == 0 {
         return;
@@ -925,18 +695,10 @@ fn analogs(
     let labels = prm.strings_concat("ANALOG", "LABELS");
     let descriptions = prm.strings_concat("ANALOG", "DESCRIPTIONS");
     let units = prm.strings_concat("ANALOG", "UNITS");
-    let keep: Vec<usize> = (0..a)
-        .filter(|&c| !consumed.get(c).copied().unwrap_or(false))
-        .collect();
+    let keep: Vec<usize> = (0..a).filter(|&c| !consumed.get(c).copied().unwrap_or(false)).collect();
     let mut names: Vec<String> = keep
         .iter()
-        .map(|&c| {
-            labels
-                .get(c)
-                .filter(|l| !l.is_empty())
-                .cloned()
-                .unwrap_or_else(|| format!("ANALOG{}", c + 1))
-        })
+        .map(|&c| labels.get(c).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("ANALOG{}", c + 1)))
         .collect();
     make_unique(&mut names, "analog", warnings);
     let time = TimeBase::new(Hz(rate), Seconds(0.0), f.analog.samples);
@@ -954,12 +716,8 @@ fn analogs(
 /// Subject from SUBJECTS:NAMES and the Nexus PROCESSING group (Bodymass kg; lengths mm → m).
 fn subject(prm: &Parameters, s: &mut Session) {
     let subj = &mut s.meta.subject;
-    subj.name = prm
-        .get("SUBJECTS", "NAMES")
-        .map(|p| p.strings())
-        .unwrap_or_default()
-        .into_iter()
-        .find(|n| !n.is_empty());
+    subj.name =
+        prm.get("SUBJECTS", "NAMES").map(|p| p.strings()).unwrap_or_default().into_iter().find(|n| !n.is_empty());
     let Some(g) = prm.group("PROCESSING") else {
         return;
     };
@@ -984,20 +742,9 @@ fn subject(prm: &Parameters, s: &mut Session) {
                 other.insert(p.name.clone(), v);
             }
             _ => {
-                let is_length = [
-                    "Distance",
-                    "Width",
-                    "Length",
-                    "Offset",
-                    "Height",
-                    "Thickness",
-                ]
-                .iter()
-                .any(|k| {
-                    p.name
-                        .to_ascii_lowercase()
-                        .contains(&k.to_ascii_lowercase())
-                });
+                let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
+                    .iter()
+                    .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
                 other.insert(p.name.clone(), if is_length { mm(v) } else { v });
             }
         }
@@ -1027,13 +774,7 @@ mod tests {
             ParamValue::Int(v) if v.len() > 1 => vec![v.len() as u8],
             _ => Vec::new(),
         };
-        Parameter {
-            name: name.into(),
-            dims,
-            value,
-            description: String::new(),
-            locked: false,
-        }
+        Parameter { name: name.into(), dims, value, description: String::new(), locked: false }
     }
 
     fn header() -> Header {
@@ -1053,11 +794,7 @@ mod tests {
     }
 
     /// Frames decoded for a 1-point float file with `stored` frames and these parameters.
-    fn frames_with(
-        frames: ParamValue,
-        extra: Vec<Group>,
-        stored: usize,
-    ) -> (usize, usize, Vec<String>) {
+    fn frames_with(frames: ParamValue, extra: Vec<Group>, stored: usize) -> (usize, usize, Vec<String>) {
         let mut groups = vec![Group {
             id: 1,
             name: "POINT".into(),
@@ -1074,8 +811,7 @@ mod tests {
         let prm = Parameters { groups };
         let file = vec![0u8; 1024 + 16 * stored];
         let mut w = Vec::new();
-        let (l, _, _, declared) =
-            layout(&file, &header(), &prm, &mut w).unwrap_or_else(|e| panic!("{e:?}"));
+        let (l, _, _, declared) = layout(&file, &header(), &prm, &mut w).unwrap_or_else(|e| panic!("{e:?}"));
         (l.frames, declared, w)
     }
 
@@ -1090,31 +826,19 @@ mod tests {
             description: String::new(),
             parameters: vec![
                 param("ACTUAL_START_FIELD", ParamValue::Int(vec![1, 0])),
-                param(
-                    "ACTUAL_END_FIELD",
-                    ParamValue::Int(vec![34464u16 as i16, 1]),
-                ),
+                param("ACTUAL_END_FIELD", ParamValue::Int(vec![34464u16 as i16, 1])),
             ],
         };
         let (n, declared, _) = frames_with(ParamValue::Int(vec![-1]), vec![trial], 100_000);
         assert_eq!((n, declared), (100_000, 100_000));
         // Float FRAMES (ezc3d #351).
-        assert_eq!(
-            frames_with(ParamValue::Float(vec![70_000.0]), vec![], 70_000).0,
-            70_000
-        );
+        assert_eq!(frames_with(ParamValue::Float(vec![70_000.0]), vec![], 70_000).0, 70_000);
         // FRAMES = 65535 without TRIAL: POINT:LONG_FRAMES is not in POINT here, so 65535.
-        assert_eq!(
-            frames_with(ParamValue::Int(vec![-1]), vec![], 65_535).1,
-            65_535
-        );
+        assert_eq!(frames_with(ParamValue::Int(vec![-1]), vec![], 65_535).1, 65_535);
         // Declared more than stored: the complete frames, with a warning.
         let (n, declared, w) = frames_with(ParamValue::Int(vec![500]), vec![], 120);
         assert_eq!((n, declared), (120, 500));
-        assert!(
-            w.iter()
-                .any(|m| m.contains("120 complete frames of the 500"))
-        );
+        assert!(w.iter().any(|m| m.contains("120 complete frames of the 500")));
     }
 
     #[test]
