@@ -401,11 +401,8 @@ pub fn run_batch(
 pub fn write_summary(dir: &Path, suffix: &str, results: &[SessionResult]) -> Result<(), BatchError> {
     let write = |name: String, data: Vec<u8>| -> Result<(), BatchError> {
         let path = dir.join(name);
-        let err = |source| BatchError::Write { path: path.clone(), source };
-        let mut tmp = tempfile::Builder::new().prefix(".biomcap-").suffix(".partial").tempfile_in(dir).map_err(err)?;
-        std::io::Write::write_all(&mut tmp, &data).map_err(err)?;
-        crate::mcap_io::writer::persist(tmp, &path).map_err(err)?;
-        Ok(())
+        crate::mcap_io::writer::write_bytes_atomically(&path, &data)
+            .map_err(|source| BatchError::Write { path, source })
     };
     let json = serde_json::to_vec_pretty(results).unwrap_or_default();
     write(format!("summary{suffix}.json"), json)?;

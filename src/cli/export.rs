@@ -31,11 +31,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
             lock.flush().ok();
         }
         Some(path) => {
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-            let mut tmp = tempfile::Builder::new()
-                .prefix(".biomcap-")
-                .suffix(".partial")
-                .tempfile_in(dir)
+            let mut tmp = biomcap::mcap_io::writer::temp_beside(path)
                 .with_context(|| format!("{}: cannot create", path.display()))?;
             let s = export_topic(&bytes, &args.topic, &mut tmp).with_context(ctx)?;
             tmp.flush()?;

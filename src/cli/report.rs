@@ -1,6 +1,5 @@
 //! `biomcap report FILE.derived.mcap -o report.html`
 
-use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,15 +19,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<ExitCode> {
     let title = args.file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let html = biomcap::report::report_bytes(&title, &bytes).with_context(|| args.file.display().to_string())?;
     let path = &args.output;
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".biomcap-")
-        .suffix(".partial")
-        .tempfile_in(dir)
-        .with_context(|| format!("{}: cannot create", path.display()))?;
-    tmp.write_all(html.as_bytes())?;
-    tmp.flush()?;
-    tmp.persist(path).with_context(|| format!("{}: cannot write", path.display()))?;
+    biomcap::mcap_io::writer::write_bytes_atomically(path, html.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
     eprintln!("wrote {} ({} bytes)", path.display(), html.len());
     Ok(ExitCode::SUCCESS)
 }

@@ -97,6 +97,24 @@ pub fn write_file(
     Ok(summary)
 }
 
+/// A temporary file in the destination's folder (so the final rename is atomic), named
+/// `.biomcap-*.partial` so a killed run's leftovers are recognisable.
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    tempfile::Builder::new().prefix(".biomcap-").suffix(".partial").tempfile_in(dir)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, renamed when complete.
+pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = temp_beside(path)?;
+    tmp.write_all(bytes)?;
+    tmp.flush()?;
+    persist(tmp, path)
+}
+
 /// Renames a finished temporary file into place, readable by others like any file the user
 /// creates (temporary files start private).
 pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> std::io::Result<()> {
