@@ -82,12 +82,8 @@ pub fn write_file(
     channels: &[&dyn ChannelSource],
     contents: &FileContents,
 ) -> Result<WriteSummary, McapIoError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
     let io_err = |source| McapIoError::Io { path: path.to_path_buf(), source };
-    let tmp = tempfile::Builder::new().prefix(".biomcap-").suffix(".partial").tempfile_in(dir).map_err(io_err)?;
+    let tmp = temp_beside(path).map_err(io_err)?;
     let mut out = BufWriter::new(tmp.as_file());
     let summary = write_to(&mut out, channels, contents).map_err(|e| e.with_path(path))?;
     out.flush().map_err(io_err)?;
