@@ -141,7 +141,8 @@ pub fn load_mvc(config: &Config) -> Result<Option<crate::pipeline::products::Mvc
 pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn ChannelSource + 'a>> {
     let mut v: Vec<Box<dyn ChannelSource + 'a>> = Vec::new();
     if let Some(markers) = d.filtered_markers.as_ref().or(session.markers()) {
-        v.push(Box::new(SceneChannel { session, markers, skeleton: d.segments.as_deref() }));
+        let estimated = d.estimated_grf.as_ref().map_or(&[][..], |g| g.plates.as_slice());
+        v.push(Box::new(SceneChannel { session, markers, skeleton: d.segments.as_deref(), estimated }));
     }
     if let Some(s) = &d.segments {
         v.push(Box::new(TransformChannel { start_time_ns: session.meta.start_time_ns, segments: s }));

@@ -18,7 +18,9 @@ fn grf_arrows_start_at_the_cop_and_point_along_the_force() {
     let dir = tempfile::tempdir().unwrap();
     let raw = dir.path().join("raw.mcap");
     let out = dir.path().join("d.mcap");
-    let s = import_path(&common::data("gait/opensim-core/walking2.c3d"), &ImportOptions::default()).unwrap();
+    let mut s = import_path(&common::data("gait/opensim-core/walking2.c3d"), &ImportOptions::default()).unwrap();
+    // walking2 carries no body mass; 55.7 kg is what its plates imply (see tests/grf_estimate.rs).
+    s.meta.subject.body_mass = Some(55.7);
     write_session(&s, &raw, vec![]).unwrap();
     biomcap::process::process_file(&raw, &out, &Config::default(), &biomcap::stages::registry(), false).unwrap();
     common::check_both(&out, &["/scene"]);
@@ -26,7 +28,7 @@ fn grf_arrows_start_at_the_cop_and_point_along_the_force() {
     let bytes = std::fs::read(&out).unwrap();
     let session = load_file(&out).unwrap().session;
     let markers = session.markers().unwrap();
-    let (mut arrows, mut frames) = (0, 0);
+    let (mut arrows, mut frames, mut estimated) = (0, 0, 0);
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
         if msg.channel.topic != "/scene" {
@@ -36,6 +38,7 @@ fn grf_arrows_start_at_the_cop_and_point_along_the_force() {
         let t = markers.time.time(frames);
         frames += 1;
         let grf = update.entities.iter().find(|e| e.id == "grf_measured").unwrap();
+        estimated += update.entities.iter().find(|e| e.id == "grf_estimated").map_or(0, |e| e.arrows.len());
         let loaded: Vec<_> = session
             .force_plates
             .iter()
@@ -60,4 +63,5 @@ fn grf_arrows_start_at_the_cop_and_point_along_the_force() {
     }
     assert_eq!(frames, markers.frames());
     assert!(arrows > 300, "{arrows} arrows");
+    assert!(estimated > 0, "no estimated GRF arrows");
 }

@@ -1,7 +1,7 @@
 //! `/scene` (`foxglove.SceneUpdate`) and `/tf` (`foxglove.FrameTransforms`) for the Foxglove 3D
 //! panel, one message per marker frame: markers as spheres, force plates as boxes, measured
-//! ground reaction forces as arrows starting at the centre of pressure and pointing along the
-//! force (1 m per 1000 N), the segment skeleton as lines, and the segment frames as transforms.
+//! (blue) and estimated (orange) ground reaction forces as arrows starting at the centre of
+//! pressure and pointing along the force (1 m per 1000 N), the segment skeleton as lines, and the segment frames as transforms.
 //! The Foxglove schemas come from the official `foxglove` crate's descriptor sets.
 
 use std::borrow::Cow;
@@ -78,6 +78,8 @@ pub struct SceneChannel<'a> {
     pub markers: &'a PointSeries,
     /// Segments drawn as skeleton lines from their proximal to their distal point.
     pub skeleton: Option<&'a [SegmentFrames]>,
+    /// Ground reactions estimated from kinematics, drawn in orange next to the measured (blue).
+    pub estimated: &'a [ForcePlate],
 }
 
 impl SceneChannel<'_> {
@@ -119,7 +121,15 @@ impl SceneChannel<'_> {
                 grf.arrows.push(force_arrow(&cop, &dir, force.norm(), color(0.1, 0.6, 1.0, 1.0)));
             }
         }
-        let mut entities = vec![markers, plates, grf];
+        let mut estimated = entity("grf_estimated");
+        for p in self.estimated {
+            if let Some((cop, force)) = plate_sample(p, t)
+                && let Some(dir) = force.try_normalize(1e-9)
+            {
+                estimated.arrows.push(force_arrow(&cop, &dir, force.norm(), color(1.0, 0.45, 0.1, 1.0)));
+            }
+        }
+        let mut entities = vec![markers, plates, grf, estimated];
         if let Some(segments) = self.skeleton {
             let mut bones = entity("skeleton");
             let mut points = Vec::new();
