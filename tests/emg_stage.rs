@@ -14,6 +14,7 @@ use biomcap::pipeline::Config;
 use biomcap::session::{AnalogChannel, Session, TimeBase};
 use biomcap::stages::emg::{BandPass, ChannelStatus, EmgEnvelopes, band_pass_zero_lag, envelopes, select_channels};
 use biomcap::units::{Hz, Seconds};
+use biomcap::validate::grf::pearson;
 
 fn noise(n: usize, seed: u64) -> Vec<f64> {
     let mut s = seed.max(1);
@@ -35,18 +36,6 @@ fn channel(name: &str, rate: f64, samples: Vec<f64>) -> AnalogChannel {
         time: TimeBase::new(Hz(rate), Seconds(0.0), samples.len()),
         samples,
     }
-}
-
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    sab / (saa * sbb).sqrt()
 }
 
 /// Amplitude of the synthetic burst: 0.2 … 1.0, 1 Hz.

@@ -17,15 +17,7 @@ use biomcap::pipeline::Config;
 use biomcap::stages::kinematics::condition_markers;
 use biomcap::stages::kinetics::inverse_dynamics;
 use biomcap::units::{Hz, Seconds};
-
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let sab: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let saa: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
-    let sbb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
-    sab / (saa * sbb).sqrt()
-}
+use biomcap::validate::grf::pearson;
 
 /// The reference STO: time column and named columns.
 fn reference() -> (Vec<f64>, BTreeMap<String, Vec<f64>>) {

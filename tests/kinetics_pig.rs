@@ -13,15 +13,7 @@ mod common;
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::pipeline::{Config, run};
 use biomcap::session::PointKind;
-
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let sab: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let saa: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
-    let sbb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
-    sab / (saa * sbb).sqrt()
-}
+use biomcap::validate::grf::pearson;
 
 #[test]
 fn sagittal_moments_match_plug_in_gait() {

@@ -211,16 +211,9 @@ pub(crate) fn body_model(
     });
     if lump_untracked {
         // Proximal neighbours first, so a chain of untracked segments ends on a tracked one.
-        let order = [
-            SegmentId::UpperTrunk,
-            SegmentId::Head,
-            SegmentId::UpperArm(Side::Left),
-            SegmentId::UpperArm(Side::Right),
-            SegmentId::Forearm(Side::Left),
-            SegmentId::Forearm(Side::Right),
-            SegmentId::Hand(Side::Left),
-            SegmentId::Hand(Side::Right),
-        ];
+        // SegmentId::ALL runs from the feet up: from the upper trunk on, every segment comes after
+        // its proximal neighbour.
+        let order = SegmentId::ALL.iter().copied().skip_while(|s| *s != SegmentId::UpperTrunk);
         for id in order {
             let Some(joint) = id.proximal_joint() else { continue };
             if poses[id].is_some() {
