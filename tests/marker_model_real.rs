@@ -217,8 +217,11 @@ fn gait2354_walk_with_static_calibration() {
     let err = compute(model, &walk, &Subject::default(), &none, None).unwrap_err();
     assert!(err.to_string().contains("static calibration"), "{err}");
     let cal = calibrate(model, &stat, &Subject::default(), &none).unwrap();
-    // The knee is carried by both clusters (models/gait2354.toml), the ankle by the shank.
-    for p in ["LKJC_THIGH", "LKJC_SHANK", "RKJC_THIGH", "RKJC_SHANK", "LAJC", "RAJC"] {
+    // The knee is carried by the thigh and shank clusters (models/gait2354.toml), the ankle by
+    // the shank cluster and the foot markers.
+    for p in
+        ["LKJC_THIGH", "LKJC_SHANK", "RKJC_THIGH", "RKJC_SHANK", "LAJC_SHANK", "LAJC_FOOT", "RAJC_SHANK", "RAJC_FOOT"]
+    {
         assert!(cal.local.contains_key(p), "{p} not calibrated");
     }
     let ks = compute(model, &stat, &Subject::default(), &none, None).unwrap();
