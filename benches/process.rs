@@ -1,6 +1,8 @@
-//! `process` throughput in frames per second, per stage (kinematics, kinetics, muscles, activation,
-//! fatigue), for all default stages without I/O, and for the whole run (load, stages,
-//! write), next to merely loading the session (the baseline), on real walking trials.
+//! `process` throughput in frames per second, per stage (kinematics, kinetics, grf_estimate,
+//! muscles, activation, fatigue), for DESIGN's chain (kinematics → kinetics → gait events → GRF
+//! estimate → coordination model → Hill → fatigue, target ≥ 100 000 frames/s), for all default stages
+//! without I/O, and for the whole run (load, stages, write), next to merely loading the session
+//! (the baseline), on real walking trials.
 //! Run: `cargo bench --bench process`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -15,7 +17,8 @@ use biomcap::import::{ImportOptions, import_path};
 use biomcap::mcap_io::{FileContents, channels::RawChannels, load_bytes, write_to};
 use biomcap::pipeline::{Config, Derived, Stage};
 use biomcap::stages::{
-    activation::ActivationStage, fatigue::FatigueStage, kinematics::Kinematics, kinetics::Kinetics, muscles::Muscles,
+    activation::ActivationStage, fatigue::FatigueStage, grf_estimate::GrfEstimate, kinematics::Kinematics,
+    kinetics::Kinetics, muscles::Muscles,
 };
 
 fn session_bytes(rel: &str) -> (Vec<u8>, usize) {
@@ -42,6 +45,7 @@ fn bench(c: &mut Criterion) {
             biomcap::pipeline::run(&session, &c, &registry, true).unwrap().derived
         };
         let after_kinetics = upto(&["kinematics", "kinetics"]);
+        let after_events = upto(&["kinematics", "kinetics", "gait_events"]);
         let after_muscles = upto(&["kinematics", "kinetics", "muscles"]);
         let after_activation = upto(&["kinematics", "kinetics", "muscles", "activation"]);
         let name = Path::new(rel).file_stem().unwrap().to_string_lossy().into_owned();
@@ -55,6 +59,9 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage kinetics", |b| {
             b.iter(|| black_box(Kinetics.run(&session, &after_kin, &config).unwrap()))
         });
+        g.bench_function("stage grf_estimate", |b| {
+            b.iter(|| black_box(GrfEstimate.run(&session, &after_events, &config).unwrap()))
+        });
         g.bench_function("stage muscles", |b| {
             b.iter(|| black_box(Muscles.run(&session, &after_kinetics, &config).unwrap()))
         });
@@ -63,6 +70,16 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function("stage fatigue", |b| {
             b.iter(|| black_box(FatigueStage.run(&session, &after_activation, &config).unwrap()))
+        });
+        let mut chain = Config {
+            stages: ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "activation", "fatigue"]
+                .map(String::from)
+                .to_vec(),
+            ..Config::default()
+        };
+        chain.muscles.models = vec!["coordination_control".into()];
+        g.bench_function("DESIGN chain, coordination model (no I/O)", |b| {
+            b.iter(|| black_box(biomcap::pipeline::run(&session, &chain, &registry, false).unwrap()))
         });
         g.bench_function("all default stages (no I/O)", |b| {
             b.iter(|| black_box(biomcap::pipeline::run(&session, &config, &registry, false).unwrap()))

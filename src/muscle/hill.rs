@@ -114,6 +114,56 @@ impl Pchip {
         h00 * self.y[i] + h10 * h * self.slope[i] + h01 * self.y[i + 1] + h11 * h * self.slope[i + 1]
     }
 
+    /// The interpolant's slope at `t`, inside the knots.
+    fn slope_at(&self, t: f64) -> f64 {
+        let n = self.x.len();
+        let i = self.x.partition_point(|&xi| xi <= t).saturating_sub(1).min(n - 2);
+        let h = self.x[i + 1] - self.x[i];
+        let s = (t - self.x[i]) / h;
+        (6.0 * s * s - 6.0 * s) * (self.y[i] - self.y[i + 1]) / h
+            + (3.0 * s * s - 4.0 * s + 1.0) * self.slope[i]
+            + (3.0 * s * s - 2.0 * s) * self.slope[i + 1]
+    }
+
+    /// The `t` in `[x₀, x_last]` where the interpolant equals `v`, for increasing knot values
+    /// (the interpolant is then increasing too): the interval by its knot values, then Newton's
+    /// method kept inside a shrinking bracket, to 1e-14 of the bracket like [`bisect`] but in a
+    /// few evaluations instead of about fifty (the Hill inverse calls this once per sample).
+    fn inverse_increasing(&self, v: f64) -> f64 {
+        let n = self.x.len();
+        if v.is_nan() || n < 2 {
+            return f64::NAN;
+        }
+        if v <= self.y[0] {
+            return self.x[0];
+        }
+        if v >= self.y[n - 1] {
+            return self.x[n - 1];
+        }
+        let i = self.y.partition_point(|&yi| yi <= v).saturating_sub(1).min(n - 2);
+        let (mut lo, mut hi) = (self.x[i], self.x[i + 1]);
+        let mut t = lo + (v - self.y[i]) / (self.y[i + 1] - self.y[i]) * (hi - lo);
+        for _ in 0..100 {
+            let f = self.eval(t) - v;
+            if f == 0.0 {
+                return t;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let d = self.slope_at(t);
+            let newton = t - f / d;
+            let next = if d > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            if (next - t).abs() <= 1e-15 * (1.0 + t.abs()) || hi - lo <= 1e-14 * (1.0 + hi.abs()) {
+                return next;
+            }
+            t = next;
+        }
+        t
+    }
+
     fn last(&self) -> (f64, f64) {
         (self.x.last().copied().unwrap_or(0.0), self.y.last().copied().unwrap_or(0.0))
     }
@@ -211,7 +261,7 @@ impl DelpCurves {
         } else if force >= y_end {
             x_end + (force - y_end) / TENDON_LINEAR_SLOPE
         } else {
-            bisect(|e| self.tendon_force(e) - force, 0.0, x_end)
+            self.tendon_toe.inverse_increasing(force)
         }
     }
 
@@ -250,7 +300,7 @@ impl DelpCurves {
         } else if factor >= self.eccentric.last().1 {
             1.0
         } else {
-            bisect(|v| self.force_velocity(v) - factor, FV_JOIN, 1.0)
+            self.eccentric.inverse_increasing(factor)
         }
     }
 }
@@ -693,6 +743,18 @@ mod tests {
         }
         assert_eq!(c.force_velocity_inverse(0.0), -1.0);
         assert_eq!(c.force_velocity_inverse(5.0), 1.0);
+        // The bracketed Newton inverse finds the root bisection finds, including at the knots.
+        for curve in [&c.tendon_toe, &c.eccentric] {
+            let (x0, x1) = (curve.x[0], curve.last().0);
+            let knots = curve.y.iter().copied();
+            let between = (1..1000).map(|i| curve.eval(x0 + (x1 - x0) * i as f64 / 1000.0));
+            for v in knots.chain(between) {
+                let newton = curve.inverse_increasing(v);
+                let bisected = bisect(|t| curve.eval(t) - v, x0, x1);
+                assert!((newton - bisected).abs() < 1e-12, "{v}: {newton} against {bisected}");
+                assert!((curve.eval(newton) - v).abs() < 1e-12);
+            }
+        }
     }
 
     #[test]

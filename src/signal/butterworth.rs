@@ -43,7 +43,31 @@ pub fn butterworth_zero_lag_vec3(
     rate: Hz,
 ) -> Result<(Vec<Vec3>, Vec<bool>), FilterError> {
     let input = masked_nan(values, valid)?;
-    let out = per_axis(&input, |channel| butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values))?;
+    if input.iter().any(|v| v.iter().any(|c| c.is_infinite())) {
+        // The per-coordinate path names the infinite sample in its error.
+        let out = per_axis(&input, |channel| butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values))?;
+        let mask = finite_mask(&out);
+        return Ok((out, mask));
+    }
+    // Every sample is now finite in all three coordinates or NaN in all three, so the three
+    // coordinates share their runs: filter each run as a 3-D series (same numbers as per
+    // coordinate, faster).
+    let c = butterworth_coefficients(cutoff, rate, 2)?;
+    let fs = check_rate(rate)?;
+    let mut out = vec![crate::session::nan3(); input.len()];
+    let mut start = 0;
+    while start < input.len() {
+        if input[start].x.is_nan() {
+            start += 1;
+            continue;
+        }
+        let end = input[start..].iter().position(|v| v.x.is_nan()).map_or(input.len(), |k| start + k);
+        if end - start >= MIN_SAMPLES {
+            let filtered = recursive::zero_lag_vec3(&input[start..end], &c, fs)?;
+            out[start..end].copy_from_slice(&filtered);
+        }
+        start = end;
+    }
     let mask = finite_mask(&out);
     Ok((out, mask))
 }
@@ -60,6 +84,34 @@ pub fn butterworth_single_pass(x: &[f64], cutoff: Hz, rate: Hz) -> Result<Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn vec3_series_is_bit_identical_to_each_coordinate_alone() {
+        // A noisy trajectory with gaps of every kind: at the start, in the middle, a run too
+        // short to filter, at the end.
+        let mut seed = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut noise = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let values: Vec<Vec3> = (0..400)
+            .map(|i| Vec3::new((i as f64 * 0.05).sin() + noise(), 0.01 * i as f64 + noise(), noise()))
+            .collect();
+        let valid: Vec<bool> =
+            (0..400).map(|i| !(i < 3 || (100..110).contains(&i) || (112..130).contains(&i) || i > 390)).collect();
+        let (fast, mask) = butterworth_zero_lag_vec3(&values, &valid, Hz(6.0), Hz(100.0)).unwrap();
+        let input = masked_nan(&values, &valid).unwrap();
+        let slow = per_axis(&input, |ch| butterworth_zero_lag_gaps(ch, Hz(6.0), Hz(100.0)).map(|r| r.values)).unwrap();
+        for (i, (a, b)) in fast.iter().zip(&slow).enumerate() {
+            for k in 0..3 {
+                assert!(a[k].to_bits() == b[k].to_bits() || (a[k].is_nan() && b[k].is_nan()), "sample {i} axis {k}");
+            }
+        }
+        assert_eq!(mask, finite_mask(&slow));
+        assert!(!mask[110] && !mask[111] && mask[200] && !mask[395]);
+    }
 
     #[test]
     fn vec3_series_with_mask() {

@@ -3,6 +3,7 @@
 //! causal pass, and the zero-lag forward + backward application with reflected end padding.
 
 use super::{FilterError, check_rate, reject_non_finite};
+use crate::session::Vec3;
 use crate::units::Hz;
 
 /// Which second-order low-pass the coefficients describe.
@@ -161,6 +162,53 @@ pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec
     let mut y = single_pass(&y, c);
     y.reverse();
     Ok(y[pad..pad + x.len()].to_vec())
+}
+
+/// [`single_pass`] of a 3-D series: per coordinate the same operations in the same order, so
+/// the result is bit-identical to filtering each coordinate alone, but the three independent
+/// recursions run interleaved (a recursive filter is latency-bound; three chains fill the
+/// pipeline, which is why the marker filter uses this).
+pub fn single_pass_vec3(x: &[Vec3], c: &SecondOrderCoefficients) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(x.len());
+    let Some(&first) = x.first() else {
+        return out;
+    };
+    let slope = x.get(1).map_or(Vec3::zeros(), |&second| second - first);
+    let delay = c.dc_group_delay();
+    let (mut x1, mut x2) = (first - slope, first - slope * 2.0);
+    let (mut y1, mut y2) = (first - slope * (1.0 + delay), first - slope * (2.0 + delay));
+    for &xj in x {
+        let yj = xj * c.a0 + x1 * c.a1 + x2 * c.a2 + y1 * c.b1 + y2 * c.b2;
+        out.push(yj);
+        x2 = x1;
+        x1 = xj;
+        y2 = y1;
+        y1 = yj;
+    }
+    out
+}
+
+/// [`zero_lag`] of a 3-D series of finite samples, bit-identical to [`zero_lag`] per coordinate.
+pub fn zero_lag_vec3(x: &[Vec3], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<Vec3>, FilterError> {
+    if x.len() < MIN_SAMPLES {
+        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
+    }
+    if let Some(index) = x.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+        let value = x[index].iter().copied().find(|c| !c.is_finite()).unwrap_or(f64::NAN);
+        return Err(FilterError::NonFinite { index, value });
+    }
+    let n = x.len();
+    let pad = padding_len(n, rate);
+    let (first, last) = (x[0], x[n - 1]);
+    let mut padded = Vec::with_capacity(n + 2 * pad);
+    padded.extend((1..=pad).rev().map(|i| first * 2.0 - x[i]));
+    padded.extend_from_slice(x);
+    padded.extend((1..=pad).map(|i| last * 2.0 - x[n - 1 - i]));
+    let mut y = single_pass_vec3(&padded, c);
+    y.reverse();
+    let mut y = single_pass_vec3(&y, c);
+    y.reverse();
+    Ok(y[pad..pad + n].to_vec())
 }
 
 #[cfg(test)]
