@@ -63,7 +63,7 @@ pub fn butterworth_zero_lag_vec3(
         }
         let end = input[start..].iter().position(|v| v.x.is_nan()).map_or(input.len(), |k| start + k);
         if end - start >= MIN_SAMPLES {
-            let filtered = recursive::zero_lag_vec3(&input[start..end], &c, fs)?;
+            let filtered = recursive::zero_lag(&input[start..end], &c, fs)?;
             out[start..end].copy_from_slice(&filtered);
         }
         start = end;

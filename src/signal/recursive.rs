@@ -2,7 +2,9 @@
 //! (METHODS.md §1, thesis 2.10–2.15): coefficients with the multi-pass cut-off correction, one
 //! causal pass, and the zero-lag forward + backward application with reflected end padding.
 
-use super::{FilterError, check_rate, reject_non_finite};
+use std::ops::{Add, Mul, Sub};
+
+use super::{FilterError, check_rate};
 use crate::session::Vec3;
 use crate::units::Hz;
 
@@ -99,20 +101,50 @@ impl SecondOrderCoefficients {
 /// Minimum number of samples the filters accept.
 pub const MIN_SAMPLES: usize = 3;
 
+/// A sample the recursion runs on: a number, or a 3-D point filtered per coordinate. Every
+/// operation is per coordinate, so filtering a [`Vec3`] series gives bit for bit what filtering
+/// each coordinate alone gives; the three recursions run interleaved, which is faster (a
+/// recursive filter is bound by the latency of its feedback, and three independent chains fill
+/// the gaps).
+pub trait Sample: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<f64, Output = Self> {
+    /// The zero sample.
+    fn zero() -> Self;
+    /// Every coordinate finite; else the first non-finite value.
+    fn non_finite(&self) -> Option<f64>;
+}
+
+impl Sample for f64 {
+    fn zero() -> Self {
+        0.0
+    }
+    fn non_finite(&self) -> Option<f64> {
+        (!self.is_finite()).then_some(*self)
+    }
+}
+
+impl Sample for Vec3 {
+    fn zero() -> Self {
+        Vec3::zeros()
+    }
+    fn non_finite(&self) -> Option<f64> {
+        self.iter().copied().find(|c| !c.is_finite())
+    }
+}
+
 /// One causal pass over `x`. The recursion starts from the steady state of the straight line
 /// through `x[0]` and `x[1]` (past inputs on that line, past outputs on it delayed by the
 /// filter's DC group delay), so a constant or a ramp passes without a start-up transient.
-pub fn single_pass(x: &[f64], c: &SecondOrderCoefficients) -> Vec<f64> {
+pub fn single_pass<T: Sample>(x: &[T], c: &SecondOrderCoefficients) -> Vec<T> {
     let mut out = Vec::with_capacity(x.len());
     let Some(&first) = x.first() else {
         return out;
     };
-    let slope = x.get(1).map_or(0.0, |&second| second - first);
+    let slope = x.get(1).map_or(T::zero(), |&second| second - first);
     let delay = c.dc_group_delay();
-    let (mut x1, mut x2) = (first - slope, first - 2.0 * slope);
+    let (mut x1, mut x2) = (first - slope, first - slope * 2.0);
     let (mut y1, mut y2) = (first - slope * (1.0 + delay), first - slope * (2.0 + delay));
     for &xj in x {
-        let yj = c.a0 * xj + c.a1 * x1 + c.a2 * x2 + c.b1 * y1 + c.b2 * y2;
+        let yj = xj * c.a0 + x1 * c.a1 + x2 * c.a2 + y1 * c.b1 + y2 * c.b2;
         out.push(yj);
         x2 = x1;
         x1 = xj;
@@ -132,16 +164,16 @@ pub fn padding_len(len: usize, rate: f64) -> usize {
 /// `x` extended at both ends by `pad` samples reflected through the end point (odd
 /// reflection, `2 x[0] − x[i]`): the padded signal continues the trend of the data through
 /// its ends, so a ramp stays a ramp and the filter's start-up transient dies out in the padding.
-pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
+pub fn pad_odd<T: Sample>(x: &[T], pad: usize) -> Vec<T> {
     let n = x.len();
     let pad = pad.min(n.saturating_sub(1));
     let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
         return Vec::new();
     };
     let mut out = Vec::with_capacity(n + 2 * pad);
-    out.extend((1..=pad).rev().map(|i| 2.0 * first - x[i]));
+    out.extend((1..=pad).rev().map(|i| first * 2.0 - x[i]));
     out.extend_from_slice(x);
-    out.extend((1..=pad).map(|i| 2.0 * last - x[n - 1 - i]));
+    out.extend((1..=pad).map(|i| last * 2.0 - x[n - 1 - i]));
     out
 }
 
@@ -150,11 +182,13 @@ pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
 ///
 /// Errors: fewer than [`MIN_SAMPLES`] samples, or any non-finite sample (split at gaps first,
 /// e.g. with [`super::filter_valid_runs`]).
-pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<f64>, FilterError> {
+pub fn zero_lag<T: Sample>(x: &[T], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<T>, FilterError> {
     if x.len() < MIN_SAMPLES {
         return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
     }
-    reject_non_finite(x)?;
+    if let Some((index, value)) = x.iter().enumerate().find_map(|(i, v)| v.non_finite().map(|v| (i, v))) {
+        return Err(FilterError::NonFinite { index, value });
+    }
     let pad = padding_len(x.len(), rate);
     let padded = pad_odd(x, pad);
     let mut y = single_pass(&padded, c);
@@ -162,53 +196,6 @@ pub fn zero_lag(x: &[f64], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec
     let mut y = single_pass(&y, c);
     y.reverse();
     Ok(y[pad..pad + x.len()].to_vec())
-}
-
-/// [`single_pass`] of a 3-D series: per coordinate the same operations in the same order, so
-/// the result is bit-identical to filtering each coordinate alone, but the three independent
-/// recursions run interleaved (a recursive filter is latency-bound; three chains fill the
-/// pipeline, which is why the marker filter uses this).
-pub fn single_pass_vec3(x: &[Vec3], c: &SecondOrderCoefficients) -> Vec<Vec3> {
-    let mut out = Vec::with_capacity(x.len());
-    let Some(&first) = x.first() else {
-        return out;
-    };
-    let slope = x.get(1).map_or(Vec3::zeros(), |&second| second - first);
-    let delay = c.dc_group_delay();
-    let (mut x1, mut x2) = (first - slope, first - slope * 2.0);
-    let (mut y1, mut y2) = (first - slope * (1.0 + delay), first - slope * (2.0 + delay));
-    for &xj in x {
-        let yj = xj * c.a0 + x1 * c.a1 + x2 * c.a2 + y1 * c.b1 + y2 * c.b2;
-        out.push(yj);
-        x2 = x1;
-        x1 = xj;
-        y2 = y1;
-        y1 = yj;
-    }
-    out
-}
-
-/// [`zero_lag`] of a 3-D series of finite samples, bit-identical to [`zero_lag`] per coordinate.
-pub fn zero_lag_vec3(x: &[Vec3], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<Vec3>, FilterError> {
-    if x.len() < MIN_SAMPLES {
-        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
-    }
-    if let Some(index) = x.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        let value = x[index].iter().copied().find(|c| !c.is_finite()).unwrap_or(f64::NAN);
-        return Err(FilterError::NonFinite { index, value });
-    }
-    let n = x.len();
-    let pad = padding_len(n, rate);
-    let (first, last) = (x[0], x[n - 1]);
-    let mut padded = Vec::with_capacity(n + 2 * pad);
-    padded.extend((1..=pad).rev().map(|i| first * 2.0 - x[i]));
-    padded.extend_from_slice(x);
-    padded.extend((1..=pad).map(|i| last * 2.0 - x[n - 1 - i]));
-    let mut y = single_pass_vec3(&padded, c);
-    y.reverse();
-    let mut y = single_pass_vec3(&y, c);
-    y.reverse();
-    Ok(y[pad..pad + n].to_vec())
 }
 
 #[cfg(test)]
