@@ -17,8 +17,6 @@
 //! The model's marker positions against the experimental markers check the pose
 //! (test `opensim_kinematics_reproduce_the_walking_markers`).
 
-#![allow(dead_code)]
-
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -125,7 +123,6 @@ struct TransformAxis {
 
 #[derive(Debug, Clone)]
 struct Joint {
-    name: String,
     parent: OffsetFrame,
     child: OffsetFrame,
     axes: Vec<TransformAxis>,
@@ -248,12 +245,7 @@ impl Model {
                     function: function(a),
                 })
                 .collect();
-            let joint = Joint {
-                name: j.attribute("name").expect("joint name").to_string(),
-                parent: frame("socket_parent_frame"),
-                child: frame("socket_child_frame"),
-                axes,
-            };
+            let joint = Joint { parent: frame("socket_parent_frame"), child: frame("socket_child_frame"), axes };
             joints.insert(joint.child.body.clone(), joint);
         }
         let mut markers = BTreeMap::new();
