@@ -27,9 +27,9 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::import::{ImportOptions, import_paths, sha256_hex};
@@ -442,9 +442,25 @@ pub fn run_batch(
             r.push(result);
         }
     };
+    // A shared queue, largest inputs first: every worker takes the next session as soon as it is
+    // free, so no worker idles while another still has a backlog, and the long sessions do not
+    // start last. (A parallel iterator over the slice split it in halves: one worker sat idle for
+    // half the run while the other finished its half.)
+    let size =
+        |s: &SessionInput| s.files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum::<u64>();
+    let mut queue: Vec<(u64, &SessionInput)> = sessions.iter().map(|s| (size(s), s)).collect();
+    queue.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.relative.cmp(&b.1.relative)));
+    let next = AtomicUsize::new(0);
+    let worker = || {
+        while let Some((_, s)) = queue.get(next.fetch_add(1, Ordering::Relaxed)) {
+            work(s);
+        }
+    };
     match rayon::ThreadPoolBuilder::new().num_threads(opts.jobs.max(1)).build() {
-        Ok(pool) => pool.install(|| sessions.par_iter().for_each(work)),
-        Err(_) => sessions.iter().for_each(work),
+        Ok(pool) => {
+            pool.broadcast(|_| worker());
+        }
+        Err(_) => worker(),
     }
     let mut results = results.into_inner().unwrap_or_default();
     results.sort_by(|a, b| a.input.cmp(&b.input));
