@@ -24,6 +24,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fds = protox::compile(&files, ["schemas"])?;
     let out = PathBuf::from(std::env::var("OUT_DIR")?);
     std::fs::write(out.join("biomcap_descriptor.bin"), prost::Message::encode_to_vec(&fds))?;
-    prost_build::Config::new().compile_fds(fds)?;
+    // Map fields as BTreeMap: encoded in key order, so the same session gives the same bytes
+    // (a HashMap encodes in a per-process random order).
+    prost_build::Config::new().btree_map(["."]).compile_fds(fds)?;
     Ok(())
 }

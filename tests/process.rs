@@ -59,6 +59,27 @@ fn process_gait2354_records_provenance_and_is_deterministic() {
 }
 
 #[test]
+fn c3d_with_subject_parameters_imports_and_processes_to_the_same_bytes() {
+    // The Plug-in Gait trial carries dozens of subject parameters beyond mass and height (the
+    // session's `other` map): each separate run must encode them in the same order.
+    let dir = tempfile::tempdir().unwrap();
+    let c3d = common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d");
+    let run = |tag: &str| {
+        let raw = dir.path().join(format!("raw-{tag}.mcap"));
+        let out = dir.path().join(format!("out-{tag}.mcap"));
+        ok(biomcap(&["import", c3d.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
+        ok(biomcap(&["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--stages", "kinematics"]));
+        (std::fs::read(&raw).unwrap(), std::fs::read(&out).unwrap())
+    };
+    let (raw_a, out_a) = run("a");
+    let (raw_b, out_b) = run("b");
+    let session = load_file(&dir.path().join("raw-a.mcap")).unwrap().session;
+    assert!(session.meta.subject.other.len() > 10, "{} subject parameters", session.meta.subject.other.len());
+    assert!(raw_a == raw_b, "import: same C3D, different bytes");
+    assert!(out_a == out_b, "process: same input and config, different bytes");
+}
+
+#[test]
 fn config_errors_and_missing_stage_inputs_are_precise() {
     let dir = tempfile::tempdir().unwrap();
     let raw = dir.path().join("raw.mcap");
