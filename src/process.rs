@@ -216,6 +216,32 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     v
 }
 
+/// The SHA-256 of every file the configuration itself names and the run reads
+/// (`kinematics.static_trial`, `emg.mvc_session`), by provenance key (`static_trial.sha256`,
+/// `mvc_session.sha256`), with the path beside it (`static_trial`, `mvc_session`): a batch
+/// re-run compares them, so a changed static trial reprocesses its sessions.
+pub fn config_file_hashes(config: &Config) -> Result<BTreeMap<String, String>, ProcessError> {
+    let mut out = BTreeMap::new();
+    let runs = |stage: &str| config.stages.iter().any(|s| s == stage);
+    let static_trial = config.kinematics.static_trial.trim();
+    if !static_trial.is_empty() && runs("kinematics") {
+        let p = Path::new(static_trial);
+        let bytes = std::fs::read(p)
+            .map_err(|e| ProcessError::StaticTrial { path: p.to_path_buf(), what: format!("cannot read: {e}") })?;
+        out.insert("static_trial".to_string(), static_trial.to_string());
+        out.insert("static_trial.sha256".to_string(), sha256_hex(&bytes));
+    }
+    let mvc = config.emg.mvc_session.trim();
+    if !mvc.is_empty() && runs("emg") {
+        let p = Path::new(mvc);
+        let bytes = std::fs::read(p)
+            .map_err(|e| ProcessError::MvcSession { path: p.to_path_buf(), what: format!("cannot read: {e}") })?;
+        out.insert("mvc_session".to_string(), mvc.to_string());
+        out.insert("mvc_session.sha256".to_string(), sha256_hex(&bytes));
+    }
+    Ok(out)
+}
+
 /// Processes the MCAP session at `input` into `output` (atomically; the input is only read).
 ///
 /// `strict`: the stages were named by the user (see [`crate::pipeline::run`]).
@@ -227,8 +253,23 @@ pub fn process_file(
     strict: bool,
 ) -> Result<ProcessReport, ProcessError> {
     let bytes = std::fs::read(input).map_err(|source| ProcessError::Read { path: input.to_path_buf(), source })?;
-    let input_sha256 = sha256_hex(&bytes);
-    let (loaded, run) = run_stages(&bytes, config, registry, strict).map_err(|e| match e {
+    process_bytes(&bytes, input, output, config, registry, strict)
+}
+
+/// [`process_file`] on an MCAP session already in memory; `origin` is the file errors name (in a
+/// batch, the user's input rather than an intermediate import).
+pub fn process_bytes(
+    bytes: &[u8],
+    origin: &Path,
+    output: &Path,
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+) -> Result<ProcessReport, ProcessError> {
+    let input = origin;
+    let input_sha256 = sha256_hex(bytes);
+    let config_hashes = config_file_hashes(config)?;
+    let (loaded, run) = run_stages(bytes, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
         ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
         other => other,
@@ -246,7 +287,9 @@ pub fn process_file(
 
     let mut metadata = BTreeMap::new();
     metadata.insert("session".to_string(), session_metadata(session));
-    metadata.insert("provenance".to_string(), provenance_metadata(&provenance));
+    let mut provenance_meta = provenance_metadata(&provenance);
+    provenance_meta.extend(config_hashes);
+    metadata.insert("provenance".to_string(), provenance_meta);
     let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
     let written = write_file(output, &sources, &contents)?;
     Ok(ProcessReport { input_sha256, stages: run.stages, warnings: run.warnings, notes: run.notes, written })

@@ -308,7 +308,7 @@ gap_fill_max_s = 0.1           # fill marker gaps up to this long with a cubic s
 cutoff_hz = 6.0                # zero-lag 2nd-order Butterworth cut-off for marker trajectories (Hz)
 marker_model = "auto"          # auto, plug-in-gait-full, plug-in-gait-lower, gait2354, rajagopal, fullbody-2009, or a TOML file
 marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets (m)
-static_trial = ""              # static calibration trial (MCAP, C3D, TRC, ...) for models that build joint centres from it (gait2354, rajagopal); empty: none
+static_trial = ""              # static calibration trial (MCAP, C3D, TRC, ...) for models that build joint centres from it (gait2354, rajagopal), relative to this file's folder; empty: none
 
 [kinetics]
 segment_table = "ae1992"       # body-segment parameters: ae1992 (Ae, Tang & Yokoi 1992) or deleva1996 (de Leva 1996, trunk split at the xiphion, mean omphalion)
@@ -332,7 +332,7 @@ band_pass = true               # zero-lag Butterworth band-pass before rectifica
 band_low_hz = 20.0             # band-pass lower edge (Hz)
 band_high_hz = 450.0           # band-pass upper edge (Hz)
 cutoff_hz = 6.0                # critically damped zero-lag low-pass of the rectified signal (Hz)
-mvc_session = ""               # MCAP session with the MVC trials: each channel divided by its maximum there; empty: by the session maximum (flagged)
+mvc_session = ""               # MCAP session with the MVC trials (relative to this file's folder): each channel divided by its maximum there; empty: by the session maximum (flagged)
 rate_hz = 100.0                # envelope rate when the session has no markers (else the marker rate)
 mains_fraction = 0.5           # a channel with this fraction of its power in 45-65 Hz is floating (mains hum)
 low_frequency_fraction = 0.4   # a channel with this fraction of its power below 20 Hz is floating (drift, no EMG)
@@ -384,7 +384,8 @@ impl Config {
     pub fn from_file_with_stages(path: &Path) -> Result<(Self, bool), ConfigError> {
         let text =
             std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
-        let config = Self::from_toml(&text, &path.display().to_string())?;
+        let mut config = Self::from_toml(&text, &path.display().to_string())?;
+        config.resolve_paths(path.parent().unwrap_or(Path::new("")));
         let names_stages = toml::from_str::<toml::Table>(&text).is_ok_and(|t| t.contains_key("stages"));
         Ok((config, names_stages))
     }
@@ -534,6 +535,18 @@ impl Config {
             return bad(format!("subject.body_mass_kg must be positive, got {m}"));
         }
         Ok(())
+    }
+
+    /// Resolves the file paths the configuration names (`kinematics.static_trial`,
+    /// `emg.mvc_session`) against `base`, the configuration file's folder: a configuration means
+    /// the same files whatever the working directory it is used from.
+    pub fn resolve_paths(&mut self, base: &Path) {
+        for slot in [&mut self.kinematics.static_trial, &mut self.emg.mvc_session] {
+            let p = slot.trim();
+            if !p.is_empty() && Path::new(p).is_relative() && !base.as_os_str().is_empty() {
+                *slot = base.join(p).display().to_string();
+            }
+        }
     }
 
     /// The full configuration as TOML (recorded in the provenance).
