@@ -640,11 +640,8 @@ fn raw_mcap(session: &crate::session::Session) -> Result<Vec<u8>, String> {
     let raw = RawChannels::new(session);
     let mut metadata = BTreeMap::new();
     metadata.insert("session".to_string(), session_metadata(session));
-    let contents = crate::mcap_io::FileContents {
-        start_time_ns: session.meta.start_time_ns,
-        metadata,
-        attachments: Vec::new(),
-    };
+    let contents =
+        crate::mcap_io::FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
     let mut sink = std::io::Cursor::new(Vec::new());
     crate::mcap_io::write_to(&mut sink, &raw.sources(), &contents).map_err(|e| e.to_string())?;
     Ok(sink.into_inner())
@@ -677,8 +674,7 @@ fn run_one(
         let session = import_paths(&s.files, &opts.import).map_err(|e| e.to_string())?;
         raw_mcap(&session).map_err(|e| format!("{}: {e}", origin.display()))?
     };
-    let report =
-        process_bytes(&bytes, &origin, output, config, registry, opts.strict).map_err(|e| e.to_string())?;
+    let report = process_bytes(&bytes, &origin, output, config, registry, opts.strict).map_err(|e| e.to_string())?;
     let mut figures = BTreeMap::new();
     figures.insert("messages".to_string(), report.written.messages as f64);
     Ok(SessionResult {
@@ -864,8 +860,9 @@ pub fn merge_results(dir: &Path, old: Vec<SessionResult>, new: &[SessionResult])
     for r in new {
         let merged = match rows.remove(&row_key(dir, r)) {
             Some(prev) if r.status == Status::Skipped && prev.status != Status::Failed => {
-                let mut figures = prev.figures;
-                figures.extend(r.figures.clone());
+                // The last run's own figures win over those read back from its report.
+                let mut figures = r.figures.clone();
+                figures.extend(prev.figures);
                 SessionResult {
                     status: Status::Skipped,
                     input: r.input.clone(),
