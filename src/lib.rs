@@ -13,6 +13,7 @@ pub mod gait;
 pub mod import;
 pub mod mcap_io;
 pub mod muscle;
+pub mod output;
 pub mod pipeline;
 pub mod process;
 pub mod proto;

@@ -31,6 +31,9 @@ pub enum ProcessError {
     },
     #[error(transparent)]
     Mcap(#[from] McapIoError),
+    /// A non-MCAP input to `process` that the importer rejected.
+    #[error(transparent)]
+    Import(Box<crate::import::ImportError>),
     #[error("emg.mvc_session {path}: {what}")]
     MvcSession { path: std::path::PathBuf, what: String },
     #[error("kinematics.static_trial {path}: {what}")]
@@ -112,11 +115,34 @@ pub fn run_stages(
     strict: bool,
 ) -> Result<(LoadedFile, PipelineRun), ProcessError> {
     let mut loaded = load_bytes(bytes)?;
-    apply_subject_overrides(&mut loaded.session.meta.subject, &config.subject);
-    let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
-    let run = crate::pipeline::run_seeded(&loaded.session, seed, config, registry, strict)
-        .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
+    let run = run_stages_on(&mut loaded.session, config, registry, strict)?;
     Ok((loaded, run))
+}
+
+/// Applies the subject overrides to `session` and runs the configured stages.
+pub fn run_stages_on(
+    session: &mut Session,
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+) -> Result<PipelineRun, ProcessError> {
+    apply_subject_overrides(&mut session.meta.subject, &config.subject);
+    let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
+    crate::pipeline::run_seeded(session, seed, config, registry, strict)
+        .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })
+}
+
+/// The session in `bytes` read from `input`: an MCAP session as written by `biomcap import`, or
+/// any export `biomcap import` reads (imported in memory with the default options).
+fn input_session(input: &Path, bytes: &[u8]) -> Result<Session, ProcessError> {
+    if crate::mcap_io::kind::is_mcap(bytes) {
+        return Ok(load_bytes(bytes).map_err(|e| e.with_path(input))?.session);
+    }
+    if crate::mcap_io::kind::importable_kind(input, bytes).is_none() {
+        crate::mcap_io::kind::require_mcap(input, bytes)?;
+    }
+    crate::import::import_path(input, &crate::import::ImportOptions::default())
+        .map_err(|source| ProcessError::Import(Box::new(source)))
 }
 
 /// A session from `path`: an MCAP session, or any file `import_path` reads.
@@ -216,7 +242,9 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
     v
 }
 
-/// Processes the MCAP session at `input` into `output` (atomically; the input is only read).
+/// Processes the session at `input` into `output` (atomically; the input is only read). The
+/// input is an MCAP session, or any export `biomcap import` reads (imported in memory first); the
+/// provenance's input hash is that of the file given, the import's sources keep their own.
 ///
 /// `strict`: the stages were named by the user (see [`crate::pipeline::run`]).
 pub fn process_file(
@@ -228,12 +256,13 @@ pub fn process_file(
 ) -> Result<ProcessReport, ProcessError> {
     let bytes = std::fs::read(input).map_err(|source| ProcessError::Read { path: input.to_path_buf(), source })?;
     let input_sha256 = sha256_hex(&bytes);
-    let (loaded, run) = run_stages(&bytes, config, registry, strict).map_err(|e| match e {
+    let mut session = input_session(input, &bytes)?;
+    let run = run_stages_on(&mut session, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
         ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
         other => other,
     })?;
-    let session = &loaded.session;
+    let session = &session;
     let provenance = provenance_record(&input_sha256, session, config, &run.stages);
 
     let raw = RawChannels::new(session);

@@ -18,17 +18,30 @@ pub struct ExportArgs {
     /// Output CSV file (default: standard output).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Replace the output if it exists (without it only a derived MCAP file written by
+    /// `biomcap process` is replaced); an input is never replaced.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     let bytes = std::fs::read(&args.file).with_context(|| format!("{}: cannot read", args.file.display()))?;
+    if let Some(path) = &args.output {
+        super::out::check(path, &[args.file.as_path()], args.force)?;
+    }
+    biomcap::mcap_io::kind::require_mcap(&args.file, &bytes)?;
     let ctx = || format!("{}", args.file.display());
     match &args.output {
         None => {
-            let stdout = std::io::stdout();
-            let mut lock = stdout.lock();
-            export_topic(&bytes, &args.topic, &mut lock).with_context(ctx)?;
-            lock.flush().ok();
+            let mut out = std::io::BufWriter::new(super::out::Stdout::default());
+            let result = export_topic(&bytes, &args.topic, &mut out).map(|_| ()).and_then(|()| {
+                out.flush().map_err(|e| biomcap::mcap_io::McapIoError::Io { path: "<stdout>".into(), source: e })
+            });
+            // A closed pipe (`| head`) ends the export quietly.
+            if out.get_ref().broken {
+                return Ok(ExitCode::SUCCESS);
+            }
+            result.with_context(ctx)?;
         }
         Some(path) => {
             let mut tmp = biomcap::mcap_io::writer::temp_beside(path)

@@ -64,6 +64,9 @@ pub struct PredictArgs {
     /// Write the motor-unit curves (M_uc, M_A, M_F vs time) to this SVG file.
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Replace the SVG file if it exists.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `fatigue fit`.
@@ -85,12 +88,14 @@ pub struct FitArgs {
     /// Write measured vs fitted force to this SVG file.
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Replace the SVG file if it exists (never the input).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs a fatigue subcommand and prints its report to stdout.
 pub fn run(args: &FatigueArgs) -> anyhow::Result<()> {
-    print!("{}", run_to_string(args)?);
-    Ok(())
+    super::out::print(&run_to_string(args)?)
 }
 
 /// Runs a fatigue subcommand (writing any requested SVG) and returns the report text.
@@ -116,10 +121,13 @@ pub fn predict_request(a: &PredictArgs) -> anyhow::Result<PredictRequest> {
 }
 
 fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
+    if let Some(path) = &a.svg {
+        super::out::check(path, &[], a.force)?;
+    }
     let report = predict::predict_report(&predict_request(a)?)?;
     if let Some(path) = &a.svg {
         let svg = predict::curves_svg(&report)?;
-        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+        super::out::write_file(path, svg.as_bytes(), &[], a.force)?;
     }
     Ok(if a.json { predict::render_json(&report)? + "\n" } else { predict::render_text(&report) })
 }
@@ -152,6 +160,10 @@ fn dynamometer_series(path: &std::path::Path, label: Option<&str>) -> anyhow::Re
 }
 
 fn run_fit(a: &FitArgs) -> anyhow::Result<String> {
+    let inputs: Vec<&std::path::Path> = a.session.iter().chain(&a.csv).map(PathBuf::as_path).collect();
+    if let Some(path) = &a.svg {
+        super::out::check(path, &inputs, a.force)?;
+    }
     let (series, source) = match (&a.session, &a.csv) {
         (Some(p), _) => (dynamometer_series(p, a.label.as_deref())?, p.display().to_string()),
         (None, Some(csv)) => {
@@ -165,7 +177,7 @@ fn run_fit(a: &FitArgs) -> anyhow::Result<String> {
         .with_context(|| format!("fitting the Liu model to {source}"))?;
     if let Some(path) = &a.svg {
         let svg = fit::fit_plot_svg(&series.time, &series.force, &report);
-        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+        super::out::write_file(path, svg.as_bytes(), &inputs, a.force)?;
     }
     Ok(if a.json { render_fit_json(&report)? + "\n" } else { render_fit_text(&report) })
 }

@@ -28,12 +28,18 @@ pub struct ImportArgs {
     /// Vertical force (N) below which the centre of pressure is marked invalid.
     #[arg(long, default_value_t = 20.0)]
     pub cop_threshold: f64,
+    /// Replace the output if it exists (without it only a derived MCAP file written by
+    /// `biomcap process` is replaced); an input is never replaced.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
     if !(args.cop_threshold.is_finite() && args.cop_threshold >= 0.0) {
         anyhow::bail!("--cop-threshold must be a non-negative number of newtons, got {}", args.cop_threshold);
     }
+    let inputs: Vec<&std::path::Path> = args.inputs.iter().map(PathBuf::as_path).collect();
+    super::out::check(&args.output, &inputs, args.force)?;
     let opts = ImportOptions { cop_threshold: Newtons(args.cop_threshold) };
     let session = match (args.inputs.as_slice(), &args.offsets) {
         ([one], None) => import_path(one, &opts)?,

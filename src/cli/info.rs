@@ -19,11 +19,12 @@ pub struct InfoArgs {
 
 pub fn run(args: &InfoArgs) -> anyhow::Result<ExitCode> {
     let bytes = std::fs::read(&args.file).with_context(|| format!("{}: cannot read", args.file.display()))?;
+    biomcap::mcap_io::kind::require_mcap(&args.file, &bytes)?;
     let info = inspect(&bytes).with_context(|| format!("{}", args.file.display()))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&info)?);
+        super::out::print(&(serde_json::to_string_pretty(&info)? + "\n"))?;
     } else {
-        print!("{}", render(&args.file, &info));
+        super::out::print(&render(&args.file, &info))?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -6,6 +6,7 @@ pub mod export;
 pub mod fatigue;
 pub mod import;
 pub mod info;
+pub mod out;
 pub mod process;
 pub mod report;
 pub mod synth;

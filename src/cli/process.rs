@@ -8,7 +8,8 @@ use biomcap::process::process_file;
 
 #[derive(Debug, clap::Args)]
 pub struct ProcessArgs {
-    /// The session to process (an MCAP file written by `biomcap import`).
+    /// The session to process: an MCAP file written by `biomcap import`, or any export
+    /// `biomcap import` reads (.c3d, .csv, .trc, …), imported in memory first.
     pub input: PathBuf,
     /// Output MCAP file (raw channels, derived channels, provenance).
     #[arg(short, long)]
@@ -23,6 +24,10 @@ pub struct ProcessArgs {
     /// `fatigue.repetitions`; the rest between loops is `fatigue.rest_between_s`).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=biomcap::pipeline::config::MAX_FATIGUE_REPETITIONS as i64))]
     pub repeat: Option<u32>,
+    /// Replace the output if it exists (without it only a derived MCAP file written by
+    /// `biomcap process` is replaced); an input is never replaced.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &ProcessArgs) -> anyhow::Result<ExitCode> {
@@ -37,9 +42,7 @@ pub fn run(args: &ProcessArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.repeat {
         config.fatigue.repetitions = n;
     }
-    if args.output == args.input {
-        anyhow::bail!("{}: the output must not replace the input", args.output.display());
-    }
+    super::out::check(&args.output, &[args.input.as_path()], args.force)?;
     let registry = biomcap::stages::registry();
     let report = process_file(&args.input, &args.output, &config, &registry, strict)?;
     for w in &report.warnings {

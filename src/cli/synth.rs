@@ -62,6 +62,9 @@ pub struct LiftingArgs {
     /// Output folder.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Replace lift files that exist (without it only derived MCAP files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -71,6 +74,9 @@ pub struct SummaryArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Replace `lift_moments.svg` and `lift_muscles.svg` if they exist.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &SynthArgs) -> anyhow::Result<ExitCode> {
@@ -101,6 +107,10 @@ fn posture(a: &LiftingArgs) -> anyhow::Result<Posture> {
 fn lifting(a: &LiftingArgs) -> anyhow::Result<ExitCode> {
     let posture = posture(a)?;
     std::fs::create_dir_all(&a.output).with_context(|| format!("{}: cannot create", a.output.display()))?;
+    let inputs: Vec<&std::path::Path> = a.from.iter().chain(&a.posture).map(PathBuf::as_path).collect();
+    for &s in &a.s {
+        super::out::check(&a.output.join(lift_file_name(s)), &inputs, a.force)?;
+    }
     for &s in &a.s {
         let spec = LiftSpec {
             posture: posture.clone(),
@@ -140,15 +150,13 @@ fn summary(a: &SummaryArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("{}", p.display()))?;
         summaries.push(summary);
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&summaries)?);
-    } else {
-        print!("{}", table_text(&summaries));
+    let inputs: Vec<&std::path::Path> = files.iter().map(|(_, p)| p.as_path()).collect();
+    for name in ["lift_moments.svg", "lift_muscles.svg"] {
+        super::out::check(&a.dir.join(name), &inputs, a.force)?;
     }
     let write = |name: &str, svg: String| -> anyhow::Result<()> {
         let path = a.dir.join(name);
-        biomcap::mcap_io::writer::write_bytes_atomically(&path, svg.as_bytes())
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        super::out::write_file(&path, svg.as_bytes(), &inputs, a.force)?;
         eprintln!("wrote {}", path.display());
         Ok(())
     };
@@ -156,6 +164,11 @@ fn summary(a: &SummaryArgs) -> anyhow::Result<ExitCode> {
     match fig_4_17_svg(&summaries) {
         Some(svg) => write("lift_muscles.svg", svg)?,
         None => eprintln!("no muscle forces (the muscles stage is not built in): lift_muscles.svg not written"),
+    }
+    if a.json {
+        super::out::print(&(serde_json::to_string_pretty(&summaries)? + "\n"))?;
+    } else {
+        super::out::print(&table_text(&summaries))?;
     }
     Ok(ExitCode::SUCCESS)
 }

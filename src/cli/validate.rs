@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use biomcap::pipeline::Config;
-use biomcap::validate::grf::{format_table, validate_session, write_svgs};
+use biomcap::validate::grf::{format_table, svg_files, validate_session};
 
 #[derive(Debug, clap::Args)]
 pub struct ValidateArgs {
@@ -43,6 +43,10 @@ pub struct EmgArgs {
     /// `CHANNEL=MUSCLE` or `CHANNEL=side/MUSCLE`, repeatable; after the configuration's entries.
     #[arg(long = "map")]
     pub map: Vec<String>,
+    /// Replace output files that exist (without it only a derived MCAP file written by
+    /// `biomcap process` is replaced); an input is never replaced.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -58,6 +62,10 @@ pub struct GrfArgs {
     /// Configuration file (TOML); `[grf_estimate]` selects the split and the event method.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replace output files that exist (without it only a derived MCAP file written by
+    /// `biomcap process` is replaced); an input is never replaced.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &ValidateArgs) -> anyhow::Result<ExitCode> {
@@ -78,15 +86,15 @@ fn emg(args: &EmgArgs) -> anyhow::Result<ExitCode> {
     entries.extend(emg::parse_map(&config.activation.emg_map)?);
     let v = emg::validate_file(&args.input, &entries)?;
     let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { emg::format_table(&v) };
-    if std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes()).is_err() {
-        return Ok(ExitCode::SUCCESS);
-    }
-    if let Some(dir) = &args.svg {
+    let svgs = args.svg.as_ref().map(|dir| {
         let stem = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "emg".into());
         let stem = stem.trim_end_matches(".derived").to_string();
-        let written = emg::write_svgs(&v, dir, &stem)?;
-        eprintln!("wrote {} plots to {}", written.len(), dir.display());
+        (dir, emg::svg_files(&v, &stem))
+    });
+    if let Some((dir, files)) = &svgs {
+        write_svg_files(dir, files, &args.input, args.force)?;
     }
+    super::out::print(&text)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -105,14 +113,32 @@ fn grf(args: &GrfArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { format_table(&v) };
-    // A closed pipe (`| head`) ends the output quietly.
-    if std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes()).is_err() {
-        return Ok(ExitCode::SUCCESS);
-    }
     if let Some(dir) = &args.svg {
         let stem = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "grf".into());
-        let written = write_svgs(&v, dir, &stem)?;
-        eprintln!("wrote {} plots to {}", written.len(), dir.display());
+        write_svg_files(dir, &svg_files(&v, &stem), &args.input, args.force)?;
     }
+    // A closed pipe (`| head`) ends the output quietly.
+    super::out::print(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `(file name, SVG)` pairs into `dir`: every output checked first (an existing plot is
+/// replaced only with `--force`), then each written atomically (a link at its path is replaced).
+fn write_svg_files(
+    dir: &std::path::Path,
+    files: &[(String, String)],
+    input: &std::path::Path,
+    force: bool,
+) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let paths: Vec<PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
+    for p in &paths {
+        super::out::check(p, &[input], force)?;
+    }
+    for (p, (_, svg)) in paths.iter().zip(files) {
+        super::out::write_file(p, svg.as_bytes(), &[input], true)?;
+    }
+    eprintln!("wrote {} plots to {}", paths.len(), dir.display());
+    Ok(())
 }

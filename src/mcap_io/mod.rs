@@ -5,6 +5,7 @@ pub mod channels;
 pub mod export;
 pub mod fatigue_channels;
 pub mod inspect;
+pub mod kind;
 pub mod loader;
 pub mod muscle_channels;
 pub mod schema;

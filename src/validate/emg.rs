@@ -423,6 +423,19 @@ pub fn format_table(v: &EmgValidation) -> String {
 pub fn write_svgs(v: &EmgValidation, dir: &Path, stem: &str) -> std::io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let mut written = Vec::new();
+    for (name, svg) in svg_files(v, stem) {
+        let path = dir.join(name);
+        // Temporary file and rename: a symbolic link at the path is replaced, not written through.
+        crate::mcap_io::writer::write_bytes_atomically(&path, svg.as_bytes())?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The plots of [`write_svgs`] as `(file name, SVG)` pairs, for a caller that checks each
+/// output before writing.
+pub fn svg_files(v: &EmgValidation, stem: &str) -> Vec<(String, String)> {
+    let mut files = Vec::new();
     for row in &v.rows {
         let Some(m) = &row.mapping else { continue };
         let mut series = Vec::new();
@@ -442,11 +455,9 @@ pub fn write_svgs(v: &EmgValidation, dir: &Path, stem: &str) -> std::io::Result<
         let title = format!("{}: EMG {} vs {}/{} activation", stem, row.channel, m.side, m.muscle);
         let svg = line_plot(&title, "time (s)", "activation, envelope (normalised)", &series);
         let safe: String = row.channel.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-        let path = dir.join(format!("{stem}_emg_{safe}.svg"));
-        std::fs::write(&path, svg)?;
-        written.push(path);
+        files.push((format!("{stem}_emg_{safe}.svg"), svg));
     }
-    Ok(written)
+    files
 }
 
 #[cfg(test)]

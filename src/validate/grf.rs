@@ -278,8 +278,21 @@ pub fn body_mass_from_plates(
 
 /// Writes one SVG per axis (`{stem}_{side}_{start}_{axis}.svg`): estimated against measured.
 pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::io::Result<Vec<std::path::PathBuf>> {
-    use crate::fatigue::plot::{Series, line_plot};
     std::fs::create_dir_all(dir)?;
+    let mut out = Vec::new();
+    for (name, svg) in svg_files(v, stem) {
+        let path = dir.join(name);
+        // Temporary file and rename: a symbolic link at the path is replaced, not written through.
+        crate::mcap_io::writer::write_bytes_atomically(&path, svg.as_bytes())?;
+        out.push(path);
+    }
+    Ok(out)
+}
+
+/// The plots of [`write_svgs`] as `(file name, SVG)` pairs, for a caller that checks each
+/// output before writing.
+pub fn svg_files(v: &GrfValidation, stem: &str) -> Vec<(String, String)> {
+    use crate::fatigue::plot::{Series, line_plot};
     let mut out = Vec::new();
     for st in &v.stances {
         for (a, axis) in ["anteroposterior", "mediolateral", "vertical"].iter().enumerate() {
@@ -291,12 +304,10 @@ pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::
             ];
             let title = format!("{stem} {} foot, {axis} ground reaction", st.side);
             let svg = line_plot(&title, "time (s)", "force (N)", &series);
-            let path = dir.join(format!("{stem}_{}_{}_{}_{axis}.svg", v.split, st.side, (st.start_s * 1000.0).round()));
-            std::fs::write(&path, svg)?;
-            out.push(path);
+            out.push((format!("{stem}_{}_{}_{}_{axis}.svg", v.split, st.side, (st.start_s * 1000.0).round()), svg));
         }
     }
-    Ok(out)
+    out
 }
 
 /// Why a session could not be validated.
