@@ -194,3 +194,210 @@ fn info_reports_channels_subject_events() {
     assert_eq!(m.items, Some(2));
     assert!((info.duration_s - 0.49).abs() < 1e-9);
 }
+
+/// Dumps every message of an MCAP file, decoded by the Python `mcap_protobuf` reader from the
+/// file's own schemas: one JSON line per message with its topic, log time, its scalar leaves
+/// (`values`, all as strings: floats by `repr` so NaN and infinities survive JSON, booleans 1/0,
+/// text as is; a repeated item's label field left out, as export makes it the column name) and, for
+/// packed blocks (a `sample_rate` field and repeated numeric fields), the repeated arrays apart.
+const DUMP_PY: &str = r#"
+import json, sys
+from mcap.reader import SeekingReader
+from mcap_protobuf.decoder import DecoderFactory
+from google.protobuf.descriptor import FieldDescriptor as FD
+
+def rep(fd):
+    # protobuf 7 has `is_repeated`; older versions only the label.
+    return fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == FD.LABEL_REPEATED
+
+def num(v):
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    return None
+
+def label_field(msg):
+    # The field export uses as a repeated item's label (its column prefix, not a cell).
+    for f in ("key", "name", "model"):
+        if f in msg.DESCRIPTOR.fields_by_name and getattr(msg, f) != "":
+            return f
+    return None
+
+def leaves(msg, out, top, skip=None):
+    for fd in msg.DESCRIPTOR.fields:
+        if (top and fd.name == "time_s") or fd.name == skip:
+            continue
+        v = getattr(msg, fd.name)
+        if fd.type == FD.TYPE_MESSAGE and fd.message_type.GetOptions().map_entry:
+            for k in v:
+                x = v[k]
+                if hasattr(x, "DESCRIPTOR"):
+                    leaves(x, out, False)
+                elif num(x) is not None:
+                    out.append(num(x))
+        elif rep(fd):
+            for x in v:
+                if fd.type == FD.TYPE_MESSAGE:
+                    leaves(x, out, False, label_field(x))
+                elif fd.type == FD.TYPE_STRING:
+                    out.append(x)
+                elif num(x) is not None:
+                    out.append(num(x))
+        elif fd.type == FD.TYPE_MESSAGE:
+            if msg.HasField(fd.name):
+                leaves(v, out, False)
+        elif fd.type == FD.TYPE_STRING:
+            out.append(v)
+        elif fd.type != FD.TYPE_BYTES and num(v) is not None:
+            out.append(num(v))
+
+def is_block(d):
+    names = {f.name: f for f in d.fields}
+    rate = names.get("sample_rate")
+    if rate is None or rep(rate) or rate.type not in (FD.TYPE_DOUBLE, FD.TYPE_FLOAT):
+        return False
+    return any(rep(f) and f.type != FD.TYPE_MESSAGE for f in d.fields)
+
+with open(sys.argv[1], "rb") as f, open(sys.argv[2], "w") as out:
+    r = SeekingReader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages(log_time_order=False):
+        rec = {"topic": channel.topic, "log_time": message.log_time}
+        if is_block(m.DESCRIPTOR):
+            rec["arrays"] = {fd.name: [num(x) for x in getattr(m, fd.name)]
+                             for fd in m.DESCRIPTOR.fields
+                             if rep(fd) and fd.type != FD.TYPE_MESSAGE}
+            rec["rate"] = m.sample_rate
+            single = []
+            for fd in m.DESCRIPTOR.fields:
+                if rep(fd) or fd.name in ("time_s", "sample_rate"):
+                    continue
+                v = getattr(m, fd.name)
+                if fd.type == FD.TYPE_MESSAGE:
+                    if m.HasField(fd.name):
+                        leaves(v, single, False)
+                elif fd.type not in (FD.TYPE_STRING, FD.TYPE_BYTES):
+                    single.append(num(v))
+            rec["single"] = single
+        else:
+            vals = []
+            leaves(m, vals, True)
+            rec["values"] = vals
+        out.write(json.dumps(rec) + "\n")
+"#;
+
+/// Numbers of a CSV row (empty cells and text left out).
+fn row_numbers(row: &csv::StringRecord, from: usize) -> Vec<f64> {
+    row.iter().skip(from).filter_map(|c| c.parse::<f64>().ok()).collect()
+}
+
+/// The leaves of a message that read as numbers (numeric fields, and text that looks like one,
+/// as the CSV's cells are read).
+fn parse_all(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().filter_map(|x| x.as_str().unwrap().parse::<f64>().ok()).collect()
+}
+
+/// Whether two multisets of numbers are equal (NaN left out: invalid values are empty cells),
+/// to the precision of an f32 field.
+fn same_numbers(mut a: Vec<f64>, mut b: Vec<f64>) -> Result<(), String> {
+    a.retain(|x| !x.is_nan());
+    b.retain(|x| !x.is_nan());
+    if a.len() != b.len() {
+        return Err(format!("{} numbers in the CSV, {} in the message", a.len(), b.len()));
+    }
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    for (x, y) in a.iter().zip(&b) {
+        let close = x == y || (x - y).abs() <= 1e-6 * x.abs().max(y.abs());
+        if !close {
+            return Err(format!("CSV has {x} where the message has {y}"));
+        }
+    }
+    Ok(())
+}
+
+/// Issue 17, item 4: a processed real session (PiG FlatFoot, every default stage), every topic
+/// decoded by the Python reader and exported to CSV: each message is one row (or, for packed
+/// blocks, one row per sample) and the row holds every number of the message, so no value that
+/// reaches the file is missing from the export (before, muscle columns keyed by the short name
+/// kept 15 of 34 muscles: left and right, thigh and lower leg shared `GMAX.value`, …).
+#[test]
+fn export_holds_every_value_of_every_topic_of_a_processed_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_logs/PiG_Motion-FlatFoot-Full.c3d");
+    let derived = dir.path().join("s.derived.mcap");
+    let registry = biomcap::stages::registry();
+    biomcap::process::process_file(&sample, &derived, &biomcap::pipeline::Config::default(), &registry, false).unwrap();
+
+    let dump = dir.path().join("dump.jsonl");
+    let py = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-check/bin/python");
+    let o = std::process::Command::new(py).arg("-c").arg(DUMP_PY).arg(&derived).arg(&dump).output().unwrap();
+    assert!(o.status.success(), "python dump failed: {}", String::from_utf8_lossy(&o.stderr));
+    let mut by_topic: std::collections::BTreeMap<String, Vec<serde_json::Value>> = Default::default();
+    for line in std::fs::read_to_string(&dump).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        by_topic.entry(v["topic"].as_str().unwrap().to_string()).or_default().push(v);
+    }
+    for t in ["/muscles/activation/coordination_control", "/fatigue/static_optimisation", "/muscles/activation_info"] {
+        assert!(by_topic.contains_key(t), "the processed file lacks {t}");
+    }
+
+    let bytes = std::fs::read(&derived).unwrap();
+    let mut checked_values = 0usize;
+    for (topic, messages) in &by_topic {
+        let mut csv_bytes = Vec::new();
+        export_topic(&bytes, topic, &mut csv_bytes).unwrap();
+        let mut reader = csv::ReaderBuilder::new().flexible(false).from_reader(csv_bytes.as_slice());
+        let header = reader.headers().unwrap().clone();
+        let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+        let col = |name: &str| header.iter().position(|h| h == name);
+        let time = |r: &csv::StringRecord| r[0].parse::<f64>().unwrap();
+        let mut row = 0usize;
+        for (i, m) in messages.iter().enumerate() {
+            let log_time = m["log_time"].as_u64().unwrap();
+            let t0 = messages[0]["log_time"].as_u64().unwrap();
+            let msg_time = (log_time - t0) as f64 / 1e9;
+            let first = row;
+            if let Some(arrays) = m["arrays"].as_object() {
+                let n = arrays.values().map(|a| a.as_array().unwrap().len()).max().unwrap_or(0);
+                let rate = m["rate"].as_f64().unwrap();
+                for (field, values) in arrays {
+                    let c = col(field).unwrap_or_else(|| panic!("{topic}: no column {field} in {header:?}"));
+                    for (k, v) in parse_all(values).into_iter().enumerate() {
+                        let r = &rows[first + k];
+                        let cell = r[c].parse::<f64>().unwrap_or(f64::NAN);
+                        assert!(
+                            cell == v || (cell.is_nan() && v.is_nan()),
+                            "{topic} message {i} sample {k}: {field} is {:?} in the CSV, {v} in the file",
+                            &r[c]
+                        );
+                        let expected = msg_time + if rate > 0.0 { k as f64 / rate } else { 0.0 };
+                        assert!((time(r) - time(&rows[0]) - expected).abs() < 1e-6, "{topic}: sample {k} time");
+                        checked_values += 1;
+                    }
+                }
+                // The singular fields repeat the first sample: every one of them is in that row.
+                let first_row = row_numbers(&rows[first], 1);
+                for v in parse_all(&m["single"]).into_iter().filter(|v| !v.is_nan()) {
+                    assert!(
+                        first_row.iter().any(|x| (x - v).abs() <= 1e-9 * v.abs().max(1.0)),
+                        "{topic} message {i}: {v} (a singular field) is not in its first sample's row"
+                    );
+                }
+                row += n;
+            } else {
+                let r = rows.get(row).unwrap_or_else(|| panic!("{topic}: {} rows for more messages", rows.len()));
+                assert!((time(r) - time(&rows[0]) - msg_time).abs() < 1e-6, "{topic} message {i}: row time");
+                let want = parse_all(&m["values"]);
+                checked_values += want.len();
+                if let Err(e) = same_numbers(row_numbers(r, 1), want) {
+                    panic!("{topic} message {i}: {e}\nheader: {header:?}");
+                }
+                row += 1;
+            }
+        }
+        assert_eq!(rows.len(), row, "{topic}: CSV rows against the file's messages");
+    }
+    assert!(checked_values > 100_000, "only {checked_values} values checked");
+    eprintln!("{} topics, {checked_values} values checked", by_topic.len());
+}

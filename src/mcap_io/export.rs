@@ -2,9 +2,10 @@
 //!
 //! Works on any protobuf channel, decoding with the schema stored in the file. The first column is
 //! `time_s`, seconds from the session start (from the `/session` record, else the topic's first
-//! message). Then one column per scalar field, named by its dotted path. Repeated messages that
-//! carry a `name` field are keyed by that name (`LASI.x`, `LASI.valid`, …), other repeated items
-//! by index. Packed blocks (a message with a `sample_rate` and repeated numeric fields, such as
+//! message). Then one column per scalar field, named by its dotted path. Repeated messages are keyed by their unique
+//! `key` (`left/thigh/GMAX.value`), else their `name` (`LASI.x`, `LASI.valid`, …), else their
+//! `model`, other repeated items by index; a label met twice in one message gets `#2`, … so no
+//! value is lost to another's column. Packed blocks (a message with a `sample_rate` and repeated numeric fields, such as
 //! `/forceplate/<n>` and `/analog/<name>`) are unpacked into one row per sample. Invalid values
 //! (NaN) are empty cells; booleans are 1/0.
 
@@ -62,8 +63,27 @@ fn is_scalar_kind(k: &Kind) -> bool {
     !matches!(k, Kind::Message(_))
 }
 
+/// Fields that name a repeated message item, by priority: the unique key of a muscle
+/// (`left/thigh/GMAX`), then a name (`LASI`), then a model (`coordination_control`).
+const ITEM_KEY_FIELDS: [&str; 3] = ["key", "name", "model"];
+
+/// The label of a repeated item and the field it came from: its first non-empty
+/// [`ITEM_KEY_FIELDS`] field, if any.
+fn item_label(m: &DynamicMessage) -> Option<(String, &'static str)> {
+    ITEM_KEY_FIELDS.iter().find_map(|f| match m.get_field_by_name(f).as_deref() {
+        Some(Value::String(n)) if !n.is_empty() => Some((n.clone(), *f)),
+        _ => None,
+    })
+}
+
 /// Flattens `msg` into `(column path, cell)` pairs.
+///
+/// A repeated message item is keyed by its [`item_label`] (its `key`, else `name`, else
+/// `model`), else by its index. Labels are made unique within the message: a label met again
+/// (two markers of one name, or the same name in two lists) gets `#2`, `#3`, … so that no value
+/// overwrites another's column.
 fn flatten(msg: &DynamicMessage, prefix: &str, top: bool, out: &mut Vec<(String, String)>) {
+    let mut seen: HashMap<String, usize> = HashMap::new();
     for fd in msg.descriptor().fields() {
         let name = fd.name();
         if top && name == "time_s" {
@@ -92,11 +112,14 @@ fn flatten(msg: &DynamicMessage, prefix: &str, top: bool, out: &mut Vec<(String,
                 for (i, item) in items.iter().enumerate() {
                     match item {
                         Value::Message(m) => {
-                            let key = match m.get_field_by_name("name").as_deref() {
-                                Some(Value::String(n)) if !n.is_empty() => format!("{prefix}{n}."),
-                                _ => format!("{path}.{i}."),
+                            let (label, skip) = match item_label(m) {
+                                Some((n, field)) => (format!("{prefix}{n}"), Some(field)),
+                                None => (format!("{path}.{i}"), None),
                             };
-                            flatten_without_name(m, &key, out);
+                            let count = seen.entry(label.clone()).or_insert(0);
+                            *count += 1;
+                            let key = if *count == 1 { format!("{label}.") } else { format!("{label}#{count}.") };
+                            flatten_item(m, &key, skip, out);
                         }
                         other => {
                             if let Some(c) = cell(other) {
@@ -116,11 +139,12 @@ fn flatten(msg: &DynamicMessage, prefix: &str, top: bool, out: &mut Vec<(String,
     }
 }
 
-/// Like [`flatten`], skipping the `name` field used as the key.
-fn flatten_without_name(msg: &DynamicMessage, prefix: &str, out: &mut Vec<(String, String)>) {
+/// Like [`flatten`], skipping the field used as the item's label.
+fn flatten_item(msg: &DynamicMessage, prefix: &str, skip: Option<&str>, out: &mut Vec<(String, String)>) {
     let start = out.len();
     flatten(msg, prefix, false, out);
-    let name_col = format!("{prefix}name");
+    let Some(skip) = skip else { return };
+    let name_col = format!("{prefix}{skip}");
     let mut k = start;
     while k < out.len() {
         if out[k].0 == name_col {
