@@ -176,7 +176,8 @@ fn missing_marker_and_measurement_are_named() {
     let err = compute(&model, &m, &subject, &BTreeMap::new(), None).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "marker model plug-in-gait-lower needs subject measurement LeftKneeWidth (or config override subject.knee_width_left)"
+        "marker model plug-in-gait-lower needs subject measurements the session does not have: LeftKneeWidth (set \
+         subject.knee_width_left_m in the configuration)"
     );
     // The override fills it, and wins over the subject.
     let mut ov = BTreeMap::new();
@@ -231,4 +232,36 @@ fn model_selection_prefers_the_most_complete_model() {
     ];
     assert_eq!(select_model(&models, &names(&fb)).unwrap().name, "fullbody-2009");
     assert!(select_model(&models, &names(&["LASI", "RASI"])).is_none());
+}
+
+/// Issue 17, item 10: every missing measurement in one error (not one per run), each with a
+/// configuration key that exists: setting exactly those keys in a configuration file makes the
+/// model run.
+#[test]
+fn missing_measurements_come_together_with_keys_that_exist() {
+    let model = builtin("plug-in-gait-lower").unwrap().unwrap();
+    let mut subject = pig_subject();
+    subject.knee_width_left = None;
+    subject.ankle_width_right = None;
+    subject.leg_length_left = None;
+    let m = series(&PIG_LOWER, &[standing()]);
+    let err = compute(&model, &m, &subject, &BTreeMap::new(), None).unwrap_err();
+    let ModelError::MissingMeasurement { missing, .. } = &err else { panic!("{err}") };
+    let mut names: Vec<&str> = missing.iter().map(|m| m.vsk_name.as_str()).collect();
+    names.sort();
+    assert_eq!(names, ["LeftKneeWidth", "LeftLegLength", "RightAnkleWidth"], "{err}");
+    for m in missing {
+        assert!(err.to_string().contains(&m.config_key), "{err}");
+    }
+    // The keys named are real configuration keys (`deny_unknown_fields` would refuse others).
+    let toml: String = missing.iter().map(|m| format!("{} = 0.1\n", m.config_key)).collect();
+    let config = biomcap::pipeline::Config::from_toml(&toml, "test.toml").unwrap();
+    biomcap::process::apply_subject_overrides(&mut subject, &config.subject);
+    compute(&model, &m, &subject, &BTreeMap::new(), None).unwrap();
+
+    // A measurement without a typed key is named under [subject.other] by its PROCESSING name.
+    let other = biomcap::body::marker_model::Measurement::ShoulderOffset(Side::Right);
+    assert_eq!(other.config_key(), "subject.other.RShoulderOffset");
+    let config = biomcap::pipeline::Config::from_toml("subject.other.RShoulderOffset = 0.05\n", "t.toml").unwrap();
+    assert_eq!(config.subject.other["RShoulderOffset"], 0.05);
 }

@@ -128,6 +128,22 @@ pub const BUILTIN_MODELS: [(&str, &str); 6] = [
     ("sagittal-lift.toml", include_str!("../../models/sagittal-lift.toml")),
 ];
 
+/// A subject measurement a model needs and nobody gave.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissingMeasurement {
+    /// The Plug-in Gait VSK name (`LeftKneeWidth`).
+    pub vsk_name: String,
+    /// The configuration key that sets it (`subject.knee_width_left_m`,
+    /// `subject.other.RShoulderOffset`), as `biomcap config --default` documents.
+    pub config_key: String,
+}
+
+fn format_missing(m: &[MissingMeasurement]) -> String {
+    let parts: Vec<String> =
+        m.iter().map(|m| format!("{} (set {} in the configuration)", m.vsk_name, m.config_key)).collect();
+    parts.join(", ")
+}
+
 /// What went wrong reading or applying a marker model.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ModelError {
@@ -137,8 +153,10 @@ pub enum ModelError {
     Invalid { model: String, message: String },
     #[error("marker model {model} needs marker {marker} (for {needed_by}), which the file does not have")]
     MissingMarker { model: String, marker: String, needed_by: String },
-    #[error("marker model {model} needs subject measurement {vsk_name} (or config override subject.{key})")]
-    MissingMeasurement { model: String, vsk_name: String, key: String },
+    /// Every measurement the model needs that neither the session nor the configuration gives,
+    /// each with the configuration key that sets it.
+    #[error("marker model {model} needs subject measurements the session does not have: {}", format_missing(.missing))]
+    MissingMeasurement { model: String, missing: Vec<MissingMeasurement> },
     #[error("marker model {model}: point {point} needs a static calibration trial (cluster)")]
     NeedsCalibration { model: String, point: String },
     #[error("marker model {model}: calibration of {point} failed: {message}")]
@@ -582,6 +600,18 @@ impl Measurement {
         }
     }
 
+    /// The configuration key that sets this measurement: a typed `[subject]` key
+    /// (`subject.knee_width_left_m`) where there is one, else its PROCESSING name under
+    /// `[subject.other]` (`subject.other.RShoulderOffset`).
+    pub fn config_key(self) -> String {
+        match self {
+            Measurement::LegLength(_) | Measurement::KneeWidth(_) | Measurement::AnkleWidth(_) => {
+                format!("subject.{}_m", self.key())
+            }
+            _ => format!("subject.other.{}", self.processing_name()),
+        }
+    }
+
     fn value_in(self, s: &Subject) -> Option<f64> {
         let typed = match self {
             Measurement::LegLength(Side::Left) => s.leg_length_left,
@@ -606,6 +636,9 @@ struct Measurements<'a> {
     subject: &'a Subject,
     overrides: &'a BTreeMap<String, f64>,
     used: BTreeMap<String, f64>,
+    /// Measurements asked for and not found, in the order first asked: reported together, so
+    /// one run names every value to add.
+    missing: Vec<Measurement>,
 }
 
 impl Measurements<'_> {
@@ -619,14 +652,32 @@ impl Measurements<'_> {
             .or_else(|| m.value_in(self.subject))
     }
 
+    /// The measurement's value; a missing one is recorded (see [`Measurements::check`]) and
+    /// stands in as NaN, so that evaluation goes on and finds every other missing one.
     fn get(&mut self, m: Measurement) -> Result<f64, ModelError> {
-        let v = self.lookup(m).ok_or_else(|| ModelError::MissingMeasurement {
-            model: self.model.to_string(),
-            vsk_name: m.vsk_name(),
-            key: m.key(),
-        })?;
+        let Some(v) = self.lookup(m) else {
+            if !self.missing.contains(&m) {
+                self.missing.push(m);
+            }
+            return Ok(f64::NAN);
+        };
         self.used.insert(m.key(), v);
         Ok(v)
+    }
+
+    /// `result`, unless measurements were missing: then the error naming all of them.
+    fn check<T>(&self, result: Result<T, ModelError>) -> Result<T, ModelError> {
+        if self.missing.is_empty() {
+            return result;
+        }
+        Err(ModelError::MissingMeasurement {
+            model: self.model.to_string(),
+            missing: self
+                .missing
+                .iter()
+                .map(|m| MissingMeasurement { vsk_name: m.vsk_name(), config_key: m.config_key() })
+                .collect(),
+        })
     }
 
     /// `get`, or `default` when the subject has no value (recorded as used either way).
@@ -1140,7 +1191,7 @@ fn evaluator<'a>(
     Ok(Evaluator {
         model,
         markers,
-        meas: Measurements { model: &model.name, subject, overrides, used: BTreeMap::new() },
+        meas: Measurements { model: &model.name, subject, overrides, used: BTreeMap::new(), missing: Vec::new() },
         radius: marker_radius(model, subject, overrides),
         points: BTreeMap::new(),
         frames: BTreeMap::new(),
@@ -1177,7 +1228,8 @@ pub fn compute(
     let names: BTreeSet<&str> = markers.names.iter().map(String::as_str).collect();
     let plan = resolve_plan(model, &names, calibration, false)?;
     let mut ev = evaluator(model, markers, subject, overrides, calibration)?;
-    run(&mut ev, &plan)?;
+    let ran = run(&mut ev, &plan);
+    ev.meas.check(ran)?;
     let mut joint_names: Vec<String> = vec![];
     for p in model.points.iter().filter(|p| p.joint) {
         if !joint_names.contains(&p.name) {
@@ -1196,7 +1248,8 @@ pub fn compute(
             }
         }
     }
-    let segments = model.segments.iter().map(|s| ev.segment(s)).collect::<Result<Vec<_>, _>>()?;
+    let segments = model.segments.iter().map(|s| ev.segment(s)).collect::<Result<Vec<_>, _>>();
+    let segments = ev.meas.check(segments)?;
     Ok(BodyKinematics {
         model: model.name.clone(),
         joint_centres: jc,
@@ -1218,7 +1271,8 @@ pub fn calibrate(
     let names: BTreeSet<&str> = static_markers.names.iter().map(String::as_str).collect();
     let plan = resolve_plan(model, &names, None, true)?;
     let mut ev = evaluator(model, static_markers, subject, overrides, None)?;
-    run(&mut ev, &plan)?;
+    let ran = run(&mut ev, &plan);
+    ev.meas.check(ran)?;
     let mut cal = Calibration { model: model.name.clone(), local: BTreeMap::new() };
     for p in &model.points {
         let Construction::Cluster { markers } = &p.construction else {
