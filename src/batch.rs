@@ -1046,6 +1046,34 @@ mod tests {
     }
 
     #[test]
+    fn a_skip_keeps_the_last_real_run_and_other_sessions_stay() {
+        let dir = Path::new("/o");
+        let row = |output: &str, status: Status, run_time_s: f64, warnings: &[&str]| SessionResult {
+            input: format!("{output}.c3d"),
+            output: format!("/o/{output}.derived.mcap"),
+            status,
+            run_time_s,
+            warnings: warnings.iter().map(|w| w.to_string()).collect(),
+            figures: BTreeMap::from([("grf_r_v".to_string(), run_time_s)]),
+            ..SessionResult::default()
+        };
+        let old = vec![row("a", Status::Processed, 2.5, &["clamped"]), row("b", Status::Processed, 1.0, &[])];
+        let new = [row("a", Status::Skipped, 0.0, &[]), row("c", Status::Failed, 0.1, &[])];
+        let merged = merge_results(dir, old, &new);
+        assert_eq!(merged.len(), 3);
+        let a = &merged[0];
+        assert_eq!((a.status, a.run_time_s, a.warnings.clone()), (Status::Skipped, 2.5, vec!["clamped".to_string()]));
+        assert_eq!(a.figures["grf_r_v"], 2.5);
+        assert_eq!(merged[1].output, "/o/b.derived.mcap");
+        assert_eq!(merged[2].status, Status::Failed);
+        // A summary of an older version (warnings as a count, `duration_s`) still reads.
+        let old: Vec<SessionResult> =
+            serde_json::from_str(r#"[{"input":"x","output":"/o/x","status":"skipped","duration_s":3.0,"warnings":2}]"#)
+                .unwrap();
+        assert_eq!((old[0].run_time_s, old[0].warnings.len()), (3.0, 0));
+    }
+
+    #[test]
     fn output_mirrors_input_tree() {
         let s = SessionInput { files: vec![], relative: PathBuf::from("HC002D/Straight/HC002D06.c3d") };
         assert_eq!(output_path(Path::new("/o"), &s), PathBuf::from("/o/HC002D/Straight/HC002D06.derived.mcap"));

@@ -575,6 +575,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn file_paths_are_relative_to_the_config_folder() {
+        let mut c =
+            Config::from_toml("[kinematics]\nstatic_trial = \"st.c3d\"\n[emg]\nmvc_session = \"/abs/mvc.mcap\"\n", "x")
+                .unwrap();
+        c.resolve_paths(Path::new("cfg"));
+        assert_eq!(Path::new(&c.kinematics.static_trial), Path::new("cfg/st.c3d"));
+        assert_eq!(c.emg.mvc_session, "/abs/mvc.mcap");
+    }
+
+    #[test]
     fn default_text_is_the_default_config() {
         assert_eq!(Config::from_toml(DEFAULT_TOML, "default").unwrap(), Config::default());
     }
