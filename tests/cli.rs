@@ -253,18 +253,22 @@ fn closed_pipes_end_quietly() {
     }
 }
 
-/// Issue 17, item 10: given a C3D, `info`, `export` and `report` say what the file is and what
-/// to run (not "MCAP: Bad magic number"); `process` takes it directly, the provenance hashing the
-/// C3D itself.
+/// Issue 17, item 10: given a C3D, `info`, `export`, `report`, `validate` and `fatigue fit` say
+/// what the file is and what to run (not "MCAP: Bad magic number"); `process` takes it
+/// directly, the provenance hashing the C3D itself.
 #[test]
 fn a_c3d_given_where_an_mcap_is_expected_is_explained_or_processed() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let c3d = d.join("walk.c3d");
     std::fs::copy(sample(), &c3d).unwrap();
-    for args in
-        [vec!["info", s(&c3d)], vec!["export", s(&c3d), "--topic", "/markers"], vec!["report", s(&c3d), "-o", "r.html"]]
-    {
+    for args in [
+        vec!["info", s(&c3d)],
+        vec!["export", s(&c3d), "--topic", "/markers"],
+        vec!["report", s(&c3d), "-o", "r.html"],
+        vec!["validate", "grf", s(&c3d)],
+        vec!["fatigue", "fit", s(&c3d)],
+    ] {
         let o = Command::new(env!("CARGO_BIN_EXE_biomcap")).args(&args).current_dir(d).output().unwrap();
         let t = text(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {t}");

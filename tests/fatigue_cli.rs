@@ -5,6 +5,10 @@
 #[allow(dead_code)]
 #[path = "../src/cli/fatigue.rs"]
 mod fatigue_cli;
+// `fatigue.rs` writes through its sibling `out` (standard output, output-file rules).
+#[allow(dead_code)]
+#[path = "../src/cli/out.rs"]
+mod out;
 
 use biomcap::fatigue::liu::LiuParams;
 use biomcap::fatigue::predict::{self, PredictRequest, Protocol};

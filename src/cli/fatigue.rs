@@ -135,6 +135,7 @@ fn run_predict(a: &PredictArgs) -> anyhow::Result<String> {
 /// The force magnitude over time from a session's `/dynamometer` channel (optionally one
 /// labelled effort), times relative to its first sample.
 fn dynamometer_series(path: &std::path::Path, label: Option<&str>) -> anyhow::Result<force_csv::ForceSeries> {
+    biomcap::mcap_io::kind::require_mcap_file(path)?;
     let loaded = biomcap::mcap_io::load_file(path)?;
     let Some(d) = loaded.session.dynamometer else {
         bail!("{}: no /dynamometer channel to fit", path.display());

@@ -88,6 +88,7 @@ pub fn run(args: &SynthArgs) -> anyhow::Result<ExitCode> {
 
 fn posture(a: &LiftingArgs) -> anyhow::Result<Posture> {
     if let Some(p) = &a.from {
+        biomcap::mcap_io::kind::require_mcap_file(p)?;
         let loaded = biomcap::mcap_io::load_file(p)?;
         return biomcap::synth::recorded::posture_from_session(
             &loaded.session,

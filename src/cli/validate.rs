@@ -84,6 +84,7 @@ fn emg(args: &EmgArgs) -> anyhow::Result<ExitCode> {
     // Command-line entries win over the configuration's for the same channel.
     let mut entries = emg::parse_map(&args.map)?;
     entries.extend(emg::parse_map(&config.activation.emg_map)?);
+    biomcap::mcap_io::kind::require_mcap_file(&args.input)?;
     let v = emg::validate_file(&args.input, &entries)?;
     let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { emg::format_table(&v) };
     let svgs = args.svg.as_ref().map(|dir| {
@@ -103,6 +104,7 @@ fn grf(args: &GrfArgs) -> anyhow::Result<ExitCode> {
         Some(p) => Config::from_file(p)?,
         None => Config::default(),
     };
+    biomcap::mcap_io::kind::require_mcap_file(&args.input)?;
     let loaded = biomcap::mcap_io::load_file(&args.input)?;
     let (v, mass_from_plates) =
         validate_session(&loaded.session, &config).map_err(|e| anyhow::anyhow!("{}: {e}", args.input.display()))?;

@@ -50,3 +50,15 @@ pub fn require_mcap(path: &Path, bytes: &[u8]) -> Result<(), McapIoError> {
     };
     Err(McapIoError::Invalid { path: Some(path.to_path_buf()), what })
 }
+
+/// [`require_mcap`] on the start of the file at `path` (enough to tell MCAP and C3D apart),
+/// for commands whose reader takes a path. An unreadable file is left to that reader's error.
+pub fn require_mcap_file(path: &Path) -> Result<(), McapIoError> {
+    use std::io::Read as _;
+    let Ok(f) = std::fs::File::open(path) else { return Ok(()) };
+    let mut head = Vec::with_capacity(512);
+    if f.take(512).read_to_end(&mut head).is_err() {
+        return Ok(());
+    }
+    require_mcap(path, &head)
+}
