@@ -17,7 +17,7 @@ use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, Write
 use crate::pipeline::config::SubjectOverrides;
 use crate::pipeline::{Config, Derived, PipelineError, PipelineRun, Stage};
 use crate::proto::v1 as pb;
-use crate::session::{Session, Subject};
+use crate::session::{Session, Subject, SubjectField};
 use crate::viz::scene::{SceneChannel, TransformChannel};
 
 /// Why processing failed.
@@ -75,8 +75,39 @@ pub fn apply_subject_overrides(subject: &mut Subject, o: &SubjectOverrides) {
     }
 }
 
-/// The provenance record of a run.
-pub fn provenance_record(input_sha256: &str, session: &Session, config: &Config, stages: &[&str]) -> pb::Provenance {
+/// Makes the subject of a loaded session safe to use and applies the configured overrides: a
+/// value that is not finite or ≤ 0 (written by an older import, or by another tool) becomes
+/// unknown, so the stages that need it are skipped as for a missing value; a configured value
+/// outside its plausible range is used with a warning (the configuration has already refused
+/// non-finite and non-positive ones). Returns the warnings.
+pub fn check_subject(subject: &mut Subject, o: &SubjectOverrides) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for f in SubjectField::ALL {
+        let slot = subject.field_mut(f);
+        if let Some(why) = slot.and_then(|v| f.unusable(v)) {
+            *slot = None;
+            warnings.push(format!("session record subject.{}: {why}; treated as unknown", f.key()));
+        }
+    }
+    apply_subject_overrides(subject, o);
+    for f in SubjectField::ALL {
+        if let Some(w) = o.value(f).and_then(|v| f.implausible(v)) {
+            warnings.push(format!("configuration subject.{}: {w}", f.key()));
+        }
+    }
+    warnings
+}
+
+/// The provenance record of a run, with every warning and note of the run (stage messages and
+/// skipped stages), in the order the run produced them.
+pub fn provenance_record(
+    input_sha256: &str,
+    session: &Session,
+    config: &Config,
+    stages: &[&str],
+    warnings: &[String],
+    notes: &[String],
+) -> pb::Provenance {
     pb::Provenance {
         tool: "biomcap".to_string(),
         version: crate::VERSION.to_string(),
@@ -87,6 +118,8 @@ pub fn provenance_record(input_sha256: &str, session: &Session, config: &Config,
             .map(|s| pb::StageRun { name: s.to_string(), config_toml: config.section_toml(s) })
             .collect(),
         config_toml: config.to_toml(),
+        warnings: warnings.to_vec(),
+        notes: notes.to_vec(),
     }
 }
 
@@ -97,6 +130,14 @@ fn provenance_metadata(p: &pb::Provenance) -> BTreeMap<String, String> {
     m.insert("input_sha256".into(), p.input_sha256.clone());
     m.insert("stages".into(), p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(","));
     m.insert("config_toml".into(), p.config_toml.clone());
+    m.insert("warnings".into(), p.warnings.len().to_string());
+    m.insert("notes".into(), p.notes.len().to_string());
+    for (i, w) in p.warnings.iter().enumerate() {
+        m.insert(format!("warning.{i}"), w.clone());
+    }
+    for (i, n) in p.notes.iter().enumerate() {
+        m.insert(format!("note.{i}"), n.clone());
+    }
     for (i, s) in p.sources.iter().enumerate() {
         m.insert(format!("source.{i}.name"), s.name.clone());
         m.insert(format!("source.{i}.sha256"), s.sha256.clone());
@@ -112,10 +153,12 @@ pub fn run_stages(
     strict: bool,
 ) -> Result<(LoadedFile, PipelineRun), ProcessError> {
     let mut loaded = load_bytes(bytes)?;
-    apply_subject_overrides(&mut loaded.session.meta.subject, &config.subject);
+    let mut warnings = check_subject(&mut loaded.session.meta.subject, &config.subject);
     let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
-    let run = crate::pipeline::run_seeded(&loaded.session, seed, config, registry, strict)
+    let mut run = crate::pipeline::run_seeded(&loaded.session, seed, config, registry, strict)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
+    warnings.append(&mut run.warnings);
+    run.warnings = warnings;
     Ok((loaded, run))
 }
 
@@ -234,7 +277,7 @@ pub fn process_file(
         other => other,
     })?;
     let session = &loaded.session;
-    let provenance = provenance_record(&input_sha256, session, config, &run.stages);
+    let provenance = provenance_record(&input_sha256, session, config, &run.stages, &run.warnings, &run.notes);
 
     let raw = RawChannels::new(session);
     let derived = derived_channels(session, &run.derived);

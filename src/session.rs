@@ -166,6 +166,145 @@ pub struct Subject {
     pub other: BTreeMap<String, f64>,
 }
 
+/// One of the named subject measurements, with the range a person's value falls in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SubjectField {
+    BodyMass,
+    Height,
+    LegLengthLeft,
+    LegLengthRight,
+    KneeWidthLeft,
+    KneeWidthRight,
+    AnkleWidthLeft,
+    AnkleWidthRight,
+}
+
+impl SubjectField {
+    /// Every field, in the order of [`Subject`].
+    pub const ALL: [SubjectField; 8] = [
+        Self::BodyMass,
+        Self::Height,
+        Self::LegLengthLeft,
+        Self::LegLengthRight,
+        Self::KneeWidthLeft,
+        Self::KneeWidthRight,
+        Self::AnkleWidthLeft,
+        Self::AnkleWidthRight,
+    ];
+
+    /// The configuration key under `[subject]` (also the session record's field name).
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::BodyMass => "body_mass_kg",
+            Self::Height => "height_m",
+            Self::LegLengthLeft => "leg_length_left_m",
+            Self::LegLengthRight => "leg_length_right_m",
+            Self::KneeWidthLeft => "knee_width_left_m",
+            Self::KneeWidthRight => "knee_width_right_m",
+            Self::AnkleWidthLeft => "ankle_width_left_m",
+            Self::AnkleWidthRight => "ankle_width_right_m",
+        }
+    }
+
+    /// Words for messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::BodyMass => "body mass",
+            Self::Height => "height",
+            Self::LegLengthLeft => "left leg length",
+            Self::LegLengthRight => "right leg length",
+            Self::KneeWidthLeft => "left knee width",
+            Self::KneeWidthRight => "right knee width",
+            Self::AnkleWidthLeft => "left ankle width",
+            Self::AnkleWidthRight => "right ankle width",
+        }
+    }
+
+    /// SI unit of the value.
+    pub fn unit(self) -> &'static str {
+        if self == Self::BodyMass { "kg" } else { "m" }
+    }
+
+    /// Values outside this range are kept but warned about: they are far outside any person
+    /// (children to large adults) and usually a unit slip (mm read as m, g as kg).
+    pub fn plausible(self) -> (f64, f64) {
+        match self {
+            Self::BodyMass => (10.0, 300.0),
+            Self::Height => (0.5, 2.5),
+            Self::LegLengthLeft | Self::LegLengthRight => (0.3, 1.5),
+            Self::KneeWidthLeft | Self::KneeWidthRight => (0.03, 0.3),
+            Self::AnkleWidthLeft | Self::AnkleWidthRight => (0.02, 0.25),
+        }
+    }
+
+    /// Why `value` cannot be used at all (not finite, or ≤ 0), if so.
+    pub fn unusable(self, value: f64) -> Option<String> {
+        (!(value.is_finite() && value > 0.0))
+            .then(|| format!("{} {value} {} is not a positive finite number", self.label(), self.unit()))
+    }
+
+    /// A warning when `value` is usable but outside [`Self::plausible`].
+    pub fn implausible(self, value: f64) -> Option<String> {
+        let (lo, hi) = self.plausible();
+        (value.is_finite() && value > 0.0 && !(lo..=hi).contains(&value)).then(|| {
+            format!(
+                "{} {value} {u} is outside the plausible range {lo}–{hi} {u}; check the value and its unit",
+                self.label(),
+                u = self.unit()
+            )
+        })
+    }
+}
+
+impl Subject {
+    /// The slot of `field`.
+    pub fn field_mut(&mut self, field: SubjectField) -> &mut Option<f64> {
+        match field {
+            SubjectField::BodyMass => &mut self.body_mass,
+            SubjectField::Height => &mut self.height,
+            SubjectField::LegLengthLeft => &mut self.leg_length_left,
+            SubjectField::LegLengthRight => &mut self.leg_length_right,
+            SubjectField::KneeWidthLeft => &mut self.knee_width_left,
+            SubjectField::KneeWidthRight => &mut self.knee_width_right,
+            SubjectField::AnkleWidthLeft => &mut self.ankle_width_left,
+            SubjectField::AnkleWidthRight => &mut self.ankle_width_right,
+        }
+    }
+
+    /// The value of `field`.
+    pub fn field(&self, field: SubjectField) -> Option<f64> {
+        match field {
+            SubjectField::BodyMass => self.body_mass,
+            SubjectField::Height => self.height,
+            SubjectField::LegLengthLeft => self.leg_length_left,
+            SubjectField::LegLengthRight => self.leg_length_right,
+            SubjectField::KneeWidthLeft => self.knee_width_left,
+            SubjectField::KneeWidthRight => self.knee_width_right,
+            SubjectField::AnkleWidthLeft => self.ankle_width_left,
+            SubjectField::AnkleWidthRight => self.ankle_width_right,
+        }
+    }
+
+    /// Checks every named measurement of a subject read from a file: a value that is not finite
+    /// or ≤ 0 (Vicon writes 0 for "not measured", e.g. Plug-in Gait calibration trials) becomes
+    /// unknown, and a value outside its plausible range is kept; each gives one warning, which
+    /// starts with `origin(field)` (the parameter it came from).
+    pub fn check_values(&mut self, origin: impl Fn(SubjectField) -> String) -> Vec<String> {
+        let mut warnings = Vec::new();
+        for f in SubjectField::ALL {
+            let slot = self.field_mut(f);
+            let Some(v) = *slot else { continue };
+            if let Some(why) = f.unusable(v) {
+                *slot = None;
+                warnings.push(format!("{}: {why}; treated as unknown", origin(f)));
+            } else if let Some(w) = f.implausible(v) {
+                warnings.push(format!("{}: {w}", origin(f)));
+            }
+        }
+        warnings
+    }
+}
+
 /// One input file of the session.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SourceFile {

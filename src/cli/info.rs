@@ -111,6 +111,18 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
                 sha,
                 stages.join(", ")
             );
+            if !p.warnings.is_empty() {
+                let _ = writeln!(s, "process warnings: {}", p.warnings.len());
+                for w in &p.warnings {
+                    let _ = writeln!(s, "  - {w}");
+                }
+            }
+            if !p.notes.is_empty() {
+                let _ = writeln!(s, "process notes: {}", p.notes.len());
+                for n in &p.notes {
+                    let _ = writeln!(s, "  - {n}");
+                }
+            }
         }
         None => {
             let _ = writeln!(s, "provenance: none (raw import)");

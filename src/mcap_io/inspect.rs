@@ -55,6 +55,10 @@ pub struct ProvenanceInfo {
     pub version: String,
     pub input_sha256: String,
     pub stages: Vec<StageInfo>,
+    /// Every warning of the `process` run that wrote the file (stage name first).
+    pub warnings: Vec<String>,
+    /// Every note of that run.
+    pub notes: Vec<String>,
 }
 
 /// Everything `info` reports.
@@ -164,8 +168,13 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             ];
             for (k, v) in fields {
                 if let Some(v) = v {
-                    subject.insert(k.to_string(), format!("{v}"));
+                    // Files written before zero counted as unknown can hold 0: never show it as a value.
+                    let usable = v.is_finite() && v > 0.0;
+                    subject.insert(k.to_string(), if usable { format!("{v}") } else { "unknown".to_string() });
                 }
+            }
+            for k in ["body_mass_kg", "height_m"] {
+                subject.entry(k.to_string()).or_insert_with(|| "unknown".to_string());
             }
         }
         vertical_axis = s.vertical_axis.clone();
@@ -209,6 +218,8 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
             version: p.version,
             input_sha256: p.input_sha256,
             stages: p.stages.into_iter().map(|s| StageInfo { name: s.name, config_toml: s.config_toml }).collect(),
+            warnings: p.warnings,
+            notes: p.notes,
         }),
     })
 }

@@ -47,6 +47,23 @@ pub struct SubjectOverrides {
     pub other: BTreeMap<String, f64>,
 }
 
+impl SubjectOverrides {
+    /// The configured value of `field`, if any.
+    pub fn value(&self, field: crate::session::SubjectField) -> Option<f64> {
+        use crate::session::SubjectField as F;
+        match field {
+            F::BodyMass => self.body_mass_kg,
+            F::Height => self.height_m,
+            F::LegLengthLeft => self.leg_length_left_m,
+            F::LegLengthRight => self.leg_length_right_m,
+            F::KneeWidthLeft => self.knee_width_left_m,
+            F::KneeWidthRight => self.knee_width_right_m,
+            F::AnkleWidthLeft => self.ankle_width_left_m,
+            F::AnkleWidthRight => self.ankle_width_right_m,
+        }
+    }
+}
+
 /// Stage `kinematics`: gap filling, filtering, joint centres, segment frames.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -167,8 +167,9 @@ fn row(out: &mut String, key: &str, value: &str) {
     let _ = write!(out, "<tr><th>{}</th><td>{}</td></tr>", xml_escape(key), xml_escape(value));
 }
 
+/// A subject value, "unknown" when absent or unusable (≤ 0 or not finite, as older files hold).
 fn opt(v: Option<f64>, unit: &str) -> String {
-    v.map_or_else(|| "—".to_string(), |v| format!("{v} {unit}"))
+    v.filter(|v| v.is_finite() && *v > 0.0).map_or_else(|| "unknown".to_string(), |v| format!("{v} {unit}"))
 }
 
 /// The SVG of a plot inside its `div`; `line_plot` returns a standalone document, so its XML
@@ -293,6 +294,19 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
         None => h.push_str(
             "<p class=\"warn\">No provenance: this file was not written by <code>biomcap process</code>.</p>",
         ),
+    }
+    if let Some(p) = d.loaded.provenance.as_ref().filter(|p| !p.warnings.is_empty() || !p.notes.is_empty()) {
+        h.push_str("<h2>Processing warnings and notes</h2>");
+        for (what, items, class) in [("Warnings", &p.warnings, " class=\"warn\""), ("Notes", &p.notes, "")] {
+            if items.is_empty() {
+                continue;
+            }
+            let _ = write!(h, "<h3>{what} ({})</h3><ul>", items.len());
+            for w in items {
+                let _ = write!(h, "<li{class}>{}</li>", xml_escape(w));
+            }
+            h.push_str("</ul>");
+        }
     }
 
     // Measured vertical force per plate.

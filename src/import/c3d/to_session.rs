@@ -13,7 +13,9 @@ use super::header::{BLOCK, Header};
 use super::parameters::{ParamValue, Parameters};
 use super::{C3dError, C3dFile};
 use crate::import::ImportOptions;
-use crate::session::{self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
+use crate::session::{
+    self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, Subject, SubjectField, TimeBase, Vec3, nan3,
+};
 use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
 
 type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)>;
@@ -289,7 +291,7 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
     analogs(f, prm, analog_rate, &consumed, &mut s, &mut warnings);
     let shift = (first_frame as f64 - 1.0) / point_rate;
     s.events = events::events(prm, &f.header, shift, &mut warnings);
-    subject(prm, &mut s);
+    subject(prm, &mut s, &mut warnings);
     s.meta.lab.walking = s.detect_walking_direction();
     s.meta.warnings = warnings;
     Ok(s)
@@ -713,43 +715,147 @@ fn analogs(f: &C3dFile, prm: &Parameters, rate: f64, consumed: &[bool], s: &mut 
     }
 }
 
-/// Subject from SUBJECTS:NAMES and the Nexus PROCESSING group (Bodymass kg; lengths mm → m).
-fn subject(prm: &Parameters, s: &mut Session) {
+/// The subject field a parameter or label names (`Bodymass`, `weight`, `R_legLength`, …), compared
+/// without case, separators or a `mm`/`kg` suffix.
+fn subject_field_of(name: &str) -> Option<SubjectField> {
+    let n: String = name.to_ascii_lowercase().chars().filter(|c| c.is_ascii_alphanumeric()).collect();
+    let n = n.strip_suffix("mm").or_else(|| n.strip_suffix("kg")).unwrap_or(&n);
+    Some(match n {
+        "bodymass" | "mass" | "weight" | "bodyweight" => SubjectField::BodyMass,
+        "height" | "bodyheight" => SubjectField::Height,
+        "lleglength" | "leglengthl" | "leftleglength" | "leglengthleft" => SubjectField::LegLengthLeft,
+        "rleglength" | "leglengthr" | "rightleglength" | "leglengthright" => SubjectField::LegLengthRight,
+        "lkneewidth" | "kneewidthl" | "leftkneewidth" | "kneewidthleft" => SubjectField::KneeWidthLeft,
+        "rkneewidth" | "kneewidthr" | "rightkneewidth" | "kneewidthright" => SubjectField::KneeWidthRight,
+        "lanklewidth" | "anklewidthl" | "leftanklewidth" | "anklewidthleft" => SubjectField::AnkleWidthLeft,
+        "ranklewidth" | "anklewidthr" | "rightanklewidth" | "anklewidthright" => SubjectField::AnkleWidthRight,
+        _ => return None,
+    })
+}
+
+/// Scale to kilograms of a mass unit, `None` when `unit` is not one.
+fn mass_scale(unit: &str) -> Option<f64> {
+    match unit.trim().to_ascii_lowercase().as_str() {
+        "kg" | "kilogram" | "kilograms" | "kgs" => Some(1.0),
+        "g" | "gram" | "grams" => Some(1e-3),
+        "lb" | "lbs" | "pound" | "pounds" => Some(0.453_592_37),
+        _ => None,
+    }
+}
+
+/// Collects subject values with the parameter each came from: the first usable (finite,
+/// positive) value of a field wins; an unusable one is kept only while nothing better is found,
+/// so that [`Subject::check_values`] can name it.
+struct SubjectReader {
+    origin: Vec<(SubjectField, String)>,
+}
+
+impl SubjectReader {
+    fn set(&mut self, subj: &mut Subject, f: SubjectField, v: f64, origin: String) {
+        let slot = subj.field_mut(f);
+        let better = match *slot {
+            None => true,
+            Some(old) => f.unusable(old).is_some() && f.unusable(v).is_none(),
+        };
+        if better {
+            *slot = Some(v);
+            self.origin.retain(|(g, _)| *g != f);
+            self.origin.push((f, origin));
+        }
+    }
+}
+
+/// Subject from SUBJECTS:NAMES and, in this order, the Nexus `PROCESSING` group (Bodymass kg;
+/// lengths mm → m), a `SUBJECT` group of parallel `LABELS`/`VALUES`/`UNITS` arrays (units
+/// honoured), and `SUBJECTS:WEIGHT`/`MASS`/`HEIGHT` (the first subject's). Nexus repeats
+/// PROCESSING parameters, the later copy often zeroed: the first usable value of a named field
+/// wins, other parameters keep their last value as before. A value that is 0,
+/// negative or not finite is unknown, with a warning naming the parameter; one outside its
+/// plausible range is kept with a warning.
+fn subject(prm: &Parameters, s: &mut Session, warnings: &mut Vec<String>) {
     let subj = &mut s.meta.subject;
     subj.name =
         prm.get("SUBJECTS", "NAMES").map(|p| p.strings()).unwrap_or_default().into_iter().find(|n| !n.is_empty());
-    let Some(g) = prm.group("PROCESSING") else {
-        return;
-    };
+    let mut r = SubjectReader { origin: Vec::new() };
     let mut other = BTreeMap::new();
-    for p in &g.parameters {
-        let Some(v) = p.first_f64().filter(|v| v.is_finite()) else {
-            continue;
-        };
-        // Divide rather than multiply by 1e-3: 1505 mm gives 1.505 m, not 1.5050000000000001.
-        let mm = |v: f64| v / 1000.0;
-        match p.name.to_ascii_lowercase().as_str() {
-            "bodymass" => subj.body_mass = Some(v),
-            "height" => subj.height = Some(mm(v)),
-            "lleglength" => subj.leg_length_left = Some(mm(v)),
-            "rleglength" => subj.leg_length_right = Some(mm(v)),
-            "lkneewidth" => subj.knee_width_left = Some(mm(v)),
-            "rkneewidth" => subj.knee_width_right = Some(mm(v)),
-            "lanklewidth" => subj.ankle_width_left = Some(mm(v)),
-            "ranklewidth" => subj.ankle_width_right = Some(mm(v)),
-            // PiG's HeadOffset is an angle despite its name; every other *Offset is a length.
-            "headoffset" => {
-                other.insert(p.name.clone(), v);
-            }
-            _ => {
-                let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
-                    .iter()
-                    .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
-                other.insert(p.name.clone(), if is_length { mm(v) } else { v });
+    // Divide rather than multiply by 1e-3: 1505 mm gives 1.505 m, not 1.5050000000000001.
+    let mm = |v: f64| v / 1000.0;
+    if let Some(g) = prm.group("PROCESSING") {
+        for p in &g.parameters {
+            let Some(v) = p.first_f64() else {
+                continue;
+            };
+            let origin = format!("PROCESSING:{}", p.name);
+            match subject_field_of(&p.name) {
+                Some(SubjectField::BodyMass) => r.set(subj, SubjectField::BodyMass, v, origin),
+                Some(f) => r.set(subj, f, mm(v), origin),
+                None if !v.is_finite() => {}
+                // PiG's HeadOffset is an angle despite its name; every other *Offset is a length.
+                None if p.name.eq_ignore_ascii_case("headoffset") => {
+                    other.insert(p.name.clone(), v);
+                }
+                None => {
+                    let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
+                        .iter()
+                        .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
+                    other.insert(p.name.clone(), if is_length { mm(v) } else { v });
+                }
             }
         }
     }
+    // SUBJECT:LABELS / VALUES / UNITS (Schreiber & Moissenet 2019: weight kg, height m, …).
+    let labels = prm.strings_concat("SUBJECT", "LABELS");
+    let values = prm.f64s_concat("SUBJECT", "VALUES");
+    let units = prm.strings_concat("SUBJECT", "UNITS");
+    for (i, (label, &v)) in labels.iter().zip(&values).enumerate() {
+        if label.is_empty() {
+            continue;
+        }
+        let unit = units.get(i).map_or("", |u| u.trim());
+        let origin = if unit.is_empty() {
+            format!("SUBJECT:VALUES[{}] ({label})", i + 1)
+        } else {
+            format!("SUBJECT:VALUES[{}] ({label}, {unit})", i + 1)
+        };
+        match subject_field_of(label) {
+            Some(SubjectField::BodyMass) => match mass_scale(unit) {
+                Some(k) => r.set(subj, SubjectField::BodyMass, v * k, origin),
+                None if unit.is_empty() => r.set(subj, SubjectField::BodyMass, v, origin),
+                None => warnings.push(format!("{origin}: {unit:?} is not a mass unit; the value is not used")),
+            },
+            Some(f) => match length_scale(unit) {
+                Some(k) => r.set(subj, f, v * k, origin),
+                // No unit: metres when it reads as metres, else millimetres (the C3D default).
+                None if unit.is_empty() => r.set(subj, f, if v > 3.0 { mm(v) } else { v }, origin),
+                None => warnings.push(format!("{origin}: {unit:?} is not a length unit; the value is not used")),
+            },
+            None if v.is_finite() => {
+                let v = length_scale(unit).map_or(v, |k| v * k);
+                other.entry(label.clone()).or_insert(v);
+            }
+            None => {}
+        }
+    }
+    // SUBJECTS:WEIGHT / MASS / BODY_MASS (kg) and HEIGHT (mm when above 3, else m), first subject.
+    if let Some(g) = prm.group("SUBJECTS") {
+        for p in &g.parameters {
+            let Some(f) =
+                subject_field_of(&p.name).filter(|f| matches!(f, SubjectField::BodyMass | SubjectField::Height))
+            else {
+                continue;
+            };
+            let Some(v) = p.first_f64() else {
+                continue;
+            };
+            let v = if f == SubjectField::Height && v > 3.0 { mm(v) } else { v };
+            r.set(subj, f, v, format!("SUBJECTS:{}", p.name));
+        }
+    }
     subj.other = other;
+    let origin = |f: SubjectField| {
+        r.origin.iter().find(|(g, _)| *g == f).map_or_else(|| f.key().to_string(), |(_, o)| o.clone())
+    };
+    warnings.extend(subj.check_values(origin));
 }
 
 #[cfg(test)]
