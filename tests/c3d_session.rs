@@ -46,7 +46,7 @@ fn plug_in_gait_session_metadata_and_model_outputs() {
         [113, 26, 20, 18, 16]
     );
     assert_eq!(s.points_of(PointKind::Angles).unwrap().unit, "rad");
-    assert_eq!(s.points_of(PointKind::Moments).unwrap().unit, "N.m");
+    assert_eq!(s.points_of(PointKind::Moments).unwrap().unit, "N.m/kg");
     assert_eq!(s.markers().unwrap().unit, "m");
     // Knee flexion peaks in swing at roughly 60°: in radians after conversion.
     let a = s.points_of(PointKind::Angles).unwrap();
@@ -164,4 +164,78 @@ fn channel_index_past_the_analog_count_skips_the_plate() {
     let s = import("../shared/data/c3d/broken/shd01.c3d");
     assert_eq!(s.force_plates.len(), 1);
     assert!(s.meta.warnings.iter().any(|w| w.contains("force plate 2") && w.contains("past the 6 analog")));
+}
+
+/// Plug-in Gait writes its kinetics per kg of body mass although POINT:MOMENT_UNITS says "Nmm",
+/// POWER_UNITS "W" and FORCE_UNITS "N": the series are labelled N·m/kg, W/kg and N/kg (moments
+/// scaled from mm), and the values agree with that: the ankle's peak plantar-flexion moment of a
+/// walk is 1–2 N·m/kg, its peak vertical joint force about body weight (8–14 N/kg), the peak
+/// ankle power 2–6 W/kg; absolute values for this 47.5 kg child would be ~50 times larger.
+#[test]
+fn plug_in_gait_kinetics_are_labelled_per_kg() {
+    for file in ["PiG_Motion-FlatFoot-Full.c3d", "PiG_Motion3_FF.c3d"] {
+        let s = import(&format!("../shared/data/c3d/vicon-pig/{file}"));
+        let peak = |kind: PointKind, name: &str, axis: usize| {
+            let p = s.points_of(kind).unwrap();
+            let i = p.index_of(name).unwrap();
+            (0..p.frames()).filter_map(|f| p.get(f, i)).map(|v| v[axis].abs()).fold(0.0, f64::max)
+        };
+        assert_eq!(s.points_of(PointKind::Moments).unwrap().unit, "N.m/kg", "{file}");
+        assert_eq!(s.points_of(PointKind::Forces).unwrap().unit, "N/kg", "{file}");
+        assert_eq!(s.points_of(PointKind::Powers).unwrap().unit, "W/kg", "{file}");
+        let m = peak(PointKind::Moments, "LAnkleMoment", 0);
+        assert!((1.0..2.0).contains(&m), "{file}: ankle moment peak {m} N.m/kg");
+        let f = peak(PointKind::Forces, "LAnkleForce", 0).max(peak(PointKind::Forces, "LAnkleForce", 2));
+        assert!((8.0..14.0).contains(&f), "{file}: ankle force peak {f} N/kg");
+        let w = peak(PointKind::Powers, "LAnklePower", 2);
+        assert!((1.5..6.0).contains(&w), "{file}: ankle power peak {w} W/kg");
+        assert!(s.meta.warnings.iter().any(|w| w.contains("NormalisedGRF") && w.contains("% body weight")), "{file}");
+    }
+}
+
+/// A copy of a PiG calibration trial with PROCESSING:Bodymass set to 0 (as Nexus leaves it when
+/// no mass was entered): the mass is unknown with a warning naming the parameter, never 0; the
+/// file's other measurements stay. The real trial repeats its PROCESSING parameters with a
+/// zeroed second copy: the first, usable value is read (66.5 kg, as in its motion trials).
+#[test]
+fn zero_body_mass_is_unknown_and_named() {
+    let path = "../shared/data/c3d/vicon-pig/PiG_Calibration-FlatFoot-Hole.c3d";
+    let s = import(path);
+    assert_eq!(s.meta.subject.body_mass, Some(66.5));
+    assert!((s.meta.subject.height.unwrap() - 1.79).abs() < 1e-9);
+    let mut bytes = read(path);
+    let pattern = 66.5f32.to_le_bytes();
+    let at = bytes.windows(4).position(|w| w == pattern).unwrap();
+    assert!(at < 512 * 80, "the mass is in the parameter section");
+    bytes[at..at + 4].copy_from_slice(&0f32.to_le_bytes());
+    let s = import_bytes(&bytes, Path::new("zero-mass.c3d"), &ImportOptions::default()).unwrap();
+    assert_eq!(s.meta.subject.body_mass, None);
+    assert!((s.meta.subject.height.unwrap() - 1.79).abs() < 1e-9);
+    let w: Vec<&String> = s.meta.warnings.iter().filter(|w| w.contains("PROCESSING:Bodymass")).collect();
+    assert_eq!(w.len(), 1, "{:?}", s.meta.warnings);
+    assert!(w[0].contains("unknown"), "{}", w[0]);
+}
+
+/// Schreiber & Moissenet 2019: mass, height and leg lengths sit in a SUBJECT group of parallel
+/// LABELS/VALUES/UNITS arrays (`weight` kg, `height` m, `R_legLength` m), read with their units.
+/// The static trials carry no SUBJECT group: nothing is invented for them.
+#[test]
+fn subject_from_labels_values_units() {
+    let dir = "../shared/data/gait/schreiber-moissenet-2019";
+    for (file, mass, height, leg_r, leg_l) in [
+        ("2014001/2014001_C4_05.c3d", 67.0, 1.655, 0.7312, 0.7349),
+        ("2014001/2014001_C5_01.c3d", 67.0, 1.655, 0.7312, 0.7349),
+        ("2014004/2014004_C4_02.c3d", 72.5, 1.77, 0.8289, 0.8483),
+    ] {
+        let s = import(&format!("{dir}/{file}"));
+        let sub = &s.meta.subject;
+        assert_eq!(sub.body_mass, Some(mass), "{file}");
+        assert!((sub.height.unwrap() - height).abs() < 1e-6, "{file}: {:?}", sub.height);
+        assert!((sub.leg_length_right.unwrap() - leg_r).abs() < 1e-4, "{file}");
+        assert!((sub.leg_length_left.unwrap() - leg_l).abs() < 1e-4, "{file}");
+        assert!(sub.other.contains_key("age"), "{file}: {:?}", sub.other);
+        assert!(!s.meta.warnings.iter().any(|w| w.contains("SUBJECT")), "{file}: {:?}", s.meta.warnings);
+    }
+    let s = import(&format!("{dir}/2014001/2014001_ST.c3d"));
+    assert_eq!(s.meta.subject.body_mass, None);
 }

@@ -214,9 +214,21 @@ pub fn trial_words(v: &[u16]) -> Option<u32> {
 }
 
 /// Unit conversion of one model-output quantity: (scale to SI, unit string after conversion).
-fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
+///
+/// `per_kg`: the file's kinetics are normalised to body mass although the unit parameter does
+/// not say so, as Vicon Plug-in Gait writes them (`MOMENT_UNITS` "Nmm" holding N·mm/kg, "W"
+/// holding W/kg, "N" holding N/kg); a `/kg` in the unit string counts as well.
+fn quantity_unit(kind: PointKind, unit: &str, length: f64, per_kg: bool) -> (f64, String) {
     let u = unit.trim();
     let lower = u.to_ascii_lowercase();
+    let kg = |base: &str, says_kg: bool| if says_kg || per_kg { format!("{base}/kg") } else { base.to_string() };
+    let strip_kg = |s: &str| -> (String, bool) {
+        let t: String = s.to_ascii_lowercase().chars().filter(|c| !c.is_whitespace()).collect();
+        match t.strip_suffix("/kg") {
+            Some(b) => (b.to_string(), true),
+            None => (t, false),
+        }
+    };
     match kind {
         PointKind::Markers => (length, "m".into()),
         PointKind::Angles => match lower.as_str() {
@@ -224,17 +236,53 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             _ => (std::f64::consts::PI / 180.0, "rad".into()),
         },
         PointKind::Moments => match moment_scale(u) {
-            Some((s, per_kg)) => (s, if per_kg { "N.m/kg".into() } else { "N.m".into() }),
-            None if u.is_empty() => (1e-3, "N.m".into()),
+            Some((s, says_kg)) => (s, kg("N.m", says_kg)),
+            None if u.is_empty() => (1e-3, kg("N.m", false)),
             None => (1.0, normalise_unit(u)),
         },
         PointKind::Forces => {
-            let n = normalise_unit(u);
-            (1.0, if n.is_empty() { "N".into() } else { n })
+            let (base, says_kg) = strip_kg(u);
+            match base.as_str() {
+                "" | "n" | "nt" | "newton" | "newtons" => (1.0, kg("N", says_kg)),
+                _ => (1.0, normalise_unit(u)),
+            }
         }
-        PointKind::Powers => (1.0, if u.is_empty() { "W".into() } else { normalise_unit(u) }),
-        PointKind::Scalars => (1.0, normalise_unit(u)),
+        PointKind::Powers => {
+            let (base, says_kg) = strip_kg(u);
+            match base.as_str() {
+                "" | "w" | "watt" | "watts" => (1.0, kg("W", says_kg)),
+                _ => (1.0, normalise_unit(u)),
+            }
+        }
+        PointKind::Scalars => match length_scale(u) {
+            Some(s) => (s, "m".into()),
+            None => (1.0, normalise_unit(u)),
+        },
     }
+}
+
+/// Largest magnitude a body-mass-normalised model output reaches in any movement, per kind
+/// (N·m/kg, N/kg, W/kg): walking peaks near 1.5 N·m/kg, 12 N/kg and 4 W/kg, sprinting and
+/// landing a few times more. A Vicon file whose outputs exceed it holds absolute values.
+fn per_kg_ceiling(kind: PointKind) -> Option<f64> {
+    match kind {
+        PointKind::Moments => Some(20.0),
+        PointKind::Forces => Some(100.0),
+        PointKind::Powers => Some(100.0),
+        _ => None,
+    }
+}
+
+/// Whether the kinetics of this file are normalised to body mass although no unit says `/kg`:
+/// files written by Vicon software (Plug-in Gait, the Vicon model that writes FORCES, MOMENTS
+/// and POWERS, divides them by the subject's mass).
+fn vicon_model_outputs(prm: &Parameters) -> bool {
+    ["COMPANY", "SOFTWARE"].iter().any(|n| {
+        prm.get("MANUFACTURER", n).is_some_and(|p| {
+            let t = p.string().to_ascii_lowercase();
+            t.contains("vicon") || t.contains("nexus")
+        })
+    })
 }
 
 /// Builds the session from a parsed file.
@@ -405,13 +453,14 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         prm.get("POINT", name).map(|p| p.string()).unwrap_or_default()
     };
 
+    let vicon = vicon_model_outputs(prm);
     let time = TimeBase::new(Hz(rate), Seconds(0.0), frames);
     for kind in PointKind::all() {
         let idx: Vec<usize> = (0..n).filter(|&i| kinds[i] == kind).collect();
         if idx.is_empty() {
             continue;
         }
-        let (qscale, unit) = quantity_unit(kind, &unit_param(kind), global_scale);
+        let (qscale, unit) = quantity_unit(kind, &unit_param(kind), global_scale, vicon);
         let mut sn: Vec<String> = idx.iter().map(|&i| std::mem::take(&mut names[i])).collect();
         make_unique(&mut sn, "point", warnings);
         let m = idx.len();
@@ -426,6 +475,41 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             camera_mask: Vec::with_capacity(frames * m),
         };
         let p = &f.points;
+        // Per-kg labels from the Vicon rule only while the values look normalised (PiG's
+        // NormalisedGRF is in % body weight and is left out of the check).
+        if let Some(ceiling) = per_kg_ceiling(kind).filter(|_| vicon && series.unit.ends_with("/kg"))
+            && !unit_param(kind).to_ascii_lowercase().contains("/kg")
+        {
+            let peak = (0..frames)
+                .flat_map(|fr| idx.iter().zip(&series.names).map(move |(&i, nm)| (fr * n + i, nm)))
+                .filter(|(k, n)| p.valid.get(*k).copied().unwrap_or(false) && !is_normalised_grf(n))
+                .filter_map(|(k, _)| p.xyz.get(k))
+                .flat_map(|xyz| xyz.iter().map(|v| (v * qscale).abs()))
+                .filter(|v| v.is_finite())
+                .fold(0.0_f64, f64::max);
+            if peak > ceiling {
+                let unit = series.unit.trim_end_matches("/kg").to_string();
+                warnings.push(format!(
+                    "POINT:{}: {kind:?} peak {peak:.1} {unit} is above any body-mass-normalised value; labelled {unit}, not {unit}/kg",
+                    match kind {
+                        PointKind::Forces => "FORCE_UNITS",
+                        PointKind::Moments => "MOMENT_UNITS",
+                        _ => "POWER_UNITS",
+                    }
+                ));
+                series.unit = unit.clone();
+            }
+        }
+        if kind == PointKind::Forces && series.unit.ends_with("/kg") {
+            let grf: Vec<&str> = series.names.iter().filter(|n| is_normalised_grf(n)).map(String::as_str).collect();
+            if !grf.is_empty() {
+                warnings.push(format!(
+                    "model outputs {} are in % body weight, not {} as the rest of /model_outputs/forces",
+                    grf.join(", "),
+                    series.unit
+                ));
+            }
+        }
         for fr in 0..frames {
             for &i in &idx {
                 let k = fr * n + i;
@@ -440,6 +524,12 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         }
         s.points.push(series);
     }
+}
+
+/// Plug-in Gait's ground reaction normalised to body weight (`LNormalisedGRF`), in %.
+fn is_normalised_grf(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    (n.contains("normalised") || n.contains("normalized")) && n.contains("grf")
 }
 
 /// Makes names unique by appending `#2`, `#3`, … with a warning.
@@ -958,11 +1048,17 @@ mod tests {
 
     #[test]
     fn model_output_units() {
-        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3);
+        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3, false);
         assert_eq!((s, u.as_str()), (1e-3, "N.m"));
-        let (s, u) = quantity_unit(PointKind::Angles, "deg", 1e-3);
+        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3, true);
+        assert_eq!((s, u.as_str()), (1e-3, "N.m/kg"));
+        assert_eq!(quantity_unit(PointKind::Powers, "W", 1e-3, true).1, "W/kg");
+        assert_eq!(quantity_unit(PointKind::Forces, "N/kg", 1e-3, false).1, "N/kg");
+        assert_eq!(quantity_unit(PointKind::Forces, "N", 1e-3, false).1, "N");
+        assert_eq!(quantity_unit(PointKind::Scalars, "mm", 1e-3, true), (1e-3, "m".to_string()));
+        let (s, u) = quantity_unit(PointKind::Angles, "deg", 1e-3, true);
         assert!((s - std::f64::consts::PI / 180.0).abs() < 1e-15 && u == "rad");
-        assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3).0, 1e-3);
+        assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3, false).0, 1e-3);
     }
 
     #[test]
