@@ -113,3 +113,67 @@ fn config_errors_and_missing_stage_inputs_are_precise() {
     let t = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(t.contains("cutoff_hz = 6.0") && t.contains("gap_fill_max_s = 0.1"), "{t}");
 }
+
+/// A Plug-in Gait calibration trial whose PROCESSING:Bodymass is 0 (Nexus's "not entered"):
+/// `process` runs, the stages that need a mass are skipped with a warning, `info` says the mass is
+/// unknown. Every warning and note the run printed is stored in the provenance record (floating
+/// EMG channels, "values are not % MVC", the skipped stages) and shown by `info` (text and JSON)
+/// and by the report, in its own section; the file stays deterministic.
+#[test]
+fn zero_mass_trial_processes_and_every_warning_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = std::fs::read(common::data("c3d/vicon-pig/PiG_Calibration-FlatFoot-Hole.c3d")).unwrap();
+    let at = bytes.windows(4).position(|w| w == 66.5f32.to_le_bytes()).unwrap();
+    bytes[at..at + 4].copy_from_slice(&0f32.to_le_bytes());
+    let c3d = dir.path().join("cal-zero-mass.c3d");
+    std::fs::write(&c3d, &bytes).unwrap();
+    let raw = dir.path().join("raw.mcap");
+    ok(biomcap(&["import", c3d.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    let o = biomcap(&["process", raw.to_str().unwrap(), "-o", a.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{stderr}");
+    ok(biomcap(&["process", raw.to_str().unwrap(), "-o", b.to_str().unwrap()]));
+    assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "same input, different bytes");
+
+    let p = load_file(&a).unwrap().provenance.unwrap();
+    let printed = |prefix: &str| -> Vec<String> {
+        stderr.lines().filter_map(|l| l.strip_prefix(prefix)).map(str::to_string).collect::<Vec<_>>()
+    };
+    assert_eq!(p.warnings, printed("warning: "), "stored warnings = printed warnings");
+    assert_eq!(p.notes, printed("note: "), "stored notes = printed notes");
+    assert!(
+        p.warnings.iter().any(|w| w.starts_with("kinetics: skipped") && w.contains("body mass")),
+        "{:?}",
+        p.warnings
+    );
+    assert!(p.warnings.iter().any(|w| w.contains("floating")), "{:?}", p.warnings);
+    assert!(p.warnings.iter().any(|w| w.contains("not % MVC")), "{:?}", p.warnings);
+    assert!(!p.notes.is_empty());
+
+    let json: serde_json::Value = serde_json::from_str(&ok(biomcap(&["info", "--json", a.to_str().unwrap()]))).unwrap();
+    assert_eq!(json["subject"]["body_mass_kg"], "unknown", "{}", json["subject"]);
+    let jw: Vec<&str> = json["provenance"]["warnings"].as_array().unwrap().iter().filter_map(|v| v.as_str()).collect();
+    assert_eq!(jw, p.warnings.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(json["provenance"]["notes"].as_array().unwrap().len(), p.notes.len());
+    assert!(
+        json["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().is_some_and(|w| w.contains("PROCESSING:Bodymass"))),
+        "import warning shown: {}",
+        json["warnings"]
+    );
+    let text = ok(biomcap(&["info", a.to_str().unwrap()]));
+    assert!(text.contains("body_mass_kg=unknown"), "{text}");
+    assert!(text.contains(&format!("process warnings: {}", p.warnings.len())), "{text}");
+    assert!(text.contains("kinetics: skipped"), "{text}");
+
+    let html = dir.path().join("r.html");
+    ok(biomcap(&["report", a.to_str().unwrap(), "-o", html.to_str().unwrap()]));
+    let html = std::fs::read_to_string(&html).unwrap();
+    let section = html.split("<h2>Processing warnings and notes</h2>").nth(1).expect("the section");
+    assert!(section.contains("kinetics: skipped") && section.contains("not % MVC"), "{section}");
+    assert!(html.contains("<tr><th>Body mass</th><td>unknown</td></tr>"));
+}
