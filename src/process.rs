@@ -35,6 +35,13 @@ pub enum ProcessError {
     MvcSession { path: std::path::PathBuf, what: String },
     #[error("kinematics.static_trial {path}: {what}")]
     StaticTrial { path: std::path::PathBuf, what: String },
+    /// A configured value does not fit this session (a cut-off at or above its Nyquist rate).
+    #[error("{path}: {source}")]
+    Config {
+        path: std::path::PathBuf,
+        #[source]
+        source: crate::pipeline::config::ConfigError,
+    },
     #[error("{path}: {source}")]
     Pipeline {
         path: std::path::PathBuf,
@@ -154,6 +161,9 @@ pub fn run_stages(
 ) -> Result<(LoadedFile, PipelineRun), ProcessError> {
     let mut loaded = load_bytes(bytes)?;
     let mut warnings = check_subject(&mut loaded.session.meta.subject, &config.subject);
+    config
+        .check_for_session(&loaded.session)
+        .map_err(|source| ProcessError::Config { path: Default::default(), source })?;
     let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
     let mut run = crate::pipeline::run_seeded(&loaded.session, seed, config, registry, strict)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
@@ -273,6 +283,7 @@ pub fn process_file(
     let input_sha256 = sha256_hex(&bytes);
     let (loaded, run) = run_stages(&bytes, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
+        ProcessError::Config { source, .. } => ProcessError::Config { path: input.to_path_buf(), source },
         ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
         other => other,
     })?;
@@ -293,4 +304,31 @@ pub fn process_file(
     let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
     let written = write_file(output, &sources, &contents)?;
     Ok(ProcessReport { input_sha256, stages: run.stages, warnings: run.warnings, notes: run.notes, written })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A session record holding 0 kg (written before zero counted as unknown) is processed as
+    /// having no mass; a configured mass of 47,500 kg or a leg length of 800 m is used but warned
+    /// about, naming the key.
+    #[test]
+    fn subject_values_are_checked_before_the_stages() {
+        let mut s = Subject { body_mass: Some(0.0), height: Some(1.7), ..Subject::default() };
+        let w = check_subject(&mut s, &SubjectOverrides::default());
+        assert_eq!(s.body_mass, None);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].contains("subject.body_mass_kg") && w[0].contains("unknown"), "{w:?}");
+
+        let o = SubjectOverrides { body_mass_kg: Some(47_500.0), leg_length_left_m: Some(800.0), ..Default::default() };
+        let mut s = Subject::default();
+        let w = check_subject(&mut s, &o);
+        assert_eq!(s.body_mass, Some(47_500.0));
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("subject.body_mass_kg") && w[0].contains("10–300 kg"), "{w:?}");
+        assert!(w[1].contains("subject.leg_length_left_m") && w[1].contains("0.3–1.5 m"), "{w:?}");
+        let mut s = Subject { body_mass: Some(61.0), ..Subject::default() };
+        assert!(check_subject(&mut s, &SubjectOverrides::default()).is_empty());
+    }
 }

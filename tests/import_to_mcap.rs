@@ -144,3 +144,30 @@ fn dynamometer_csv_and_offsets() {
     ]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// `--offsets` values that are not finite (or absurdly large) are refused with the offending
+/// value and its input named, and nothing is written (they used to give times of 0 or
+/// −946,684,800 s).
+#[test]
+fn offsets_must_be_finite() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.mcap");
+    let trc = common::data("gait/gait2354/subject01_walk1.trc");
+    let mot = common::data("gait/gait2354/subject01_walk1_grf.mot");
+    for bad in ["0,nan", "0,inf", "0,-inf", "1e300,0"] {
+        let o = biomcap(&[
+            "import",
+            trc.to_str().unwrap(),
+            mot.to_str().unwrap(),
+            "--offsets",
+            bad,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let t = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{bad}: {t}");
+        let named = if bad.starts_with('0') { "subject01_walk1_grf.mot" } else { "subject01_walk1.trc" };
+        assert!(t.contains("--offsets") && t.contains(named), "{bad}: {t}");
+        assert!(!out.exists(), "{bad}: an output was written");
+    }
+}

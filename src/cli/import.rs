@@ -42,6 +42,16 @@ pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
             if offsets.len() != many.len() {
                 anyhow::bail!("--offsets has {} values for {} inputs", offsets.len(), many.len());
             }
+            for (i, (o, p)) in offsets.iter().zip(many).enumerate() {
+                if !(o.is_finite() && o.abs() <= merge::MAX_OFFSET_S) {
+                    anyhow::bail!(
+                        "--offsets value {} ({o}) for {}: offsets are finite numbers of seconds within ±{} s",
+                        i + 1,
+                        p.display(),
+                        merge::MAX_OFFSET_S
+                    );
+                }
+            }
             let sessions = many.iter().map(|p| import_path(p, &opts)).collect::<Result<Vec<_>, _>>()?;
             let offsets: Vec<Seconds> = offsets.iter().map(|&o| Seconds(o)).collect();
             merge::merge(sessions, &offsets)?

@@ -16,6 +16,10 @@ pub enum MergeError {
     Empty,
     #[error("{offsets} offsets given for {sessions} sources")]
     OffsetCount { offsets: usize, sessions: usize },
+    #[error(
+        "time offset {value} s for {source_name} (offset {index}) is not usable: offsets must be finite and within ±{MAX_OFFSET_S} s"
+    )]
+    Offset { index: usize, source_name: String, value: f64 },
     #[error("{what} present in both {first} and {second}")]
     Conflict { what: String, first: String, second: String },
     #[error("{first} is {first_vertical}-up but {second} is {second_vertical}-up; convert one first")]
@@ -26,6 +30,10 @@ fn source_name(s: &Session) -> String {
     let names: Vec<&str> = s.meta.sources.iter().map(|f| f.name.as_str()).collect();
     if names.is_empty() { "(unnamed source)".to_string() } else { names.join("+") }
 }
+
+/// Largest time offset `merge` accepts (s): one day, beyond any trial; a larger one would push
+/// the session's nanosecond time stamps out of range.
+pub const MAX_OFFSET_S: f64 = 86_400.0;
 
 /// Merges `sessions` into one. `offsets` is empty (all 0) or one offset per session, added to
 /// every time of that session (its series' start, its events) and recorded as the
@@ -41,6 +49,11 @@ pub fn merge(sessions: Vec<Session>, offsets: &[Seconds]) -> Result<Session, Mer
     }
     if !offsets.is_empty() && offsets.len() != sessions.len() {
         return Err(MergeError::OffsetCount { offsets: offsets.len(), sessions: sessions.len() });
+    }
+    for (i, (o, s)) in offsets.iter().zip(&sessions).enumerate() {
+        if !(o.0.is_finite() && o.0.abs() <= MAX_OFFSET_S) {
+            return Err(MergeError::Offset { index: i + 1, source_name: source_name(s), value: o.0 });
+        }
     }
     let mut out = Session::default();
     // Which file each entry came from, for the conflict messages.
@@ -211,6 +224,16 @@ mod tests {
             samples: vec![1.0, 2.0, 3.0],
         });
         s
+    }
+
+    #[test]
+    fn offsets_must_be_finite_and_bounded() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e12] {
+            let e = merge(vec![Session::default(), Session::default()], &[Seconds(0.0), Seconds(bad)]).unwrap_err();
+            assert!(matches!(e, MergeError::Offset { index: 2, .. }), "{bad}: {e}");
+            assert!(e.to_string().contains("offset 2"), "{e}");
+        }
+        assert!(merge(vec![Session::default(), Session::default()], &[Seconds(0.0), Seconds(-3600.0)]).is_ok());
     }
 
     #[test]

@@ -239,6 +239,22 @@ impl Default for MusclesConfig {
     }
 }
 
+/// Largest controller gain accepted (`fatigue.development_gain_per_s`, `relaxation_gain_per_s`),
+/// 1/s: ten times the published 10 1/s. The integrator takes `10 × gain / rate` steps per sample,
+/// so the run time grows with the gain (a gain of 1e9 made `process` run for minutes).
+pub const MAX_FATIGUE_GAIN_PER_S: f64 = 100.0;
+
+/// Largest fatigue or recovery rate accepted (`fatigue.rates.*`), 1/s; published F and R are
+/// below 0.1 1/s (Frey-Law et al. 2012).
+pub const MAX_FATIGUE_RATE_PER_S: f64 = 10.0;
+
+/// Largest frequency (Hz) any cut-off, band edge or output rate may name: above any capture
+/// system's sampling rate's Nyquist frequency (analog rates reach 20 kHz).
+pub const MAX_FREQUENCY_HZ: f64 = 10_000.0;
+
+/// Longest duration (s) `fatigue.rest_between_s` and `kinematics.gap_fill_max_s` accept.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 /// Most repetitions `fatigue.repetitions` accepts (the stage also bounds the total sample count).
 pub const MAX_FATIGUE_REPETITIONS: u32 = 100_000;
 
@@ -408,7 +424,67 @@ impl Config {
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let bad = |what: String| Err(ConfigError::Invalid { path: origin.to_string(), what });
-        let k = &self.kinematics;
+        // Upper bounds of every numeric key, checked first (finiteness and the lower bounds
+        // follow, key by key): a value beyond them is a typo or a unit slip, and some (gains,
+        // rates) would make a run take hours.
+        let (k, t, g, e, fa, a) =
+            (&self.kinematics, &self.kinetics, &self.grf_estimate, &self.emg, &self.fatigue, &self.activation);
+        for (key, v, max) in [
+            ("kinematics.cutoff_hz", k.cutoff_hz, MAX_FREQUENCY_HZ),
+            ("kinematics.gap_fill_max_s", k.gap_fill_max_s, MAX_DURATION_S),
+            ("kinematics.marker_radius_m", k.marker_radius_m, 0.1),
+            ("kinetics.force_cutoff_hz", t.force_cutoff_hz, MAX_FREQUENCY_HZ),
+            ("kinetics.plate_foot_max_distance_m", t.plate_foot_max_distance_m, 10.0),
+            ("grf_estimate.foot_speed_threshold_m_s", g.foot_speed_threshold_m_s, 100.0),
+            ("grf_estimate.plate_threshold_n", g.plate_threshold_n, 1e5),
+            ("grf_estimate.cop_min_force_n", g.cop_min_force_n, 1e5),
+            ("grf_estimate.plate_cutoff_hz", g.plate_cutoff_hz, MAX_FREQUENCY_HZ),
+            ("grf_estimate.floor_height_m", g.floor_height_m.abs(), 100.0),
+            ("emg.band_low_hz", e.band_low_hz, MAX_FREQUENCY_HZ),
+            ("emg.band_high_hz", e.band_high_hz, MAX_FREQUENCY_HZ),
+            ("emg.cutoff_hz", e.cutoff_hz, MAX_FREQUENCY_HZ),
+            ("emg.rate_hz", e.rate_hz, MAX_FREQUENCY_HZ),
+            ("emg.max_median_frequency_hz", e.max_median_frequency_hz, MAX_FREQUENCY_HZ),
+            ("fatigue.rest_between_s", fa.rest_between_s, MAX_DURATION_S),
+            ("fatigue.development_gain_per_s", fa.development_gain_per_s, MAX_FATIGUE_GAIN_PER_S),
+            ("fatigue.relaxation_gain_per_s", fa.relaxation_gain_per_s, MAX_FATIGUE_GAIN_PER_S),
+            ("activation.max_velocity_factor", a.max_velocity_factor, 100.0),
+            ("activation.velocity_cutoff_hz", a.velocity_cutoff_hz, MAX_FREQUENCY_HZ),
+            ("muscles.sigma_n_per_cm2", self.muscles.sigma_n_per_cm2, 1000.0),
+        ] {
+            if !v.is_finite() {
+                return bad(format!("{key} must be a finite number, got {v}"));
+            }
+            if v > max {
+                return bad(format!("{key} must be at most {max}, got {v}"));
+            }
+        }
+        for (joint, r) in &fa.rates {
+            for (key, v) in [("fatigue_per_s", r.fatigue_per_s), ("recovery_per_s", r.recovery_per_s)] {
+                if v > MAX_FATIGUE_RATE_PER_S {
+                    return bad(format!(
+                        "fatigue.rates.{joint}.{key} must be at most {MAX_FATIGUE_RATE_PER_S}, got {v}"
+                    ));
+                }
+            }
+        }
+        for (kind, m) in &t.segment_mass_kg {
+            if *m > 300.0 {
+                return bad(format!("kinetics.segment_mass_kg.{kind} must be at most 300 kg, got {m}"));
+            }
+        }
+        for f in crate::session::SubjectField::ALL {
+            if let Some(v) = self.subject.value(f)
+                && let Some(why) = f.unusable(v)
+            {
+                return bad(format!("subject.{}: {why}", f.key()));
+            }
+        }
+        for (name, v) in &self.subject.other {
+            if !v.is_finite() {
+                return bad(format!("subject.other.{name} must be a finite number, got {v}"));
+            }
+        }
         if !(k.cutoff_hz.is_finite() && k.cutoff_hz > 0.0) {
             return bad(format!("kinematics.cutoff_hz must be a positive frequency, got {}", k.cutoff_hz));
         }
@@ -418,7 +494,6 @@ impl Config {
         if !(k.marker_radius_m.is_finite() && k.marker_radius_m >= 0.0) {
             return bad(format!("kinematics.marker_radius_m must be ≥ 0, got {}", k.marker_radius_m));
         }
-        let t = &self.kinetics;
         if !matches!(t.segment_table.as_str(), "ae1992" | "deleva1996") {
             return bad(format!("kinetics.segment_table must be ae1992 or deleva1996, got {:?}", t.segment_table));
         }
@@ -435,7 +510,6 @@ impl Config {
         if !(t.force_cutoff_hz.is_finite() && t.force_cutoff_hz >= 0.0) {
             return bad(format!("kinetics.force_cutoff_hz must be ≥ 0 (0: no filter), got {}", t.force_cutoff_hz));
         }
-        let g = &self.grf_estimate;
         if !matches!(g.split.as_str(), "com" | "ren2008" | "cop_lever") {
             return bad(format!("grf_estimate.split must be com, ren2008 or cop_lever, got {:?}", g.split));
         }
@@ -460,7 +534,6 @@ impl Config {
         if !g.floor_height_m.is_finite() {
             return bad(format!("grf_estimate.floor_height_m must be finite, got {}", g.floor_height_m));
         }
-        let e = &self.emg;
         for (key, v) in [
             ("band_low_hz", e.band_low_hz),
             ("band_high_hz", e.band_high_hz),
@@ -487,7 +560,6 @@ impl Config {
                 return bad(format!("emg.{key} must be in (0, 1], got {v}"));
             }
         }
-        let fa = &self.fatigue;
         if fa.repetitions == 0 || fa.repetitions > MAX_FATIGUE_REPETITIONS {
             return bad(format!("fatigue.repetitions must be 1 to {MAX_FATIGUE_REPETITIONS}, got {}", fa.repetitions));
         }
@@ -533,7 +605,6 @@ impl Config {
         if !(mu.singular_threshold.is_finite() && (0.0..1.0).contains(&mu.singular_threshold)) {
             return bad(format!("muscles.singular_threshold must be in [0, 1), got {}", mu.singular_threshold));
         }
-        let a = &self.activation;
         if a.curve_set != "delp1990" {
             return bad(format!("activation.curve_set must be delp1990, got {:?}", a.curve_set));
         }
@@ -547,8 +618,37 @@ impl Config {
         {
             return bad(format!("activation.emg_map entries are CHANNEL=MUSCLE or CHANNEL=side/MUSCLE, got {e:?}"));
         }
-        if let Some(m) = self.subject.body_mass_kg.filter(|m| !(m.is_finite() && *m > 0.0)) {
-            return bad(format!("subject.body_mass_kg must be positive, got {m}"));
+        Ok(())
+    }
+
+    /// Checks the cut-offs against the rates of `session` for the stages this configuration
+    /// runs: each must be below half the rate of the data it filters (the filters would refuse
+    /// it, without naming the key).
+    pub fn check_for_session(&self, session: &crate::session::Session) -> Result<(), ConfigError> {
+        let runs = |s: &str| self.stages.iter().any(|x| x == s);
+        let bad = |what: String| Err(ConfigError::Invalid { path: "configuration".to_string(), what });
+        let below = |key: &str, cutoff: f64, what: &str, rate: f64| -> Result<(), ConfigError> {
+            if cutoff > 0.0 && rate > 0.0 && cutoff >= 0.5 * rate {
+                return bad(format!(
+                    "{key} = {cutoff} Hz is not below half the {what} rate ({rate} Hz, Nyquist {} Hz) of this session",
+                    0.5 * rate
+                ));
+            }
+            Ok(())
+        };
+        if runs("kinematics")
+            && let Some(m) = session.markers()
+        {
+            below("kinematics.cutoff_hz", self.kinematics.cutoff_hz, "marker", m.time.rate.0)?;
+        }
+        let plate_rate = session.force_plates.iter().map(|p| p.time.rate.0).fold(f64::INFINITY, f64::min);
+        if plate_rate.is_finite() {
+            if runs("kinetics") {
+                below("kinetics.force_cutoff_hz", self.kinetics.force_cutoff_hz, "force plate", plate_rate)?;
+            }
+            if runs("grf_estimate") {
+                below("grf_estimate.plate_cutoff_hz", self.grf_estimate.plate_cutoff_hz, "force plate", plate_rate)?;
+            }
         }
         Ok(())
     }
@@ -613,6 +713,54 @@ mod tests {
                 assert!(DEFAULT_TOML.contains(&format!("{key} = ")), "{key} is not in DEFAULT_TOML");
             }
         }
+    }
+
+    /// Every numeric key is range-checked where it enters, with the key named: values that made
+    /// `process` run for minutes (a fatigue gain of 1e9), non-finite subject values, absurd
+    /// frequencies and durations.
+    #[test]
+    fn numbers_out_of_range_name_their_key() {
+        for (text, key) in [
+            ("[fatigue]\ndevelopment_gain_per_s = 1e9\n", "fatigue.development_gain_per_s"),
+            ("[fatigue]\nrelaxation_gain_per_s = 1e6\n", "fatigue.relaxation_gain_per_s"),
+            ("[fatigue.rates.knee]\nfatigue_per_s = 1e7\nrecovery_per_s = 0.001\n", "fatigue.rates.knee.fatigue_per_s"),
+            ("[fatigue]\nrest_between_s = 1e12\n", "fatigue.rest_between_s"),
+            ("[kinematics]\ncutoff_hz = inf\n", "kinematics.cutoff_hz"),
+            ("[kinematics]\ngap_fill_max_s = nan\n", "kinematics.gap_fill_max_s"),
+            ("[emg]\nrate_hz = 1e9\n", "emg.rate_hz"),
+            ("[grf_estimate]\nfloor_height_m = -1e9\n", "grf_estimate.floor_height_m"),
+            ("[activation]\nvelocity_cutoff_hz = nan\n", "activation.velocity_cutoff_hz"),
+            ("[subject]\nbody_mass_kg = 0.0\n", "subject.body_mass_kg"),
+            ("[subject]\nbody_mass_kg = nan\n", "subject.body_mass_kg"),
+            ("[subject]\nleg_length_left_m = -0.9\n", "subject.leg_length_left_m"),
+            ("[subject]\nheight_m = inf\n", "subject.height_m"),
+            ("[subject.other]\nInterAsisDistance = nan\n", "subject.other.InterAsisDistance"),
+        ] {
+            let e = Config::from_toml(text, "c.toml").unwrap_err().to_string();
+            assert!(e.starts_with("c.toml:") && e.contains(key), "{text}: {e}");
+        }
+        // The published values and the defaults pass.
+        let ok = "[fatigue]\ndevelopment_gain_per_s = 10.0\nrelaxation_gain_per_s = 100.0\n[subject]\nbody_mass_kg = 500.0\n";
+        assert!(Config::from_toml(ok, "c.toml").is_ok());
+    }
+
+    /// Cut-offs at or above half the session's rate are refused with the key and the rate.
+    #[test]
+    fn cutoffs_are_checked_against_the_session_rates() {
+        use crate::session::{PointKind, PointSeries, Session, TimeBase};
+        use crate::units::{Hz, Seconds};
+        let mut session = Session::default();
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), 10);
+        session.points.push(PointSeries::new_invalid(PointKind::Markers, time, vec!["A".into()], "m"));
+        let c = Config { stages: vec!["kinematics".into()], ..Config::default() };
+        assert!(c.check_for_session(&session).is_ok());
+        let c = Config {
+            stages: vec!["kinematics".into()],
+            kinematics: KinematicsConfig { cutoff_hz: 50.0, ..KinematicsConfig::default() },
+            ..Config::default()
+        };
+        let e = c.check_for_session(&session).unwrap_err().to_string();
+        assert!(e.contains("kinematics.cutoff_hz") && e.contains("100 Hz"), "{e}");
     }
 
     #[test]
