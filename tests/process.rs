@@ -177,3 +177,41 @@ fn zero_mass_trial_processes_and_every_warning_is_kept() {
     assert!(section.contains("kinetics: skipped") && section.contains("not % MVC"), "{section}");
     assert!(html.contains("<tr><th>Body mass</th><td>unknown</td></tr>"));
 }
+
+/// Configured numbers out of range are refused before any work, naming the key: a fatigue gain
+/// of 1e9 (which kept `process` running for minutes) and a marker cut-off above the session's
+/// Nyquist frequency (which the filter refused without naming the key).
+#[test]
+fn config_numbers_out_of_range_are_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = dir.path().join("raw.mcap");
+    let c3d = common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d");
+    ok(biomcap(&["import", c3d.to_str().unwrap(), "-o", raw.to_str().unwrap()]));
+    let out = dir.path().join("out.mcap");
+    for (text, key) in [
+        ("[fatigue]\ndevelopment_gain_per_s = 1e9\n", "fatigue.development_gain_per_s"),
+        ("[kinematics]\ncutoff_hz = 60.0\n", "kinematics.cutoff_hz"),
+    ] {
+        let cfg = dir.path().join("c.toml");
+        std::fs::write(&cfg, text).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_biomcap"))
+            .args(["process", raw.to_str().unwrap(), "-o", out.to_str().unwrap(), "--config", cfg.to_str().unwrap()])
+            .stderr(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if start.elapsed().as_secs() > 30 {
+                child.kill().unwrap();
+                panic!("{key}: process still running after 30 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let o = child.wait_with_output().unwrap();
+        let t = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{key}: {t}");
+        assert!(t.contains(key), "{key}: {t}");
+        assert!(!out.exists());
+    }
+}
