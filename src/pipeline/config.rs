@@ -325,6 +325,8 @@ stages = ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "a
 
 [subject]
 # Replace the session's subject measurements (SI units). Unset: taken from the session.
+# Each must be finite and > 0; a value outside the plausible range (10–300 kg, 0.5–2.5 m height,
+# 0.3–1.5 m leg length, 0.03–0.3 m knee, 0.02–0.25 m ankle width) is used with a warning.
 # body_mass_kg = 70.0          # body mass (kg)
 # height_m = 1.75              # standing height (m)
 # leg_length_left_m = 0.90     # ASIS to medial malleolus (m)
@@ -377,11 +379,11 @@ white_noise_flatness = 0.85    # a channel whose spectral flatness (20 Hz to 0.4
 # "fatigue_emg" (the same model driven by the EMG envelopes of stage "emg", channel -> muscle by name).
 repetitions = 1                # loop the trial this many times (also `process --repeat N`); the state carries over
 rest_between_s = 0.0           # rest (zero target load) between repetitions (s), rounded to whole samples
-development_gain_per_s = 10.0  # controller gain L_D (1/s), Xia & Frey-Law 2008
-relaxation_gain_per_s = 10.0   # controller gain L_R (1/s)
+development_gain_per_s = 10.0  # controller gain L_D (1/s, at most 100), Xia & Frey-Law 2008
+relaxation_gain_per_s = 10.0   # controller gain L_R (1/s, at most 100)
 # [fatigue.rates.knee]         # replace a joint's Frey-Law 2012 F and R: ankle, knee, trunk, shoulder, elbow, hand, general
-# fatigue_per_s = 0.015        # F (1/s)
-# recovery_per_s = 0.00149     # R (1/s)
+# fatigue_per_s = 0.015        # F (1/s, 0 to 10)
+# recovery_per_s = 0.00149     # R (1/s, 0 to 10)
 
 [muscles]
 models = ["coordination_control", "static_optimisation"] # force sharing: coordination_control (hexagon, METHODS.md §4) and/or static_optimisation (Crowninshield & Brand)
