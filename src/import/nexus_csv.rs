@@ -329,6 +329,39 @@ impl PointsBuilder {
     }
 }
 
+/// The kinetics kinds (moments, forces, powers) of a `Model Outputs` section that are per kg of
+/// body mass although their unit says `Nmm`, `N` or `W`: Nexus exports Plug-in Gait's kinetics
+/// normalised to body mass under those units. A kind counts as per kg while every value of it is
+/// within what a normalised output reaches (20 N·m/kg, 100 N/kg, 100 W/kg; `NormalisedGRF`, in
+/// % body weight, left out), else its values are absolute.
+fn per_kg_kinds(sec: &Section) -> Vec<PointKind> {
+    let ceiling = |k: PointKind| match k {
+        PointKind::Moments => Some(20.0),
+        PointKind::Forces | PointKind::Powers => Some(100.0),
+        _ => None,
+    };
+    let mut peak: Vec<(PointKind, f64)> = Vec::new();
+    for g in &sec.groups {
+        let lower = g.name.to_ascii_lowercase();
+        if (lower.contains("normalised") || lower.contains("normalized")) && lower.contains("grf") {
+            continue;
+        }
+        for &c in &g.columns {
+            let unit = sec.units.get(c).map_or("", String::as_str);
+            let (kind, si, scale) = model_kind(unit);
+            if ceiling(kind).is_none() || si.ends_with("/kg") {
+                continue;
+            }
+            let m = sec.column(c).map(|v| (v * scale).abs()).filter(|v| v.is_finite()).fold(0.0, f64::max);
+            match peak.iter_mut().find(|(k, _)| *k == kind) {
+                Some((_, p)) => *p = p.max(m),
+                None => peak.push((kind, m)),
+            }
+        }
+    }
+    peak.into_iter().filter(|(k, p)| ceiling(*k).is_some_and(|c| *p <= c)).map(|(k, _)| k).collect()
+}
+
 /// Kind, SI unit and scale of a model-output triplet from its unit string.
 fn model_kind(unit: &str) -> (PointKind, String, f64) {
     let u = unit.trim();
@@ -343,10 +376,10 @@ fn model_kind(unit: &str) -> (PointKind, String, f64) {
         return (PointKind::Moments, if per_kg { "N.m/kg".into() } else { "N.m".into() }, scale);
     }
     if lower == "n" || lower == "n/kg" {
-        return (PointKind::Forces, u.to_string(), 1.0);
+        return (PointKind::Forces, if lower == "n" { "N".into() } else { "N/kg".into() }, 1.0);
     }
     if lower == "w" || lower == "w/kg" {
-        return (PointKind::Powers, u.to_string(), 1.0);
+        return (PointKind::Powers, if lower == "w" { "W".into() } else { "W/kg".into() }, 1.0);
     }
     if let Some(scale) = length_scale(u) {
         return (PointKind::Scalars, "m".into(), scale);
@@ -435,6 +468,7 @@ fn build_session(
                 }
             }
             SectionKind::Model => {
+                let per_kg = per_kg_kinds(sec);
                 for g in &sec.groups {
                     let (prefix, name) = strip_prefix(&g.name);
                     if let Some(p) = prefix
@@ -449,7 +483,10 @@ fn build_session(
                     for (j, trip) in g.columns.chunks(3).enumerate() {
                         let [cx, cy, cz] = trip[..] else { continue };
                         let unit = sec.units.get(cx).map_or("", String::as_str);
-                        let (kind, si, scale) = model_kind(unit);
+                        let (kind, mut si, scale) = model_kind(unit);
+                        if per_kg.contains(&kind) && !si.ends_with("/kg") {
+                            si.push_str("/kg");
+                        }
                         let point_name = if g.columns.len() == 3 {
                             name.to_string()
                         } else {
@@ -696,6 +733,25 @@ mod tests {
         let m = s.markers().unwrap();
         assert_eq!(m.frames(), 2);
         assert_eq!(m.get(1, 0), Some(Vec3::new(0.011, 0.021, 0.031)));
+    }
+
+    /// Nexus writes Plug-in Gait's kinetics per kg under `Nmm`, `N` and `W`: labelled per kg
+    /// while the values are those of a normalised output, absolute when they are too large.
+    #[test]
+    fn model_output_kinetics_per_kg_by_their_values() {
+        let csv = |moment: f64, power: f64| {
+            format!(
+                "Model Outputs\n100\n,,T:LAnkleMoment,,,T:LAnklePower,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n,,Nmm,Nmm,Nmm,W,W,W\n\
+                 1,0,{moment},0,0,0,0,{power}\n2,0,0,0,0,0,0,0\n"
+            )
+        };
+        let s = import_bytes(csv(1300.0, 3.5).as_bytes(), Path::new("m.csv"), &ImportOptions::default()).unwrap();
+        assert_eq!(s.points_of(PointKind::Moments).unwrap().unit, "N.m/kg");
+        assert_eq!(s.points_of(PointKind::Powers).unwrap().unit, "W/kg");
+        assert!((s.points_of(PointKind::Moments).unwrap().values[0].x - 1.3).abs() < 1e-12);
+        let s = import_bytes(csv(65_000.0, 180.0).as_bytes(), Path::new("m.csv"), &ImportOptions::default()).unwrap();
+        assert_eq!(s.points_of(PointKind::Moments).unwrap().unit, "N.m");
+        assert_eq!(s.points_of(PointKind::Powers).unwrap().unit, "W");
     }
 
     #[test]
