@@ -17,7 +17,7 @@ use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, Write
 use crate::pipeline::config::SubjectOverrides;
 use crate::pipeline::{Config, Derived, PipelineError, PipelineRun, Stage};
 use crate::proto::v1 as pb;
-use crate::session::{Session, Subject};
+use crate::session::{Session, Subject, SubjectField};
 use crate::viz::scene::{SceneChannel, TransformChannel};
 
 /// Why processing failed.
@@ -38,6 +38,13 @@ pub enum ProcessError {
     MvcSession { path: std::path::PathBuf, what: String },
     #[error("kinematics.static_trial {path}: {what}")]
     StaticTrial { path: std::path::PathBuf, what: String },
+    /// A configured value does not fit this session (a cut-off at or above its Nyquist rate).
+    #[error("{path}: {source}")]
+    Config {
+        path: std::path::PathBuf,
+        #[source]
+        source: crate::pipeline::config::ConfigError,
+    },
     #[error("{path}: {source}")]
     Pipeline {
         path: std::path::PathBuf,
@@ -78,8 +85,39 @@ pub fn apply_subject_overrides(subject: &mut Subject, o: &SubjectOverrides) {
     }
 }
 
-/// The provenance record of a run.
-pub fn provenance_record(input_sha256: &str, session: &Session, config: &Config, stages: &[&str]) -> pb::Provenance {
+/// Makes the subject of a loaded session safe to use and applies the configured overrides: a
+/// value that is not finite or ≤ 0 (written by an older import, or by another tool) becomes
+/// unknown, so the stages that need it are skipped as for a missing value; a configured value
+/// outside its plausible range is used with a warning (the configuration has already refused
+/// non-finite and non-positive ones). Returns the warnings.
+pub fn check_subject(subject: &mut Subject, o: &SubjectOverrides) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for f in SubjectField::ALL {
+        let slot = subject.field_mut(f);
+        if let Some(why) = slot.and_then(|v| f.unusable(v)) {
+            *slot = None;
+            warnings.push(format!("session record subject.{}: {why}; treated as unknown", f.key()));
+        }
+    }
+    apply_subject_overrides(subject, o);
+    for f in SubjectField::ALL {
+        if let Some(w) = o.value(f).and_then(|v| f.implausible(v)) {
+            warnings.push(format!("configuration subject.{}: {w}", f.key()));
+        }
+    }
+    warnings
+}
+
+/// The provenance record of a run, with every warning and note of the run (stage messages and
+/// skipped stages), in the order the run produced them.
+pub fn provenance_record(
+    input_sha256: &str,
+    session: &Session,
+    config: &Config,
+    stages: &[&str],
+    warnings: &[String],
+    notes: &[String],
+) -> pb::Provenance {
     pb::Provenance {
         tool: "biomcap".to_string(),
         version: crate::VERSION.to_string(),
@@ -90,6 +128,8 @@ pub fn provenance_record(input_sha256: &str, session: &Session, config: &Config,
             .map(|s| pb::StageRun { name: s.to_string(), config_toml: config.section_toml(s) })
             .collect(),
         config_toml: config.to_toml(),
+        warnings: warnings.to_vec(),
+        notes: notes.to_vec(),
     }
 }
 
@@ -100,6 +140,14 @@ fn provenance_metadata(p: &pb::Provenance) -> BTreeMap<String, String> {
     m.insert("input_sha256".into(), p.input_sha256.clone());
     m.insert("stages".into(), p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(","));
     m.insert("config_toml".into(), p.config_toml.clone());
+    m.insert("warnings".into(), p.warnings.len().to_string());
+    m.insert("notes".into(), p.notes.len().to_string());
+    for (i, w) in p.warnings.iter().enumerate() {
+        m.insert(format!("warning.{i}"), w.clone());
+    }
+    for (i, n) in p.notes.iter().enumerate() {
+        m.insert(format!("note.{i}"), n.clone());
+    }
     for (i, s) in p.sources.iter().enumerate() {
         m.insert(format!("source.{i}.name"), s.name.clone());
         m.insert(format!("source.{i}.sha256"), s.sha256.clone());
@@ -126,10 +174,14 @@ pub fn run_stages_on(
     registry: &[&dyn Stage],
     strict: bool,
 ) -> Result<PipelineRun, ProcessError> {
-    apply_subject_overrides(&mut session.meta.subject, &config.subject);
+    let mut warnings = check_subject(&mut session.meta.subject, &config.subject);
+    config.check_for_session(session).map_err(|source| ProcessError::Config { path: Default::default(), source })?;
     let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
-    crate::pipeline::run_seeded(session, seed, config, registry, strict)
-        .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })
+    let mut run = crate::pipeline::run_seeded(session, seed, config, registry, strict)
+        .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
+    warnings.append(&mut run.warnings);
+    run.warnings = warnings;
+    Ok(run)
 }
 
 /// The session in `bytes` read from `input`: an MCAP session as written by `biomcap import`, or
@@ -300,11 +352,12 @@ pub fn process_bytes(
     let mut session = input_session(input, bytes)?;
     let run = run_stages_on(&mut session, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
+        ProcessError::Config { source, .. } => ProcessError::Config { path: input.to_path_buf(), source },
         ProcessError::Mcap(m) => ProcessError::Mcap(m.with_path(input)),
         other => other,
     })?;
     let session = &session;
-    let provenance = provenance_record(&input_sha256, session, config, &run.stages);
+    let provenance = provenance_record(&input_sha256, session, config, &run.stages, &run.warnings, &run.notes);
 
     let raw = RawChannels::new(session);
     let derived = derived_channels(session, &run.derived);
@@ -322,4 +375,31 @@ pub fn process_bytes(
     let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
     let written = write_file(output, &sources, &contents)?;
     Ok(ProcessReport { input_sha256, stages: run.stages, warnings: run.warnings, notes: run.notes, written })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A session record holding 0 kg (written before zero counted as unknown) is processed as
+    /// having no mass; a configured mass of 47,500 kg or a leg length of 800 m is used but warned
+    /// about, naming the key.
+    #[test]
+    fn subject_values_are_checked_before_the_stages() {
+        let mut s = Subject { body_mass: Some(0.0), height: Some(1.7), ..Subject::default() };
+        let w = check_subject(&mut s, &SubjectOverrides::default());
+        assert_eq!(s.body_mass, None);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].contains("subject.body_mass_kg") && w[0].contains("unknown"), "{w:?}");
+
+        let o = SubjectOverrides { body_mass_kg: Some(47_500.0), leg_length_left_m: Some(800.0), ..Default::default() };
+        let mut s = Subject::default();
+        let w = check_subject(&mut s, &o);
+        assert_eq!(s.body_mass, Some(47_500.0));
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("subject.body_mass_kg") && w[0].contains("10–300 kg"), "{w:?}");
+        assert!(w[1].contains("subject.leg_length_left_m") && w[1].contains("0.3–1.5 m"), "{w:?}");
+        let mut s = Subject { body_mass: Some(61.0), ..Subject::default() };
+        assert!(check_subject(&mut s, &SubjectOverrides::default()).is_empty());
+    }
 }

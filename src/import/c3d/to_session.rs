@@ -13,7 +13,9 @@ use super::header::{BLOCK, Header};
 use super::parameters::{ParamValue, Parameters};
 use super::{C3dError, C3dFile};
 use crate::import::ImportOptions;
-use crate::session::{self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
+use crate::session::{
+    self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, Subject, SubjectField, TimeBase, Vec3, nan3,
+};
 use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
 
 type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)>;
@@ -212,9 +214,21 @@ pub fn trial_words(v: &[u16]) -> Option<u32> {
 }
 
 /// Unit conversion of one model-output quantity: (scale to SI, unit string after conversion).
-fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
+///
+/// `per_kg`: the file's kinetics are normalised to body mass although the unit parameter does
+/// not say so, as Vicon Plug-in Gait writes them (`MOMENT_UNITS` "Nmm" holding N·mm/kg, "W"
+/// holding W/kg, "N" holding N/kg); a `/kg` in the unit string counts as well.
+fn quantity_unit(kind: PointKind, unit: &str, length: f64, per_kg: bool) -> (f64, String) {
     let u = unit.trim();
     let lower = u.to_ascii_lowercase();
+    let kg = |base: &str, says_kg: bool| if says_kg || per_kg { format!("{base}/kg") } else { base.to_string() };
+    let strip_kg = |s: &str| -> (String, bool) {
+        let t: String = s.to_ascii_lowercase().chars().filter(|c| !c.is_whitespace()).collect();
+        match t.strip_suffix("/kg") {
+            Some(b) => (b.to_string(), true),
+            None => (t, false),
+        }
+    };
     match kind {
         PointKind::Markers => (length, "m".into()),
         PointKind::Angles => match lower.as_str() {
@@ -222,17 +236,53 @@ fn quantity_unit(kind: PointKind, unit: &str, length: f64) -> (f64, String) {
             _ => (std::f64::consts::PI / 180.0, "rad".into()),
         },
         PointKind::Moments => match moment_scale(u) {
-            Some((s, per_kg)) => (s, if per_kg { "N.m/kg".into() } else { "N.m".into() }),
-            None if u.is_empty() => (1e-3, "N.m".into()),
+            Some((s, says_kg)) => (s, kg("N.m", says_kg)),
+            None if u.is_empty() => (1e-3, kg("N.m", false)),
             None => (1.0, normalise_unit(u)),
         },
         PointKind::Forces => {
-            let n = normalise_unit(u);
-            (1.0, if n.is_empty() { "N".into() } else { n })
+            let (base, says_kg) = strip_kg(u);
+            match base.as_str() {
+                "" | "n" | "nt" | "newton" | "newtons" => (1.0, kg("N", says_kg)),
+                _ => (1.0, normalise_unit(u)),
+            }
         }
-        PointKind::Powers => (1.0, if u.is_empty() { "W".into() } else { normalise_unit(u) }),
-        PointKind::Scalars => (1.0, normalise_unit(u)),
+        PointKind::Powers => {
+            let (base, says_kg) = strip_kg(u);
+            match base.as_str() {
+                "" | "w" | "watt" | "watts" => (1.0, kg("W", says_kg)),
+                _ => (1.0, normalise_unit(u)),
+            }
+        }
+        PointKind::Scalars => match length_scale(u) {
+            Some(s) => (s, "m".into()),
+            None => (1.0, normalise_unit(u)),
+        },
     }
+}
+
+/// Largest magnitude a body-mass-normalised model output reaches in any movement, per kind
+/// (N·m/kg, N/kg, W/kg): walking peaks near 1.5 N·m/kg, 12 N/kg and 4 W/kg, sprinting and
+/// landing a few times more. A Vicon file whose outputs exceed it holds absolute values.
+fn per_kg_ceiling(kind: PointKind) -> Option<f64> {
+    match kind {
+        PointKind::Moments => Some(20.0),
+        PointKind::Forces => Some(100.0),
+        PointKind::Powers => Some(100.0),
+        _ => None,
+    }
+}
+
+/// Whether the kinetics of this file are normalised to body mass although no unit says `/kg`:
+/// files written by Vicon software (Plug-in Gait, the Vicon model that writes FORCES, MOMENTS
+/// and POWERS, divides them by the subject's mass).
+fn vicon_model_outputs(prm: &Parameters) -> bool {
+    ["COMPANY", "SOFTWARE"].iter().any(|n| {
+        prm.get("MANUFACTURER", n).is_some_and(|p| {
+            let t = p.string().to_ascii_lowercase();
+            t.contains("vicon") || t.contains("nexus")
+        })
+    })
 }
 
 /// Builds the session from a parsed file.
@@ -289,7 +339,7 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
     analogs(f, prm, analog_rate, &consumed, &mut s, &mut warnings);
     let shift = (first_frame as f64 - 1.0) / point_rate;
     s.events = events::events(prm, &f.header, shift, &mut warnings);
-    subject(prm, &mut s);
+    subject(prm, &mut s, &mut warnings);
     s.meta.lab.walking = s.detect_walking_direction();
     s.meta.warnings = warnings;
     Ok(s)
@@ -403,13 +453,14 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         prm.get("POINT", name).map(|p| p.string()).unwrap_or_default()
     };
 
+    let vicon = vicon_model_outputs(prm);
     let time = TimeBase::new(Hz(rate), Seconds(0.0), frames);
     for kind in PointKind::all() {
         let idx: Vec<usize> = (0..n).filter(|&i| kinds[i] == kind).collect();
         if idx.is_empty() {
             continue;
         }
-        let (qscale, unit) = quantity_unit(kind, &unit_param(kind), global_scale);
+        let (qscale, unit) = quantity_unit(kind, &unit_param(kind), global_scale, vicon);
         let mut sn: Vec<String> = idx.iter().map(|&i| std::mem::take(&mut names[i])).collect();
         make_unique(&mut sn, "point", warnings);
         let m = idx.len();
@@ -424,6 +475,41 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
             camera_mask: Vec::with_capacity(frames * m),
         };
         let p = &f.points;
+        // Per-kg labels from the Vicon rule only while the values look normalised (PiG's
+        // NormalisedGRF is in % body weight and is left out of the check).
+        if let Some(ceiling) = per_kg_ceiling(kind).filter(|_| vicon && series.unit.ends_with("/kg"))
+            && !unit_param(kind).to_ascii_lowercase().contains("/kg")
+        {
+            let peak = (0..frames)
+                .flat_map(|fr| idx.iter().zip(&series.names).map(move |(&i, nm)| (fr * n + i, nm)))
+                .filter(|(k, n)| p.valid.get(*k).copied().unwrap_or(false) && !is_normalised_grf(n))
+                .filter_map(|(k, _)| p.xyz.get(k))
+                .flat_map(|xyz| xyz.iter().map(|v| (v * qscale).abs()))
+                .filter(|v| v.is_finite())
+                .fold(0.0_f64, f64::max);
+            if peak > ceiling {
+                let unit = series.unit.trim_end_matches("/kg").to_string();
+                warnings.push(format!(
+                    "POINT:{}: {kind:?} peak {peak:.1} {unit} is above any body-mass-normalised value; labelled {unit}, not {unit}/kg",
+                    match kind {
+                        PointKind::Forces => "FORCE_UNITS",
+                        PointKind::Moments => "MOMENT_UNITS",
+                        _ => "POWER_UNITS",
+                    }
+                ));
+                series.unit = unit.clone();
+            }
+        }
+        if kind == PointKind::Forces && series.unit.ends_with("/kg") {
+            let grf: Vec<&str> = series.names.iter().filter(|n| is_normalised_grf(n)).map(String::as_str).collect();
+            if !grf.is_empty() {
+                warnings.push(format!(
+                    "model outputs {} are in % body weight, not {} as the rest of /model_outputs/forces",
+                    grf.join(", "),
+                    series.unit
+                ));
+            }
+        }
         for fr in 0..frames {
             for &i in &idx {
                 let k = fr * n + i;
@@ -438,6 +524,12 @@ fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &
         }
         s.points.push(series);
     }
+}
+
+/// Plug-in Gait's ground reaction normalised to body weight (`LNormalisedGRF`), in %.
+fn is_normalised_grf(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    (n.contains("normalised") || n.contains("normalized")) && n.contains("grf")
 }
 
 /// Makes names unique by appending `#2`, `#3`, … with a warning.
@@ -713,43 +805,147 @@ fn analogs(f: &C3dFile, prm: &Parameters, rate: f64, consumed: &[bool], s: &mut 
     }
 }
 
-/// Subject from SUBJECTS:NAMES and the Nexus PROCESSING group (Bodymass kg; lengths mm → m).
-fn subject(prm: &Parameters, s: &mut Session) {
+/// The subject field a parameter or label names (`Bodymass`, `weight`, `R_legLength`, …), compared
+/// without case, separators or a `mm`/`kg` suffix.
+fn subject_field_of(name: &str) -> Option<SubjectField> {
+    let n: String = name.to_ascii_lowercase().chars().filter(|c| c.is_ascii_alphanumeric()).collect();
+    let n = n.strip_suffix("mm").or_else(|| n.strip_suffix("kg")).unwrap_or(&n);
+    Some(match n {
+        "bodymass" | "mass" | "weight" | "bodyweight" => SubjectField::BodyMass,
+        "height" | "bodyheight" => SubjectField::Height,
+        "lleglength" | "leglengthl" | "leftleglength" | "leglengthleft" => SubjectField::LegLengthLeft,
+        "rleglength" | "leglengthr" | "rightleglength" | "leglengthright" => SubjectField::LegLengthRight,
+        "lkneewidth" | "kneewidthl" | "leftkneewidth" | "kneewidthleft" => SubjectField::KneeWidthLeft,
+        "rkneewidth" | "kneewidthr" | "rightkneewidth" | "kneewidthright" => SubjectField::KneeWidthRight,
+        "lanklewidth" | "anklewidthl" | "leftanklewidth" | "anklewidthleft" => SubjectField::AnkleWidthLeft,
+        "ranklewidth" | "anklewidthr" | "rightanklewidth" | "anklewidthright" => SubjectField::AnkleWidthRight,
+        _ => return None,
+    })
+}
+
+/// Scale to kilograms of a mass unit, `None` when `unit` is not one.
+fn mass_scale(unit: &str) -> Option<f64> {
+    match unit.trim().to_ascii_lowercase().as_str() {
+        "kg" | "kilogram" | "kilograms" | "kgs" => Some(1.0),
+        "g" | "gram" | "grams" => Some(1e-3),
+        "lb" | "lbs" | "pound" | "pounds" => Some(0.453_592_37),
+        _ => None,
+    }
+}
+
+/// Collects subject values with the parameter each came from: the first usable (finite,
+/// positive) value of a field wins; an unusable one is kept only while nothing better is found,
+/// so that [`Subject::check_values`] can name it.
+struct SubjectReader {
+    origin: Vec<(SubjectField, String)>,
+}
+
+impl SubjectReader {
+    fn set(&mut self, subj: &mut Subject, f: SubjectField, v: f64, origin: String) {
+        let slot = subj.field_mut(f);
+        let better = match *slot {
+            None => true,
+            Some(old) => f.unusable(old).is_some() && f.unusable(v).is_none(),
+        };
+        if better {
+            *slot = Some(v);
+            self.origin.retain(|(g, _)| *g != f);
+            self.origin.push((f, origin));
+        }
+    }
+}
+
+/// Subject from SUBJECTS:NAMES and, in this order, the Nexus `PROCESSING` group (Bodymass kg;
+/// lengths mm → m), a `SUBJECT` group of parallel `LABELS`/`VALUES`/`UNITS` arrays (units
+/// honoured), and `SUBJECTS:WEIGHT`/`MASS`/`HEIGHT` (the first subject's). Nexus repeats
+/// PROCESSING parameters, the later copy often zeroed: the first usable value of a named field
+/// wins, other parameters keep their last value as before. A value that is 0,
+/// negative or not finite is unknown, with a warning naming the parameter; one outside its
+/// plausible range is kept with a warning.
+fn subject(prm: &Parameters, s: &mut Session, warnings: &mut Vec<String>) {
     let subj = &mut s.meta.subject;
     subj.name =
         prm.get("SUBJECTS", "NAMES").map(|p| p.strings()).unwrap_or_default().into_iter().find(|n| !n.is_empty());
-    let Some(g) = prm.group("PROCESSING") else {
-        return;
-    };
+    let mut r = SubjectReader { origin: Vec::new() };
     let mut other = BTreeMap::new();
-    for p in &g.parameters {
-        let Some(v) = p.first_f64().filter(|v| v.is_finite()) else {
-            continue;
-        };
-        // Divide rather than multiply by 1e-3: 1505 mm gives 1.505 m, not 1.5050000000000001.
-        let mm = |v: f64| v / 1000.0;
-        match p.name.to_ascii_lowercase().as_str() {
-            "bodymass" => subj.body_mass = Some(v),
-            "height" => subj.height = Some(mm(v)),
-            "lleglength" => subj.leg_length_left = Some(mm(v)),
-            "rleglength" => subj.leg_length_right = Some(mm(v)),
-            "lkneewidth" => subj.knee_width_left = Some(mm(v)),
-            "rkneewidth" => subj.knee_width_right = Some(mm(v)),
-            "lanklewidth" => subj.ankle_width_left = Some(mm(v)),
-            "ranklewidth" => subj.ankle_width_right = Some(mm(v)),
-            // PiG's HeadOffset is an angle despite its name; every other *Offset is a length.
-            "headoffset" => {
-                other.insert(p.name.clone(), v);
-            }
-            _ => {
-                let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
-                    .iter()
-                    .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
-                other.insert(p.name.clone(), if is_length { mm(v) } else { v });
+    // Divide rather than multiply by 1e-3: 1505 mm gives 1.505 m, not 1.5050000000000001.
+    let mm = |v: f64| v / 1000.0;
+    if let Some(g) = prm.group("PROCESSING") {
+        for p in &g.parameters {
+            let Some(v) = p.first_f64() else {
+                continue;
+            };
+            let origin = format!("PROCESSING:{}", p.name);
+            match subject_field_of(&p.name) {
+                Some(SubjectField::BodyMass) => r.set(subj, SubjectField::BodyMass, v, origin),
+                Some(f) => r.set(subj, f, mm(v), origin),
+                None if !v.is_finite() => {}
+                // PiG's HeadOffset is an angle despite its name; every other *Offset is a length.
+                None if p.name.eq_ignore_ascii_case("headoffset") => {
+                    other.insert(p.name.clone(), v);
+                }
+                None => {
+                    let is_length = ["Distance", "Width", "Length", "Offset", "Height", "Thickness"]
+                        .iter()
+                        .any(|k| p.name.to_ascii_lowercase().contains(&k.to_ascii_lowercase()));
+                    other.insert(p.name.clone(), if is_length { mm(v) } else { v });
+                }
             }
         }
     }
+    // SUBJECT:LABELS / VALUES / UNITS (Schreiber & Moissenet 2019: weight kg, height m, …).
+    let labels = prm.strings_concat("SUBJECT", "LABELS");
+    let values = prm.f64s_concat("SUBJECT", "VALUES");
+    let units = prm.strings_concat("SUBJECT", "UNITS");
+    for (i, (label, &v)) in labels.iter().zip(&values).enumerate() {
+        if label.is_empty() {
+            continue;
+        }
+        let unit = units.get(i).map_or("", |u| u.trim());
+        let origin = if unit.is_empty() {
+            format!("SUBJECT:VALUES[{}] ({label})", i + 1)
+        } else {
+            format!("SUBJECT:VALUES[{}] ({label}, {unit})", i + 1)
+        };
+        match subject_field_of(label) {
+            Some(SubjectField::BodyMass) => match mass_scale(unit) {
+                Some(k) => r.set(subj, SubjectField::BodyMass, v * k, origin),
+                None if unit.is_empty() => r.set(subj, SubjectField::BodyMass, v, origin),
+                None => warnings.push(format!("{origin}: {unit:?} is not a mass unit; the value is not used")),
+            },
+            Some(f) => match length_scale(unit) {
+                Some(k) => r.set(subj, f, v * k, origin),
+                // No unit: metres when it reads as metres, else millimetres (the C3D default).
+                None if unit.is_empty() => r.set(subj, f, if v > 3.0 { mm(v) } else { v }, origin),
+                None => warnings.push(format!("{origin}: {unit:?} is not a length unit; the value is not used")),
+            },
+            None if v.is_finite() => {
+                let v = length_scale(unit).map_or(v, |k| v * k);
+                other.entry(label.clone()).or_insert(v);
+            }
+            None => {}
+        }
+    }
+    // SUBJECTS:WEIGHT / MASS / BODY_MASS (kg) and HEIGHT (mm when above 3, else m), first subject.
+    if let Some(g) = prm.group("SUBJECTS") {
+        for p in &g.parameters {
+            let Some(f) =
+                subject_field_of(&p.name).filter(|f| matches!(f, SubjectField::BodyMass | SubjectField::Height))
+            else {
+                continue;
+            };
+            let Some(v) = p.first_f64() else {
+                continue;
+            };
+            let v = if f == SubjectField::Height && v > 3.0 { mm(v) } else { v };
+            r.set(subj, f, v, format!("SUBJECTS:{}", p.name));
+        }
+    }
     subj.other = other;
+    let origin = |f: SubjectField| {
+        r.origin.iter().find(|(g, _)| *g == f).map_or_else(|| f.key().to_string(), |(_, o)| o.clone())
+    };
+    warnings.extend(subj.check_values(origin));
 }
 
 #[cfg(test)]
@@ -852,11 +1048,17 @@ mod tests {
 
     #[test]
     fn model_output_units() {
-        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3);
+        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3, false);
         assert_eq!((s, u.as_str()), (1e-3, "N.m"));
-        let (s, u) = quantity_unit(PointKind::Angles, "deg", 1e-3);
+        let (s, u) = quantity_unit(PointKind::Moments, "Nmm", 1e-3, true);
+        assert_eq!((s, u.as_str()), (1e-3, "N.m/kg"));
+        assert_eq!(quantity_unit(PointKind::Powers, "W", 1e-3, true).1, "W/kg");
+        assert_eq!(quantity_unit(PointKind::Forces, "N/kg", 1e-3, false).1, "N/kg");
+        assert_eq!(quantity_unit(PointKind::Forces, "N", 1e-3, false).1, "N");
+        assert_eq!(quantity_unit(PointKind::Scalars, "mm", 1e-3, true), (1e-3, "m".to_string()));
+        let (s, u) = quantity_unit(PointKind::Angles, "deg", 1e-3, true);
         assert!((s - std::f64::consts::PI / 180.0).abs() < 1e-15 && u == "rad");
-        assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3).0, 1e-3);
+        assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3, false).0, 1e-3);
     }
 
     #[test]
