@@ -119,13 +119,14 @@ pub const SEGMENT_NAMES: [&str; 15] = [
 pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
 
 /// The models shipped in `models/`, as (file name, TOML text).
-pub const BUILTIN_MODELS: [(&str, &str); 6] = [
+pub const BUILTIN_MODELS: [(&str, &str); 7] = [
     ("plug-in-gait-full.toml", include_str!("../../models/plug-in-gait-full.toml")),
     ("plug-in-gait-lower.toml", include_str!("../../models/plug-in-gait-lower.toml")),
     ("fullbody-2009.toml", include_str!("../../models/fullbody-2009.toml")),
     ("gait2354.toml", include_str!("../../models/gait2354.toml")),
     ("rajagopal.toml", include_str!("../../models/rajagopal.toml")),
     ("sagittal-lift.toml", include_str!("../../models/sagittal-lift.toml")),
+    ("isb-landmarks.toml", include_str!("../../models/isb-landmarks.toml")),
 ];
 
 /// What went wrong reading or applying a marker model.
