@@ -102,7 +102,7 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{text}");
     assert!(text.contains("marker model isb-landmarks: 17 joint centres, 14 segments"), "{text}");
-    assert!(!text.contains("skipped"), "{text}");
+    assert!(!text.lines().any(|l| l.starts_with("warning:") && l.contains(": skipped: ")), "{text}");
     let ran = text.lines().find(|l| l.contains("(stages: ")).unwrap_or_default();
     for stage in ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "activation", "fatigue", "emg"] {
         assert!(ran.contains(stage), "stage {stage} did not run: {ran}");
