@@ -310,3 +310,112 @@ fn rajagopal_walk_with_static_calibration() {
     ));
     assert!(fails.is_empty(), "{fails:#?}");
 }
+
+/// The ISB anatomical-landmark model on a Schreiber–Moissenet walk: segment lengths constant
+/// and plausible, left and right alike.
+#[test]
+fn isb_landmarks_on_schreiber_moissenet_walk() {
+    let label = "schreiber-moissenet 2014001_C4_05";
+    let file = Path::new(DATA).join("gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d");
+    let session = biomcap::import::import_path(&file, &biomcap::import::ImportOptions::default()).unwrap();
+    let walk = session.markers().unwrap();
+    let models = builtin_models().unwrap();
+    let model = select_model(&models, &walk.names).unwrap();
+    assert_eq!(model.name, "isb-landmarks");
+    let k = compute(model, walk, &Subject::default(), &BTreeMap::new(), None).unwrap();
+    assert_eq!(k.segments.len(), 14);
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 25.0);
+    fails.extend(lengths_ok(
+        label,
+        &k,
+        &[("upper_arm_l", "upper_arm_r"), ("forearm_l", "forearm_r")],
+        (0.18, 0.40),
+        15.0,
+        30.0,
+    ));
+    assert!(fails.is_empty(), "{fails:#?}");
+}
+
+/// The same walk with its landmarks spelt as other labs spell them (side prefix or suffix, any
+/// case, separators or none, Plug-in Gait / Helen Hayes / CAST aliases): the ISB model is still
+/// picked and gives the same joint centres; without the left knee landmarks it fits no model and
+/// the explanation names the segments and the landmarks they lack.
+#[test]
+fn isb_landmarks_under_other_labs_names() {
+    use biomcap::body::marker_model::explain_no_fit;
+    let file = Path::new(DATA).join("gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d");
+    let session = biomcap::import::import_path(&file, &biomcap::import::ImportOptions::default()).unwrap();
+    let walk = session.markers().unwrap();
+    let spelt: BTreeMap<&str, &str> = [
+        ("R_IAS", "RASIS"),
+        ("L_IAS", "LASI"),
+        ("R_IPS", "R.PSIS"),
+        ("L_IPS", "psis_left"),
+        ("R_FLE", "RLFE"),
+        ("L_FLE", "L_KNE"),
+        ("R_FME", "R KNM"),
+        ("L_FME", "LeftMedialEpicondyle"),
+        ("R_FAL", "RLMAL"),
+        ("L_FAL", "l.ank"),
+        ("R_TAM", "RMMAL"),
+        ("L_TAM", "TAM_L"),
+        ("R_FCC", "RightHEEL"),
+        ("L_FCC", "LCAL"),
+        ("R_FM1", "R_MT1"),
+        ("L_FM1", "LMT1"),
+        ("R_FM2", "RTOE"),
+        ("L_FM2", "L TOE"),
+        ("R_FM5", "R.MT5"),
+        ("L_FM5", "LFM5"),
+        ("CV7", "C7"),
+        ("TV10", "T10"),
+        ("SXS", "STRN"),
+        ("SJN", "CLAV"),
+        ("R_SAE", "RSHO"),
+        ("L_SAE", "L_Acromion"),
+        ("R_HLE", "RELB"),
+        ("R_HME", "R_MELB"),
+        ("R_RSP", "RWRA"),
+        ("R_UHE", "RWRB"),
+    ]
+    .into();
+    let mut renamed = walk.clone();
+    for n in &mut renamed.names {
+        if let Some(s) = spelt.get(n.as_str()) {
+            *n = (*s).to_string();
+        }
+    }
+    let models = builtin_models().unwrap();
+    let model = select_model(&models, &renamed.names).unwrap();
+    assert_eq!(model.name, "isb-landmarks");
+    let none = BTreeMap::new();
+    let a = compute(model, walk, &Subject::default(), &none, None).unwrap();
+    let b = compute(model, &renamed, &Subject::default(), &none, None).unwrap();
+    // Same valid samples, same values (NaN where invalid, so compared on the valid ones).
+    assert_eq!(a.joint_centres.names, b.joint_centres.names);
+    assert_eq!(a.joint_centres.valid, b.joint_centres.valid);
+    assert!(a.joint_centres.valid.iter().filter(|v| **v).count() > 1000);
+    for (i, ok) in a.joint_centres.valid.iter().enumerate() {
+        assert!(!ok || a.joint_centres.values[i] == b.joint_centres.values[i], "joint sample {i}");
+    }
+    for (sa, sb) in a.segments.iter().zip(&b.segments) {
+        assert_eq!(sa.valid, sb.valid, "{}", sa.name);
+        for f in (0..sa.valid.len()).filter(|&f| sa.valid[f]) {
+            assert_eq!(sa.rotation[f], sb.rotation[f], "{} frame {f}", sa.name);
+        }
+    }
+
+    // Drop the left knee landmarks: no model fits, and the closest one says what is missing.
+    let mut partial = renamed.clone();
+    for n in &mut partial.names {
+        if n == "L_KNE" || n == "LeftMedialEpicondyle" {
+            *n = format!("unused_{n}");
+        }
+    }
+    assert!(select_model(&models, &partial.names).is_none());
+    let why = explain_no_fit(&models, &partial.names);
+    println!("{why}");
+    assert!(why.contains("isb-landmarks lacks"), "{why}");
+    assert!(why.contains("thigh_l: L_FLE, L_FME") && why.contains("shank_l: L_FLE, L_FME"), "{why}");
+    assert!(!why.contains("thigh_r"), "{why}");
+}

@@ -85,11 +85,13 @@
 //! Invalid samples: a point is invalid at every sample where any input is invalid or the
 //! construction is undefined; segments are invalid where any of their points are.
 
+use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::Matrix3;
 use serde::Deserialize;
 
+use crate::body::landmark_names;
 use crate::body::joint_centres::{
     self, DavisInputs, HarringtonInputs, ScaledHipRatios, Side, SignedAxis, chord, cluster_frame,
     default_asis_trocanter, frame_from_directions, rotate_about, unit,
@@ -827,12 +829,159 @@ fn resolve_plan<'m>(
 /// Whether every point and segment of `model` can be built from markers with these names
 /// (cluster points count as buildable: they need a static calibration at compute time).
 pub fn applies_to(model: &MarkerModel, marker_names: &[String]) -> Result<(), ModelError> {
-    let set: BTreeSet<&str> = marker_names.iter().map(String::as_str).collect();
+    let renamed = model_names(model, marker_names);
+    let set: BTreeSet<&str> = renamed.iter().map(String::as_str).collect();
     let fake = Calibration {
         model: model.name.clone(),
         local: model.points.iter().map(|p| (p.name.clone(), Vec3::zeros())).collect(),
     };
     resolve_plan(model, &set, Some(&fake), false).map(|_| ())
+}
+
+/// The file markers a model names (every name in a construction, frame or segment that is not
+/// one of the model's points).
+pub fn marker_refs(model: &MarkerModel) -> BTreeSet<&str> {
+    let points: BTreeSet<&str> = model.points.iter().map(|p| p.name.as_str()).collect();
+    let mut refs: BTreeSet<&str> = BTreeSet::new();
+    for p in &model.points {
+        match &p.construction {
+            Construction::Marker { marker } => {
+                refs.insert(marker);
+            }
+            Construction::Cluster { markers } => refs.extend(markers.iter().map(String::as_str)),
+            c => refs.extend(point_refs(c)),
+        }
+    }
+    for f in &model.frames {
+        refs.extend(frame_def_refs(f));
+    }
+    for s in &model.segments {
+        refs.extend([s.proximal.as_str(), s.distal.as_str(), s.third.from.as_str(), s.third.to.as_str()]);
+    }
+    refs.retain(|r| !points.contains(r));
+    refs
+}
+
+/// The file's marker names as `model` would read them: a marker the model names under another
+/// spelling of the same landmark and side (`RASIS` for `R_IAS`, `L.Heel` for `L_FCC`; see
+/// [`landmark_names`]) takes the model's name.
+pub fn model_names(model: &MarkerModel, marker_names: &[String]) -> Vec<String> {
+    let map = landmark_names::match_names(&marker_refs(model), marker_names);
+    let back: BTreeMap<&str, &str> = map.iter().map(|(model_name, file)| (*file, model_name.as_str())).collect();
+    marker_names.iter().map(|n| back.get(n.as_str()).map_or_else(|| n.clone(), |m| (*m).to_string())).collect()
+}
+
+/// `markers` with the names [`model_names`] gives them (borrowed when nothing is renamed).
+pub fn adapt_markers<'a>(model: &MarkerModel, markers: &'a PointSeries) -> Cow<'a, PointSeries> {
+    let names = model_names(model, &markers.names);
+    if names == markers.names {
+        return Cow::Borrowed(markers);
+    }
+    let mut renamed = markers.clone();
+    renamed.names = names;
+    Cow::Owned(renamed)
+}
+
+/// The file markers each segment of `model` lacks (under the model's names), per segment with
+/// any missing: for a point with alternatives, those of the alternative that lacks the fewest.
+/// Cluster points count as buildable (their calibration comes from a static trial).
+pub fn missing_by_segment(model: &MarkerModel, marker_names: &[String]) -> BTreeMap<String, BTreeSet<String>> {
+    let renamed = model_names(model, marker_names);
+    let have: BTreeSet<&str> = renamed.iter().map(String::as_str).collect();
+    let mut memo: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut out = BTreeMap::new();
+    for s in &model.segments {
+        let mut miss = BTreeSet::new();
+        for r in [&s.proximal, &s.distal, &s.third.from, &s.third.to] {
+            miss.extend(missing_for(model, r, &have, &mut memo));
+        }
+        if !miss.is_empty() {
+            out.insert(s.name.clone(), miss);
+        }
+    }
+    out
+}
+
+fn missing_for(
+    model: &MarkerModel,
+    name: &str,
+    have: &BTreeSet<&str>,
+    memo: &mut BTreeMap<String, BTreeSet<String>>,
+) -> BTreeSet<String> {
+    if let Some(m) = memo.get(name) {
+        return m.clone();
+    }
+    let alternatives: Vec<&PointDef> = model.points.iter().filter(|p| p.name == name).collect();
+    if alternatives.is_empty() {
+        return if have.contains(name) { BTreeSet::new() } else { BTreeSet::from([name.to_string()]) };
+    }
+    // Guards against a point that (invalidly) reaches itself.
+    memo.insert(name.to_string(), BTreeSet::new());
+    let mut best: Option<BTreeSet<String>> = None;
+    for p in alternatives {
+        let mut refs: Vec<&str> = match &p.construction {
+            Construction::Marker { marker } => {
+                let mut m = BTreeSet::new();
+                if !have.contains(marker.as_str()) {
+                    m.insert(marker.clone());
+                }
+                if best.as_ref().is_none_or(|b| m.len() < b.len()) {
+                    best = Some(m);
+                }
+                continue;
+            }
+            Construction::Cluster { markers } => markers.iter().map(String::as_str).collect(),
+            c => point_refs(c),
+        };
+        for f in frame_refs(&p.construction) {
+            if let Some(fd) = model.frames.iter().find(|fd| fd.name == f) {
+                refs.extend(frame_def_refs(fd));
+            }
+        }
+        let mut m = BTreeSet::new();
+        for r in refs {
+            if r != name {
+                m.extend(missing_for(model, r, have, memo));
+            }
+        }
+        if best.as_ref().is_none_or(|b| m.len() < b.len()) {
+            best = Some(m);
+        }
+    }
+    let m = best.unwrap_or_default();
+    memo.insert(name.to_string(), m.clone());
+    m
+}
+
+/// Why no model of `models` fits these markers: the closest models (fewest missing markers, at
+/// most two) with, per segment, the landmarks they lack, e.g. `isb-landmarks lacks thigh_l:
+/// L_FLE, L_FME; shank_l: L_FAL`.
+pub fn explain_no_fit(models: &[MarkerModel], marker_names: &[String]) -> String {
+    let mut ranked: Vec<(usize, &MarkerModel, BTreeMap<String, BTreeSet<String>>)> = models
+        .iter()
+        .map(|m| {
+            let miss = missing_by_segment(m, marker_names);
+            let total: BTreeSet<&String> = miss.values().flatten().collect();
+            (total.len(), m, miss)
+        })
+        .collect();
+    ranked.sort_by_key(|(n, _, _)| *n);
+    let Some(fewest) = ranked.first().map(|r| r.0) else {
+        return "no marker models".into();
+    };
+    ranked
+        .iter()
+        .filter(|(n, _, miss)| *n == fewest && !miss.is_empty())
+        .take(2)
+        .map(|(_, m, miss)| {
+            let per: Vec<String> = miss
+                .iter()
+                .map(|(seg, names)| format!("{seg}: {}", names.iter().cloned().collect::<Vec<_>>().join(", ")))
+                .collect();
+            format!("{} lacks {}", m.name, per.join("; "))
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 /// Picks the model for a marker set: among those that apply, the one with the most segments,
@@ -1175,6 +1324,7 @@ pub fn compute(
     overrides: &BTreeMap<String, f64>,
     calibration: Option<&Calibration>,
 ) -> Result<BodyKinematics, ModelError> {
+    let markers = &*adapt_markers(model, markers);
     let names: BTreeSet<&str> = markers.names.iter().map(String::as_str).collect();
     let plan = resolve_plan(model, &names, calibration, false)?;
     let mut ev = evaluator(model, markers, subject, overrides, calibration)?;
@@ -1216,6 +1366,7 @@ pub fn calibrate(
     subject: &Subject,
     overrides: &BTreeMap<String, f64>,
 ) -> Result<Calibration, ModelError> {
+    let static_markers = &*adapt_markers(model, static_markers);
     let names: BTreeSet<&str> = static_markers.names.iter().map(String::as_str).collect();
     let plan = resolve_plan(model, &names, None, true)?;
     let mut ev = evaluator(model, static_markers, subject, overrides, None)?;

@@ -8,6 +8,7 @@
 pub mod inertia;
 pub mod joint_angles;
 pub mod joint_centres;
+pub mod landmark_names;
 pub mod marker_model;
 pub mod segments;
 

@@ -115,7 +115,10 @@ fn choose_model(config: &Config, names: &[String]) -> Result<Result<MarkerModel,
     let models = marker_model::builtin_models().map_err(|e| failed(format!("shipped marker models: {e}")))?;
     if wanted == "auto" {
         return Ok(marker_model::select_model(&models, names).cloned().ok_or_else(|| {
-            "the markers fit none of the shipped marker models (set kinematics.marker_model)".to_string()
+            format!(
+                "the markers fit none of the shipped marker models (set kinematics.marker_model); closest: {}",
+                marker_model::explain_no_fit(&models, names)
+            )
         }));
     }
     if let Some(m) = models.iter().find(|m| m.name == wanted) {
