@@ -419,3 +419,91 @@ fn isb_landmarks_under_other_labs_names() {
     assert!(why.contains("thigh_l: L_FLE, L_FME") && why.contains("shank_l: L_FLE, L_FME"), "{why}");
     assert!(!why.contains("thigh_r"), "{why}");
 }
+
+/// Helen Hayes markers under a lab's own names (`R.ASIS`, `L.Thigh`, `R.Shank`, …) and no subject
+/// measurements: Plug-in Gait cannot run (it needs leg lengths and widths), so the kinematics
+/// stage passes it over for `helen-hayes`, says so, and names the widths it took from the
+/// defaults. Its knee and ankle centres and sagittal angles stay close to Plug-in Gait's with the
+/// subject's real measurements (PiG FlatFoot-Full).
+#[test]
+fn helen_hayes_without_measurements_on_renamed_pig_walk() {
+    use biomcap::import::{ImportOptions, import_path};
+    use biomcap::pipeline::{Config, run};
+    use biomcap::session::PointKind;
+    use biomcap::validate::grf::pearson;
+    let file = Path::new(DATA).join("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d");
+    let session = import_path(&file, &ImportOptions::default()).unwrap();
+    // Only the lower-body Helen Hayes markers, spelt as another lab would.
+    let mut hh = session.clone();
+    hh.meta.subject = Subject::default();
+    hh.points.retain(|p| p.kind == PointKind::Markers);
+    let m = &mut hh.points[0];
+    let mut keep = vec![];
+    for (i, n) in m.names.iter_mut().enumerate() {
+        let (side, stem) = n.split_at(1);
+        let lab = match stem {
+            "ASI" => "ASIS",
+            "PSI" => "PSIS",
+            "THI" => "Thigh",
+            "KNE" => "Knee",
+            "TIB" => "Shank",
+            "ANK" => "Ankle",
+            "HEE" => "Heel",
+            "TOE" => "Toe",
+            _ => continue,
+        };
+        if side == "L" || side == "R" {
+            *n = format!("{side}.{lab}");
+            keep.push(i);
+        }
+    }
+    assert_eq!(keep.len(), 16);
+    let n = m.names.len();
+    let mut sub = biomcap::session::PointSeries::new_invalid(
+        PointKind::Markers,
+        m.time,
+        keep.iter().map(|&i| m.names[i].clone()).collect(),
+        &m.unit,
+    );
+    for f in 0..m.frames() {
+        for (k, &i) in keep.iter().enumerate() {
+            sub.values[f * keep.len() + k] = m.values[f * n + i];
+            sub.valid[f * keep.len() + k] = m.valid[f * n + i];
+        }
+    }
+    *m = sub;
+    let registry = biomcap::stages::registry();
+    let config = Config { stages: vec!["kinematics".into()], ..Config::default() };
+    let out = run(&hh, &config, &registry, true).unwrap();
+    let text = out.warnings.join("\n");
+    println!("{text}");
+    assert_eq!(out.derived.marker_model.as_deref(), Some("helen-hayes"), "{text}");
+    assert!(text.contains("plug-in-gait-lower needs subject measurement") && text.contains("used marker model helen-hayes"));
+    assert!(text.contains("knee_width_left") && text.contains("ankle_width_right"), "{text}");
+
+    let pig = run(&session, &config, &registry, true).unwrap();
+    assert_eq!(pig.derived.marker_model.as_deref(), Some("plug-in-gait-full"));
+    let (a, b) = (pig.derived.joint_centres.as_ref().unwrap(), out.derived.joint_centres.as_ref().unwrap());
+    let mut fails = vec![];
+    for jc in ["LKJC", "RKJC", "LAJC", "RAJC"] {
+        let (ia, ib) = (a.index_of(jc).unwrap(), b.index_of(jc).unwrap());
+        let d: Vec<f64> = (0..a.frames()).filter_map(|f| Some((a.get(f, ia)? - b.get(f, ib)?).norm() * 1e3)).collect();
+        let (mean, _) = mean_sd(&d);
+        println!("{jc}: helen-hayes (default widths) vs plug-in-gait: {mean:.1} mm over {} frames", d.len());
+        if !(d.len() > 100 && mean < 30.0) {
+            fails.push(format!("{jc} {mean:.1} mm"));
+        }
+    }
+    let (aa, ab) = (pig.derived.joint_angles.as_ref().unwrap(), out.derived.joint_angles.as_ref().unwrap());
+    for joint in ["hip_l", "hip_r", "knee_l", "knee_r", "ankle_l", "ankle_r"] {
+        let (ia, ib) = (aa.index_of(joint).unwrap(), ab.index_of(joint).unwrap());
+        let (x, y): (Vec<f64>, Vec<f64>) =
+            (0..aa.frames()).filter_map(|f| Some((aa.get(f, ia)?.x, ab.get(f, ib)?.x))).unzip();
+        let r = pearson(&x, &y);
+        println!("{joint} flexion: r = {r:.4} over {} frames", x.len());
+        if !(x.len() > 100 && r > 0.97) {
+            fails.push(format!("{joint} r {r:.3}"));
+        }
+    }
+    assert!(fails.is_empty(), "{fails:?}");
+}

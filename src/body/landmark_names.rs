@@ -62,6 +62,10 @@ pub enum Landmark {
     RadialStyloid,
     /// Ulnar styloid / head (ISB `UHE`; PiG `WRB`).
     UlnarStyloid,
+    /// Thigh wand or lateral thigh marker (Helen Hayes, PiG `THI`): no landmark, a marker place.
+    ThighWand,
+    /// Tibia wand or lateral shank marker (Helen Hayes, PiG `TIB`).
+    ShankWand,
 }
 
 /// Whether a landmark exists on both sides (a side is then required in the name).
@@ -172,6 +176,17 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("usp", Landmark::UlnarStyloid),
     ("us", Landmark::UlnarStyloid),
     ("wrb", Landmark::UlnarStyloid),
+    ("thi", Landmark::ThighWand),
+    ("thigh", Landmark::ThighWand),
+    ("thw", Landmark::ThighWand),
+    ("thighwand", Landmark::ThighWand),
+    ("tib", Landmark::ShankWand),
+    ("tibia", Landmark::ShankWand),
+    ("tbw", Landmark::ShankWand),
+    ("tibiawand", Landmark::ShankWand),
+    ("shank", Landmark::ShankWand),
+    ("sha", Landmark::ShankWand),
+    ("shankwand", Landmark::ShankWand),
 ];
 
 fn alias(stem: &str) -> Option<Landmark> {
@@ -299,8 +314,10 @@ mod tests {
         // A knee marker without a side cannot be placed.
         assert_eq!(p("KNE"), None);
         assert_eq!(p("ASIS"), None);
+        // Wands are marker places, not landmarks, but Helen Hayes labs name them alike.
+        assert_eq!(p("RTHI"), Some((Some(Side::Right), Landmark::ThighWand)));
+        assert_eq!(p("L.Shank"), Some((Some(Side::Left), Landmark::ShankWand)));
         // Not landmarks.
-        assert_eq!(p("RTHI"), None);
         assert_eq!(p("R.TH1"), None);
         assert_eq!(p(""), None);
         assert_eq!(p("___"), None);

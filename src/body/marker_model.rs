@@ -73,7 +73,9 @@
 //!   has).
 //!
 //! A distance is `{ measurement = "knee_width_left", factor = 0.5, radii = 1.0, constant = 0.0 }`
-//! meaning factor·measurement + radii·marker_radius + constant (all optional; factor 1).
+//! meaning factor·measurement + radii·marker_radius + constant (all optional; factor 1);
+//! `default = 0.1` gives the measurement's value (m) when the subject has none, else a missing
+//! measurement is an error.
 //!
 //! Measurements (snake-case key; PiG VSK name; C3D PROCESSING name): `inter_asis_distance`,
 //! `leg_length_{left,right}`, `asis_trocanter_distance_*`, `knee_width_*`, `ankle_width_*`,
@@ -121,9 +123,10 @@ pub const SEGMENT_NAMES: [&str; 15] = [
 pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
 
 /// The models shipped in `models/`, as (file name, TOML text).
-pub const BUILTIN_MODELS: [(&str, &str); 7] = [
+pub const BUILTIN_MODELS: [(&str, &str); 8] = [
     ("plug-in-gait-full.toml", include_str!("../../models/plug-in-gait-full.toml")),
     ("plug-in-gait-lower.toml", include_str!("../../models/plug-in-gait-lower.toml")),
+    ("helen-hayes.toml", include_str!("../../models/helen-hayes.toml")),
     ("fullbody-2009.toml", include_str!("../../models/fullbody-2009.toml")),
     ("gait2354.toml", include_str!("../../models/gait2354.toml")),
     ("rajagopal.toml", include_str!("../../models/rajagopal.toml")),
@@ -273,6 +276,10 @@ pub struct Distance {
     pub radii: f64,
     #[serde(default)]
     pub constant: f64,
+    /// Value of `measurement` (m) when neither the overrides nor the subject give one: a
+    /// population default (listed in [`BodyKinematics::defaulted`]). Without it a missing
+    /// measurement is an error.
+    pub default: Option<f64>,
 }
 
 /// sign·measurement (rad).
@@ -609,6 +616,8 @@ struct Measurements<'a> {
     subject: &'a Subject,
     overrides: &'a BTreeMap<String, f64>,
     used: BTreeMap<String, f64>,
+    /// Keys of the measurements taken from a model default.
+    defaulted: BTreeSet<String>,
 }
 
 impl Measurements<'_> {
@@ -646,7 +655,13 @@ impl Measurements<'_> {
                     model: self.model.to_string(),
                     message: format!("unknown measurement {k}"),
                 })?;
-                self.get(m)?
+                match (self.lookup(m), d.default) {
+                    (None, Some(v)) => {
+                        self.defaulted.insert(m.key());
+                        self.get_or(m, v)
+                    }
+                    _ => self.get(m)?,
+                }
             }
             None => 0.0,
         };
@@ -709,6 +724,8 @@ pub struct BodyKinematics {
     pub marker_radius: f64,
     /// Every subject measurement the model read, by key, SI (defaults included).
     pub measurements: BTreeMap<String, f64>,
+    /// Keys of the measurements the subject lacked, taken from the model's defaults.
+    pub defaulted: Vec<String>,
 }
 
 /// Points of a static trial fixed in cluster frames, for `cluster` constructions.
@@ -987,18 +1004,22 @@ pub fn explain_no_fit(models: &[MarkerModel], marker_names: &[String]) -> String
 /// Picks the model for a marker set: among those that apply, the one with the most segments,
 /// then the most joint centres, then the first in `models`. `None` when none applies.
 pub fn select_model<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> Option<&'a MarkerModel> {
-    let mut best: Option<(&MarkerModel, (usize, usize))> = None;
-    for m in models {
-        if applies_to(m, marker_names).is_err() {
-            continue;
-        }
-        let joints: BTreeSet<&str> = m.points.iter().filter(|p| p.joint).map(|p| p.name.as_str()).collect();
-        let score = (m.segments.len(), joints.len());
-        if best.is_none_or(|(_, s)| score > s) {
-            best = Some((m, score));
-        }
-    }
-    best.map(|(m, _)| m)
+    ranked_models(models, marker_names).into_iter().next()
+}
+
+/// Every model that applies to the marker set, best first in the order of [`select_model`].
+pub fn ranked_models<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> Vec<&'a MarkerModel> {
+    let mut fits: Vec<(&MarkerModel, (usize, usize))> = models
+        .iter()
+        .filter(|m| applies_to(m, marker_names).is_ok())
+        .map(|m| {
+            let joints: BTreeSet<&str> = m.points.iter().filter(|p| p.joint).map(|p| p.name.as_str()).collect();
+            (m, (m.segments.len(), joints.len()))
+        })
+        .collect();
+    // Stable: ties keep the order of `models`.
+    fits.sort_by(|a, b| b.1.cmp(&a.1));
+    fits.into_iter().map(|(m, _)| m).collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1290,7 +1311,13 @@ fn evaluator<'a>(
     Ok(Evaluator {
         model,
         markers,
-        meas: Measurements { model: &model.name, subject, overrides, used: BTreeMap::new() },
+        meas: Measurements {
+            model: &model.name,
+            subject,
+            overrides,
+            used: BTreeMap::new(),
+            defaulted: BTreeSet::new(),
+        },
         radius: marker_radius(model, subject, overrides),
         points: BTreeMap::new(),
         frames: BTreeMap::new(),
@@ -1354,6 +1381,7 @@ pub fn compute(
         segments,
         marker_radius: ev.radius,
         measurements: ev.meas.used,
+        defaulted: ev.meas.defaulted.into_iter().collect(),
     })
 }
 

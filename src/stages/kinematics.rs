@@ -89,7 +89,7 @@ impl Stage for Kinematics {
         let (filtered, mut notes) = condition_markers(m, Seconds(k.gap_fill_max_s), Hz(k.cutoff_hz))?;
         let mut warnings = Vec::new();
         let mut derived = Derived::default();
-        match body_kinematics(&filtered, session, config, seed.static_markers.as_ref())? {
+        match body_kinematics(&filtered, session, config, seed.static_markers.as_ref(), &mut warnings)? {
             Ok(body) => {
                 notes.push(format!(
                     "marker model {}: {} joint centres, {} segments",
@@ -109,54 +109,92 @@ impl Stage for Kinematics {
     }
 }
 
-/// The marker model named by the configuration (`auto`: the best fit for the marker names).
-fn choose_model(config: &Config, names: &[String]) -> Result<Result<MarkerModel, String>, StageError> {
+/// The marker models to try, best first: those that fit the marker names (`auto`), else the one
+/// the configuration names. The inner error says why there are none.
+fn candidate_models(config: &Config, names: &[String]) -> Result<Result<Vec<MarkerModel>, String>, StageError> {
     let wanted = config.kinematics.marker_model.as_str();
     let models = marker_model::builtin_models().map_err(|e| failed(format!("shipped marker models: {e}")))?;
     if wanted == "auto" {
-        return Ok(marker_model::select_model(&models, names).cloned().ok_or_else(|| {
-            format!(
+        let ranked: Vec<MarkerModel> = marker_model::ranked_models(&models, names).into_iter().cloned().collect();
+        if ranked.is_empty() {
+            return Ok(Err(format!(
                 "the markers fit none of the shipped marker models (set kinematics.marker_model); closest: {}",
                 marker_model::explain_no_fit(&models, names)
-            )
-        }));
+            )));
+        }
+        return Ok(Ok(ranked));
     }
     if let Some(m) = models.iter().find(|m| m.name == wanted) {
-        return Ok(Ok(m.clone()));
+        return Ok(Ok(vec![m.clone()]));
     }
     // A path to a model file.
     let text = std::fs::read_to_string(wanted).map_err(|e| {
         failed(format!("kinematics.marker_model {wanted:?}: not a shipped model, and cannot read it as a file: {e}"))
     })?;
-    marker_model::parse(&text, wanted).map(Ok).map_err(|e| failed(e.to_string()))
+    marker_model::parse(&text, wanted).map(|m| Ok(vec![m])).map_err(|e| failed(e.to_string()))
 }
 
 /// Joint centres and segment frames from the filtered markers; the inner error says why there
-/// are none. A missing subject measurement is always an error naming it; other model failures
-/// (a model needing a static calibration trial) are errors only when the user named the model.
-/// With `static_markers` (`kinematics.static_trial`) the model is calibrated on them first, and a
-/// calibration that fails is an error.
+/// are none. A missing subject measurement is an error naming it, unless (`auto`) a model further
+/// down the ranking fits the markers without it (a warning then says which model was passed
+/// over and why); other model failures (a model needing a static calibration trial) are errors
+/// only when the user named the model. With `static_markers` (`kinematics.static_trial`) the
+/// model is calibrated on them first, and a calibration that fails is an error.
 fn body_kinematics(
     filtered: &PointSeries,
     session: &Session,
     config: &Config,
     static_markers: Option<&PointSeries>,
+    warnings: &mut Vec<String>,
 ) -> Result<Result<BodyKinematics, String>, StageError> {
-    let model = match choose_model(config, &filtered.names)? {
+    let models = match candidate_models(config, &filtered.names)? {
         Ok(m) => m,
         Err(why) => return Ok(Err(why)),
     };
+    let auto = config.kinematics.marker_model == "auto";
     let overrides = config.subject.other.clone();
-    let calibration = static_markers
-        .map(|s| marker_model::calibrate(&model, s, &session.meta.subject, &overrides))
-        .transpose()
-        .map_err(|e| failed(format!("kinematics.static_trial: calibrating {}: {e}", model.name)))?;
-    match marker_model::compute(&model, filtered, &session.meta.subject, &overrides, calibration.as_ref()) {
-        Ok(body) => Ok(Ok(body)),
-        Err(e @ ModelError::MissingMeasurement { .. }) => Err(failed(e.to_string())),
-        Err(e @ ModelError::NeedsCalibration { .. }) => Ok(Err(e.to_string())),
-        Err(e) if config.kinematics.marker_model == "auto" => Ok(Err(e.to_string())),
-        Err(e) => Err(failed(e.to_string())),
+    let mut passed_over: Vec<String> = vec![];
+    let mut first_missing: Option<ModelError> = None;
+    for model in &models {
+        let calibration = static_markers
+            .map(|s| marker_model::calibrate(model, s, &session.meta.subject, &overrides))
+            .transpose();
+        let result = calibration
+            .map_err(|e| (true, e))
+            .and_then(|c| {
+                marker_model::compute(model, filtered, &session.meta.subject, &overrides, c.as_ref())
+                    .map_err(|e| (false, e))
+            });
+        match result {
+            Ok(body) => {
+                if !passed_over.is_empty() {
+                    warnings.push(format!("{}; used marker model {} instead", passed_over.join("; "), body.model));
+                }
+                if !body.defaulted.is_empty() {
+                    warnings.push(format!(
+                        "marker model {}: the subject has no {}: used the model's population defaults (set them under [subject])",
+                        body.model,
+                        body.defaulted.join(", ")
+                    ));
+                }
+                return Ok(Ok(body));
+            }
+            Err((_, e @ ModelError::MissingMeasurement { .. })) if auto => {
+                passed_over.push(e.to_string());
+                first_missing.get_or_insert(e);
+            }
+            Err((true, e)) => {
+                return Err(failed(format!("kinematics.static_trial: calibrating {}: {e}", model.name)));
+            }
+            Err((false, e @ ModelError::MissingMeasurement { .. })) => return Err(failed(e.to_string())),
+            Err((false, e @ ModelError::NeedsCalibration { .. })) => return Ok(Err(e.to_string())),
+            Err((false, e)) if auto => return Ok(Err(e.to_string())),
+            Err((false, e)) => return Err(failed(e.to_string())),
+        }
+    }
+    match first_missing {
+        Some(e) => Err(failed(e.to_string())),
+        None => Ok(Err("no marker model could be applied".into())),
     }
 }
 
