@@ -134,6 +134,24 @@ impl fmt::Display for Axis {
     }
 }
 
+/// What the lab's upward axis was detected from ([`Session::detect_vertical`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VerticalEvidence {
+    /// Gravity in the force plates: the summed force on the subject.
+    Plates,
+    /// The markers' spread: the body's long axis, up towards the markers.
+    Markers,
+}
+
+impl fmt::Display for VerticalEvidence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            VerticalEvidence::Plates => "the force plates (gravity)",
+            VerticalEvidence::Markers => "the markers' spread",
+        })
+    }
+}
+
 /// Directions of the lab frame as recorded.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LabAxes {
@@ -407,6 +425,71 @@ impl Session {
             see(&d.time);
         }
         Seconds(end)
+    }
+
+    /// Detects the lab's upward axis from the data, for files that do not say (or say wrongly)
+    /// which way is up: first gravity in the force plates (the force on the subject summed over
+    /// the loaded samples points up), else the markers (the body is taller than it is long or
+    /// wide: the axis of the largest median per-frame extent; up is the side of the median
+    /// marker coordinate, the floor being near 0). `None` when neither is conclusive.
+    pub fn detect_vertical(&self) -> Option<(Axis, VerticalEvidence)> {
+        let mut sum = Vec3::zeros();
+        let mut loaded = 0usize;
+        for p in &self.force_plates {
+            for (f, ok) in p.force.iter().zip(&p.valid) {
+                if *ok && f.iter().all(|c| c.is_finite()) && f.norm() > 100.0 {
+                    sum += f;
+                    loaded += 1;
+                }
+            }
+        }
+        if loaded >= 10 {
+            let i = (0..3).max_by(|&a, &b| sum[a].abs().total_cmp(&sum[b].abs()))?;
+            if sum[i].abs() > 0.8 * sum.norm() {
+                return Axis::from_index(i, sum[i] > 0.0).map(|a| (a, VerticalEvidence::Plates));
+            }
+        }
+        let m = self.markers()?;
+        let n = m.names.len();
+        let step = (m.frames() / 200).max(1);
+        let mut extents: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+        let mut coords: [Vec<f64>; 3] = [vec![], vec![], vec![]];
+        for f in (0..m.frames()).step_by(step) {
+            let pts: Vec<Vec3> = (0..n)
+                .filter(|&p| m.valid[f * n + p] && m.values[f * n + p].iter().all(|c| c.is_finite()))
+                .map(|p| m.values[f * n + p])
+                .collect();
+            if pts.len() < 4 {
+                continue;
+            }
+            for i in 0..3 {
+                let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v[i]), b.max(v[i])));
+                extents[i].push(hi - lo);
+                coords[i].extend(pts.iter().map(|v| v[i]));
+            }
+        }
+        let median = |v: &mut Vec<f64>| -> Option<f64> {
+            if v.is_empty() {
+                return None;
+            }
+            v.sort_by(f64::total_cmp);
+            Some(v[v.len() / 2])
+        };
+        let mut med = [0.0; 3];
+        for i in 0..3 {
+            med[i] = median(&mut extents[i])?;
+        }
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&a, &b| med[b].total_cmp(&med[a]));
+        let (v, second) = (order[0], order[1]);
+        if !(med[v] > 1.2 * med[second]) {
+            return None;
+        }
+        let level = median(&mut coords[v])?;
+        if level.abs() < 0.1 {
+            return None;
+        }
+        Axis::from_index(v, level > 0.0).map(|a| (a, VerticalEvidence::Markers))
     }
 
     /// Detects the walking direction from the horizontal travel of the markers' mean position

@@ -233,3 +233,64 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
     // ending 50 ms before the trial does) gives 0.87.
     assert!(worst_ankle >= 0.85, "lowest ankle r {worst_ankle:.3}");
 }
+
+/// `v` turned so that the lab's +Z becomes +Y (a rotation of −90° about X: a Y-up lab).
+fn z_to_y(v: biomcap::session::Vec3) -> biomcap::session::Vec3 {
+    biomcap::session::Vec3::new(v.x, v.z, -v.y)
+}
+
+/// A Y-up lab is handled as a Z-up one: the Schreiber–Moissenet walk turned to Y up, with the
+/// vertical left at the Z default as if the file did not say, is detected as +Y from the plates'
+/// gravity (and from the markers alone without plates); with that vertical the joint angles and
+/// the joint moments in the segments' axes are those of the original.
+#[test]
+fn y_up_lab_is_detected_and_processed_as_z_up() {
+    use biomcap::import::{ImportOptions, import_path};
+    use biomcap::pipeline::{Config, run};
+    use biomcap::session::{Axis, VerticalEvidence};
+    let file = common::data("gait/schreiber-moissenet-2019/2014004/2014004_C4_02.c3d");
+    let mut session = import_path(&file, &ImportOptions::default()).unwrap();
+    session.meta.subject.body_mass = Some(70.0);
+    assert_eq!(session.detect_vertical(), Some((Axis::PosZ, VerticalEvidence::Plates)));
+    let mut turned = session.clone();
+    for p in &mut turned.points {
+        for v in &mut p.values {
+            *v = z_to_y(*v);
+        }
+    }
+    for p in &mut turned.force_plates {
+        for v in p.force.iter_mut().chain(p.moment.iter_mut()).chain(p.cop.iter_mut()).chain(p.free_moment.iter_mut()) {
+            *v = z_to_y(*v);
+        }
+        if let Some(c) = p.corners.as_mut() {
+            for v in c.iter_mut() {
+                *v = z_to_y(*v);
+            }
+        }
+    }
+    turned.meta.lab.vertical = Axis::PosZ;
+    assert_eq!(turned.detect_vertical(), Some((Axis::PosY, VerticalEvidence::Plates)));
+    let mut no_plates = turned.clone();
+    no_plates.force_plates.clear();
+    assert_eq!(no_plates.detect_vertical(), Some((Axis::PosY, VerticalEvidence::Markers)));
+    turned.meta.lab.vertical = Axis::PosY;
+    turned.meta.lab.walking = turned.detect_walking_direction();
+
+    let registry = biomcap::stages::registry();
+    let config = Config { stages: vec!["kinematics".into(), "kinetics".into()], ..Config::default() };
+    let a = run(&session, &config, &registry, true).unwrap();
+    let b = run(&turned, &config, &registry, true).unwrap();
+    let (aa, ab) = (a.derived.joint_angles.as_ref().unwrap(), b.derived.joint_angles.as_ref().unwrap());
+    assert_eq!(aa.valid, ab.valid);
+    for (i, ok) in aa.valid.iter().enumerate() {
+        assert!(!ok || (aa.values[i] - ab.values[i]).norm() < 1e-9, "angle sample {i}");
+    }
+    let (la, lb) = (a.derived.joint_loads.as_ref().unwrap(), b.derived.joint_loads.as_ref().unwrap());
+    assert_eq!(la.valid, lb.valid);
+    let valid = la.valid.iter().filter(|v| **v).count();
+    assert!(valid > 100, "{valid} valid joint-load samples");
+    let peak = la.moment_local.iter().zip(&la.valid).filter(|(_, ok)| **ok).map(|(m, _)| m.norm()).fold(0.0, f64::max);
+    for (i, ok) in la.valid.iter().enumerate() {
+        assert!(!ok || (la.moment_local[i] - lb.moment_local[i]).norm() < 1e-6 * peak, "moment sample {i}");
+    }
+}

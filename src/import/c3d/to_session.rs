@@ -277,7 +277,8 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
     let analog_rate = if f.analog_rate > 0.0 && f.analog_rate.is_finite() { f.analog_rate } else { point_rate };
 
     // Lab axes.
-    if let Some(y) = text("POINT", "Y_SCREEN").and_then(|t| Axis::parse(&t)) {
+    let y_screen = text("POINT", "Y_SCREEN").and_then(|t| Axis::parse(&t));
+    if let Some(y) = y_screen {
         s.meta.lab.vertical = match y.index() {
             1 => Axis::PosY,
             _ => Axis::PosZ,
@@ -290,9 +291,29 @@ pub(super) fn build(f: &C3dFile, bytes: &[u8], path: &Path, opts: &ImportOptions
     let shift = (first_frame as f64 - 1.0) / point_rate;
     s.events = events::events(prm, &f.header, shift, &mut warnings);
     subject(prm, &mut s);
+    detect_vertical(&mut s, y_screen, &mut warnings);
     s.meta.lab.walking = s.detect_walking_direction();
     s.meta.warnings = warnings;
     Ok(s)
+}
+
+/// Labs with Y (or any axis) up are read as Z-up ones are: the vertical the data show (plates'
+/// gravity, else the markers' spread) replaces POINT:Y_SCREEN when that is absent, or when the
+/// plates contradict it; the change is recorded as a warning (and in the session's lab axes).
+fn detect_vertical(s: &mut Session, y_screen: Option<Axis>, warnings: &mut Vec<String>) {
+    let Some((axis, evidence)) = s.detect_vertical() else {
+        return;
+    };
+    // Another axis, not the declared one reversed: a plate with the opposite sign convention
+    // or markers below the origin do not make a lab upside down.
+    let trusted = evidence == session::VerticalEvidence::Plates || y_screen.is_none();
+    if axis.index() != s.meta.lab.vertical.index() && trusted {
+        let declared = y_screen.map_or_else(|| "absent".to_string(), |a| a.to_string());
+        warnings.push(format!(
+            "lab vertical {axis}, detected from {evidence} (POINT:Y_SCREEN {declared}); the data are used as recorded with {axis} up"
+        ));
+        s.meta.lab.vertical = axis;
+    }
 }
 
 fn points(f: &C3dFile, prm: &Parameters, rate: f64, s: &mut Session, warnings: &mut Vec<String>) {
