@@ -428,11 +428,14 @@ impl Session {
     }
 
     /// Detects the lab's upward axis from the data, for files that do not say (or say wrongly)
-    /// which way is up: first gravity in the force plates (the force on the subject summed over
-    /// the loaded samples points up), else the markers (the body is taller than it is long or
-    /// wide: the axis of the largest median per-frame extent; up is the side of the median
-    /// marker coordinate, the floor being near 0). `None` when neither is conclusive.
+    /// which way is up: the axis from gravity in the force plates (the force summed over the
+    /// loaded samples lies along it), else from the markers (the body is taller than it is long
+    /// or wide: the axis of the largest median per-frame extent). The sign comes from the
+    /// markers (up is the side of the median marker coordinate, the floor being near 0), else
+    /// it is positive: whether a vendor's plates give the force on the subject or on the plate
+    /// varies, so their sign is not trusted. `None` when neither is conclusive.
     pub fn detect_vertical(&self) -> Option<(Axis, VerticalEvidence)> {
+        let from_markers = self.vertical_from_markers();
         let mut sum = Vec3::zeros();
         let mut loaded = 0usize;
         for p in &self.force_plates {
@@ -446,9 +449,15 @@ impl Session {
         if loaded >= 10 {
             let i = (0..3).max_by(|&a, &b| sum[a].abs().total_cmp(&sum[b].abs()))?;
             if sum[i].abs() > 0.8 * sum.norm() {
-                return Axis::from_index(i, sum[i] > 0.0).map(|a| (a, VerticalEvidence::Plates));
+                let positive = from_markers.filter(|a| a.index() == i).is_none_or(|a| a.sign() > 0.0);
+                return Axis::from_index(i, positive).map(|a| (a, VerticalEvidence::Plates));
             }
         }
+        from_markers.map(|a| (a, VerticalEvidence::Markers))
+    }
+
+    /// The markers' part of [`Session::detect_vertical`].
+    fn vertical_from_markers(&self) -> Option<Axis> {
         let m = self.markers()?;
         let n = m.names.len();
         let step = (m.frames() / 200).max(1);
@@ -463,7 +472,8 @@ impl Session {
                 continue;
             }
             for i in 0..3 {
-                let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v[i]), b.max(v[i])));
+                let (lo, hi) =
+                    pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v[i]), b.max(v[i])));
                 extents[i].push(hi - lo);
                 coords[i].extend(pts.iter().map(|v| v[i]));
             }
@@ -489,7 +499,7 @@ impl Session {
         if level.abs() < 0.1 {
             return None;
         }
-        Axis::from_index(v, level > 0.0).map(|a| (a, VerticalEvidence::Markers))
+        Axis::from_index(v, level > 0.0)
     }
 
     /// Detects the walking direction from the horizontal travel of the markers' mean position

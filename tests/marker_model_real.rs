@@ -478,7 +478,9 @@ fn helen_hayes_without_measurements_on_renamed_pig_walk() {
     let text = out.warnings.join("\n");
     println!("{text}");
     assert_eq!(out.derived.marker_model.as_deref(), Some("helen-hayes"), "{text}");
-    assert!(text.contains("plug-in-gait-lower needs subject measurement") && text.contains("used marker model helen-hayes"));
+    assert!(
+        text.contains("plug-in-gait-lower needs subject measurement") && text.contains("used marker model helen-hayes")
+    );
     assert!(text.contains("knee_width_left") && text.contains("ankle_width_right"), "{text}");
 
     let pig = run(&session, &config, &registry, true).unwrap();

@@ -270,6 +270,15 @@ fn y_up_lab_is_detected_and_processed_as_z_up() {
     }
     turned.meta.lab.vertical = Axis::PosZ;
     assert_eq!(turned.detect_vertical(), Some((Axis::PosY, VerticalEvidence::Plates)));
+    // Plates that give the force on the plate (down) rather than on the subject: the axis is
+    // still theirs, the sign the markers'.
+    let mut on_plate = turned.clone();
+    for p in &mut on_plate.force_plates {
+        for f in &mut p.force {
+            *f = -*f;
+        }
+    }
+    assert_eq!(on_plate.detect_vertical(), Some((Axis::PosY, VerticalEvidence::Plates)));
     let mut no_plates = turned.clone();
     no_plates.force_plates.clear();
     assert_eq!(no_plates.detect_vertical(), Some((Axis::PosY, VerticalEvidence::Markers)));

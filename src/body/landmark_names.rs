@@ -194,8 +194,14 @@ fn alias(stem: &str) -> Option<Landmark> {
 }
 
 /// Side words, longest first so `left` is tried before `l`.
-const SIDES: [(&str, Side); 6] =
-    [("left", Side::Left), ("right", Side::Right), ("lt", Side::Left), ("rt", Side::Right), ("l", Side::Left), ("r", Side::Right)];
+const SIDES: [(&str, Side); 6] = [
+    ("left", Side::Left),
+    ("right", Side::Right),
+    ("lt", Side::Left),
+    ("rt", Side::Right),
+    ("l", Side::Left),
+    ("r", Side::Right),
+];
 
 fn is_separator(c: char) -> bool {
     matches!(c, '_' | ' ' | '.' | '-' | ':')
@@ -272,7 +278,20 @@ mod tests {
     #[test]
     fn sides_as_prefix_or_suffix_with_or_without_separators() {
         let right_asis = Some((Some(Side::Right), Landmark::Asis));
-        for n in ["R_IAS", "RASIS", "RASI", "r.asis", "ASIS_R", "Right ASIS", "RightASIS", "asis right", "R-ASIS", "ASISR", "Rt_ASIS", "Subject01:RASI"] {
+        for n in [
+            "R_IAS",
+            "RASIS",
+            "RASI",
+            "r.asis",
+            "ASIS_R",
+            "Right ASIS",
+            "RightASIS",
+            "asis right",
+            "R-ASIS",
+            "ASISR",
+            "Rt_ASIS",
+            "Subject01:RASI",
+        ] {
             assert_eq!(p(n), right_asis, "{n}");
         }
         let left_heel = Some((Some(Side::Left), Landmark::Heel));

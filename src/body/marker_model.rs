@@ -93,11 +93,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::Matrix3;
 use serde::Deserialize;
 
-use crate::body::landmark_names;
 use crate::body::joint_centres::{
     self, DavisInputs, HarringtonInputs, ScaledHipRatios, Side, SignedAxis, chord, cluster_frame,
     default_asis_trocanter, frame_from_directions, rotate_about, unit,
 };
+use crate::body::landmark_names;
 use crate::session::{PointKind, PointSeries, Subject, TimeBase, Vec3, nan3};
 
 /// The 15 segments of METHODS.md §2, by the names the body model uses.

@@ -156,15 +156,12 @@ fn body_kinematics(
     let mut passed_over: Vec<String> = vec![];
     let mut first_missing: Option<ModelError> = None;
     for model in &models {
-        let calibration = static_markers
-            .map(|s| marker_model::calibrate(model, s, &session.meta.subject, &overrides))
-            .transpose();
-        let result = calibration
-            .map_err(|e| (true, e))
-            .and_then(|c| {
-                marker_model::compute(model, filtered, &session.meta.subject, &overrides, c.as_ref())
-                    .map_err(|e| (false, e))
-            });
+        let calibration =
+            static_markers.map(|s| marker_model::calibrate(model, s, &session.meta.subject, &overrides)).transpose();
+        let result = calibration.map_err(|e| (true, e)).and_then(|c| {
+            marker_model::compute(model, filtered, &session.meta.subject, &overrides, c.as_ref())
+                .map_err(|e| (false, e))
+        });
         match result {
             Ok(body) => {
                 if !passed_over.is_empty() {
