@@ -8,6 +8,7 @@
 pub mod batch;
 pub mod body;
 pub mod dynamics;
+pub mod emg;
 pub mod fatigue;
 pub mod gait;
 pub mod import;

@@ -1,0 +1,7 @@
+//! Surface EMG as a domain: which muscle and side a channel records ([`channel_map`]), the one
+//! map every EMG user shares (stage `emg` picks channels with it, stage `fatigue_emg` drives a
+//! muscle with it, `validate emg` and the report compare and overlay with it).
+
+pub mod channel_map;
+
+pub use channel_map::{ChannelMap, ChannelMuscle, MapError, Muscle, Region, SideSource, parse_channel_name};
