@@ -313,7 +313,7 @@ fn emg_driven_fatigue_on_a_real_walking_session() {
     }
     let rf = set.traces.iter().find(|t| t.muscle.key() == "right/thigh/RF").unwrap();
     assert_eq!(rf.joint, Joint::Knee);
-    let gl = set.traces.iter().find(|t| t.muscle.key() == "left/lower_leg/GL").unwrap();
+    let gl = set.traces.iter().find(|t| t.muscle.key() == "left/lower_leg/GAS").unwrap();
     assert_eq!(gl.joint, Joint::Ankle);
     // The stage alone says what it needs.
     let e = FatigueEmgStage.run(&loaded.session, &Derived::default(), &config).unwrap_err().to_string();

@@ -74,9 +74,8 @@ fn emg(args: &EmgArgs) -> anyhow::Result<ExitCode> {
         None => Config::default(),
     };
     // Command-line entries win over the configuration's for the same channel.
-    let mut entries = emg::parse_map(&args.map)?;
-    entries.extend(emg::parse_map(&config.activation.emg_map)?);
-    let v = emg::validate_file(&args.input, &entries)?;
+    let map = emg::channel_map(&config.activation.emg_map, &args.map)?;
+    let v = emg::validate_file(&args.input, &map)?;
     let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { emg::format_table(&v) };
     if std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes()).is_err() {
         return Ok(ExitCode::SUCCESS);

@@ -525,10 +525,8 @@ impl Config {
                 return bad(format!("activation.{key} must be positive, got {v}"));
             }
         }
-        if let Some(e) =
-            a.emg_map.iter().find(|e| e.split_once('=').is_none_or(|(c, m)| c.trim().is_empty() || m.trim().is_empty()))
-        {
-            return bad(format!("activation.emg_map entries are CHANNEL=MUSCLE or CHANNEL=side/MUSCLE, got {e:?}"));
+        if let Err(e) = crate::emg::ChannelMap::with_overrides(&a.emg_map) {
+            return bad(format!("activation.emg_map: {e}"));
         }
         if let Some(m) = self.subject.body_mass_kg.filter(|m| !(m.is_finite() && *m > 0.0)) {
             return bad(format!("subject.body_mass_kg must be positive, got {m}"));

@@ -377,17 +377,9 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
             h.push_str("<p class=\"warn\">Envelopes normalised by the session maximum (no MVC trial): 1 is this trial's peak, not 100 % MVC.</p>");
         }
     }
-    // Valid channels, grouped by side (`L_…`/`Left…`, `R_…`/`Right…`, others), at most six a plot.
-    let side = |name: &str| {
-        let u = name.to_ascii_uppercase();
-        if u.starts_with("L_") || u.starts_with("LEFT") {
-            "left"
-        } else if u.starts_with("R_") || u.starts_with("RIGHT") {
-            "right"
-        } else {
-            "other"
-        }
-    };
+    // Valid channels, grouped by the side their name gives (the EMG channel map's reading:
+    // `L_…`, `Left …`, `… R`, `LTA`), others apart, at most six a plot.
+    let side = |name: &str| crate::emg::channel_map::side_of_name(name).map_or("other", |s| s.name());
     for group_side in ["left", "right", "other"] {
         let valid: Vec<(&String, &Vec<f64>)> =
             d.emg.columns.iter().filter(|(n, v)| side(n) == group_side && v.iter().any(|x| x.is_finite())).collect();

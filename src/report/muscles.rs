@@ -96,14 +96,15 @@ fn typical_step(t: &[f64]) -> Option<f64> {
     }
 }
 
-/// The EMG channel recorded over model muscle `name` on `side` among `channels`, if any, by
-/// `validate emg`'s mapping ([`crate::validate::emg::default_mapping`]): the first channel that
-/// maps to that muscle and side.
+/// The EMG channel recorded over model muscle `name` on `side` among `channels`, if any, by the
+/// one EMG channel map `validate emg` and the EMG stages use ([`crate::emg::channel_map`]): the
+/// first channel that maps to that model muscle and side.
 pub fn emg_channel_for<'a>(name: &str, side: &str, channels: &[&'a str]) -> Option<&'a str> {
+    let map = crate::emg::ChannelMap::builtin();
     channels
         .iter()
         .copied()
-        .find(|c| crate::validate::emg::default_mapping(c).is_some_and(|m| m.muscle == name && m.side == side))
+        .find(|c| map.map(c).is_some_and(|m| m.model_muscle() == Some(name) && m.side.name() == side))
 }
 
 /// Muscle keys in display order: side, limb (thigh, lower leg, arm), then as the file lists them.
@@ -256,6 +257,23 @@ mod tests {
         assert_eq!(emg_channel_for("SM", "right", &raj), Some("MH"));
         assert_eq!(emg_channel_for("BFSH", "right", &raj), Some("BF"), "as the thesis compares BF with BFSH");
         assert_eq!(emg_channel_for("GMAX", "right", &raj), Some("GMAX"));
+        // biomechZoo's clinical names and Schreiber–Moissenet's anatomical ones.
+        let zoo = ["L Rect", "R Rect", "L Hams", "R Hams", "L Gast", "R Gast", "L Tib Ant", "R Tib Ant", "R Tib Post"];
+        assert_eq!(emg_channel_for("RF", "left", &zoo), Some("L Rect"));
+        assert_eq!(emg_channel_for("SM", "right", &zoo), Some("R Hams"));
+        assert_eq!(emg_channel_for("GAS", "left", &zoo), Some("L Gast"));
+        assert_eq!(emg_channel_for("TA", "right", &zoo), Some("R Tib Ant"));
+        let sm = [
+            "R_tibialis_anterior",
+            "R_gastrocnemius_medialis",
+            "R_vastus_medialis",
+            "R_semitendinosus",
+            "R_gluteus_medius",
+        ];
+        assert_eq!(emg_channel_for("GAS", "right", &sm), Some("R_gastrocnemius_medialis"));
+        assert_eq!(emg_channel_for("VAS", "right", &sm), Some("R_vastus_medialis"));
+        assert_eq!(emg_channel_for("SM", "right", &sm), Some("R_semitendinosus"));
+        assert_eq!(emg_channel_for("GMAX", "right", &sm), None, "gluteus medius is not gluteus maximus");
     }
 
     #[test]

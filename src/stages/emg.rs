@@ -3,27 +3,38 @@
 //! at 6 Hz, normalisation by the same channel's maximum envelope in an MVC session (else by the
 //! session maximum, and the output says so), then resampling to the marker rate.
 //!
-//! **Which channels.** `emg.channels` names them; empty (the default) picks automatically every
-//! analog channel whose name or description contains `EMG`, whose name, with a side prefix or
-//! suffix (`L_`, `R_`, `Left`, `Right`, `.`-separated device prefixes) removed, is a known muscle
-//! abbreviation ([`MUSCLES`]) or whose description names a muscle, and every generic unnamed
-//! input in volts (`Pin n`, `Channel n`, `CH n`, `Sensor n`, `Voltage n`) — an unnamed input may
-//! be an electrode, and if it carries only noise it is flagged, never normalised. Force-plate
-//! channels (`Fx1`, `F1X`, `Mz2`, …) are never picked.
+//! **Which channels.** `emg.channels` names them; empty (the default) picks every analog channel
+//! that is EMG by its name ([`looks_like_emg`]: it names a muscle by the one channel map,
+//! [`crate::emg::channel_map`], carries the word `EMG`, or is a generic input in volts — `Pin n`,
+//! `Channel n`, `Sensor n`, `R Spare`, …, which may hold an electrode and is flagged if it carries
+//! only noise) or, failing that, by its spectrum ([`emg_by_spectrum`]: in volts at ≥ 500 Hz,
+//! passing every check below with bursts). The C3D's channel description is not read.
+//! Force-plate channels (`Fx1`, `F1X`, `Mz2`, …) are never picked.
 //!
-//! **Channel quality** (before filtering, on the offset-removed raw signal):
-//! - *dead*: no variance, a flat line (≥ 90 % of samples equal to the previous one) or clipped
-//!   (≥ 1 % of the samples at the channel's extreme values, with ≥ 0.5 % at each end for
-//!   rail-to-rail clipping);
-//! - *floating* (electrode not on skin, amplifier input open), from the Welch spectrum: ≥ 50 %
-//!   of the power in 45–65 Hz (mains hum at 50 or 60 Hz, `emg.mains_fraction`); ≥ 40 % below
-//!   20 Hz (drift with no EMG-band signal, `emg.low_frequency_fraction`); a median frequency
-//!   ≥ 200 Hz (white or aliased noise, `emg.max_median_frequency_hz`); or a spectrum as flat as
-//!   white noise (flatness ≥ 0.85 over 20 Hz to 0.45 × the rate, `emg.white_noise_flatness`).
-//!   Surface EMG has its power in 20–250 Hz with a median of 50–150 Hz: on the shipped
-//!   recordings (Rajagopal ANC, Vicon PiG) the real channels have ≤ 16 % below 20 Hz, ≤ 24 % at
-//!   45–65 Hz, medians 31–145 Hz and flatness ≤ 0.67; PiG's unconnected 'Pin n' inputs have
-//!   55–99 % below 20 Hz.
+//! **Channel quality** (on the offset-removed raw signal):
+//! - *dead*: fewer than 16 samples, no variance, or a flat line (≥ 90 % of samples equal to
+//!   the previous one);
+//! - *saturated*: ≥ 1 % of the samples at the channel's limits (within 0.1 % of its range of the
+//!   minimum or maximum) in ≥ 25 % of the trial's 100 ms windows — held at the amplifier's or
+//!   converter's rails ([`SATURATED_FRACTION`], [`SATURATED_WINDOWS`]). A real channel clipped
+//!   only at its burst peaks stays below and is kept, with a warning;
+//! - *floating* (unconnected input, electrode off the skin), from the Welch spectrum: a median
+//!   frequency ≥ 200 Hz (white or aliased noise, `emg.max_median_frequency_hz`);
+//! - **bursts**: the 6 Hz envelope of the 20 Hz high-passed signal has a 90th/10th percentile
+//!   ratio ≥ 3.5 ([`BURST_DEPTH`]; its 99th/50th ratio is reported too). A channel with bursts
+//!   is EMG, whatever hum, drift or noise rides on it (a movement artefact below 20 Hz, a lab's
+//!   own band-pass, 20 µV of signal: none is a reason to drop it), so the checks below apply
+//!   only to channels without bursts;
+//! - *floating*, more: ≥ 50 % of the power in 45–65 Hz (mains hum, `emg.mains_fraction`);
+//!   ≥ 40 % below 20 Hz (drift, `emg.low_frequency_fraction`); or a spectrum as flat as white
+//!   noise (flatness ≥ 0.85 over 20 Hz to 0.45 × the rate, `emg.white_noise_flatness`);
+//! - *noise*: no bursts and a median frequency ≥ 150 Hz ([`NOISE_MEDIAN_HZ`]; surface EMG has
+//!   its median at 50–150 Hz).
+//!
+//! On the shipped walks (biomechZoo, Schreiber–Moissenet, Rajagopal, Vicon PiG) the real
+//! channels have burst ratios 2.7–60 (90th/10th) and 2.4–260 (99th/50th); the unconnected and
+//! noise inputs 1.2–3.0 and 1.4–2.4, medians 150–300 Hz, or PiG's `Pin n` 55–99 % below 20 Hz;
+//! biomechZoo's saturated inputs sit at ±1.25 V in 81–100 % of the windows.
 //!
 //! Flagged channels are marked invalid in every frame and not normalised.
 //!
@@ -35,6 +46,7 @@
 
 use std::collections::BTreeMap;
 
+use crate::emg::channel_map;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{AnalogChannel, Session, TimeBase};
 use crate::signal::spectrum::welch_power;
@@ -47,63 +59,36 @@ pub struct EmgStage;
 
 const NAME: &str = "emg";
 
-/// Muscle abbreviations recognised in channel names (lower-limb, trunk and upper-limb muscles of
-/// the usual gait and EMG protocols).
-pub const MUSCLES: &[&str] = &[
-    "SOL", "GAS", "GL", "GM", "GAL", "GAM", "GASLAT", "GASMED", "TA", "TIBANT", "PL", "PB", "PE", "PER", "MH", "LH",
-    "BF", "BFL", "BFS", "ST", "SM", "SEMT", "VL", "VM", "VI", "RF", "REF", "GMAX", "GMED", "GMIN", "GLMAX", "GLMED",
-    "ADD", "ADDL", "ADDM", "TFL", "IL", "ILIO", "SART", "GRA", "HAM", "QUAD", "ES", "ERS", "RA", "EO", "IO", "LD",
-    "DELT", "DA", "DM", "DP", "BIC", "BB", "TRI", "TB", "BR", "TRAP", "PEC", "SUPRA", "INFRA", "SUBSCAP", "FCR", "FCU",
-    "ECR", "ECU",
-];
-
-/// Words in a description that name a muscle.
-const MUSCLE_WORDS: &[&str] = &[
-    "soleus",
-    "gastrocnemius",
-    "tibialis",
-    "peroneus",
-    "fibularis",
-    "hamstring",
-    "biceps",
-    "triceps",
-    "semitendinosus",
-    "semimembranosus",
-    "vastus",
-    "rectus",
-    "gluteus",
-    "adductor",
-    "sartorius",
-    "gracilis",
-    "deltoid",
-    "trapezius",
-    "pectoralis",
-    "erector",
-    "oblique",
-    "latissimus",
-    "brachioradialis",
-    "flexor",
-    "extensor",
-];
-
 /// What the quality checks found for one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChannelStatus {
     /// Plausible EMG.
     Ok,
-    /// No signal: no variance, flat or clipped.
+    /// No signal: no variance, a flat line, or too few samples.
     Dead,
-    /// Mains hum or white noise only: an open or unattached electrode.
+    /// Saturated: held at the amplifier's or converter's limits over much of the trial.
+    Saturated,
+    /// Unconnected (floating) input: mains hum, drift or white noise instead of EMG.
     Floating,
+    /// Noise only: no bursts and a spectrum above the EMG band.
+    Noise,
 }
 
 impl ChannelStatus {
+    /// `ok`, `dead`, `saturated`, `floating` or `noise` (`/emg/channels`).
     pub fn as_str(self) -> &'static str {
         match self {
             ChannelStatus::Ok => "ok",
             ChannelStatus::Dead => "dead",
+            ChannelStatus::Saturated => "saturated",
             ChannelStatus::Floating => "floating",
+            ChannelStatus::Noise => "noise",
         }
+    }
+
+    /// Whether a channel with this status is left out (not normalised, not compared).
+    pub fn flagged(self) -> bool {
+        self != ChannelStatus::Ok
     }
 }
 
@@ -111,7 +96,7 @@ impl ChannelStatus {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelQuality {
     pub status: ChannelStatus,
-    /// Why it is dead or floating (empty when ok).
+    /// Why it is flagged (empty when ok).
     pub reason: String,
     /// Root mean square after offset removal, in the channel's unit.
     pub rms: f64,
@@ -123,7 +108,36 @@ pub struct ChannelQuality {
     pub low_fraction: f64,
     /// Median frequency of the power spectrum (Hz).
     pub median_frequency: f64,
+    /// Fraction of the samples at the channel's limits (within 0.1 % of its range of the
+    /// minimum or maximum).
+    pub clipped_fraction: f64,
+    /// Fraction of the trial's 100 ms windows with a sample at the limits.
+    pub clipped_windows: f64,
+    /// Bursts of the 20 Hz high-passed 6 Hz envelope: 90th over 10th percentile (modulation
+    /// depth) and 99th over 50th (peaks over the baseline); NaN when not measured.
+    pub burst_depth: f64,
+    pub burst_peak: f64,
 }
+
+impl ChannelQuality {
+    /// Whether the envelope has bursts: its 90th/10th percentile ratio reaches [`BURST_DEPTH`].
+    pub fn has_bursts(&self) -> bool {
+        self.burst_depth >= BURST_DEPTH
+    }
+}
+
+/// Minimum 90th/10th percentile ratio of the envelope of a channel with bursts. The 6 Hz envelope
+/// of band-limited noise varies by about √(6/400) ≈ 12 %, giving ratios of 1.2–3.0 on the
+/// unconnected inputs of the shipped recordings; most of their real channels reach 3.6–270 (a
+/// few with a single burst or a quiet muscle stay lower and are judged by their spectrum).
+pub const BURST_DEPTH: f64 = 3.5;
+/// Minimum fraction of samples at the limits for a channel to be saturated.
+pub const SATURATED_FRACTION: f64 = 0.01;
+/// Minimum fraction of 100 ms windows reaching the limits for a channel to be saturated; a real
+/// channel clipped only at its burst peaks stays below (it is kept, with a warning).
+pub const SATURATED_WINDOWS: f64 = 0.25;
+/// Median frequency from which a channel without bursts is noise only (surface EMG: 50–150 Hz).
+pub const NOISE_MEDIAN_HZ: f64 = 150.0;
 
 /// How an envelope was scaled.
 #[derive(Debug, Clone, PartialEq)]
@@ -188,22 +202,6 @@ fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
 }
 
-/// Upper-case alphanumeric tokens of a name, with the side markers removed.
-fn name_tokens(name: &str) -> Vec<String> {
-    name.split(|c: char| !c.is_ascii_alphanumeric())
-        .filter(|t| !t.is_empty())
-        .map(|t| t.to_ascii_uppercase())
-        .filter(|t| !matches!(t.as_str(), "L" | "R" | "LEFT" | "RIGHT" | "LT" | "RT"))
-        .flat_map(|t| {
-            // `LRF`, `RightTA`: a side letter or word glued to an abbreviation.
-            let stripped = ["LEFT", "RIGHT", "L", "R"]
-                .iter()
-                .find_map(|p| t.strip_prefix(p).filter(|rest| MUSCLES.contains(rest)).map(str::to_string));
-            std::iter::once(t).chain(stripped)
-        })
-        .collect()
-}
-
 /// A force-plate channel name: `Fx1`, `F1X`, `FP1_FZ`, `Mz2`, `PF2-MX`, `Cx`, …
 fn is_force_plate_channel(name: &str) -> bool {
     let n: String = name.chars().filter(|c| c.is_ascii_alphanumeric()).collect::<String>().to_ascii_uppercase();
@@ -219,29 +217,41 @@ fn is_force_plate_channel(name: &str) -> bool {
     }
 }
 
-/// A generic unnamed input: `Pin 3`, `Channel_08`, `CH13`, `Sensor 12`, `Voltage.4`, `EMG7`.
-fn is_generic_input(name: &str) -> bool {
-    let upper = name.to_ascii_uppercase();
-    let letters: String = upper.chars().filter(|c| c.is_ascii_alphabetic()).collect();
-    let has_digit = upper.chars().any(|c| c.is_ascii_digit());
-    has_digit && matches!(letters.as_str(), "PIN" | "CHANNEL" | "CH" | "SENSOR" | "VOLTAGE" | "ANALOG" | "AI" | "EMG")
+/// A unit an EMG channel can have (volts, or none).
+fn volts_or_none(unit: &str) -> bool {
+    matches!(unit, "V" | "mV" | "uV" | "µV" | "")
 }
 
-/// Whether `c` looks like an EMG channel (the automatic rule of the module documentation).
+/// Whether `c`'s name makes it an EMG channel: it names a muscle ([`channel_map`]), carries the
+/// word `EMG`, or is a generic input in volts (`Pin n`, `Channel n`, `R Spare`, …: it may be an
+/// electrode, and if it carries only noise it is flagged, never normalised). Force-plate
+/// channels (`Fx1`, `F1X`, `Mz2`, …) never are. The description is not read: what a lab writes
+/// there varies (`Analog Device::Voltage [3,5]`), so a channel is EMG by its name or, failing
+/// that, by its spectrum ([`emg_by_spectrum`]).
 pub fn looks_like_emg(c: &AnalogChannel) -> bool {
     if is_force_plate_channel(&c.name) {
         return false;
     }
-    let name_up = c.name.to_ascii_uppercase();
-    let desc = c.description.to_ascii_lowercase();
-    name_up.contains("EMG")
-        || desc.contains("emg")
-        || name_tokens(&c.name).iter().any(|t| MUSCLES.contains(&t.as_str()))
-        || MUSCLE_WORDS.iter().any(|w| desc.contains(w) || c.name.to_ascii_lowercase().contains(w))
-        || (is_generic_input(&c.name) && matches!(c.unit.as_str(), "V" | "mV" | "uV" | "µV" | ""))
+    channel_map::parse_channel_name(&c.name).is_some()
+        || c.name.to_ascii_uppercase().split(|ch: char| !ch.is_ascii_alphabetic()).any(|w| w == "EMG")
+        || (channel_map::is_generic_input(&c.name) && volts_or_none(&c.unit))
 }
 
-/// Indices of the EMG channels among `analogs`: the named ones in order, or the automatic pick.
+/// Whether a channel whose name says nothing is EMG by its signal: in volts (or no unit), at
+/// 500 Hz or more, not a force-plate channel, and passing every quality check with bursts in
+/// the EMG band.
+pub fn emg_by_spectrum(c: &AnalogChannel, config: &EmgConfig) -> bool {
+    if is_force_plate_channel(&c.name) || !volts_or_none(&c.unit) || c.time.rate.0 < 500.0 {
+        return false;
+    }
+    let mean = finite_mean(&c.samples);
+    let centred: Vec<f64> = c.samples.iter().map(|v| v - mean).collect();
+    let q = channel_quality(&centred, c.time.rate, config);
+    q.status == ChannelStatus::Ok && q.has_bursts()
+}
+
+/// Indices of the EMG channels among `analogs` by name: the named ones in order, or the
+/// automatic pick by name ([`looks_like_emg`]).
 ///
 /// Errors: a named channel the session does not have (the message lists what it has).
 pub fn select_channels(analogs: &[AnalogChannel], names: &[String]) -> Result<Vec<usize>, String> {
@@ -261,6 +271,24 @@ pub fn select_channels(analogs: &[AnalogChannel], names: &[String]) -> Result<Ve
         .collect()
 }
 
+/// The EMG channels of a session: [`select_channels`], and, when `emg.channels` is empty, the
+/// other channels that are EMG by their spectrum ([`emg_by_spectrum`]), in the session's
+/// order. The second list holds the names picked by spectrum.
+pub fn pick_channels(analogs: &[AnalogChannel], config: &EmgConfig) -> Result<(Vec<usize>, Vec<String>), String> {
+    let mut picked = select_channels(analogs, &config.channels)?;
+    let mut by_spectrum = Vec::new();
+    if config.channels.is_empty() {
+        for (i, c) in analogs.iter().enumerate() {
+            if !picked.contains(&i) && emg_by_spectrum(c, config) {
+                picked.push(i);
+                by_spectrum.push(c.name.clone());
+            }
+        }
+        picked.sort_unstable();
+    }
+    Ok((picked, by_spectrum))
+}
+
 /// Mean of the finite samples (0 when there are none).
 fn finite_mean(x: &[f64]) -> f64 {
     let (s, n) = x.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
@@ -273,40 +301,110 @@ fn longest_run(x: &[f64]) -> &[f64] {
     runs.into_iter().max_by_key(|r| r.len()).and_then(|r| x.get(r)).unwrap_or(&[])
 }
 
+/// The span of `x` without the runs of one repeated value at its start and end (recordings
+/// padded with zeros before the EMG system started), when those runs are 10 samples or more.
+fn active_span(x: &[f64]) -> std::ops::Range<usize> {
+    let n = x.len();
+    let lead = x.iter().take_while(|&&v| x.first().is_some_and(|&f| v == f)).count();
+    let trail = x.iter().rev().take_while(|&&v| x.last().is_some_and(|&l| v == l)).count();
+    let start = if lead >= 10 { lead } else { 0 };
+    let end = if trail >= 10 { n.saturating_sub(trail) } else { n };
+    if start < end { start..end } else { 0..n }
+}
+
+/// `q`-quantile of sorted finite values (linear index, no interpolation).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Burst measures (90th/10th and 99th/50th percentile of the envelope) of an offset-removed
+/// channel: 20 Hz high-pass (and 450 Hz low-pass when the rate allows), rectification, 6 Hz
+/// zero-lag critically damped low-pass, over the active span less 50 ms at each end (filter
+/// edges). NaN when the rate or the length does not allow it.
+fn burst_measures(x: &[f64], rate: Hz) -> (f64, f64) {
+    let span = active_span(x);
+    let Some(x) = x.get(span) else { return (f64::NAN, f64::NAN) };
+    let high = (450.0 * 1.25 < 0.5 * rate.0).then_some(Hz(450.0));
+    if 20.0 * 1.25 >= 0.5 * rate.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let Ok(band) = band_pass_zero_lag(x, BandPass { low: Hz(20.0), high }, rate) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let rect: Vec<f64> = band.iter().map(|v| v.abs()).collect();
+    let Ok(env) = filter_valid_runs(&rect, 3, |run| critically_damped_zero_lag(run, Hz(6.0), rate)) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let edge = (0.05 * rate.0).round() as usize;
+    let inner = env.values.get(edge..env.values.len().saturating_sub(edge)).unwrap_or(&[]);
+    let mut v: Vec<f64> = inner.iter().copied().filter(|v| v.is_finite()).collect();
+    if v.len() < 16 {
+        return (f64::NAN, f64::NAN);
+    }
+    v.sort_by(f64::total_cmp);
+    let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::INFINITY };
+    (ratio(quantile(&v, 0.9), quantile(&v, 0.1)), ratio(quantile(&v, 0.99), quantile(&v, 0.5)))
+}
+
+/// Fraction of the samples at the limits of `finite` (within 0.1 % of its range of the minimum
+/// or maximum), and the fraction of 100 ms windows with such a sample.
+fn clipping(finite: &[f64], rate: Hz) -> (f64, f64) {
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if finite.is_empty() || hi <= lo {
+        return (0.0, 0.0);
+    }
+    let tol = 1e-3 * (hi - lo);
+    let at_limit = |v: f64| v <= lo + tol || v >= hi - tol;
+    let n = finite.iter().filter(|&&v| at_limit(v)).count();
+    let w = ((0.1 * rate.0).round() as usize).max(1);
+    let windows = finite.chunks(w).count();
+    let hit = finite.chunks(w).filter(|c| c.iter().any(|&v| at_limit(v))).count();
+    (n as f64 / finite.len() as f64, hit as f64 / windows.max(1) as f64)
+}
+
 /// Quality checks of one channel (see the module documentation); `x` has its offset removed.
 pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQuality {
     let finite: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
     let n = finite.len();
     let rms = if n == 0 { 0.0 } else { (finite.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt() };
-    let dead = |reason: String| ChannelQuality {
-        status: ChannelStatus::Dead,
+    let (clipped_fraction, clipped_windows) = clipping(&finite, rate);
+    let flagged = |status: ChannelStatus, reason: String| ChannelQuality {
+        status,
         reason,
         rms,
         mains_fraction: f64::NAN,
         flatness: f64::NAN,
         low_fraction: f64::NAN,
         median_frequency: f64::NAN,
+        clipped_fraction,
+        clipped_windows,
+        burst_depth: f64::NAN,
+        burst_peak: f64::NAN,
     };
     if n < 16 {
-        return dead(format!("only {n} valid samples"));
+        return flagged(ChannelStatus::Dead, format!("only {n} valid samples"));
     }
     if rms <= 0.0 {
-        return dead("no variance".into());
+        return flagged(ChannelStatus::Dead, "no variance".into());
+    }
+    // A channel all at its two limits is a stuck line (dead), not a saturated signal.
+    if clipped_fraction >= SATURATED_FRACTION && clipped_windows >= SATURATED_WINDOWS && clipped_fraction <= 0.99 {
+        return flagged(
+            ChannelStatus::Saturated,
+            format!(
+                "saturated: {:.1} % of samples at the channel's limits, in {:.0} % of the trial's 100 ms windows",
+                100.0 * clipped_fraction,
+                100.0 * clipped_windows
+            ),
+        );
     }
     let repeats = finite.windows(2).filter(|w| w[0] == w[1]).count();
     let flat = repeats as f64 / (n - 1) as f64;
     if flat >= 0.9 {
-        return dead(format!("flat: {:.0} % of samples repeat the previous one", 100.0 * flat));
-    }
-    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    let at_lo = finite.iter().filter(|&&v| v == lo).count() as f64 / n as f64;
-    let at_hi = finite.iter().filter(|&&v| v == hi).count() as f64 / n as f64;
-    if at_lo >= 0.005 && at_hi >= 0.005 && at_lo + at_hi >= 0.01 {
-        return dead(format!(
-            "clipped: {:.1} % of samples at the minimum and {:.1} % at the maximum",
-            100.0 * at_lo,
-            100.0 * at_hi
-        ));
+        return flagged(ChannelStatus::Dead, format!("flat: {:.0} % of samples repeat the previous one", 100.0 * flat));
     }
     let segment = (rate.0 / 4.0).round().max(8.0) as usize;
     let spectrum = welch_power(longest_run(x), rate, segment).ok();
@@ -315,22 +413,49 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
     let flatness = measure(&|s| s.flatness(Hz(20.0), Hz(0.45 * rate.0)));
     let low_fraction = measure(&|s| s.fraction_in(Hz(0.0), Hz(20.0)));
     let median_frequency = measure(&|s| s.median_frequency().0);
-    let reason = if mains_fraction >= config.mains_fraction {
+    let (burst_depth, burst_peak) = burst_measures(x, rate);
+    let mut q = ChannelQuality {
+        status: ChannelStatus::Ok,
+        reason: String::new(),
+        rms,
+        mains_fraction,
+        flatness,
+        low_fraction,
+        median_frequency,
+        clipped_fraction,
+        clipped_windows,
+        burst_depth,
+        burst_peak,
+    };
+    // White or aliased noise (the median of surface EMG is 50–150 Hz), bursts or not.
+    if median_frequency >= config.max_median_frequency_hz {
+        q.status = ChannelStatus::Floating;
+        q.reason = format!("median frequency {median_frequency:.0} Hz, above any surface EMG (white or aliased noise)");
+        return q;
+    }
+    // A channel whose EMG band has bursts is EMG, whatever hum, drift or noise rides on it.
+    if q.has_bursts() {
+        return q;
+    }
+    let floating = if mains_fraction >= config.mains_fraction {
         Some(format!("{:.0} % of the power at 45–65 Hz (mains hum)", 100.0 * mains_fraction))
     } else if low_fraction >= config.low_frequency_fraction {
         Some(format!("{:.0} % of the power below 20 Hz (drift, no EMG-band signal)", 100.0 * low_fraction))
-    } else if median_frequency >= config.max_median_frequency_hz {
-        Some(format!("median frequency {median_frequency:.0} Hz, above any surface EMG (white or aliased noise)"))
     } else if flatness >= config.white_noise_flatness {
         Some(format!("spectrum flat like white noise (flatness {flatness:.2})"))
     } else {
         None
     };
-    let (status, reason) = match reason {
-        Some(r) => (ChannelStatus::Floating, r),
-        None => (ChannelStatus::Ok, String::new()),
-    };
-    ChannelQuality { status, reason, rms, mains_fraction, flatness, low_fraction, median_frequency }
+    if let Some(r) = floating {
+        q.status = ChannelStatus::Floating;
+        q.reason = r;
+    } else if median_frequency >= NOISE_MEDIAN_HZ {
+        q.status = ChannelStatus::Noise;
+        q.reason = format!(
+            "noise only: no bursts (envelope 90th/10th percentile {burst_depth:.1}, 99th/50th {burst_peak:.1}) and median frequency {median_frequency:.0} Hz"
+        );
+    }
+    q
 }
 
 /// The filter applied before rectification.
@@ -406,7 +531,7 @@ fn finite_max(x: &[f64]) -> f64 {
 /// The maximum envelope of every EMG channel of an MVC session (channels that fail the quality
 /// checks are left out), for [`Derived::emg_mvc`].
 pub fn mvc_maxima(mvc: &Session, source: &str, config: &EmgConfig) -> Result<MvcMaxima, StageError> {
-    let picked = select_channels(&mvc.analogs, &config.channels).unwrap_or_default();
+    let picked = pick_channels(&mvc.analogs, config).map(|p| p.0).unwrap_or_default();
     let mut max = BTreeMap::new();
     for i in picked {
         let Some(c) = mvc.analogs.get(i) else {
@@ -441,9 +566,15 @@ pub fn envelopes(
     config: &EmgConfig,
     mvc: Option<&MvcMaxima>,
 ) -> Result<(EmgEnvelopes, Vec<String>, Vec<String>), StageError> {
-    let picked = select_channels(&session.analogs, &config.channels).map_err(failed)?;
+    let (picked, by_spectrum) = pick_channels(&session.analogs, config).map_err(failed)?;
     let mut notes = Vec::new();
     let mut warnings = Vec::new();
+    if !by_spectrum.is_empty() {
+        notes.push(format!(
+            "taken as EMG by their spectrum and bursts (the names name no muscle): {}",
+            by_spectrum.join(", ")
+        ));
+    }
     let first = picked.first().and_then(|&i| session.analogs.get(i)).ok_or_else(|| StageError::MissingInput {
         stage: NAME,
         what: "no EMG channels among the analog channels".into(),
@@ -460,6 +591,14 @@ pub fn envelopes(
         let (env, centred) = raw_envelope(&c.samples, rate, band_for(rate, config).0, Hz(config.cutoff_hz))
             .map_err(|e| failed(format!("channel {}: {e}", c.name)))?;
         let quality = channel_quality(&centred, rate, config);
+        if quality.status == ChannelStatus::Ok && quality.clipped_fraction >= 0.005 {
+            warnings.push(format!(
+                "channel {} reaches its limits in {:.1} % of the samples ({:.0} % of the 100 ms windows): the envelope's peaks there are underestimated",
+                c.name,
+                100.0 * quality.clipped_fraction,
+                100.0 * quality.clipped_windows
+            ));
+        }
         let (values, normalisation) = if quality.status == ChannelStatus::Ok {
             let resampled = downsample(&env, c.time, time, None)
                 .map_err(|e| failed(format!("channel {}: resampling to {} Hz: {e}", c.name, time.rate.0)))?;
@@ -499,12 +638,18 @@ pub fn envelopes(
             if mvc.is_some() { "for these channels" } else { "session given" }
         ));
     }
+    let count = |s: ChannelStatus| channels.iter().filter(|c| c.quality.status == s).count();
+    let more: String = [ChannelStatus::Saturated, ChannelStatus::Noise]
+        .iter()
+        .filter(|&&s| count(s) > 0)
+        .map(|&s| format!(", {} {}", count(s), s.as_str()))
+        .collect();
     notes.push(format!(
-        "{} EMG channels: {} ok, {} dead, {} floating; {n_mvc} normalised by MVC{}; envelope {} Hz, resampled to {} Hz",
+        "{} EMG channels: {} ok, {} dead, {} floating{more}; {n_mvc} normalised by MVC{}; envelope {} Hz, resampled to {} Hz",
         channels.len(),
-        channels.iter().filter(|c| c.quality.status == ChannelStatus::Ok).count(),
-        channels.iter().filter(|c| c.quality.status == ChannelStatus::Dead).count(),
-        channels.iter().filter(|c| c.quality.status == ChannelStatus::Floating).count(),
+        count(ChannelStatus::Ok),
+        count(ChannelStatus::Dead),
+        count(ChannelStatus::Floating),
         mvc.map(|m| format!(" ({})", m.source)).unwrap_or_default(),
         config.cutoff_hz,
         time.rate.0
@@ -517,7 +662,7 @@ impl Stage for EmgStage {
         NAME
     }
     fn about(&self) -> &'static str {
-        "EMG linear envelope, normalised, with dead and floating channels flagged"
+        "EMG linear envelope, normalised, with dead, saturated, floating and noise-only channels flagged"
     }
     fn needs(&self) -> &'static [Product] {
         &[Product::Analogs]
@@ -549,12 +694,31 @@ mod tests {
 
     #[test]
     fn automatic_pick() {
-        let yes = ["R_RF", "L_TA", "SOL", "GMAX", "Pin 3", "Delt_ant.EMG1", "EMG7", "LGAS", "Channel_08"];
+        let yes = [
+            "R_RF",
+            "L_TA",
+            "SOL",
+            "GMAX",
+            "Pin 3",
+            "Delt_ant.EMG1",
+            "EMG7",
+            "LGAS",
+            "Channel_08",
+            "R Gast",
+            "L Tib Ant",
+            "R Hams",
+            "L Rect",
+            "R Spare",
+            "R_gastrocnemius_medialis",
+            "R_gluteus_medius",
+            "Foo EMG",
+        ];
         for n in yes {
             assert!(looks_like_emg(&analog(n, "", "V")), "{n}");
         }
-        assert!(looks_like_emg(&analog("A3", "Right Tibialis Anterior", "mV")));
-        let no = ["Fx1", "F1X", "Mz2", "FP1_FZ", "PF2-MX", "Cx", "LeftFootSwitch", "TAPIS 3"];
+        // The description does not make a channel EMG (its spectrum may).
+        assert!(!looks_like_emg(&analog("A3", "Right Tibialis Anterior EMG", "mV")));
+        let no = ["Fx1", "F1X", "Mz2", "FP1_FZ", "PF2-MX", "Cx", "LeftFootSwitch", "TAPIS 3", "Trigger"];
         for n in no {
             assert!(!looks_like_emg(&analog(n, "", "N")), "{n}");
         }
@@ -578,7 +742,103 @@ mod tests {
             .map(|i| (3.0 * (2.0 * std::f64::consts::PI * 40.0 * i as f64 / 1000.0).sin()).clamp(-2.9, 2.9))
             .collect();
         let q = channel_quality(&clipped, rate, &cfg);
-        assert_eq!(q.status, ChannelStatus::Dead, "{q:?}");
-        assert!(q.reason.starts_with("clipped"), "{}", q.reason);
+        assert_eq!(q.status, ChannelStatus::Saturated, "{q:?}");
+        assert!(q.reason.starts_with("saturated"), "{}", q.reason);
+        // Pinned at one rail most of the time (a converter at its limit): saturated too.
+        let pinned: Vec<f64> =
+            (0..2000).map(|i| if (i / 50) % 3 == 0 { (i as f64 * 0.7).sin() * 0.1 } else { -1.25 }).collect();
+        let q = channel_quality(&pinned, rate, &cfg);
+        assert_eq!(q.status, ChannelStatus::Saturated, "{q:?}");
+    }
+
+    /// EMG-band noise whose amplitude bursts at 1 Hz for 300 ms; `floor` is the amplitude
+    /// between bursts.
+    fn bursts(n: usize, rate: f64, floor: f64, seed: u64) -> Vec<f64> {
+        bursts_of(n, rate, floor, seed, 0.3)
+    }
+
+    /// As [`bursts`], bursts lasting `duty` of each second.
+    fn bursts_of(n: usize, rate: f64, floor: f64, seed: u64, duty: f64) -> Vec<f64> {
+        let mut s = seed;
+        let white: Vec<f64> = (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            })
+            .collect();
+        let band = band_pass_zero_lag(&white, BandPass { low: Hz(30.0), high: Some(Hz(200.0)) }, Hz(rate)).unwrap();
+        band.iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let phase = (i as f64 / rate).fract();
+                v * if phase < duty { 1.0 } else { floor }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn bursts_keep_a_channel_whatever_rides_on_it() {
+        let cfg = EmgConfig::default();
+        let rate = 1000.0;
+        let n = 3000;
+        // 20 µV bursts: size does not matter.
+        let tiny: Vec<f64> = bursts(n, rate, 0.1, 7).iter().map(|v| 2e-5 * v).collect();
+        let q = channel_quality(&tiny, Hz(rate), &cfg);
+        assert_eq!(q.status, ChannelStatus::Ok, "{q:?}");
+        assert!(q.has_bursts(), "{q:?}");
+        // A slow movement artefact carrying most of the power: still EMG.
+        let drift: Vec<f64> = bursts(n, rate, 0.1, 8)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 3.0 * (2.0 * std::f64::consts::PI * 2.0 * i as f64 / rate).sin())
+            .collect();
+        let q = channel_quality(&drift, Hz(rate), &cfg);
+        assert!(q.low_fraction > 0.5, "{q:?}");
+        assert_eq!(q.status, ChannelStatus::Ok, "{q:?}");
+        // A real channel clipped at its burst peaks only (150 ms bursts, 3 % of the samples
+        // clipped) is kept.
+        let raw = bursts_of(n, rate, 0.1, 9, 0.15);
+        let mut mag: Vec<f64> = raw.iter().map(|v| v.abs()).collect();
+        mag.sort_by(f64::total_cmp);
+        let limit = mag[n * 97 / 100];
+        let peaks: Vec<f64> = raw.iter().map(|v| v.clamp(-limit, limit)).collect();
+        let q = channel_quality(&peaks, Hz(rate), &cfg);
+        assert!(q.clipped_fraction > 0.01 && q.clipped_windows < SATURATED_WINDOWS, "{q:?}");
+        assert_eq!(q.status, ChannelStatus::Ok, "{q:?}");
+        // The same without bursts (steady high-frequency noise): noise only.
+        let mut s = 11u64;
+        let white: Vec<f64> = (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            })
+            .collect();
+        // Slightly coloured so that neither the median nor the flatness rule fires first.
+        let coloured: Vec<f64> = white.windows(2).map(|w| w[1] + 0.35 * w[0]).collect();
+        let q = channel_quality(&coloured, Hz(rate), &cfg);
+        assert!(!q.has_bursts(), "{q:?}");
+        assert_ne!(q.status, ChannelStatus::Ok, "{q:?}");
+    }
+
+    #[test]
+    fn a_named_channel_or_an_emg_spectrum_is_picked() {
+        let rate = 1000.0;
+        let mut a = analog("A3", "", "V");
+        a.samples = bursts(3000, rate, 0.1, 5);
+        a.time = TimeBase::new(Hz(rate), Seconds(0.0), a.samples.len());
+        let mut trigger = analog("Trigger", "", "V");
+        trigger.samples = (0..3000).map(|i| if i % 1000 < 10 { 5.0 } else { 0.0 }).collect();
+        trigger.time = a.time;
+        let mut gast = analog("R Gast", "", "V");
+        gast.samples = vec![0.0; 3000];
+        gast.time = a.time;
+        let analogs = [trigger, a, gast];
+        let (picked, by_spectrum) = pick_channels(&analogs, &EmgConfig::default()).unwrap();
+        assert_eq!(picked, vec![1, 2]);
+        assert_eq!(by_spectrum, vec!["A3".to_string()]);
     }
 }

@@ -6,10 +6,12 @@
 //! - `fatigue` is driven by the muscle activations (stage `activation`, one set per sharing model);
 //!   `fatigue_emg` by the EMG linear envelopes of stage `emg` (normalised to MVC, or to the session
 //!   maximum when no MVC session is configured — then a peak of the trial counts as 100 % MVC and
-//!   the fatigue is overstated). An EMG channel is mapped to a muscle by name
-//!   ([`emg_channel_muscle`]): the side from its `R_`/`L_`-style marker, the joint from
-//!   [`joint_for_muscle`]; channels with no side or no known muscle, and channels the EMG checks did
-//!   not pass, are skipped with a warning.
+//!   the fatigue is overstated). An EMG channel is mapped to a muscle by the one channel map
+//!   ([`emg_channel_muscle`], [`crate::emg::channel_map`]): side and muscle from its name (a name
+//!   without a side is the right side, with a warning), the joint from the muscle; a muscle the
+//!   limb models lack (gluteus medius, peroneus, …) is driven all the same under its own name.
+//!   Channels that name no known muscle, and channels the EMG checks flagged, are skipped with a
+//!   warning.
 //! - **Target load.** TL is the activation (fraction of MVC), held over each sample interval;
 //!   finite values outside [0, 1] are clamped and counted.
 //! - **Joint and rates.** Each muscle's joint is [`joint_for_muscle`] of its name (every muscle of
@@ -32,7 +34,7 @@
 //!   sample interval (see [`crate::fatigue::three_compartment::FatigueTrace`]): it lags its
 //!   timestamp by 1/rate.
 
-use crate::body::segments::Side;
+use crate::emg::channel_map::{ChannelMap, ChannelMuscle, Region, SideSource};
 use crate::fatigue::three_compartment::{
     Compartments, FatigueRates, Joint, JointRateTable, ThreeCompartmentError, ThreeCompartmentParams,
     integrate_activation, joint_for_muscle,
@@ -41,7 +43,7 @@ use crate::muscle::{LimbModel, MuscleId, MuscleSet, SharingModel};
 use crate::pipeline::config::FatigueConfig;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{Session, TimeBase};
-use crate::stages::emg::{ChannelStatus, EmgEnvelopes};
+use crate::stages::emg::EmgEnvelopes;
 use crate::units::{Hz, Seconds};
 
 /// Most fatigue samples one run may hold: repetitions × samples per trial × muscles, over all
@@ -310,46 +312,34 @@ pub fn fatigue_of_set(
     })
 }
 
-/// The muscle an EMG channel records, from its name: a side marker (`R_`, `L_`, `Right`, `Left`,
-/// `_r`, `_l`, case-insensitive) and a muscle [`joint_for_muscle`] knows. The limb is a label
-/// from the joint (ankle → lower_leg, knee and hip → thigh, upper limb → arm); the name is the
-/// channel name without the side marker. None without a side or a known muscle.
-pub fn emg_channel_muscle(channel: &str) -> Option<MuscleId> {
-    let trimmed = channel.trim();
-    let lower = trimmed.to_ascii_lowercase();
-    let mut side = None;
-    let mut name = trimmed;
-    for (prefix, s) in [
-        ("right_", Side::Right),
-        ("left_", Side::Left),
-        ("right", Side::Right),
-        ("left", Side::Left),
-        ("r_", Side::Right),
-        ("l_", Side::Left),
-    ] {
-        if lower.starts_with(prefix) {
-            side = Some(s);
-            name = trimmed.get(prefix.len()..).unwrap_or("");
-            break;
-        }
+/// The Frey-Law joint of a muscle's region (hip muscles use the all-joint row).
+pub fn joint_of_region(region: Region) -> Joint {
+    match region {
+        Region::Hip => Joint::General,
+        Region::Knee => Joint::Knee,
+        Region::Ankle => Joint::Ankle,
+        Region::Trunk => Joint::Trunk,
+        Region::Shoulder => Joint::Shoulder,
+        Region::Elbow => Joint::Elbow,
+        Region::Wrist => Joint::Hand,
     }
-    if side.is_none() {
-        for (suffix, s) in [("_right", Side::Right), ("_left", Side::Left), ("_r", Side::Right), ("_l", Side::Left)] {
-            if lower.ends_with(suffix) {
-                side = Some(s);
-                name = trimmed.get(..trimmed.len() - suffix.len()).unwrap_or("");
-                break;
-            }
-        }
-    }
-    let side = side?;
-    let joint = joint_for_muscle(name)?;
-    let limb = match joint {
-        Joint::Ankle => LimbModel::LowerLeg,
-        Joint::Knee | Joint::General | Joint::Trunk => LimbModel::Thigh,
-        Joint::Shoulder | Joint::Elbow | Joint::Hand => LimbModel::Arm,
+}
+
+/// The muscle an EMG channel records, by the one channel map ([`crate::emg::channel_map`]): its
+/// side (right when the name gives none, as `validate emg` takes it), its name (the model
+/// muscle's, `GAS` for `L Gast` or `L_GL`, else the muscle's abbreviation, `GMED`, `PER`), a
+/// limb label from its joint (ankle → lower_leg, hip, knee and trunk → thigh, upper limb → arm)
+/// and the joint whose F and R it gets. `None` when the name names no muscle.
+pub fn emg_channel_muscle(channel: &str) -> Option<(MuscleId, Joint, ChannelMuscle)> {
+    let m = ChannelMap::builtin().map(channel)?;
+    let region = m.muscle.region();
+    let limb = match region {
+        Region::Ankle => LimbModel::LowerLeg,
+        Region::Knee | Region::Hip | Region::Trunk => LimbModel::Thigh,
+        Region::Shoulder | Region::Elbow | Region::Wrist => LimbModel::Arm,
     };
-    Some(MuscleId { name: name.trim_matches(|c: char| c == '_' || c == ' ').to_string(), side, limb })
+    let id = MuscleId { name: m.muscle.abbreviation().to_string(), side: m.side, limb };
+    Some((id, joint_of_region(region), m))
 }
 
 /// The fatigue driven by the EMG envelopes (stage `fatigue_emg`); skipped channels get a warning.
@@ -360,13 +350,13 @@ pub fn fatigue_of_emg(
 ) -> Result<FatigueSet, ThreeCompartmentError> {
     let mut traces = Vec::new();
     for c in &e.channels {
-        if c.quality.status != ChannelStatus::Ok {
+        if c.quality.status.flagged() {
             warnings.push(format!("EMG channel {} is {}: no fatigue computed", c.name, c.quality.status.as_str()));
             continue;
         }
-        let Some(muscle) = emg_channel_muscle(&c.name) else {
+        let Some((muscle, joint, mapping)) = emg_channel_muscle(&c.name) else {
             warnings.push(format!(
-                "EMG channel {} names no side and known muscle (e.g. R_RF, L_TA): no fatigue computed",
+                "EMG channel {} names no known muscle (e.g. R_RF, L Tib Ant, R_gastrocnemius_medialis): no fatigue computed",
                 c.name
             ));
             continue;
@@ -375,7 +365,13 @@ pub fn fatigue_of_emg(
             warnings.push(format!("EMG channel {}: muscle {} already driven by another channel", c.name, muscle.key()));
             continue;
         }
-        let joint = joint_for_muscle(&muscle.name).unwrap_or(Joint::General);
+        if mapping.side_from == SideSource::Assumed {
+            warnings.push(format!(
+                "EMG channel {} names no side: taken as the right {}",
+                c.name,
+                mapping.muscle.full_name()
+            ));
+        }
         // Envelope samples the EMG stage marked invalid are gaps, whatever their value.
         let values: Vec<f64> = (0..e.time.len)
             .map(|i| match (c.values.get(i), c.valid.get(i)) {
@@ -521,6 +517,7 @@ impl Stage for FatigueEmgStage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::body::segments::Side;
 
     fn id(name: &str) -> MuscleId {
         MuscleId { name: name.into(), side: Side::Right, limb: LimbModel::Thigh }
@@ -528,15 +525,20 @@ mod tests {
 
     #[test]
     fn emg_names_map_to_muscles() {
-        let m = emg_channel_muscle("R_RF").unwrap();
-        assert_eq!((m.name.as_str(), m.side, m.limb), ("RF", Side::Right, LimbModel::Thigh));
-        let m = emg_channel_muscle("L_GL").unwrap();
-        assert_eq!((m.name.as_str(), m.side, m.limb), ("GL", Side::Left, LimbModel::LowerLeg));
-        let m = emg_channel_muscle("soleus_r").unwrap();
-        assert_eq!((m.name.as_str(), m.side), ("soleus", Side::Right));
-        assert_eq!(emg_channel_muscle("SOL"), None, "no side");
-        assert_eq!(emg_channel_muscle("Pin 3"), None);
-        assert_eq!(emg_channel_muscle("R_mystery"), None);
+        let m = |c: &str| emg_channel_muscle(c).map(|(id, joint, _)| (id.name, id.side, id.limb, joint));
+        assert_eq!(m("R_RF"), Some(("RF".into(), Side::Right, LimbModel::Thigh, Joint::Knee)));
+        assert_eq!(m("L_GL"), Some(("GAS".into(), Side::Left, LimbModel::LowerLeg, Joint::Ankle)));
+        assert_eq!(m("L Gast"), Some(("GAS".into(), Side::Left, LimbModel::LowerLeg, Joint::Ankle)));
+        assert_eq!(m("soleus_r"), Some(("SOL".into(), Side::Right, LimbModel::LowerLeg, Joint::Ankle)));
+        assert_eq!(m("R Hams"), Some(("SM".into(), Side::Right, LimbModel::Thigh, Joint::Knee)));
+        // Muscles the models lack keep their own name and joint.
+        assert_eq!(m("R_gluteus_medius"), Some(("GMED".into(), Side::Right, LimbModel::Thigh, Joint::General)));
+        assert_eq!(m("L_PE"), Some(("PER".into(), Side::Left, LimbModel::LowerLeg, Joint::Ankle)));
+        // No side: the right one, as validate emg takes it, and the mapping says so.
+        let (id, _, map) = emg_channel_muscle("SOL").unwrap();
+        assert_eq!((id.side, map.side_from), (Side::Right, SideSource::Assumed));
+        assert_eq!(m("Pin 3"), None);
+        assert_eq!(m("R_mystery"), None);
     }
 
     #[test]

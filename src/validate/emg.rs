@@ -8,20 +8,21 @@
 //! rate, so this is normally the sample itself), is valid too: the intersection of both validity
 //! masks over the whole trial, no gait-cycle selection.
 //!
-//! **Mapping** ([`default_mapping`]): a channel name, with its side prefix or suffix (`L_`, `R`,
-//! `Left`, `Right`, …) removed, is mapped when it names a model muscle unambiguously — `SOL`;
-//! `GAS`, `GL`, `GM`, `GASLAT`, `GASMED` → GAS (the model's gastrocnemius lumps both heads);
-//! `TA`; `VL`, `VM`, `VI`, `VAS` → VAS (lumped vasti); `RF`; `GMAX`; `IL`; `SM`, `ST`, `MH`,
-//! `SEMT` → SM (the model's posterior biarticular muscle; medial hamstrings); `BF`, `BFSH`, `BFS`
-//! → BFSH (as the thesis compared its biceps femoris EMG with BFSH; a surface BF electrode also
-//! picks up the long head). Anything else (`GMED`, `PE`, `Pin 1`, …) is "unmapped", never
-//! guessed. A channel without a side (Rajagopal's `SOL`, `GAS`, …) is taken as the right side.
-//! `activation.emg_map` (`CHANNEL=MUSCLE` or `CHANNEL=side/MUSCLE`) replaces the built-in rules
-//! for the channels it names. VAS and BFSH exist in both leg models; the lower-leg model's
-//! values are used (METHODS.md §4).
+//! **Mapping**: the one EMG channel map ([`crate::emg::channel_map`]), also used by stage `emg`
+//! to pick channels, by `fatigue_emg` and by the report. Abbreviations, clinical short names
+//! (`R Gast`, `L Tib Ant`, `R Hams`) and full anatomical names (`R_tibialis_anterior`) map to the
+//! side and muscle they name; a muscle of the limb models is compared with the model's (`GL`,
+//! `Med Gastroc` → GAS; `VL`, `VM` → VAS; `ST`, `SM`, `MH`, `Hams` → SM; `BF` → BFSH, as the
+//! thesis compared its biceps femoris EMG with BFSH). A muscle the models do not have (`GMED`,
+//! adductors, peroneus, tibialis posterior, …) is listed as such, with no r; a name that names no
+//! muscle (`Pin 1`, `R Spare`) is "unmapped". A channel without a side (Rajagopal's `SOL`,
+//! `GAS`, …) is taken as the right side. `--map` and `activation.emg_map` (`CHANNEL=MUSCLE` or
+//! `CHANNEL=side/MUSCLE`, `MUSCLE` read by the same rules) replace the built-in reading of the
+//! channels they name, the command line's over the configuration's. VAS and BFSH exist in both
+//! leg models; the lower-leg model's values are used (METHODS.md §4).
 //!
-//! Flagged channels (dead or floating, `/emg/channels`) keep their r, marked, and are left out
-//! of the median.
+//! Flagged channels (dead, saturated, floating or noise, `/emg/channels`) keep their r, marked,
+//! and are left out of the median.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -29,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::emg::channel_map::{ChannelMap, ChannelMuscle, MapError, SideSource};
 use crate::fatigue::plot::{Series, line_plot};
 use crate::mcap_io::McapIoError;
 use crate::mcap_io::activation_channels::ACTIVATION_PREFIX;
@@ -44,105 +46,62 @@ pub enum EmgValidationError {
     Mcap(#[from] McapIoError),
     #[error("{path}: {what}")]
     Missing { path: String, what: String },
-    #[error("emg map entry {entry:?}: {what}")]
-    BadMap { entry: String, what: String },
+    #[error("{origin}: {source}")]
+    BadMap { origin: &'static str, source: MapError },
 }
 
-/// One channel's mapping to a model muscle.
+/// One channel's mapping to a muscle.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct MapEntry {
     pub channel: String,
     /// `left` or `right`.
     pub side: String,
-    /// Model abbreviation (`SOL`, `VAS`, …).
+    /// The model muscle compared (`SOL`, `VAS`, …), or the muscle's abbreviation (`GMED`, `PER`)
+    /// when the models do not have it.
     pub muscle: String,
+    /// The muscle's anatomical name (`gastrocnemius`, `gluteus medius`).
+    pub anatomical: String,
+    /// Whether the limb models have the muscle (else no r is computed).
+    pub in_models: bool,
     /// Where the mapping came from: `built-in`, `built-in (no side in the name: right)` or
     /// `configured`.
     pub origin: String,
 }
 
-fn muscle_for_token(t: &str) -> Option<&'static str> {
-    Some(match t {
-        "SOL" => "SOL",
-        "GAS" | "GL" | "GM" | "GASLAT" | "GASMED" | "GAL" | "GAM" => "GAS",
-        "TA" | "TIBANT" => "TA",
-        "VL" | "VM" | "VI" | "VAS" => "VAS",
-        "RF" | "REF" => "RF",
-        "GMAX" | "GLMAX" => "GMAX",
-        "IL" | "ILIO" => "IL",
-        "SM" | "ST" | "MH" | "SEMT" => "SM",
-        "BF" | "BFSH" | "BFS" => "BFSH",
-        _ => return None,
-    })
-}
-
-/// The side and the muscle token of a channel name: `R_RF` → (right, RF), `LTA` → (left, TA),
-/// `SOL` → (none, SOL).
-fn split_side(name: &str) -> (Option<&'static str>, String) {
-    let tokens: Vec<String> = name
-        .split(|c: char| !c.is_ascii_alphanumeric())
-        .filter(|t| !t.is_empty())
-        .map(|t| t.to_ascii_uppercase())
-        .collect();
-    let side_of = |t: &str| match t {
-        "L" | "LEFT" | "LT" => Some("left"),
-        "R" | "RIGHT" | "RT" => Some("right"),
-        _ => None,
-    };
-    let mut side = None;
-    let mut rest = Vec::new();
-    for t in &tokens {
-        match side_of(t) {
-            Some(s) => side = Some(s),
-            None => rest.push(t.clone()),
+impl MapEntry {
+    fn from_mapping(m: &ChannelMuscle) -> Self {
+        let origin = if m.configured {
+            "configured"
+        } else if m.side_from == SideSource::Assumed {
+            "built-in (no side in the name: right)"
+        } else {
+            "built-in"
+        };
+        MapEntry {
+            channel: m.channel.clone(),
+            side: m.side.name().to_string(),
+            muscle: m.muscle.abbreviation().to_string(),
+            anatomical: m.muscle.full_name().to_string(),
+            in_models: m.model_muscle().is_some(),
+            origin: origin.to_string(),
         }
     }
-    if let [one] = rest.as_slice() {
-        if muscle_for_token(one).is_none() {
-            // `LRF`, `RightTA`: a side glued to the abbreviation.
-            for (p, s) in [("LEFT", "left"), ("RIGHT", "right"), ("L", "left"), ("R", "right")] {
-                if let Some(m) = one.strip_prefix(p).filter(|m| muscle_for_token(m).is_some()) {
-                    return (Some(s), m.to_string());
-                }
-            }
-        }
-        return (side, one.clone());
-    }
-    (side, rest.join("_"))
 }
 
 /// The built-in mapping of one channel name (see the module notes); `None`: unmapped.
 pub fn default_mapping(channel: &str) -> Option<MapEntry> {
-    let (side, token) = split_side(channel);
-    let muscle = muscle_for_token(&token)?;
-    Some(MapEntry {
-        channel: channel.to_string(),
-        side: side.unwrap_or("right").to_string(),
-        muscle: muscle.to_string(),
-        origin: if side.is_some() { "built-in".into() } else { "built-in (no side in the name: right)".into() },
-    })
+    ChannelMap::builtin().map(channel).map(|m| MapEntry::from_mapping(&m))
 }
 
-/// Parses `CHANNEL=MUSCLE` / `CHANNEL=side/MUSCLE` entries (`activation.emg_map`, `--map`).
-pub fn parse_map(entries: &[String]) -> Result<Vec<MapEntry>, EmgValidationError> {
-    entries
-        .iter()
-        .map(|e| {
-            let bad = |what: &str| EmgValidationError::BadMap { entry: e.clone(), what: what.into() };
-            let (c, m) = e.split_once('=').ok_or_else(|| bad("expected CHANNEL=MUSCLE"))?;
-            let (side, muscle) = match m.trim().split_once('/') {
-                Some((s, m)) => (s.trim().to_ascii_lowercase(), m.trim().to_string()),
-                None => ("right".to_string(), m.trim().to_string()),
-            };
-            if !matches!(side.as_str(), "left" | "right") {
-                return Err(bad("side must be left or right"));
-            }
-            if c.trim().is_empty() || muscle.is_empty() {
-                return Err(bad("empty channel or muscle"));
-            }
-            Ok(MapEntry { channel: c.trim().to_string(), side, muscle, origin: "configured".into() })
-        })
-        .collect()
+/// The map for `validate emg`: the configuration's `activation.emg_map` entries, then the
+/// command line's `--map` entries on top (a later entry for a channel replaces an earlier one).
+pub fn channel_map(config_entries: &[String], command_line: &[String]) -> Result<ChannelMap, EmgValidationError> {
+    ChannelMap::with_overrides(config_entries)
+        .map_err(|source| EmgValidationError::BadMap { origin: "activation.emg_map", source })?;
+    ChannelMap::with_overrides(command_line)
+        .map_err(|source| EmgValidationError::BadMap { origin: "--map", source })?;
+    let all: Vec<String> = config_entries.iter().chain(command_line).cloned().collect();
+    ChannelMap::with_overrides(&all).map_err(|source| EmgValidationError::BadMap { origin: "--map", source })
 }
 
 /// One muscle's activation in one model, as read from the file.
@@ -262,8 +221,9 @@ pub struct Row {
 }
 
 impl Row {
+    /// Flagged by stage `emg` (any status but `ok`; a file without `/emg/channels` flags none).
     pub fn flagged(&self) -> bool {
-        matches!(self.status.as_str(), "dead" | "floating")
+        !self.status.is_empty() && self.status != "ok"
     }
 }
 
@@ -295,16 +255,15 @@ fn find_trace<'a>(set: &'a BTreeMap<String, Trace>, side: &str, muscle: &str) ->
     found.into_iter().next()
 }
 
-/// Compares every EMG channel of `signals` with the mapped activations. `configured` entries
-/// override the built-in mapping of the channels they name.
-pub fn validate(signals: &DerivedSignals, configured: &[MapEntry]) -> EmgValidation {
+/// Compares every EMG channel of `signals` with the mapped activations.
+pub fn validate(signals: &DerivedSignals, map: &ChannelMap) -> EmgValidation {
     let models: Vec<String> = signals.activations.keys().cloned().collect();
     let mut rows = Vec::new();
     for (channel, env) in &signals.envelopes {
-        let mapping = configured.iter().find(|m| &m.channel == channel).cloned().or_else(|| default_mapping(channel));
+        let mapping = map.map(channel).map(|m| MapEntry::from_mapping(&m));
         let (status, reason) = signals.status.get(channel).cloned().unwrap_or_default();
         let mut cells = Vec::new();
-        if let Some(map) = &mapping {
+        if let Some(map) = mapping.as_ref().filter(|m| m.in_models) {
             for model in &models {
                 let Some((key, trace)) =
                     signals.activations.get(model).and_then(|s| find_trace(s, &map.side, &map.muscle))
@@ -357,7 +316,7 @@ pub fn validate(signals: &DerivedSignals, configured: &[MapEntry]) -> EmgValidat
 }
 
 /// Reads `path` and validates it.
-pub fn validate_file(path: &Path, configured: &[MapEntry]) -> Result<EmgValidation, EmgValidationError> {
+pub fn validate_file(path: &Path, map: &ChannelMap) -> Result<EmgValidation, EmgValidationError> {
     let bytes =
         std::fs::read(path).map_err(|source| McapIoError::Io { path: path.to_path_buf(), source }.with_path(path))?;
     let signals = read_signals(&bytes).map_err(|e| e.with_path(path))?;
@@ -368,7 +327,7 @@ pub fn validate_file(path: &Path, configured: &[MapEntry]) -> Result<EmgValidati
     if signals.envelopes.is_empty() {
         return Err(missing("no /emg/envelope channel: process with stage emg (the session needs EMG channels)"));
     }
-    Ok(validate(&signals, configured))
+    Ok(validate(&signals, map))
 }
 
 fn fmt_r(r: f64) -> String {
@@ -397,6 +356,10 @@ pub fn format_table(v: &EmgValidation) -> String {
             None => {
                 let _ = write!(s, "{name:<12} {:<22}", "unmapped");
             }
+            Some(m) if !m.in_models => {
+                let _ = write!(s, "{name:<12} {:<22}", format!("{}/{}", m.side, m.muscle));
+                let _ = write!(s, " not in the models ({})", m.anatomical);
+            }
             Some(m) => {
                 let _ = write!(s, "{name:<12} {:<22}", format!("{}/{}", m.side, m.muscle));
                 for c in &row.cells {
@@ -413,7 +376,7 @@ pub fn format_table(v: &EmgValidation) -> String {
     }
     s.push('\n');
     if any_flagged {
-        s.push_str("* dead or floating EMG channel: r shown, left out of the median\n");
+        s.push_str("* EMG channel flagged by stage emg (dead, saturated, floating or noise): r shown, left out of the median\n");
     }
     s
 }
@@ -465,18 +428,43 @@ mod tests {
         assert_eq!(m("MH").as_deref(), Some("right/SM"));
         assert_eq!(m("BF").as_deref(), Some("right/BFSH"));
         assert_eq!(m("VM").as_deref(), Some("right/VAS"));
-        for c in ["GMED", "R_PE", "Pin 1", "Voltage.3", ""] {
+        // Clinical and anatomical names (biomechZoo, Schreiber–Moissenet).
+        assert_eq!(m("R Gast").as_deref(), Some("right/GAS"));
+        assert_eq!(m("L Tib Ant").as_deref(), Some("left/TA"));
+        assert_eq!(m("R Hams").as_deref(), Some("right/SM"));
+        assert_eq!(m("L Rect").as_deref(), Some("left/RF"));
+        assert_eq!(m("R_gastrocnemius_medialis").as_deref(), Some("right/GAS"));
+        assert_eq!(m("R_vastus_medialis").as_deref(), Some("right/VAS"));
+        // Muscles the models lack: mapped, reported as such.
+        for (c, want) in [
+            ("GMED", "right/GMED"),
+            ("R_PE", "right/PER"),
+            ("R Tib Post", "right/TP"),
+            ("R_gluteus_medius", "right/GMED"),
+        ] {
+            let e = default_mapping(c).unwrap();
+            assert_eq!(format!("{}/{}", e.side, e.muscle), want, "{c}");
+            assert!(!e.in_models, "{c}");
+        }
+        assert_eq!(default_mapping("SOL").unwrap().origin, "built-in (no side in the name: right)");
+        for c in ["Pin 1", "Voltage.3", "R Spare", ""] {
             assert_eq!(m(c), None, "{c}");
         }
     }
 
     #[test]
     fn configured_entries_parse_and_bad_ones_fail() {
-        let e = parse_map(&["GMED=left/GMAX".into(), "X = VAS".into()]).unwrap();
-        assert_eq!((e[0].side.as_str(), e[0].muscle.as_str()), ("left", "GMAX"));
-        assert_eq!((e[1].channel.as_str(), e[1].side.as_str(), e[1].muscle.as_str()), ("X", "right", "VAS"));
-        assert!(parse_map(&["nothing".into()]).is_err());
-        assert!(parse_map(&["A=up/VAS".into()]).is_err());
+        let map = channel_map(&["GMED=left/GMAX".into(), "X = SOL".into()], &["X = VAS".into()]).unwrap();
+        let e = |c: &str| map.map(c).map(|m| MapEntry::from_mapping(&m)).unwrap();
+        assert_eq!((e("GMED").side.as_str(), e("GMED").muscle.as_str()), ("left", "GMAX"));
+        assert_eq!(e("GMED").origin, "configured");
+        // The command line's entry wins over the configuration's.
+        assert_eq!((e("X").side.as_str(), e("X").muscle.as_str()), ("right", "VAS"));
+        let err = channel_map(&["nothing".into()], &[]).unwrap_err().to_string();
+        assert!(err.contains("activation.emg_map") && err.contains("nothing"), "{err}");
+        let err = channel_map(&[], &["A=up/VAS".into()]).unwrap_err().to_string();
+        assert!(err.contains("--map") && err.contains("side"), "{err}");
+        assert!(channel_map(&[], &["A=Mystery".into()]).unwrap_err().to_string().contains("unknown muscle"));
     }
 
     fn trace(name: &str, limb: &str, values: Vec<f64>) -> Trace {
@@ -508,20 +496,23 @@ mod tests {
         sig.envelopes.insert("GMED".into(), env.clone());
         sig.envelopes.insert("R_PE".into(), env);
         sig.status.insert("VL".into(), ("ok".into(), String::new()));
-        let v = validate(&sig, &[]);
+        let v = validate(&sig, &ChannelMap::builtin());
         let vl = v.rows.iter().find(|r| r.channel == "VL").unwrap();
         assert_eq!(vl.cells[0].muscle_key, "right/lower_leg/VAS");
         assert!((vl.cells[0].r - 1.0).abs() < 1e-12);
         assert_eq!(vl.cells[0].samples, n - 1);
-        assert!(v.rows.iter().find(|r| r.channel == "GMED").unwrap().mapping.is_none());
+        // GMED and R_PE: muscles the models lack, reported as such, no r.
+        let gmed = v.rows.iter().find(|r| r.channel == "GMED").unwrap();
+        assert!(gmed.mapping.as_ref().is_some_and(|m| !m.in_models && m.muscle == "GMED") && gmed.cells.is_empty());
         assert!((v.median_r["coordination_control"] - 1.0).abs() < 1e-12);
         let table = format_table(&v);
-        assert!(table.contains("unmapped") && table.contains("1.00"), "{table}");
+        assert!(table.contains("not in the models (gluteus medius)") && table.contains("1.00"), "{table}");
+        assert!(table.contains("not in the models (peroneus)"), "{table}");
         // Configured: GMED compared with GMAX, which the model lacks → no trace; a flagged
         // channel keeps its r but leaves the median.
         let mut sig2 = sig.clone();
         sig2.status.insert("VL".into(), ("floating".into(), "mains".into()));
-        let v = validate(&sig2, &parse_map(&["GMED=GMAX".into()]).unwrap());
+        let v = validate(&sig2, &ChannelMap::with_overrides(&["GMED=GMAX".into()]).unwrap());
         assert!(v.rows.iter().find(|r| r.channel == "GMED").unwrap().cells[0].muscle_key.is_empty());
         assert!(v.median_r["coordination_control"].is_nan());
         assert!(format_table(&v).contains("VL*"));
