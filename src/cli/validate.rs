@@ -82,10 +82,9 @@ fn emg(args: &EmgArgs) -> anyhow::Result<ExitCode> {
         None => Config::default(),
     };
     // Command-line entries win over the configuration's for the same channel.
-    let mut entries = emg::parse_map(&args.map)?;
-    entries.extend(emg::parse_map(&config.activation.emg_map)?);
+    let map = emg::channel_map(&config.activation.emg_map, &args.map)?;
     biomcap::mcap_io::kind::require_mcap_file(&args.input)?;
-    let v = emg::validate_file(&args.input, &entries)?;
+    let v = emg::validate_file(&args.input, &map)?;
     let text = if args.json { serde_json::to_string_pretty(&v)? + "\n" } else { emg::format_table(&v) };
     let svgs = args.svg.as_ref().map(|dir| {
         let stem = args.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "emg".into());
