@@ -667,6 +667,15 @@ fn run_one(
     }
     if let Some(dir) = output.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+        // A symbolic link inside OUTDIR must not carry an output out of it.
+        let real = |p: &Path| p.canonicalize().map_err(|e| format!("{}: {e}", p.display()));
+        if !real(dir)?.starts_with(real(&opts.out_dir)?) {
+            return Err(format!(
+                "{}: leads out of the output folder {} through a symbolic link: not written",
+                dir.display(),
+                opts.out_dir.display()
+            ));
+        }
     }
     let bytes = if s.is_mcap() {
         std::fs::read(&origin).map_err(|e| format!("{}: cannot read: {e}", origin.display()))?

@@ -553,6 +553,18 @@ fn batch_clean_and_walks_follow_no_loops_and_runs_share_the_folder() {
     assert!(r.status.success());
     assert!(!inflight.exists(), "cleaned once alone");
 
+    // An output folder that is a link out of OUTDIR is not written through.
+    let outside = tmp.path().join("outside");
+    std::fs::create_dir_all(&outside).unwrap();
+    let out_link = tmp.path().join("out-link");
+    std::fs::create_dir_all(&out_link).unwrap();
+    std::os::unix::fs::symlink(&outside, out_link.join("trials")).unwrap();
+    let r = biomcap(&["batch", i, "-o", out_link.to_str().unwrap(), "--config", cfg, "--no-report"]);
+    assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0, "written through a link out of -o");
+    let rows = summary(&out_link, "summary.json");
+    assert!(rows[0]["error"].as_str().unwrap().contains("symbolic link"), "{rows:?}");
+
     // Two runs at once on one output folder, both with work to do: both finish, all valid.
     let db = vicon_db(tmp.path());
     let out2 = tmp.path().join("out2");
