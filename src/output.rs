@@ -4,11 +4,14 @@
 //! - An output is never one of the command's inputs. The files themselves are compared (device
 //!   and inode on Unix, canonical paths elsewhere), not the strings: `-o ./a.mcap` for input
 //!   `a.mcap`, a hard link or a symbolic link to the input are all refused, even with `--force`.
-//! - An output that exists is replaced only with `--force` ([`Overwrite::Force`]), or when it is
-//!   *ours*: a derived MCAP file written by `biomcap process`, i.e. a regular file (not a
-//!   symbolic link) that starts with the MCAP magic, whose header's library is `biomcap …` and
-//!   that holds a `provenance` metadata record with `tool = biomcap`. Raw imports, C3D, CSV, SVG,
-//!   HTML and every other file need `--force`; a folder is never replaced.
+//! - An output that exists is replaced only with `--force` ([`Overwrite::Force`]), or, when the
+//!   command writes a derived MCAP file (`process`, [`OutputKind::DerivedMcap`]), when the
+//!   existing file is *ours*: a derived MCAP file written by `biomcap process`, i.e. a regular
+//!   file (not a symbolic link) that starts with the MCAP magic, whose header's library is
+//!   `biomcap …` and that holds a `provenance` metadata record with `tool = biomcap`. Raw
+//!   imports, C3D, CSV, SVG, HTML and every other file need `--force`, and so does any output of
+//!   the other commands (a report never replaces a derived file unasked); a folder is never
+//!   replaced.
 //! - Writing goes to a temporary file in the output's folder, renamed over the output only when
 //!   complete ([`crate::mcap_io::writer::write_bytes_atomically`]): an output appears only whole,
 //!   and a symbolic link at the output path is itself replaced, never the file it points to.
@@ -19,7 +22,7 @@ use std::path::{Path, PathBuf};
 /// Whether an existing output may be replaced (`--force`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Overwrite {
-    /// Replace only files that are ours (derived MCAP files written by `biomcap process`).
+    /// Replace nothing but, for a derived MCAP output, a derived MCAP file of ours.
     #[default]
     OnlyOurs,
     /// Replace any existing file (`--force`); never an input, never a folder.
@@ -33,14 +36,25 @@ impl Overwrite {
     }
 }
 
+/// What a command writes, which decides whether an existing file of ours may be replaced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputKind {
+    /// A derived MCAP file (`process`): replaces a derived MCAP file of ours without `--force`.
+    DerivedMcap,
+    /// Anything else (raw MCAP, CSV, SVG, HTML): an existing file needs `--force`.
+    Other,
+}
+
 /// Why an output may not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("{output}: this is the input {input}; choose another output file (inputs are never replaced)")]
     IsInput { output: PathBuf, input: PathBuf },
     #[error(
-        "{output}: exists and was not written by `biomcap process`; pass --force to replace it, or choose another output"
+        "{output}: exists and is not a derived file of `biomcap process`; pass --force to replace it, or choose another output"
     )]
+    ExistsNotOurs { output: PathBuf },
+    #[error("{output}: exists; pass --force to replace it, or choose another output")]
     Exists { output: PathBuf },
     #[error("{output}: is a folder, not a file")]
     IsFolder { output: PathBuf },
@@ -72,7 +86,12 @@ fn same_file(a: &std::fs::Metadata, b: &std::fs::Metadata, pa: &Path, pb: &Path)
 
 /// Checks that `output` may be written by a command reading `inputs` (see the module doc).
 /// An output that does not exist yet is always fine.
-pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Result<(), OutputError> {
+pub fn check_output(
+    output: &Path,
+    inputs: &[&Path],
+    kind: OutputKind,
+    overwrite: Overwrite,
+) -> Result<(), OutputError> {
     // Following links: an output that resolves to an input is refused (a link to the input).
     if let Ok(out_meta) = std::fs::metadata(output) {
         for input in inputs {
@@ -91,15 +110,14 @@ pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Re
     if meta.is_dir() {
         return Err(OutputError::IsFolder { output: output.to_path_buf() });
     }
-    if overwrite == Overwrite::Force || (meta.is_file() && is_ours(output)) {
-        return Ok(());
+    match (overwrite, kind) {
+        (Overwrite::Force, _) => Ok(()),
+        (Overwrite::OnlyOurs, OutputKind::DerivedMcap) if meta.is_file() && is_ours(output) => Ok(()),
+        (Overwrite::OnlyOurs, OutputKind::DerivedMcap) => {
+            Err(OutputError::ExistsNotOurs { output: output.to_path_buf() })
+        }
+        (Overwrite::OnlyOurs, OutputKind::Other) => Err(OutputError::Exists { output: output.to_path_buf() }),
     }
-    Err(OutputError::Exists { output: output.to_path_buf() })
-}
-
-/// [`check_output`] for several outputs of one run.
-pub fn check_outputs(outputs: &[PathBuf], inputs: &[&Path], overwrite: Overwrite) -> Result<(), OutputError> {
-    outputs.iter().try_for_each(|o| check_output(o, inputs, overwrite))
 }
 
 /// Largest derived file we read to decide whether it is ours; a bigger file needs `--force`.

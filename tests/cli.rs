@@ -160,6 +160,11 @@ fn no_command_replaces_its_input_and_existing_outputs_need_force() {
     assert!(text(&o).contains("r.html") && text(&o).contains("--force"));
     let o = run_in(&["report", "d.mcap", "-o", "r.html", "--force"]);
     assert!(o.status.success(), "{}", text(&o));
+    // Only `process` replaces a derived file of ours unasked: a report over one needs --force.
+    std::fs::copy(d.join("d.mcap"), d.join("d2.mcap")).unwrap();
+    let o = run_in(&["report", "d.mcap", "-o", "d2.mcap"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert_eq!(std::fs::read(d.join("d2.mcap")).unwrap(), std::fs::read(d.join("d.mcap")).unwrap());
 }
 
 /// Issue 17, item 3: an SVG output that is a symbolic link is replaced by the plot (with

@@ -18,8 +18,7 @@ pub struct ExportArgs {
     /// Output CSV file (default: standard output).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Replace the output if it exists (without it only a derived MCAP file written by
-    /// `biomcap process` is replaced); an input is never replaced.
+    /// Replace the output if it exists; an input is never replaced.
     #[arg(long)]
     pub force: bool,
 }

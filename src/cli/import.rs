@@ -28,8 +28,7 @@ pub struct ImportArgs {
     /// Vertical force (N) below which the centre of pressure is marked invalid.
     #[arg(long, default_value_t = 20.0)]
     pub cop_threshold: f64,
-    /// Replace the output if it exists (without it only a derived MCAP file written by
-    /// `biomcap process` is replaced); an input is never replaced.
+    /// Replace the output if it exists; an input is never replaced.
     #[arg(long)]
     pub force: bool,
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use anyhow::Context as _;
 
-use biomcap::output::{Overwrite, check_output};
+use biomcap::output::{OutputKind, Overwrite, check_output};
 
 /// Standard output that remembers a closed pipe, so a command can stop quietly (exit 0) instead
 /// of panicking (`println!`) or reporting an error the user caused on purpose (`| head`).
@@ -53,10 +53,16 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
 }
 
-/// Checks that `output` may be written (never an input; an existing file only with `--force`
-/// or when it is a derived file of ours), see [`biomcap::output`].
+/// Checks that `output` may be written (never an input; an existing file only with `--force`),
+/// see [`biomcap::output`].
 pub fn check(output: &Path, inputs: &[&Path], force: bool) -> anyhow::Result<()> {
-    Ok(check_output(output, inputs, Overwrite::from_force(force))?)
+    Ok(check_output(output, inputs, OutputKind::Other, Overwrite::from_force(force))?)
+}
+
+/// [`check`] for a derived MCAP output (`process`): a derived MCAP file of ours is also replaced
+/// without `--force`.
+pub fn check_derived(output: &Path, inputs: &[&Path], force: bool) -> anyhow::Result<()> {
+    Ok(check_output(output, inputs, OutputKind::DerivedMcap, Overwrite::from_force(force))?)
 }
 
 /// Checks `path` and writes `bytes` to it atomically (temporary file beside it, then rename: a

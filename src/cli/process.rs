@@ -42,7 +42,7 @@ pub fn run(args: &ProcessArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.repeat {
         config.fatigue.repetitions = n;
     }
-    super::out::check(&args.output, &[args.input.as_path()], args.force)?;
+    super::out::check_derived(&args.output, &[args.input.as_path()], args.force)?;
     let registry = biomcap::stages::registry();
     let report = process_file(&args.input, &args.output, &config, &registry, strict)?;
     for w in &report.warnings {

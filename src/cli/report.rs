@@ -12,8 +12,7 @@ pub struct ReportArgs {
     /// Output HTML file.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Replace the output if it exists (without it only a derived MCAP file written by
-    /// `biomcap process` is replaced); an input is never replaced.
+    /// Replace the output if it exists; an input is never replaced.
     #[arg(long)]
     pub force: bool,
 }

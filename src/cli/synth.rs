@@ -62,7 +62,7 @@ pub struct LiftingArgs {
     /// Output folder.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Replace lift files that exist (without it only derived MCAP files are replaced).
+    /// Replace lift files that exist.
     #[arg(long)]
     pub force: bool,
 }

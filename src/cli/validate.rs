@@ -43,8 +43,7 @@ pub struct EmgArgs {
     /// `CHANNEL=MUSCLE` or `CHANNEL=side/MUSCLE`, repeatable; after the configuration's entries.
     #[arg(long = "map")]
     pub map: Vec<String>,
-    /// Replace output files that exist (without it only a derived MCAP file written by
-    /// `biomcap process` is replaced); an input is never replaced.
+    /// Replace plots that exist; an input is never replaced.
     #[arg(long)]
     pub force: bool,
 }
@@ -62,8 +61,7 @@ pub struct GrfArgs {
     /// Configuration file (TOML); `[grf_estimate]` selects the split and the event method.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Replace output files that exist (without it only a derived MCAP file written by
-    /// `biomcap process` is replaced); an input is never replaced.
+    /// Replace plots that exist; an input is never replaced.
     #[arg(long)]
     pub force: bool,
 }
