@@ -643,6 +643,12 @@ impl Config {
         {
             below("kinematics.cutoff_hz", self.kinematics.cutoff_hz, "marker", m.time.rate.0)?;
         }
+        // Which analog channels are EMG is the stage's decision; a cut-off at or above half the
+        // highest analog rate fails on every one of them.
+        let analog_rate = session.analogs.iter().map(|a| a.time.rate.0).fold(0.0, f64::max);
+        if (runs("emg") || runs("fatigue_emg")) && analog_rate > 0.0 {
+            below("emg.cutoff_hz", self.emg.cutoff_hz, "highest analog", analog_rate)?;
+        }
         let plate_rate = session.force_plates.iter().map(|p| p.time.rate.0).fold(f64::INFINITY, f64::min);
         if plate_rate.is_finite() {
             if runs("kinetics") {
@@ -763,6 +769,21 @@ mod tests {
         };
         let e = c.check_for_session(&session).unwrap_err().to_string();
         assert!(e.contains("kinematics.cutoff_hz") && e.contains("100 Hz"), "{e}");
+        session.analogs.push(crate::session::AnalogChannel {
+            name: "R_TA".into(),
+            description: String::new(),
+            unit: "V".into(),
+            time: TimeBase::new(Hz(1000.0), Seconds(0.0), 10),
+            samples: vec![0.0; 10],
+        });
+        let c = Config {
+            stages: vec!["emg".into()],
+            emg: EmgConfig { cutoff_hz: 600.0, ..EmgConfig::default() },
+            ..Config::default()
+        };
+        let e = c.check_for_session(&session).unwrap_err().to_string();
+        assert!(e.contains("emg.cutoff_hz") && e.contains("1000 Hz"), "{e}");
+        assert!(Config { stages: vec!["emg".into()], ..Config::default() }.check_for_session(&session).is_ok());
     }
 
     #[test]
