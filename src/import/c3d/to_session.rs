@@ -1061,6 +1061,59 @@ mod tests {
         assert_eq!(quantity_unit(PointKind::Markers, "", 1e-3, false).0, 1e-3);
     }
 
+    /// Mass and height in a `SUBJECTS` group (first subject's), a height in mm, and a mass of 0
+    /// with a usable one later: the usable value is read, with no warning; implausible values warn
+    /// naming the parameter; a non-mass unit in a SUBJECT group is not used.
+    #[test]
+    fn subject_from_subjects_group_and_bad_values() {
+        let group = |name: &str, parameters: Vec<Parameter>| Group {
+            id: 1,
+            name: name.into(),
+            description: String::new(),
+            parameters,
+        };
+        let prm = Parameters {
+            groups: vec![group(
+                "SUBJECTS",
+                vec![
+                    param("WEIGHT", ParamValue::Float(vec![0.0, 80.0])),
+                    param("MASS", ParamValue::Float(vec![64.0])),
+                    param("HEIGHT", ParamValue::Float(vec![1712.0])),
+                ],
+            )],
+        };
+        let (mut s, mut w) = (Session::default(), Vec::new());
+        subject(&prm, &mut s, &mut w);
+        assert_eq!(s.meta.subject.body_mass, Some(64.0));
+        assert!((s.meta.subject.height.unwrap_or(0.0) - 1.712).abs() < 1e-12);
+        assert!(w.is_empty(), "{w:?}");
+
+        let text = |v: &[&str]| {
+            let width = v.iter().map(|x| x.len()).max().unwrap_or(0);
+            let bytes = v.iter().flat_map(|x| format!("{x:width$}").into_bytes()).collect();
+            Parameter {
+                name: String::new(),
+                dims: vec![width as u8, v.len() as u8],
+                value: ParamValue::Char(bytes),
+                description: String::new(),
+                locked: false,
+            }
+        };
+        let labels = Parameter { name: "LABELS".into(), ..text(&["weight", "height", "L_legLength"]) };
+        let units = Parameter { name: "UNITS".into(), ..text(&["lb", "cm", "m"]) };
+        let values = Parameter { dims: vec![3], ..param("VALUES", ParamValue::Float(vec![105_000.0, 180.0, 800.0])) };
+        let prm = Parameters { groups: vec![group("SUBJECT", vec![labels, units, values])] };
+        let (mut s, mut w) = (Session::default(), Vec::new());
+        subject(&prm, &mut s, &mut w);
+        let m = s.meta.subject.body_mass.unwrap_or(0.0);
+        assert!((m - 105_000.0 * 0.453_592_37).abs() < 1e-6, "{m}");
+        assert!((s.meta.subject.height.unwrap_or(0.0) - 1.8).abs() < 1e-12);
+        assert_eq!(s.meta.subject.leg_length_left, Some(800.0));
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("SUBJECT:VALUES[1] (weight, lb)") && w[0].contains("10–300 kg"), "{w:?}");
+        assert!(w[1].contains("SUBJECT:VALUES[3] (L_legLength, m)") && w[1].contains("0.3–1.5 m"), "{w:?}");
+    }
+
     #[test]
     fn duplicate_names_get_suffixes() {
         let mut v = vec!["A".to_string(), "A".into(), "B".into(), "A#2".into()];
