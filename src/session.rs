@@ -492,7 +492,7 @@ impl Session {
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| med[b].total_cmp(&med[a]));
         let (v, second) = (order[0], order[1]);
-        if !(med[v] > 1.2 * med[second]) {
+        if med[v] <= 1.2 * med[second] || med[v].is_nan() {
             return None;
         }
         let level = median(&mut coords[v])?;

@@ -899,10 +899,13 @@ pub fn adapt_markers<'a>(model: &MarkerModel, markers: &'a PointSeries) -> Cow<'
     Cow::Owned(renamed)
 }
 
+/// Segment name → the file markers (model names) it lacks.
+pub type MissingBySegment = BTreeMap<String, BTreeSet<String>>;
+
 /// The file markers each segment of `model` lacks (under the model's names), per segment with
 /// any missing: for a point with alternatives, those of the alternative that lacks the fewest.
 /// Cluster points count as buildable (their calibration comes from a static trial).
-pub fn missing_by_segment(model: &MarkerModel, marker_names: &[String]) -> BTreeMap<String, BTreeSet<String>> {
+pub fn missing_by_segment(model: &MarkerModel, marker_names: &[String]) -> MissingBySegment {
     let renamed = model_names(model, marker_names);
     let have: BTreeSet<&str> = renamed.iter().map(String::as_str).collect();
     let mut memo: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
@@ -974,7 +977,7 @@ fn missing_for(
 /// most two) with, per segment, the landmarks they lack, e.g. `isb-landmarks lacks thigh_l:
 /// L_FLE, L_FME; shank_l: L_FAL`.
 pub fn explain_no_fit(models: &[MarkerModel], marker_names: &[String]) -> String {
-    let mut ranked: Vec<(usize, &MarkerModel, BTreeMap<String, BTreeSet<String>>)> = models
+    let mut ranked: Vec<(usize, &MarkerModel, MissingBySegment)> = models
         .iter()
         .map(|m| {
             let miss = missing_by_segment(m, marker_names);
@@ -1018,7 +1021,7 @@ pub fn ranked_models<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> 
         })
         .collect();
     // Stable: ties keep the order of `models`.
-    fits.sort_by(|a, b| b.1.cmp(&a.1));
+    fits.sort_by_key(|f| std::cmp::Reverse(f.1));
     fits.into_iter().map(|(m, _)| m).collect()
 }
 
