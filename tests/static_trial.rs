@@ -303,3 +303,82 @@ fn y_up_lab_is_detected_and_processed_as_z_up() {
         assert!(!ok || (la.moment_local[i] - lb.moment_local[i]).norm() < 1e-6 * peak, "moment sample {i}");
     }
 }
+
+/// The `isb-landmarks` model's sagittal joint moments (bottom-up, while the foot is on a plate)
+/// over each Schreiber–Moissenet gait cycle against Schwartz et al. 2008 at the matching speed.
+/// Signs as in tests/kinetics_pig.rs (Plug-in Gait's internal moments: hip and ankle X = −ours,
+/// knee X = +ours). r does not depend on the body mass (70 kg here, see above). Measured over
+/// the 28-30 cycle points with a plate stance: hip 0.958-0.981, knee 0.814-0.931, ankle
+/// 0.904-0.996, every r positive.
+#[test]
+fn isb_sagittal_moments_follow_schwartz_2008() {
+    use biomcap::import::{ImportOptions, import_path};
+    use biomcap::pipeline::{Config, run};
+    use biomcap::validate::grf::pearson;
+    let walks = [
+        ("2014001", "2014001_C4_05"),
+        ("2014001", "2014001_C5_01"),
+        ("2014004", "2014004_C4_02"),
+        ("2014004", "2014004_C5_01"),
+    ];
+    let registry = biomcap::stages::registry();
+    let config = Config { stages: vec!["kinematics".into(), "kinetics".into()], ..Config::default() };
+    let mut rs: Vec<(String, f64)> = vec![];
+    for (subject, trial) in walks {
+        let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
+        let mut session = import_path(&file, &ImportOptions::default()).unwrap();
+        session.meta.subject.body_mass = Some(70.0);
+        let out = run(&session, &config, &registry, true).unwrap();
+        let loads = out.derived.joint_loads.as_ref().unwrap();
+        let (rate, start) = (loads.time.rate.0, loads.time.start.0);
+        let speed = if trial.contains("_C5_") { "Fast" } else { "Free" };
+        let nj = loads.names.len();
+        for (side, context) in [("l", "Left"), ("r", "Right")] {
+            let mut strikes: Vec<f64> = session
+                .events
+                .iter()
+                .filter(|e| e.context == context && e.label.starts_with("Foot Strike"))
+                .map(|e| e.time.0)
+                .collect();
+            strikes.sort_by(f64::total_cmp);
+            for w in strikes.windows(2) {
+                let mut cells = vec![];
+                for (joint, quantity, sign) in
+                    [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)]
+                {
+                    let k = loads.names.iter().position(|n| *n == format!("{joint}_{side}")).unwrap();
+                    let series: Vec<f64> = (0..loads.time.len)
+                        .map(|f| {
+                            let i = f * nj + k;
+                            if loads.valid[i] { sign * loads.moment_local[i].x } else { f64::NAN }
+                        })
+                        .collect();
+                    let norm = normative_curve(speed, quantity);
+                    let (mut a, mut b) = (vec![], vec![]);
+                    for (p, nv) in norm.iter().enumerate() {
+                        let t = w[0] - start + (w[1] - w[0]) * p as f64 / 50.0;
+                        if let Some(v) = over_cycle(&series, rate, t, t).and_then(|v| v.first().copied()) {
+                            a.push(v);
+                            b.push(*nv);
+                        }
+                    }
+                    if a.len() < 15 {
+                        cells.push(format!("{joint} -"));
+                        continue;
+                    }
+                    let r = pearson(&a, &b);
+                    cells.push(format!("{joint} r = {r:+.3} ({} pts)", a.len()));
+                    rs.push((format!("{trial} {context} {joint}"), r));
+                }
+                println!("{trial} {context} {:.2}–{:.2} s vs {speed}: {}", w[0], w[1], cells.join(", "));
+            }
+        }
+    }
+    let worst = rs.iter().map(|x| x.1).fold(1.0, f64::min);
+    println!("{} joint-cycles with a plate stance; lowest r {worst:.3}", rs.len());
+    assert!(rs.len() >= 24, "{rs:?}");
+    // Hip and ankle reach 0.9 on every stance; the knee does on 4 of 8 (0.81-0.93).
+    let low: Vec<&(String, f64)> =
+        rs.iter().filter(|(n, r)| *r < if n.ends_with("knee") { 0.8 } else { 0.9 }).collect();
+    assert!(low.is_empty(), "{low:?}");
+}
