@@ -416,8 +416,9 @@ fn isb_landmarks_under_other_labs_names() {
     let why = explain_no_fit(&models, &partial.names);
     println!("{why}");
     assert!(why.contains("isb-landmarks lacks"), "{why}");
-    assert!(why.contains("thigh_l: L_FLE, L_FME") && why.contains("shank_l: L_FLE, L_FME"), "{why}");
-    assert!(!why.contains("thigh_r"), "{why}");
+    // Listed once, under the first segment that needs them.
+    assert!(why.starts_with("isb-landmarks lacks thigh_l: L_FLE, L_FME |"), "{why}");
+    assert!(!why.contains("shank_l") && !why.contains("thigh_r"), "{why}");
 }
 
 /// Helen Hayes markers under a lab's own names (`R.ASIS`, `L.Thigh`, `R.Shank`, …) and no subject
@@ -508,4 +509,34 @@ fn helen_hayes_without_measurements_on_renamed_pig_walk() {
         }
     }
     assert!(fails.is_empty(), "{fails:?}");
+}
+
+/// Another lab's ISB-style set (Qualisys sample: `SNJ` for the jugular notch, `TV8` for the
+/// thoracic marker, `SAJ` acromion markers, no FM2, wands and head markers besides): picked up
+/// by `isb-landmarks` through the name aliases and the TV8 / mid-metatarsal alternatives.
+#[test]
+fn isb_landmarks_on_a_qualisys_isb_style_set() {
+    let label = "qualisys";
+    let file = Path::new(DATA).join("c3d/other-vendors/Qualisys.c3d");
+    let session = biomcap::import::import_path(&file, &biomcap::import::ImportOptions::default()).unwrap();
+    let walk = session.markers().unwrap();
+    let models = builtin_models().unwrap();
+    let model = select_model(&models, &walk.names).unwrap();
+    assert_eq!(model.name, "isb-landmarks");
+    let k = compute(model, walk, &Subject::default(), &BTreeMap::new(), None).unwrap();
+    let mut fails = lengths_ok(label, &k, &[("thigh_l", "thigh_r"), ("shank_l", "shank_r")], (0.30, 0.50), 8.0, 25.0);
+    fails.extend(lengths_ok(label, &k, &[("upper_arm_l", "upper_arm_r")], (0.18, 0.40), 15.0, 30.0));
+    assert!(fails.is_empty(), "{fails:#?}");
+    // Without the arms' landmarks the trunk variant takes it; without the thorax too, the
+    // lower-limb one.
+    let no_arms: Vec<String> = walk
+        .names
+        .iter()
+        .filter(|n| !["HLE", "HME", "RSP", "UHE", "HM2", "HM5", "SAJ"].iter().any(|a| n.ends_with(a)))
+        .cloned()
+        .collect();
+    assert_eq!(select_model(&models, &no_arms).unwrap().name, "isb-landmarks-trunk");
+    let legs: Vec<String> =
+        no_arms.iter().filter(|n| !["SNJ", "SXS", "TV8", "CV7"].contains(&n.as_str())).cloned().collect();
+    assert_eq!(select_model(&models, &legs).unwrap().name, "isb-landmarks-lower");
 }

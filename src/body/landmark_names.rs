@@ -48,6 +48,8 @@ pub enum Landmark {
     C7,
     /// 10th thoracic vertebra (ISB `TV10`).
     T10,
+    /// 8th thoracic vertebra (ISB `TV8`, Wu 2005's thorax).
+    T8,
     /// Xiphoid process (ISB `SXS`; PiG `STRN`).
     Xiphoid,
     /// Jugular notch (ISB `SJN`; PiG `CLAV`).
@@ -70,7 +72,10 @@ pub enum Landmark {
 
 /// Whether a landmark exists on both sides (a side is then required in the name).
 fn bilateral(l: Landmark) -> bool {
-    !matches!(l, Landmark::Sacrum | Landmark::C7 | Landmark::T10 | Landmark::Xiphoid | Landmark::JugularNotch)
+    !matches!(
+        l,
+        Landmark::Sacrum | Landmark::C7 | Landmark::T10 | Landmark::T8 | Landmark::Xiphoid | Landmark::JugularNotch
+    )
 }
 
 /// Aliases, lower case, without side and separators.
@@ -148,15 +153,19 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("cv7", Landmark::C7),
     ("t10", Landmark::T10),
     ("tv10", Landmark::T10),
+    ("t8", Landmark::T8),
+    ("tv8", Landmark::T8),
     ("sxs", Landmark::Xiphoid),
     ("strn", Landmark::Xiphoid),
     ("px", Landmark::Xiphoid),
     ("xiphoid", Landmark::Xiphoid),
     ("sjn", Landmark::JugularNotch),
+    ("snj", Landmark::JugularNotch),
     ("clav", Landmark::JugularNotch),
     ("ij", Landmark::JugularNotch),
     ("jugular", Landmark::JugularNotch),
     ("sae", Landmark::Acromion),
+    ("saj", Landmark::Acromion),
     ("sho", Landmark::Acromion),
     ("acr", Landmark::Acromion),
     ("acromion", Landmark::Acromion),
@@ -330,6 +339,8 @@ mod tests {
         assert_eq!(p("c7"), Some((None, Landmark::C7)));
         assert_eq!(p("STRN"), Some((None, Landmark::Xiphoid)));
         assert_eq!(p("SACR"), Some((None, Landmark::Sacrum)));
+        assert_eq!(p("SNJ"), Some((None, Landmark::JugularNotch)));
+        assert_eq!(p("TV8"), Some((None, Landmark::T8)));
         // A knee marker without a side cannot be placed.
         assert_eq!(p("KNE"), None);
         assert_eq!(p("ASIS"), None);

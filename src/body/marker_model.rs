@@ -123,7 +123,7 @@ pub const SEGMENT_NAMES: [&str; 15] = [
 pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
 
 /// The models shipped in `models/`, as (file name, TOML text).
-pub const BUILTIN_MODELS: [(&str, &str); 8] = [
+pub const BUILTIN_MODELS: [(&str, &str); 10] = [
     ("plug-in-gait-full.toml", include_str!("../../models/plug-in-gait-full.toml")),
     ("plug-in-gait-lower.toml", include_str!("../../models/plug-in-gait-lower.toml")),
     ("helen-hayes.toml", include_str!("../../models/helen-hayes.toml")),
@@ -132,6 +132,8 @@ pub const BUILTIN_MODELS: [(&str, &str); 8] = [
     ("rajagopal.toml", include_str!("../../models/rajagopal.toml")),
     ("sagittal-lift.toml", include_str!("../../models/sagittal-lift.toml")),
     ("isb-landmarks.toml", include_str!("../../models/isb-landmarks.toml")),
+    ("isb-landmarks-trunk.toml", include_str!("../../models/isb-landmarks-trunk.toml")),
+    ("isb-landmarks-lower.toml", include_str!("../../models/isb-landmarks-lower.toml")),
 ];
 
 /// What went wrong reading or applying a marker model.
@@ -899,24 +901,29 @@ pub fn adapt_markers<'a>(model: &MarkerModel, markers: &'a PointSeries) -> Cow<'
     Cow::Owned(renamed)
 }
 
-/// Segment name → the file markers (model names) it lacks.
-pub type MissingBySegment = BTreeMap<String, BTreeSet<String>>;
+/// Per segment (in the model's order) the file markers (model names) it lacks.
+pub type MissingBySegment = Vec<(String, BTreeSet<String>)>;
 
-/// The file markers each segment of `model` lacks (under the model's names), per segment with
-/// any missing: for a point with alternatives, those of the alternative that lacks the fewest.
-/// Cluster points count as buildable (their calibration comes from a static trial).
+/// The file markers each segment of `model` lacks (under the model's names), for the segments
+/// with any missing: for a point with alternatives, those of the alternative that lacks the
+/// fewest. A marker is listed once, under the first segment (in file order) that needs it, so a
+/// missing pelvis marker is not repeated for every leg segment. Cluster points count as
+/// buildable (their calibration comes from a static trial).
 pub fn missing_by_segment(model: &MarkerModel, marker_names: &[String]) -> MissingBySegment {
     let renamed = model_names(model, marker_names);
     let have: BTreeSet<&str> = renamed.iter().map(String::as_str).collect();
     let mut memo: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let mut out = BTreeMap::new();
+    let mut listed: BTreeSet<String> = BTreeSet::new();
+    let mut out = vec![];
     for s in &model.segments {
         let mut miss = BTreeSet::new();
         for r in [&s.proximal, &s.distal, &s.third.from, &s.third.to] {
             miss.extend(missing_for(model, r, &have, &mut memo));
         }
+        miss.retain(|m| !listed.contains(m));
+        listed.extend(miss.iter().cloned());
         if !miss.is_empty() {
-            out.insert(s.name.clone(), miss);
+            out.push((s.name.clone(), miss));
         }
     }
     out
@@ -974,18 +981,18 @@ fn missing_for(
 }
 
 /// Why no model of `models` fits these markers: the closest models (fewest missing markers, at
-/// most two) with, per segment, the landmarks they lack, e.g. `isb-landmarks lacks thigh_l:
-/// L_FLE, L_FME; shank_l: L_FAL`.
+/// most two; among equals the most complete) with, per segment, the landmarks they lack, e.g.
+/// `isb-landmarks lacks thigh_l: L_FLE, L_FME; shank_l: L_FAL`.
 pub fn explain_no_fit(models: &[MarkerModel], marker_names: &[String]) -> String {
     let mut ranked: Vec<(usize, &MarkerModel, MissingBySegment)> = models
         .iter()
         .map(|m| {
             let miss = missing_by_segment(m, marker_names);
-            let total: BTreeSet<&String> = miss.values().flatten().collect();
-            (total.len(), m, miss)
+            (miss.iter().map(|(_, v)| v.len()).sum(), m, miss)
         })
         .collect();
-    ranked.sort_by_key(|(n, _, _)| *n);
+    // Fewest missing first; among equals the most complete model.
+    ranked.sort_by_key(|(n, m, _)| (*n, std::cmp::Reverse(m.segments.len())));
     let Some(fewest) = ranked.first().map(|r| r.0) else {
         return "no marker models".into();
     };
