@@ -309,3 +309,185 @@ fn process_normalises_by_the_configured_mvc_session() {
     let text = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && text.contains("emg.mvc_session"), "{text}");
 }
+
+/// What the test's own check (below) says a channel is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Truth {
+    Real,
+    Saturated,
+    Unconnected,
+}
+
+/// Independent spectrum of an offset-removed run: Bartlett average of Hann-windowed 256-sample
+/// periodograms by a direct DFT. Returns (median frequency, fraction at 45–65 Hz, fraction below
+/// 20 Hz), DC excluded.
+fn own_spectrum(x: &[f64], rate: f64) -> (f64, f64, f64) {
+    let m = 256;
+    let mut power = vec![0.0; m / 2 + 1];
+    for seg in x.chunks_exact(m) {
+        let mean = seg.iter().sum::<f64>() / m as f64;
+        for (k, p) in power.iter_mut().enumerate() {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (j, v) in seg.iter().enumerate() {
+                let w = 0.5 - 0.5 * (2.0 * PI * j as f64 / (m - 1) as f64).cos();
+                let a = 2.0 * PI * (k * j) as f64 / m as f64;
+                re += w * (v - mean) * a.cos();
+                im -= w * (v - mean) * a.sin();
+            }
+            *p += re * re + im * im;
+        }
+    }
+    let df = rate / m as f64;
+    let total: f64 = power.iter().skip(1).sum();
+    let band = |lo: f64, hi: f64| {
+        power
+            .iter()
+            .enumerate()
+            .skip(1)
+            .filter(|(k, _)| (*k as f64 * df) >= lo && (*k as f64 * df) < hi)
+            .map(|(_, p)| p)
+            .sum::<f64>()
+            / total
+    };
+    let mut cum = 0.0;
+    let mut median = 0.0;
+    for (k, p) in power.iter().enumerate().skip(1) {
+        cum += p;
+        if cum >= 0.5 * total {
+            median = k as f64 * df;
+            break;
+        }
+    }
+    (median, band(45.0, 65.0), band(0.0, 20.0))
+}
+
+/// Independent burst measures of the 50 ms moving RMS of the signal less its 25 ms moving
+/// average (a crude high-pass near 20 Hz), 100 ms left out at each end: 90th over 10th
+/// percentile (sustained modulation) and 99th over 50th (one strong burst over the floor).
+fn own_burst_ratio(x: &[f64], rate: f64) -> (f64, f64) {
+    let h = (0.0125 * rate) as usize;
+    let d: Vec<f64> = (h..x.len().saturating_sub(h))
+        .map(|i| x[i] - x[i - h..=i + h].iter().sum::<f64>() / (2 * h + 1) as f64)
+        .collect();
+    let w = (0.05 * rate) as usize;
+    let edge = (0.1 * rate) as usize;
+    let inner = &d[edge.min(d.len())..d.len().saturating_sub(edge)];
+    let mut rms: Vec<f64> =
+        inner.windows(w).step_by(w / 5).map(|s| (s.iter().map(|v| v * v).sum::<f64>() / w as f64).sqrt()).collect();
+    rms.sort_by(f64::total_cmp);
+    let q = |f: f64| rms[((rms.len() - 1) as f64 * f) as usize];
+    (q(0.9) / q(0.1), q(0.99) / q(0.5))
+}
+
+/// The test's own verdict on a raw channel of the biomechZoo amplifier (rails at ±1.25 V):
+/// saturated when |v| ≥ 1.2 V in 4 % of the samples, or in 1 % spread over a quarter of the
+/// 250 ms windows or more; else unconnected when its spectrum is white-like (median ≥ 200 Hz
+/// over the whole trial or over most of its 256-sample pieces), or when it has no bursts
+/// (neither ratio of [`own_burst_ratio`] reaches 3) and its spectrum is noise (median ≥ 150 Hz),
+/// hum (≥ 50 % at 45–65 Hz) or drift (≥ 40 % below 20 Hz); else real.
+fn own_verdict(raw: &[f64], rate: f64) -> (Truth, String) {
+    // Leading and trailing runs of one value (the EMG system started late) are not the trial.
+    let lead = raw.iter().take_while(|&&v| v == raw[0]).count();
+    let trail = raw.iter().rev().take_while(|&&v| v == raw[raw.len() - 1]).count();
+    let x = &raw[if lead >= 10 { lead } else { 0 }..raw.len() - if trail >= 10 { trail } else { 0 }];
+    let win = (0.25 * rate) as usize;
+    let rails =
+        x.chunks(win).filter(|c| c.iter().any(|v| v.abs() >= 1.2)).count() as f64 / x.chunks(win).count() as f64;
+    let held = x.iter().filter(|v| v.abs() >= 1.2).count() as f64 / x.len() as f64;
+    let (median, hum, low) = own_spectrum(x, rate);
+    // The spectrum over most of the trial: the median of the 256-sample pieces' medians.
+    let mut pieces: Vec<f64> = x.chunks_exact(256).map(|c| own_spectrum(c, rate).0).collect();
+    pieces.sort_by(f64::total_cmp);
+    let typical = pieces[pieces.len() / 2];
+    let (depth, peak) = own_burst_ratio(x, rate);
+    let bursts = depth >= 3.0 || peak >= 3.0;
+    let what = format!(
+        "|v| ≥ 1.2 V in {:.1} % of samples, {:.0} % of 250 ms windows, median {median:.0} Hz (typical {typical:.0}), hum {hum:.2}, <20 Hz {low:.2}, bursts {depth:.1}/{peak:.1}",
+        100.0 * held,
+        100.0 * rails
+    );
+    let truth = if (rails >= 0.25 && held >= 0.01) || held >= 0.04 {
+        Truth::Saturated
+    } else if median >= 200.0 || typical >= 200.0 || (!bursts && (median >= 150.0 || hum >= 0.5 || low >= 0.4)) {
+        Truth::Unconnected
+    } else {
+        Truth::Real
+    };
+    (truth, what)
+}
+
+/// The 8 biomechZoo walks (Straight and Turn of 4 subjects; clinical channel names `R Gast`,
+/// `L Tib Ant`, …, one side's electrodes connected in most trials, the others noise or
+/// saturated at ±1.25 V): every EMG input is picked by its name although the descriptions do
+/// not say EMG (`Analog Device::Voltage [3,5]`), every channel naming a muscle is mapped with
+/// its side, and the stage's flags agree with the test's own spectrum-and-burst verdict:
+/// saturated and unconnected flagged (with the right kind), real ones not.
+#[test]
+fn biomechzoo_walks_flags_agree_with_an_independent_check() {
+    use biomcap::emg::{ChannelMap, SideSource};
+    let mut walks = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
+    walks.retain(|f| !f.to_string_lossy().contains("Static"));
+    assert_eq!(walks.len(), 8);
+    let map = ChannelMap::builtin();
+    let (mut real, mut saturated, mut unconnected) = (0, 0, 0);
+    for f in &walks {
+        let s = import_path(f, &ImportOptions::default()).unwrap();
+        let (e, warnings, notes) = envelopes(&s, &Config::default().emg, None).unwrap();
+        println!("== {}\n{notes:?}", f.display());
+        let emg_inputs: Vec<&AnalogChannel> = s.analogs.iter().filter(|a| a.unit == "V").collect();
+        assert_eq!(emg_inputs.len(), 12);
+        assert!(emg_inputs.iter().all(|a| !a.description.contains("EMG")), "the descriptions do not say EMG");
+        assert_eq!(e.channels.len(), 12, "{:?}", e.channels.iter().map(|c| &c.name).collect::<Vec<_>>());
+        for a in emg_inputs {
+            let c = e.channels.iter().find(|c| c.name == a.name).unwrap();
+            let (truth, what) = own_verdict(&a.samples, a.time.rate.0);
+            println!("{:>11} {:>9} {:?} ({what}) {}", c.name, c.quality.status.as_str(), truth, c.quality.reason);
+            let expected = match truth {
+                Truth::Real => ChannelStatus::Ok,
+                Truth::Saturated => ChannelStatus::Saturated,
+                Truth::Unconnected => c.quality.status,
+            };
+            assert_eq!(c.quality.status, expected, "{} {}: {what}; {:?}", f.display(), c.name, c.quality);
+            match truth {
+                Truth::Real => real += 1,
+                Truth::Saturated => saturated += 1,
+                Truth::Unconnected => {
+                    unconnected += 1;
+                    assert!(
+                        matches!(c.quality.status, ChannelStatus::Floating | ChannelStatus::Noise),
+                        "{} {}: {:?}",
+                        f.display(),
+                        c.name,
+                        c.quality
+                    );
+                }
+            }
+            if c.quality.status.flagged() {
+                assert!(!c.quality.reason.is_empty() && c.valid.iter().all(|v| !v), "{}", c.name);
+                assert!(warnings.iter().any(|w| w.contains(&c.name)), "{}: {warnings:?}", c.name);
+            }
+            // The map: every electrode named by muscle maps with the side of its name; the
+            // spare inputs name none.
+            match map.map(&c.name) {
+                Some(m) => {
+                    assert_eq!(m.side_from, SideSource::Name, "{}", c.name);
+                    assert_eq!(m.side.name().chars().next(), c.name.to_lowercase().chars().next(), "{}", c.name);
+                    let model = m.model_muscle();
+                    let want = match &c.name[2..] {
+                        "Rect" => Some("RF"),
+                        "Hams" => Some("SM"),
+                        "Gast" => Some("GAS"),
+                        "Tib Ant" => Some("TA"),
+                        "Tib Post" => None,
+                        other => panic!("unexpected channel {other}"),
+                    };
+                    assert_eq!(model, want, "{}", c.name);
+                }
+                None => assert!(c.name.ends_with("Spare"), "{} unmapped", c.name),
+            }
+        }
+    }
+    println!("real {real}, saturated {saturated}, unconnected {unconnected}");
+    // Both kinds occur, and one side's electrodes (4 muscles) are real in every walk.
+    assert!(saturated >= 5 && unconnected >= 40 && real >= 32, "{real} {saturated} {unconnected}");
+}

@@ -15,9 +15,10 @@
 //! - *dead*: fewer than 16 samples, no variance, or a flat line (≥ 90 % of samples equal to
 //!   the previous one);
 //! - *saturated*: ≥ 1 % of the samples at the channel's limits (within 0.1 % of its range of the
-//!   minimum or maximum) in ≥ 25 % of the trial's 100 ms windows — held at the amplifier's or
-//!   converter's rails ([`SATURATED_FRACTION`], [`SATURATED_WINDOWS`]). A real channel clipped
-//!   only at its burst peaks stays below and is kept, with a warning;
+//!   minimum or maximum) in ≥ 25 % of the trial's 100 ms windows, or ≥ 5 % of the samples
+//!   there however spread — held at the amplifier's or converter's rails
+//!   ([`SATURATED_FRACTION`], [`SATURATED_WINDOWS`], [`SATURATED_HELD`]). A real channel
+//!   clipped only at a few burst peaks stays below and is kept, with a warning;
 //! - *floating* (unconnected input, electrode off the skin), from the Welch spectrum: a median
 //!   frequency ≥ 200 Hz (white or aliased noise, `emg.max_median_frequency_hz`);
 //! - **bursts**: the 6 Hz envelope of the 20 Hz high-passed signal has a 90th/10th percentile
@@ -26,8 +27,10 @@
 //!   own band-pass, 20 µV of signal: none is a reason to drop it), so the checks below apply
 //!   only to channels without bursts;
 //! - *floating*, more: ≥ 50 % of the power in 45–65 Hz (mains hum, `emg.mains_fraction`);
-//!   ≥ 40 % below 20 Hz (drift, `emg.low_frequency_fraction`); or a spectrum as flat as white
-//!   noise (flatness ≥ 0.85 over 20 Hz to 0.45 × the rate, `emg.white_noise_flatness`);
+//!   ≥ 40 % below 20 Hz (drift, `emg.low_frequency_fraction`); a spectrum as flat as white
+//!   noise (flatness ≥ 0.85 over 20 Hz to 0.45 × the rate, `emg.white_noise_flatness`); or a
+//!   median frequency ≥ 200 Hz over most of the trial (the median of the medians of its 250 ms
+//!   pieces: one large burst on a noise floor lifts the whole-trial spectrum into the EMG band);
 //! - *noise*: no bursts and a median frequency ≥ 150 Hz ([`NOISE_MEDIAN_HZ`]; surface EMG has
 //!   its median at 50–150 Hz).
 //!
@@ -136,6 +139,9 @@ pub const SATURATED_FRACTION: f64 = 0.01;
 /// Minimum fraction of 100 ms windows reaching the limits for a channel to be saturated; a real
 /// channel clipped only at its burst peaks stays below (it is kept, with a warning).
 pub const SATURATED_WINDOWS: f64 = 0.25;
+/// Fraction of samples at the limits that makes a channel saturated however they are spread
+/// (an electrode lead swinging the amplifier into its rails at every step).
+pub const SATURATED_HELD: f64 = 0.05;
 /// Median frequency from which a channel without bursts is noise only (surface EMG: 50–150 Hz).
 pub const NOISE_MEDIAN_HZ: f64 = 150.0;
 
@@ -365,6 +371,18 @@ fn clipping(finite: &[f64], rate: Hz) -> (f64, f64) {
     (n as f64 / finite.len() as f64, hit as f64 / windows.max(1) as f64)
 }
 
+/// The median over consecutive `segment`-long pieces of `x` of each piece's median frequency:
+/// the spectrum of most of the trial, which one large burst does not move (NaN when too short).
+fn typical_median_frequency(x: &[f64], rate: Hz, segment: usize) -> f64 {
+    let mut m: Vec<f64> = x
+        .chunks_exact(segment.max(8))
+        .filter_map(|c| welch_power(c, rate, segment.max(8)).ok())
+        .map(|s| s.median_frequency().0)
+        .collect();
+    m.sort_by(f64::total_cmp);
+    if m.len() < 3 { f64::NAN } else { m[m.len() / 2] }
+}
+
 /// Quality checks of one channel (see the module documentation); `x` has its offset removed.
 pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQuality {
     let finite: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
@@ -391,7 +409,9 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
         return flagged(ChannelStatus::Dead, "no variance".into());
     }
     // A channel all at its two limits is a stuck line (dead), not a saturated signal.
-    if clipped_fraction >= SATURATED_FRACTION && clipped_windows >= SATURATED_WINDOWS && clipped_fraction <= 0.99 {
+    let saturated = (clipped_fraction >= SATURATED_FRACTION && clipped_windows >= SATURATED_WINDOWS)
+        || clipped_fraction >= SATURATED_HELD;
+    if saturated && clipped_fraction <= 0.99 {
         return flagged(
             ChannelStatus::Saturated,
             format!(
@@ -444,7 +464,12 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
     } else if flatness >= config.white_noise_flatness {
         Some(format!("spectrum flat like white noise (flatness {flatness:.2})"))
     } else {
-        None
+        let typical = typical_median_frequency(longest_run(x), rate, segment);
+        (typical >= config.max_median_frequency_hz).then(|| {
+            format!(
+                "median frequency {typical:.0} Hz over most of the trial (white or aliased noise; {median_frequency:.0} Hz over the whole, lifted by a single burst)"
+            )
+        })
     };
     if let Some(r) = floating {
         q.status = ChannelStatus::Floating;
