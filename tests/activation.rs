@@ -12,6 +12,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use biomcap::emg::ChannelMap;
 use biomcap::validate::emg::{EmgValidation, format_table, validate_file};
 
 const STAGES: &str = "kinematics,kinetics,muscles,activation,emg";
@@ -148,10 +149,11 @@ fn rajagopal_derived(dir: &Path) -> PathBuf {
 fn rajagopal_walk_activations_against_emg() {
     let dir = tempfile::tempdir().unwrap();
     let out = rajagopal_derived(dir.path());
-    let v = validate_file(&out, &[]).unwrap();
+    let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
     check("rajagopal", &out, &v, &["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX"]);
     let gmed = v.rows.iter().find(|r| r.channel == "GMED").unwrap();
-    assert!(gmed.mapping.is_none(), "GMED has no model muscle: unmapped");
+    let m = gmed.mapping.as_ref().unwrap();
+    assert!(!m.in_models && m.muscle == "GMED" && gmed.cells.is_empty(), "GMED: a muscle the models lack, no r");
     let svg = dir.path().join("svg");
     run(Command::new(bin()).args(["validate", "emg", "--svg"]).arg(&svg).arg(&out));
     let n = std::fs::read_dir(&svg).unwrap().count();
@@ -162,9 +164,73 @@ fn rajagopal_walk_activations_against_emg() {
 fn pig_flatfoot_activations_against_emg() {
     let dir = tempfile::tempdir().unwrap();
     let out = process(dir.path(), "pig", &[common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d")]);
-    let v = validate_file(&out, &[]).unwrap();
+    let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
     check("PiG", &out, &v, &["L_RF", "L_ST", "L_TA", "L_GL", "R_RF", "R_ST", "R_TA", "R_GL"]);
     for ch in ["L_PE", "R_PE"] {
-        assert!(v.rows.iter().find(|r| r.channel == ch).unwrap().mapping.is_none(), "{ch}: peroneus is unmapped");
+        let row = v.rows.iter().find(|r| r.channel == ch).unwrap();
+        let m = row.mapping.as_ref().unwrap();
+        assert!(!m.in_models && m.muscle == "PER" && row.cells.is_empty(), "{ch}: peroneus, not in the models");
     }
+    // The unconnected inputs name no muscle.
+    assert!(v.rows.iter().filter(|r| r.channel.starts_with("Pin")).all(|r| r.mapping.is_none() && r.flagged()));
+}
+
+/// `validate emg` end to end on the 8 biomechZoo walks (clinical channel names `R Gast`,
+/// `L Tib Ant`, …; one side's electrodes connected in most trials): `import` + `process` with
+/// the muscle stages, then `validate emg --json` maps every connected (unflagged) channel by
+/// itself, with the side of its name, to a model muscle with an activation trace in each
+/// model (tibialis posterior: reported as a muscle the models lack); flagged channels are
+/// starred; a `--map` entry maps a spare input.
+#[test]
+fn biomechzoo_walks_validate_emg_maps_every_connected_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut walks = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
+    walks.retain(|f| !f.to_string_lossy().contains("Static"));
+    assert_eq!(walks.len(), 8);
+    let mut connected = 0;
+    for (i, f) in walks.iter().enumerate() {
+        let name = f.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = process(dir.path(), &format!("zoo{i}"), std::slice::from_ref(f));
+        let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
+        println!("{name}:\n{}", format_table(&v));
+        assert_eq!(v.rows.len(), 12, "{name}");
+        assert!(!v.models.is_empty(), "{name}");
+        for row in v.rows.iter().filter(|r| !r.flagged()) {
+            connected += 1;
+            let m = row.mapping.as_ref().unwrap_or_else(|| panic!("{name}: {} unmapped", row.channel));
+            let side = if row.channel.starts_with('L') { "left" } else { "right" };
+            assert_eq!(m.side, side, "{name}: {}", row.channel);
+            assert_eq!(m.origin, "built-in", "{name}: {}", row.channel);
+            if row.channel.ends_with("Tib Post") {
+                assert!(!m.in_models && row.cells.is_empty(), "{name}: {}", row.channel);
+                continue;
+            }
+            assert!(m.in_models, "{name}: {}", row.channel);
+            assert_eq!(row.cells.len(), v.models.len());
+            for c in &row.cells {
+                assert!(!c.muscle_key.is_empty(), "{name}: {}: no {} activation", row.channel, c.model);
+            }
+        }
+        let table = format_table(&v);
+        assert!(v.rows.iter().filter(|r| r.flagged()).all(|r| table.contains(&format!("{}*", r.channel))), "{table}");
+        if i == 0 {
+            // The CLI prints the same table; `--map` maps a spare input, `--json` says so.
+            let text = run(Command::new(bin()).args(["validate", "emg"]).arg(&out));
+            assert_eq!(text.trim_end(), table.trim_end());
+            let json = run(Command::new(bin())
+                .args(["validate", "emg", "--json", "--map", "R Spare=right/Tib Ant"])
+                .arg(&out));
+            let parsed: serde_json::Value = serde_json::from_str(&json).unwrap();
+            let spare = parsed["rows"].as_array().unwrap().iter().find(|r| r["channel"] == "R Spare").unwrap();
+            assert_eq!(spare["mapping"]["muscle"], "TA");
+            assert_eq!(spare["mapping"]["origin"], "configured");
+            // A bad entry is an error naming the flag and the entry.
+            let o =
+                Command::new(bin()).args(["validate", "emg", "--map", "R Spare=Mystery"]).arg(&out).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success() && err.contains("--map") && err.contains("Mystery"), "{err}");
+        }
+    }
+    // One side's four electrodes (or more) connected in every walk.
+    assert!(connected >= 32, "{connected}");
 }

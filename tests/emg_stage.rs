@@ -491,3 +491,55 @@ fn biomechzoo_walks_flags_agree_with_an_independent_check() {
     // Both kinds occur, and one side's electrodes (4 muscles) are real in every walk.
     assert!(saturated >= 5 && unconnected >= 40 && real >= 32, "{real} {saturated} {unconnected}");
 }
+
+/// The 4 Schreiber–Moissenet walks (8 right-leg EMG channels named by their full anatomical
+/// names, 1500 Hz, already band-passed by the lab, 8–300 µV RMS): every channel is picked, none
+/// is flagged, each maps to its muscle on the right side by its name (gluteus medius: a muscle
+/// the models lack, reported as such). `process --stages emg` writes the EMG topics;
+/// `validate emg` then says the muscle stages are missing (they need this marker set's model).
+#[test]
+fn schreiber_moissenet_walks_map_and_pass() {
+    use biomcap::emg::{ChannelMap, Muscle, SideSource};
+    let mut walks = common::files_with_ext(&common::data("gait/schreiber-moissenet-2019"), &["c3d"]);
+    walks.retain(|f| !f.to_string_lossy().ends_with("_ST.c3d"));
+    assert_eq!(walks.len(), 4);
+    let map = ChannelMap::builtin();
+    let expected = [
+        ("R_tibialis_anterior", Muscle::TibialisAnterior, Some("TA")),
+        ("R_soleus", Muscle::Soleus, Some("SOL")),
+        ("R_gastrocnemius_medialis", Muscle::Gastrocnemius, Some("GAS")),
+        ("R_vastus_medialis", Muscle::Vasti, Some("VAS")),
+        ("R_rectus_femoris", Muscle::RectusFemoris, Some("RF")),
+        ("R_semitendinosus", Muscle::MedialHamstrings, Some("SM")),
+        ("R_gluteus_maximus", Muscle::GluteusMaximus, Some("GMAX")),
+        ("R_gluteus_medius", Muscle::GluteusMedius, None),
+    ];
+    for f in &walks {
+        let s = import_path(f, &ImportOptions::default()).unwrap();
+        let (e, _, notes) = envelopes(&s, &Config::default().emg, None).unwrap();
+        println!("{}: {notes:?}", f.display());
+        summary(&e);
+        assert_eq!(e.channels.len(), 8);
+        for (name, muscle, model) in expected {
+            let c = e.channels.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("{name} not picked"));
+            assert_eq!(c.quality.status, ChannelStatus::Ok, "{}: {name}: {:?}", f.display(), c.quality);
+            assert!(c.quality.rms < 5e-4, "µV-level signals: {}", c.quality.rms);
+            let m = map.map(name).unwrap();
+            assert_eq!((m.muscle, m.model_muscle(), m.side_from), (muscle, model, SideSource::Name), "{name}");
+            assert_eq!(m.side.name(), "right");
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_biomcap");
+    let raw = dir.path().join("sm.mcap");
+    let out = dir.path().join("sm.derived.mcap");
+    let o = Command::new(bin).arg("import").arg(&walks[0]).arg("-o").arg(&raw).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin).arg("process").arg(&raw).arg("-o").arg(&out).args(["--stages", "emg"]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && text.contains("8 EMG channels: 8 ok"), "{text}");
+    common::check_both(&out, &["/emg/envelope", "/emg/channels"]);
+    let o = Command::new(bin).args(["validate", "emg"]).arg(&out).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("muscles and activation"), "{err}");
+}
