@@ -327,7 +327,7 @@ cop_min_force_n = 20.0         # below this estimated vertical force the CoP is 
 plate_cutoff_hz = 6.0          # validate grf: low-pass the measured plates to the markers' bandwidth before comparing (Hz); 0 = raw
 
 [emg]
-channels = []                  # EMG channel names; empty: names/descriptions with EMG or a muscle abbreviation, and unnamed inputs (Pin n, ...)
+channels = []                  # EMG channel names; empty: names naming a muscle (TA, R Gast, R_tibialis_anterior, ...) or EMG, generic inputs (Pin n, R Spare, ...), channels with an EMG spectrum
 band_pass = true               # zero-lag Butterworth band-pass before rectification (skipped with a note when the rate is too low)
 band_low_hz = 20.0             # band-pass lower edge (Hz)
 band_high_hz = 450.0           # band-pass upper edge (Hz)
@@ -362,7 +362,7 @@ calibration_file = ""          # hexagon calibration (measured maximum end-point
 curve_set = "delp1990"         # normalised Hill curves: delp1990 (Delp 1990 / Zajac 1989 spline points, PARAMETERS.md 4a)
 max_velocity_factor = 10.0     # maximum shortening velocity v0, in optimal fibre lengths per second
 velocity_cutoff_hz = 6.0       # zero-lag Butterworth low-pass of the differenced fibre velocity (Hz)
-emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM"); empty: the built-in names
+emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM", "Pin 3=L Tib Ant"); empty: the EMG channel map's names
 "#;
 
 impl Config {
