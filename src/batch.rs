@@ -336,7 +336,7 @@ pub fn up_to_date(output: &Path, s: &SessionInput, config: &Config) -> bool {
     let Ok(bytes) = std::fs::read(output) else { return false };
     let Ok(Some(summary)) = mcap::Summary::read(&bytes) else { return false };
     let Some(index) = summary.metadata_indexes.iter().find(|m| m.name == "provenance") else { return false };
-    let Ok(record) = mcap::read::metadata(&bytes, index) else { return false };
+    let Ok(record) = crate::mcap_io::read::metadata(&bytes, index) else { return false };
     let m = &record.metadata;
     if m.get("version").map(String::as_str) != Some(crate::VERSION) || m.get("config_toml") != Some(&config.to_toml()) {
         return false;

@@ -105,10 +105,12 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
 
     let mut times = Vec::new();
     let mut counts: Vec<Vec<f64>> = vec![Vec::new(); nch];
+    let mut first_data_line = None;
     for &(n, line) in lines.iter().skip(name_idx + 3) {
         if line.trim().is_empty() {
             continue;
         }
+        first_data_line.get_or_insert(n);
         let fields = text::trim_trailing_empty(text::split(line, '\t'));
         if fields.len() != nch + 1 {
             return Err(ctx.err(
@@ -127,17 +129,24 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
     }
     let row_rate = precise_rate.or_else(|| rates.first().copied()).filter(|r| *r > 0.0 && r.is_finite());
     let row_rate = match (row_rate, text::time_grid(&times)) {
-        (Some(r), _) => r,
-        (None, Some(TimeGrid::Uniform { rate, .. } | TimeGrid::Resample { rate, .. })) => rate,
-        (None, None) => {
+        (Some(r), _) if r <= text::MAX_RATE_HZ => r,
+        (Some(r), _) => {
+            return Err(ctx.err(range_line, 1, format!("rate {r} Hz is out of range (≤ {:e} Hz)", text::MAX_RATE_HZ)));
+        }
+        (None, Ok(TimeGrid::Uniform { rate, .. } | TimeGrid::Resample { rate, .. })) => rate,
+        (None, Err(_)) => {
             return Err(ctx.err(range_line + 1, 1, "no usable rate (PreciseRate, Rate or time column)"));
         }
     };
+    // The first stamp is the series' start: finite and in range, or an error at its row.
+    if let Err(e) = text::check_stamp(0, times.first().copied().unwrap_or(0.0)) {
+        return Err(ctx.err(first_data_line.unwrap_or(range_line + 1), 1, e.to_string()));
+    }
     if rates.iter().any(|r| (r - row_rate).abs() > 1e-6 * row_rate) {
         warnings.push(format!("ANC channel rates {rates:?} differ from the row rate {row_rate} Hz; row rate used"));
     }
     match text::time_grid(&times) {
-        Some(TimeGrid::Uniform { rate, .. }) if (rate - row_rate).abs() <= 1e-3 * row_rate => {}
+        Ok(TimeGrid::Uniform { rate, .. }) if (rate - row_rate).abs() <= 1e-3 * row_rate => {}
         _ => warnings.push(format!("ANC time column is not a uniform {row_rate} Hz grid; the header rate is used")),
     }
     let time = TimeBase::new(Hz(row_rate), Seconds(times.first().copied().unwrap_or(0.0)), times.len());

@@ -83,7 +83,9 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
     let mut force = Vec::new();
     let mut torque = Vec::new();
     let mut labels = Vec::new();
+    let mut row_lines = Vec::new();
     for &(n, line) in it {
+        row_lines.push(n);
         let fields = text::split(line, ',');
         if fields.len() != width {
             return Err(ctx.err(n, fields.len().min(width) + 1, format!("{} fields, expected {width}", fields.len())));
@@ -109,16 +111,18 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
         return Err(ctx.err(hline + 1, 1, "no data rows"));
     }
     let mut warnings = Vec::new();
-    let grid = match times.len() {
-        1 => TimeGrid::Uniform { start: times.first().copied().unwrap_or(0.0), rate: 1.0, max_error: 0.0 },
-        _ => text::time_grid(&times).ok_or_else(|| {
-            let bad = times
-                .windows(2)
-                .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-                .unwrap_or(0)
-                + 1;
-            ctx.err(hline + 1 + bad, 1, "time_s does not increase")
-        })?,
+    // Every stamp is checked where it enters (finite, in range, increasing, no out-of-place
+    // jump): a huge last stamp once wrapped the grid length to an empty channel.
+    let line_of = |row: usize| row_lines.get(row).copied().unwrap_or(hline + 1);
+    let grid = match (times.len(), text::time_grid(&times)) {
+        (1, _) => text::check_stamp(0, times[0])
+            .map(|()| TimeGrid::Uniform { start: times[0], rate: 1.0, max_error: 0.0 })
+            .map_err(|e| ctx.err(line_of(0), 1, format!("time_s: {e}")))?,
+        (_, Ok(g)) => g,
+        (_, Err(e)) => {
+            let row = e.row().unwrap_or(0);
+            return Err(ctx.err(line_of(row), 1, format!("time_s, data row {}: {e}", row + 1)));
+        }
     };
     let dyn_data = match grid {
         TimeGrid::Uniform { start, rate, .. } => Dynamometer {
@@ -127,8 +131,11 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
             torque: has_torque.then_some(torque),
             label: labels,
         },
-        TimeGrid::Resample { start, rate, len } => {
-            warnings.push(format!("dynamometer time stamps are not uniform; resampled linearly at {rate:.4} Hz"));
+        TimeGrid::Resample { start, rate, len, max_gap } => {
+            warnings.push(format!(
+                "dynamometer time stamps are not uniform; resampled linearly at {rate:.4} Hz, \
+                 samples inside gaps over {max_gap:.4} s marked invalid"
+            ));
             let time = TimeBase::new(Hz(rate), Seconds(start), len);
             let res = |v: &[Vec3]| -> Vec<Vec3> {
                 let comp = |k: usize| -> Vec<f64> { v.iter().map(|x| x[k]).collect() };
@@ -137,9 +144,9 @@ pub fn import_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Result<
                     .map(|i| {
                         let t = time.time(i).0;
                         Vec3::new(
-                            text::interpolate(&times, &x, t),
-                            text::interpolate(&times, &y, t),
-                            text::interpolate(&times, &z, t),
+                            text::interpolate(&times, &x, t, max_gap),
+                            text::interpolate(&times, &y, t, max_gap),
+                            text::interpolate(&times, &z, t, max_gap),
                         )
                     })
                     .collect()

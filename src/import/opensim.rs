@@ -50,7 +50,7 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
     };
     let (rate_col, rate_text) = value_of("DataRate").ok_or_else(|| ctx.err(n3, 1, "no DataRate value"))?;
     let rate = ctx.number(rate_text, n3, rate_col, false)?;
-    if !(rate > 0.0 && rate.is_finite()) {
+    if !(rate > 0.0 && rate <= text::MAX_RATE_HZ) {
         return Err(ctx.err(n3, rate_col, format!("DataRate {rate} is not a positive rate")));
     }
     let (units_col, units) = value_of("Units").ok_or_else(|| ctx.err(n3, 1, "no Units value"))?;
@@ -141,11 +141,16 @@ pub fn import_trc_bytes(bytes: &[u8], path: &Path, _opts: &ImportOptions) -> Res
         warnings.push(format!("TRC header says NumFrames {h}, the file has {} data rows", frames.len()));
     }
     let start = times.first().copied().unwrap_or(0.0);
-    if let Some(TimeGrid::Resample { .. }) = text::time_grid(&times) {
+    // The first stamp is the series' start: finite and in range, or an error at its row.
+    if let Err(e) = text::check_stamp(0, start) {
+        return Err(ctx.err(n5 + 1, 2, e.to_string()));
+    }
+    let grid = text::time_grid(&times);
+    if let Ok(TimeGrid::Resample { .. }) = grid {
         warnings.push(format!(
             "TRC Time column is not uniform at DataRate {rate} Hz; the DataRate grid from the first time is used"
         ));
-    } else if let Some(TimeGrid::Uniform { rate: r, .. }) = text::time_grid(&times)
+    } else if let Ok(TimeGrid::Uniform { rate: r, .. }) = grid
         && (r - rate).abs() > 0.01 * rate
     {
         warnings.push(format!("TRC Time column runs at {r:.3} Hz, header DataRate is {rate} Hz; DataRate used"));
@@ -302,8 +307,10 @@ pub fn import_mot_bytes(
     let ncol = labels.len();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); ncol];
     let mut first_data_line = None;
+    let mut row_lines = Vec::new();
     for &(n, line) in rest {
         first_data_line.get_or_insert(n);
+        row_lines.push(n);
         let fields = text::trim_trailing_empty(text::split_fields(line, delim));
         if fields.len() != ncol {
             return Err(ctx.err(
@@ -333,14 +340,18 @@ pub fn import_mot_bytes(
     }
 
     let times = columns.first().cloned().unwrap_or_default();
-    let grid = text::time_grid(&times).ok_or_else(|| {
-        let bad = times
-            .windows(2)
-            .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-            .map_or(0, |i| i + 1);
-        let line = first_data_line.unwrap_or(label_line) + bad;
-        ctx.err(line, 1, "time column does not increase")
-    })?;
+    let grid = match (rows, text::time_grid(&times)) {
+        // One row: a single sample, at its own time.
+        (1, _) => text::check_stamp(0, times[0])
+            .map(|()| TimeGrid::Uniform { start: times[0], rate: 1.0, max_error: 0.0 })
+            .map_err(|e| ctx.err(first_data_line.unwrap_or(label_line), 1, e.to_string()))?,
+        (_, Ok(g)) => g,
+        (_, Err(e)) => {
+            let row = e.row().unwrap_or(0);
+            let line = row_lines.get(row).copied().unwrap_or(label_line);
+            return Err(ctx.err(line, 1, format!("time column, data row {}: {e}", row + 1)));
+        }
+    };
     let (time, resample) = match grid {
         TimeGrid::Uniform { start, rate, max_error } => {
             if max_error > 1e-9 {
@@ -349,18 +360,19 @@ pub fn import_mot_bytes(
                      used as uniform"
                 ));
             }
-            (TimeBase::new(Hz(rate), Seconds(start), rows), false)
+            (TimeBase::new(Hz(rate), Seconds(start), rows), None)
         }
-        TimeGrid::Resample { start, rate, len } => {
+        TimeGrid::Resample { start, rate, len, max_gap } => {
             warnings.push(format!(
-                "{format} time stamps are not uniform; resampled linearly at {rate:.4} Hz (median step)"
+                "{format} time stamps are not uniform; resampled linearly at {rate:.4} Hz (median step), \
+                 samples inside gaps over {max_gap:.4} s marked invalid"
             ));
-            (TimeBase::new(Hz(rate), Seconds(start), len), true)
+            (TimeBase::new(Hz(rate), Seconds(start), len), Some(max_gap))
         }
     };
     let on_grid = |col: &[f64]| -> Vec<f64> {
-        if resample {
-            (0..time.len).map(|i| text::interpolate(&times, col, time.time(i).0)).collect()
+        if let Some(max_gap) = resample {
+            (0..time.len).map(|i| text::interpolate(&times, col, time.time(i).0, max_gap)).collect()
         } else {
             col.to_vec()
         }

@@ -147,45 +147,144 @@ pub enum TimeGrid {
     /// Uniform within half a sample period: use `start + i / rate` as is. `max_error` is the
     /// largest deviation of a stamp from the grid (rounded stamps give a non-zero value).
     Uniform { start: f64, rate: f64, max_error: f64 },
-    /// Not uniform: resample onto `rate` (from the median step), starting at `start`.
-    Resample { start: f64, rate: f64, len: usize },
+    /// Not uniform: resample onto `rate` (from the median step), starting at `start`. Two
+    /// stamps further apart than `max_gap` seconds are a gap: grid times inside it have no
+    /// sample (see [`interpolate`]).
+    Resample { start: f64, rate: f64, len: usize, max_gap: f64 },
 }
 
-/// Classifies time stamps. `None` when fewer than two stamps, or they do not increase.
+/// Largest time stamp magnitude accepted (s): about 317 years, room for Unix-epoch seconds, and
+/// far below where nanosecond times overflow.
+pub const MAX_TIME_S: f64 = 1e10;
+/// Highest sample rate a time column may imply (Hz).
+pub const MAX_RATE_HZ: f64 = 1e7;
+/// A resampled grid may have at most this many samples per time stamp given: more means one
+/// step of the column is out of all proportion to the others (a damaged or huge stamp).
+const MAX_GRID_PER_STAMP: f64 = 16.0;
+
+/// Why a time column cannot be used; `row` is the index (0-based) of the offending stamp.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TimeGridError {
+    /// Fewer than two stamps.
+    TooFew,
+    NotFinite {
+        row: usize,
+        value: f64,
+    },
+    OutOfRange {
+        row: usize,
+        value: f64,
+    },
+    NotIncreasing {
+        row: usize,
+    },
+    /// The stamps imply a sample rate above [`MAX_RATE_HZ`].
+    RateOutOfRange {
+        rate: f64,
+    },
+    /// One step is so large that the resampled grid would hold more than
+    /// [`MAX_GRID_PER_STAMP`] samples per stamp.
+    Gap {
+        row: usize,
+        step: f64,
+        median: f64,
+    },
+}
+
+impl TimeGridError {
+    /// The offending stamp (0-based), when there is one.
+    pub fn row(&self) -> Option<usize> {
+        match self {
+            TimeGridError::NotFinite { row, .. }
+            | TimeGridError::OutOfRange { row, .. }
+            | TimeGridError::NotIncreasing { row }
+            | TimeGridError::Gap { row, .. } => Some(*row),
+            TimeGridError::TooFew | TimeGridError::RateOutOfRange { .. } => None,
+        }
+    }
+}
+
+impl std::fmt::Display for TimeGridError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TimeGridError::TooFew => write!(f, "fewer than two time stamps"),
+            TimeGridError::NotFinite { value, .. } => write!(f, "time stamp {value} is not a finite number"),
+            TimeGridError::OutOfRange { value, .. } => {
+                write!(f, "time stamp {value} s is out of range (|t| ≤ {MAX_TIME_S:e} s)")
+            }
+            TimeGridError::NotIncreasing { .. } => write!(f, "time stamps do not increase"),
+            TimeGridError::RateOutOfRange { rate } => {
+                write!(f, "time stamps imply {rate:e} Hz, above {MAX_RATE_HZ:e} Hz")
+            }
+            TimeGridError::Gap { step, median, .. } => write!(
+                f,
+                "time stamp jumps by {step} s (the median step is {median} s): a damaged or out-of-place time stamp"
+            ),
+        }
+    }
+}
+
+/// Checks one time stamp (the `row`-th, 0-based): finite and within ±[`MAX_TIME_S`].
+pub fn check_stamp(row: usize, t: f64) -> Result<(), TimeGridError> {
+    if !t.is_finite() {
+        Err(TimeGridError::NotFinite { row, value: t })
+    } else if t.abs() > MAX_TIME_S {
+        Err(TimeGridError::OutOfRange { row, value: t })
+    } else {
+        Ok(())
+    }
+}
+
+/// Classifies time stamps, checking each where it enters: every stamp finite and within
+/// ±[`MAX_TIME_S`], strictly increasing, an implied rate up to [`MAX_RATE_HZ`], and no step so
+/// large that resampling would need more than 16 samples per stamp (a huge last stamp once
+/// wrapped the grid's length to 0 or padded it with interpolated samples across the jump).
 ///
 /// The rate of a uniform column is taken from its span, `(n − 1)/(t_last − t_first)`, not from
 /// the median step: stamps rounded to 1e-4 s at 600 Hz have a median step of 0.0017 s, which
 /// would say 588 Hz.
-pub fn time_grid(times: &[f64]) -> Option<TimeGrid> {
-    let (&first, &last) = (times.first()?, times.last()?);
+pub fn time_grid(times: &[f64]) -> Result<TimeGrid, TimeGridError> {
     let n = times.len();
-    if n < 2 || last.partial_cmp(&first) != Some(std::cmp::Ordering::Greater) || times.iter().any(|t| !t.is_finite()) {
-        return None;
+    if n < 2 {
+        return Err(TimeGridError::TooFew);
     }
-    if times.windows(2).any(|w| w[1] <= w[0]) {
-        return None;
+    for (row, &t) in times.iter().enumerate() {
+        check_stamp(row, t)?;
     }
+    if let Some(i) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(TimeGridError::NotIncreasing { row: i + 1 });
+    }
+    let (first, last) = (times[0], times[n - 1]);
     let rate = (n - 1) as f64 / (last - first);
     let max_error = times.iter().enumerate().map(|(i, &t)| (t - (first + i as f64 / rate)).abs()).fold(0.0, f64::max);
     // Rounded stamps are off the grid by the rounding only; anything beyond a tenth of a
     // period is real jitter or a gap.
     if max_error < 0.1 / rate {
-        return Some(TimeGrid::Uniform { start: first, rate, max_error });
+        if !(rate <= MAX_RATE_HZ) {
+            return Err(TimeGridError::RateOutOfRange { rate });
+        }
+        return Ok(TimeGrid::Uniform { start: first, rate, max_error });
     }
-    let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    steps.sort_by(f64::total_cmp);
-    let median = steps.get((steps.len() - 1) / 2).copied()?;
+    let steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[(sorted.len() - 1) / 2];
     let rate = 1.0 / median;
-    let len = ((last - first) * rate + 1e-6).floor() as usize + 1;
-    // Bounded: the median step is one of the file's steps, so len ≤ span / min step + 1 ≤ …
-    // but a pathological file could have a tiny median; cap at 16 × the stamps given.
-    let len = len.min(n.saturating_mul(16));
-    Some(TimeGrid::Resample { start: first, rate, len })
+    if !(rate <= MAX_RATE_HZ) {
+        return Err(TimeGridError::RateOutOfRange { rate });
+    }
+    let len = ((last - first) * rate + 1e-6).floor() + 1.0;
+    if !(len <= MAX_GRID_PER_STAMP * n as f64) {
+        let (i, &step) = steps.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &median));
+        return Err(TimeGridError::Gap { row: i + 1, step, median });
+    }
+    Ok(TimeGrid::Resample { start: first, rate, len: len as usize, max_gap: 2.0 * median })
 }
 
-/// Linear interpolation of `values` (at `times`, increasing) at `t`; NaN outside the range or
-/// next to a NaN sample.
-pub fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {
+/// Linear interpolation of `values` (at `times`, increasing) at `t`; NaN outside the range,
+/// next to a NaN sample, or strictly inside a gap between two stamps more than `max_gap`
+/// seconds apart: a resampled grid never invents a sample where the input had none.
+pub fn interpolate(times: &[f64], values: &[f64], t: f64, max_gap: f64) -> f64 {
     let i = times.partition_point(|&x| x <= t);
     if i == 0 {
         return f64::NAN;
@@ -200,6 +299,9 @@ pub fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {
     let (Some(&t1), Some(&v1)) = (times.get(i), values.get(i)) else {
         return f64::NAN;
     };
+    if t1 - t0 > max_gap {
+        return f64::NAN;
+    }
     v0 + (v1 - v0) * (t - t0) / (t1 - t0)
 }
 
@@ -216,7 +318,7 @@ mod tests {
     fn rounded_stamps_are_uniform_at_the_span_rate() {
         let times: Vec<f64> = (0..1501).map(|i| (i as f64 / 600.0 * 1e4).round() / 1e4).collect();
         match time_grid(&times) {
-            Some(TimeGrid::Uniform { rate, start, max_error }) => {
+            Ok(TimeGrid::Uniform { rate, start, max_error }) => {
                 assert!((rate - 600.0).abs() < 1e-9);
                 assert_eq!(start, 0.0);
                 assert!(max_error > 0.0 && max_error <= 0.5e-4 + 1e-12);
@@ -231,16 +333,52 @@ mod tests {
         let mut times: Vec<f64> = (0..50).map(|i| i as f64 * 0.01).collect();
         times.extend((0..50).map(|i| 0.54 + i as f64 * 0.01));
         match time_grid(&times) {
-            Some(TimeGrid::Resample { rate, start, len }) => {
+            Ok(TimeGrid::Resample { rate, start, len, max_gap }) => {
                 assert!((rate - 100.0).abs() < 1e-6);
                 assert_eq!(start, 0.0);
                 assert_eq!(len, 104);
+                assert!((max_gap - 0.02).abs() < 1e-9);
             }
             other => panic!("{other:?}"),
         }
         let v: Vec<f64> = times.iter().map(|t| 2.0 * t).collect();
-        assert!((interpolate(&times, &v, 0.515) - 1.03).abs() < 1e-12);
-        assert!(interpolate(&times, &v, -0.1).is_nan());
+        assert!((interpolate(&times, &v, 0.415, 0.02) - 0.83).abs() < 1e-12);
+        assert!(interpolate(&times, &v, -0.1, 0.02).is_nan());
+        // Inside the 0.05 s gap there is no sample: NaN, not a line drawn across it.
+        assert!(interpolate(&times, &v, 0.515, 0.02).is_nan());
+        assert_eq!(interpolate(&times, &v, 0.54, 0.02), 1.08);
+    }
+
+    #[test]
+    fn a_huge_or_bad_stamp_is_an_error_naming_its_row() {
+        let good: Vec<f64> = (0..100).map(|i| i as f64 * 0.01).collect();
+        let with_last = |t: f64| {
+            let mut v = good.clone();
+            v.push(t);
+            v
+        };
+        // Once an integer wrap to an empty grid (1e300) or a grid padded across the jump.
+        for t in [1e300, 1e9, 50.0] {
+            match time_grid(&with_last(t)) {
+                Err(TimeGridError::Gap { row: 100, .. } | TimeGridError::OutOfRange { row: 100, .. }) => {}
+                other => panic!("{t}: {other:?}"),
+            }
+        }
+        assert!(matches!(time_grid(&with_last(f64::INFINITY)), Err(TimeGridError::NotFinite { row: 100, .. })));
+        assert!(matches!(time_grid(&with_last(f64::NAN)), Err(TimeGridError::NotFinite { row: 100, .. })));
+        assert!(matches!(time_grid(&with_last(0.5)), Err(TimeGridError::NotIncreasing { row: 100 })));
+        assert!(matches!(time_grid(&[0.0, 1e-12, 2e-12]), Err(TimeGridError::RateOutOfRange { .. })));
+        assert!(matches!(time_grid(&[0.0]), Err(TimeGridError::TooFew)));
+        // A moderate jump resamples, with the jump's grid points invalid.
+        match time_grid(&with_last(1.5)) {
+            Ok(TimeGrid::Resample { len, max_gap, .. }) => {
+                assert_eq!(len, 151);
+                let v = with_last(1.5);
+                let t = 1.2;
+                assert!(interpolate(&v, &v, t, max_gap).is_nan());
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -156,13 +156,13 @@ fn block_fields(desc: &MessageDescriptor) -> Option<Vec<prost_reflect::FieldDesc
 /// The session start (ns) from the `session` metadata record, if the file has one.
 pub fn session_start(bytes: &[u8], summary: &mcap::Summary) -> Option<u64> {
     let index = summary.metadata_indexes.iter().find(|m| m.name == "session")?;
-    let record = mcap::read::metadata(bytes, index).ok()?;
+    let record = super::read::metadata(bytes, index).ok()?;
     record.metadata.get("start_time_ns")?.parse().ok()
 }
 
 /// Writes `topic` of the MCAP file in `bytes` as CSV to `out`.
 pub fn export_topic<W: Write>(bytes: &[u8], topic: &str, out: W) -> Result<ExportSummary, McapIoError> {
-    let summary = mcap::Summary::read(bytes)?.ok_or_else(|| McapIoError::Invalid {
+    let summary = super::read::summary(bytes)?.ok_or_else(|| McapIoError::Invalid {
         path: None,
         what: "no summary section (file not finished, or written without indexes)".to_string(),
     })?;
@@ -192,7 +192,7 @@ pub fn export_topic<W: Write>(bytes: &[u8], topic: &str, out: W) -> Result<Expor
     let mut table = Table::default();
     let mut first_time = None;
     let mut index = 0u64;
-    for msg in mcap::MessageStream::new(bytes)? {
+    for msg in super::read::messages(bytes) {
         let msg = msg?;
         if msg.channel.id != channel.id {
             continue;

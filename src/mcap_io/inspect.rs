@@ -81,7 +81,7 @@ pub struct FileInfo {
 
 /// Reads the description of an MCAP file.
 pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
-    let summary = mcap::Summary::read(bytes)?.ok_or_else(|| McapIoError::Invalid {
+    let summary = super::read::summary(bytes)?.ok_or_else(|| McapIoError::Invalid {
         path: None,
         what: "no summary section (file not finished, or written without indexes)".to_string(),
     })?;
@@ -96,7 +96,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
     let mut provenance: Option<pb::Provenance> = None;
     let wanted = |t: &str| t == SESSION_TOPIC || t == EVENTS_TOPIC || t == PROVENANCE_TOPIC;
     if summary.channels.values().any(|c| wanted(&c.topic)) {
-        for msg in mcap::MessageStream::new(bytes)? {
+        for msg in super::read::messages(bytes) {
             let msg = msg?;
             let topic = msg.channel.topic.as_str();
             let bad = |e: prost::DecodeError| McapIoError::Decode {

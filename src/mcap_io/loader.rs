@@ -129,7 +129,7 @@ pub(crate) fn for_each_message<E: From<McapIoError>>(
     mut f: impl FnMut(&str, u64, &[u8]) -> Result<(), E>,
 ) -> Result<(), E> {
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
-    for msg in mcap::MessageStream::new(bytes).map_err(McapIoError::from)? {
+    for msg in super::read::messages(bytes) {
         let msg = msg.map_err(McapIoError::from)?;
         let topic = msg.channel.topic.as_str();
         let c = counts.entry(topic.to_string()).or_insert(0);
@@ -261,9 +261,15 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         }
     }
     // Plates and analogs in the order the session record lists them.
-    let order = |topic: &str| rec.series.iter().position(|s| s.topic == topic).unwrap_or(usize::MAX);
+    // One map from topic to position: a per-key scan of the record made loading quadratic in
+    // the channel count (65,534 analog channels of a damaged C3D took minutes).
+    let mut positions: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, s) in rec.series.iter().enumerate() {
+        positions.entry(s.topic.as_str()).or_insert(i);
+    }
+    let order = |topic: &str| positions.get(topic).copied().unwrap_or(usize::MAX);
     let mut plate_list: Vec<(String, PlateAcc)> = plates.into_iter().collect();
-    plate_list.sort_by_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
+    plate_list.sort_by_cached_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
     for (key, acc) in plate_list {
         let topic = format!("{FORCEPLATE_PREFIX}{key}");
         let info = infos.get(topic.as_str());
@@ -276,7 +282,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         session.force_plates.push(acc.into_plate(time, plate_type, corners));
     }
     let mut analog_list: Vec<(String, AnalogAcc)> = analogs.into_iter().collect();
-    analog_list.sort_by_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
+    analog_list.sort_by_cached_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
     for (key, acc) in analog_list {
         let topic = format!("{ANALOG_PREFIX}{key}");
         let description = infos.get(topic.as_str()).and_then(|i| i.names.get(1).cloned()).unwrap_or_default();

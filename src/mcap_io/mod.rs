@@ -7,6 +7,7 @@ pub mod fatigue_channels;
 pub mod inspect;
 pub mod loader;
 pub mod muscle_channels;
+pub mod read;
 pub mod schema;
 pub mod writer;
 
