@@ -237,3 +237,56 @@ fn garbage_never_panics() {
         }
     }
 }
+
+/// The file's lines with the first field of the last data line replaced by `t`.
+fn with_last_time(case: &Case, t: &str) -> (Vec<u8>, usize) {
+    let mut l = lines(&std::fs::read_to_string(&case.file).unwrap());
+    while l.last().is_some_and(|x| x.trim().is_empty()) {
+        l.pop();
+    }
+    let last = l.len();
+    let mut f = split(&l[last - 1], case.delim);
+    f[0] = t.to_string();
+    l[last - 1] = join_fields(&f, case.delim);
+    (join(&l), last)
+}
+
+#[test]
+fn a_huge_or_non_finite_last_time_stamp_is_an_error_at_its_row() {
+    // A huge last stamp once imported with exit 0: as an empty channel (the grid length wrapped
+    // to 0) or as a resampled grid padded with interpolated samples across the jump.
+    for case in cases().into_iter().filter(|c| [dynamo as Importer, mot as Importer].contains(&c.import)) {
+        for t in ["1e300", "9.3e18", "1e9", "5000", "inf", "-inf", "nan"] {
+            let (bytes, last) = with_last_time(&case, t);
+            expect_error(&case, &bytes, &format!("last time {t}"), last, Some(1));
+        }
+    }
+}
+
+#[test]
+fn resampling_marks_samples_inside_a_gap_invalid() {
+    // 0.00 … 0.99 s at 100 Hz with one stamp (row 51) moved, so the grid is resampled, then a
+    // jump to 1.50 s: the grid points between 0.99 and 1.50 s had no sample and must be NaN,
+    // not a line drawn across the gap.
+    let mut csv = String::from("time_s,force_N\n");
+    for i in 0..100 {
+        let t = if i == 50 { 0.503 } else { i as f64 * 0.01 };
+        csv.push_str(&format!("{t},{}\n", 10.0 + i as f64));
+    }
+    csv.push_str("1.5,500\n");
+    let s = dynamometer::import_bytes(csv.as_bytes(), Path::new("gap.csv"), &ImportOptions::default()).unwrap();
+    let d = s.dynamometer.unwrap();
+    assert!((d.time.rate.0 - 100.0).abs() < 1e-6);
+    assert_eq!(d.time.len, 151);
+    for (k, f) in d.force.iter().enumerate() {
+        let t = d.time.time(k).0;
+        if t > 0.99 + 1e-9 && t < 1.5 - 1e-9 {
+            assert!(f.x.is_nan(), "invented sample at {t} s: {}", f.x);
+        } else {
+            assert!(f.x.is_finite(), "lost sample at {t} s");
+        }
+    }
+    assert_eq!(d.force[150].x, 500.0);
+    assert!((d.force[99].x - 109.0).abs() < 1e-9);
+    assert!(s.meta.warnings.iter().any(|w| w.contains("marked invalid")), "{:?}", s.meta.warnings);
+}

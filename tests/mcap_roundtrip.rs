@@ -194,3 +194,109 @@ fn info_reports_channels_subject_events() {
     assert_eq!(m.items, Some(2));
     assert!((info.duration_s - 0.49).abs() < 1e-9);
 }
+
+/// A session of `n` one-second analog channels at 100 Hz.
+fn many_analogs(n: usize) -> Session {
+    let mut s = Session::default();
+    s.meta.start_time_ns = DEFAULT_START_TIME_NS;
+    let time = TimeBase::new(Hz(100.0), Seconds(0.0), 100);
+    for i in 0..n {
+        s.analogs.push(AnalogChannel {
+            name: format!("Channel_{i:05}"),
+            description: String::new(),
+            unit: "V".into(),
+            time,
+            samples: (0..100).map(|k| (i * 100 + k) as f64).collect(),
+        });
+    }
+    s
+}
+
+#[test]
+fn many_analog_channels_load_in_record_order() {
+    // A damaged C3D with ANALOG:USED 65,534 took 6.5 minutes to load: channels were put in the
+    // session record's order by a scan of the record per comparison (now one map; the unit
+    // test `series_positions_are_first_occurrences_and_fast_for_many_channels` times it).
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("many.mcap");
+    let n = 3_000;
+    mcap_io::write_session(&many_analogs(n), &p, vec![]).unwrap();
+    let back = load_file(&p).unwrap().session;
+    assert_eq!(back.analogs.len(), n);
+    // In the record's order, each with its own samples.
+    for (i, a) in back.analogs.iter().enumerate() {
+        assert_eq!(a.name, format!("Channel_{i:05}"));
+        assert_eq!(a.samples[7], (i * 100 + 7) as f64);
+    }
+}
+
+/// An MCAP file with uncompressed chunks (so record lengths inside them sit in the file as
+/// written) holding one 16-byte message on `/t`; and the offset of that message record.
+fn uncompressed_file() -> (Vec<u8>, usize) {
+    let mut out = std::io::Cursor::new(Vec::new());
+    {
+        let mut w = mcap::WriteOptions::new().compression(None).create(&mut out).unwrap();
+        let ch = w.add_channel(0, "/t", "raw", &Default::default()).unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader { channel_id: ch, sequence: 0, log_time: 0, publish_time: 0 },
+            b"0123456789abcdef",
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+    let bytes = out.into_inner();
+    // Opcode 0x05 (message), then its length: 2 + 4 + 8 + 8 header bytes + 16 data bytes.
+    let at = bytes.windows(9).position(|w| w[0] == 0x05 && w[1..] == 38u64.to_le_bytes()).unwrap();
+    (bytes, at)
+}
+
+#[test]
+fn huge_record_lengths_are_errors_naming_the_file() {
+    // A record length set huge once aborted the process ("memory allocation of N bytes
+    // failed", no file named) or indexed past a buffer (exit 101); a flipped byte in a 1.4 MB
+    // file drove memory to 2.1 GB. Every length is now held against what the file can hold.
+    let dir = tempfile::tempdir().unwrap();
+    let (bytes, at) = uncompressed_file();
+    for huge in [u64::MAX, u64::MAX - 8, 1 << 40, 1 << 33, 0x7fff_ffff, 0x1000_0000] {
+        let mut b = bytes.clone();
+        b[at + 1..at + 9].copy_from_slice(&huge.to_le_bytes());
+        let p = dir.path().join(format!("huge-{huge:x}.mcap"));
+        std::fs::write(&p, &b).unwrap();
+        let e = load_file(&p).unwrap_err().to_string();
+        assert!(e.contains(&format!("huge-{huge:x}.mcap")), "{e}");
+        assert!(e.contains("MCAP"), "{e}");
+        // `info` reads the summary (intact here) and the small records: it must return, not abort.
+        let _ = inspect(&b);
+        assert!(export_topic(&b, "/t", Vec::new()).is_err(), "export of length {huge:#x} succeeded");
+    }
+    // Every top-level record of a real session file with its length set huge, or the file cut
+    // there: a clean error each time (the file is zstd-chunked, as biomcap writes it).
+    let p = dir.path().join("ok.mcap");
+    mcap_io::write_session(&synthetic(), &p, vec![]).unwrap();
+    let good = std::fs::read(&p).unwrap();
+    let mut offsets = Vec::new();
+    let mut i = 8;
+    while i + 9 <= good.len() - 8 {
+        offsets.push(i);
+        let len = u64::from_le_bytes(good[i + 1..i + 9].try_into().unwrap()) as usize;
+        i += 9 + len;
+    }
+    assert!(offsets.len() > 5, "{offsets:?}");
+    for &o in &offsets {
+        for huge in [u64::MAX, 1 << 40, 0x7fff_ffff] {
+            let mut b = good.clone();
+            b[o + 1..o + 9].copy_from_slice(&huge.to_le_bytes());
+            let q = dir.path().join("bad.mcap");
+            std::fs::write(&q, &b).unwrap();
+            let _ = inspect(&b);
+            let _ = export_topic(&b, "/markers", Vec::new());
+            if let Err(e) = load_file(&q) {
+                assert!(e.to_string().contains("bad.mcap"), "{e}");
+            }
+        }
+        let q = dir.path().join("cut.mcap");
+        std::fs::write(&q, &good[..o + 5]).unwrap();
+        let e = load_file(&q).unwrap_err().to_string();
+        assert!(e.contains("cut.mcap"), "{e}");
+    }
+}

@@ -46,16 +46,20 @@ struct Group {
     columns: Vec<usize>,
 }
 
-/// One parsed section, values still as text-derived numbers (NaN for empty cells).
+/// One parsed section, values still as text-derived numbers (NaN for empty cells). Component
+/// and unit cells borrow the file's text: a `String` per cell took ~50 bytes for a 2-byte cell,
+/// and a 60 MB export with one very wide component line peaked at 3.2 GB.
 #[derive(Debug)]
-struct Section {
+struct Section<'a> {
     kind: SectionKind,
     /// Line of the section keyword.
     line: usize,
     rate: f64,
     groups: Vec<Group>,
-    components: Vec<String>,
-    units: Vec<String>,
+    /// The component line's cells (`X`, `Fx`, …); a missing cell is `""`.
+    components: Vec<&'a str>,
+    /// The units line's cells, as long as that line is (a missing cell is `""`).
+    units: Vec<&'a str>,
     /// Frame of the first row and its sub frame.
     first_frame: u64,
     first_sub: u64,
@@ -67,7 +71,7 @@ struct Section {
     rows: usize,
 }
 
-impl Section {
+impl Section<'_> {
     fn column(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
         (0..self.rows).map(move |r| self.values.get(r * self.width + c).copied().unwrap_or(f64::NAN))
     }
@@ -122,16 +126,16 @@ pub fn import_bytes(bytes: &[u8], path: &Path, opts: &ImportOptions) -> Result<S
 
 /// Parses the section whose keyword is at `lines[start]`; returns it and the index of the line
 /// after its data.
-fn parse_section(
+fn parse_section<'a>(
     ctx: &Ctx<'_>,
-    lines: &[(usize, &str)],
+    lines: &[(usize, &'a str)],
     start: usize,
     kind: SectionKind,
     delim: char,
     comma_decimal: bool,
-) -> Result<(Section, usize), ParseError> {
+) -> Result<(Section<'a>, usize), ParseError> {
     let keyword_line = lines.get(start).map_or(1, |l| l.0);
-    let get = |k: usize, what: &str| -> Result<(usize, Vec<&str>), ParseError> {
+    let get = |k: usize, what: &str| -> Result<(usize, Vec<&'a str>), ParseError> {
         match lines.get(start + k) {
             Some(&(n, l)) if !text::is_blank(l) || k == 4 => Ok((n, text::split(l, delim))),
             Some(&(n, _)) => Err(ctx.err(n, 1, format!("blank line where the {what} line should be"))),
@@ -156,14 +160,16 @@ fn parse_section(
     if width <= data_col {
         return Err(ctx.err(comp_line, data_col + 1, "no data columns"));
     }
-    let units: Vec<String> = if legacy {
-        vec![String::new(); width]
+    let units: Vec<&'a str> = if legacy {
+        Vec::new()
     } else {
         let (units_line, u) = get(4, "units")?;
         if u.iter().take(data_col).any(|f| !f.is_empty()) || u.get(data_col).is_none_or(|f| f.is_empty()) {
             return Err(ctx.err(units_line, 1, "expected the units line (empty Frame/Sub Frame cells, then units)"));
         }
-        (0..width).map(|c| u.get(c).map_or(String::new(), |s| s.to_string())).collect()
+        let mut u = u;
+        u.truncate(width);
+        u
     };
     let mut groups: Vec<Group> = Vec::new();
     for c in data_col..width {
@@ -176,7 +182,8 @@ fn parse_section(
             return Err(ctx.err(names_line, c + 1, "first data column has no object name"));
         }
     }
-    let components: Vec<String> = (0..width).map(|c| comps.get(c).map_or(String::new(), |s| s.to_string())).collect();
+    let mut components = comps;
+    components.truncate(width);
 
     let mut k = start + if legacy { 4 } else { 5 };
     let mut values = Vec::new();
@@ -357,7 +364,7 @@ fn model_kind(unit: &str) -> (PointKind, String, f64) {
 fn build_session(
     ctx: &Ctx<'_>,
     bytes: &[u8],
-    sections: Vec<Section>,
+    sections: Vec<Section<'_>>,
     opts: &ImportOptions,
 ) -> Result<Session, ParseError> {
     let mut s = Session::default();
@@ -403,7 +410,7 @@ fn build_session(
                         ));
                         continue;
                     };
-                    let unit = sec.units.get(cx).map_or("", String::as_str);
+                    let unit = sec.units.get(cx).copied().unwrap_or("");
                     let scale = if unit.is_empty() {
                         1e-3
                     } else {
@@ -448,12 +455,12 @@ fn build_session(
                     }
                     for (j, trip) in g.columns.chunks(3).enumerate() {
                         let [cx, cy, cz] = trip[..] else { continue };
-                        let unit = sec.units.get(cx).map_or("", String::as_str);
+                        let unit = sec.units.get(cx).copied().unwrap_or("");
                         let (kind, si, scale) = model_kind(unit);
                         let point_name = if g.columns.len() == 3 {
                             name.to_string()
                         } else {
-                            let comp = sec.components.get(cx).map_or("", String::as_str);
+                            let comp = sec.components.get(cx).copied().unwrap_or("");
                             let stem = comp.strip_suffix(['X', 'x']).filter(|s| !s.is_empty());
                             format!("{name}.{}", stem.map_or(j.to_string(), str::to_string))
                         };
@@ -488,7 +495,7 @@ fn device_output(name: &str) -> (&str, &str) {
 /// The Devices section: force plates (a device with `Force`, `Moment` and `CoP` outputs) and
 /// analog channels `<Output>.<Channel>`.
 fn devices(
-    sec: &Section,
+    sec: &Section<'_>,
     time: TimeBase,
     opts: &ImportOptions,
     s: &mut Session,
@@ -522,7 +529,7 @@ fn devices(
             continue;
         };
         let unit_of =
-            |g: &Group| g.columns.first().and_then(|c| sec.units.get(*c)).map_or(String::new(), |u| u.clone());
+            |g: &Group| g.columns.first().and_then(|c| sec.units.get(*c)).map_or(String::new(), |u| u.to_string());
         let mscale = moment_scale(&unit_of(mg)).map_or(1e-3, |m| m.0);
         let pscale = length_scale(&unit_of(pg)).unwrap_or(1e-3);
         let vec_of = |g: &Group, scale: f64| -> Vec<Vec3> {
@@ -557,7 +564,7 @@ fn devices(
         }
         let mut held = Vec::new();
         for &c in &g.columns {
-            let channel = sec.components.get(c).map_or("", String::as_str);
+            let channel = sec.components.get(c).copied().unwrap_or("");
             let name = if channel.is_empty() { out.to_string() } else { format!("{out}.{channel}") };
             let samples: Vec<f64> = sec.column(c).collect();
             if let Some(k) = hold_factor(&samples) {
@@ -566,7 +573,7 @@ fn devices(
             s.analogs.push(AnalogChannel {
                 name,
                 description: g.name.clone(),
-                unit: normalise_unit(sec.units.get(c).map_or("", String::as_str)),
+                unit: normalise_unit(sec.units.get(c).copied().unwrap_or("")),
                 time,
                 samples,
             });

@@ -285,18 +285,20 @@ pub fn time_grid(times: &[f64]) -> Result<TimeGrid, TimeGridError> {
 /// next to a NaN sample, or strictly inside a gap between two stamps more than `max_gap`
 /// seconds apart: a resampled grid never invents a sample where the input had none.
 pub fn interpolate(times: &[f64], values: &[f64], t: f64, max_gap: f64) -> f64 {
+    // A grid time within rounding of a stamp (the grid's `start + k / rate` drifts by ulps) is
+    // that stamp's sample, also at the ends of the span and at the edges of a gap.
+    let near = |x: f64| (t - x).abs() <= 1e-9 * (1.0 + x.abs());
     let i = times.partition_point(|&x| x <= t);
+    if let Some(j) = [i.checked_sub(1), Some(i)].into_iter().flatten().find(|&j| times.get(j).is_some_and(|&x| near(x)))
+    {
+        return values.get(j).copied().unwrap_or(f64::NAN);
+    }
     if i == 0 {
         return f64::NAN;
     }
     let lo = i - 1;
-    let (Some(&t0), Some(&v0)) = (times.get(lo), values.get(lo)) else {
-        return f64::NAN;
-    };
-    if t == t0 {
-        return v0;
-    }
-    let (Some(&t1), Some(&v1)) = (times.get(i), values.get(i)) else {
+    let (Some(&t0), Some(&v0), Some(&t1), Some(&v1)) = (times.get(lo), values.get(lo), times.get(i), values.get(i))
+    else {
         return f64::NAN;
     };
     if t1 - t0 > max_gap {

@@ -261,12 +261,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         }
     }
     // Plates and analogs in the order the session record lists them.
-    // One map from topic to position: a per-key scan of the record made loading quadratic in
-    // the channel count (65,534 analog channels of a damaged C3D took minutes).
-    let mut positions: BTreeMap<&str, usize> = BTreeMap::new();
-    for (i, s) in rec.series.iter().enumerate() {
-        positions.entry(s.topic.as_str()).or_insert(i);
-    }
+    let positions = series_positions(&rec);
     let order = |topic: &str| positions.get(topic).copied().unwrap_or(usize::MAX);
     let mut plate_list: Vec<(String, PlateAcc)> = plates.into_iter().collect();
     plate_list.sort_by_cached_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
@@ -314,6 +309,18 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
     Ok(LoadedFile { session, record, provenance, other_topics: other })
 }
 
+/// Each topic's position in the session record's series list (its first, for a repeated
+/// topic), for putting plates and analogs in the record's order. One map built once: a scan of
+/// the record per sort comparison made loading quadratic in the channel count (a damaged C3D
+/// with `ANALOG:USED` 65,534 took 6.5 minutes in `process`).
+fn series_positions(rec: &pb::Session) -> BTreeMap<&str, usize> {
+    let mut positions = BTreeMap::new();
+    for (i, s) in rec.series.iter().enumerate() {
+        positions.entry(s.topic.as_str()).or_insert(i);
+    }
+    positions
+}
+
 fn meta_from_record(rec: &pb::Session) -> SessionMeta {
     let s = rec.subject.clone().unwrap_or_default();
     SessionMeta {
@@ -353,5 +360,38 @@ fn meta_from_record(rec: &pb::Session) -> SessionMeta {
             .held_object
             .as_ref()
             .map(|h| crate::session::HeldObject { mass: h.mass_kg, segments: h.segments.clone() }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn series_positions_are_first_occurrences_and_fast_for_many_channels() {
+        // 200,000 series: the per-comparison scan this replaced needed ~10^11 string compares.
+        let n = 200_000;
+        let rec = pb::Session {
+            series: (0..n)
+                .rev()
+                .map(|i| pb::SeriesInfo { topic: format!("{ANALOG_PREFIX}{i:06}"), ..Default::default() })
+                .chain(std::iter::once(pb::SeriesInfo {
+                    topic: format!("{ANALOG_PREFIX}{:06}", 5),
+                    ..Default::default()
+                }))
+                .collect(),
+            ..Default::default()
+        };
+        let t0 = std::time::Instant::now();
+        let positions = series_positions(&rec);
+        let mut keys: Vec<String> = (0..n).map(|i| format!("{i:06}")).collect();
+        keys.sort_by_cached_key(|k| {
+            positions.get(format!("{ANALOG_PREFIX}{k}").as_str()).copied().unwrap_or(usize::MAX)
+        });
+        assert!(t0.elapsed().as_secs_f64() < 30.0, "{:?}", t0.elapsed());
+        // The record lists them in reverse; the repeated topic keeps its first position.
+        assert_eq!(keys.first().map(String::as_str), Some("199999"));
+        assert_eq!(keys.last().map(String::as_str), Some("000000"));
+        assert_eq!(positions.get(format!("{ANALOG_PREFIX}{:06}", 5).as_str()), Some(&(n - 1 - 5)));
     }
 }
