@@ -69,3 +69,50 @@ fn every_truncation_of_a_small_file_is_handled() {
         }
     }
 }
+
+/// Sets the first (16-bit integer) value of parameter `group:name` of an Intel C3D in place.
+fn set_u16_parameter(b: &mut [u8], group: &str, name: &str, value: u16) {
+    let start = (usize::from(b[0]) - 1) * 512;
+    let mut i = start + 4;
+    let mut groups = std::collections::HashMap::new();
+    let mut found = None;
+    loop {
+        let nlen = usize::from((b[i] as i8).unsigned_abs());
+        let id = b[i + 1] as i8;
+        if nlen == 0 {
+            break;
+        }
+        let label = String::from_utf8_lossy(&b[i + 2..i + 2 + nlen]).to_uppercase();
+        let off = i + 2 + nlen;
+        let next = i16::from_le_bytes([b[off], b[off + 1]]);
+        if id < 0 {
+            groups.insert(-id, label);
+        } else if label == name && groups.get(&id).map(String::as_str) == Some(group) {
+            assert_eq!(b[off + 2] as i8, 2, "{group}:{name} is not a 16-bit integer");
+            found = Some(off + 4 + usize::from(b[off + 3]));
+        }
+        if next <= 0 {
+            break;
+        }
+        i = off + next as usize;
+    }
+    let at = found.unwrap_or_else(|| panic!("no {group}:{name}"));
+    b[at..at + 2].copy_from_slice(&value.to_le_bytes());
+}
+
+#[test]
+fn an_absurd_analog_channel_count_is_refused_naming_the_parameter() {
+    // ANALOG:USED 32,767 or 65,534 in a damaged file made every declared channel a series:
+    // import memory grew with the count (99 MB for a 1.6 MB file) and `process` ran for minutes.
+    let original = std::fs::read("../shared/data/gait/opensim-core/walking2.c3d").unwrap();
+    let path = Path::new("damaged/walking2.c3d");
+    for used in [32_767u16, 65_534, 16_385] {
+        let mut b = original.clone();
+        set_u16_parameter(&mut b, "ANALOG", "USED", used);
+        let e = import_bytes(&b, path, &ImportOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("walking2.c3d") && e.contains("ANALOG:USED") && e.contains(&used.to_string()), "{e}");
+    }
+    // The count as stored still imports.
+    let s = import_bytes(&original, path, &ImportOptions::default()).unwrap();
+    assert!(!s.force_plates.is_empty());
+}

@@ -300,3 +300,21 @@ fn huge_record_lengths_are_errors_naming_the_file() {
         assert!(e.contains("cut.mcap"), "{e}");
     }
 }
+
+#[test]
+fn rates_and_start_times_are_checked_where_they_enter() {
+    // A flipped byte in a series' rate reached the stages as 1e-300 Hz or NaN, and a resampling
+    // grid was sized from it; now loading names the topic.
+    let dir = tempfile::tempdir().unwrap();
+    for (rate, start) in
+        [(f64::NAN, 0.0), (1e300, 0.0), (-100.0, 0.0), (0.0, 0.0), (1000.0, f64::INFINITY), (1000.0, 1e300)]
+    {
+        let mut s = synthetic();
+        s.analogs[0].time.rate = Hz(rate);
+        s.analogs[0].time.start = Seconds(start);
+        let p = dir.path().join("rate.mcap");
+        mcap_io::write_session(&s, &p, vec![]).unwrap();
+        let e = load_file(&p).unwrap_err().to_string();
+        assert!(e.contains("rate.mcap") && e.contains("/analog/L_RF"), "{rate} {start}: {e}");
+    }
+}

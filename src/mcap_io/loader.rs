@@ -237,17 +237,17 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         what: "no /session record: not a biomcap session file".to_string(),
     })?;
     let infos: BTreeMap<&str, &pb::SeriesInfo> = rec.series.iter().map(|s| (s.topic.as_str(), s)).collect();
-    let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> TimeBase {
+    let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> Result<TimeBase, McapIoError> {
         let info = infos.get(topic);
         let rate = info.map_or(rate, |i| i.rate_hz);
         let start = info.map_or(first.unwrap_or(0.0), |i| i.start_s);
-        TimeBase::new(Hz(rate), Seconds(start), len)
+        check_time_base(topic, rate, start, len)
     };
 
     let mut session = Session { meta: meta_from_record(&rec), ..Session::default() };
     for kind in PointKind::all() {
         if let Some(acc) = points.remove(kind.topic()) {
-            let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames);
+            let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames)?;
             session.points.push(PointSeries {
                 kind,
                 time,
@@ -272,7 +272,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             let c = &i.corners;
             (c.len() == 12).then(|| [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2])))
         });
-        let time = timebase(&topic, acc.first_time, acc.rate, acc.force.len());
+        let time = timebase(&topic, acc.first_time, acc.rate, acc.force.len())?;
         let plate_type = info.map_or(0, |i| u16::try_from(i.plate_type).unwrap_or(0));
         session.force_plates.push(acc.into_plate(time, plate_type, corners));
     }
@@ -285,7 +285,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             name: acc.name,
             description,
             unit: acc.unit,
-            time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len()),
+            time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len())?,
             samples: acc.samples,
         });
     }
@@ -300,13 +300,33 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         );
         let start = d.times.first().copied().unwrap_or(0.0);
         session.dynamometer = Some(Dynamometer {
-            time: TimeBase::new(Hz(rate), Seconds(start), d.times.len()),
+            time: check_time_base(DYNAMOMETER_TOPIC, rate, start, d.times.len())?,
             force: d.force,
             torque: d.has_torque.then_some(d.torque),
             label: d.label,
         });
     }
     Ok(LoadedFile { session, record, provenance, other_topics: other })
+}
+
+/// Highest sample rate a file may state (Hz); far above any capture system.
+pub const MAX_RATE_HZ: f64 = 1e7;
+/// Largest start time a file may state (s from the session start); about 317 years.
+pub const MAX_START_S: f64 = 1e10;
+
+/// A series' time base as the file states it, checked where it enters: a rate that is finite,
+/// not negative, at most [`MAX_RATE_HZ`] and non-zero when there is more than one sample, and a
+/// finite start within ±[`MAX_START_S`]. A flipped byte in a rate once reached the stages as a
+/// rate of 1e-300 Hz or NaN, and a resampling grid was sized from it.
+fn check_time_base(topic: &str, rate: f64, start: f64, len: usize) -> Result<TimeBase, McapIoError> {
+    let bad = |what: String| McapIoError::Invalid { path: None, what: format!("topic {topic}: {what}") };
+    if !(rate.is_finite() && (0.0..=MAX_RATE_HZ).contains(&rate)) || (rate == 0.0 && len > 1) {
+        return Err(bad(format!("sample rate {rate} Hz is out of range (0 < rate ≤ {MAX_RATE_HZ:e} Hz)")));
+    }
+    if !(start.is_finite() && start.abs() <= MAX_START_S) {
+        return Err(bad(format!("start time {start} s is out of range (finite, |t| ≤ {MAX_START_S:e} s)")));
+    }
+    Ok(TimeBase::new(Hz(rate), Seconds(start), len))
 }
 
 /// Each topic's position in the session record's series list (its first, for a repeated

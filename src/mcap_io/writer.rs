@@ -72,7 +72,8 @@ const CHUNK_SIZE: u64 = 4 * 1024 * 1024;
 
 /// Log time of a message: session start plus its time, in ns, clamped to the u64 range.
 pub fn log_time(start_time_ns: u64, t: Seconds) -> u64 {
-    let ns = start_time_ns as i128 + (t.0 * 1e9).round() as i128;
+    // Saturating: a huge or non-finite time must not overflow (a panic in debug builds).
+    let ns = (start_time_ns as i128).saturating_add((t.0 * 1e9).round() as i128);
     ns.clamp(0, u64::MAX as i128) as u64
 }
 

@@ -16,6 +16,11 @@ use crate::import::ImportOptions;
 use crate::session::{self, AnalogChannel, Axis, ForcePlate, PointKind, PointSeries, Session, TimeBase, Vec3, nan3};
 use crate::units::{Hz, Seconds, length_scale, moment_scale, normalise_unit};
 
+/// Most analog channels a C3D may declare in `ANALOG:USED`. High-density EMG systems record a
+/// few hundred; a damaged count (32,767 or 65,534) made every channel a series of its own, and
+/// import memory grew with the count, not with the file (99 MB for a 1.6 MB file).
+pub const MAX_ANALOG_CHANNELS: usize = 16_384;
+
 type LayoutResult = Result<(DataLayout, f64, f64, usize), (&'static str, String)>;
 
 /// Decides the data layout: parameters first, header as fallback, warnings on disagreement.
@@ -76,6 +81,15 @@ pub(super) fn layout(file: &[u8], h: &Header, prm: &Parameters, warnings: &mut V
         None if h.analog_samples_per_frame > 0 => usize::from(h.analog_words_per_frame / h.analog_samples_per_frame),
         None => 0,
     };
+    if analog_channels > MAX_ANALOG_CHANNELS {
+        return Err((
+            "ANALOG:USED",
+            format!(
+                "{analog_channels} analog channels: more than the {MAX_ANALOG_CHANNELS} any capture system \
+                 records (a damaged count?)"
+            ),
+        ));
+    }
     let header_spf = usize::from(h.analog_samples_per_frame);
     let mut point_rate = pf64("POINT", "RATE").filter(|&r| r > 0.0).unwrap_or_else(|| {
         let hr = f64::from(h.frame_rate);
