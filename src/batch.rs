@@ -484,7 +484,7 @@ fn provenance_of(output: &Path) -> Option<BTreeMap<String, String>> {
     let bytes = std::fs::read(output).ok()?;
     let summary = mcap::Summary::read(&bytes).ok()??;
     let index = summary.metadata_indexes.iter().find(|m| m.name == "provenance")?;
-    let record = mcap::read::metadata(&bytes, index).ok()?;
+    let record = crate::mcap_io::read::metadata(&bytes, index).ok()?;
     Some(record.metadata)
 }
 

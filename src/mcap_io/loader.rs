@@ -129,7 +129,7 @@ pub(crate) fn for_each_message<E: From<McapIoError>>(
     mut f: impl FnMut(&str, u64, &[u8]) -> Result<(), E>,
 ) -> Result<(), E> {
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
-    for msg in mcap::MessageStream::new(bytes).map_err(McapIoError::from)? {
+    for msg in super::read::messages(bytes) {
         let msg = msg.map_err(McapIoError::from)?;
         let topic = msg.channel.topic.as_str();
         let c = counts.entry(topic.to_string()).or_insert(0);
@@ -237,17 +237,17 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         what: "no /session record: not a biomcap session file".to_string(),
     })?;
     let infos: BTreeMap<&str, &pb::SeriesInfo> = rec.series.iter().map(|s| (s.topic.as_str(), s)).collect();
-    let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> TimeBase {
+    let timebase = |topic: &str, first: Option<f64>, rate: f64, len: usize| -> Result<TimeBase, McapIoError> {
         let info = infos.get(topic);
         let rate = info.map_or(rate, |i| i.rate_hz);
         let start = info.map_or(first.unwrap_or(0.0), |i| i.start_s);
-        TimeBase::new(Hz(rate), Seconds(start), len)
+        check_time_base(topic, rate, start, len)
     };
 
     let mut session = Session { meta: meta_from_record(&rec), ..Session::default() };
     for kind in PointKind::all() {
         if let Some(acc) = points.remove(kind.topic()) {
-            let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames);
+            let time = timebase(kind.topic(), acc.first_time, 0.0, acc.frames)?;
             session.points.push(PointSeries {
                 kind,
                 time,
@@ -261,9 +261,10 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         }
     }
     // Plates and analogs in the order the session record lists them.
-    let order = |topic: &str| rec.series.iter().position(|s| s.topic == topic).unwrap_or(usize::MAX);
+    let positions = series_positions(&rec);
+    let order = |topic: &str| positions.get(topic).copied().unwrap_or(usize::MAX);
     let mut plate_list: Vec<(String, PlateAcc)> = plates.into_iter().collect();
-    plate_list.sort_by_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
+    plate_list.sort_by_cached_key(|(k, _)| order(&format!("{FORCEPLATE_PREFIX}{k}")));
     for (key, acc) in plate_list {
         let topic = format!("{FORCEPLATE_PREFIX}{key}");
         let info = infos.get(topic.as_str());
@@ -271,12 +272,12 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             let c = &i.corners;
             (c.len() == 12).then(|| [0, 1, 2, 3].map(|k| Vec3::new(c[3 * k], c[3 * k + 1], c[3 * k + 2])))
         });
-        let time = timebase(&topic, acc.first_time, acc.rate, acc.force.len());
+        let time = timebase(&topic, acc.first_time, acc.rate, acc.force.len())?;
         let plate_type = info.map_or(0, |i| u16::try_from(i.plate_type).unwrap_or(0));
         session.force_plates.push(acc.into_plate(time, plate_type, corners));
     }
     let mut analog_list: Vec<(String, AnalogAcc)> = analogs.into_iter().collect();
-    analog_list.sort_by_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
+    analog_list.sort_by_cached_key(|(k, _)| order(&format!("{ANALOG_PREFIX}{k}")));
     for (key, acc) in analog_list {
         let topic = format!("{ANALOG_PREFIX}{key}");
         let description = infos.get(topic.as_str()).and_then(|i| i.names.get(1).cloned()).unwrap_or_default();
@@ -284,7 +285,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
             name: acc.name,
             description,
             unit: acc.unit,
-            time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len()),
+            time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len())?,
             samples: acc.samples,
         });
     }
@@ -299,13 +300,45 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
         );
         let start = d.times.first().copied().unwrap_or(0.0);
         session.dynamometer = Some(Dynamometer {
-            time: TimeBase::new(Hz(rate), Seconds(start), d.times.len()),
+            time: check_time_base(DYNAMOMETER_TOPIC, rate, start, d.times.len())?,
             force: d.force,
             torque: d.has_torque.then_some(d.torque),
             label: d.label,
         });
     }
     Ok(LoadedFile { session, record, provenance, other_topics: other })
+}
+
+/// Highest sample rate a file may state (Hz); far above any capture system.
+pub const MAX_RATE_HZ: f64 = 1e7;
+/// Largest start time a file may state (s from the session start); about 317 years.
+pub const MAX_START_S: f64 = 1e10;
+
+/// A series' time base as the file states it, checked where it enters: a rate that is finite,
+/// not negative, at most [`MAX_RATE_HZ`] and non-zero when there is more than one sample, and a
+/// finite start within ±[`MAX_START_S`]. A flipped byte in a rate once reached the stages as a
+/// rate of 1e-300 Hz or NaN, and a resampling grid was sized from it.
+fn check_time_base(topic: &str, rate: f64, start: f64, len: usize) -> Result<TimeBase, McapIoError> {
+    let bad = |what: String| McapIoError::Invalid { path: None, what: format!("topic {topic}: {what}") };
+    if !(rate.is_finite() && (0.0..=MAX_RATE_HZ).contains(&rate)) || (rate == 0.0 && len > 1) {
+        return Err(bad(format!("sample rate {rate} Hz is out of range (0 < rate ≤ {MAX_RATE_HZ:e} Hz)")));
+    }
+    if !(start.is_finite() && start.abs() <= MAX_START_S) {
+        return Err(bad(format!("start time {start} s is out of range (finite, |t| ≤ {MAX_START_S:e} s)")));
+    }
+    Ok(TimeBase::new(Hz(rate), Seconds(start), len))
+}
+
+/// Each topic's position in the session record's series list (its first, for a repeated
+/// topic), for putting plates and analogs in the record's order. One map built once: a scan of
+/// the record per sort comparison made loading quadratic in the channel count (a damaged C3D
+/// with `ANALOG:USED` 65,534 took 6.5 minutes in `process`).
+fn series_positions(rec: &pb::Session) -> BTreeMap<&str, usize> {
+    let mut positions = BTreeMap::new();
+    for (i, s) in rec.series.iter().enumerate() {
+        positions.entry(s.topic.as_str()).or_insert(i);
+    }
+    positions
 }
 
 fn meta_from_record(rec: &pb::Session) -> SessionMeta {
@@ -347,5 +380,38 @@ fn meta_from_record(rec: &pb::Session) -> SessionMeta {
             .held_object
             .as_ref()
             .map(|h| crate::session::HeldObject { mass: h.mass_kg, segments: h.segments.clone() }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn series_positions_are_first_occurrences_and_fast_for_many_channels() {
+        // 200,000 series: the per-comparison scan this replaced needed ~10^11 string compares.
+        let n = 200_000;
+        let rec = pb::Session {
+            series: (0..n)
+                .rev()
+                .map(|i| pb::SeriesInfo { topic: format!("{ANALOG_PREFIX}{i:06}"), ..Default::default() })
+                .chain(std::iter::once(pb::SeriesInfo {
+                    topic: format!("{ANALOG_PREFIX}{:06}", 5),
+                    ..Default::default()
+                }))
+                .collect(),
+            ..Default::default()
+        };
+        let t0 = std::time::Instant::now();
+        let positions = series_positions(&rec);
+        let mut keys: Vec<String> = (0..n).map(|i| format!("{i:06}")).collect();
+        keys.sort_by_cached_key(|k| {
+            positions.get(format!("{ANALOG_PREFIX}{k}").as_str()).copied().unwrap_or(usize::MAX)
+        });
+        assert!(t0.elapsed().as_secs_f64() < 30.0, "{:?}", t0.elapsed());
+        // The record lists them in reverse; the repeated topic keeps its first position.
+        assert_eq!(keys.first().map(String::as_str), Some("199999"));
+        assert_eq!(keys.last().map(String::as_str), Some("000000"));
+        assert_eq!(positions.get(format!("{ANALOG_PREFIX}{:06}", 5).as_str()), Some(&(n - 1 - 5)));
     }
 }

@@ -8,6 +8,7 @@ pub mod inspect;
 pub mod kind;
 pub mod loader;
 pub mod muscle_channels;
+pub mod read;
 pub mod schema;
 pub mod writer;
 
