@@ -400,6 +400,7 @@ fn export_holds_every_value_of_every_topic_of_a_processed_session() {
     }
     assert!(checked_values > 100_000, "only {checked_values} values checked");
     eprintln!("{} topics, {checked_values} values checked", by_topic.len());
+}
 
 /// A session of `n` one-second analog channels at 100 Hz.
 fn many_analogs(n: usize) -> Session {

@@ -354,7 +354,7 @@ fn per_kg_kinds(sec: &Section) -> Vec<PointKind> {
             continue;
         }
         for &c in &g.columns {
-            let unit = sec.units.get(c).map_or("", String::as_str);
+            let unit = sec.units.get(c).copied().unwrap_or("");
             let (kind, si, scale) = model_kind(unit);
             if ceiling(kind).is_none() || si.ends_with("/kg") {
                 continue;
