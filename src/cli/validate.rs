@@ -40,7 +40,8 @@ pub struct EmgArgs {
     /// Configuration file (TOML); `activation.emg_map` maps EMG channels to muscles.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// `CHANNEL=MUSCLE` or `CHANNEL=side/MUSCLE`, repeatable; after the configuration's entries.
+    /// `CHANNEL=MUSCLE` or `CHANNEL=side/MUSCLE`, repeatable, over the configuration's entries;
+    /// MUSCLE as a channel name would give it (`SOL`, `Tib Ant`, `gluteus_medius`, `L_VL`).
     #[arg(long = "map")]
     pub map: Vec<String>,
 }
