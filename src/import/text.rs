@@ -260,7 +260,7 @@ pub fn time_grid(times: &[f64]) -> Result<TimeGrid, TimeGridError> {
     // Rounded stamps are off the grid by the rounding only; anything beyond a tenth of a
     // period is real jitter or a gap.
     if max_error < 0.1 / rate {
-        if !(rate <= MAX_RATE_HZ) {
+        if rate.is_nan() || rate > MAX_RATE_HZ {
             return Err(TimeGridError::RateOutOfRange { rate });
         }
         return Ok(TimeGrid::Uniform { start: first, rate, max_error });
@@ -270,11 +270,11 @@ pub fn time_grid(times: &[f64]) -> Result<TimeGrid, TimeGridError> {
     sorted.sort_by(f64::total_cmp);
     let median = sorted[(sorted.len() - 1) / 2];
     let rate = 1.0 / median;
-    if !(rate <= MAX_RATE_HZ) {
+    if rate.is_nan() || rate > MAX_RATE_HZ {
         return Err(TimeGridError::RateOutOfRange { rate });
     }
     let len = ((last - first) * rate + 1e-6).floor() + 1.0;
-    if !(len <= MAX_GRID_PER_STAMP * n as f64) {
+    if len.is_nan() || len > MAX_GRID_PER_STAMP * n as f64 {
         let (i, &step) = steps.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &median));
         return Err(TimeGridError::Gap { row: i + 1, step, median });
     }
