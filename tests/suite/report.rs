@@ -5,7 +5,7 @@
 //! muscle sections with the right EMG overlaid. Headless Chromium opens both without errors and
 //! takes a screenshot (skipped, saying so, when `/usr/bin/chromium` is absent).
 
-mod common;
+use crate::common;
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;

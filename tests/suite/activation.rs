@@ -7,7 +7,7 @@
 //! r for each model, the r table is printed (library call and CLI agree), and the output passes
 //! both MCAP checkers.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,7 +3,7 @@
 //! against the bottom-up one at the hips, and the de Leva 1996 segment table against Ae 1992, on
 //! real walking sessions with force plates.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -4,7 +4,7 @@
 //! series would, gaps hold the target and are flagged, `/fatigue/<model>` passes both MCAP
 //! checkers, and the EMG-driven option runs on a real walking session (PiG FlatFoot).
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::process::Command;

@@ -12,8 +12,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-mod opensim_model;
+use crate::common;
+use crate::opensim_model;
 
 use std::collections::BTreeMap;
 

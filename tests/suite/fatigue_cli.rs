@@ -3,11 +3,11 @@
 //! module is compiled into this test until the lead wires it into `main.rs`).
 
 #[allow(dead_code)]
-#[path = "../src/cli/fatigue.rs"]
+#[path = "../../src/cli/fatigue.rs"]
 mod fatigue_cli;
 // `fatigue.rs` writes through its sibling `out` (standard output, output-file rules).
 #[allow(dead_code)]
-#[path = "../src/cli/out.rs"]
+#[path = "../../src/cli/out.rs"]
 mod out;
 
 use biomcap::fatigue::liu::LiuParams;

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
+use crate::common;
 
 use biomcap::mcap_io::{self, export::export_topic, inspect::inspect, load_file};
 use biomcap::session::*;

@@ -4,7 +4,7 @@
 //! named EMG channels give plausible envelopes and the unconnected 'Pin n' inputs are flagged;
 //! both sessions through `process` pass both MCAP checkers (Python and the Foxglove Node stack).
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::process::Command;
