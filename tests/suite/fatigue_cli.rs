@@ -4,7 +4,7 @@
 
 #[allow(dead_code)]
 #[path = "../../src/cli/fatigue.rs"]
-mod fatigue_cli;
+mod cli_fatigue;
 // `fatigue.rs` writes through its sibling `out` (standard output, output-file rules).
 #[allow(dead_code)]
 #[path = "../../src/cli/out.rs"]
@@ -23,10 +23,10 @@ struct Cli {
 
 #[derive(Debug, clap::Subcommand)]
 enum Command {
-    Fatigue(fatigue_cli::FatigueArgs),
+    Fatigue(cli_fatigue::FatigueArgs),
 }
 
-fn parse(args: &[&str]) -> fatigue_cli::FatigueArgs {
+fn parse(args: &[&str]) -> cli_fatigue::FatigueArgs {
     let cli = Cli::try_parse_from(std::iter::once("biomcap").chain(args.iter().copied())).unwrap();
     let Command::Fatigue(a) = cli.command;
     a
@@ -109,13 +109,13 @@ fn cli_predict_writes_svg_and_json() {
         "--svg",
         svg.to_str().unwrap(),
     ]);
-    let out = fatigue_cli::run_to_string(&args).unwrap();
+    let out = cli_fatigue::run_to_string(&args).unwrap();
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["outcome"]["intermittent"]["completed_holds"], 4);
     let svg = std::fs::read_to_string(&svg).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("M_F (fatigued)") && svg.matches("<polyline").count() == 3);
 
-    let text = fatigue_cli::run_to_string(&parse(&[
+    let text = cli_fatigue::run_to_string(&parse(&[
         "fatigue", "predict", "--m0", "319", "--b", "5", "--f", "0.017", "--r", "0.007",
     ]))
     .unwrap();
@@ -125,10 +125,10 @@ fn cli_predict_writes_svg_and_json() {
 #[test]
 fn cli_rejects_bad_arguments() {
     let a = parse(&["fatigue", "predict", "--m0", "300", "--b", "5", "--f", "0.017", "--r", "0.006", "--target", "50"]);
-    let e = fatigue_cli::run_to_string(&a).unwrap_err().to_string();
+    let e = cli_fatigue::run_to_string(&a).unwrap_err().to_string();
     assert!(e.contains("--target 0.5"), "{e}");
     let a = parse(&["fatigue", "predict", "--m0", "-3", "--b", "5", "--f", "0.017", "--r", "0.006"]);
-    assert!(fatigue_cli::run_to_string(&a).is_err());
+    assert!(cli_fatigue::run_to_string(&a).is_err());
     assert!(
         Cli::try_parse_from([
             "biomcap", "fatigue", "predict", "--m0", "1", "--b", "1", "--f", "1", "--r", "1", "--on", "3"
@@ -149,7 +149,7 @@ fn cli_fit_from_csv() {
     }
     std::fs::write(&csv, text).unwrap();
     let svg = dir.path().join("fit.svg");
-    let out = fatigue_cli::run_to_string(&parse(&[
+    let out = cli_fatigue::run_to_string(&parse(&[
         "fatigue",
         "fit",
         "--csv",
@@ -161,11 +161,11 @@ fn cli_fit_from_csv() {
     assert!(out.contains("M0 = 336.0 N") && out.contains("R² = 1.0000"), "{out}");
     assert!(std::fs::read_to_string(&svg).unwrap().contains("measured"));
     let json =
-        fatigue_cli::run_to_string(&parse(&["fatigue", "fit", "--csv", csv.to_str().unwrap(), "--json"])).unwrap();
+        cli_fatigue::run_to_string(&parse(&["fatigue", "fit", "--csv", csv.to_str().unwrap(), "--json"])).unwrap();
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert!((v["params"]["f"].as_f64().unwrap() - 0.021).abs() < 1e-6);
     // A flat CSV is refused with the reason.
     std::fs::write(&csv, "time_s,force_N\n0,5\n1,5\n2,5\n3,5\n4,5\n5,5\n6,5\n7,5\n8,5\n").unwrap();
-    let e = fatigue_cli::run_to_string(&parse(&["fatigue", "fit", "--csv", csv.to_str().unwrap()])).unwrap_err();
+    let e = cli_fatigue::run_to_string(&parse(&["fatigue", "fit", "--csv", csv.to_str().unwrap()])).unwrap_err();
     assert!(format!("{e:#}").contains("flat"), "{e:#}");
 }

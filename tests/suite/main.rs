@@ -2,9 +2,7 @@
 //! `cargo test --test suite AREA::` runs one area (`cargo test --test suite batch::`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-#[allow(dead_code)]
 mod common;
-#[allow(dead_code)]
 mod marker_model_util;
 #[allow(dead_code)]
 mod opensim_model;
