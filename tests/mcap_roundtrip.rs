@@ -268,6 +268,9 @@ fn huge_record_lengths_are_errors_naming_the_file() {
         // `info` reads the summary (intact here) and the small records: it must return, not abort.
         let _ = inspect(&b);
         assert!(export_topic(&b, "/t", Vec::new()).is_err(), "export of length {huge:#x} succeeded");
+        // `report` and `validate emg` read the messages through the same reader.
+        assert!(biomcap::report::read_report_data(&b).is_err(), "report of length {huge:#x}");
+        assert!(biomcap::validate::emg::read_signals(&b).is_err(), "validate emg of length {huge:#x}");
     }
     // Every top-level record of a real session file with its length set huge, or the file cut
     // there: a clean error each time (the file is zstd-chunked, as biomcap writes it).
