@@ -11,11 +11,13 @@
 //!   `biomcap …` and that holds a `provenance` metadata record with `tool = biomcap`. Raw
 //!   imports, C3D, CSV, SVG, HTML and every other file need `--force`, and so does any output of
 //!   the other commands (a report never replaces a derived file unasked); a folder is never
-//!   replaced.
+//!   replaced. One exception: `import` replaces a raw import of exactly the same source files (by
+//!   SHA-256, [`is_import_of`]), which the same files would give again.
 //! - Writing goes to a temporary file in the output's folder, renamed over the output only when
 //!   complete ([`crate::mcap_io::writer::write_bytes_atomically`]): an output appears only whole,
 //!   and a symbolic link at the output path is itself replaced, never the file it points to.
 
+use std::collections::BTreeSet;
 use std::io::{Read as _, Seek as _, SeekFrom};
 use std::path::{Path, PathBuf};
 
@@ -144,15 +146,53 @@ pub fn is_ours(path: &Path) -> bool {
 
 /// [`is_ours`] on a file's bytes.
 pub fn bytes_are_ours(bytes: &[u8]) -> bool {
-    let library_is_ours = match mcap::read::LinearReader::new(bytes).and_then(|mut r| r.next().transpose()) {
-        Ok(Some(mcap::records::Record::Header(h))) => h.library.starts_with("biomcap"),
-        _ => false,
-    };
-    if !library_is_ours {
+    if !library_is_ours(bytes) {
         return false;
     }
     let Ok(Some(summary)) = mcap::Summary::read(bytes) else { return false };
     summary.metadata_indexes.iter().filter(|m| m.name == "provenance").any(|index| {
-        mcap::read::metadata(bytes, index).is_ok_and(|m| m.metadata.get("tool").is_some_and(|t| t == "biomcap"))
+        crate::mcap_io::read::metadata(bytes, index)
+            .is_ok_and(|m| m.metadata.get("tool").is_some_and(|t| t == "biomcap"))
     })
+}
+
+/// Whether `path` is an MCAP file written by `biomcap import` from exactly the files whose
+/// SHA-256 are `sources` (the `source.N.sha256` entries of its `session` metadata record): the
+/// same files imported again give the same session, so `import` may replace it without
+/// `--force` and nothing is lost. A derived file, a link or anything unreadable is not.
+pub fn is_import_of(path: &Path, sources: &BTreeSet<String>) -> bool {
+    let Ok(meta) = std::fs::symlink_metadata(path) else { return false };
+    if !meta.is_file() || meta.len() > MAX_OURS_BYTES {
+        return false;
+    }
+    let Ok(bytes) = std::fs::read(path) else { return false };
+    if bytes.len() < 8 || bytes[..8] != *mcap::MAGIC || !library_is_ours(&bytes) {
+        return false;
+    }
+    let Ok(Some(summary)) = mcap::Summary::read(&bytes) else { return false };
+    let record = |name: &str| {
+        summary
+            .metadata_indexes
+            .iter()
+            .filter(|m| m.name == name)
+            .find_map(|index| crate::mcap_io::read::metadata(&bytes, index).ok())
+    };
+    if record("provenance").is_some() {
+        return false;
+    }
+    let Some(session) = record("session") else { return false };
+    let recorded: BTreeSet<String> = session
+        .metadata
+        .iter()
+        .filter(|(k, _)| k.starts_with("source.") && k.ends_with(".sha256"))
+        .map(|(_, v)| v.clone())
+        .collect();
+    !recorded.is_empty() && recorded == *sources
+}
+
+fn library_is_ours(bytes: &[u8]) -> bool {
+    match mcap::read::LinearReader::new(bytes).and_then(|mut r| r.next().transpose()) {
+        Ok(Some(mcap::records::Record::Header(h))) => h.library.starts_with("biomcap"),
+        _ => false,
+    }
 }

@@ -38,7 +38,12 @@ pub fn run(args: &ImportArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("--cop-threshold must be a non-negative number of newtons, got {}", args.cop_threshold);
     }
     let inputs: Vec<&std::path::Path> = args.inputs.iter().map(PathBuf::as_path).collect();
-    super::out::check(&args.output, &inputs, args.force)?;
+    let same_import = !args.force && args.output.exists() && {
+        let hashes: Option<std::collections::BTreeSet<String>> =
+            inputs.iter().map(|p| std::fs::read(p).ok().map(|b| biomcap::import::sha256_hex(&b))).collect();
+        hashes.is_some_and(|h| biomcap::output::is_import_of(&args.output, &h))
+    };
+    super::out::check(&args.output, &inputs, args.force || same_import)?;
     let opts = ImportOptions { cop_threshold: Newtons(args.cop_threshold) };
     let session = match (args.inputs.as_slice(), &args.offsets) {
         ([one], None) => import_path(one, &opts)?,

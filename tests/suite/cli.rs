@@ -136,9 +136,17 @@ fn no_command_replaces_its_input_and_existing_outputs_need_force() {
     let o = run_in(&["export", "raw.mcap", "--topic", "/markers", "-o", "notes.csv", "--force"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(std::fs::read_to_string(d.join("notes.csv")).unwrap().starts_with("time_s,"));
-    // A raw import is not a derived file: importing over it needs --force.
+    // Importing the same source again replaces its own raw import (same SHA-256: nothing lost);
+    // a raw import of another source, or a derived file, needs --force.
     let o = run_in(&["import", "victim.c3d", "-o", "raw.mcap"]);
+    assert!(o.status.success(), "re-importing the same file: {}", text(&o));
+    let other = d.join("cal.c3d");
+    std::fs::copy(common::data_dir().join("c3d/vicon-pig/PiG_Calibration-FlatFoot-Full.c3d"), &other).unwrap();
+    let before = std::fs::read(d.join("raw.mcap")).unwrap();
+    let o = run_in(&["import", "cal.c3d", "-o", "raw.mcap"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("raw.mcap") && text(&o).contains("--force"), "{}", text(&o));
+    assert_eq!(std::fs::read(d.join("raw.mcap")).unwrap(), before, "another source's import replaced it");
     let o = run_in(&["import", "victim.c3d", "-o", "raw.mcap", "--force"]);
     assert!(o.status.success(), "{}", text(&o));
 
@@ -148,6 +156,8 @@ fn no_command_replaces_its_input_and_existing_outputs_need_force() {
     assert!(o.status.success(), "{}", text(&o));
     let o = run_in(&[&["process", "raw.mcap", "-o", "d.mcap"][..], &stages].concat());
     assert!(o.status.success(), "re-running process over its own output: {}", text(&o));
+    let o = run_in(&["import", "victim.c3d", "-o", "d.mcap"]);
+    assert_eq!(o.status.code(), Some(1), "import over a derived file: {}", text(&o));
     std::fs::copy(sample(), d.join("other.c3d")).unwrap();
     let o = run_in(&[&["process", "raw.mcap", "-o", "other.c3d"][..], &stages].concat());
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
