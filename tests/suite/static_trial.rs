@@ -75,12 +75,11 @@ fn rajagopal_walk_processes_with_its_static_trial() {
 }
 
 /// A Schreiber–Moissenet walk (ISB anatomical landmarks, `gait/schreiber-moissenet-2019/`):
-/// imported and processed with nothing configured but the subject's static trial and a body
-/// mass (the subject data layout of these files is read elsewhere; 70 kg is a plausible adult
-/// mass: what is checked here is that every default stage runs, not the size of the loads).
-/// Before the `isb-landmarks` model the markers fitted no model and every stage after
-/// `kinematics` was skipped.
-fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
+/// imported and processed with nothing configured but the subject's static trial: the body mass
+/// is the file's (`SUBJECT:LABELS`/`VALUES`/`UNITS`, `weight` in kg), recorded in the output's
+/// subject. Before the `isb-landmarks` model the markers fitted no model and every stage after
+/// `kinematics` was skipped; before the `SUBJECT` group was read, the stages needing a mass were.
+fn schreiber_walk_runs_every_stage(subject: &str, trial: &str, file_mass_kg: f64) {
     let dir = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_biomcap");
     let g = |f: &str| common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{f}"));
@@ -92,7 +91,7 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
     std::fs::write(
         &config,
         format!(
-            "[kinematics]\nstatic_trial = {:?}\n[subject]\nbody_mass_kg = 70.0\n",
+            "[kinematics]\nstatic_trial = {:?}\n",
             g(&format!("{subject}_ST.c3d")).to_string_lossy()
         ),
     )
@@ -120,26 +119,29 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
             "/fatigue/static_optimisation",
         ],
     );
+    let used = biomcap::mcap_io::loader::load_file(&out).unwrap().session.meta.subject.body_mass;
+    assert_eq!(used, Some(file_mass_kg), "{text}");
+    assert!(!text.contains("body mass from the plates"), "{text}");
 }
 
 #[test]
 fn schreiber_2014001_c4_05_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014001", "2014001_C4_05");
+    schreiber_walk_runs_every_stage("2014001", "2014001_C4_05", 67.0);
 }
 
 #[test]
 fn schreiber_2014001_c5_01_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014001", "2014001_C5_01");
+    schreiber_walk_runs_every_stage("2014001", "2014001_C5_01", 67.0);
 }
 
 #[test]
 fn schreiber_2014004_c4_02_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014004", "2014004_C4_02");
+    schreiber_walk_runs_every_stage("2014004", "2014004_C4_02", 72.5);
 }
 
 #[test]
 fn schreiber_2014004_c5_01_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014004", "2014004_C5_01");
+    schreiber_walk_runs_every_stage("2014004", "2014004_C5_01", 72.5);
 }
 
 /// The normative curve (mean of the band) of one joint's sagittal angle, 51 points over the
