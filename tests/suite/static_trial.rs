@@ -384,3 +384,66 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         rs.iter().filter(|(n, r)| *r < if n.ends_with("knee") { 0.8 } else { 0.9 }).collect();
     assert!(low.is_empty(), "{low:?}");
 }
+
+/// Every biomechZoo walk (`gait/biomechzoo/`: Plug-in Gait full body, children, progression
+/// along ±Y, one plate loaded in some turns, clinical EMG names, half the EMG channels floating
+/// or saturated) imported and processed with nothing configured but the subject's static trial
+/// (`Static/`, the calibration trial of each subject): every default stage runs to `fatigue`,
+/// none is skipped, and the body mass used is the one the file's `PROCESSING` group holds.
+#[test]
+fn biomechzoo_walks_run_every_stage_with_only_the_static_trial() {
+    let bin = env!("CARGO_BIN_EXE_biomcap");
+    // (subject, static trial, walks, the PROCESSING body mass in kg)
+    let subjects = [
+        ("HC002D", "HC002D02", ["Straight/HC002D06", "Turn/HC002D25"], 32.1),
+        ("HC030A", "HC030A01", ["Straight/HC030A05", "Turn/HC030A22"], 45.8),
+        ("HC032A", "HC032A01", ["Straight/HC032A03", "Turn/HC032A18"], 60.3),
+        ("HC036A", "HC036A01", ["Straight/HC036A10", "Turn/HC036A23"], 33.0),
+    ];
+    for (subject, static_trial, walks, mass) in subjects {
+        let g = |f: &str| common::data(&format!("gait/biomechzoo/{subject}/{f}.c3d"));
+        for walk in walks {
+            let dir = tempfile::tempdir().unwrap();
+            let raw = dir.path().join("walk.mcap");
+            let out = dir.path().join("walk.derived.mcap");
+            let o = Command::new(bin).arg("import").arg(g(walk)).arg("-o").arg(&raw).output().unwrap();
+            assert!(o.status.success(), "{walk}: {}", String::from_utf8_lossy(&o.stderr));
+            let config = dir.path().join("walk.toml");
+            let st = g(&format!("Static/{static_trial}"));
+            std::fs::write(&config, format!("[kinematics]\nstatic_trial = {:?}\n", st.to_string_lossy())).unwrap();
+            let o = Command::new(bin)
+                .arg("process")
+                .arg(&raw)
+                .arg("-o")
+                .arg(&out)
+                .arg("--config")
+                .arg(&config)
+                .output()
+                .unwrap();
+            let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+            assert!(o.status.success(), "{walk}: {text}");
+            assert!(text.contains("marker model plug-in-gait-full"), "{walk}: {text}");
+            assert!(!text.lines().any(|l| l.starts_with("warning:") && l.contains(": skipped: ")), "{walk}: {text}");
+            let ran = text.lines().find(|l| l.contains("(stages: ")).unwrap_or_default();
+            for stage in
+                ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "activation", "fatigue", "emg"]
+            {
+                assert!(ran.contains(stage), "{walk}: stage {stage} did not run: {ran}");
+            }
+            common::check_both(
+                &out,
+                &[
+                    "/kinematics/joints",
+                    "/kinetics/joints",
+                    "/muscles/force/coordination_control",
+                    "/muscles/activation/static_optimisation",
+                    "/fatigue/coordination_control",
+                    "/fatigue/static_optimisation",
+                    "/emg/envelope",
+                ],
+            );
+            let used = biomcap::mcap_io::loader::load_file(&out).unwrap().session.meta.subject.body_mass;
+            assert!(used.is_some_and(|m| (m - mass).abs() < 1e-4), "{walk}: mass {used:?}, file {mass}");
+        }
+    }
+}
