@@ -22,6 +22,7 @@ pub mod report;
 pub mod session;
 pub mod signal;
 pub mod stages;
+pub mod subject_estimate;
 pub mod synth;
 pub mod units;
 pub mod validate;

@@ -176,7 +176,17 @@ pub fn run_stages_on(
 ) -> Result<PipelineRun, ProcessError> {
     let mut warnings = check_subject(&mut session.meta.subject, &config.subject);
     config.check_for_session(session).map_err(|source| ProcessError::Config { path: Default::default(), source })?;
-    let seed = Derived { emg_mvc: load_mvc(config)?, static_markers: load_static(config)?, ..Derived::default() };
+    let emg_mvc = load_mvc(config)?;
+    let static_session = load_static_session(config)?;
+    let static_markers = static_session.as_ref().and_then(|s| s.markers().cloned());
+    warnings.extend(estimate_missing_subject(
+        session,
+        static_session.as_ref(),
+        static_markers.as_ref(),
+        config,
+        registry,
+    ));
+    let seed = Derived { emg_mvc, static_markers, ..Derived::default() };
     let mut run = crate::pipeline::run_seeded(session, seed, config, registry, strict)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
     warnings.append(&mut run.warnings);
@@ -209,6 +219,13 @@ fn read_session(path: &Path) -> Result<Session, String> {
 
 /// The markers of `kinematics.static_trial`, when configured and the stage `kinematics` runs.
 pub fn load_static(config: &Config) -> Result<Option<crate::session::PointSeries>, ProcessError> {
+    Ok(load_static_session(config)?.and_then(|s| s.markers().cloned()))
+}
+
+/// The session of `kinematics.static_trial` (its markers, and its plates for the body mass),
+/// when configured and the stage `kinematics` runs; an error when it cannot be read or has no
+/// marker trajectories.
+pub fn load_static_session(config: &Config) -> Result<Option<Session>, ProcessError> {
     let path = config.kinematics.static_trial.trim();
     if path.is_empty() || !config.stages.iter().any(|s| s == "kinematics") {
         return Ok(None);
@@ -216,7 +233,88 @@ pub fn load_static(config: &Config) -> Result<Option<crate::session::PointSeries
     let p = Path::new(path);
     let bad = |what: String| ProcessError::StaticTrial { path: p.to_path_buf(), what };
     let session = read_session(p).map_err(bad)?;
-    session.markers().cloned().map(Some).ok_or_else(|| bad("has no marker trajectories".into()))
+    if session.markers().is_none() {
+        return Err(bad("has no marker trajectories".into()));
+    }
+    Ok(Some(session))
+}
+
+/// Fills in the body mass and height when neither the file nor the configuration gives them,
+/// from the recording, and returns a warning for each value estimated (what it is, where it came
+/// from, the key that sets a measured one). The estimates go into the session's subject, so the
+/// output's session record carries them and every stage uses them.
+///
+/// Body mass, in this order: quiet standing on the static trial's plates
+/// ([`crate::subject_estimate::mass_from_quiet_standing`]); else, in the walk itself, one
+/// complete stance impulse per foot over the stride time
+/// ([`crate::validate::grf::body_mass_from_walk`], after a `kinematics`-only pass). Only when a
+/// stage that needs it (`kinetics`, `grf_estimate`) is configured. Height: from the static
+/// trial's head or C7 markers ([`crate::subject_estimate::height_from_static`]).
+pub fn estimate_missing_subject(
+    session: &mut Session,
+    static_session: Option<&Session>,
+    static_markers: Option<&crate::session::PointSeries>,
+    config: &Config,
+    registry: &[&dyn Stage],
+) -> Vec<String> {
+    use crate::subject_estimate::{height_from_static, mass_from_quiet_standing};
+    let mut warnings = Vec::new();
+    let static_path = config.kinematics.static_trial.trim();
+    let needs_mass = config.stages.iter().any(|s| s == "kinetics" || s == "grf_estimate");
+    if session.meta.subject.body_mass.is_none() && needs_mass {
+        let from_static = static_session.and_then(mass_from_quiet_standing);
+        if let Some(q) = from_static {
+            session.meta.subject.body_mass = Some(q.mass_kg);
+            warnings.push(format!(
+                "subject.body_mass_kg: none in the file or the configuration; {:.1} kg estimated from the plates: \
+                 quiet standing in the static trial {static_path} (mean vertical force / g over its steadiest second, \
+                 {:.2}–{:.2} s, {} plate(s)); set subject.body_mass_kg to use a measured mass",
+                q.mass_kg, q.start_s, q.end_s, q.plates
+            ));
+        } else if !session.force_plates.is_empty() && session.markers().is_some() {
+            let mut c = config.clone();
+            c.stages = vec!["kinematics".into()];
+            let seed = Derived { static_markers: static_markers.cloned(), ..Derived::default() };
+            let segments =
+                crate::pipeline::run_seeded(session, seed, &c, registry, false).ok().and_then(|r| r.derived.segments);
+            let estimate = segments.map(|s| crate::validate::grf::body_mass_from_walk(session, &s, config));
+            match estimate {
+                Some(Ok(Some(m))) => {
+                    session.meta.subject.body_mass = Some(m);
+                    warnings.push(format!(
+                        "subject.body_mass_kg: none in the file or the configuration; {m:.1} kg estimated from \
+                         the plates: one complete stance impulse per foot over the stride time in this walk; set \
+                         subject.body_mass_kg to use a measured mass"
+                    ));
+                }
+                Some(Ok(None)) => warnings.push(
+                    "subject.body_mass_kg: none in the file or the configuration, and the plates hold no quiet \
+                     standing in a static trial nor a complete stance per foot to estimate it; set \
+                     subject.body_mass_kg"
+                        .into(),
+                ),
+                Some(Err(e)) => warnings.push(format!(
+                    "subject.body_mass_kg: none in the file or the configuration, and it could not be estimated \
+                     from the plates ({e}); set subject.body_mass_kg"
+                )),
+                None => {}
+            }
+        }
+    }
+    if session.meta.subject.height.is_none() {
+        let vertical = static_session.map_or(session.meta.lab.vertical, |s| s.meta.lab.vertical);
+        if let Some(h) = static_markers.and_then(|m| height_from_static(m, vertical)) {
+            session.meta.subject.height = Some(h.height_m);
+            warnings.push(format!(
+                "subject.height_m: none in the file or the configuration; {:.3} m estimated from the static trial \
+                 {static_path}: {} ({}); set subject.height_m to use a measured height",
+                h.height_m,
+                h.source.describe(),
+                h.markers.join(", ")
+            ));
+        }
+    }
+    warnings
 }
 
 /// The MVC maxima of `emg.mvc_session` (an MCAP session, or any file `import_path` reads), when

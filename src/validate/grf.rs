@@ -321,6 +321,42 @@ pub enum GrfValidationError {
     Missing(String),
 }
 
+/// [`body_mass_from_plates`] over a walk: the stride time is the mean of every side's
+/// touch-down to touch-down interval; the estimate's directions come from a probe estimate at
+/// 70 kg (the mass does not change them). `None` without a complete stance per foot or a stride.
+fn walk_mass(
+    session: &crate::session::Session,
+    segments: &[crate::body::marker_model::SegmentFrames],
+    events: &crate::gait::events::GaitEvents,
+    measured: &[Vec<Option<Wrench>>; 2],
+    config: &crate::pipeline::Config,
+) -> Result<Option<f64>, crate::pipeline::StageError> {
+    use crate::gait::events::EventKind;
+    let probe = crate::stages::grf_estimate::estimate_grf(session, segments, events, config, 70.0)?;
+    let mut strides = Vec::new();
+    for side in [Side::Left, Side::Right] {
+        let td: Vec<f64> =
+            events.events.iter().filter(|e| e.side == side && e.kind == EventKind::TouchDown).map(|e| e.time).collect();
+        strides.extend(td.windows(2).map(|w| w[1] - w[0]));
+    }
+    let stride = strides.iter().sum::<f64>() / strides.len().max(1) as f64;
+    Ok(body_mass_from_plates(measured, &probe, stride).filter(|m| m.is_finite() && *m > 0.0))
+}
+
+/// Body mass from a walk's plates (one complete stance impulse per foot over the stride time,
+/// [`body_mass_from_plates`]), for a session without one: `segments` from the `kinematics`
+/// stage. `Ok(None)` when the plates hold no complete stance per foot; an error when the gait
+/// events or the plates' feet cannot be found.
+pub fn body_mass_from_walk(
+    session: &crate::session::Session,
+    segments: &[crate::body::marker_model::SegmentFrames],
+    config: &crate::pipeline::Config,
+) -> Result<Option<f64>, String> {
+    let events = crate::stages::grf_estimate::gait_events(session, segments, config).map_err(|e| e.to_string())?;
+    let measured = measured_feet(session, segments, config)?;
+    walk_mass(session, segments, &events, &measured, config).map_err(|e| e.to_string())
+}
+
 /// Runs kinematics, gait events and the estimate over `session` with `config`, and validates
 /// against its plates. Body mass: the session's, else from the plates
 /// ([`body_mass_from_plates`], returned as the second value `true`).
@@ -328,7 +364,6 @@ pub fn validate_session(
     session: &crate::session::Session,
     config: &crate::pipeline::Config,
 ) -> Result<(GrfValidation, bool), GrfValidationError> {
-    use crate::gait::events::EventKind;
     use crate::stages::grf_estimate::{estimate_grf, gait_events};
     let mut c = config.clone();
     c.stages = vec!["kinematics".into()];
@@ -346,25 +381,11 @@ pub fn validate_session(
     let (mass, from_plates) = match session.meta.subject.body_mass {
         Some(m) => (m, false),
         None => {
-            let probe = estimate_grf(session, &segments, &events, config, 70.0)?;
-            let mut strides = Vec::new();
-            for side in [Side::Left, Side::Right] {
-                let td: Vec<f64> = events
-                    .events
-                    .iter()
-                    .filter(|e| e.side == side && e.kind == EventKind::TouchDown)
-                    .map(|e| e.time)
-                    .collect();
-                strides.extend(td.windows(2).map(|w| w[1] - w[0]));
-            }
-            let stride = strides.iter().sum::<f64>() / strides.len().max(1) as f64;
-            let m = body_mass_from_plates(&measured, &probe, stride).filter(|m| m.is_finite() && *m > 0.0).ok_or_else(
-                || {
-                    GrfValidationError::Missing(
-                        "no body mass, and the plates hold no complete stance per foot to infer it".into(),
-                    )
-                },
-            )?;
+            let m = walk_mass(session, &segments, &events, &measured, config)?.ok_or_else(|| {
+                GrfValidationError::Missing(
+                    "no body mass, and the plates hold no complete stance per foot to infer it".into(),
+                )
+            })?;
             (m, true)
         }
     };

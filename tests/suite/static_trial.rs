@@ -90,10 +90,7 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str, file_mass_kg: f64
     let config = dir.path().join("walk.toml");
     std::fs::write(
         &config,
-        format!(
-            "[kinematics]\nstatic_trial = {:?}\n",
-            g(&format!("{subject}_ST.c3d")).to_string_lossy()
-        ),
+        format!("[kinematics]\nstatic_trial = {:?}\n", g(&format!("{subject}_ST.c3d")).to_string_lossy()),
     )
     .unwrap();
     let o =
@@ -446,4 +443,68 @@ fn biomechzoo_walks_run_every_stage_with_only_the_static_trial() {
             assert!(used.is_some_and(|m| (m - mass).abs() < 1e-4), "{walk}: mass {used:?}, file {mass}");
         }
     }
+}
+
+/// A biomechZoo session read with its body mass and height removed (as files of many labs come),
+/// processed with `config`: the run, and the subject it used.
+fn biomechzoo_without_subject(
+    walk: &str,
+    config: &biomcap::pipeline::Config,
+) -> (biomcap::pipeline::PipelineRun, biomcap::session::Subject) {
+    let path = common::data(&format!("gait/biomechzoo/HC030A/{walk}.c3d"));
+    let mut session = biomcap::import::import_path(&path, &biomcap::import::ImportOptions::default()).unwrap();
+    session.meta.subject.body_mass = None;
+    session.meta.subject.height = None;
+    let registry = biomcap::stages::registry();
+    let run = biomcap::process::run_stages_on(&mut session, config, &registry, false).unwrap();
+    (run, session.meta.subject)
+}
+
+/// A walk without a body mass and without a static trial: the mass is one complete stance
+/// impulse per foot over the stride time, with a warning saying so, and `kinetics` runs. The
+/// file's own mass (`PROCESSING`, 45.8 kg, removed here) is the known answer. Before, `kinetics`
+/// and every stage after it were skipped for want of a mass.
+#[test]
+fn walk_without_a_mass_takes_it_from_its_plates() {
+    let config = biomcap::pipeline::Config::default();
+    let (run, subject) = biomechzoo_without_subject("Straight/HC030A05", &config);
+    let text = run.warnings.join("\n");
+    let mass = subject.body_mass.unwrap_or_default();
+    println!("walk estimate {mass:.2} kg\n{text}");
+    assert!((mass - 45.8).abs() < 0.08 * 45.8, "{mass} kg against 45.8 kg\n{text}");
+    assert!(
+        run.warnings.iter().any(|w| w.starts_with("subject.body_mass_kg:")
+            && w.contains("from the plates")
+            && w.contains("stance impulse per foot")),
+        "{text}"
+    );
+    assert!(run.stages.contains(&"kinetics") && run.stages.contains(&"fatigue"), "{:?}\n{text}", run.stages);
+    // Without a static trial the height stays unknown.
+    assert_eq!(subject.height, None);
+}
+
+/// A walk without body mass or height, with its static trial: the mass from quiet standing on
+/// the static trial's plate (mean vertical force / g over the steadiest second), the height from
+/// its head markers, each with a warning naming the static trial. Known answers: the file's
+/// `PROCESSING` mass (45.8 kg) and height (1.48 m), removed here.
+#[test]
+fn static_trial_gives_the_mass_from_quiet_standing_and_the_height_from_its_markers() {
+    let st = common::data("gait/biomechzoo/HC030A/Static/HC030A01.c3d");
+    let config = biomcap::pipeline::Config::from_toml(
+        &format!("[kinematics]\nstatic_trial = {:?}\n", st.to_string_lossy()),
+        "walk.toml",
+    )
+    .unwrap();
+    let (run, subject) = biomechzoo_without_subject("Straight/HC030A05", &config);
+    let text = run.warnings.join("\n");
+    let (mass, height) = (subject.body_mass.unwrap_or_default(), subject.height.unwrap_or_default());
+    println!("static estimates {mass:.2} kg, {height:.3} m\n{text}");
+    assert!((mass - 45.8).abs() < 0.03 * 45.8, "{mass} kg against 45.8 kg\n{text}");
+    assert!((height - 1.48).abs() < 0.03, "{height} m against 1.48 m\n{text}");
+    let says = |key: &str, what: &str| {
+        run.warnings.iter().any(|w| w.starts_with(key) && w.contains(what) && w.contains("HC030A01.c3d"))
+    };
+    assert!(says("subject.body_mass_kg:", "quiet standing"), "{text}");
+    assert!(says("subject.height_m:", "head-band"), "{text}");
+    assert!(run.stages.contains(&"kinetics") && run.stages.contains(&"fatigue"), "{:?}\n{text}", run.stages);
 }
