@@ -508,3 +508,58 @@ fn static_trial_gives_the_mass_from_quiet_standing_and_the_height_from_its_marke
     assert!(says("subject.height_m:", "head-band"), "{text}");
     assert!(run.stages.contains(&"kinetics") && run.stages.contains(&"fatigue"), "{:?}\n{text}", run.stages);
 }
+
+/// Height from a static trial's C7 marker where there are no head markers (the ISB set of the
+/// Schreiber–Moissenet `_ST` trials: `CV7`), against the height the walks' `SUBJECT` group
+/// records (1.655 and 1.77 m); and from the head band on every biomechZoo static trial against
+/// its `PROCESSING` height.
+#[test]
+fn height_from_static_markers_matches_the_recorded_heights() {
+    use biomcap::subject_estimate::{HeightSource, height_from_static};
+    let cases = [
+        (
+            "gait/schreiber-moissenet-2019/2014001/2014001_ST.c3d",
+            "gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d",
+            HeightSource::C7,
+        ),
+        (
+            "gait/schreiber-moissenet-2019/2014004/2014004_ST.c3d",
+            "gait/schreiber-moissenet-2019/2014004/2014004_C4_02.c3d",
+            HeightSource::C7,
+        ),
+        (
+            "gait/biomechzoo/HC002D/Static/HC002D02.c3d",
+            "gait/biomechzoo/HC002D/Static/HC002D02.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC030A/Static/HC030A01.c3d",
+            "gait/biomechzoo/HC030A/Static/HC030A01.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC032A/Static/HC032A01.c3d",
+            "gait/biomechzoo/HC032A/Static/HC032A01.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC036A/Static/HC036A01.c3d",
+            "gait/biomechzoo/HC036A/Static/HC036A01.c3d",
+            HeightSource::HeadBand,
+        ),
+    ];
+    let opts = biomcap::import::ImportOptions::default();
+    for (static_trial, recorded, source) in cases {
+        let st = biomcap::import::import_path(&common::data(static_trial), &opts).unwrap();
+        let want = biomcap::import::import_path(&common::data(recorded), &opts).unwrap().meta.subject.height.unwrap();
+        let h = height_from_static(st.markers().unwrap(), st.meta.lab.vertical).unwrap();
+        println!(
+            "{static_trial}: {:.3} m from {:?} ({}), recorded {want:.3} m",
+            h.height_m,
+            h.source,
+            h.markers.join(", ")
+        );
+        assert_eq!(h.source, source, "{static_trial}");
+        assert!((h.height_m - want).abs() < 0.03, "{static_trial}: {:.3} m against {want:.3} m", h.height_m);
+    }
+}
