@@ -75,12 +75,11 @@ fn rajagopal_walk_processes_with_its_static_trial() {
 }
 
 /// A Schreiber–Moissenet walk (ISB anatomical landmarks, `gait/schreiber-moissenet-2019/`):
-/// imported and processed with nothing configured but the subject's static trial and a body
-/// mass (the subject data layout of these files is read elsewhere; 70 kg is a plausible adult
-/// mass: what is checked here is that every default stage runs, not the size of the loads).
-/// Before the `isb-landmarks` model the markers fitted no model and every stage after
-/// `kinematics` was skipped.
-fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
+/// imported and processed with nothing configured but the subject's static trial: the body mass
+/// is the file's (`SUBJECT:LABELS`/`VALUES`/`UNITS`, `weight` in kg), recorded in the output's
+/// subject. Before the `isb-landmarks` model the markers fitted no model and every stage after
+/// `kinematics` was skipped; before the `SUBJECT` group was read, the stages needing a mass were.
+fn schreiber_walk_runs_every_stage(subject: &str, trial: &str, file_mass_kg: f64) {
     let dir = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_biomcap");
     let g = |f: &str| common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{f}"));
@@ -91,10 +90,7 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
     let config = dir.path().join("walk.toml");
     std::fs::write(
         &config,
-        format!(
-            "[kinematics]\nstatic_trial = {:?}\n[subject]\nbody_mass_kg = 70.0\n",
-            g(&format!("{subject}_ST.c3d")).to_string_lossy()
-        ),
+        format!("[kinematics]\nstatic_trial = {:?}\n", g(&format!("{subject}_ST.c3d")).to_string_lossy()),
     )
     .unwrap();
     let o =
@@ -120,26 +116,29 @@ fn schreiber_walk_runs_every_stage(subject: &str, trial: &str) {
             "/fatigue/static_optimisation",
         ],
     );
+    let used = biomcap::mcap_io::loader::load_file(&out).unwrap().session.meta.subject.body_mass;
+    assert_eq!(used, Some(file_mass_kg), "{text}");
+    assert!(!text.contains("body mass from the plates"), "{text}");
 }
 
 #[test]
 fn schreiber_2014001_c4_05_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014001", "2014001_C4_05");
+    schreiber_walk_runs_every_stage("2014001", "2014001_C4_05", 67.0);
 }
 
 #[test]
 fn schreiber_2014001_c5_01_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014001", "2014001_C5_01");
+    schreiber_walk_runs_every_stage("2014001", "2014001_C5_01", 67.0);
 }
 
 #[test]
 fn schreiber_2014004_c4_02_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014004", "2014004_C4_02");
+    schreiber_walk_runs_every_stage("2014004", "2014004_C4_02", 72.5);
 }
 
 #[test]
 fn schreiber_2014004_c5_01_runs_every_stage() {
-    schreiber_walk_runs_every_stage("2014004", "2014004_C5_01");
+    schreiber_walk_runs_every_stage("2014004", "2014004_C5_01", 72.5);
 }
 
 /// The normative curve (mean of the band) of one joint's sagittal angle, 51 points over the
@@ -381,4 +380,186 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
     let low: Vec<&(String, f64)> =
         rs.iter().filter(|(n, r)| *r < if n.ends_with("knee") { 0.8 } else { 0.9 }).collect();
     assert!(low.is_empty(), "{low:?}");
+}
+
+/// Every biomechZoo walk (`gait/biomechzoo/`: Plug-in Gait full body, children, progression
+/// along ±Y, one plate loaded in some turns, clinical EMG names, half the EMG channels floating
+/// or saturated) imported and processed with nothing configured but the subject's static trial
+/// (`Static/`, the calibration trial of each subject): every default stage runs to `fatigue`,
+/// none is skipped, and the body mass used is the one the file's `PROCESSING` group holds.
+#[test]
+fn biomechzoo_walks_run_every_stage_with_only_the_static_trial() {
+    let bin = env!("CARGO_BIN_EXE_biomcap");
+    // (subject, static trial, walks, the PROCESSING body mass in kg)
+    let subjects = [
+        ("HC002D", "HC002D02", ["Straight/HC002D06", "Turn/HC002D25"], 32.1),
+        ("HC030A", "HC030A01", ["Straight/HC030A05", "Turn/HC030A22"], 45.8),
+        ("HC032A", "HC032A01", ["Straight/HC032A03", "Turn/HC032A18"], 60.3),
+        ("HC036A", "HC036A01", ["Straight/HC036A10", "Turn/HC036A23"], 33.0),
+    ];
+    for (subject, static_trial, walks, mass) in subjects {
+        let g = |f: &str| common::data(&format!("gait/biomechzoo/{subject}/{f}.c3d"));
+        for walk in walks {
+            let dir = tempfile::tempdir().unwrap();
+            let raw = dir.path().join("walk.mcap");
+            let out = dir.path().join("walk.derived.mcap");
+            let o = Command::new(bin).arg("import").arg(g(walk)).arg("-o").arg(&raw).output().unwrap();
+            assert!(o.status.success(), "{walk}: {}", String::from_utf8_lossy(&o.stderr));
+            let config = dir.path().join("walk.toml");
+            let st = g(&format!("Static/{static_trial}"));
+            std::fs::write(&config, format!("[kinematics]\nstatic_trial = {:?}\n", st.to_string_lossy())).unwrap();
+            let o = Command::new(bin)
+                .arg("process")
+                .arg(&raw)
+                .arg("-o")
+                .arg(&out)
+                .arg("--config")
+                .arg(&config)
+                .output()
+                .unwrap();
+            let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+            assert!(o.status.success(), "{walk}: {text}");
+            assert!(text.contains("marker model plug-in-gait-full"), "{walk}: {text}");
+            assert!(!text.lines().any(|l| l.starts_with("warning:") && l.contains(": skipped: ")), "{walk}: {text}");
+            let ran = text.lines().find(|l| l.contains("(stages: ")).unwrap_or_default();
+            for stage in
+                ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "activation", "fatigue", "emg"]
+            {
+                assert!(ran.contains(stage), "{walk}: stage {stage} did not run: {ran}");
+            }
+            common::check_both(
+                &out,
+                &[
+                    "/kinematics/joints",
+                    "/kinetics/joints",
+                    "/muscles/force/coordination_control",
+                    "/muscles/activation/static_optimisation",
+                    "/fatigue/coordination_control",
+                    "/fatigue/static_optimisation",
+                    "/emg/envelope",
+                ],
+            );
+            let used = biomcap::mcap_io::loader::load_file(&out).unwrap().session.meta.subject.body_mass;
+            assert!(used.is_some_and(|m| (m - mass).abs() < 1e-4), "{walk}: mass {used:?}, file {mass}");
+        }
+    }
+}
+
+/// A biomechZoo session read with its body mass and height removed (as files of many labs come),
+/// processed with `config`: the run, and the subject it used.
+fn biomechzoo_without_subject(
+    walk: &str,
+    config: &biomcap::pipeline::Config,
+) -> (biomcap::pipeline::PipelineRun, biomcap::session::Subject) {
+    let path = common::data(&format!("gait/biomechzoo/HC030A/{walk}.c3d"));
+    let mut session = biomcap::import::import_path(&path, &biomcap::import::ImportOptions::default()).unwrap();
+    session.meta.subject.body_mass = None;
+    session.meta.subject.height = None;
+    let registry = biomcap::stages::registry();
+    let run = biomcap::process::run_stages_on(&mut session, config, &registry, false).unwrap();
+    (run, session.meta.subject)
+}
+
+/// A walk without a body mass and without a static trial: the mass is one complete stance
+/// impulse per foot over the stride time, with a warning saying so, and `kinetics` runs. The
+/// file's own mass (`PROCESSING`, 45.8 kg, removed here) is the known answer. Before, `kinetics`
+/// and every stage after it were skipped for want of a mass.
+#[test]
+fn walk_without_a_mass_takes_it_from_its_plates() {
+    let config = biomcap::pipeline::Config::default();
+    let (run, subject) = biomechzoo_without_subject("Straight/HC030A05", &config);
+    let text = run.warnings.join("\n");
+    let mass = subject.body_mass.unwrap_or_default();
+    println!("walk estimate {mass:.2} kg\n{text}");
+    assert!((mass - 45.8).abs() < 0.08 * 45.8, "{mass} kg against 45.8 kg\n{text}");
+    assert!(
+        run.warnings.iter().any(|w| w.starts_with("subject.body_mass_kg:")
+            && w.contains("from the plates")
+            && w.contains("stance impulse per foot")),
+        "{text}"
+    );
+    assert!(run.stages.contains(&"kinetics") && run.stages.contains(&"fatigue"), "{:?}\n{text}", run.stages);
+    // Without a static trial the height stays unknown.
+    assert_eq!(subject.height, None);
+}
+
+/// A walk without body mass or height, with its static trial: the mass from quiet standing on
+/// the static trial's plate (mean vertical force / g over the steadiest second), the height from
+/// its head markers, each with a warning naming the static trial. Known answers: the file's
+/// `PROCESSING` mass (45.8 kg) and height (1.48 m), removed here.
+#[test]
+fn static_trial_gives_the_mass_from_quiet_standing_and_the_height_from_its_markers() {
+    let st = common::data("gait/biomechzoo/HC030A/Static/HC030A01.c3d");
+    let config = biomcap::pipeline::Config::from_toml(
+        &format!("[kinematics]\nstatic_trial = {:?}\n", st.to_string_lossy()),
+        "walk.toml",
+    )
+    .unwrap();
+    let (run, subject) = biomechzoo_without_subject("Straight/HC030A05", &config);
+    let text = run.warnings.join("\n");
+    let (mass, height) = (subject.body_mass.unwrap_or_default(), subject.height.unwrap_or_default());
+    println!("static estimates {mass:.2} kg, {height:.3} m\n{text}");
+    assert!((mass - 45.8).abs() < 0.03 * 45.8, "{mass} kg against 45.8 kg\n{text}");
+    assert!((height - 1.48).abs() < 0.03, "{height} m against 1.48 m\n{text}");
+    let says = |key: &str, what: &str| {
+        run.warnings.iter().any(|w| w.starts_with(key) && w.contains(what) && w.contains("HC030A01.c3d"))
+    };
+    assert!(says("subject.body_mass_kg:", "quiet standing"), "{text}");
+    assert!(says("subject.height_m:", "head-band"), "{text}");
+    assert!(run.stages.contains(&"kinetics") && run.stages.contains(&"fatigue"), "{:?}\n{text}", run.stages);
+}
+
+/// Height from a static trial's C7 marker where there are no head markers (the ISB set of the
+/// Schreiber–Moissenet `_ST` trials: `CV7`), against the height the walks' `SUBJECT` group
+/// records (1.655 and 1.77 m); and from the head band on every biomechZoo static trial against
+/// its `PROCESSING` height.
+#[test]
+fn height_from_static_markers_matches_the_recorded_heights() {
+    use biomcap::subject_estimate::{HeightSource, height_from_static};
+    let cases = [
+        (
+            "gait/schreiber-moissenet-2019/2014001/2014001_ST.c3d",
+            "gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d",
+            HeightSource::C7,
+        ),
+        (
+            "gait/schreiber-moissenet-2019/2014004/2014004_ST.c3d",
+            "gait/schreiber-moissenet-2019/2014004/2014004_C4_02.c3d",
+            HeightSource::C7,
+        ),
+        (
+            "gait/biomechzoo/HC002D/Static/HC002D02.c3d",
+            "gait/biomechzoo/HC002D/Static/HC002D02.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC030A/Static/HC030A01.c3d",
+            "gait/biomechzoo/HC030A/Static/HC030A01.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC032A/Static/HC032A01.c3d",
+            "gait/biomechzoo/HC032A/Static/HC032A01.c3d",
+            HeightSource::HeadBand,
+        ),
+        (
+            "gait/biomechzoo/HC036A/Static/HC036A01.c3d",
+            "gait/biomechzoo/HC036A/Static/HC036A01.c3d",
+            HeightSource::HeadBand,
+        ),
+    ];
+    let opts = biomcap::import::ImportOptions::default();
+    for (static_trial, recorded, source) in cases {
+        let st = biomcap::import::import_path(&common::data(static_trial), &opts).unwrap();
+        let want = biomcap::import::import_path(&common::data(recorded), &opts).unwrap().meta.subject.height.unwrap();
+        let h = height_from_static(st.markers().unwrap(), st.meta.lab.vertical).unwrap();
+        println!(
+            "{static_trial}: {:.3} m from {:?} ({}), recorded {want:.3} m",
+            h.height_m,
+            h.source,
+            h.markers.join(", ")
+        );
+        assert_eq!(h.source, source, "{static_trial}");
+        assert!((h.height_m - want).abs() < 0.03, "{static_trial}: {:.3} m against {want:.3} m", h.height_m);
+    }
 }
