@@ -116,3 +116,22 @@ fn an_absurd_analog_channel_count_is_refused_naming_the_parameter() {
     let s = import_bytes(&original, path, &ImportOptions::default()).unwrap();
     assert!(!s.force_plates.is_empty());
 }
+
+#[test]
+fn plates_past_the_declared_types_are_one_warning() {
+    // FORCE_PLATFORM:USED 65,535 in a damaged file gave one warning per undescribed plate:
+    // 65,533 lines kept in the session record (67 MB of memory for a 1.5 MB file).
+    let original = std::fs::read("sample_logs/PiG_Motion-FlatFoot-Full.c3d").unwrap();
+    let path = Path::new("damaged/PiG_Motion-FlatFoot-Full.c3d");
+    let mut b = original.clone();
+    set_u16_parameter(&mut b, "FORCE_PLATFORM", "USED", u16::MAX);
+    let s = import_bytes(&b, path, &ImportOptions::default()).unwrap();
+    let about: Vec<&String> = s.meta.warnings.iter().filter(|w| w.contains("FORCE_PLATFORM")).collect();
+    assert_eq!(about.len(), 1, "{about:?}");
+    assert!(about[0].contains("USED is 65535") && about[0].contains("plates 3–65535"), "{}", about[0]);
+    assert!(s.meta.warnings.len() < 50, "{} warnings", s.meta.warnings.len());
+    // The two real plates are still read.
+    let plain = import_bytes(&original, path, &ImportOptions::default()).unwrap();
+    assert_eq!(s.force_plates.len(), plain.force_plates.len());
+    assert_eq!(plain.force_plates.len(), 2);
+}

@@ -675,12 +675,18 @@ fn plates(
     let time = TimeBase::new(Hz(rate), Seconds(0.0), samples);
     let mut type4_index = 0usize;
 
-    for plate in 0..used {
+    // Plates past the TYPE array are not described at all: one warning for all of them (a corrupt
+    // USED of 65,535 gave one line per plate, megabytes of warnings kept in the session record).
+    if used > types.len() {
+        let first = types.len() + 1;
+        let plates = if used == first { format!("plate {used}") } else { format!("plates {first}–{used}") };
+        warnings.push(format!(
+            "FORCE_PLATFORM:USED is {used} but FORCE_PLATFORM:TYPE describes {}; force {plates} skipped",
+            types.len()
+        ));
+    }
+    for (plate, &ty) in types.iter().enumerate().take(used) {
         let number = plate + 1;
-        let Some(&ty) = types.get(plate) else {
-            warnings.push(format!("force plate {number}: no FORCE_PLATFORM:TYPE; skipped"));
-            continue;
-        };
         let n_ch = match ty {
             1 | 2 | 4 => 6,
             3 => 8,
