@@ -589,23 +589,7 @@ pub fn session_config(s: &SessionInput, base: &Config) -> Result<(Config, Option
     let subject_file = dir.join(SUBJECT_FILE);
     if subject_file.is_file() {
         let (static_trial, o) = read_subject_file(&subject_file)?;
-        let c = &mut config.subject;
-        let pairs = [
-            (&mut c.body_mass_kg, o.body_mass_kg),
-            (&mut c.height_m, o.height_m),
-            (&mut c.leg_length_left_m, o.leg_length_left_m),
-            (&mut c.leg_length_right_m, o.leg_length_right_m),
-            (&mut c.knee_width_left_m, o.knee_width_left_m),
-            (&mut c.knee_width_right_m, o.knee_width_right_m),
-            (&mut c.ankle_width_left_m, o.ankle_width_left_m),
-            (&mut c.ankle_width_right_m, o.ankle_width_right_m),
-        ];
-        for (slot, v) in pairs {
-            if v.is_some() {
-                *slot = v;
-            }
-        }
-        c.other.extend(o.other);
+        config.subject.overlay(o);
         if let Some(p) = &static_trial {
             config.kinematics.static_trial = p.display().to_string();
         }

@@ -217,11 +217,6 @@ fn read_session(path: &Path) -> Result<Session, String> {
     }
 }
 
-/// The markers of `kinematics.static_trial`, when configured and the stage `kinematics` runs.
-pub fn load_static(config: &Config) -> Result<Option<crate::session::PointSeries>, ProcessError> {
-    Ok(load_static_session(config)?.and_then(|s| s.markers().cloned()))
-}
-
 /// The session of `kinematics.static_trial` (its markers, and its plates for the body mass),
 /// when configured and the stage `kinematics` runs; an error when it cannot be read or has no
 /// marker trajectories.
@@ -397,23 +392,26 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
 /// `mvc_session.sha256`), with the path beside it (`static_trial`, `mvc_session`): a batch
 /// re-run compares them, so a changed static trial reprocesses its sessions.
 pub fn config_file_hashes(config: &Config) -> Result<BTreeMap<String, String>, ProcessError> {
-    let mut out = BTreeMap::new();
     let runs = |stage: &str| config.stages.iter().any(|s| s == stage);
-    let static_trial = config.kinematics.static_trial.trim();
-    if !static_trial.is_empty() && runs("kinematics") {
-        let p = Path::new(static_trial);
-        let bytes = std::fs::read(p)
-            .map_err(|e| ProcessError::StaticTrial { path: p.to_path_buf(), what: format!("cannot read: {e}") })?;
-        out.insert("static_trial".to_string(), static_trial.to_string());
-        out.insert("static_trial.sha256".to_string(), sha256_hex(&bytes));
-    }
-    let mvc = config.emg.mvc_session.trim();
-    if !mvc.is_empty() && runs("emg") {
-        let p = Path::new(mvc);
-        let bytes = std::fs::read(p)
-            .map_err(|e| ProcessError::MvcSession { path: p.to_path_buf(), what: format!("cannot read: {e}") })?;
-        out.insert("mvc_session".to_string(), mvc.to_string());
-        out.insert("mvc_session.sha256".to_string(), sha256_hex(&bytes));
+    type Unreadable = fn(std::path::PathBuf, String) -> ProcessError;
+    let files: [(&str, &str, bool, Unreadable); 2] = [
+        ("static_trial", config.kinematics.static_trial.trim(), runs("kinematics"), |path, what| {
+            ProcessError::StaticTrial { path, what }
+        }),
+        ("mvc_session", config.emg.mvc_session.trim(), runs("emg"), |path, what| ProcessError::MvcSession {
+            path,
+            what,
+        }),
+    ];
+    let mut out = BTreeMap::new();
+    for (key, path, read, unreadable) in files {
+        if path.is_empty() || !read {
+            continue;
+        }
+        let p = Path::new(path);
+        let bytes = std::fs::read(p).map_err(|e| unreadable(p.to_path_buf(), format!("cannot read: {e}")))?;
+        out.insert(key.to_string(), path.to_string());
+        out.insert(format!("{key}.sha256"), sha256_hex(&bytes));
     }
     Ok(out)
 }

@@ -48,6 +48,27 @@ pub struct SubjectOverrides {
 }
 
 impl SubjectOverrides {
+    /// Lays `o` over these overrides: every value `o` gives replaces this one's, the rest stay
+    /// (a `subject.toml` over the configuration's `[subject]`).
+    pub fn overlay(&mut self, o: SubjectOverrides) {
+        let pairs = [
+            (&mut self.body_mass_kg, o.body_mass_kg),
+            (&mut self.height_m, o.height_m),
+            (&mut self.leg_length_left_m, o.leg_length_left_m),
+            (&mut self.leg_length_right_m, o.leg_length_right_m),
+            (&mut self.knee_width_left_m, o.knee_width_left_m),
+            (&mut self.knee_width_right_m, o.knee_width_right_m),
+            (&mut self.ankle_width_left_m, o.ankle_width_left_m),
+            (&mut self.ankle_width_right_m, o.ankle_width_right_m),
+        ];
+        for (slot, v) in pairs {
+            if v.is_some() {
+                *slot = v;
+            }
+        }
+        self.other.extend(o.other);
+    }
+
     /// The configured value of `field`, if any.
     pub fn value(&self, field: crate::session::SubjectField) -> Option<f64> {
         use crate::session::SubjectField as F;
