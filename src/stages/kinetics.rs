@@ -31,6 +31,9 @@ use crate::units::{Kilograms, Metres};
 pub struct Kinetics;
 
 const NAME: &str = "kinetics";
+/// Fewest marker frames the segment kinematics can be differentiated over (central differences
+/// need a neighbour on each side).
+const MIN_FRAMES: usize = 3;
 
 fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
@@ -429,6 +432,16 @@ impl Stage for Kinetics {
             what: "no segment frames: the kinematics stage fitted no marker model to these markers (see its warning)"
                 .into(),
         })?;
+        // Velocities and accelerations need neighbours: a one-frame calibration trial has none.
+        let frames = segments.first().map_or(0, |s| s.time.len);
+        if frames < MIN_FRAMES {
+            return Err(StageError::MissingInput {
+                stage: NAME,
+                what: format!(
+                    "the markers hold {frames} frame(s); inverse dynamics needs at least {MIN_FRAMES} to differentiate"
+                ),
+            });
+        }
         let (series, top, notes) = inverse_dynamics_both(session, segments, config)?;
         Ok(StageOutput {
             derived: Derived { joint_loads: Some(series), joint_loads_top_down: Some(top), ..Derived::default() },

@@ -215,3 +215,18 @@ fn config_numbers_out_of_range_are_refused_naming_the_key() {
         assert!(!out.exists());
     }
 }
+
+/// A one-frame calibration trial (Plug-in Gait's `FlatFoot-One`): the stages that differentiate
+/// the markers are skipped with a warning saying why, the others run, and the file is written.
+#[test]
+fn one_frame_trial_skips_inverse_dynamics_and_processes() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = common::data_dir().join("c3d/vicon-pig/PiG_Calibration-FlatFoot-One.c3d");
+    let out = dir.path().join("one.derived.mcap");
+    let o = biomcap(&["process", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("kinetics") && stderr.contains("1 frame(s)") && stderr.contains("at least 3"), "{stderr}");
+    let loaded = load_file(&out).unwrap();
+    assert_eq!(loaded.session.markers().unwrap().time.len, 1);
+}
