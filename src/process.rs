@@ -8,7 +8,11 @@ use std::path::Path;
 use prost::Message as _;
 
 use crate::import::sha256_hex;
-use crate::mcap_io::channels::{RawChannels, RecordChannel, session_metadata, source_record};
+use crate::mcap_io::channels::{
+    RawChannels, RecordChannel, SessionChannel, session_metadata, session_record, source_record,
+};
+use crate::mcap_io::copy::RawCopy;
+use crate::mcap_io::loader::load_bytes_with_copy;
 use crate::mcap_io::{ChannelSource, FileContents, LoadedFile, McapIoError, WriteSummary, load_bytes, write_file};
 use crate::pipeline::config::SubjectOverrides;
 use crate::pipeline::{Config, Derived, PipelineError, PipelineRun, Stage};
@@ -193,16 +197,37 @@ pub fn run_stages_on(
     Ok(run)
 }
 
+/// How `process` writes the raw channels of an MCAP input into the derived file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RawWrite {
+    /// Copy their schemas, channels and message bytes from the input as stored
+    /// ([`crate::mcap_io::copy`]), when the input allows it; else encode them from the session.
+    #[default]
+    Copy,
+    /// Always encode them again from the loaded session (what `process` did before the copy;
+    /// kept to check that both write the same messages).
+    Encode,
+}
+
 /// The session in `bytes` read from `input`: an MCAP session as written by `biomcap import`, or
-/// any export `biomcap import` reads (imported in memory with the default options).
-fn input_session(input: &Path, bytes: &[u8]) -> Result<Session, ProcessError> {
+/// any export `biomcap import` reads (imported in memory with the default options); with
+/// [`RawWrite::Copy`], an MCAP input's raw channels as stored.
+fn input_session(input: &Path, bytes: &[u8], raw: RawWrite) -> Result<(Session, Option<RawCopy>), ProcessError> {
     if crate::mcap_io::kind::is_mcap(bytes) {
-        return Ok(load_bytes(bytes).map_err(|e| e.with_path(input))?.session);
+        let with_path = |e: McapIoError| e.with_path(input);
+        return Ok(match raw {
+            RawWrite::Copy => {
+                let (loaded, copy) = load_bytes_with_copy(bytes).map_err(with_path)?;
+                (loaded.session, copy)
+            }
+            RawWrite::Encode => (load_bytes(bytes).map_err(with_path)?.session, None),
+        });
     }
     if crate::mcap_io::kind::importable_kind(input, bytes).is_none() {
         crate::mcap_io::kind::require_mcap(input, bytes)?;
     }
     crate::import::import_path(input, &crate::import::ImportOptions::default())
+        .map(|s| (s, None))
         .map_err(|source| ProcessError::Import(Box::new(source)))
 }
 
@@ -394,10 +419,23 @@ pub fn process_bytes(
     registry: &[&dyn Stage],
     strict: bool,
 ) -> Result<ProcessReport, ProcessError> {
+    process_bytes_with(bytes, origin, output, config, registry, strict, RawWrite::Copy)
+}
+
+/// [`process_bytes`], choosing how the raw channels are written.
+pub fn process_bytes_with(
+    bytes: &[u8],
+    origin: &Path,
+    output: &Path,
+    config: &Config,
+    registry: &[&dyn Stage],
+    strict: bool,
+    raw_write: RawWrite,
+) -> Result<ProcessReport, ProcessError> {
     let input = origin;
     let input_sha256 = sha256_hex(bytes);
     let config_hashes = config_file_hashes(config)?;
-    let mut session = input_session(input, bytes)?;
+    let (mut session, copy) = input_session(input, bytes, raw_write)?;
     let run = run_stages_on(&mut session, config, registry, strict).map_err(|e| match e {
         ProcessError::Pipeline { source, .. } => ProcessError::Pipeline { path: input.to_path_buf(), source },
         ProcessError::Config { source, .. } => ProcessError::Config { path: input.to_path_buf(), source },
@@ -407,14 +445,27 @@ pub fn process_bytes(
     let session = &session;
     let provenance = provenance_record(&input_sha256, session, config, &run.stages, &run.warnings, &run.notes);
 
-    let raw = RawChannels::new(session);
+    // The raw channels: copied from the input as stored, or encoded from the session; the
+    // `/session` record first either way (encoded again: the subject may have been filled in).
+    let (raw, session_channel);
+    let mut sources: Vec<&dyn ChannelSource> = match &copy {
+        Some(copy) => {
+            session_channel = SessionChannel { encoded: session_record(session).encode_to_vec() };
+            let mut v: Vec<&dyn ChannelSource> = vec![&session_channel];
+            v.extend(copy.sources());
+            v
+        }
+        None => {
+            raw = RawChannels::new(session);
+            raw.sources()
+        }
+    };
     let derived = derived_channels(session, &run.derived);
     let prov = RecordChannel {
         topic: crate::topics::PROVENANCE,
         schema: "biomcap.v1.Provenance",
         encoded: provenance.encode_to_vec(),
     };
-    let mut sources = raw.sources();
     sources.push(&prov);
     sources.extend(derived.iter().map(|b| b.as_ref()));
 

@@ -48,12 +48,12 @@ pub fn activation_channels<'a>(a: &'a MuscleActivations) -> Vec<Box<dyn ChannelS
         .iter()
         .map(|set| {
             let topic = crate::topics::activation(set.model.as_str());
-            Box::new(MuscleSetChannel { set, topic, unit: "1" }) as Box<dyn ChannelSource + 'a>
+            Box::new(MuscleSetChannel::new(set, topic, "1")) as Box<dyn ChannelSource + 'a>
         })
         .collect();
     for set in &a.excitations {
         let topic = format!("{EXCITATION_PREFIX}{}", set.model.as_str());
-        v.push(Box::new(MuscleSetChannel { set, topic, unit: "1" }));
+        v.push(Box::new(MuscleSetChannel::new(set, topic, "1")));
     }
     v.push(Box::new(activation_info_record(a)));
     v

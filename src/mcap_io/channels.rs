@@ -79,25 +79,8 @@ impl ChannelSource for PointChannel<'_> {
         self.series.time.time(i)
     }
     fn encode(&self, f: usize, buf: &mut Vec<u8>) {
-        let s = self.series;
-        let n = s.names.len();
-        let points = (0..n)
-            .map(|p| {
-                let i = f * n + p;
-                let v = s.values.get(i).copied().unwrap_or_else(crate::session::nan3);
-                pb::Point {
-                    name: s.names[p].clone(),
-                    x: v.x,
-                    y: v.y,
-                    z: v.z,
-                    valid: s.valid.get(i).copied().unwrap_or(false),
-                    residual: s.residual.get(i).copied().unwrap_or(f64::NAN),
-                    camera_mask: u32::from(s.camera_mask.get(i).copied().unwrap_or(0)),
-                }
-            })
-            .collect();
-        let msg = pb::PointFrame { frame: f as u64, time_s: s.time.time(f).0, unit: s.unit.clone(), points };
-        msg.encode(buf).ok();
+        // Straight to the wire: no per-frame `Vec` of points, no `String` per point name.
+        super::wire::encode_point_frame(self.series, f, buf);
     }
 }
 

@@ -130,11 +130,21 @@ struct DynAcc {
 /// topic (for error messages) and its bytes. The first error, of the file or of `f`, stops it.
 pub(crate) fn for_each_message<E: From<McapIoError>>(
     bytes: &[u8],
+    f: impl FnMut(&str, u64, &[u8]) -> Result<(), E>,
+) -> Result<(), E> {
+    for_each_message_tapped(bytes, |_| {}, f)
+}
+
+/// [`for_each_message`], showing each whole message (channel, log time, bytes) to `tap` first.
+fn for_each_message_tapped<E: From<McapIoError>>(
+    bytes: &[u8],
+    mut tap: impl FnMut(&mcap::Message<'_>),
     mut f: impl FnMut(&str, u64, &[u8]) -> Result<(), E>,
 ) -> Result<(), E> {
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     for msg in super::read::messages(bytes) {
         let msg = msg.map_err(McapIoError::from)?;
+        tap(&msg);
         let topic = msg.channel.topic.as_str();
         let c = counts.entry(topic.to_string()).or_insert(0);
         let index = *c;
@@ -164,6 +174,23 @@ fn point_kind(topic: &str) -> Option<PointKind> {
 
 /// Loads a session from MCAP bytes.
 pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
+    load_bytes_tapped(bytes, |_| {})
+}
+
+/// Loads a session from MCAP bytes and, when they can be copied as stored
+/// ([`super::copy::RawCopy::plan`]), keeps the raw channels' messages for writing them again
+/// unchanged: one pass over the file for both.
+pub fn load_bytes_with_copy(bytes: &[u8]) -> Result<(LoadedFile, Option<super::copy::RawCopy>), McapIoError> {
+    let mut copy = super::copy::RawCopy::plan(bytes)?;
+    let loaded = load_bytes_tapped(bytes, |m| {
+        if let Some(c) = copy.as_mut() {
+            c.keep(m);
+        }
+    })?;
+    Ok((loaded, copy))
+}
+
+fn load_bytes_tapped(bytes: &[u8], tap: impl FnMut(&mcap::Message<'_>)) -> Result<LoadedFile, McapIoError> {
     let mut record: Option<pb::Session> = None;
     let mut provenance = None;
     let mut points: BTreeMap<String, PointsAcc> = BTreeMap::new();
@@ -173,7 +200,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
     let mut dyn_acc: Option<DynAcc> = None;
     let mut other: BTreeMap<String, u64> = BTreeMap::new();
 
-    for_each_message(bytes, |topic, index, data| -> Result<(), McapIoError> {
+    for_each_message_tapped(bytes, tap, |topic, index, data| -> Result<(), McapIoError> {
         if topic == SESSION_TOPIC {
             record = Some(decode(topic, index, data)?);
         } else if topic == PROVENANCE_TOPIC {

@@ -2,6 +2,7 @@
 
 pub mod activation_channels;
 pub mod channels;
+pub mod copy;
 pub mod cycle_channels;
 pub mod derived;
 mod derived_load;
@@ -13,6 +14,7 @@ pub mod loader;
 pub mod muscle_channels;
 pub mod read;
 pub mod schema;
+mod wire;
 pub mod writer;
 
 use std::collections::BTreeMap;

@@ -19,6 +19,31 @@ pub struct MuscleSetChannel<'a> {
     pub topic: String,
     /// `N` for forces, `1` for activations.
     pub unit: &'static str,
+    /// Per muscle, the encoded name fields of its `MuscleValue` (key, name, side, limb: tags 1–4,
+    /// which prost writes first), built once instead of four `String`s per muscle per frame.
+    names: Vec<Vec<u8>>,
+}
+
+impl<'a> MuscleSetChannel<'a> {
+    pub fn new(set: &'a MuscleSet, topic: String, unit: &'static str) -> Self {
+        let names = set
+            .traces
+            .iter()
+            .map(|t| {
+                // value 0.0 and valid false are proto3 defaults: only the four strings are written.
+                pb::MuscleValue {
+                    key: t.muscle.key(),
+                    name: t.muscle.name.clone(),
+                    side: t.muscle.side.name().to_string(),
+                    limb: t.muscle.limb.as_str().to_string(),
+                    value: 0.0,
+                    valid: false,
+                }
+                .encode_to_vec()
+            })
+            .collect();
+        Self { set, topic, unit, names }
+    }
 }
 
 impl ChannelSource for MuscleSetChannel<'_> {
@@ -47,9 +72,55 @@ impl ChannelSource for MuscleSetChannel<'_> {
     fn time(&self, i: usize) -> Seconds {
         self.set.time.time(i)
     }
+    /// The bytes prost writes for `MuscleFrame { frame, time_s, model, muscles }` (fields in tag
+    /// order, proto3 defaults left out), with each muscle's name fields from [`Self::names`].
     fn encode(&self, f: usize, buf: &mut Vec<u8>) {
-        let muscles = self
-            .set
+        use prost::encoding::encode_varint;
+        let head = pb::MuscleFrame {
+            frame: f as u64,
+            time_s: self.set.time.time(f).0,
+            model: self.set.model.as_str().to_string(),
+            muscles: Vec::new(),
+        };
+        head.encode(buf).ok();
+        for (t, names) in self.set.traces.iter().zip(&self.names) {
+            let value = t.values.get(f).copied().unwrap_or(f64::NAN);
+            let valid = value.is_finite();
+            let len = names.len() + if value != 0.0 { 9 } else { 0 } + if valid { 2 } else { 0 };
+            buf.push(4 << 3 | 2);
+            encode_varint(len as u64, buf);
+            buf.extend_from_slice(names);
+            if value != 0.0 {
+                buf.push(5 << 3 | 1);
+                buf.extend_from_slice(&value.to_le_bytes());
+            }
+            if valid {
+                buf.extend_from_slice(&[6 << 3, 1]);
+            }
+        }
+    }
+}
+
+/// `/muscles/force/<model>` for every set of `forces`.
+pub fn force_channels(forces: &MuscleForces) -> Vec<MuscleSetChannel<'_>> {
+    forces
+        .sets
+        .iter()
+        .map(|set| MuscleSetChannel::new(set, crate::topics::muscle_force(set.model.as_str()), "N"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::segments::Side;
+    use crate::muscle::{LimbModel, MuscleId, MuscleTrace, SharingModel};
+    use crate::session::TimeBase;
+    use crate::units::Hz;
+
+    /// What prost writes for the whole message (the encoder used before the name prefixes).
+    fn prost_bytes(set: &MuscleSet, f: usize) -> Vec<u8> {
+        let muscles = set
             .traces
             .iter()
             .map(|t| {
@@ -64,21 +135,37 @@ impl ChannelSource for MuscleSetChannel<'_> {
                 }
             })
             .collect();
-        let msg = pb::MuscleFrame {
-            frame: f as u64,
-            time_s: self.set.time.time(f).0,
-            model: self.set.model.as_str().to_string(),
-            muscles,
-        };
-        msg.encode(buf).ok();
+        pb::MuscleFrame { frame: f as u64, time_s: set.time.time(f).0, model: set.model.as_str().to_string(), muscles }
+            .encode_to_vec()
     }
-}
 
-/// `/muscles/force/<model>` for every set of `forces`.
-pub fn force_channels(forces: &MuscleForces) -> Vec<MuscleSetChannel<'_>> {
-    forces
-        .sets
+    #[test]
+    fn same_bytes_as_prost() {
+        let odd = [0.0, -0.0, 12.5, f64::NAN, f64::INFINITY, -3e-310, 1e300];
+        let frames = 40;
+        let traces = [
+            ("GMAX", Side::Left, LimbModel::Thigh),
+            ("SOL", Side::Right, LimbModel::LowerLeg),
+            ("", Side::Right, LimbModel::Arm),
+        ]
         .iter()
-        .map(|set| MuscleSetChannel { set, topic: crate::topics::muscle_force(set.model.as_str()), unit: "N" })
-        .collect()
+        .enumerate()
+        .map(|(k, (name, side, limb))| MuscleTrace {
+            muscle: MuscleId { name: name.to_string(), side: *side, limb: *limb },
+            // The last trace is short: missing samples are NaN.
+            values: (0..frames - 3 * k).map(|i| odd[(i + k) % odd.len()]).collect(),
+        })
+        .collect();
+        let set = MuscleSet {
+            time: TimeBase::new(Hz(100.0), Seconds(-0.1), frames),
+            model: SharingModel::StaticOptimisation,
+            traces,
+        };
+        let ch = MuscleSetChannel::new(&set, "/muscles/force/static_optimisation".into(), "N");
+        for f in 0..frames {
+            let mut buf = vec![7];
+            ch.encode(f, &mut buf);
+            assert_eq!(&buf[1..], prost_bytes(&set, f).as_slice(), "frame {f}");
+        }
+    }
 }

@@ -36,6 +36,11 @@ pub trait ChannelSource {
     }
     /// Time of message `i` from the session start; non-decreasing in `i`.
     fn time(&self, i: usize) -> Seconds;
+    /// Absolute log time of message `i` (ns): the session start plus [`ChannelSource::time`],
+    /// unless the channel keeps stored log times (a copied channel, [`super::copy`]).
+    fn log_time_ns(&self, start_time_ns: u64, i: usize) -> u64 {
+        log_time(start_time_ns, self.time(i))
+    }
     /// Appends the protobuf encoding of message `i` to `buf`.
     fn encode(&self, i: usize, buf: &mut Vec<u8>);
 }
@@ -69,6 +74,12 @@ pub struct WriteSummary {
 /// Uncompressed chunk size: 4 MiB keeps the chunk index small for long sessions while a reader
 /// seeking to a time decompresses little.
 const CHUNK_SIZE: u64 = 4 * 1024 * 1024;
+
+/// zstd workers for one file: the cores available, at least 1 and at most 4 (a chunk of
+/// [`CHUNK_SIZE`] is two zstd jobs at level 1; more workers would wait).
+fn compression_threads() -> u32 {
+    std::thread::available_parallelism().map_or(1, |n| n.get().clamp(1, 4) as u32)
+}
 
 /// Log time of a message: session start plus its time, in ns, clamped to the u64 range.
 pub fn log_time(start_time_ns: u64, t: Seconds) -> u64 {
@@ -130,6 +141,16 @@ pub fn write_to<W: Write + Seek>(
     channels: &[&dyn ChannelSource],
     contents: &FileContents,
 ) -> Result<WriteSummary, McapIoError> {
+    write_to_with_threads(sink, channels, contents, compression_threads())
+}
+
+/// [`write_to`] with `threads` zstd workers (≥ 1; the bytes do not depend on it).
+fn write_to_with_threads<W: Write + Seek>(
+    sink: W,
+    channels: &[&dyn ChannelSource],
+    contents: &FileContents,
+    threads: u32,
+) -> Result<WriteSummary, McapIoError> {
     let registry = SchemaRegistry::biomcap()?;
     let options = mcap::WriteOptions::new()
         .profile("")
@@ -139,8 +160,10 @@ pub fn write_to<W: Write + Seek>(
         // zstd level 1: at the default level 3 compression was half of the import time (perf on
         // HC030A22: 0.18 s → 0.12 s), for files about 15 % smaller.
         .compression_level(1)
-        // Single-threaded compression: the same input gives the same bytes on every machine.
-        .compression_threads(0);
+        // zstd's multithreaded mode, whatever the number of cores: its output is the same for any
+        // number of workers ≥ 1 (not the same as single-threaded mode, 0, which is never used), so
+        // the same input gives the same bytes on every machine and with any `batch -j`.
+        .compression_threads(threads.max(1));
     let mut writer = options.create(sink)?;
 
     // Schemas and channels, in the given (deterministic) order.
@@ -172,7 +195,7 @@ pub fn write_to<W: Write + Seek>(
     let mut heap = BinaryHeap::new();
     for (c, ch) in channels.iter().enumerate() {
         if !ch.is_empty() {
-            heap.push(Reverse((log_time(contents.start_time_ns, ch.time(0)), c, 0usize)));
+            heap.push(Reverse((ch.log_time_ns(contents.start_time_ns, 0), c, 0usize)));
         }
     }
     let mut sequences = vec![0u32; channels.len()];
@@ -193,7 +216,7 @@ pub fn write_to<W: Write + Seek>(
         messages += 1;
         if i + 1 < ch.len() {
             // Never go back in time, even if a source's times are not monotonic.
-            let next = log_time(contents.start_time_ns, ch.time(i + 1)).max(t);
+            let next = ch.log_time_ns(contents.start_time_ns, i + 1).max(t);
             heap.push(Reverse((next, c, i + 1)));
         }
     }
@@ -211,4 +234,53 @@ pub fn write_to<W: Write + Seek>(
     let mut sink = writer.into_inner();
     let bytes = sink.stream_position().unwrap_or(0);
     Ok(WriteSummary { messages, channels: channels.len(), bytes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::{AnalogChannel, Session, TimeBase};
+    use crate::units::Hz;
+
+    /// Multithreaded zstd writes the same bytes with 1, 2, 3 or 4 workers, on a file of several
+    /// chunks of several zstd jobs each (16 analog channels of 100 k noisy samples, ≈ 13 MB before
+    /// compression).
+    #[test]
+    fn same_bytes_whatever_the_number_of_zstd_workers() {
+        let mut session = Session::default();
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for c in 0..16 {
+            let samples = (0..100_000)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    (x % 10_000) as f64 * 1e-4
+                })
+                .collect();
+            session.analogs.push(AnalogChannel {
+                name: format!("ch{c}"),
+                description: String::new(),
+                unit: "V".into(),
+                time: TimeBase::new(Hz(1000.0), Seconds(0.0), 100_000),
+                samples,
+            });
+        }
+        let raw = super::super::channels::RawChannels::new(&session);
+        let write = |threads| {
+            let mut out = std::io::Cursor::new(Vec::new());
+            write_to_with_threads(&mut out, &raw.sources(), &FileContents::default(), threads).unwrap();
+            out.into_inner()
+        };
+        let one = write(1);
+        let summary = mcap::Summary::read(&one).unwrap().unwrap();
+        assert!(summary.chunk_indexes.len() >= 3, "{} chunks", summary.chunk_indexes.len());
+        for threads in [2, 3, 4] {
+            assert!(write(threads) == one, "{threads} workers");
+        }
+        // And it reads back.
+        let loaded = super::super::load_bytes(&one).unwrap();
+        assert_eq!(loaded.session.analogs.len(), 16);
+        assert_eq!(loaded.session.analogs[3].samples, session.analogs[3].samples);
+    }
 }

@@ -53,6 +53,7 @@ mod mcap_roundtrip;
 mod muscle_geometry;
 mod muscles;
 mod process;
+mod raw_copy;
 mod report;
 mod scene;
 mod signal_emg;

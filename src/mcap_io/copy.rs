@@ -1,0 +1,154 @@
+//! Raw channels copied from an input MCAP file into a derived one, record for record.
+//!
+//! `process` writes the raw channels of its input unchanged beside the derived ones. Decoding
+//! them into a [`crate::session::Session`] and encoding them again cost more than the stages
+//! themselves (issue #19); instead the schemas, channel records and message bytes are taken from
+//! the input as they are, and only the channels the stages read are decoded (by the loader).
+//!
+//! A copy is made only when it is certain to hold what re-encoding would write: every raw
+//! channel of the input is listed in its summary, uses our protobuf schema byte for byte (an
+//! input written by an older version falls back to re-encoding) and has a topic of its own. The
+//! `/session` record is never copied: `process` may fill in the subject, so it is encoded again.
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, BTreeSet};
+
+use super::McapIoError;
+use super::schema::SchemaRegistry;
+use super::writer::ChannelSource;
+use crate::session::PointKind;
+use crate::topics::{ANALOG_PREFIX, DYNAMOMETER, EVENTS, FORCEPLATE_PREFIX};
+use crate::units::Seconds;
+
+/// Whether `topic` is a raw session channel other than `/session` (what
+/// [`super::channels::RawChannels`] writes after it): points, plates, analogs, events,
+/// dynamometer.
+pub fn is_raw_data_topic(topic: &str) -> bool {
+    PointKind::all().iter().any(|k| k.topic() == topic)
+        || topic.starts_with(FORCEPLATE_PREFIX)
+        || topic.starts_with(ANALOG_PREFIX)
+        || topic == EVENTS
+        || topic == DYNAMOMETER
+}
+
+/// One channel of the input, its messages kept as stored: log times and bytes.
+#[derive(Debug, Clone)]
+pub struct CopiedChannel {
+    pub topic: String,
+    pub schema_name: String,
+    schema_data: Vec<u8>,
+    metadata: BTreeMap<String, String>,
+    /// Absolute log time of each message (ns), as stored in the input.
+    log_times: Vec<u64>,
+    /// Message `i` is `data[ends[i - 1]..ends[i]]` (from 0 for the first).
+    ends: Vec<usize>,
+    data: Vec<u8>,
+}
+
+impl CopiedChannel {
+    fn message(&self, i: usize) -> &[u8] {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        &self.data[start..self.ends[i]]
+    }
+}
+
+impl ChannelSource for CopiedChannel {
+    fn topic(&self) -> Cow<'_, str> {
+        Cow::Borrowed(&self.topic)
+    }
+    fn schema_name(&self) -> &str {
+        &self.schema_name
+    }
+    fn schema_data(&self) -> Option<Cow<'_, [u8]>> {
+        Some(Cow::Borrowed(&self.schema_data))
+    }
+    fn metadata(&self) -> BTreeMap<String, String> {
+        self.metadata.clone()
+    }
+    fn len(&self) -> usize {
+        self.log_times.len()
+    }
+    /// Only for callers that want seconds; the writer uses [`ChannelSource::log_time_ns`].
+    fn time(&self, i: usize) -> Seconds {
+        Seconds(self.log_times[i] as f64 * 1e-9)
+    }
+    fn log_time_ns(&self, _start_time_ns: u64, i: usize) -> u64 {
+        self.log_times[i]
+    }
+    fn encode(&self, i: usize, buf: &mut Vec<u8>) {
+        buf.extend_from_slice(self.message(i));
+    }
+}
+
+/// The raw data channels of an input file, in the input's channel order, ready to be written
+/// again ([`RawCopy::sources`]).
+#[derive(Debug, Clone, Default)]
+pub struct RawCopy {
+    channels: Vec<CopiedChannel>,
+    /// Input channel id → index in `channels`.
+    by_id: BTreeMap<u16, usize>,
+}
+
+impl RawCopy {
+    /// Sets up the copy from the summary of `bytes`; `None` when the file cannot be copied as
+    /// it is (no summary, a raw channel not in protobuf, a schema that is not ours byte for byte,
+    /// two raw channels on one topic): the caller encodes the session again instead.
+    pub fn plan(bytes: &[u8]) -> Result<Option<Self>, McapIoError> {
+        let Some(summary) = super::read::summary(bytes)? else { return Ok(None) };
+        let registry = SchemaRegistry::biomcap()?;
+        let mut ids: Vec<u16> = summary.channels.keys().copied().collect();
+        ids.sort_unstable();
+        let mut ours: BTreeMap<String, Vec<u8>> = BTreeMap::new();
+        let mut topics = BTreeSet::new();
+        let mut copy = RawCopy::default();
+        for id in ids {
+            let ch = &summary.channels[&id];
+            if !is_raw_data_topic(&ch.topic) {
+                continue;
+            }
+            let Some(schema) = &ch.schema else { return Ok(None) };
+            if ch.message_encoding != "protobuf" || schema.encoding != "protobuf" || !topics.insert(ch.topic.clone()) {
+                return Ok(None);
+            }
+            if !ours.contains_key(&schema.name) {
+                // A message we do not know is not ours to copy.
+                let Ok(d) = registry.file_descriptor_set(&schema.name) else { return Ok(None) };
+                ours.insert(schema.name.clone(), d);
+            }
+            if ours.get(&schema.name).map(Vec::as_slice) != Some(schema.data.as_ref()) {
+                return Ok(None);
+            }
+            copy.by_id.insert(id, copy.channels.len());
+            copy.channels.push(CopiedChannel {
+                topic: ch.topic.clone(),
+                schema_name: schema.name.clone(),
+                schema_data: schema.data.to_vec(),
+                metadata: ch.metadata.clone(),
+                log_times: Vec::new(),
+                ends: Vec::new(),
+                data: Vec::new(),
+            });
+        }
+        Ok(Some(copy))
+    }
+
+    /// Keeps `message` if it belongs to one of the copied channels.
+    pub fn keep(&mut self, message: &mcap::Message<'_>) {
+        if let Some(&k) = self.by_id.get(&message.channel.id) {
+            let c = &mut self.channels[k];
+            c.log_times.push(message.log_time);
+            c.data.extend_from_slice(&message.data);
+            c.ends.push(c.data.len());
+        }
+    }
+
+    /// The copied channels, in the input's channel order.
+    pub fn sources(&self) -> Vec<&dyn ChannelSource> {
+        self.channels.iter().map(|c| c as &dyn ChannelSource).collect()
+    }
+
+    /// The copied channels.
+    pub fn channels(&self) -> &[CopiedChannel] {
+        &self.channels
+    }
+}
