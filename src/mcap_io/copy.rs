@@ -87,6 +87,9 @@ pub struct RawCopy {
     channels: Vec<CopiedChannel>,
     /// Input channel id → index in `channels`.
     by_id: BTreeMap<u16, usize>,
+    /// False once a raw message was seen on a channel the summary did not list as such (a
+    /// damaged or foreign file): the copy would miss it, so it is not used.
+    incomplete: bool,
 }
 
 impl RawCopy {
@@ -94,7 +97,8 @@ impl RawCopy {
     /// it is (no summary, a raw channel not in protobuf, a schema that is not ours byte for byte,
     /// two raw channels on one topic): the caller encodes the session again instead.
     pub fn plan(bytes: &[u8]) -> Result<Option<Self>, McapIoError> {
-        let Some(summary) = super::read::summary(bytes)? else { return Ok(None) };
+        // No summary, or one that does not read: the loader reports what is wrong with the file.
+        let Ok(Some(summary)) = super::read::summary(bytes) else { return Ok(None) };
         let registry = SchemaRegistry::biomcap()?;
         let mut ids: Vec<u16> = summary.channels.keys().copied().collect();
         ids.sort_unstable();
@@ -115,7 +119,7 @@ impl RawCopy {
                 let Ok(d) = registry.file_descriptor_set(&schema.name) else { return Ok(None) };
                 ours.insert(schema.name.clone(), d);
             }
-            if ours.get(&schema.name).map(Vec::as_slice) != Some(schema.data.as_ref()) {
+            if ours.get(&schema.name).map(Vec::as_slice) != Some(&schema.data[..]) {
                 return Ok(None);
             }
             copy.by_id.insert(id, copy.channels.len());
@@ -134,12 +138,21 @@ impl RawCopy {
 
     /// Keeps `message` if it belongs to one of the copied channels.
     pub fn keep(&mut self, message: &mcap::Message<'_>) {
-        if let Some(&k) = self.by_id.get(&message.channel.id) {
-            let c = &mut self.channels[k];
-            c.log_times.push(message.log_time);
-            c.data.extend_from_slice(&message.data);
-            c.ends.push(c.data.len());
+        match self.by_id.get(&message.channel.id) {
+            Some(&k) if self.channels[k].topic == message.channel.topic => {
+                let c = &mut self.channels[k];
+                c.log_times.push(message.log_time);
+                c.data.extend_from_slice(&message.data);
+                c.ends.push(c.data.len());
+            }
+            Some(_) => self.incomplete = true,
+            None => self.incomplete |= is_raw_data_topic(&message.channel.topic),
         }
+    }
+
+    /// The copy, if every raw message of the file went into it ([`RawCopy::keep`]).
+    pub fn complete(self) -> Option<Self> {
+        (!self.incomplete).then_some(self)
     }
 
     /// The copied channels, in the input's channel order.
@@ -150,5 +163,62 @@ impl RawCopy {
     /// The copied channels.
     pub fn channels(&self) -> &[CopiedChannel] {
         &self.channels
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::{AnalogChannel, PointSeries, Session, TimeBase, Vec3};
+    use crate::units::Hz;
+
+    fn file() -> Vec<u8> {
+        let mut s = Session::default();
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), 3);
+        let mut m = PointSeries::new_invalid(PointKind::Markers, time, vec!["A".into(), "B".into()], "m");
+        m.values = vec![Vec3::new(1.0, 2.0, 3.0); 6];
+        m.valid = vec![true; 6];
+        s.points.push(m);
+        s.analogs.push(AnalogChannel {
+            name: "EMG1".into(),
+            description: String::new(),
+            unit: "V".into(),
+            time: TimeBase::new(Hz(1000.0), Seconds(0.0), 30),
+            samples: (0..30).map(f64::from).collect(),
+        });
+        let raw = super::super::channels::RawChannels::new(&s);
+        let mut out = std::io::Cursor::new(Vec::new());
+        super::super::write_to(&mut out, &raw.sources(), &super::super::FileContents::default()).unwrap();
+        out.into_inner()
+    }
+
+    /// Our own file is copied whole, `/session` left out; a raw message on a channel the summary
+    /// does not list makes the copy unusable rather than short of it.
+    #[test]
+    fn copies_every_raw_message_or_none() {
+        let bytes = file();
+        let mut copy = RawCopy::plan(&bytes).unwrap().unwrap();
+        let topics: Vec<&str> = copy.channels().iter().map(|c| c.topic.as_str()).collect();
+        assert_eq!(topics, ["/markers", "/analog/EMG1"]);
+        let messages: Vec<_> = super::super::read::messages(&bytes).map(Result::unwrap).collect();
+        for m in &messages {
+            copy.keep(m);
+        }
+        let mut stray = messages.iter().find(|m| m.channel.topic == "/markers").unwrap().clone();
+        let copy = copy.complete().unwrap();
+        assert_eq!(copy.channels()[0].len(), 3);
+        assert_eq!(copy.channels()[1].len(), 3, "30 samples in blocks of 10");
+        let mut buf = Vec::new();
+        copy.channels()[0].encode(1, &mut buf);
+        let original = messages.iter().filter(|m| m.channel.topic == "/markers").nth(1).unwrap();
+        assert_eq!(buf, original.data.as_ref());
+        assert_eq!(copy.channels()[0].log_time_ns(0, 2), 20_000_000);
+
+        let mut again = RawCopy::plan(&bytes).unwrap().unwrap();
+        let mut channel = (*stray.channel).clone();
+        channel.id = 999;
+        stray.channel = std::sync::Arc::new(channel);
+        again.keep(&stray);
+        assert!(again.complete().is_none());
     }
 }

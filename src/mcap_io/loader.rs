@@ -187,7 +187,7 @@ pub fn load_bytes_with_copy(bytes: &[u8]) -> Result<(LoadedFile, Option<super::c
             c.keep(m);
         }
     })?;
-    Ok((loaded, copy))
+    Ok((loaded, copy.and_then(super::copy::RawCopy::complete)))
 }
 
 fn load_bytes_tapped(bytes: &[u8], tap: impl FnMut(&mcap::Message<'_>)) -> Result<LoadedFile, McapIoError> {
