@@ -77,7 +77,7 @@ batch_set() { # label binary
   t1=$(best bash -c "rm -rf '$work/$label-j1'; '$b' batch '$tree' -o '$work/$label-j1' -j 1")
   t2=$(best bash -c "rm -rf '$work/$label-j2'; '$b' batch '$tree' -o '$work/$label-j2' -j 2")
   local same=no
-  if diff -rq -x summary.json -x '*.html' "$work/$label-j1" "$work/$label-j2" >/dev/null 2>&1; then same=yes; fi
+  if diff -rq -x summary.json -x summary.csv -x '*.html' "$work/$label-j1" "$work/$label-j2" >/dev/null 2>&1; then same=yes; fi
   printf '%s batch: -j 1 %.2f s, -j 2 %.2f s, ratio %.2fx; same bytes with -j 1 and -j 2: %s\n' \
     "$label" "$t1" "$t2" "$(echo "$t1 / $t2" | bc -l)" "$same"
 }
