@@ -10,7 +10,8 @@
 # BIN defaults to target/release/biomcap. With BASELINE_BIN (e.g. a release build of an older
 # commit) the same runs are made with it in the same invocation, and ratios new/baseline are
 # printed: on a shared machine only figures from the same run compare.
-# REPEAT=N (default 3) runs each step N times and keeps the fastest.
+# REPEAT=N (default 3) runs each step N times and keeps the fastest; LIMIT=N takes only the first
+# N files (a quick check of the script).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 bin="${1:-$root/target/release/biomcap}"
@@ -23,6 +24,7 @@ trap 'rm -rf "$work"' EXIT
 # The gait recordings: every C3D under gait/ (biomechZoo, opensim-core, Schreiber-Moissenet) and
 # the Plug-in Gait walking trials (PiG_Motion*).
 mapfile -t files < <(cd "$data" && { find gait -iname '*.c3d'; find c3d/vicon-pig -iname 'PiG_Motion*.c3d'; } | LC_ALL=C sort)
+if [ -n "${LIMIT:-}" ]; then files=("${files[@]:0:$LIMIT}"); fi
 bytes=0
 for f in "${files[@]}"; do bytes=$((bytes + $(stat -c %s "$data/$f"))); done
 printf 'files: %d gait C3D, %.1f MB\n' "${#files[@]}" "$(echo "$bytes / 1000000" | bc -l)"
@@ -57,7 +59,8 @@ run_set() { # label binary
     n=$(frames "$raw")
     nframes=$((nframes + ${n:-0}))
     local kb
-    kb=$( { /usr/bin/time -f '%M' "$b" process "$raw" -o "$out" --force >/dev/null 2>/dev/null; } 2>&1 | tail -1)
+    /usr/bin/time -o "$work/rss" -f '%M' "$b" process "$raw" -o "$out" --force >/dev/null 2>&1
+    kb=$(tail -1 "$work/rss")
     if [ "${kb:-0}" -gt "$peak" ]; then peak=$kb; peakfile=$f; fi
   done
   printf '%s import:  %7.2f s  %7.1f MB/s of C3D\n' "$label" "$ti" "$(echo "$bytes / $ti / 1000000" | bc -l)"
