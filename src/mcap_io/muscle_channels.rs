@@ -87,11 +87,11 @@ impl ChannelSource for MuscleSetChannel<'_> {
             let value = t.values.get(f).copied().unwrap_or(f64::NAN);
             let valid = value.is_finite();
             let len = names.len() + if value != 0.0 { 9 } else { 0 } + if valid { 2 } else { 0 };
-            buf.push(4 << 3 | 2);
+            buf.push((4 << 3) | 2);
             encode_varint(len as u64, buf);
             buf.extend_from_slice(names);
             if value != 0.0 {
-                buf.push(5 << 3 | 1);
+                buf.push((5 << 3) | 1);
                 buf.extend_from_slice(&value.to_le_bytes());
             }
             if valid {

@@ -13,17 +13,17 @@ use prost::encoding::{encode_varint, encoded_len_varint};
 use crate::session::PointSeries;
 
 // Keys (tag << 3 | wire type) of the fields of `Point` and `PointFrame` (points.proto).
-const POINT_NAME: u8 = 1 << 3 | 2;
-const POINT_X: u8 = 2 << 3 | 1;
-const POINT_Y: u8 = 3 << 3 | 1;
-const POINT_Z: u8 = 4 << 3 | 1;
+const POINT_NAME: u8 = (1 << 3) | 2;
+const POINT_X: u8 = (2 << 3) | 1;
+const POINT_Y: u8 = (3 << 3) | 1;
+const POINT_Z: u8 = (4 << 3) | 1;
 const POINT_VALID: u8 = 5 << 3;
-const POINT_RESIDUAL: u8 = 6 << 3 | 1;
+const POINT_RESIDUAL: u8 = (6 << 3) | 1;
 const POINT_CAMERA_MASK: u8 = 7 << 3;
 const FRAME_FRAME: u8 = 1 << 3;
-const FRAME_TIME: u8 = 2 << 3 | 1;
-const FRAME_UNIT: u8 = 3 << 3 | 2;
-const FRAME_POINTS: u8 = 4 << 3 | 2;
+const FRAME_TIME: u8 = (2 << 3) | 1;
+const FRAME_UNIT: u8 = (3 << 3) | 2;
+const FRAME_POINTS: u8 = (4 << 3) | 2;
 
 /// One point's fields, as `pb::Point` holds them.
 struct PointFields<'a> {
