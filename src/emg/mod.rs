@@ -1,8 +1,11 @@
-//! Surface EMG as a domain: which muscle and side a channel records ([`channel_map`]), the one
-//! map every EMG user shares (stage `emg` picks channels with it, stage `fatigue_emg` drives a
-//! muscle with it, `validate emg` and the report compare and overlay with it).
+//! Surface EMG as a domain: which muscle and side a channel records ([`channel_map`], reading
+//! names by [`channel_name`] into the muscles of [`muscle`]), the one map every EMG user shares
+//! (stage `emg` picks channels with it, stage `fatigue_emg` drives a muscle with it, `validate
+//! emg` and the report compare and overlay with it).
 
 pub mod channel_map;
+pub mod channel_name;
 pub mod envelope;
+pub mod muscle;
 
 pub use channel_map::{ChannelMap, ChannelMuscle, MapError, Muscle, Region, SideSource, parse_channel_name};
