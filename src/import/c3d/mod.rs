@@ -15,8 +15,10 @@ mod data;
 mod events;
 mod force_plates;
 mod header;
+mod layout;
 mod parameters;
 mod processor;
+mod subject;
 mod to_session;
 
 use std::path::{Path, PathBuf};
@@ -24,9 +26,10 @@ use std::path::{Path, PathBuf};
 pub use data::{AnalogData, DataLayout, PointData, float_word4, split_word4};
 pub use force_plates::{PlateChannels, PlateWrench, plate_wrench_sample};
 pub use header::{Header, HeaderEvent};
+pub use layout::{trial_field, trial_words};
 pub use parameters::{Group, ParamValue, Parameter, Parameters, decode_text};
 pub use processor::{Processor, dec_to_f32};
-pub use to_session::{cal_matrix, trial_field, trial_words};
+pub use to_session::cal_matrix;
 
 use crate::import::ImportOptions;
 use crate::session::Session;
@@ -136,7 +139,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<C3dFile, C3dError> {
         warnings.push("no parameters: layout taken from the header".into());
     }
 
-    let layout_info = to_session::layout(file, &header, &parameters, &mut warnings)
+    let layout_info = layout::layout(file, &header, &parameters, &mut warnings)
         .map_err(|(section, what)| C3dError::Invalid { path: path_buf(), section, what })?;
     let (layout, point_rate, analog_rate, declared_frames) = layout_info;
     if layout.frames == 0 && declared_frames > 0 && layout.frame_bytes().unwrap_or(0) > 0 {
