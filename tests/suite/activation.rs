@@ -412,6 +412,21 @@ fn schreiber_walks_median_activation_r() {
             .args(["--stages", STAGES]));
         let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
         println!("{trial}:\n{}", format_table(&v));
+        // `validate emg` maps every channel by itself: the 8 right-leg electrodes, none flagged,
+        // each to the side and muscle its full anatomical name gives; gluteus medius is reported
+        // as a muscle the models lack, the seven others have an activation in every model.
+        assert_eq!(v.rows.len(), 8, "{trial}");
+        for row in &v.rows {
+            assert!(!row.flagged(), "{trial}: {} flagged", row.channel);
+            let m = row.mapping.as_ref().unwrap_or_else(|| panic!("{trial}: {} unmapped", row.channel));
+            assert_eq!((m.side.as_str(), m.origin.as_str()), ("right", "built-in"), "{trial}: {}", row.channel);
+            if row.channel == "R_gluteus_medius" {
+                assert!(!m.in_models && m.muscle == "GMED" && row.cells.is_empty(), "{trial}: {}", row.channel);
+            } else {
+                assert!(m.in_models, "{trial}: {}", row.channel);
+                assert_eq!(row.cells_of(Quantity::Activation).count(), v.models.len(), "{trial}: {}", row.channel);
+            }
+        }
         all.extend(connected_activation_r(&v));
         models = v.models.clone();
     }
