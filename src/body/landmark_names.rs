@@ -89,6 +89,8 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("sacr", Landmark::Sacrum),
     ("sacrum", Landmark::Sacrum),
     ("s2", Landmark::Sacrum),
+    ("sacral", Landmark::Sacrum),
+    ("vsacral", Landmark::Sacrum),
     ("ftc", Landmark::Trochanter),
     ("gt", Landmark::Trochanter),
     ("gtr", Landmark::Trochanter),
@@ -100,6 +102,8 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("knee", Landmark::LateralEpicondyle),
     ("lkne", Landmark::LateralEpicondyle),
     ("lknee", Landmark::LateralEpicondyle),
+    ("kneelat", Landmark::LateralEpicondyle),
+    ("latknee", Landmark::LateralEpicondyle),
     ("lfc", Landmark::LateralEpicondyle),
     ("latepicondyle", Landmark::LateralEpicondyle),
     ("lateralepicondyle", Landmark::LateralEpicondyle),
@@ -109,6 +113,7 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("mkne", Landmark::MedialEpicondyle),
     ("mknee", Landmark::MedialEpicondyle),
     ("kneemed", Landmark::MedialEpicondyle),
+    ("medknee", Landmark::MedialEpicondyle),
     ("mfc", Landmark::MedialEpicondyle),
     ("medepicondyle", Landmark::MedialEpicondyle),
     ("medialepicondyle", Landmark::MedialEpicondyle),
@@ -121,6 +126,8 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("ank", Landmark::LateralMalleolus),
     ("ankle", Landmark::LateralMalleolus),
     ("lank", Landmark::LateralMalleolus),
+    ("anklelat", Landmark::LateralMalleolus),
+    ("latankle", Landmark::LateralMalleolus),
     ("lm", Landmark::LateralMalleolus),
     ("latmalleolus", Landmark::LateralMalleolus),
     ("lateralmalleolus", Landmark::LateralMalleolus),
@@ -129,6 +136,8 @@ const ALIASES: &[(&str, Landmark)] = &[
     ("mank", Landmark::MedialMalleolus),
     ("mankle", Landmark::MedialMalleolus),
     ("ankm", Landmark::MedialMalleolus),
+    ("anklemed", Landmark::MedialMalleolus),
+    ("medankle", Landmark::MedialMalleolus),
     ("mm", Landmark::MedialMalleolus),
     ("medmalleolus", Landmark::MedialMalleolus),
     ("medialmalleolus", Landmark::MedialMalleolus),
@@ -331,6 +340,12 @@ mod tests {
         assert_eq!(p("RTOE"), Some((r, Landmark::Metatarsal2)));
         assert_eq!(p("R_PSIS"), Some((r, Landmark::Psis)));
         assert_eq!(p("RIPS"), Some((r, Landmark::Psis)));
+        // OpenSim's Gait2354 names: the side first, the lateral/medial word last.
+        assert_eq!(p("R.Knee.Lat"), Some((r, Landmark::LateralEpicondyle)));
+        assert_eq!(p("R.Knee.Med"), Some((r, Landmark::MedialEpicondyle)));
+        assert_eq!(p("R.Ankle.Lat"), Some((r, Landmark::LateralMalleolus)));
+        assert_eq!(p("R.Ankle.Med"), Some((r, Landmark::MedialMalleolus)));
+        assert_eq!(p("V.Sacral"), Some((None, Landmark::Sacrum)));
     }
 
     #[test]

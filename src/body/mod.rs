@@ -5,6 +5,7 @@
 //! [`segment_properties`] turns a body mass and a measured segment length into the segment's
 //! mass, centre-of-mass offset and principal moments of inertia.
 
+pub mod cast;
 pub mod inertia;
 pub mod joint_angles;
 pub mod joint_centres;

@@ -428,7 +428,7 @@ stages = ["kinematics", "kinetics", "gait_events", "grf_estimate", "muscles", "a
 [kinematics]
 gap_fill_max_s = 0.1           # fill marker gaps up to this long with a cubic spline; longer gaps stay invalid
 cutoff_hz = 6.0                # zero-lag 2nd-order Butterworth cut-off for marker trajectories (Hz)
-marker_model = "auto"          # auto (from the marker names), plug-in-gait-full, plug-in-gait-lower, helen-hayes, gait2354, rajagopal, fullbody-2009, isb-landmarks, isb-landmarks-trunk, isb-landmarks-lower, or a TOML file
+marker_model = "auto"          # auto (from the marker names), plug-in-gait-full, plug-in-gait-lower, helen-hayes, gait2354, rajagopal, fullbody-2009, isb-landmarks, isb-landmarks-trunk, isb-landmarks-lower, cast-lower, or a TOML file
 marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets (m)
 static_trial = ""              # static calibration trial (MCAP, C3D, TRC, ...) for models that build joint centres from it (gait2354, rajagopal), relative to this file's folder; empty: none
 

@@ -7,6 +7,7 @@
 //! A session whose markers fit no model, or whose model needs a static calibration trial, still
 //! gets its filtered markers; the stage says why it produced no joint centres.
 
+use crate::body::cast;
 use crate::body::joint_angles::{cardan_zxy, relative};
 use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
 use crate::body::segments::SegmentId;
@@ -139,7 +140,10 @@ fn candidate_models(config: &Config, names: &[String]) -> Result<Result<Vec<Mark
 /// down the ranking fits the markers without it (a warning then says which model was passed
 /// over and why); other model failures (a model needing a static calibration trial) are errors
 /// only when the user named the model. With `static_markers` (`kinematics.static_trial`) the
-/// model is calibrated on them first, and a calibration that fails is an error.
+/// model is calibrated on them first, and a calibration that fails is an error. Markers that
+/// fit no model (`auto`) with a static trial take the cluster route ([`cast::reconstruct`]):
+/// the static trial's landmarks the walk lacks are carried in by the segments' clusters, the
+/// models are tried again, and a warning says what was carried by which markers.
 fn body_kinematics(
     filtered: &PointSeries,
     session: &Session,
@@ -147,11 +151,27 @@ fn body_kinematics(
     static_markers: Option<&PointSeries>,
     warnings: &mut Vec<String>,
 ) -> Result<Result<BodyKinematics, String>, StageError> {
-    let models = match candidate_models(config, &filtered.names)? {
-        Ok(m) => m,
-        Err(why) => return Ok(Err(why)),
-    };
     let auto = config.kinematics.marker_model == "auto";
+    // The cluster route (CAST): a walk that fits no model by itself, with a static trial, gets
+    // the static trial's landmarks carried in by its segments' clusters, and is tried again.
+    let carried;
+    let (filtered, models) = match candidate_models(config, &filtered.names)? {
+        Ok(m) => (filtered, m),
+        Err(why) => match static_markers.filter(|_| auto).map(|s| cast::reconstruct(s, filtered)) {
+            Some(rec) if rec.added_any() => {
+                let summary = rec.summary();
+                carried = rec.markers;
+                match candidate_models(config, &carried.names)? {
+                    Ok(m) => {
+                        warnings.push(summary);
+                        (&carried, m)
+                    }
+                    Err(still) => return Ok(Err(format!("{why}; {summary}; with them: {still}"))),
+                }
+            }
+            _ => return Ok(Err(why)),
+        },
+    };
     let overrides = config.subject.other.clone();
     let mut passed_over: Vec<String> = vec![];
     let mut first_missing: Option<ModelError> = None;

@@ -47,6 +47,7 @@ mod kinetics_opensim;
 mod kinetics_options;
 mod kinetics_pig;
 mod marker_model_c3d;
+mod marker_model_cast;
 mod marker_model_format;
 mod marker_model_real;
 mod mcap_roundtrip;

@@ -430,7 +430,8 @@ pub fn compute(
 
 /// Calibrates the `cluster` points of `model` on a static trial: each is built there by its
 /// other alternative (e.g. the midpoint of lateral and medial markers) and expressed in its
-/// cluster's technical frame, averaged over the samples where both are valid.
+/// cluster's technical frame, averaged over the samples where both are valid. Clusters whose
+/// markers the static trial does not have are left out.
 pub fn calibrate(
     model: &MarkerModel,
     static_markers: &PointSeries,
@@ -448,6 +449,11 @@ pub fn calibrate(
         let Construction::Cluster { markers } = &p.construction else {
             continue;
         };
+        // A cluster the static trial lacks stays uncalibrated: `compute` then builds the point
+        // by another alternative, or says the calibration is missing.
+        if markers.iter().any(|m| static_markers.index_of(m).is_none()) {
+            continue;
+        }
         let target = ev.track(&p.name);
         let [a, b, c] = [0, 1, 2].map(|i| ev.marker_track(&markers[i]));
         let locals: Vec<Vec3> = (0..ev.n())

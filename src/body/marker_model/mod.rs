@@ -115,7 +115,7 @@ pub use crate::body::segments::SEGMENT_NAMES;
 pub const DEFAULT_MARKER_RADIUS: f64 = 0.007;
 
 /// The models shipped in `models/`, as (file name, TOML text).
-pub const BUILTIN_MODELS: [(&str, &str); 10] = [
+pub const BUILTIN_MODELS: [(&str, &str); 11] = [
     ("plug-in-gait-full.toml", include_str!("../../../models/plug-in-gait-full.toml")),
     ("plug-in-gait-lower.toml", include_str!("../../../models/plug-in-gait-lower.toml")),
     ("helen-hayes.toml", include_str!("../../../models/helen-hayes.toml")),
@@ -126,6 +126,7 @@ pub const BUILTIN_MODELS: [(&str, &str); 10] = [
     ("isb-landmarks.toml", include_str!("../../../models/isb-landmarks.toml")),
     ("isb-landmarks-trunk.toml", include_str!("../../../models/isb-landmarks-trunk.toml")),
     ("isb-landmarks-lower.toml", include_str!("../../../models/isb-landmarks-lower.toml")),
+    ("cast-lower.toml", include_str!("../../../models/cast-lower.toml")),
 ];
 
 /// A subject measurement a model needs and nobody gave.
