@@ -72,7 +72,7 @@ fn renamed_trc(src: &Path, dst: &Path) {
 /// taken out of it and carried back from the static trial by the clusters; the carried ones
 /// are compared with the measured ones frame by frame. What remains is soft-tissue movement of
 /// the clusters relative to the bone landmarks (and the static-to-walk difference).
-/// Measured: median error 8-19 mm, 95th percentile under 35 mm.
+/// Thresholds: median under 25 mm, 95th percentile under 40 mm; the figures are printed.
 #[test]
 fn cast_carries_removed_landmarks_back_from_the_static_trial() {
     let stat = markers(&raj("static_walk_1.trc"));
@@ -86,6 +86,7 @@ fn cast_carries_removed_landmarks_back_from_the_static_trial() {
             (0..walk.frames()).filter_map(|f| Some((rec.markers.get(f, c)? - walk.get(f, m)?).norm())).collect();
         err.sort_by(f64::total_cmp);
         let placed = err.len();
+        assert!(placed * 10 >= walk.frames() * 9, "{name}: placed in {placed} frames; {}", rec.summary());
         let (median, p95) = (err[placed / 2], err[placed * 95 / 100]);
         println!(
             "{name}: {placed} of {} frames, error median {:.1} mm, 95th percentile {:.1} mm",
@@ -93,7 +94,6 @@ fn cast_carries_removed_landmarks_back_from_the_static_trial() {
             median * 1e3,
             p95 * 1e3
         );
-        assert!(placed * 10 >= walk.frames() * 9, "{name}: placed in {placed} frames");
         assert!(median < 0.025 && p95 < 0.04, "{name}: median {median} m, p95 {p95} m");
     }
     // The medial landmarks the walk never had are carried as well.
@@ -107,7 +107,7 @@ fn cast_carries_removed_landmarks_back_from_the_static_trial() {
 /// markers and the carried medial ones) and `cast-lower`. The sagittal hip, knee and ankle
 /// angles of both follow those of the lab's own route (`rajagopal` on the original names, its
 /// medial landmarks carried by its own three-marker clusters) over the whole walk.
-/// Measured: see the printed r per joint and model (hip and knee 0.99+, ankle 0.9+).
+/// Thresholds: r >= 0.97 for the hip and knee, 0.9 for the ankle (the feet differ); printed.
 #[test]
 fn cluster_route_angles_follow_the_labs_own_model() {
     let models = marker_model::builtin_models().unwrap();
@@ -182,7 +182,9 @@ fn renamed_cluster_walk_runs_every_stage_with_its_static_trial() {
     assert!(o.status.success(), "{text}");
     println!("{text}");
     assert!(text.contains("CAST") && text.contains("R.MKnee"), "{text}");
-    assert!(!text.contains("skipped"), "{text}");
+    assert!(!text.lines().any(|l| l.starts_with("warning:") && l.contains(": skipped:")), "{text}");
+    let wrote = text.lines().find(|l| l.starts_with("wrote ")).unwrap();
+    assert!(wrote.contains("kinetics") && wrote.contains("muscles") && wrote.contains("fatigue"), "{wrote}");
     common::check_both(
         &out,
         &[
