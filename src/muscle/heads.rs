@@ -22,12 +22,10 @@
 //! The tables hold the right side; the left uses the same polynomials (the model's left side is
 //! the mirror of its right) with the left joint angles.
 //!
-//! **Coordinates** from our joint angles (`Derived::joint_angles`, Cardan flexion x, ab/adduction
-//! y, axial rotation z, [`crate::body::joint_angles`]): `hip_flexion` = hip x; `hip_adduction` =
-//! hip y on the right, −y on the left; `hip_rotation` (internal +) = hip z on the right, −z on the
-//! left; `knee_angle` (flexion +) = −knee x; `ankle_angle` (dorsiflexion +) = ankle x minus the
-//! ankle's neutral ([`crate::muscle::musculotendon::coordinate_from_flexion`]); arm26
-//! `r_shoulder_elev` = shoulder x, `r_elbow_flex` = elbow x.
+//! **Coordinates**: the model's own ([`crate::muscle::coordinates`]: pelvis placed on the
+//! ASIS/PSIS markers, femur and tibia on our thigh and shank, the walker knee's axis), not our
+//! joint angles, whose pelvis segment leans ~30° from the model's. [`coordinate_source`] says
+//! only which of our joints a model coordinate belongs to.
 //!
 //! **Scaling to the subject.** Lengths (l_MT, moment arms, l0, ls) scale with the mean ratio of
 //! the subject's segment lengths to the model's over the segments the muscle's path runs on
@@ -71,7 +69,8 @@ pub fn heads_of(name: &str) -> Option<(TableKind, &'static [&'static str])> {
     Some(heads)
 }
 
-/// Which joint-angle component a model coordinate is read from and with which sign.
+/// Which of our joints (and Cardan component) a model coordinate belongs to, with the sign that
+/// relates them roughly (the values come from [`crate::muscle::coordinates`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoordinateSource {
     pub joint: Joint,

@@ -19,16 +19,17 @@ use std::collections::BTreeSet;
 
 use crate::body::segments::Side;
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
+use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
 use crate::muscle::geometry::GeometryTable;
 use crate::muscle::heads::{
-    HeadInput, ScaledHead, TableKind, coordinate_source, force_scale, heads_of, length_scale, lumped_activation,
+    HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation,
 };
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     DEFAULT_ANKLE_NEUTRAL_RAD, MomentArmCurve, MusculotendonPath, ankle_neutral_from_foot_flat,
     coordinate_from_flexion, musculotendon_length,
 };
-use crate::muscle::params::{Joint, MuscleParams, MuscleTable};
+use crate::muscle::params::{MuscleParams, MuscleTable};
 use crate::muscle::series::ClampCount;
 use crate::muscle::{MuscleActivations, MuscleForces, MuscleId, MuscleSet, MuscleTrace};
 use crate::pipeline::config::{ActivationConfig, MusculotendonGeometry};
@@ -77,17 +78,7 @@ pub fn mechanics(p: &MuscleParams, config: &ActivationConfig) -> MuscleMechanics
 
 /// The flexion angle (rad) of joint `name` (e.g. `knee_r`) on `time`, NaN where invalid.
 fn flexion_on(angles: &PointSeries, name: &str, time: TimeBase) -> Result<Option<Vec<f64>>, StageError> {
-    component_on(angles, name, 0, time)
-}
-
-/// Component `component` (0 flexion, 1 ab/adduction, 2 axial rotation; rad) of joint `name` on
-/// `time`, NaN where invalid.
-fn component_on(
-    angles: &PointSeries,
-    name: &str,
-    component: usize,
-    time: TimeBase,
-) -> Result<Option<Vec<f64>>, StageError> {
+    let component = 0;
     let Some(k) = angles.names.iter().position(|n| n == name) else {
         return Ok(None);
     };
@@ -144,6 +135,7 @@ pub fn activations(
     forces: &MuscleForces,
     angles: &PointSeries,
     lookup: &dyn Fn(&MuscleId) -> Option<Mechanics>,
+    model: Option<&ModelCoordinates>,
     ankle_neutral: [f64; 2],
     config: &ActivationConfig,
 ) -> Result<(MuscleActivations, Vec<String>, Vec<String>), StageError> {
@@ -207,31 +199,24 @@ pub fn activations(
                     for head in heads {
                         let mut coordinates = Vec::new();
                         for c in &head.muscle.coordinates {
-                            let Some(src) = coordinate_source(c) else {
-                                skipped.push(format!("{} (no joint angle for {c})", m.key()));
+                            let name = sided(c, m.side);
+                            let found = match model {
+                                Some(mc) => mc
+                                    .on(&name, set.time)
+                                    .map_err(|e| failed(format!("model coordinate {name}: {e}")))?,
+                                None => None,
+                            };
+                            let Some(values) = found else {
+                                skipped.push(format!("{} (no model coordinate {name})", m.key()));
                                 break;
                             };
-                            let name = format!("{}_{side}", src.joint.as_str());
-                            let Some(values) = component_on(angles, &name, src.component, set.time)? else {
-                                skipped.push(format!("{} (no joint angle {name})", m.key()));
-                                break;
-                            };
-                            let sign = if m.side == Side::Left { src.sign_left } else { src.sign_right };
-                            let values = values.into_iter().map(|v| {
-                                let v = if src.joint == Joint::Ankle {
-                                    coordinate_from_flexion(Joint::Ankle, v, neutral)
-                                } else {
-                                    v
-                                };
-                                sign * v
-                            });
-                            coordinates.push(values.collect::<Vec<_>>());
+                            coordinates.push(values);
                         }
                         if coordinates.len() != head.muscle.coordinates.len() {
                             break;
                         }
                         if let Err(e) = head.muscle.check_coverage(&head.table_file, &coordinates) {
-                            warnings.insert(format!("{} {}: {e}", set.model.as_str(), m.key()));
+                            warnings.insert(format!("{} {}: {e} (of {} frames)", set.model.as_str(), m.key(), set.time.len));
                         }
                         inputs.push(HeadInput { head, coordinates });
                     }
@@ -447,9 +432,23 @@ impl Stage for ActivationStage {
             }
         };
         let (neutral, neutral_note) = ankle_neutrals(derived.segments.as_deref(), session);
-        let (acts, mut notes, mut warnings) = activations(forces, angles, &lookup, neutral, &config.activation)?;
+        let model = geometry.as_ref().map(|_| {
+            model_coordinates(
+                derived.segments.as_deref().unwrap_or_default(),
+                derived.filtered_markers.as_ref(),
+                angles,
+                neutral,
+            )
+        });
+        let (acts, mut notes, mut warnings) =
+            activations(forces, angles, &lookup, model.as_ref(), neutral, &config.activation)?;
         warnings.extend(clamp_warnings(&acts));
         notes.insert(0, neutral_note);
+        if let Some(mc) = &model {
+            for (k, note) in mc.notes.iter().enumerate() {
+                notes.insert(k, note.clone());
+            }
+        }
         if let Some(g) = &geometry {
             notes.insert(0, g.note());
         }
@@ -525,7 +524,8 @@ mod tests {
         let lookup = |m: &MuscleId| {
             table.muscle(&m.name).filter(|p| !p.placeholder).map(|p| Mechanics::Constant(mechanics(p, &config)))
         };
-        let (acts, notes, _) = activations(&forces, &angles, &lookup, [DEFAULT_ANKLE_NEUTRAL_RAD; 2], &config).unwrap();
+        let (acts, notes, _) =
+            activations(&forces, &angles, &lookup, None, [DEFAULT_ANKLE_NEUTRAL_RAD; 2], &config).unwrap();
         let set = acts.set(SharingModel::CoordinationControl).unwrap();
         assert_eq!(set.traces.len(), 1, "{notes:?}");
         assert!(notes.iter().any(|n| n.contains("E5")), "{notes:?}");

@@ -84,7 +84,7 @@ fn check(name: &str, out: &Path, v: &EmgValidation, expect_mapped: &[&str]) {
 /// The Rajagopal marker model needs its static trial (knee and ankle centres from clusters),
 /// which `process` cannot take: the kinematics are computed here with the calibration, then the
 /// stages run in order on them and the derived file is written as `process` writes it.
-fn rajagopal_derived(dir: &Path) -> (PathBuf, biomcap::pipeline::Derived) {
+fn rajagopal_derived(dir: &Path) -> (PathBuf, biomcap::pipeline::Derived, biomcap::session::Session) {
     use biomcap::body::marker_model::{builtin, calibrate, compute};
     use biomcap::import::{ImportOptions, import_path, import_paths};
     use biomcap::mcap_io::channels::RawChannels;
@@ -155,7 +155,7 @@ fn rajagopal_derived(dir: &Path) -> (PathBuf, biomcap::pipeline::Derived) {
     biomcap::mcap_io::write_file(&out, &sources, &contents).unwrap();
     drop(sources);
     drop(channels);
-    (out, derived)
+    (out, derived, walk)
 }
 
 /// Issue 14's figures on one validated file: per channel and model the activation r and the
@@ -202,35 +202,63 @@ fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (
     (worst_gap, worst_stuck)
 }
 
-/// Our right-side joint angles as the model coordinates the geometry reads (heads.rs) against
-/// OpenSim's inverse kinematics of the same walk: mean offset and RMS about it (deg).
-fn coordinates_against_ik(derived: &biomcap::pipeline::Derived) {
+/// The model coordinates the geometry reads (biomcap::muscle::coordinates, right side) against
+/// OpenSim's inverse kinematics of the same walk: Pearson r, mean offset and RMS about it (deg),
+/// and the frames outside the fitted range of the Rajagopal table (ours and OpenSim's). Returns
+/// the worst |mean offset| and the lowest r (deg, -).
+fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::session::Session) -> (f64, f64) {
+    use biomcap::muscle::coordinates::model_coordinates;
+    use biomcap::muscle::geometry::GeometryTable;
     let text = std::fs::read_to_string(common::data("gait/rajagopal/opensim-4.6/ik_output_walk.mot")).unwrap();
     let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
     let names: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
     let angles = derived.joint_angles.as_ref().unwrap();
-    let n = angles.names.len();
-    for (ours, component, sign, ik) in [
-        ("hip_r", 0, 1.0, "hip_flexion_r"),
-        ("hip_r", 1, 1.0, "hip_adduction_r"),
-        ("hip_r", 2, 1.0, "hip_rotation_r"),
-        ("knee_r", 0, -1.0, "knee_angle_r"),
-        ("ankle_r", 0, 1.0, "ankle_angle_r"),
+    let segments = derived.segments.as_ref().unwrap();
+    let (neutral, _) = biomcap::stages::activation::ankle_neutrals(Some(segments), walk);
+    let mc = model_coordinates(segments, derived.filtered_markers.as_ref(), angles, neutral);
+    println!("{:?}", mc.notes);
+    let table = GeometryTable::rajagopal2016().unwrap();
+    let (mut worst_offset, mut lowest_r) = (0.0f64, 1.0f64);
+    for ik in [
+        "hip_flexion_r",
+        "hip_adduction_r",
+        "hip_rotation_r",
+        "knee_angle_r",
+        "ankle_angle_r",
+        "hip_flexion_l",
+        "knee_angle_l",
+        "ankle_angle_l",
     ] {
-        let j = angles.names.iter().position(|x| x == ours).unwrap();
         let k = names.iter().position(|x| *x == ik).unwrap();
-        let d: Vec<f64> = (0..angles.time.len.min(rows.len()))
-            .filter(|f| angles.valid[f * n + j])
-            .map(|f| sign * angles.values[f * n + j][component].to_degrees() - rows[f][k])
-            .collect();
+        let j = mc.names.iter().position(|x| x == ik).unwrap_or_else(|| panic!("no model coordinate {ik}"));
+        let ours = &mc.values[j];
+        let (lo, hi) = table.muscles.iter().find_map(|m| {
+            let c = m.coordinates.iter().position(|c| c == &ik.replace("_l", "_r"))?;
+            Some(m.ranges[c])
+        }).unwrap();
+        let frames: Vec<usize> = (0..ours.len().min(rows.len())).filter(|f| ours[*f].is_finite()).collect();
+        let x: Vec<f64> = frames.iter().map(|f| ours[*f].to_degrees()).collect();
+        let y: Vec<f64> = frames.iter().map(|f| rows[*f][k]).collect();
+        let d: Vec<f64> = x.iter().zip(&y).map(|(a, b)| a - b).collect();
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+        let r = pearson(&x, &y);
+        let out = |v: &[f64]| v.iter().filter(|q| q.to_radians() < lo || q.to_radians() > hi).count();
         println!(
-            "ours vs IK {ik}: mean offset {mean:.1}°, RMS about it {sd:.1}° ({} frames; ankle before its neutral is removed)",
-            d.len()
+            "model coordinate {ik} vs OpenSim IK: r {r:.3}, mean offset {mean:+.1}°, RMS about it {sd:.1}° ({} frames); outside the fitted [{:.0}°, {:.0}°]: ours {}, OpenSim's {}",
+            d.len(),
+            lo.to_degrees(),
+            hi.to_degrees(),
+            out(&x),
+            out(&y)
         );
+        if ik.ends_with("_r") {
+            worst_offset = worst_offset.max(mean.abs());
+            lowest_r = lowest_r.min(r);
+        }
     }
+    (worst_offset, lowest_r)
 }
 
 fn pearson(x: &[f64], y: &[f64]) -> f64 {
@@ -251,14 +279,14 @@ fn pearson(x: &[f64], y: &[f64]) -> f64 {
 #[test]
 fn rajagopal_walk_activations_against_emg() {
     let dir = tempfile::tempdir().unwrap();
-    let (out, derived) = rajagopal_derived(dir.path());
+    let (out, derived, walk) = rajagopal_derived(dir.path());
     let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
     check("rajagopal", &out, &v, &["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX"]);
     // Issue 14 targets: coordination control >= 0.70, static optimisation >= 0.66, no channel's
     // activation r more than 0.1 below its force r, nothing stuck at 0 or 1 on > 20 % of the
     // frames with force > 5 % F_max. Printed, not asserted (see the README for what is reached).
     println!("rajagopal median r: {:?}", v.median_r);
-    coordinates_against_ik(&derived);
+    let (offset, r) = coordinates_against_ik(&derived, &walk);
     force_and_stuck(&v, &derived);
     let gmed = v.rows.iter().find(|r| r.channel == "GMED").unwrap();
     let m = gmed.mapping.as_ref().unwrap();

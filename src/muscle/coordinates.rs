@@ -1,0 +1,268 @@
+//! The coordinates of OpenSim's Rajagopal 2016 model (and arm26) from our segment frames, the
+//! posture the musculotendon surrogates of [`crate::muscle::geometry`] are fitted over
+//! (issue 14). A separate, model-specific set: the joint-angle channels `process` writes are
+//! untouched.
+//!
+//! Why not our joint angles: our pelvis *segment* has its long axis from the mid hip centre to
+//! the pelvis centre (or the lower thorax), which leans back by 25–30° from the model's pelvis
+//! frame; our hip flexion therefore read ~30° below OpenSim's inverse kinematics. The model's
+//! bodies are placed by landmarks instead:
+//!
+//! - **pelvis**: x anterior, y up, z right. In the model the ASIS and PSIS lie almost in its x–z
+//!   plane: the generic model's own markers (RASI 9.5 mm / 18.1 mm, RPSI −155 mm / 35 mm in x / y)
+//!   put the PSIS→ASIS line [`PELVIS_ASIS_PSIS_TILT_RAD`] below the x axis. We build the frame
+//!   from the ASIS and PSIS (or a sacral marker) of the conditioned markers, named as any lab
+//!   names them ([`crate::body::landmark_names`]), and turn it by that tilt;
+//! - **femur**: y from the knee centre (mid epicondyles) to the hip centre, z lateral (right):
+//!   our thigh segment (in the model the epicondyle markers sit at x = 0 below the hip centre);
+//! - **tibia**: our shank segment (model: KJC→mid malleoli within 0.2° of the tibia's y).
+//!
+//! Joints, as the model defines them (right side; the left mirrors):
+//! - `hip_flexion`, `hip_adduction`, `hip_rotation`: femur in pelvis, body-fixed Z–X–Y
+//!   ([`crate::body::joint_angles::cardan_zxy`]); on the left the adduction and rotation axes are
+//!   −x and −y, so their signs flip;
+//! - `knee_angle` (flexion +): the rotation of the tibia in the femur about the walker knee's
+//!   axis [`KNEE_AXIS_IN_FEMUR`] (the twist of the relative rotation about it; the model couples
+//!   small ab/adduction and rotation to it, which the twist leaves out);
+//! - `ankle_angle` (dorsiflexion +): our ankle flexion minus the ankle's neutral (foot-flat
+//!   calibration, [`crate::muscle::musculotendon::ankle_neutral_from_foot_flat`]);
+//! - arm26 `r_shoulder_elev`, `r_elbow_flex`: our shoulder and elbow flexion (not checked
+//!   against OpenSim: no arm inverse kinematics in the data).
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+use crate::body::joint_angles::{cardan_zxy, relative};
+use crate::body::landmark_names::{Landmark, parse};
+use crate::body::marker_model::SegmentFrames;
+use crate::body::segments::Side;
+use crate::muscle::musculotendon::coordinate_from_flexion;
+use crate::muscle::params::Joint;
+use crate::session::{PointSeries, TimeBase, Vec3};
+use crate::signal::{FilterError, resample_linear};
+
+/// Angle (rad) of the PSIS→ASIS line below the pelvis x axis in the generic Rajagopal 2016
+/// model: its markers RASI (0.00953, 0.01808) and RPSI (−0.155, 0.035) m in pelvis x, y give
+/// atan(0.01692 / 0.16453) = 5.87°.
+pub const PELVIS_ASIS_PSIS_TILT_RAD: f64 = 0.102_49;
+
+/// The walker knee's flexion axis in the right femur frame: the joint frame's x axis, frame
+/// orientation body-fixed XYZ (−1.64157, 1.44618, 1.5708) rad; knee flexion turns the tibia
+/// about it by `knee_angle_r`.
+pub const KNEE_AXIS_IN_FEMUR: [f64; 3] = [0.0, -0.070_711, -0.997_497];
+
+/// Model coordinates per frame (rad, model conventions), NaN where unknown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelCoordinates {
+    pub time: TimeBase,
+    /// Model names with side suffix (`hip_flexion_r`, `knee_angle_l`, `r_elbow_flex`, …).
+    pub names: Vec<String>,
+    /// One series per name.
+    pub values: Vec<Vec<f64>>,
+    /// What was found and what was missing (stage notes).
+    pub notes: Vec<String>,
+}
+
+impl ModelCoordinates {
+    /// The coordinate `name` on `time` (resampled linearly when the time bases differ).
+    pub fn on(&self, name: &str, time: TimeBase) -> Result<Option<Vec<f64>>, FilterError> {
+        let Some(k) = self.names.iter().position(|n| n == name) else { return Ok(None) };
+        let x = &self.values[k];
+        let same = self.time.len == time.len
+            && (self.time.rate.0 - time.rate.0).abs() < 1e-9 * time.rate.0
+            && (self.time.start.0 - time.start.0).abs() < 1e-9;
+        if same { Ok(Some(x.clone())) } else { resample_linear(x, self.time, time).map(Some) }
+    }
+
+    fn push(&mut self, name: String, values: Vec<f64>) {
+        self.names.push(name);
+        self.values.push(values);
+    }
+}
+
+/// The model-side name of a table coordinate for `side` (`hip_flexion_r` → `hip_flexion_l`).
+pub fn sided(model_coordinate: &str, side: Side) -> String {
+    match (model_coordinate.strip_suffix("_r"), side) {
+        (Some(base), Side::Left) => format!("{base}_l"),
+        _ => model_coordinate.to_string(),
+    }
+}
+
+/// Lab-from-pelvis rotation per marker frame, the model's pelvis placed on the ASIS and PSIS
+/// (or sacrum) markers of `markers`; `None` when the markers lack either ASIS or both the PSIS
+/// and a sacral marker. Returns the frames and the marker names used.
+pub fn model_pelvis(markers: &PointSeries) -> Option<(Vec<Option<Matrix3<f64>>>, String)> {
+    let find = |side: Option<Side>, landmark: Landmark| {
+        let hits: Vec<usize> = markers
+            .names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| parse(n) == Some((side, landmark)))
+            .map(|(k, _)| k)
+            .collect();
+        (hits.len() == 1).then(|| hits[0])
+    };
+    let asis = [find(Some(Side::Left), Landmark::Asis)?, find(Some(Side::Right), Landmark::Asis)?];
+    let back: Vec<usize> = match (find(Some(Side::Left), Landmark::Psis), find(Some(Side::Right), Landmark::Psis)) {
+        (Some(l), Some(r)) => vec![l, r],
+        _ => vec![find(None, Landmark::Sacrum)?],
+    };
+    let tilt = Rotation3::from_axis_angle(&Vector3::z_axis(), PELVIS_ASIS_PSIS_TILT_RAD);
+    let frames = (0..markers.time.len)
+        .map(|f| {
+            let la = markers.get(f, asis[0])?;
+            let ra = markers.get(f, asis[1])?;
+            let mut b = Vec3::zeros();
+            for k in &back {
+                b += markers.get(f, *k)?;
+            }
+            b /= back.len() as f64;
+            let z = (ra - la).try_normalize(1e-9)?;
+            let forward = 0.5 * (la + ra) - b;
+            let x = (forward - z * z.dot(&forward)).try_normalize(1e-9)?;
+            let y = z.cross(&x);
+            Some(Matrix3::from_columns(&[x, y, z]) * tilt.matrix())
+        })
+        .collect();
+    let names: Vec<&str> = asis.iter().chain(&back).map(|k| markers.names[*k].as_str()).collect();
+    Some((frames, names.join(", ")))
+}
+
+/// The angle (rad) of `rotation` about the unit `axis` (swing–twist decomposition: the twist).
+pub fn twist_about(rotation: &Matrix3<f64>, axis: &Vector3<f64>) -> f64 {
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rotation));
+    let (w, v) = (q.w, q.imag());
+    let (w, p) = if w < 0.0 { (-w, -v.dot(axis)) } else { (w, v.dot(axis)) };
+    2.0 * p.atan2(w)
+}
+
+fn segment<'a>(segments: &'a [SegmentFrames], name: &str) -> Option<&'a SegmentFrames> {
+    segments.iter().find(|s| s.name == name)
+}
+
+fn valid_rotation(s: &SegmentFrames, f: usize) -> Option<&Matrix3<f64>> {
+    (*s.valid.get(f)? && s.rotation.get(f)?.iter().all(|x| x.is_finite())).then(|| &s.rotation[f])
+}
+
+/// The Rajagopal 2016 leg coordinates (both sides) and the arm26 ones (right arm, from our joint
+/// angles) on the segments' time base. `markers` are the conditioned markers the segments were
+/// built from (for the pelvis); `angles` our joint angles (ankle, shoulder, elbow);
+/// `ankle_neutral` [left, right] (rad). Coordinates that cannot be computed are left out, with a
+/// note saying why.
+pub fn model_coordinates(
+    segments: &[SegmentFrames],
+    markers: Option<&PointSeries>,
+    angles: &PointSeries,
+    ankle_neutral: [f64; 2],
+) -> ModelCoordinates {
+    let time = segments.first().map_or(angles.time, |s| s.time);
+    let n = time.len;
+    let mut out = ModelCoordinates { time, names: Vec::new(), values: Vec::new(), notes: Vec::new() };
+    let pelvis = markers.and_then(|m| (m.time.len == n).then(|| model_pelvis(m)).flatten());
+    match &pelvis {
+        Some((_, used)) => out.notes.push(format!(
+            "model coordinates (Rajagopal 2016): pelvis from markers {used} turned {:.2}° (model's ASIS–PSIS tilt); femur = thigh, tibia = shank segments; knee about the walker knee axis",
+            PELVIS_ASIS_PSIS_TILT_RAD.to_degrees()
+        )),
+        None => out.notes.push(
+            "model coordinates (Rajagopal 2016): no ASIS and PSIS/sacrum markers on the segments' time base: hip coordinates unknown (invalid)".into(),
+        ),
+    }
+    for side in Side::BOTH {
+        let s = if side == Side::Left { "l" } else { "r" };
+        let mirror = if side == Side::Left { -1.0 } else { 1.0 };
+        let thigh = segment(segments, &format!("thigh_{s}"));
+        let shank = segment(segments, &format!("shank_{s}"));
+        if let (Some((frames, _)), Some(thigh)) = (&pelvis, thigh) {
+            let mut hip = [vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]];
+            for f in 0..n {
+                let (Some(Some(p)), Some(t)) = (frames.get(f), valid_rotation(thigh, f)) else { continue };
+                if let Some((a, b, c)) = cardan_zxy(&relative(p, t)) {
+                    hip[0][f] = a;
+                    hip[1][f] = mirror * b;
+                    hip[2][f] = mirror * c;
+                }
+            }
+            let [flex, add, rot] = hip;
+            out.push(format!("hip_flexion_{s}"), flex);
+            out.push(format!("hip_adduction_{s}"), add);
+            out.push(format!("hip_rotation_{s}"), rot);
+        }
+        if let (Some(thigh), Some(shank)) = (thigh, shank) {
+            // Mirrored axis on the left: flexion turns both tibias the same way about −z.
+            let [x, y, z] = KNEE_AXIS_IN_FEMUR;
+            let axis = Vector3::new(mirror * x, mirror * y, z).normalize();
+            let knee = (0..n)
+                .map(|f| match (valid_rotation(thigh, f), valid_rotation(shank, f)) {
+                    (Some(t), Some(k)) => twist_about(&relative(t, k), &axis),
+                    _ => f64::NAN,
+                })
+                .collect();
+            out.push(format!("knee_angle_{s}"), knee);
+        }
+        let neutral = ankle_neutral[usize::from(side == Side::Right)];
+        if let Some(ankle) = angle_component(angles, &format!("ankle_{s}"), 0, time) {
+            out.push(
+                format!("ankle_angle_{s}"),
+                ankle.into_iter().map(|v| coordinate_from_flexion(Joint::Ankle, v, neutral)).collect(),
+            );
+        }
+    }
+    for (joint, name) in [("shoulder_r", "r_shoulder_elev"), ("elbow_r", "r_elbow_flex")] {
+        if let Some(v) = angle_component(angles, joint, 0, time) {
+            out.push(name.into(), v);
+        }
+    }
+    out
+}
+
+/// Component `component` of joint angle `name` on `time` (only when the time bases agree: the
+/// joint angles are computed on the segments' time base), NaN where invalid.
+fn angle_component(angles: &PointSeries, name: &str, component: usize, time: TimeBase) -> Option<Vec<f64>> {
+    let k = angles.index_of(name)?;
+    if angles.time.len != time.len {
+        return None;
+    }
+    Some((0..time.len).map(|f| angles.get(f, k).map_or(f64::NAN, |v| v[component])).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::PointKind;
+    use crate::units::{Hz, Seconds};
+
+    fn rot(axis: Vector3<f64>, angle: f64) -> Matrix3<f64> {
+        *Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle).matrix()
+    }
+
+    #[test]
+    fn twist_recovers_the_angle_about_its_axis_despite_a_small_swing() {
+        let a = Vector3::new(0.0, -0.07, -0.99).normalize();
+        let r = rot(a, 1.1) * rot(Vector3::x(), 0.02);
+        assert!((twist_about(&r, &a) - 1.1).abs() < 2e-3, "{}", twist_about(&r, &a));
+        assert!((twist_about(&rot(a, -0.4), &a) + 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_model_pelvis_sits_on_the_asis_psis_plane_turned_by_the_tilt() {
+        // Pelvis tilted forward 10° about the lab z (x forward, y up, z right): ASIS and PSIS of
+        // a pelvis whose ASIS–PSIS line is level in its own frame.
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), 2);
+        let names: Vec<String> = ["LASI", "RASI", "LPSI", "RPSI"].iter().map(|s| s.to_string()).collect();
+        let mut m = PointSeries::new_invalid(PointKind::Markers, time, names, "m");
+        let tilt = rot(Vector3::z(), -0.1745);
+        let local = [Vec3::new(0.0, 0.0, -0.12), Vec3::new(0.0, 0.0, 0.12), Vec3::new(-0.16, 0.0, -0.04), Vec3::new(-0.16, 0.0, 0.04)];
+        for f in 0..2 {
+            for (k, p) in local.iter().enumerate() {
+                m.values[f * 4 + k] = tilt * p;
+                m.valid[f * 4 + k] = true;
+            }
+        }
+        let (frames, used) = model_pelvis(&m).unwrap();
+        assert_eq!(used, "LASI, RASI, LPSI, RPSI");
+        let expect = tilt * rot(Vector3::z(), PELVIS_ASIS_PSIS_TILT_RAD);
+        assert!((frames[0].unwrap() - expect).norm() < 1e-12);
+        m.valid[4] = false;
+        assert!(frames[0].is_some() && model_pelvis(&m).unwrap().0[1].is_none());
+    }
+}
