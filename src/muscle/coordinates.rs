@@ -251,7 +251,12 @@ mod tests {
         let names: Vec<String> = ["LASI", "RASI", "LPSI", "RPSI"].iter().map(|s| s.to_string()).collect();
         let mut m = PointSeries::new_invalid(PointKind::Markers, time, names, "m");
         let tilt = rot(Vector3::z(), -0.1745);
-        let local = [Vec3::new(0.0, 0.0, -0.12), Vec3::new(0.0, 0.0, 0.12), Vec3::new(-0.16, 0.0, -0.04), Vec3::new(-0.16, 0.0, 0.04)];
+        let local = [
+            Vec3::new(0.0, 0.0, -0.12),
+            Vec3::new(0.0, 0.0, 0.12),
+            Vec3::new(-0.16, 0.0, -0.04),
+            Vec3::new(-0.16, 0.0, 0.04),
+        ];
         for f in 0..2 {
             for (k, p) in local.iter().enumerate() {
                 m.values[f * 4 + k] = tilt * p;

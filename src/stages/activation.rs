@@ -18,12 +18,10 @@
 use std::collections::BTreeSet;
 
 use crate::body::segments::Side;
-use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
+use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
 use crate::muscle::geometry::GeometryTable;
-use crate::muscle::heads::{
-    HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation,
-};
+use crate::muscle::heads::{HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     DEFAULT_ANKLE_NEUTRAL_RAD, MomentArmCurve, MusculotendonPath, ankle_neutral_from_foot_flat,
@@ -216,7 +214,12 @@ pub fn activations(
                             break;
                         }
                         if let Err(e) = head.muscle.check_coverage(&head.table_file, &coordinates) {
-                            warnings.insert(format!("{} {}: {e} (of {} frames)", set.model.as_str(), m.key(), set.time.len));
+                            warnings.insert(format!(
+                                "{} {}: {e} (of {} frames)",
+                                set.model.as_str(),
+                                m.key(),
+                                set.time.len
+                            ));
                         }
                         inputs.push(HeadInput { head, coordinates });
                     }

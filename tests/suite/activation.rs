@@ -233,10 +233,14 @@ fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::
         let k = names.iter().position(|x| *x == ik).unwrap();
         let j = mc.names.iter().position(|x| x == ik).unwrap_or_else(|| panic!("no model coordinate {ik}"));
         let ours = &mc.values[j];
-        let (lo, hi) = table.muscles.iter().find_map(|m| {
-            let c = m.coordinates.iter().position(|c| c == &ik.replace("_l", "_r"))?;
-            Some(m.ranges[c])
-        }).unwrap();
+        let (lo, hi) = table
+            .muscles
+            .iter()
+            .find_map(|m| {
+                let c = m.coordinates.iter().position(|c| c == &ik.replace("_l", "_r"))?;
+                Some(m.ranges[c])
+            })
+            .unwrap();
         let frames: Vec<usize> = (0..ours.len().min(rows.len())).filter(|f| ours[*f].is_finite()).collect();
         let x: Vec<f64> = frames.iter().map(|f| ours[*f].to_degrees()).collect();
         let y: Vec<f64> = frames.iter().map(|f| rows[*f][k]).collect();
