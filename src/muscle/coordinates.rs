@@ -99,7 +99,10 @@ pub fn model_pelvis(markers: &PointSeries) -> Option<(Vec<Option<Matrix3<f64>>>,
             .filter(|(_, n)| parse(n) == Some((side, landmark)))
             .map(|(k, _)| k)
             .collect();
-        (hits.len() == 1).then(|| hits[0])
+        match hits.as_slice() {
+            [k] => Some(*k),
+            _ => None,
+        }
     };
     let asis = [find(Some(Side::Left), Landmark::Asis)?, find(Some(Side::Right), Landmark::Asis)?];
     let back: Vec<usize> = match (find(Some(Side::Left), Landmark::Psis), find(Some(Side::Right), Landmark::Psis)) {
@@ -140,7 +143,8 @@ fn segment<'a>(segments: &'a [SegmentFrames], name: &str) -> Option<&'a SegmentF
 }
 
 fn valid_rotation(s: &SegmentFrames, f: usize) -> Option<&Matrix3<f64>> {
-    (*s.valid.get(f)? && s.rotation.get(f)?.iter().all(|x| x.is_finite())).then(|| &s.rotation[f])
+    let r = s.rotation.get(f)?;
+    if *s.valid.get(f)? && r.iter().all(|x| x.is_finite()) { Some(r) } else { None }
 }
 
 /// The Rajagopal 2016 leg coordinates (both sides) and the arm26 ones (right arm, from our joint
@@ -157,7 +161,7 @@ pub fn model_coordinates(
     let time = segments.first().map_or(angles.time, |s| s.time);
     let n = time.len;
     let mut out = ModelCoordinates { time, names: Vec::new(), values: Vec::new(), notes: Vec::new() };
-    let pelvis = markers.and_then(|m| (m.time.len == n).then(|| model_pelvis(m)).flatten());
+    let pelvis = markers.filter(|m| m.time.len == n).and_then(model_pelvis);
     match &pelvis {
         Some((_, used)) => out.notes.push(format!(
             "model coordinates (Rajagopal 2016): pelvis from markers {used} turned {:.2}° (model's ASIS–PSIS tilt); femur = thigh, tibia = shank segments; knee about the walker knee axis",

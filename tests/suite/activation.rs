@@ -291,6 +291,7 @@ fn rajagopal_walk_activations_against_emg() {
     // frames with force > 5 % F_max. Printed, not asserted (see the README for what is reached).
     println!("rajagopal median r: {:?}", v.median_r);
     let (offset, r) = coordinates_against_ik(&derived, &walk);
+    println!("model coordinates vs OpenSim IK, right side: worst |mean offset| {offset:.1}°, lowest r {r:.3}");
     force_and_stuck(&v, &derived);
     let gmed = v.rows.iter().find(|r| r.channel == "GMED").unwrap();
     let m = gmed.mapping.as_ref().unwrap();
