@@ -9,6 +9,7 @@
 mod architecture;
 pub mod batch;
 pub mod body;
+pub mod conventions;
 pub mod dynamics;
 pub mod emg;
 pub mod fatigue;

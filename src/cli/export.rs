@@ -7,7 +7,9 @@
 //!
 //! Columns carry their units (`knee_r.flexion_Nm`); `--per-kg` divides forces, moments and
 //! powers by the body mass of the file, `--degrees` writes angles in degrees; `--start/--end`
-//! keep a time range (s from the session start). Every output is checked first (never an input,
+//! keep a time range (s from the session start); `--convention pig|isb|biomcap` (or the `[output]`
+//! section of `--config`) writes the hip, knee and ankle angles and moments in that convention
+//! ([`biomcap::conventions`]; not `opensim`, which has OpenSim's own). Every output is checked first (never an input,
 //! an existing file only with `--force`), built in memory, and written atomically: a failed export
 //! leaves no partial file.
 
@@ -17,6 +19,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context as _, bail};
 
+use biomcap::conventions::{AngleUnit, Convention, MomentUnit, OutputConfig, SessionOffsets};
 use biomcap::mcap_io::export::units::Conversions;
 use biomcap::mcap_io::export::{ExportOptions, TableFormat, export_topics, topics};
 use biomcap::opensim::{GrfSource, OpenSimOptions};
@@ -36,6 +39,25 @@ impl From<Grf> for GrfSource {
             Grf::Auto => GrfSource::Auto,
             Grf::Plates => GrfSource::Plates,
             Grf::Estimated => GrfSource::Estimated,
+        }
+    }
+}
+
+/// `--convention` (see [`biomcap::conventions::Convention`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConventionArg {
+    Biomcap,
+    Pig,
+    Isb,
+}
+
+impl From<ConventionArg> for biomcap::conventions::Convention {
+    fn from(c: ConventionArg) -> Self {
+        use biomcap::conventions::Convention;
+        match c {
+            ConventionArg::Biomcap => Convention::Biomcap,
+            ConventionArg::Pig => Convention::Pig,
+            ConventionArg::Isb => Convention::Isb,
         }
     }
 }
@@ -72,6 +94,13 @@ pub struct ExportArgs {
     /// Angles in degrees (default radians).
     #[arg(long)]
     pub degrees: bool,
+    /// Convention of the hip, knee and ankle angles and moments: biomcap (as stored), pig (Vicon
+    /// Plug-in Gait) or isb. Default: the --config file's [output] convention, else biomcap.
+    #[arg(long, value_enum)]
+    pub convention: Option<ConventionArg>,
+    /// Configuration file (TOML) whose [output] section gives the convention and units.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// With --format opensim: which ground reactions (auto: the plates if any, else the estimate).
     #[arg(long, value_enum, default_value_t)]
     pub grf: Grf,
@@ -155,17 +184,32 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     if args.topic.is_empty() {
         bail!("give the topics to export with --topic; {} has: {}", args.file.display(), topics(&bytes)?.join(", "));
     }
-    let per_kg = if args.per_kg {
-        let loaded = biomcap::mcap_io::load_bytes(&bytes).with_context(ctx)?;
-        match loaded.session.meta.subject.body_mass {
-            Some(m) if m.is_finite() && m > 0.0 => Some(m),
-            _ => bail!("{}: --per-kg needs the subject's body mass, and the file has none", args.file.display()),
-        }
+    let output = match &args.config {
+        Some(p) => biomcap::pipeline::Config::from_file(p)?.output,
+        None => OutputConfig::default(),
+    };
+    let convention = args.convention.map_or(output.convention, Into::into);
+    let per_kg_asked = args.per_kg || output.moment_unit == MomentUnit::NmPerKg;
+    let subject = if per_kg_asked || convention != Convention::Biomcap {
+        Some(biomcap::mcap_io::load_bytes(&bytes).with_context(ctx)?.session.meta.subject)
     } else {
         None
     };
+    let per_kg = match (per_kg_asked, subject.as_ref().and_then(|s| s.body_mass)) {
+        (false, _) => None,
+        (true, Some(m)) if m.is_finite() && m > 0.0 => Some(m),
+        (true, _) => bail!("{}: per-kg output needs the subject's body mass, and the file has none", args.file.display()),
+    };
+    let offsets = subject.as_ref().map_or_else(SessionOffsets::default, |s| SessionOffsets::of(convention, &s.other));
+    if convention != Convention::Biomcap {
+        for line in biomcap::conventions::describe(convention) {
+            eprintln!("note: {line}");
+        }
+    }
     let opts = ExportOptions {
-        conversions: Conversions { per_kg, degrees: args.degrees },
+        conversions: Conversions { per_kg, degrees: args.degrees || output.angle_unit == AngleUnit::Deg },
+        convention,
+        offsets,
         start: args.start,
         end: args.end,
         ..ExportOptions::with_units()

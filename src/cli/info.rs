@@ -83,6 +83,13 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
         let _ =
             writeln!(s, "  {:<w$}  {:<28}  {:>8}  {:>10}  {}", c.topic, c.schema, c.messages, rate, content.join(", "));
     }
+    let has = |t: &str| i.channels.iter().any(|c| c.topic == t);
+    if has(biomcap::topics::KINEMATICS_ANGLES) || has(biomcap::topics::KINETICS_JOINTS) {
+        let _ = writeln!(s, "conventions: (as stored; `export --convention pig|isb` maps them)");
+        for line in biomcap::conventions::describe(biomcap::conventions::Convention::Biomcap) {
+            let _ = writeln!(s, "  {line}");
+        }
+    }
     if !i.events.is_empty() {
         let _ = writeln!(s, "events:    {}", i.events.len());
         for e in &i.events {

@@ -38,6 +38,7 @@
 pub mod chain;
 pub mod kinematics;
 pub mod newton_euler;
+pub mod power;
 
 use std::fmt;
 use std::ops::{Index, IndexMut};

@@ -374,6 +374,10 @@ pub struct Config {
     pub fatigue: FatigueConfig,
     pub muscles: MusclesConfig,
     pub activation: ActivationConfig,
+    /// `[output]`: convention and units of `export` and the report ([`crate::conventions`]);
+    /// left out of the recorded configuration when default, so that files stay as they were.
+    #[serde(skip_serializing_if = "crate::conventions::OutputConfig::is_default")]
+    pub output: crate::conventions::OutputConfig,
 }
 
 impl Default for Config {
@@ -398,6 +402,7 @@ impl Default for Config {
             fatigue: FatigueConfig::default(),
             muscles: MusclesConfig::default(),
             activation: ActivationConfig::default(),
+            output: crate::conventions::OutputConfig::default(),
         }
     }
 }
@@ -491,6 +496,13 @@ deactivation_time_constant_s = 0.05  # tau_deact (Thelen 2003; 40-60 ms reported
 excitation_cutoff_hz = 6.0     # zero-lag Butterworth low-pass of the activation before da/dt (Hz)
 emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM", "Pin 3=L Tib Ant"); empty: the EMG channel map's names
 geometry = "opensim"           # musculotendon lengths: opensim (Rajagopal 2016 / arm26 polynomial paths and Hill parameters, scaled to the subject) or constant_arms
+
+[output]
+# How `export` (csv, jsonl) and the report write joint angles, moments and powers; the derived
+# file always holds biomcap's own values. `biomcap info` prints what each convention means.
+convention = "biomcap"         # biomcap (as stored), pig (Vicon Plug-in Gait signs and zeros) or isb (ISB joint coordinate systems)
+angle_unit = "rad"             # rad or deg
+moment_unit = "N.m"            # N.m or N.m/kg (powers then W/kg; needs the subject's body mass)
 "#;
 
 impl Config {

@@ -13,6 +13,7 @@
 //! batch can list an existing report's figures without decoding its MCAP again.
 
 pub mod agreement;
+pub mod cycles;
 pub mod grf;
 pub mod index;
 pub mod muscles;
@@ -81,6 +82,8 @@ pub struct ReportData {
     /// `validate emg` of the file (whole trial, the built-in EMG channel map), when it has
     /// activations and EMG envelopes.
     pub emg_agreement: Option<crate::validate::emg::EmgValidation>,
+    /// `/gait/cycles`, one message per stride ([`cycles`]).
+    pub gait_cycles: Vec<pb::GaitCycle>,
     /// The stage products read back ([`crate::mcap_io::derived::load_derived`]), for the GRF
     /// comparison; why they could not be, else (the other sections do not need them).
     pub derived: Result<crate::pipeline::Derived, String>,
@@ -98,6 +101,7 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
     let mut emg_channels = None;
     let mut estimated: [Option<PlateAcc>; 2] = [None, None];
     let mut muscles = MuscleData::default();
+    let mut gait_cycles = Vec::new();
     for_each_message(bytes, |topic, index, data| -> Result<(), ReportError> {
         match topic {
             crate::topics::KINETICS_JOINTS => {
@@ -113,6 +117,9 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
                     f.time_s,
                     f.channels.into_iter().map(|c| (c.name, if c.valid { c.value } else { f64::NAN })),
                 );
+            }
+            crate::topics::GAIT_CYCLES => {
+                gait_cycles.push(pb::GaitCycle::decode(data).map_err(|e| decode_err(topic, index, e))?);
             }
             EMG_CHANNELS_TOPIC => {
                 emg_channels = Some(pb::EmgChannels::decode(data).map_err(|e| decode_err(topic, index, e))?);
@@ -148,7 +155,17 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
     });
     let emg_agreement = emg_agreement(bytes, None)?;
     let derived = crate::mcap_io::derived::load_derived(bytes).map_err(|e| e.to_string());
-    Ok(ReportData { loaded, joint_flexion, emg, emg_channels, estimated_grf, muscles, emg_agreement, derived })
+    Ok(ReportData {
+        loaded,
+        joint_flexion,
+        emg,
+        emg_channels,
+        estimated_grf,
+        muscles,
+        emg_agreement,
+        gait_cycles,
+        derived,
+    })
 }
 
 /// `validate emg` of a derived file by its own code, with OpenSim's activations over their time
@@ -391,10 +408,14 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
                 })
                 .collect();
             if series.iter().any(|s| s.points.iter().any(|p| p.1.is_finite())) {
-                plot(&mut h, &line_plot(&format!("{joint} flexion moment"), "time (s)", "moment (N·m)", &series));
+                // Stored convention: the title says which sense is positive (knee: extensor).
+                let sense = crate::conventions::moment_axis(crate::conventions::Convention::Biomcap, &format!("{joint}_r"), 0);
+                let title = format!("{joint} sagittal moment ({})", sense.meaning);
+                plot(&mut h, &line_plot(&title, "time (s)", "moment (N·m)", &series));
             }
         }
     }
+    cycles::render(&mut h, &d.gait_cycles, d);
 
     // EMG.
     if let Some(ch) = &d.emg_channels {

@@ -18,7 +18,7 @@ use biomcap::proto::v1 as pb;
 use biomcap::units::Seconds;
 use prost::Message as _;
 
-fn biomcap(args: &[&std::ffi::OsStr]) -> String {
+pub(crate) fn biomcap(args: &[&std::ffi::OsStr]) -> String {
     let o = Command::new(env!("CARGO_BIN_EXE_biomcap")).args(args).output().unwrap();
     let t = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{t}");
@@ -27,7 +27,7 @@ fn biomcap(args: &[&std::ffi::OsStr]) -> String {
 
 /// Tags balance (void elements and self-closed tags aside), attributes are quoted, and no
 /// stray `<`: a small well-formedness check of the XHTML-style output.
-fn check_well_formed(html: &str) {
+pub(crate) fn check_well_formed(html: &str) {
     const VOID: &[&str] = &["meta", "br", "hr", "img", "link", "input"];
     let mut stack: Vec<String> = Vec::new();
     let body = html.strip_prefix("<!DOCTYPE html>").expect("doctype first");
@@ -77,9 +77,9 @@ fn report_of_a_processed_pig_session() {
         "PiG_Motion-FlatFoot-Full.c3d",
         "Provenance",
         "Measured vertical force",
-        "hip flexion moment",
-        "knee flexion moment",
-        "ankle flexion moment",
+        "hip sagittal moment (internal flexor +)",
+        "knee sagittal moment (internal extensor +)",
+        "ankle sagittal moment (internal dorsiflexor +)",
         "EMG envelopes, left",
         "EMG envelopes, right",
         "R_TA",
@@ -103,7 +103,7 @@ fn report_of_a_processed_pig_session() {
 
 /// Opens the page in headless Chromium, takes a screenshot and checks Chromium reported no error
 /// about the page. Skips (printing why) when Chromium is not installed.
-fn chromium_screenshot(html: &Path, keep: Option<&Path>) {
+pub(crate) fn chromium_screenshot(html: &Path, keep: Option<&Path>) {
     let chromium = Path::new("/usr/bin/chromium");
     if !chromium.exists() {
         println!("SKIPPED: /usr/bin/chromium is absent (scripts/setup-checkers.sh installs it)");

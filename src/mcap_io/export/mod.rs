@@ -16,7 +16,11 @@
 //! by its rotations (`knee_r.flexion_rad`), the `unit` text column
 //! is left out (it is in the names), and so are `residual` and `camera_mask` columns with no
 //! information in any row (all empty or 0: angles, joint centres, model outputs). Per-kg and
-//! degree conversions apply to that naming only.
+//! degree conversions apply to that naming only, and so does an output convention
+//! ([`crate::conventions`]): with `pig` or `isb` the hip, knee and ankle angles of
+//! `/kinematics/angles` and moments of `/kinetics/joints*` (distal-frame components) are mapped
+//! to that convention, and their columns name the positive sense and the convention
+//! (`knee_r.flexion_pig_deg`, `ankle_r.plantarflexor_pig_Nm_per_kg`).
 
 pub mod units;
 
@@ -26,6 +30,7 @@ use std::io::Write;
 use prost_reflect::{DescriptorPool, DynamicMessage, Kind, MessageDescriptor, ReflectMessage, Value};
 
 use super::McapIoError;
+use crate::conventions::{Convention, SessionOffsets, angle_axis, convert_angles, convert_moments, leg_joint, moment_axis};
 use units::{Conversions, UnitContext};
 
 /// How columns are named (see the module doc).
@@ -56,6 +61,10 @@ pub struct ExportOptions {
     /// Keep rows with `start ≤ time_s ≤ end` (seconds from the session start).
     pub start: Option<f64>,
     pub end: Option<f64>,
+    /// Convention of the joint angles and moments ([`Naming::WithUnits`] only).
+    pub convention: Convention,
+    /// The session's additions to the convention's zeros ([`SessionOffsets::of`]).
+    pub offsets: SessionOffsets,
 }
 
 impl ExportOptions {
@@ -150,7 +159,53 @@ const ANGLE_AXES: [&str; 3] = ["flexion", "abduction", "rotation"];
 struct Leaf<'a> {
     naming: Naming,
     conversions: Conversions,
+    convention: Convention,
     units: UnitContext<'a>,
+}
+
+/// `knee_r.x` → `knee_r.flexion` (biomcap) or `knee_r.flexion_pig`: the name of a joint's angle
+/// or moment slot in the convention (hip, knee and ankle only take the convention's names).
+fn slot_name(path: &str, field: &str, slot: usize, convention: Convention, angle: bool) -> String {
+    let joint_path = path.strip_suffix(field).unwrap_or(path);
+    let joint = joint_path.strip_suffix('.').unwrap_or(joint_path);
+    let joint = joint.rsplit('.').next().unwrap_or(joint);
+    if convention == Convention::Biomcap || leg_joint(joint).is_none() {
+        return format!("{joint_path}{}", ANGLE_AXES[slot]);
+    }
+    let m = if angle { angle_axis(convention, joint, slot) } else { moment_axis(convention, joint, slot) };
+    format!("{joint_path}{}_{}", m.label, convention.name())
+}
+
+/// Maps the hip, knee and ankle angles (`/kinematics/angles`) or distal-frame moments
+/// (`/kinetics/joints*`) of a decoded message to `convention`, in place.
+fn apply_convention(msg: &mut DynamicMessage, topic: &str, convention: Convention, offsets: &SessionOffsets) {
+    let (list, fields, angles) = match topic {
+        crate::topics::KINEMATICS_ANGLES => ("points", ["x", "y", "z"], true),
+        crate::topics::KINETICS_JOINTS | crate::topics::KINETICS_JOINTS_TOP_DOWN => {
+            ("joints", ["flexion", "abduction", "rotation"], false)
+        }
+        _ => return,
+    };
+    let Some(Value::List(items)) = msg.get_field_by_name_mut(list) else { return };
+    for item in items {
+        let Value::Message(m) = item else { continue };
+        let name = match m.get_field_by_name("name").as_deref() {
+            Some(Value::String(n)) if leg_joint(n).is_some() => n.clone(),
+            _ => continue,
+        };
+        let ours = fields.map(|f| match m.get_field_by_name(f).as_deref() {
+            Some(Value::F64(v)) => *v,
+            _ => f64::NAN,
+        });
+        let out = if angles {
+            convert_angles(convention, &name, ours, offsets)
+        } else {
+            convert_moments(convention, &name, ours)
+        };
+        for (f, v) in fields.iter().zip(out) {
+            m.set_field_by_name(f, Value::F64(v));
+        }
+    }
 }
 
 impl Leaf<'_> {
@@ -162,8 +217,11 @@ impl Leaf<'_> {
         // Our joint angles are points whose x, y, z are the three rotations.
         let path = match (self.units.topic, message.rsplit('.').next(), field) {
             (crate::topics::KINEMATICS_ANGLES, Some("Point"), "x" | "y" | "z") => {
-                let axis = ANGLE_AXES[usize::from(field.as_bytes()[0] - b'x')];
-                format!("{}{axis}", path.strip_suffix(field).unwrap_or(&path))
+                slot_name(&path, field, usize::from(field.as_bytes()[0] - b'x'), self.convention, true)
+            }
+            (_, Some("JointLoad"), "flexion" | "abduction" | "rotation") if self.convention != Convention::Biomcap => {
+                let slot = ANGLE_AXES.iter().position(|a| *a == field).unwrap_or(0);
+                slot_name(&path, field, slot, self.convention, false)
             }
             _ => path,
         };
@@ -398,12 +456,16 @@ fn build_table(bytes: &[u8], summary: &mcap::Summary, topic: &str, opts: &Export
         if msg.channel.id != channel.id {
             continue;
         }
-        let decoded = DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| McapIoError::Decode {
-            path: None,
-            topic: topic.to_string(),
-            index,
-            what: e.to_string(),
-        })?;
+        let mut decoded =
+            DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| McapIoError::Decode {
+                path: None,
+                topic: topic.to_string(),
+                index,
+                what: e.to_string(),
+            })?;
+        if opts.naming == Naming::WithUnits && opts.convention != Convention::Biomcap {
+            apply_convention(&mut decoded, topic, opts.convention, &opts.offsets);
+        }
         index += 1;
         let t0 = *first_time.get_or_insert(msg.log_time);
         let base = start.unwrap_or(t0);
@@ -414,6 +476,7 @@ fn build_table(bytes: &[u8], summary: &mcap::Summary, topic: &str, opts: &Export
         let leaf = Leaf {
             naming: opts.naming,
             conversions: opts.conversions,
+            convention: if opts.naming == Naming::WithUnits { opts.convention } else { Convention::Biomcap },
             units: UnitContext { topic, frame_unit: own.as_deref(), parent: None },
         };
         match &block {

@@ -1,0 +1,243 @@
+//! With the `pig` output convention, our joint angles and moments against the Plug-in Gait model
+//! outputs Vicon Nexus stored in the same C3D files (`LHipAngles`, `LKneeMoment`, …), for every
+//! Plug-in Gait walk of shared/data: same sign and zero. Per file, joint and side: Pearson r and
+//! the mean offset (ours − Vicon) over the frames where both are valid, sagittal angles in
+//! degrees, sagittal moments in N·m/kg; the frontal and transverse figures are printed too.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use crate::common;
+
+use biomcap::conventions::{Convention, SessionOffsets, convert_angles, convert_moments};
+use biomcap::import::{ImportOptions, import_path};
+use biomcap::pipeline::{Config, run};
+use biomcap::session::PointKind;
+use biomcap::validate::grf::pearson;
+
+/// The walks with Plug-in Gait outputs: biomechZoo's Straight and Turn trials and the Vicon
+/// Plug-in Gait motion trials.
+fn pig_walks() -> Vec<std::path::PathBuf> {
+    let mut files = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
+    files.retain(|f| !f.to_string_lossy().contains("Static"));
+    let mut pig = common::files_with_ext(&common::data("c3d/vicon-pig"), &["c3d"]);
+    pig.retain(|f| f.file_name().unwrap().to_string_lossy().starts_with("PiG_Motion"));
+    files.extend(pig);
+    files
+}
+
+/// r and mean offset (a − b) of two series; NaN r below 20 samples.
+fn agreement(a: &[f64], b: &[f64]) -> (f64, f64, usize) {
+    let n = a.len();
+    if n < 20 {
+        return (f64::NAN, f64::NAN, n);
+    }
+    let offset = a.iter().zip(b).map(|(x, y)| x - y).sum::<f64>() / n as f64;
+    (pearson(a, b), offset, n)
+}
+
+struct Row {
+    file: String,
+    what: String,
+    r: f64,
+    offset: f64,
+}
+
+const JOINTS: [(&str, &str); 3] = [("hip", "Hip"), ("knee", "Knee"), ("ankle", "Ankle")];
+
+#[test]
+fn pig_convention_matches_vicon_plug_in_gait() {
+    let files = pig_walks();
+    let registry = biomcap::stages::registry();
+    let config = Config { stages: vec!["kinematics".into(), "kinetics".into()], ..Config::default() };
+    let mut angles = Vec::new();
+    let mut moments = Vec::new();
+    println!("file joint_side: sagittal angle r / offset (deg) | frontal, transverse r | sagittal moment r / offset (N·m/kg) | frontal r");
+    for file in &files {
+        let name = file.file_name().unwrap().to_string_lossy().into_owned();
+        let session = import_path(file, &ImportOptions::default()).unwrap();
+        let out = run(&session, &config, &registry, true).unwrap();
+        let ours = out.derived.joint_angles.as_ref().unwrap();
+        let loads = out.derived.joint_loads.as_ref();
+        let vicon_angles = session.points_of(PointKind::Angles).unwrap();
+        let vicon_moments = session.points_of(PointKind::Moments);
+        let to_deg = if vicon_angles.unit == "rad" { 180.0 / std::f64::consts::PI } else { 1.0 };
+        let mass = session.meta.subject.body_mass;
+        let offsets = SessionOffsets::of(Convention::Pig, &session.meta.subject.other);
+        let statics: Vec<String> = session
+            .meta
+            .subject
+            .other
+            .iter()
+            .filter(|(k, _)| k.contains("Static"))
+            .map(|(k, v)| format!("{k}={v:.4}"))
+            .collect();
+        println!("{name}: {} frames, Vicon angles in {}, {}", ours.frames(), vicon_angles.unit, statics.join(" "));
+        for side in ["l", "r"] {
+            let prefix = if side == "l" { "L" } else { "R" };
+            for (joint, vicon) in JOINTS {
+                let jname = format!("{joint}_{side}");
+                let k = ours.index_of(&jname).unwrap();
+                let p = vicon_angles.index_of(&format!("{prefix}{vicon}Angles")).unwrap();
+                let mut axes: [(Vec<f64>, Vec<f64>); 3] = Default::default();
+                for f in 0..ours.frames().min(vicon_angles.frames()) {
+                    if let (Some(x), Some(y)) = (ours.get(f, k), vicon_angles.get(f, p)) {
+                        let c = convert_angles(Convention::Pig, &jname, [x.x, x.y, x.z], &offsets);
+                        for a in 0..3 {
+                            axes[a].0.push(c[a].to_degrees());
+                            axes[a].1.push(y[a] * to_deg);
+                        }
+                    }
+                }
+                let sag = agreement(&axes[0].0, &axes[0].1);
+                let fr = agreement(&axes[1].0, &axes[1].1);
+                let tr = agreement(&axes[2].0, &axes[2].1);
+                let mut line = format!(
+                    "  {jname}: angle r {:.3} / {:+.2} deg over {} | {:.2} ({:+.1}), {:.2} ({:+.1})",
+                    sag.0, sag.1, sag.2, fr.0, fr.1, tr.0, tr.1
+                );
+                angles.push(Row { file: name.clone(), what: jname.clone(), r: sag.0, offset: sag.1 });
+                if let (Some(loads), Some(vm), Some(mass)) = (loads, vicon_moments, mass) {
+                    let j = loads.names.iter().position(|n| *n == jname).unwrap();
+                    let p = vm.index_of(&format!("{prefix}{vicon}Moment")).unwrap();
+                    let nj = loads.names.len();
+                    let mut axes: [(Vec<f64>, Vec<f64>); 3] = Default::default();
+                    for f in 0..loads.time.len.min(vm.frames()) {
+                        let i = f * nj + j;
+                        let m = loads.moment_local[i];
+                        if let (true, Some(y)) = (loads.valid[i], vm.get(f, p))
+                            && m.x.is_finite()
+                        {
+                            let c = convert_moments(Convention::Pig, &jname, [m.x / mass, m.y / mass, m.z / mass]);
+                            for a in 0..3 {
+                                axes[a].0.push(c[a]);
+                                axes[a].1.push(y[a]);
+                            }
+                        }
+                    }
+                    let sag = agreement(&axes[0].0, &axes[0].1);
+                    let fr = agreement(&axes[1].0, &axes[1].1);
+                    let _ = write_moment(&mut line, sag, fr, vm.unit.as_str());
+                    if sag.2 >= 20 {
+                        moments.push(Row { file: name.clone(), what: jname.clone(), r: sag.0, offset: sag.1 });
+                    }
+                }
+                println!("{line}");
+            }
+        }
+    }
+    summary("angles", &angles);
+    summary("moments", &moments);
+    assert!(angles.len() >= 60, "{} angle comparisons", angles.len());
+    let bad: Vec<_> = angles
+        .iter()
+        .filter(|a| !(a.r >= 0.95 && a.offset.abs() <= 5.0))
+        .map(|a| format!("{} {} r {:.3} offset {:+.2}", a.file, a.what, a.r, a.offset))
+        .collect();
+    assert!(bad.is_empty(), "sagittal angles outside r ≥ 0.95, |offset| ≤ 5°: {bad:#?}");
+    assert!(moments.len() >= 40, "{} moment comparisons", moments.len());
+    let bad: Vec<_> = moments
+        .iter()
+        .filter(|a| !(a.r >= 0.95 && a.offset.abs() <= 0.1))
+        .map(|a| format!("{} {} r {:.3} offset {:+.3}", a.file, a.what, a.r, a.offset))
+        .collect();
+    assert!(bad.is_empty(), "sagittal moments outside r ≥ 0.95, |offset| ≤ 0.1 N·m/kg: {bad:#?}");
+}
+
+fn write_moment(line: &mut String, sag: (f64, f64, usize), fr: (f64, f64, usize), unit: &str) -> std::fmt::Result {
+    use std::fmt::Write as _;
+    write!(line, " | moment r {:.3} / {:+.3} {unit} over {} | {:.2}", sag.0, sag.1, sag.2, fr.0)
+}
+
+fn summary(what: &str, rows: &[Row]) {
+    if rows.is_empty() {
+        return;
+    }
+    let mut rs: Vec<f64> = rows.iter().map(|a| a.r).collect();
+    rs.sort_by(f64::total_cmp);
+    let worst_offset = rows.iter().map(|a| a.offset.abs()).fold(0.0, f64::max);
+    println!(
+        "{what}: {} comparisons, r median {:.3}, lowest {:.3}; largest |mean offset| {:.3}",
+        rows.len(),
+        rs[rs.len() / 2],
+        rs[0],
+        worst_offset
+    );
+}
+
+/// `export --convention pig` (and the `[output]` section of `--config`) maps the stored angles
+/// and moments: knee flexion is the stored value negated, the ankle's zero moves by 90° plus the
+/// file's static plantarflexion offset, hip and ankle moments change sign, the knee's does not;
+/// the columns name the positive sense and the convention; `biomcap` leaves names and values.
+#[test]
+fn export_applies_the_convention() {
+    use crate::report::biomcap;
+    let dir = tempfile::tempdir().unwrap();
+    let c3d = common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d");
+    let raw = dir.path().join("pig.mcap");
+    let derived = dir.path().join("pig.derived.mcap");
+    biomcap(&["import".as_ref(), c3d.as_os_str(), "-o".as_ref(), raw.as_os_str()]);
+    biomcap(&[
+        "process".as_ref(),
+        raw.as_os_str(),
+        "-o".as_ref(),
+        derived.as_os_str(),
+        "--stages".as_ref(),
+        "kinematics,kinetics".as_ref(),
+    ]);
+    let table = |topic: &str, extra: &[&str]| -> Vec<std::collections::HashMap<String, String>> {
+        let out = dir.path().join(format!("t{}.csv", extra.len() + topic.len()));
+        let _ = std::fs::remove_file(&out);
+        let mut args: Vec<&std::ffi::OsStr> =
+            vec!["export".as_ref(), derived.as_os_str(), "--topic".as_ref(), topic.as_ref()];
+        args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+        args.extend(["-o".as_ref(), out.as_os_str()]);
+        biomcap(&args);
+        let mut r = csv::Reader::from_path(&out).unwrap();
+        let header: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+        r.records().map(|row| header.iter().cloned().zip(row.unwrap().iter().map(str::to_string)).collect()).collect()
+    };
+    let num = |row: &std::collections::HashMap<String, String>, k: &str| -> f64 {
+        row.get(k).unwrap_or_else(|| panic!("no column {k}: {:?}", row.keys())).parse().unwrap_or(f64::NAN)
+    };
+    let ours = table("/kinematics/angles", &["--degrees"]);
+    let pig = table("/kinematics/angles", &["--degrees", "--convention", "pig"]);
+    let config = dir.path().join("out.toml");
+    std::fs::write(&config, "[output]\nconvention = \"pig\"\nangle_unit = \"deg\"\n").unwrap();
+    let from_config = table("/kinematics/angles", &["--config", config.to_str().unwrap()]);
+    assert_eq!(pig, from_config, "--config [output] = --convention pig --degrees");
+    let session = import_path(&c3d, &ImportOptions::default()).unwrap();
+    let offset = biomcap::conventions::pig_ankle_offset_rad(&session.meta.subject.other, false).to_degrees();
+    let mut checked = 0;
+    for (a, b) in ours.iter().zip(&pig) {
+        let (k, kp) = (num(a, "knee_r.flexion_deg"), num(b, "knee_r.flexion_pig_deg"));
+        let (x, xp) = (num(a, "ankle_r.flexion_deg"), num(b, "ankle_r.dorsiflexion_pig_deg"));
+        if k.is_finite() && x.is_finite() {
+            assert!((kp + k).abs() < 1e-9, "{kp} vs {k}");
+            assert!((xp - (x - 90.0 + offset)).abs() < 1e-9, "{xp} vs {x}");
+            assert_eq!(a.get("hip_l.flexion_deg"), b.get("hip_l.flexion_pig_deg"));
+            checked += 1;
+        }
+        // Joints outside the convention keep their names and values.
+        if let Some(v) = a.get("lumbar.flexion_deg") {
+            assert_eq!(Some(v), b.get("lumbar.flexion_deg"));
+        }
+    }
+    assert!(checked > 100, "{checked} frames");
+    let ours = table("/kinetics/joints", &["--per-kg"]);
+    let pig = table("/kinetics/joints", &["--per-kg", "--convention", "pig"]);
+    let mut checked = 0;
+    for (a, b) in ours.iter().zip(&pig) {
+        let h = num(a, "hip_r.flexion_Nm_per_kg");
+        if h.is_finite() {
+            let same = |x: f64, y: f64| x == y || (x.is_nan() && y.is_nan());
+            assert_eq!(num(b, "hip_r.extensor_pig_Nm_per_kg"), -h);
+            assert_eq!(b.get("knee_r.extensor_pig_Nm_per_kg"), a.get("knee_r.flexion_Nm_per_kg"));
+            assert!(same(num(b, "ankle_r.plantarflexor_pig_Nm_per_kg"), -num(a, "ankle_r.flexion_Nm_per_kg")));
+            // Lab-frame components are not a joint convention's.
+            assert_eq!(b.get("hip_r.mx_Nm_per_kg"), a.get("hip_r.mx_Nm_per_kg"));
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "{checked} frames with loads");
+    println!("export --convention pig: angles and moments mapped; static plantarflexion offset (right) {offset:.3} deg");
+}
