@@ -19,13 +19,15 @@
 //!
 //! **pig** (Vicon Plug-in Gait as Nexus writes `*Angles`/`*Moment`): degrees by default; hip
 //! and knee flexion, ankle dorsiflexion, adduction (knee varus), internal rotation positive on
-//! both sides; the ankle's zero is the foot flat on the floor (ours − 90°, then the static
+//! both sides; the hip's angles against the pelvis frame of the ASIS–PSIS plane (ours plus the
+//! session's pelvis tilt, [`pelvis_tilt_rad`]); the ankle's zero is the foot flat on the floor (ours − 90°, then the static
 //! plantarflexion offset Plug-in Gait stored with the trial, [`pig_ankle_offset_rad`]), its
 //! second value inversion and its third the foot's internal rotation. Moments: internal, hip and
 //! knee extensor, ankle plantarflexor, hip and knee abductor, internal rotator positive.
 //!
 //! **isb** (Wu et al. 2002, joint coordinate systems): angles as `pig` but the ankle's zero is
-//! the foot frame aligned with the shank's (ours − 90°, no static offset). Moments are internal
+//! the foot frame aligned with the shank's (ours − 90°, no static offset); the hip against the
+//! ASIS–PSIS pelvis frame as in `pig`. Moments are internal
 //! and positive in the sense of the positive angle (flexor, adductor, internal rotator,
 //! dorsiflexor).
 //!
@@ -34,6 +36,10 @@
 //! biomcap values in every convention.
 
 use serde::{Deserialize, Serialize};
+
+use crate::body::SegmentId;
+use crate::body::marker_model::SegmentFrames;
+use crate::session::{PointSeries, Session};
 
 /// The convention values are written in (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -230,10 +236,55 @@ pub fn pig_ankle_offset_rad(other: &std::collections::BTreeMap<String, f64>, lef
     other.get(key).copied().filter(|v| v.is_finite()).unwrap_or(0.0)
 }
 
-/// Per-session additions to a convention's ankle zero (rad), [left, right].
+/// The sagittal angle (rad) from our pelvis frame (the lower trunk, whose long axis runs from
+/// the mid-hip point to the pelvis centre) to the pelvis frame of Plug-in Gait and ISB (the
+/// plane of the two ASIS and the sacrum or mid-PSIS; anterior axis from the sacrum to mid-ASIS),
+/// about the lateral axis: the median over the frames where both are known. The hip's flexion
+/// in those conventions is ours plus this angle (a rotation of the proximal frame about its z
+/// adds to the first Cardan angle exactly). `None` without the pelvis markers.
+pub fn pelvis_tilt_rad(markers: &PointSeries, pelvis: &SegmentFrames) -> Option<f64> {
+    let idx = |n: &str| markers.index_of(n);
+    let (lasi, rasi) = (idx("LASI")?, idx("RASI")?);
+    let psis = idx("LPSI").zip(idx("RPSI"));
+    let sacr = idx("SACR");
+    let mut tilts = Vec::new();
+    for f in 0..markers.frames().min(pelvis.valid.len()) {
+        if !pelvis.valid[f] {
+            continue;
+        }
+        let (Some(l), Some(r)) = (markers.get(f, lasi), markers.get(f, rasi)) else { continue };
+        let back = match (psis, sacr) {
+            (Some((lp, rp)), _) if markers.get(f, lp).is_some() && markers.get(f, rp).is_some() => {
+                markers.get(f, lp).zip(markers.get(f, rp)).map(|(a, b)| (a + b) / 2.0)
+            }
+            (_, Some(s)) => markers.get(f, s),
+            _ => None,
+        };
+        let Some(back) = back else { continue };
+        let left = (l - r).normalize();
+        let forward = (l + r) / 2.0 - back;
+        let forward = (forward - left * forward.dot(&left)).normalize();
+        let up = forward.cross(&left);
+        let y = pelvis.rotation[f].column(1).into_owned();
+        let t = (-y.dot(&forward)).atan2(y.dot(&up));
+        if t.is_finite() {
+            tilts.push(t);
+        }
+    }
+    if tilts.is_empty() {
+        return None;
+    }
+    tilts.sort_by(f64::total_cmp);
+    Some(tilts[tilts.len() / 2])
+}
+
+/// Per-session additions to a convention's zeros (rad): the ankle's [left, right] static
+/// plantarflexion offset (`pig`), and the pelvis tilt of the hip ([`pelvis_tilt_rad`]; `pig`
+/// and `isb`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SessionOffsets {
     pub ankle_flexion: [f64; 2],
+    pub hip_flexion: f64,
 }
 
 impl SessionOffsets {
@@ -247,9 +298,23 @@ impl SessionOffsets {
         }
     }
 
+    /// [`SessionOffsets::of`] and, for `pig` and `isb`, the pelvis tilt from the session's
+    /// markers and our lower-trunk frames (0 when either is missing).
+    pub fn of_session(conv: Convention, session: &Session, segments: Option<&[SegmentFrames]>) -> Self {
+        let mut o = Self::of(conv, &session.meta.subject.other);
+        if conv != Convention::Biomcap {
+            let pelvis = segments.and_then(|s| {
+                s.iter().find(|x| SegmentId::from_short_name(&x.name) == Some(SegmentId::LowerTrunk))
+            });
+            o.hip_flexion = session.markers().zip(pelvis).and_then(|(m, p)| pelvis_tilt_rad(m, p)).unwrap_or(0.0);
+        }
+        o
+    }
+
     fn ankle(&self, joint: &str, slot: usize) -> f64 {
         match leg_joint(joint) {
             Some((LegJoint::Ankle, left)) if slot == 0 => self.ankle_flexion[usize::from(!left)],
+            Some((LegJoint::Hip, _)) if slot == 0 => self.hip_flexion,
             _ => 0.0,
         }
     }
@@ -283,7 +348,7 @@ pub fn describe(conv: Convention) -> Vec<String> {
         for side in ["l", "r"] {
             let name = format!("{joint}_{side}");
             let a: Vec<String> = (0..3).map(|k| format!("{} {}", SLOTS[k], angle_axis(conv, &name, k).meaning)).collect();
-            let m: Vec<String> = (0..3).map(|k| moment_axis(conv, &name, k).meaning.to_string()).collect();
+            let m: Vec<String> = (0..3).map(|k| format!("{} {}", SLOTS[k], moment_axis(conv, &name, k).meaning)).collect();
             out.push(format!("{name}: angles {}; moments {}", a.join(", "), m.join(", ")));
         }
     }
@@ -306,7 +371,8 @@ mod tests {
         assert_eq!((ankle[1], ankle[2]), (-0.4, 0.3));
         assert_eq!(convert_angles(Convention::Biomcap, "ankle_l", [1.0, 2.0, 3.0], &none), [1.0, 2.0, 3.0]);
         assert_eq!(convert_angles(Convention::Pig, "lumbar", [1.0, 2.0, 3.0], &none), [1.0, 2.0, 3.0]);
-        let off = SessionOffsets { ankle_flexion: [0.05, -0.02] };
+        let off = SessionOffsets { ankle_flexion: [0.05, -0.02], hip_flexion: 0.1 };
+        assert!((convert_angles(Convention::Pig, "hip_l", [0.2, 0.0, 0.0], &off)[0] - 0.3).abs() < 1e-12);
         let a = convert_angles(Convention::Pig, "ankle_r", [std::f64::consts::FRAC_PI_2, 0.0, 0.0], &off);
         assert!((a[0] + 0.02).abs() < 1e-12);
     }

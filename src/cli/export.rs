@@ -190,17 +190,22 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     };
     let convention = args.convention.map_or(output.convention, Into::into);
     let per_kg_asked = args.per_kg || output.moment_unit == MomentUnit::NmPerKg;
-    let subject = if per_kg_asked || convention != Convention::Biomcap {
-        Some(biomcap::mcap_io::load_bytes(&bytes).with_context(ctx)?.session.meta.subject)
+    let loaded = if per_kg_asked || convention != Convention::Biomcap {
+        Some(biomcap::mcap_io::load_bytes(&bytes).with_context(ctx)?)
     } else {
         None
     };
+    let subject = loaded.as_ref().map(|l| &l.session.meta.subject);
     let per_kg = match (per_kg_asked, subject.as_ref().and_then(|s| s.body_mass)) {
         (false, _) => None,
         (true, Some(m)) if m.is_finite() && m > 0.0 => Some(m),
         (true, _) => bail!("{}: per-kg output needs the subject's body mass, and the file has none", args.file.display()),
     };
-    let offsets = subject.as_ref().map_or_else(SessionOffsets::default, |s| SessionOffsets::of(convention, &s.other));
+    // The hip's zero needs our pelvis frames (a raw import has none: the tilt is then 0).
+    let derived = (convention != Convention::Biomcap).then(|| biomcap::mcap_io::derived::load_derived(&bytes).ok()).flatten();
+    let offsets = loaded.as_ref().map_or_else(SessionOffsets::default, |l| {
+        SessionOffsets::of_session(convention, &l.session, derived.as_ref().and_then(|d| d.segments.as_deref()))
+    });
     if convention != Convention::Biomcap {
         for line in biomcap::conventions::describe(convention) {
             eprintln!("note: {line}");

@@ -298,7 +298,8 @@ pub fn render(h: &mut String, cycles: &[pb::GaitCycle], d: &super::ReportData) {
     let quantities: &[Quantity] =
         if mass.is_some() { &[Quantity::Angle, Quantity::Moment, Quantity::Power] } else { &[Quantity::Angle] };
     let mass = mass.unwrap_or(f64::NAN);
-    let offsets = SessionOffsets::of(Convention::Pig, &subject.other);
+    let segments = d.derived.as_ref().ok().and_then(|x| x.segments.as_deref());
+    let offsets = SessionOffsets::of_session(Convention::Pig, session, segments);
     let speed = MeanSd::of(cycles.iter().map(|c| c.speed_m_s));
     let legs: Vec<f64> =
         [subject.leg_length_left, subject.leg_length_right].into_iter().flatten().filter(|l| *l > 0.0).collect();

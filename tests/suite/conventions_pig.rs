@@ -62,7 +62,7 @@ fn pig_convention_matches_vicon_plug_in_gait() {
         let vicon_moments = session.points_of(PointKind::Moments);
         let to_deg = if vicon_angles.unit == "rad" { 180.0 / std::f64::consts::PI } else { 1.0 };
         let mass = session.meta.subject.body_mass;
-        let offsets = SessionOffsets::of(Convention::Pig, &session.meta.subject.other);
+        let offsets = SessionOffsets::of_session(Convention::Pig, &session, out.derived.segments.as_deref());
         let statics: Vec<String> = session
             .meta
             .subject
@@ -71,7 +71,13 @@ fn pig_convention_matches_vicon_plug_in_gait() {
             .filter(|(k, _)| k.contains("Static"))
             .map(|(k, v)| format!("{k}={v:.4}"))
             .collect();
-        println!("{name}: {} frames, Vicon angles in {}, {}", ours.frames(), vicon_angles.unit, statics.join(" "));
+        println!(
+            "{name}: {} frames, Vicon angles in {}, {}, pelvis tilt {:.2} deg",
+            ours.frames(),
+            vicon_angles.unit,
+            statics.join(" "),
+            offsets.hip_flexion.to_degrees()
+        );
         for side in ["l", "r"] {
             let prefix = if side == "l" { "L" } else { "R" };
             for (joint, vicon) in JOINTS {
@@ -208,13 +214,17 @@ fn export_applies_the_convention() {
     let session = import_path(&c3d, &ImportOptions::default()).unwrap();
     let offset = biomcap::conventions::pig_ankle_offset_rad(&session.meta.subject.other, false).to_degrees();
     let mut checked = 0;
+    let mut hip_tilt = Vec::new();
     for (a, b) in ours.iter().zip(&pig) {
         let (k, kp) = (num(a, "knee_r.flexion_deg"), num(b, "knee_r.flexion_pig_deg"));
         let (x, xp) = (num(a, "ankle_r.flexion_deg"), num(b, "ankle_r.dorsiflexion_pig_deg"));
         if k.is_finite() && x.is_finite() {
             assert!((kp + k).abs() < 1e-9, "{kp} vs {k}");
             assert!((xp - (x - 90.0 + offset)).abs() < 1e-9, "{xp} vs {x}");
-            assert_eq!(a.get("hip_l.flexion_deg"), b.get("hip_l.flexion_pig_deg"));
+            let tilt = num(b, "hip_l.flexion_pig_deg") - num(a, "hip_l.flexion_deg");
+            if tilt.is_finite() {
+                hip_tilt.push(tilt);
+            }
             checked += 1;
         }
         // Joints outside the convention keep their names and values.
@@ -223,6 +233,10 @@ fn export_applies_the_convention() {
         }
     }
     assert!(checked > 100, "{checked} frames");
+    // The hip's zero moves by one constant, the pelvis tilt of the session.
+    let (lo, hi) = hip_tilt.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), t| (l.min(*t), h.max(*t)));
+    assert!(hi - lo < 1e-6 && hip_tilt.len() > 100, "hip offsets {lo}..{hi}");
+    println!("pelvis tilt added to the hip: {lo:.3} deg");
     let ours = table("/kinetics/joints", &["--per-kg"]);
     let pig = table("/kinetics/joints", &["--per-kg", "--convention", "pig"]);
     let mut checked = 0;
