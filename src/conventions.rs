@@ -203,7 +203,8 @@ pub fn moment_axis(conv: Convention, joint: &str, slot: usize) -> AxisMap {
     let angle = angle_axis(conv, joint, slot);
     let side = if left { -1.0 } else { 1.0 };
     // Positive in the sense of the positive angle of the same slot.
-    let along = |label| AxisMap { offset: 0.0, meaning: "internal, positive in the sense of the angle", label, ..angle };
+    let along =
+        |label| AxisMap { offset: 0.0, meaning: "internal, positive in the sense of the angle", label, ..angle };
     match (conv, j, slot) {
         (Convention::Biomcap, _, _) => AxisMap {
             meaning: match (j, slot) {
@@ -291,9 +292,9 @@ impl SessionOffsets {
     /// The offsets `conv` takes from the session's subject parameters (only `pig` has any).
     pub fn of(conv: Convention, other: &std::collections::BTreeMap<String, f64>) -> Self {
         match conv {
-            Convention::Pig => {
-                SessionOffsets { ankle_flexion: [pig_ankle_offset_rad(other, true), pig_ankle_offset_rad(other, false)] }
-            }
+            Convention::Pig => SessionOffsets {
+                ankle_flexion: [pig_ankle_offset_rad(other, true), pig_ankle_offset_rad(other, false)],
+            },
             _ => SessionOffsets::default(),
         }
     }
@@ -303,9 +304,8 @@ impl SessionOffsets {
     pub fn of_session(conv: Convention, session: &Session, segments: Option<&[SegmentFrames]>) -> Self {
         let mut o = Self::of(conv, &session.meta.subject.other);
         if conv != Convention::Biomcap {
-            let pelvis = segments.and_then(|s| {
-                s.iter().find(|x| SegmentId::from_short_name(&x.name) == Some(SegmentId::LowerTrunk))
-            });
+            let pelvis = segments
+                .and_then(|s| s.iter().find(|x| SegmentId::from_short_name(&x.name) == Some(SegmentId::LowerTrunk)));
             o.hip_flexion = session.markers().zip(pelvis).and_then(|(m, p)| pelvis_tilt_rad(m, p)).unwrap_or(0.0);
         }
         o
@@ -347,8 +347,10 @@ pub fn describe(conv: Convention) -> Vec<String> {
     for joint in ["hip", "knee", "ankle"] {
         for side in ["l", "r"] {
             let name = format!("{joint}_{side}");
-            let a: Vec<String> = (0..3).map(|k| format!("{} {}", SLOTS[k], angle_axis(conv, &name, k).meaning)).collect();
-            let m: Vec<String> = (0..3).map(|k| format!("{} {}", SLOTS[k], moment_axis(conv, &name, k).meaning)).collect();
+            let a: Vec<String> =
+                (0..3).map(|k| format!("{} {}", SLOTS[k], angle_axis(conv, &name, k).meaning)).collect();
+            let m: Vec<String> =
+                (0..3).map(|k| format!("{} {}", SLOTS[k], moment_axis(conv, &name, k).meaning)).collect();
             out.push(format!("{name}: angles {}; moments {}", a.join(", "), m.join(", ")));
         }
     }
@@ -390,7 +392,8 @@ mod tests {
 
     #[test]
     fn output_config_reads_from_toml() {
-        let c: OutputConfig = toml::from_str("convention = \"pig\"\nangle_unit = \"deg\"\nmoment_unit = \"N.m/kg\"").unwrap();
+        let c: OutputConfig =
+            toml::from_str("convention = \"pig\"\nangle_unit = \"deg\"\nmoment_unit = \"N.m/kg\"").unwrap();
         assert_eq!(
             c,
             OutputConfig { convention: Convention::Pig, angle_unit: AngleUnit::Deg, moment_unit: MomentUnit::NmPerKg }

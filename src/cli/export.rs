@@ -199,10 +199,13 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     let per_kg = match (per_kg_asked, subject.as_ref().and_then(|s| s.body_mass)) {
         (false, _) => None,
         (true, Some(m)) if m.is_finite() && m > 0.0 => Some(m),
-        (true, _) => bail!("{}: per-kg output needs the subject's body mass, and the file has none", args.file.display()),
+        (true, _) => {
+            bail!("{}: per-kg output needs the subject's body mass, and the file has none", args.file.display())
+        }
     };
     // The hip's zero needs our pelvis frames (a raw import has none: the tilt is then 0).
-    let derived = (convention != Convention::Biomcap).then(|| biomcap::mcap_io::derived::load_derived(&bytes).ok()).flatten();
+    let derived =
+        (convention != Convention::Biomcap).then(|| biomcap::mcap_io::derived::load_derived(&bytes).ok()).flatten();
     let offsets = loaded.as_ref().map_or_else(SessionOffsets::default, |l| {
         SessionOffsets::of_session(convention, &l.session, derived.as_ref().and_then(|d| d.segments.as_deref()))
     });

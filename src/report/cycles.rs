@@ -242,7 +242,8 @@ fn cycle_plot(title: &str, unit: &str, band: Option<&Band>, percent: &[f64], lin
         }
         lower.reverse();
         upper.extend(lower);
-        let _ = write!(s, r##"<polygon points="{}" fill="#bbbbbb" fill-opacity="0.5" stroke="none"/>"##, upper.join(" "));
+        let _ =
+            write!(s, r##"<polygon points="{}" fill="#bbbbbb" fill-opacity="0.5" stroke="none"/>"##, upper.join(" "));
     }
     for line in lines {
         let dash = if line.dashed { r#" stroke-dasharray="5,3""# } else { "" };
@@ -347,8 +348,8 @@ pub fn render(h: &mut String, cycles: &[pb::GaitCycle], d: &super::ReportData) {
                     .iter()
                     .map(|c| match q {
                         Quantity::Angle => {
-                            let axes = ["flexion", "abduction", "rotation"]
-                                .map(|a| stride_curve(c, &format!("{short}.{a}")));
+                            let axes =
+                                ["flexion", "abduction", "rotation"].map(|a| stride_curve(c, &format!("{short}.{a}")));
                             (0..CYCLE_POINTS)
                                 .map(|k| {
                                     let v = convert_angles(
@@ -406,7 +407,11 @@ pub fn render(h: &mut String, cycles: &[pb::GaitCycle], d: &super::ReportData) {
                 }
             }
             let band = bands.and_then(|b| b.get(&vicon_name));
-            let _ = write!(h, "<div class=\"plot\">{}</div>", cycle_plot(&q.title(joint), q.unit(), band, &percent, &lines));
+            let _ = write!(
+                h,
+                "<div class=\"plot\">{}</div>",
+                cycle_plot(&q.title(joint), q.unit(), band, &percent, &lines)
+            );
         }
     }
     h.push_str("</div>");

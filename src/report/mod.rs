@@ -409,7 +409,8 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
                 .collect();
             if series.iter().any(|s| s.points.iter().any(|p| p.1.is_finite())) {
                 // Stored convention: the title says which sense is positive (knee: extensor).
-                let sense = crate::conventions::moment_axis(crate::conventions::Convention::Biomcap, &format!("{joint}_r"), 0);
+                let sense =
+                    crate::conventions::moment_axis(crate::conventions::Convention::Biomcap, &format!("{joint}_r"), 0);
                 let title = format!("{joint} sagittal moment ({})", sense.meaning);
                 plot(&mut h, &line_plot(&title, "time (s)", "moment (N·m)", &series));
             }

@@ -51,7 +51,9 @@ fn pig_convention_matches_vicon_plug_in_gait() {
     let config = Config { stages: vec!["kinematics".into(), "kinetics".into()], ..Config::default() };
     let mut angles = Vec::new();
     let mut moments = Vec::new();
-    println!("file joint_side: sagittal angle r / offset (deg) | frontal, transverse r | sagittal moment r / offset (N·m/kg) | frontal r");
+    println!(
+        "file joint_side: sagittal angle r / offset (deg) | frontal, transverse r | sagittal moment r / offset (N·m/kg) | frontal r"
+    );
     for file in &files {
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
         let session = import_path(file, &ImportOptions::default()).unwrap();
@@ -253,5 +255,7 @@ fn export_applies_the_convention() {
         }
     }
     assert!(checked > 20, "{checked} frames with loads");
-    println!("export --convention pig: angles and moments mapped; static plantarflexion offset (right) {offset:.3} deg");
+    println!(
+        "export --convention pig: angles and moments mapped; static plantarflexion offset (right) {offset:.3} deg"
+    );
 }

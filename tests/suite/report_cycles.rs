@@ -66,11 +66,8 @@ fn report_plots_gait_cycles_with_normative_bands() {
     chromium_screenshot(&html, keep("report-cycles-hc002d06.png").as_deref());
 
     let g = |f: &str| common::data(&format!("gait/rajagopal/{f}"));
-    let (html, text) = report_of(
-        &[g("motion_capture_walk.trc"), g("grf_walk.mot"), g("emg_walk_raw.anc")],
-        dir.path(),
-        "rajagopal",
-    );
+    let (html, text) =
+        report_of(&[g("motion_capture_walk.trc"), g("grf_walk.mot"), g("emg_walk_raw.anc")], dir.path(), "rajagopal");
     let section = text.split_once("<h2>Gait cycles</h2>").expect("a gait-cycle section (Rajagopal)").1;
     let plots = section.matches("gait cycle (%)").count();
     println!("Rajagopal: {plots} cycle plots");

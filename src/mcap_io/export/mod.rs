@@ -30,7 +30,9 @@ use std::io::Write;
 use prost_reflect::{DescriptorPool, DynamicMessage, Kind, MessageDescriptor, ReflectMessage, Value};
 
 use super::McapIoError;
-use crate::conventions::{Convention, SessionOffsets, angle_axis, convert_angles, convert_moments, leg_joint, moment_axis};
+use crate::conventions::{
+    Convention, SessionOffsets, angle_axis, convert_angles, convert_moments, leg_joint, moment_axis,
+};
 use units::{Conversions, UnitContext};
 
 /// How columns are named (see the module doc).
@@ -456,13 +458,12 @@ fn build_table(bytes: &[u8], summary: &mcap::Summary, topic: &str, opts: &Export
         if msg.channel.id != channel.id {
             continue;
         }
-        let mut decoded =
-            DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| McapIoError::Decode {
-                path: None,
-                topic: topic.to_string(),
-                index,
-                what: e.to_string(),
-            })?;
+        let mut decoded = DynamicMessage::decode(desc.clone(), msg.data.as_ref()).map_err(|e| McapIoError::Decode {
+            path: None,
+            topic: topic.to_string(),
+            index,
+            what: e.to_string(),
+        })?;
         if opts.naming == Naming::WithUnits && opts.convention != Convention::Biomcap {
             apply_convention(&mut decoded, topic, opts.convention, &opts.offsets);
         }
