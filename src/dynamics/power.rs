@@ -84,8 +84,8 @@ mod tests {
         let omega = r(t).matrix().transpose() * dr;
         let expected = [omega[(2, 1)], omega[(0, 2)], omega[(1, 0)]];
         let w = relative_angular_velocity([0.3 + 0.8 * t, -0.2 + 0.5 * t * t, 0.1 - 0.4 * t], [0.8, t, -0.4]);
-        for k in 0..3 {
-            assert!((w[k] - expected[k]).abs() < 1e-8, "{k}: {} vs {}", w[k], expected[k]);
+        for (k, (got, want)) in w.iter().zip(expected).enumerate() {
+            assert!((got - want).abs() < 1e-8, "{k}: {got} vs {want}");
         }
     }
 

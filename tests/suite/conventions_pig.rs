@@ -90,9 +90,9 @@ fn pig_convention_matches_vicon_plug_in_gait() {
                 for f in 0..ours.frames().min(vicon_angles.frames()) {
                     if let (Some(x), Some(y)) = (ours.get(f, k), vicon_angles.get(f, p)) {
                         let c = convert_angles(Convention::Pig, &jname, [x.x, x.y, x.z], &offsets);
-                        for a in 0..3 {
-                            axes[a].0.push(c[a].to_degrees());
-                            axes[a].1.push(y[a] * to_deg);
+                        for (a, ax) in axes.iter_mut().enumerate() {
+                            ax.0.push(c[a].to_degrees());
+                            ax.1.push(y[a] * to_deg);
                         }
                     }
                 }
@@ -116,9 +116,9 @@ fn pig_convention_matches_vicon_plug_in_gait() {
                             && m.x.is_finite()
                         {
                             let c = convert_moments(Convention::Pig, &jname, [m.x / mass, m.y / mass, m.z / mass]);
-                            for a in 0..3 {
-                                axes[a].0.push(c[a]);
-                                axes[a].1.push(y[a]);
+                            for (a, ax) in axes.iter_mut().enumerate() {
+                                ax.0.push(c[a]);
+                                ax.1.push(y[a]);
                             }
                         }
                     }
