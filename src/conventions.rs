@@ -294,6 +294,7 @@ impl SessionOffsets {
         match conv {
             Convention::Pig => SessionOffsets {
                 ankle_flexion: [pig_ankle_offset_rad(other, true), pig_ankle_offset_rad(other, false)],
+                hip_flexion: 0.0,
             },
             _ => SessionOffsets::default(),
         }
