@@ -159,11 +159,15 @@ pub struct LabAxes {
     pub vertical: Axis,
     /// Direction of progression, detected from the markers' travel when the subject walks.
     pub walking: Option<Axis>,
+    /// Upward axis of the files as recorded, when the session was rotated to Z-up on import
+    /// (`import::upright`); `None` when recorded Z-up.
+    #[serde(default)]
+    pub recorded_vertical: Option<Axis>,
 }
 
 impl Default for LabAxes {
     fn default() -> Self {
-        Self { vertical: Axis::PosZ, walking: None }
+        Self { vertical: Axis::PosZ, walking: None, recorded_vertical: None }
     }
 }
 

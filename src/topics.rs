@@ -79,6 +79,15 @@ pub fn forceplate(name: &str) -> String {
     format!("{FORCEPLATE_PREFIX}{}", topic_name(name))
 }
 
+/// `/forceplate/<n>` for the plate at `index` (0-based) of a session: every format's plates are
+/// numbered the same way, 1, 2, … — `n` is the plate's name when that is its number (C3D and
+/// Nexus CSV plates), else its 1-based position (per-foot data from an OpenSim MOT or a
+/// synthetic session, whose messages keep the foot, `left`/`right`, in their `name` field).
+pub fn forceplate_at(index: usize, name: &str) -> String {
+    let numbered = !name.is_empty() && name.chars().all(|c| c.is_ascii_digit());
+    if numbered { forceplate(name) } else { format!("{FORCEPLATE_PREFIX}{}", index + 1) }
+}
+
 /// `/analog/<name>` with the channel name made topic-safe ([`topic_name`]).
 pub fn analog(name: &str) -> String {
     format!("{ANALOG_PREFIX}{}", topic_name(name))

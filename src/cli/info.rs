@@ -48,7 +48,12 @@ pub fn render(path: &std::path::Path, i: &FileInfo) -> String {
     }
     if !i.vertical_axis.is_empty() {
         let walk = if i.walking_axis.is_empty() { "not detected" } else { &i.walking_axis };
-        let _ = writeln!(s, "lab:       vertical {}   walking {}", i.vertical_axis, walk);
+        let recorded = if i.recorded_vertical_axis.is_empty() {
+            String::new()
+        } else {
+            format!(" (recorded {} up, rotated on import)", i.recorded_vertical_axis)
+        };
+        let _ = writeln!(s, "lab:       vertical {}{recorded}   walking {}", i.vertical_axis, walk);
     }
     if let Some(f) = i.first_frame {
         let _ = writeln!(s, "first frame of capture: {f}");

@@ -2,6 +2,11 @@
 //! ticks (1-2-5 steps) and a legend. Generic on purpose so that report stages can reuse it.
 //!
 //! Non-finite points break a polyline (a gap, never a line to zero). Text is XML-escaped.
+//!
+//! Readability rules: the y axis spans at least [`MIN_RELATIVE_SPAN`] of the largest |value|
+//! plotted, so that a flat curve with a change of 4·10⁻⁵ in 1 stays flat instead of filling the
+//! panel; the x range can be given ([`line_plot_in`]) so that panels shown side by side share
+//! it; the legend sits below the plot area, never over the data.
 
 use std::fmt::Write as _;
 
@@ -20,7 +25,12 @@ impl Series {
 }
 
 const WIDTH: f64 = 800.0;
+/// Height of the frame without the legend rows below it.
 const HEIGHT: f64 = 500.0;
+/// Height of one legend row below the plot.
+const LEGEND_ROW: f64 = 18.0;
+/// The y axis spans at least this fraction of the largest |value| plotted.
+pub const MIN_RELATIVE_SPAN: f64 = 0.05;
 const LEFT: f64 = 80.0;
 const RIGHT: f64 = 30.0;
 const TOP: f64 = 50.0;
@@ -84,17 +94,63 @@ fn range(series: &[Series], pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if hi - lo <= f64::EPSILON * hi.abs().max(1.0) {
-        let pad = if lo == 0.0 { 1.0 } else { 0.05 * lo.abs() };
-        return (lo - pad, hi + pad);
-    }
     (lo, hi)
 }
 
-/// Draws `series` as an SVG document (800 × 500 px).
+/// `(lo, hi)` widened about its middle to span at least [`MIN_RELATIVE_SPAN`] of the largest
+/// |value| (1 when every value is 0).
+fn with_min_span(lo: f64, hi: f64) -> (f64, f64) {
+    let big = lo.abs().max(hi.abs());
+    let min_span = if big > 0.0 { MIN_RELATIVE_SPAN * big } else { 2.0 };
+    if hi - lo >= min_span {
+        return (lo, hi);
+    }
+    let mid = 0.5 * (lo + hi);
+    (mid - 0.5 * min_span, mid + 0.5 * min_span)
+}
+
+/// Draws `series` as an SVG document (800 px wide, 500 px and a row per legend line high), x
+/// over the data's range.
 pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
-    let (x0, x1) = range(series, |p| p.0);
+    line_plot_in(title, x_label, y_label, series, None)
+}
+
+/// The x range of several plots: the union of their series' finite x values (`None` when there
+/// are none), for panels that share an axis.
+pub fn shared_x_range<'a>(plots: impl IntoIterator<Item = &'a [Series]>) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for series in plots {
+        for p in series.iter().flat_map(|s| &s.points).filter(|p| p.0.is_finite() && p.1.is_finite()) {
+            lo = lo.min(p.0);
+            hi = hi.max(p.0);
+        }
+    }
+    (lo < hi).then_some((lo, hi))
+}
+
+/// [`line_plot`] with the x axis over `x_range` when given (a shared time range), else over the
+/// data; points outside the range are not drawn.
+pub fn line_plot_in(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    x_range: Option<(f64, f64)>,
+) -> String {
+    let (x0, x1) = x_range.filter(|(a, b)| a.is_finite() && b.is_finite() && a < b).unwrap_or_else(|| {
+        let (a, b) = range(series, |p| p.0);
+        if b > a { (a, b) } else { (a - 0.5, a + 0.5) }
+    });
+    let inside: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            name: s.name.clone(),
+            points: s.points.iter().map(|&(x, y)| if (x0..=x1).contains(&x) { (x, y) } else { (x, f64::NAN) }).collect(),
+        })
+        .collect();
+    let series = &inside[..];
     let (ymin, ymax) = range(series, |p| p.1);
+    let (ymin, ymax) = with_min_span(ymin, ymax);
     // Include zero on the y axis when the data are all on one side and close to it.
     let (ymin, ymax) = if ymin > 0.0 && ymin < 0.5 * ymax { (0.0, ymax) } else { (ymin, ymax) };
     // 4 % headroom so that lines at the extremes stay off the frame.
@@ -102,12 +158,18 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
     let (y0, y1) = (if ymin == 0.0 { 0.0 } else { ymin - pad }, ymax + pad);
     let pw = WIDTH - LEFT - RIGHT;
     let ph = HEIGHT - TOP - BOTTOM;
+    // Legend entries in columns below the x label, as many a row as fit.
+    let longest = series.iter().map(|s| s.name.chars().count()).max().unwrap_or(0) as f64;
+    let entry_w = (longest * 7.0 + 45.0).min(pw);
+    let per_row = ((pw / entry_w).floor() as usize).max(1);
+    let rows = series.len().div_ceil(per_row);
+    let total_h = HEIGHT + 8.0 + LEGEND_ROW * rows as f64;
     let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
     let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
     let mut svg = String::new();
     let _ = writeln!(
         svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="12">"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{total_h}" viewBox="0 0 {WIDTH} {total_h}" font-family="sans-serif" font-size="12">"#
     );
     let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(
@@ -180,21 +242,11 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
         }
         flush(&mut run, &mut svg);
     }
-    // Legend, top right, on a translucent box sized to the longest name (~7 px per character).
-    let longest = series.iter().map(|s| s.name.chars().count()).max().unwrap_or(0) as f64;
-    let box_w = (longest * 7.0 + 45.0).min(pw - 10.0);
-    let box_h = 18.0 * series.len() as f64 + 8.0;
-    let lx = LEFT + pw - box_w - 5.0;
-    if !series.is_empty() {
-        let _ = writeln!(
-            svg,
-            r##"<rect x="{lx:.2}" y="{:.2}" width="{box_w:.2}" height="{box_h:.2}" fill="white" fill-opacity="0.85" stroke="#c0c0c0"/>"##,
-            TOP + 5.0
-        );
-    }
+    // Legend below the x label, off the data.
     for (i, s) in series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
-        let ly = TOP + 18.0 + 18.0 * i as f64;
+        let lx = LEFT + entry_w * (i % per_row) as f64;
+        let ly = HEIGHT + 4.0 + LEGEND_ROW * (i / per_row) as f64;
         let _ = writeln!(
             svg,
             r#"<line x1="{:.2}" y1="{ly:.2}" x2="{:.2}" y2="{ly:.2}" stroke="{colour}" stroke-width="3"/><text x="{:.2}" y="{:.2}">{}</text>"#,
@@ -230,5 +282,47 @@ mod tests {
         assert_eq!(svg.matches("<polyline").count(), 2);
         assert!(svg.contains("a&lt;b") && svg.contains("T&amp;t"));
         assert!(!svg.contains("NaN"));
+    }
+
+    /// The y coordinates of every polyline point.
+    fn polyline_ys(svg: &str) -> Vec<f64> {
+        svg.split("points=\"")
+            .skip(1)
+            .flat_map(|s| s.split('"').next().unwrap_or("").split(' '))
+            .filter_map(|p| p.split(',').nth(1)?.parse().ok())
+            .collect()
+    }
+
+    #[test]
+    fn a_tiny_change_stays_flat() {
+        // Residual capacity falling from 1 to 1 − 4·10⁻⁵: a flat line, not a collapse.
+        let x: Vec<f64> = (0..100).map(f64::from).collect();
+        let y: Vec<f64> = x.iter().map(|t| 1.0 - 4e-7 * t).collect();
+        let ys = polyline_ys(&line_plot("t", "x", "y", &[Series::from_xy("a", &x, &y)]));
+        let (lo, hi) = ys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        assert!(hi - lo < 0.01 * (HEIGHT - TOP - BOTTOM), "drawn over {} px", hi - lo);
+        // A real change still fills the panel.
+        let y: Vec<f64> = x.iter().map(|t| 1.0 - 0.004 * t).collect();
+        let ys = polyline_ys(&line_plot("t", "x", "y", &[Series::from_xy("a", &x, &y)]));
+        let (lo, hi) = ys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        assert!(hi - lo > 0.8 * (HEIGHT - TOP - BOTTOM), "drawn over {} px", hi - lo);
+    }
+
+    #[test]
+    fn legend_is_below_the_data_and_ranges_are_shared() {
+        let a = vec![Series::from_xy("left", &[0.0, 1.0], &[1.0, 2.0])];
+        let b = vec![Series::from_xy("right", &[0.5, 3.0], &[1.0, 2.0])];
+        assert_eq!(shared_x_range([&a[..], &b[..]]), Some((0.0, 3.0)));
+        let svg = line_plot_in("t", "x", "y", &a, Some((0.0, 3.0)));
+        // The x ticks reach 3 although the data stop at 1.
+        assert!(svg.contains(">3</text>"), "{svg}");
+        let legend_y: f64 = svg
+            .split("stroke-width=\"3\"")
+            .next()
+            .and_then(|s| s.rsplit("y1=\"").next())
+            .and_then(|s| s.split('"').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0.0);
+        assert!(legend_y > HEIGHT - BOTTOM, "legend at y = {legend_y}");
     }
 }

@@ -8,6 +8,7 @@ pub mod merge;
 pub mod nexus_csv;
 pub mod opensim;
 pub mod text;
+pub mod upright;
 
 use std::path::{Path, PathBuf};
 
@@ -79,8 +80,17 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
 /// dynamometer CSV when its first non-comment line starts with `time_s`
 /// ([`dynamometer::is_dynamometer_csv`], `docs/dynamometer-csv.md`), else a Nexus export;
 /// `.trc` TRC; `.mot`/`.sto` OpenSim storage (with the ExternalLoads XML next to it that names
-/// the file, if any, for the foot names); `.anc` Motion Analysis analog ASCII.
+/// the file, if any, for the foot names); `.anc` Motion Analysis analog ASCII. The session is
+/// then turned Z-up ([`upright::to_z_up`]): the per-format importers read a file as recorded,
+/// what is published always has +Z up.
 pub fn import_path(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
+    let mut s = import_as_recorded(path, opts)?;
+    upright::to_z_up(&mut s);
+    Ok(s)
+}
+
+/// [`import_path`] without the rotation to Z-up.
+fn import_as_recorded(path: &Path, opts: &ImportOptions) -> Result<Session, ImportError> {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "c3d" => {

@@ -328,10 +328,11 @@ impl<'a> RawChannels<'a> {
         let plates = session
             .force_plates
             .iter()
-            .map(|p| ForcePlateChannel {
+            .enumerate()
+            .map(|(k, p)| ForcePlateChannel {
                 plate: p,
                 block: block_size(p.time.rate, frame_rate),
-                topic: topics::forceplate(&p.name),
+                topic: topics::forceplate_at(k, &p.name),
             })
             .collect();
         let analogs = session
@@ -405,8 +406,8 @@ pub fn session_record(session: &Session) -> pb::Session {
     for p in &session.points {
         series.push(series_info(p.kind.topic().to_string(), &p.time, &p.unit, p.names.clone()));
     }
-    for p in &session.force_plates {
-        let mut info = series_info(topics::forceplate(&p.name), &p.time, "", vec![p.name.clone()]);
+    for (k, p) in session.force_plates.iter().enumerate() {
+        let mut info = series_info(topics::forceplate_at(k, &p.name), &p.time, "", vec![p.name.clone()]);
         info.plate_type = u32::from(p.plate_type);
         if let Some(c) = &p.corners {
             info.corners = c.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
@@ -436,6 +437,7 @@ pub fn session_record(session: &Session) -> pb::Session {
         series,
         written_by: crate::library_id(),
         held_object: m.held_object.as_ref().map(|h| pb::HeldObject { mass_kg: h.mass, segments: h.segments.clone() }),
+        recorded_vertical_axis: m.lab.recorded_vertical.map(|a| a.to_string()).unwrap_or_default(),
     }
 }
 
@@ -465,6 +467,9 @@ pub fn session_metadata(session: &Session) -> BTreeMap<String, String> {
     put("lab.vertical_axis".into(), m.lab.vertical.to_string());
     if let Some(w) = m.lab.walking {
         put("lab.walking_axis".into(), w.to_string());
+    }
+    if let Some(r) = m.lab.recorded_vertical {
+        put("lab.recorded_vertical_axis".into(), r.to_string());
     }
     let s = &m.subject;
     if let Some(n) = &s.name {

@@ -72,6 +72,9 @@ pub struct FileInfo {
     pub channels: Vec<ChannelInfo>,
     pub subject: BTreeMap<String, String>,
     pub vertical_axis: String,
+    /// Upward axis of the source files when the session was rotated to Z-up on import; empty
+    /// when recorded Z-up.
+    pub recorded_vertical_axis: String,
     pub walking_axis: String,
     pub first_frame: Option<u64>,
     pub sources: Vec<SourceInfo>,
@@ -153,6 +156,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
     let mut subject = BTreeMap::new();
     let (mut vertical_axis, mut walking_axis, mut first_frame, mut sources, mut warnings) =
         (String::new(), String::new(), None, Vec::new(), Vec::new());
+    let recorded_vertical_axis = session.as_ref().map(|s| s.recorded_vertical_axis.clone()).unwrap_or_default();
     if let Some(s) = &session {
         if let Some(sub) = &s.subject {
             if !sub.name.is_empty() {
@@ -208,6 +212,7 @@ pub fn inspect(bytes: &[u8]) -> Result<FileInfo, McapIoError> {
         channels,
         subject,
         vertical_axis,
+        recorded_vertical_axis,
         walking_axis,
         first_frame,
         sources,

@@ -378,6 +378,7 @@ fn meta_from_record(rec: &pb::Session) -> SessionMeta {
         lab: LabAxes {
             vertical: Axis::parse(&rec.vertical_axis).unwrap_or(Axis::PosZ),
             walking: Axis::parse(&rec.walking_axis),
+            recorded_vertical: Axis::parse(&rec.recorded_vertical_axis),
         },
         warnings: rec.warnings.clone(),
         held_object: rec

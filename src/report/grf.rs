@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 
 use super::thin_series;
 use crate::dynamics::Wrench;
-use crate::fatigue::plot::{line_plot, xml_escape};
+use crate::fatigue::plot::{line_plot_in, xml_escape};
 use crate::mcap_io::LoadedFile;
 use crate::pipeline::{Config, Derived};
 use crate::session::ForcePlate;
@@ -199,7 +199,9 @@ pub fn render(out: &mut String, c: &GrfComparison, plot: &dyn Fn(&mut String, &s
             } else {
                 format!("{side} foot, {axis}")
             };
-            plot(out, &line_plot(&title, "time (s)", "ground reaction (N)", &series));
+            // Every panel of the grid over the same time range: the compared window.
+            let range = c.time_s.first().copied().zip(c.time_s.last().copied()).filter(|(a, b)| a < b);
+            plot(out, &line_plot_in(&title, "time (s)", "ground reaction (N)", &series, range));
         }
     }
     out.push_str("</div>");

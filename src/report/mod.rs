@@ -22,7 +22,7 @@ use std::fmt::Write as _;
 
 use prost::Message as _;
 
-use crate::fatigue::plot::{Series, line_plot, xml_escape};
+use crate::fatigue::plot::{Series, line_plot_in, xml_escape};
 use crate::mcap_io::loader::{PlateAcc, for_each_message};
 use crate::mcap_io::{LoadedFile, McapIoError, load_bytes};
 use crate::proto::v1 as pb;
@@ -254,16 +254,36 @@ pub fn read_figures(html: &str) -> BTreeMap<String, f64> {
     serde_json::from_str(json).unwrap_or_default()
 }
 
-/// The whole HTML page; `title` is usually the file name.
+/// The session's name for the page title: the subject and the recorded files (`HC002D —
+/// Straight 01.c3d`), else `None`.
+pub fn session_name(s: &crate::session::Session) -> Option<String> {
+    let files: Vec<&str> = s.meta.sources.iter().map(|f| f.name.as_str()).filter(|n| !n.is_empty()).collect();
+    let subject = s.meta.subject.name.as_deref().map(str::trim).filter(|n| !n.is_empty());
+    match (subject, files.is_empty()) {
+        (Some(sub), false) => Some(format!("{sub} — {}", files.join(", "))),
+        (Some(sub), true) => Some(sub.to_string()),
+        (None, false) => Some(files.join(", ")),
+        (None, true) => None,
+    }
+}
+
+/// The whole HTML page; `title` is usually the file name. The page is titled by the session's
+/// name ([`session_name`]) with the file name beside it; warnings of the import and of the
+/// processing have their own section; the configuration is shown once, folded.
 pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
     let s = &d.loaded.session;
     let mut h = String::new();
     // JSON of finite numbers and plain keys never holds "--", so it is a valid comment body.
     let figures_json = serde_json::to_string(&figures(d, grf)).unwrap_or_else(|_| "{}".into()).replace("--", "- -");
+    let name = session_name(s);
+    let heading = match &name {
+        Some(n) if n != title => format!("{n} <small>({title})</small>", n = xml_escape(n), title = xml_escape(title)),
+        _ => xml_escape(title),
+    };
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n{FIGURES_MARK}{figures_json} -->\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{t}</title><style>{STYLE}</style></head><body><h1>{t}</h1>",
-        t = xml_escape(title)
+        "<!DOCTYPE html>\n{FIGURES_MARK}{figures_json} -->\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{t} — biomcap report</title><style>{STYLE}</style></head><body><h1>{heading}</h1>",
+        t = xml_escape(name.as_deref().unwrap_or(title))
     );
 
     h.push_str("<h2>Session</h2><table>");
@@ -276,8 +296,9 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
         &mut h,
         "Lab axes",
         &format!(
-            "vertical {}, walking {}",
+            "vertical {}{}, walking {}",
             lab.vertical,
+            lab.recorded_vertical.map_or_else(String::new, |r| format!(" (recorded {r} up, rotated on import)")),
             lab.walking.map_or_else(|| "unknown".to_string(), |w| w.to_string())
         ),
     );
@@ -300,13 +321,6 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
         );
     }
     h.push_str("</table>");
-    if !s.meta.warnings.is_empty() {
-        h.push_str("<h3>Import warnings</h3><ul>");
-        for w in &s.meta.warnings {
-            let _ = write!(h, "<li class=\"warn\">{}</li>", xml_escape(w));
-        }
-        h.push_str("</ul>");
-    }
 
     h.push_str("<h2>Provenance</h2>");
     match &d.loaded.provenance {
@@ -315,34 +329,22 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
             row(&mut h, "Tool", &format!("{} {}", p.tool, p.version));
             row(&mut h, "Input SHA-256", &p.input_sha256);
             row(&mut h, "Stages", &p.stages.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "));
-            for st in &p.stages {
-                let _ = write!(
-                    h,
-                    "<tr><th>[{}]</th><td><pre>{}</pre></td></tr>",
-                    xml_escape(&st.name),
-                    xml_escape(&st.config_toml)
-                );
-            }
-            let _ =
-                write!(h, "<tr><th>Configuration</th><td><pre>{}</pre></td></tr></table>", xml_escape(&p.config_toml));
+            // The whole configuration holds every stage's section: shown once, folded.
+            let _ = write!(
+                h,
+                "</table><details><summary>Configuration (TOML, {} lines)</summary><pre>{}</pre></details>",
+                p.config_toml.lines().count(),
+                xml_escape(&p.config_toml)
+            );
         }
         None => h.push_str(
             "<p class=\"warn\">No provenance: this file was not written by <code>biomcap process</code>.</p>",
         ),
     }
-    if let Some(p) = d.loaded.provenance.as_ref().filter(|p| !p.warnings.is_empty() || !p.notes.is_empty()) {
-        h.push_str("<h2>Processing warnings and notes</h2>");
-        for (what, items, class) in [("Warnings", &p.warnings, " class=\"warn\""), ("Notes", &p.notes, "")] {
-            if items.is_empty() {
-                continue;
-            }
-            let _ = write!(h, "<h3>{what} ({})</h3><ul>", items.len());
-            for w in items {
-                let _ = write!(h, "<li{class}>{}</li>", xml_escape(w));
-            }
-            h.push_str("</ul>");
-        }
-    }
+    warnings_section(&mut h, &s.meta.warnings, d.loaded.provenance.as_ref());
+
+    // The page's time plots share one range, the whole trial, so panels line up.
+    let trial = Some((0.0, s.duration().0)).filter(|(a, b)| a < b);
 
     // Measured vertical force per plate.
     if !s.force_plates.is_empty() {
@@ -359,7 +361,7 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
                 Series::from_xy(format!("plate {}", p.name), &t, &fz)
             })
             .collect();
-        plot(&mut h, &line_plot("Measured vertical force", "time (s)", "force (N)", &series));
+        plot(&mut h, &line_plot_in("Measured vertical force", "time (s)", "force (N)", &series, trial));
     }
 
     // Estimated against measured, per foot and axis.
@@ -391,7 +393,8 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
                 })
                 .collect();
             if series.iter().any(|s| s.points.iter().any(|p| p.1.is_finite())) {
-                plot(&mut h, &line_plot(&format!("{joint} flexion moment"), "time (s)", "moment (N·m)", &series));
+                let title = format!("{joint} flexion moment");
+                plot(&mut h, &line_plot_in(&title, "time (s)", "moment (N·m)", &series, trial));
             }
         }
     }
@@ -442,7 +445,7 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
                 .collect();
             let part = if valid.len() > 6 { format!(" {}", i + 1) } else { String::new() };
             let title = format!("EMG envelopes, {group_side}{part}");
-            plot(&mut h, &line_plot(&title, "time (s)", "normalised envelope", &series));
+            plot(&mut h, &line_plot_in(&title, "time (s)", "normalised envelope", &series, trial));
         }
     }
 
@@ -458,6 +461,31 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
     muscles::render_fatigue(&mut h, &d.muscles, &plot);
     h.push_str("</body></html>\n");
     h
+}
+
+/// The "Warnings" section: the import's warnings, then the processing's warnings and notes
+/// (from the provenance), each list with its count; nothing when there are none.
+fn warnings_section(h: &mut String, import: &[String], provenance: Option<&pb::Provenance>) {
+    let empty: &[String] = &[];
+    let (warnings, notes) = provenance.map_or((empty, empty), |p| (&p.warnings[..], &p.notes[..]));
+    if import.is_empty() && warnings.is_empty() && notes.is_empty() {
+        return;
+    }
+    h.push_str("<h2 id=\"warnings\">Warnings</h2>");
+    for (what, items, class) in [
+        ("Import warnings", import, " class=\"warn\""),
+        ("Processing warnings", warnings, " class=\"warn\""),
+        ("Processing notes", notes, ""),
+    ] {
+        if items.is_empty() {
+            continue;
+        }
+        let _ = write!(h, "<h3>{what} ({})</h3><ul>", items.len());
+        for w in items {
+            let _ = write!(h, "<li{class}>{}</li>", xml_escape(w));
+        }
+        h.push_str("</ul>");
+    }
 }
 
 /// Reads a derived file and renders its report, with its key figures.

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::{Columns, thin_series};
-use crate::fatigue::plot::{Series, line_plot, xml_escape};
+use crate::fatigue::plot::{Series, line_plot_in, xml_escape};
 use crate::proto::v1 as pb;
 
 pub use crate::topics::{ACTIVATION_PREFIX, FATIGUE_PREFIX, MUSCLE_FORCE_PREFIX as FORCE_PREFIX};
@@ -154,6 +154,8 @@ pub fn render_activations(
          mapping of <code>validate emg</code>).</p>",
         xml_escape(&m.activation.keys().cloned().collect::<Vec<_>>().join(", "))
     );
+    // Every panel of the grid over the same time range (the activations' and the EMG's).
+    let range = time_range(m.activation.values().map(|c| &c.time_s[..]).chain([&emg.time_s[..]]));
     out.push_str("<div class=\"grid\">");
     for key in keys {
         let info = &m.info[key];
@@ -172,10 +174,19 @@ pub fn render_activations(
             overlaid.push((key.clone(), ch.to_string()));
         }
         let title = format!("{} activation", label(info));
-        plot(out, &line_plot(&title, "time (s)", "activation, normalised envelope", &series));
+        plot(out, &line_plot_in(&title, "time (s)", "activation, normalised envelope", &series, range));
     }
     out.push_str("</div>");
     overlaid
+}
+
+/// The smallest and largest finite time over several time columns (panels sharing a range).
+fn time_range<'a>(times: impl Iterator<Item = &'a [f64]>) -> Option<(f64, f64)> {
+    let (lo, hi) = times
+        .flatten()
+        .filter(|t| t.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| (a.min(t), b.max(t)));
+    (lo < hi).then_some((lo, hi))
 }
 
 /// `/fatigue/*`: residual capacity (1 − M_F) per muscle, every model in one plot.
@@ -201,6 +212,7 @@ pub fn render_fatigue(out: &mut String, m: &MuscleData, plot: &dyn Fn(&mut Strin
         }
         out.push_str("</tr>");
     }
+    let range = time_range(m.residual.values().map(|c| &c.time_s[..]));
     out.push_str("</table><div class=\"grid\">");
     for key in keys {
         let info = &m.info[key];
@@ -213,7 +225,7 @@ pub fn render_fatigue(out: &mut String, m: &MuscleData, plot: &dyn Fn(&mut Strin
             continue;
         }
         let title = format!("{} residual capacity", label(info));
-        plot(out, &line_plot(&title, "time (s)", "residual capacity 1 − M_F", &series));
+        plot(out, &line_plot_in(&title, "time (s)", "residual capacity 1 − M_F", &series, range));
     }
     out.push_str("</div>");
 }

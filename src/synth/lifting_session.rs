@@ -274,7 +274,7 @@ pub fn lift_session(spec: &LiftSpec) -> Result<Session, LiftingError> {
             software: Some(format!("{} {label}", crate::library_id())),
             time_offset: Seconds(0.0),
         }],
-        lab: LabAxes { vertical: Axis::PosZ, walking: None },
+        lab: LabAxes { vertical: Axis::PosZ, walking: None, recorded_vertical: None },
         warnings: Vec::new(),
         held_object: (spec.object_mass > 0.0).then(|| HeldObject {
             mass: spec.object_mass,

@@ -105,7 +105,7 @@ fn check_export(derived: &Path, out: &Path, stem: &str, references: &[Reference]
     let bytes = std::fs::read(derived).unwrap();
     let session = load_file(derived).unwrap().session;
 
-    // Markers: the TRC reads back value for value (Y-up sessions: no rotation).
+    // Markers: the TRC reads back value for value (written Y-up, imported again Z-up).
     let trc_text = std::fs::read_to_string(out.join(format!("{stem}.trc"))).unwrap();
     let head: Vec<&str> = trc_text.lines().take(5).collect();
     assert_eq!(head[0], format!("PathFileType\t4\t(X/Y/Z)\t{stem}.trc"));
@@ -288,11 +288,18 @@ fn opensim_export_of_a_vicon_session_is_y_up_with_plates_on_their_feet() {
     let out = dir.path().join("os");
     run(bin().arg("export").arg(&derived).args(["--format", "opensim", "-o"]).arg(&out));
     let session = load_file(&derived).unwrap().session;
-    let back = import_path(&out.join("pig.trc"), &ImportOptions::default()).unwrap();
-    let (m0, m1) = (session.markers().unwrap(), back.markers().unwrap());
-    for (i, (a, b)) in m0.values.iter().zip(&m1.values).enumerate() {
+    // The file as written (Y-up), then as imported again (rotated back to Z-up, exactly).
+    let trc = out.join("pig.trc");
+    let written = biomcap::import::opensim::import_trc_bytes(&std::fs::read(&trc).unwrap(), &trc, &ImportOptions::default())
+        .unwrap();
+    assert_eq!(written.meta.lab.vertical, biomcap::session::Axis::PosY);
+    let back = import_path(&trc, &ImportOptions::default()).unwrap();
+    assert_eq!(back.meta.lab.vertical, biomcap::session::Axis::PosZ);
+    let (m0, mw, m1) = (session.markers().unwrap(), written.markers().unwrap(), back.markers().unwrap());
+    for (i, ((a, w), b)) in m0.values.iter().zip(&mw.values).zip(&m1.values).enumerate() {
         if m0.valid[i] {
-            assert_eq!((b.x, b.y, b.z), (a.x, a.z, -a.y), "Z-up (x, y, z) is OpenSim's (x, z, -y)");
+            assert_eq!((w.x, w.y, w.z), (a.x, a.z, -a.y), "Z-up (x, y, z) is OpenSim's (x, z, -y)");
+            assert_eq!(b, a, "imported again, Z-up as before");
         }
     }
     let mot = std::fs::read_to_string(out.join("pig_grf.mot")).unwrap();
@@ -304,7 +311,10 @@ fn opensim_export_of_a_vicon_session_is_y_up_with_plates_on_their_feet() {
         xml[at..].split("<applied_to_body>").nth(1).unwrap().split('<').next().unwrap().to_string()
     };
     assert_eq!((body("plate1").as_str(), body("plate2").as_str()), ("calcn_r", "calcn_l"));
-    let plates = import_path(&out.join("pig_grf.mot"), &ImportOptions::default()).unwrap().force_plates;
+    let mot_path = out.join("pig_grf.mot");
+    let plates = biomcap::import::opensim::import_mot_bytes(mot.as_bytes(), &mot_path, &ImportOptions::default(), None)
+        .unwrap()
+        .force_plates;
     let vertical_peak = |p: &biomcap::session::ForcePlate| p.force.iter().map(|f| f.y).fold(f64::MIN, f64::max);
     for (p, q) in plates.iter().zip(&session.force_plates) {
         let want = q.force.iter().map(|f| f.z).fold(f64::MIN, f64::max);

@@ -19,12 +19,12 @@ fn plate<'a>(s: &'a Session, name: &str) -> &'a ForcePlate {
     s.force_plates.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no plate {name}"))
 }
 
-/// Times where the vertical (Y) force rises through 20 N (contacts) and falls through it
-/// (foot-offs).
+/// Times where the vertical force (Z: OpenSim's Y, rotated on import) rises through 20 N
+/// (contacts) and falls through it (foot-offs).
 fn contacts(p: &ForcePlate) -> (Vec<f64>, Vec<f64>) {
     let (mut on, mut off) = (Vec::new(), Vec::new());
     for i in 1..p.time.len {
-        let (a, b) = (p.force[i - 1].y, p.force[i].y);
+        let (a, b) = (p.force[i - 1].z, p.force[i].z);
         if a < 20.0 && b >= 20.0 {
             on.push(p.time.time(i).0);
         }
@@ -44,7 +44,7 @@ fn mean_vertical(s: &Session, t0: f64, t1: f64) -> f64 {
     for i in 0..tb.len {
         let t = tb.time(i).0;
         if t >= t0 && t < t1 {
-            sum += s.force_plates.iter().map(|p| p.force[i].y).sum::<f64>();
+            sum += s.force_plates.iter().map(|p| p.force[i].z).sum::<f64>();
             n += 1;
         }
     }
@@ -64,14 +64,16 @@ fn gait2354_cycle_average_grf_is_body_weight() {
         &ImportOptions::default(),
     )
     .unwrap();
-    assert_eq!(s.meta.lab.vertical, Axis::PosY);
+    // Published Z-up: OpenSim's +Y rotated to +Z on import, recorded.
+    assert_eq!(s.meta.lab.vertical, Axis::PosZ);
+    assert_eq!(s.meta.lab.recorded_vertical, Some(Axis::PosY));
     assert_eq!(s.meta.lab.walking, None, "treadmill: no travel");
     let m = s.markers().unwrap();
     assert_eq!((m.names.len(), m.frames()), (41, 151));
     assert_eq!(m.time.rate, Hz(60.0));
-    // R.ASIS frame 1 = (617.24762, 1055.27502, 170.78198) mm, kept as recorded (Y-up), in m.
+    // R.ASIS frame 1 = (617.24762, 1055.27502, 170.78198) mm recorded Y-up, in m, Z-up: (x, −z, y).
     let v = m.get(0, 0).unwrap();
-    assert!((v.x - 0.61724762).abs() < 1e-12 && (v.y - 1.05527502).abs() < 1e-12 && (v.z - 0.17078198).abs() < 1e-12);
+    assert!((v.x - 0.61724762).abs() < 1e-12 && (v.y + 0.17078198).abs() < 1e-12 && (v.z - 1.05527502).abs() < 1e-12);
     assert_eq!(s.meta.sources.len(), 2);
 
     // Feet named from subject01_walk1_grf.xml; time stamps rounded to 1e-4 s at 600 Hz.
@@ -147,10 +149,10 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
     let heel = m.index_of("R.Heel").unwrap();
     let frame_at = |t: f64| ((t - m.time.start.0) * m.time.rate.0).round() as usize;
     let speed = |f: usize| (m.get(f + 1, heel).unwrap() - m.get(f - 1, heel).unwrap()).norm() * m.time.rate.0 / 2.0;
-    let min_height = (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.y).fold(f64::INFINITY, f64::min);
+    let min_height = (0..m.frames()).filter_map(|f| m.get(f, heel)).map(|v| v.z).fold(f64::INFINITY, f64::min);
     for &t in &ron {
         let f = frame_at(t + 0.05);
-        let h = m.get(f, heel).unwrap().y;
+        let h = m.get(f, heel).unwrap().z;
         eprintln!("right contact {t:.3} s: heel {:.3} m above its minimum, speed {:.2} m/s", h - min_height, speed(f));
         assert!(h - min_height < 0.03);
         assert!(speed(f) < 0.5);
@@ -176,7 +178,7 @@ fn rajagopal_trc_grf_and_emg_share_one_clock() {
         t(i)
     };
     let ft = |i: usize| r.time.time(i).0;
-    let fy = |p: &ForcePlate| p.force.iter().map(|f| f.y).collect::<Vec<f64>>();
+    let fy = |p: &ForcePlate| p.force.iter().map(|f| f.z).collect::<Vec<f64>>();
     let (ry, ly) = (fy(r), fy(l));
     for (channel, mot, from, to) in [("F1Z", &ry, 0.0, 1.2), ("F2Z", &ly, 0.5, 1.8), ("F3Z", &ry, 1.2, 2.3)] {
         let a = s.analogs.iter().find(|a| a.name == channel).unwrap();
@@ -281,7 +283,8 @@ fn trc_zero_coordinates_stay_valid() {
     eprintln!("ground markers: {:?}", ground.iter().map(|&p| &m.names[p]).collect::<Vec<_>>());
     assert!(!ground.is_empty());
     for &p in &ground {
-        assert!((0..287).all(|f| m.get(f, p).unwrap().y == 0.0), "{}", m.names[p]);
+        // On the floor: OpenSim Y = 0, Z once published Z-up.
+        assert!((0..287).all(|f| m.get(f, p).unwrap().z == 0.0), "{}", m.names[p]);
     }
 }
 

@@ -33,16 +33,22 @@ fn gait2354_trc_and_grf_mot() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("g.mcap");
     import(&["gait/gait2354/subject01_walk1.trc", "gait/gait2354/subject01_walk1_grf.mot"], &out);
-    common::check_both(&out, &["/markers", "/forceplate/right", "/forceplate/left"]);
+    // Per-foot GRFs are numbered like every format's plates; the message names the foot.
+    common::check_both(&out, &["/markers", "/forceplate/1", "/forceplate/2"]);
     let s = load_file(&out).unwrap().session;
     assert_eq!(s.meta.sources.len(), 2);
     assert!(s.meta.sources.iter().all(|f| f.sha256.len() == 64));
-    assert_eq!(s.meta.lab.vertical.to_string(), "+Y");
+    let mut feet: Vec<&str> = s.force_plates.iter().map(|p| p.name.as_str()).collect();
+    feet.sort_unstable();
+    assert_eq!(feet, ["left", "right"]);
+    // Published Z-up, the rotation recorded.
+    assert_eq!(s.meta.lab.vertical.to_string(), "+Z");
+    assert_eq!(s.meta.lab.recorded_vertical.map(|a| a.to_string()).as_deref(), Some("+Y"));
 
     let info = ok(biomcap(&["info", out.to_str().unwrap()]));
     assert!(info.contains("subject01_walk1.trc") && info.contains("subject01_walk1_grf.mot"), "{info}");
-    assert!(info.contains("vertical +Y"), "{info}");
-    let csv = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/forceplate/right"]));
+    assert!(info.contains("vertical +Z (recorded +Y up, rotated on import)"), "{info}");
+    let csv = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/forceplate/1"]));
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with("time_s,force_x_N,force_y_N,force_z_N"), "{header}");
     let markers = ok(biomcap(&["export", out.to_str().unwrap(), "--topic", "/markers"]));
@@ -58,7 +64,7 @@ fn rajagopal_trc_grf_and_emg() {
         &["gait/rajagopal/motion_capture_walk.trc", "gait/rajagopal/grf_walk.mot", "gait/rajagopal/emg_walk_raw.anc"],
         &out,
     );
-    common::check_both(&out, &["/markers", "/forceplate/right", "/forceplate/left", "/analog/SOL", "/analog/GMAX"]);
+    common::check_both(&out, &["/markers", "/forceplate/1", "/forceplate/2", "/analog/SOL", "/analog/GMAX"]);
     let s = load_file(&out).unwrap().session;
     assert_eq!(s.meta.sources.len(), 3);
     let emg = s.analogs.iter().find(|a| a.name == "GAS").unwrap();

@@ -42,6 +42,7 @@ mod import_malformed;
 mod import_nexus_csv;
 mod import_opensim;
 mod import_to_mcap;
+mod layout;
 mod kinetics_grf_source;
 mod kinetics_opensim;
 mod kinetics_options;

@@ -34,7 +34,7 @@ fn process_gait2354_records_provenance_and_is_deterministic() {
     ok(biomcap(&["process", raw.to_str().unwrap(), "-o", b.to_str().unwrap()]));
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same input and config, same bytes");
     assert_eq!(std::fs::read(&raw).unwrap(), before, "input untouched");
-    common::check_both(&a, &["/markers", "/forceplate/right", "/kinematics/markers", "/provenance"]);
+    common::check_both(&a, &["/markers", "/forceplate/1", "/kinematics/markers", "/provenance"]);
 
     let loaded = load_file(&a).unwrap();
     let p = loaded.provenance.unwrap();
@@ -45,7 +45,7 @@ fn process_gait2354_records_provenance_and_is_deterministic() {
     assert_eq!(p.sources.len(), 2);
     // Raw channels copied through, value for value.
     let (raw_bytes, derived_bytes) = (std::fs::read(&raw).unwrap(), std::fs::read(&a).unwrap());
-    for topic in ["/markers", "/forceplate/right", "/forceplate/left", "/session"] {
+    for topic in ["/markers", "/forceplate/1", "/forceplate/2", "/session"] {
         let (mut x, mut y) = (Vec::new(), Vec::new());
         biomcap::mcap_io::export::export_topic(&raw_bytes, topic, &mut x).unwrap();
         biomcap::mcap_io::export::export_topic(&derived_bytes, topic, &mut y).unwrap();

@@ -93,6 +93,14 @@ fn report_of_a_processed_pig_session() {
     }
     assert!(text.matches("<svg").count() >= 11, "{} plots", text.matches("<svg").count());
     assert!(!text.contains("Muscle activations"), "no muscle topics, no muscle section");
+    // Readability: the session's name in the title, the configuration once and folded, the
+    // warnings in their own section.
+    let h1 = text.split("<h1>").nth(1).and_then(|s| s.split("</h1>").next()).unwrap();
+    assert!(h1.contains("PiG_Motion-FlatFoot-Full.c3d") && h1.contains("pig.derived.mcap"), "{h1}");
+    assert_eq!(text.matches("<details><summary>Configuration").count(), 1);
+    let config = text.split("<details>").nth(1).unwrap();
+    assert!(config.contains("[kinematics]") && text.matches("[kinematics]").count() == 1, "configuration shown once");
+    assert_eq!(text.matches("<h2 id=\"warnings\">Warnings</h2>").count(), 1);
     grf_matches_validate_grf(&derived, &text);
     for external in ["src=\"http", "href=\"http", "<script", "<link", "url("] {
         assert!(!text.contains(external), "external resource {external:?}");

@@ -107,7 +107,7 @@ fn generated_sessions_pass_the_checkers_and_process_without_warnings() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for name in ["lift_s0.00.mcap", "lift_s0.25.mcap", "lift_s0.50.mcap", "lift_s0.75.mcap", "lift_s1.00.mcap"] {
         let path = out.join(name);
-        common::check_both(&path, &["/markers", "/forceplate/left", "/forceplate/right"]);
+        common::check_both(&path, &["/markers", "/forceplate/1", "/forceplate/2"]);
         let loaded = load_file(&path).unwrap();
         let held = loaded.session.meta.held_object.clone().expect("held object recorded");
         assert_eq!(held.mass, 10.0);
