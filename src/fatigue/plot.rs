@@ -145,7 +145,11 @@ pub fn line_plot_in(
         .iter()
         .map(|s| Series {
             name: s.name.clone(),
-            points: s.points.iter().map(|&(x, y)| if (x0..=x1).contains(&x) { (x, y) } else { (x, f64::NAN) }).collect(),
+            points: s
+                .points
+                .iter()
+                .map(|&(x, y)| if (x0..=x1).contains(&x) { (x, y) } else { (x, f64::NAN) })
+                .collect(),
         })
         .collect();
     let series = &inside[..];

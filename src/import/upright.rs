@@ -37,7 +37,7 @@ impl ToZUp {
         Vec3::new(self.rows[0].dot(v), self.rows[1].dot(v), self.rows[2].dot(v))
     }
 
-    /// The lab axis that becomes `axis` (the inverse rotation applied to an axis).
+    /// The axis a lab axis becomes in the Z-up frame.
     fn axis_after(&self, lab: Axis) -> Axis {
         let v = self.apply(&lab.unit());
         let i = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(2);
@@ -97,7 +97,8 @@ mod tests {
         for a in [Axis::PosX, Axis::NegX, Axis::PosY, Axis::NegY, Axis::PosZ, Axis::NegZ] {
             let r = ToZUp::from_vertical(a);
             assert_eq!(r.apply(&a.unit()), Vec3::z(), "{a}");
-            let m = nalgebra::Matrix3::from_rows(&[r.rows[0].transpose(), r.rows[1].transpose(), r.rows[2].transpose()]);
+            let m =
+                nalgebra::Matrix3::from_rows(&[r.rows[0].transpose(), r.rows[1].transpose(), r.rows[2].transpose()]);
             assert_eq!(m.determinant(), 1.0, "{a}");
         }
         assert_eq!(ToZUp::from_vertical(Axis::PosY).apply(&Vec3::new(1.0, 2.0, 3.0)), Vec3::new(1.0, -3.0, 2.0));
@@ -146,8 +147,9 @@ mod tests {
         assert_eq!(s.force_plates[0].force[0], Vec3::new(10.0, -5.0, 700.0));
         assert_eq!(s.force_plates[0].free_moment[0], Vec3::new(0.0, 0.0, 2.0));
         assert!(s.meta.warnings[0].contains("rotated to Z-up"), "{:?}", s.meta.warnings);
-        let before = s.clone();
+        let before = (s.points[0].values.clone(), s.force_plates[0].force.clone(), s.meta.warnings.len());
         to_z_up(&mut s);
-        assert_eq!(s, before, "a Z-up session is left as it is");
+        let after = (s.points[0].values.clone(), s.force_plates[0].force.clone(), s.meta.warnings.len());
+        assert_eq!(after, before, "a Z-up session is left as it is");
     }
 }

@@ -290,8 +290,9 @@ fn opensim_export_of_a_vicon_session_is_y_up_with_plates_on_their_feet() {
     let session = load_file(&derived).unwrap().session;
     // The file as written (Y-up), then as imported again (rotated back to Z-up, exactly).
     let trc = out.join("pig.trc");
-    let written = biomcap::import::opensim::import_trc_bytes(&std::fs::read(&trc).unwrap(), &trc, &ImportOptions::default())
-        .unwrap();
+    let written =
+        biomcap::import::opensim::import_trc_bytes(&std::fs::read(&trc).unwrap(), &trc, &ImportOptions::default())
+            .unwrap();
     assert_eq!(written.meta.lab.vertical, biomcap::session::Axis::PosY);
     let back = import_path(&trc, &ImportOptions::default()).unwrap();
     assert_eq!(back.meta.lab.vertical, biomcap::session::Axis::PosZ);

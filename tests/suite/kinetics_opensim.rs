@@ -214,8 +214,9 @@ fn opensim_kinematics_reproduce_the_walking_markers() {
     let (time, q) = ik_coordinates(&model, None);
     // The file as recorded, in OpenSim's ground frame (Y-up): `import_path` would publish it Z-up.
     let path = gait2354("subject01_walk1.trc");
-    let trial = biomcap::import::opensim::import_trc_bytes(&std::fs::read(&path).unwrap(), &path, &ImportOptions::default())
-        .unwrap();
+    let trial =
+        biomcap::import::opensim::import_trc_bytes(&std::fs::read(&path).unwrap(), &path, &ImportOptions::default())
+            .unwrap();
     let m = trial.markers().unwrap();
     let mut per_frame = Vec::new();
     for (t, q) in time.iter().zip(&q) {

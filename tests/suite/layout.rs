@@ -19,7 +19,10 @@ enum Step {
     /// `[:]`: every element of a list.
     All,
     /// `{field==value}`: keep the elements whose field equals the value (`$name` is a variable).
-    Filter { field: String, value: String },
+    Filter {
+        field: String,
+        value: String,
+    },
 }
 
 /// Splits `/topic.a[:]{b=="x"}.c` into the topic and its steps.
@@ -166,7 +169,11 @@ fn walks() -> Vec<Walk> {
         ),
         w(
             "rajagopal",
-            &["gait/rajagopal/motion_capture_walk.trc", "gait/rajagopal/grf_walk.mot", "gait/rajagopal/emg_walk_raw.anc"],
+            &[
+                "gait/rajagopal/motion_capture_walk.trc",
+                "gait/rajagopal/grf_walk.mot",
+                "gait/rajagopal/emg_walk_raw.anc",
+            ],
             Some("gait/rajagopal/static_walk_1.trc"),
         ),
         w("PiG Motion-FlatFoot-Full", &["c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d"], None),
@@ -179,7 +186,7 @@ fn walks() -> Vec<Walk> {
     ] {
         for t in trials {
             let f = |x: &str| format!("gait/biomechzoo/{subject}/{x}.c3d");
-            out.push(w(&format!("biomechZoo {t}"), &[&f(t)], Some(&f(&format!("Static/{st}")))));
+            out.push(w(&format!("biomechZoo {t}"), &[f(t).as_str()], Some(f(&format!("Static/{st}")).as_str())));
         }
     }
     for (subject, trials) in
@@ -187,7 +194,11 @@ fn walks() -> Vec<Walk> {
     {
         for t in trials {
             let f = |x: &str| format!("gait/schreiber-moissenet-2019/{subject}/{x}.c3d");
-            out.push(w(&format!("Schreiber-Moissenet {t}"), &[&f(t)], Some(&f(&format!("{subject}_ST")))));
+            out.push(w(
+                &format!("Schreiber-Moissenet {t}"),
+                &[f(t).as_str()],
+                Some(f(&format!("{subject}_ST")).as_str()),
+            ));
         }
     }
     out
@@ -267,8 +278,8 @@ fn paths_parse() {
 
 #[test]
 fn layout_fits_every_gait_session() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/biomcap-layout.json"))
-        .unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/biomcap-layout.json")).unwrap();
     let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
     let vars: BTreeMap<String, String> = layout["globalVariables"]
         .as_object()
