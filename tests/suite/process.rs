@@ -173,7 +173,7 @@ fn zero_mass_trial_processes_and_every_warning_is_kept() {
     let html = dir.path().join("r.html");
     ok(biomcap(&["report", a.to_str().unwrap(), "-o", html.to_str().unwrap()]));
     let html = std::fs::read_to_string(&html).unwrap();
-    let section = html.split("<h2>Processing warnings and notes</h2>").nth(1).expect("the section");
+    let section = html.split("<h2 id=\"warnings\">Warnings</h2>").nth(1).expect("the section");
     assert!(section.contains("kinetics: skipped") && section.contains("not % MVC"), "{section}");
     assert!(html.contains("<tr><th>Body mass</th><td>unknown</td></tr>"));
 }
