@@ -98,7 +98,7 @@ fn range(series: &[Series], pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
 }
 
 /// `(lo, hi)` widened about its middle to span at least [`MIN_RELATIVE_SPAN`] of the largest
-/// |value| (1 when every value is 0).
+/// |value| (−1 to 1 when every value is 0).
 fn with_min_span(lo: f64, hi: f64) -> (f64, f64) {
     let big = lo.abs().max(hi.abs());
     let min_span = if big > 0.0 { MIN_RELATIVE_SPAN * big } else { 2.0 };
