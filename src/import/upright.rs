@@ -58,10 +58,17 @@ impl ToZUp {
 }
 
 /// Rotates `s` to Z-up when its lab vertical is another axis, recording the axis it was
-/// recorded with; a session already Z-up is left untouched (byte for byte).
+/// recorded with (and, when it holds markers or plates, a warning saying how); a session
+/// already Z-up is left untouched (byte for byte).
 pub fn to_z_up(s: &mut Session) {
     let recorded = s.meta.lab.vertical;
     if recorded == Axis::PosZ {
+        return;
+    }
+    s.meta.lab.vertical = Axis::PosZ;
+    s.meta.lab.recorded_vertical = Some(recorded);
+    if s.points.is_empty() && s.force_plates.is_empty() {
+        // Nothing in the lab frame (an OpenSim IK or ID result: joint coordinates only).
         return;
     }
     let r = ToZUp::from_vertical(recorded);
@@ -78,8 +85,6 @@ pub fn to_z_up(s: &mut Session) {
         }
     }
     s.meta.lab.walking = s.meta.lab.walking.map(|w| r.axis_after(w));
-    s.meta.lab.vertical = Axis::PosZ;
-    s.meta.lab.recorded_vertical = Some(recorded);
     s.meta.warnings.push(format!(
         "recorded with {recorded} up; rotated to Z-up on import, {} (export --format opensim writes Y-up)",
         r.describe()
