@@ -224,3 +224,39 @@ fn the_reader_sees_uses_and_cycles() {
     g.insert("d".to_string(), BTreeSet::new());
     assert_eq!(cycles(&g), vec![vec!["a".to_string(), "b".to_string(), "c".to_string()]]);
 }
+
+/// The longest a file under `src/` may be (lines): past it, split the file by concept.
+const MAX_LINES: usize = 800;
+
+/// Files allowed past [`MAX_LINES`], each with its reason. Tables (constant data) and test-only
+/// files may be long; the others are being split by concept in parallel work and leave this list
+/// when that lands.
+const LONG_FILES: &[(&str, &str)] = &[
+    // Being split now (issue 20): remove each entry when its split is merged.
+    ("body/marker_model.rs", "split by the marker-set work"),
+    ("emg/channel_map.rs", "split by the lab-data work"),
+    ("import/c3d/to_session.rs", "split by the lab-data work"),
+    ("mcap_io/channels.rs", "split by the I/O-speed work"),
+    ("pipeline/config.rs", "split by the typed-configuration work"),
+];
+
+#[test]
+fn no_file_is_over_800_lines_outside_the_allow_list() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    assert!(files.len() > 50, "found only {} files under {}", files.len(), src.display());
+    let mut long = Vec::new();
+    for f in &files {
+        let rel = f.strip_prefix(&src).unwrap_or(f).to_string_lossy().replace('\\', "/");
+        let lines = std::fs::read_to_string(f).unwrap_or_default().lines().count();
+        if lines > MAX_LINES && !LONG_FILES.iter().any(|(p, _)| *p == rel) {
+            long.push(format!("{rel}: {lines} lines"));
+        }
+    }
+    assert!(long.is_empty(), "files over {MAX_LINES} lines (split them by concept): {long:#?}");
+    // Every allow-listed file still exists (a stale entry would hide a new long file of that name).
+    for (p, _) in LONG_FILES {
+        assert!(src.join(p).exists(), "LONG_FILES names {p}, which is gone: remove the entry");
+    }
+}

@@ -19,6 +19,7 @@ pub mod muscle;
 pub mod opensim;
 pub mod output;
 pub mod pipeline;
+pub(crate) mod plot;
 pub mod process;
 pub mod proto;
 pub mod report;
@@ -27,10 +28,19 @@ pub mod signal;
 pub mod stages;
 pub mod subject_estimate;
 pub mod synth;
-pub mod topics;
+pub(crate) mod topics;
 pub mod units;
 pub mod validate;
-pub mod viz;
+pub(crate) mod viz;
+
+/// The surface most users need: decode an export into a [`Session`] ([`import_path`]), run the
+/// configured stages over it ([`run`] with a [`Config`]), write it to MCAP and read it back
+/// ([`write_session`], [`load_file`]), and read a processed file's stage products ([`load_derived`]).
+pub use import::{ImportOptions, import_path, import_paths};
+pub use mcap_io::derived::{DerivedFile, load_derived, load_derived_file};
+pub use mcap_io::{LoadedFile, load_bytes, load_file, write_file, write_session, write_to};
+pub use pipeline::{Config, Derived, run};
+pub use session::Session;
 
 /// The crate version, recorded in every file we write.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

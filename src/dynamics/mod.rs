@@ -35,9 +35,12 @@
 //! Kinematics (angular velocity and acceleration from rotation matrices, CoM acceleration) are in
 //! [`kinematics`]; the one-segment equations in [`newton_euler`].
 
+pub mod body_model;
 pub mod chain;
 pub mod kinematics;
 pub mod newton_euler;
+pub mod plate_feet;
+pub mod plate_filter;
 
 use std::fmt;
 use std::ops::{Index, IndexMut};

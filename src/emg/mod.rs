@@ -4,5 +4,6 @@
 
 pub mod channel_map;
 pub mod envelope;
+pub mod filter;
 
 pub use channel_map::{ChannelMap, ChannelMuscle, MapError, Muscle, Region, SideSource, parse_channel_name};

@@ -15,7 +15,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::fatigue::liu::{self, LiuParams};
-use crate::fatigue::plot::{self, Series};
+use crate::plot::{self, Series};
 use crate::units::{Newtons, Seconds};
 
 /// Why a fit was refused or failed.

@@ -9,7 +9,6 @@
 //! - [`predict`]: the prediction and fit reports behind `biomcap fatigue predict|fit`.
 //! - [`three_compartment`]: the Xia & Frey-Law 2008 controller model driven by an activation time
 //!   series, with the Frey-Law 2012 joint-specific F and R (PARAMETERS.md §7b, §7c).
-//! - [`plot`]: a small, generic SVG line plot.
 //!
 //! Units: time in seconds; B, F and R are rates in 1/s (the thesis's Table 5.1 values only give
 //! endurance times in seconds when read that way); M0 and the motor-unit pools of the Liu model are
@@ -19,7 +18,6 @@ pub mod effort;
 pub mod fit;
 pub mod force_csv;
 pub mod liu;
-pub mod plot;
 pub mod predict;
 pub mod states;
 pub mod three_compartment;

@@ -11,7 +11,7 @@ use crate::fatigue::effort::{
 };
 use crate::fatigue::fit::FitReport;
 use crate::fatigue::liu::LiuParams;
-use crate::fatigue::plot::{self, Series};
+use crate::plot::{self, Series};
 use crate::units::{Newtons, Seconds};
 
 /// Which effort to predict.

@@ -21,16 +21,21 @@
 //!   split from the provenance's configuration, the directions of the gait events; the centre of
 //!   mass, which the file does not hold, is empty.
 //! - `muscle_forces`, `muscle_activations` (with the clamp counts of `/muscles/activation_info`).
-//! - Not read back: `fatigue` (its `/fatigue/<drive>` channels hold the states but not every
-//!   parameter of the run), `marker_model` (no channel names it), and the run's inputs
-//!   `emg_mvc` and `static_markers`.
+//! - `fatigue`: every `/fatigue/<drive>` set, its states, validity, time base, repetitions, rest
+//!   and per-muscle parameters; the final state from the last sample; the clamp count, which the
+//!   file does not hold, is 0 ([`super::fatigue_channels`]).
+//! - Not read back: `marker_model` (no channel names it), and the run's inputs `emg_mvc` and
+//!   `static_markers`.
 
 use std::collections::BTreeMap;
 
 use super::McapIoError;
-use super::loader::{LoadedFile, PlateAcc, check_time_base, decode};
+use super::fatigue_channels::FatigueReader;
+use super::loader::{LoadedFile, PlateAcc, decode};
+use super::read_fields::{invalid, meta_time, muscle_id, sharing_model, side};
 use crate::dynamics::{Side, Wrench};
 use crate::emg::envelope::{BandPass, ChannelEnvelope, ChannelQuality, ChannelStatus, EmgEnvelopes, Normalisation};
+use crate::fatigue::states::FatigueStates;
 use crate::gait::estimate::EstimatedGrf;
 use crate::gait::events::{Directions, EventKind, GaitEvent, GaitEvents, contact_from_events};
 use crate::muscle::series::ClampCount;
@@ -75,29 +80,6 @@ fn provenance_record_config(p: Option<&pb::Provenance>) -> Result<Option<Config>
             .map_err(|e| McapIoError::Invalid { path: None, what: format!("{}: {e}", topics::PROVENANCE) }),
         _ => Ok(None),
     }
-}
-
-fn invalid(topic: &str, index: u64, what: impl Into<String>) -> McapIoError {
-    McapIoError::Decode { path: None, topic: topic.to_string(), index, what: what.into() }
-}
-
-/// The time base a channel's metadata states (`rate_hz`, `start_s`), over `len` samples read.
-fn meta_time(topic: &str, md: &BTreeMap<String, String>, len: usize) -> Result<TimeBase, McapIoError> {
-    let num = |k: &str| -> Result<f64, McapIoError> {
-        md.get(k).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| McapIoError::Invalid {
-            path: None,
-            what: format!("topic {topic}: channel metadata {k} missing or not a number"),
-        })
-    };
-    if let Some(n) = md.get("samples").and_then(|v| v.parse::<usize>().ok())
-        && n != len
-    {
-        return Err(McapIoError::Invalid {
-            path: None,
-            what: format!("topic {topic}: {len} samples where its metadata states {n}"),
-        });
-    }
-    check_time_base(topic, num("rate_hz")?, num("start_s")?, len)
 }
 
 #[derive(Default)]
@@ -318,25 +300,6 @@ struct Muscles {
     frames: usize,
 }
 
-fn side(topic: &str, index: u64, s: &str) -> Result<Side, McapIoError> {
-    Side::BOTH.into_iter().find(|x| x.name() == s).ok_or_else(|| invalid(topic, index, format!("side {s:?}")))
-}
-
-fn muscle_id(topic: &str, index: u64, name: &str, s: &str, limb: &str) -> Result<MuscleId, McapIoError> {
-    let limb = LimbModel::ALL
-        .into_iter()
-        .find(|l| l.as_str() == limb)
-        .ok_or_else(|| invalid(topic, index, format!("limb model {limb:?}")))?;
-    Ok(MuscleId { name: name.to_string(), side: side(topic, index, s)?, limb })
-}
-
-fn sharing_model(topic: &str, index: u64, name: &str) -> Result<SharingModel, McapIoError> {
-    SharingModel::ALL
-        .into_iter()
-        .find(|m| m.as_str() == name)
-        .ok_or_else(|| invalid(topic, index, format!("model {name:?}")))
-}
-
 impl Muscles {
     fn new(topic: &str, index: u64, model: &str, metadata: BTreeMap<String, String>) -> Result<Self, McapIoError> {
         Ok(Self { metadata, model: sharing_model(topic, index, model)?, traces: Vec::new(), frames: 0 })
@@ -477,6 +440,7 @@ pub fn load_derived(bytes: &[u8]) -> Result<Derived, McapIoError> {
     let mut activations: Vec<(String, Muscles)> = Vec::new();
     let mut excitations: Vec<(String, Muscles)> = Vec::new();
     let mut activation_info: Option<pb::ActivationInfo> = None;
+    let mut fatigue: Vec<(String, FatigueReader)> = Vec::new();
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
 
     for msg in super::read::messages(bytes) {
@@ -547,6 +511,13 @@ pub fn load_derived(bytes: &[u8]) -> Result<Derived, McapIoError> {
                     push_muscles(&mut activations, topic, index, model, md, decode(topic, index, data)?)?;
                 } else if let Some(model) = topic.strip_prefix(topics::EXCITATION_PREFIX) {
                     push_muscles(&mut excitations, topic, index, model, md, decode(topic, index, data)?)?;
+                } else if let Some(model) = topic.strip_prefix(topics::FATIGUE_PREFIX) {
+                    if !fatigue.iter().any(|(t, _)| t == topic) {
+                        fatigue.push((topic.to_string(), FatigueReader::new(topic, model, md())?));
+                    }
+                    if let Some((_, acc)) = fatigue.iter_mut().find(|(t, _)| t == topic) {
+                        acc.push(topic, index, decode(topic, index, data)?)?;
+                    }
                 }
             }
         }
@@ -630,6 +601,13 @@ pub fn load_derived(bytes: &[u8]) -> Result<Derived, McapIoError> {
             excitations.into_iter().map(|(t, m)| m.into_set(&t)).collect::<Result<_, _>>()?;
         // The excitation clamp counts are in the stage's warnings, not in a channel.
         d.muscle_activations = Some(MuscleActivations { sets, clamped, excitations, excitation_clamped: Vec::new() });
+    }
+    if !fatigue.is_empty() {
+        let mut states = FatigueStates::default();
+        for (t, acc) in fatigue {
+            states.merge(FatigueStates { sets: vec![acc.into_set(&t)?] });
+        }
+        d.fatigue = Some(states);
     }
     Ok(d)
 }

@@ -11,8 +11,11 @@ use std::collections::BTreeMap;
 
 use prost::Message as _;
 
+use super::McapIoError;
+use super::read_fields::{invalid, meta_time, muscle_id, sharing_model};
 use super::writer::ChannelSource;
-use crate::fatigue::states::FatigueSet;
+use crate::fatigue::states::{FatigueDrive, FatigueSet, MuscleFatigueSeries};
+use crate::fatigue::three_compartment::{Compartments, FatigueRates, Joint, ThreeCompartmentParams};
 use crate::proto::v1 as pb;
 use crate::units::Seconds;
 
@@ -91,5 +94,135 @@ impl ChannelSource for FatigueChannel<'_> {
             muscles,
         };
         msg.encode(buf).ok();
+    }
+}
+
+/// `/fatigue/<model>` read back into a [`FatigueSet`] ([`super::derived_load::load_derived`]):
+/// the time base, repetitions and rest from the channel metadata, each muscle's joint and
+/// parameters from its `muscle.<key>` entry, the states and validity per sample. The final state
+/// is the last sample's (NaN when that sample is invalid); `invalid_samples` counts the first
+/// repetition's invalid samples, as the stage does; `clamped_samples`, which the file does not
+/// hold, is 0.
+pub(super) struct FatigueReader {
+    drive: FatigueDrive,
+    metadata: BTreeMap<String, String>,
+    traces: Vec<MuscleFatigueSeries>,
+    frames: usize,
+}
+
+/// The drive of a `/fatigue/<model>` topic's model name.
+fn drive(topic: &str, model: &str) -> Result<FatigueDrive, McapIoError> {
+    if model == FatigueDrive::EmgEnvelope.as_str() {
+        return Ok(FatigueDrive::EmgEnvelope);
+    }
+    Ok(FatigueDrive::Activation(sharing_model(topic, 0, model)?))
+}
+
+/// `joint J; F f /s; R r /s; L_D l /s; L_R l /s` (the writer's `muscle.<key>` value).
+fn muscle_params(topic: &str, key: &str, text: &str) -> Result<(Joint, ThreeCompartmentParams), McapIoError> {
+    let bad = || invalid(topic, 0, format!("metadata muscle.{key} = {text:?}: not `joint J; F f /s; R r /s; …`"));
+    let mut joint = None;
+    let mut values = BTreeMap::new();
+    for part in text.split(';').map(str::trim) {
+        let (name, value) = part.split_once(' ').ok_or_else(bad)?;
+        if name == "joint" {
+            joint = Some(Joint::from_name(value.trim()).ok_or_else(bad)?);
+        } else {
+            let v = value.trim().strip_suffix("/s").ok_or_else(bad)?.trim().parse::<f64>().map_err(|_| bad())?;
+            values.insert(name, v);
+        }
+    }
+    let get = |k: &str| values.get(k).copied().ok_or_else(bad);
+    let params = ThreeCompartmentParams {
+        rates: FatigueRates { f: get("F")?, r: get("R")? },
+        l_d: get("L_D")?,
+        l_r: get("L_R")?,
+    };
+    Ok((joint.ok_or_else(bad)?, params))
+}
+
+impl FatigueReader {
+    pub(super) fn new(topic: &str, model: &str, metadata: BTreeMap<String, String>) -> Result<Self, McapIoError> {
+        Ok(Self { drive: drive(topic, model)?, metadata, traces: Vec::new(), frames: 0 })
+    }
+
+    pub(super) fn push(&mut self, topic: &str, index: u64, f: pb::FatigueFrame) -> Result<(), McapIoError> {
+        if self.frames == 0 {
+            for m in &f.muscles {
+                let muscle = muscle_id(topic, index, &m.name, &m.side, &m.limb)?;
+                let text = self
+                    .metadata
+                    .get(&format!("muscle.{}", m.key))
+                    .ok_or_else(|| invalid(topic, index, format!("no metadata muscle.{}", m.key)))?;
+                let (joint, params) = muscle_params(topic, &m.key, text)?;
+                self.traces.push(MuscleFatigueSeries {
+                    muscle,
+                    joint,
+                    params,
+                    target_load: Vec::new(),
+                    active: Vec::new(),
+                    fatigued: Vec::new(),
+                    resting: Vec::new(),
+                    residual_capacity: Vec::new(),
+                    valid: Vec::new(),
+                    final_state: Compartments::fresh(),
+                    clamped_samples: 0,
+                    invalid_samples: 0,
+                });
+            }
+        }
+        if f.muscles.len() != self.traces.len() {
+            return Err(invalid(
+                topic,
+                index,
+                format!("{} muscles where frame 0 has {}", f.muscles.len(), self.traces.len()),
+            ));
+        }
+        for (t, m) in self.traces.iter_mut().zip(f.muscles) {
+            if m.key != t.muscle.key() {
+                return Err(invalid(topic, index, format!("muscle {} where frame 0 has {}", m.key, t.muscle.key())));
+            }
+            t.target_load.push(m.target_load);
+            t.active.push(m.active);
+            t.fatigued.push(m.fatigued);
+            t.resting.push(m.resting);
+            t.residual_capacity.push(m.residual_capacity);
+            t.valid.push(m.valid);
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    pub(super) fn into_set(self, topic: &str) -> Result<FatigueSet, McapIoError> {
+        let count = |k: &str| -> Result<usize, McapIoError> {
+            self.metadata
+                .get(k)
+                .and_then(|v| v.parse::<usize>().ok())
+                .ok_or_else(|| invalid(topic, 0, format!("channel metadata {k} missing or not a count")))
+        };
+        let (per_repetition, repetitions, rest_samples) =
+            (count("samples_per_repetition")?, count("repetitions")?, count("rest_samples")?);
+        if per_repetition.checked_mul(repetitions) != Some(self.frames) {
+            return Err(invalid(
+                topic,
+                0,
+                format!("{} samples where the metadata states {repetitions} × {per_repetition}", self.frames),
+            ));
+        }
+        let mut time = meta_time(topic, &self.metadata, self.frames)?;
+        time.len = per_repetition;
+        let mut traces = self.traces;
+        for t in &mut traces {
+            t.final_state = match t.valid.last() {
+                Some(true) => Compartments {
+                    resting: t.resting.last().copied().unwrap_or(f64::NAN),
+                    active: t.active.last().copied().unwrap_or(f64::NAN),
+                    fatigued: t.fatigued.last().copied().unwrap_or(f64::NAN),
+                },
+                _ => Compartments { resting: f64::NAN, active: f64::NAN, fatigued: f64::NAN },
+            };
+            t.invalid_samples = t.valid.iter().take(per_repetition).filter(|v| !**v).count();
+        }
+        Ok(FatigueSet { drive: self.drive, time, repetitions, rest_samples, traces })
     }
 }

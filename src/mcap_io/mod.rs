@@ -12,6 +12,7 @@ pub mod kind;
 pub mod loader;
 pub mod muscle_channels;
 pub mod read;
+mod read_fields;
 pub mod schema;
 pub mod writer;
 

@@ -4,6 +4,7 @@
 
 pub mod box_qp;
 pub mod calibration;
+pub mod curves;
 pub mod excitation;
 pub mod geometry;
 pub mod heads;

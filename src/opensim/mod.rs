@@ -23,11 +23,8 @@
 pub mod coordinates;
 pub mod storage;
 
-use std::collections::BTreeMap;
-
-use crate::mcap_io::loader::{PlateAcc, decode, for_each_message};
+use crate::mcap_io::derived::load_derived;
 use crate::mcap_io::{McapIoError, load_bytes};
-use crate::proto::v1 as pb;
 use crate::session::{Axis, ForcePlate, LabAxes, Vec3};
 use storage::{Column, ExternalForce};
 
@@ -131,50 +128,47 @@ struct Derived {
     estimated: Vec<ForcePlate>,
 }
 
+/// The channels the export needs, from the processed file read back ([`load_derived`]).
 fn read_derived(bytes: &[u8]) -> Result<Derived, McapIoError> {
-    let mut d = Derived::default();
-    let mut estimated: BTreeMap<String, PlateAcc> = BTreeMap::new();
-    for_each_message(bytes, |topic, index, data| -> Result<(), McapIoError> {
-        match topic {
-            crate::topics::KINEMATICS_ANGLES => {
-                let f: pb::PointFrame = decode(topic, index, data)?;
-                let row = f.points.into_iter().map(|p| (p.name, Vec3::new(p.x, p.y, p.z), p.valid)).collect();
-                d.angles.push((f.time_s, row));
-            }
-            crate::topics::KINETICS_JOINTS => {
-                let f: pb::JointLoadFrame = decode(topic, index, data)?;
-                let row = f
-                    .joints
-                    .into_iter()
-                    .map(|j| (j.name, Vec3::new(j.flexion, j.abduction, j.rotation), j.valid))
-                    .collect();
-                d.moments.push((f.time_s, row));
-            }
-            crate::topics::KINEMATICS_SEGMENTS => {
-                let f: pb::SegmentFrame = decode(topic, index, data)?;
-                let foot =
-                    |n: &str| f.segments.iter().find(|s| s.name == n && s.valid).map(|s| Vec3::new(s.x, s.y, s.z));
-                d.feet.push((f.time_s, foot("foot_l"), foot("foot_r")));
-            }
-            _ => {
-                if let Some(side) = topic.strip_prefix(crate::topics::GRF_ESTIMATED_PREFIX) {
-                    let f: pb::ForcePlateFrame = decode(topic, index, data)?;
-                    estimated.entry(side.to_string()).or_default().push(&f);
-                }
-            }
-        }
-        Ok(())
-    })?;
-    d.estimated = estimated
-        .into_iter()
-        .map(|(side, acc)| {
-            let time = acc.own_time();
-            let mut p = acc.into_plate(time, 0, None);
-            p.name = side;
-            p
-        })
-        .collect();
-    Ok(d)
+    let d = load_derived(bytes)?;
+    let mut out = Derived::default();
+    if let Some(a) = &d.joint_angles {
+        let n = a.names.len();
+        out.angles = (0..a.time.len)
+            .map(|f| {
+                let row = (0..n).map(|k| (a.names[k].clone(), a.values[f * n + k], a.valid[f * n + k])).collect();
+                (a.time.time(f).0, row)
+            })
+            .collect();
+    }
+    if let Some(l) = &d.joint_loads {
+        let n = l.names.len();
+        out.moments = (0..l.time.len)
+            .map(|f| {
+                let row = (0..n).map(|k| (l.names[k].clone(), l.moment_local[f * n + k], l.valid[f * n + k])).collect();
+                (l.time.time(f).0, row)
+            })
+            .collect();
+    }
+    if let Some(segments) = d.segments.as_deref()
+        && let Some(first) = segments.first()
+    {
+        let foot =
+            |name: &str, f: usize| segments.iter().find(|s| s.name == name).filter(|s| s.valid[f]).map(|s| s.origin[f]);
+        out.feet = (0..first.time.len).map(|f| (first.time.time(f).0, foot("foot_l", f), foot("foot_r", f))).collect();
+    }
+    if let Some(e) = d.estimated_grf {
+        out.estimated = e
+            .plates
+            .into_iter()
+            .zip(["left", "right"])
+            .map(|(mut p, side)| {
+                p.name = side.to_string();
+                p
+            })
+            .collect();
+    }
+    Ok(out)
 }
 
 fn in_range(t: f64, opts: &OpenSimOptions) -> bool {

@@ -93,7 +93,7 @@ pub struct ExternalForce {
 
 /// An ExternalLoads XML for the storage file `datafile`, forces and points expressed in ground.
 pub fn external_loads(name: &str, datafile: &str, forces: &[ExternalForce]) -> String {
-    let esc = crate::fatigue::plot::xml_escape;
+    let esc = crate::plot::xml_escape;
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<OpenSimDocument Version=\"40000\">\n");
     let _ = writeln!(out, "\t<ExternalLoads name=\"{}\">\n\t\t<objects>", esc(name));
     for f in forces {

@@ -6,7 +6,7 @@
 
 use std::fmt::Write as _;
 
-use crate::fatigue::plot::xml_escape;
+use crate::plot::xml_escape;
 use crate::validate::emg::{EmgValidation, Quantity};
 
 fn fmt_r(r: f64) -> String {

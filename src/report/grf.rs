@@ -13,9 +13,9 @@ use std::fmt::Write as _;
 
 use super::thin_series;
 use crate::dynamics::Wrench;
-use crate::fatigue::plot::{line_plot, xml_escape};
 use crate::mcap_io::LoadedFile;
 use crate::pipeline::{Config, Derived};
+use crate::plot::{line_plot, xml_escape};
 use crate::session::ForcePlate;
 use crate::validate::grf::{GrfValidation, StancePhase, measured_feet, validate_derived};
 

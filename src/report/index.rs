@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 
-use crate::fatigue::plot::xml_escape;
+use crate::plot::xml_escape;
 
 /// One session of the index.
 #[derive(Debug, Clone, PartialEq)]

@@ -22,9 +22,9 @@ use std::fmt::Write as _;
 
 use prost::Message as _;
 
-use crate::fatigue::plot::{Series, line_plot, xml_escape};
 use crate::mcap_io::loader::{PlateAcc, for_each_message};
 use crate::mcap_io::{LoadedFile, McapIoError, load_bytes};
+use crate::plot::{Series, line_plot, xml_escape};
 use crate::proto::v1 as pb;
 use crate::topics::{EMG_CHANNELS as EMG_CHANNELS_TOPIC, EMG_ENVELOPE as EMG_ENVELOPE_TOPIC};
 use muscles::{ACTIVATION_PREFIX, FATIGUE_PREFIX, FORCE_PREFIX, MuscleData};

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::{Columns, thin_series};
-use crate::fatigue::plot::{Series, line_plot, xml_escape};
+use crate::plot::{Series, line_plot, xml_escape};
 use crate::proto::v1 as pb;
 
 pub use crate::topics::{ACTIVATION_PREFIX, FATIGUE_PREFIX, MUSCLE_FORCE_PREFIX as FORCE_PREFIX};

@@ -13,7 +13,7 @@ pub mod butterworth;
 pub mod critically_damped;
 pub mod derivative;
 pub mod gap_fill;
-pub mod plate;
+pub mod pchip;
 pub mod recursive;
 pub mod resample;
 pub mod spectrum;

@@ -34,7 +34,7 @@ use crate::muscle::{MuscleActivations, MuscleForces, MuscleId, MuscleSet, Muscle
 use crate::pipeline::config::{ActivationConfig, MusculotendonGeometry};
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{PointSeries, Session, TimeBase};
-use crate::signal::resample_linear;
+use crate::signal::{finite_median as median, resample_linear};
 use crate::units::Hz;
 
 pub struct ActivationStage;
@@ -284,15 +284,6 @@ pub struct ModelGeometry {
     pub segment_ratio: [Vec<(String, Option<f64>)>; 2],
     pub force_scale_leg: f64,
     pub force_scale_arm: f64,
-}
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
 }
 
 impl ModelGeometry {

@@ -50,10 +50,11 @@
 use std::collections::BTreeMap;
 
 use crate::emg::channel_map;
+use crate::emg::filter::finite_mean;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{AnalogChannel, Session, TimeBase};
 use crate::signal::spectrum::welch_power;
-use crate::signal::{butterworth_zero_lag, critically_damped_zero_lag, downsample, filter_valid_runs};
+use crate::signal::{critically_damped_zero_lag, downsample, filter_valid_runs};
 use crate::units::Hz;
 
 pub use crate::pipeline::config::EmgConfig;
@@ -66,6 +67,8 @@ pub use crate::emg::envelope::{
     BURST_DEPTH, BandPass, ChannelEnvelope, ChannelQuality, ChannelStatus, EmgEnvelopes, MvcMaxima, NOISE_MEDIAN_HZ,
     Normalisation, SATURATED_FRACTION, SATURATED_HELD, SATURATED_WINDOWS,
 };
+
+pub use crate::emg::filter::{band_pass_zero_lag, raw_envelope};
 
 fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
@@ -156,12 +159,6 @@ pub fn pick_channels(analogs: &[AnalogChannel], config: &EmgConfig) -> Result<(V
         picked.sort_unstable();
     }
     Ok((picked, by_spectrum))
-}
-
-/// Mean of the finite samples (0 when there are none).
-fn finite_mean(x: &[f64]) -> f64 {
-    let (s, n) = x.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    if n == 0 { 0.0 } else { s / n as f64 }
 }
 
 /// The longest run of finite samples (the spectrum needs one without gaps).
@@ -346,21 +343,6 @@ pub fn channel_quality(x: &[f64], rate: Hz, config: &EmgConfig) -> ChannelQualit
     q
 }
 
-/// Zero-lag band-pass: the 2nd-order zero-lag Butterworth low-pass at `band.high` (when given),
-/// minus its own low-pass at `band.low` (the complement of a zero-phase low-pass is a zero-phase
-/// high-pass). Runs between NaN gaps are filtered separately.
-pub fn band_pass_zero_lag(x: &[f64], band: BandPass, rate: Hz) -> Result<Vec<f64>, crate::signal::FilterError> {
-    let r = filter_valid_runs(x, 3, |run| {
-        let low = match band.high {
-            Some(hi) => butterworth_zero_lag(run, hi, rate)?,
-            None => run.to_vec(),
-        };
-        let base = butterworth_zero_lag(&low, band.low, rate)?;
-        Ok(low.iter().zip(&base).map(|(a, b)| a - b).collect())
-    })?;
-    Ok(r.values)
-}
-
 /// The band-pass the configuration asks for at `rate` (`None` when disabled), and a note when
 /// the upper edge had to be dropped.
 fn band_for(rate: Hz, config: &EmgConfig) -> (Option<BandPass>, Option<String>) {
@@ -381,26 +363,6 @@ fn band_for(rate: Hz, config: &EmgConfig) -> (Option<BandPass>, Option<String>) 
         return (Some(BandPass { low: Hz(lo), high: None }), Some(note));
     }
     (Some(BandPass { low: Hz(lo), high: Some(Hz(hi)) }), None)
-}
-
-/// Unnormalised linear envelope of one raw channel at its own rate: offset removal, the band-pass
-/// when given, full-wave rectification, zero-lag critically damped low-pass (METHODS.md §6).
-/// Also returns the offset-removed signal (for the quality checks).
-pub fn raw_envelope(
-    samples: &[f64],
-    rate: Hz,
-    band: Option<BandPass>,
-    cutoff: Hz,
-) -> Result<(Vec<f64>, Vec<f64>), crate::signal::FilterError> {
-    let mean = finite_mean(samples);
-    let centred: Vec<f64> = samples.iter().map(|v| v - mean).collect();
-    let filtered = match band {
-        Some(b) => band_pass_zero_lag(&centred, b, rate)?,
-        None => centred.clone(),
-    };
-    let rectified: Vec<f64> = filtered.iter().map(|v| v.abs()).collect();
-    let env = filter_valid_runs(&rectified, 3, |run| critically_damped_zero_lag(run, cutoff, rate))?;
-    Ok((env.values, centred))
 }
 
 /// Maximum of the finite values (NaN when none).

@@ -4,12 +4,12 @@
 
 use crate::body::SegmentId;
 use crate::dynamics::Side;
+use crate::dynamics::body_model::segment_by_id;
 use crate::gait::cycles::{CycleInputs, EventSource, GaitCycles, Signal, file_events, gait_cycles};
 use crate::gait::events::{local_forward, walks_in_place};
 use crate::pipeline::products::JointLoadSeries;
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{PointSeries, Session};
-use crate::stages::kinetics::segment_by_id;
 
 const NAME: &str = "gait_cycles";
 

@@ -18,6 +18,7 @@
 //! The whole-body centre of mass for 2.20–2.21 is the mass-weighted mean of the segments'.
 
 use crate::body::marker_model::SegmentFrames;
+use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id, segment_table};
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
@@ -27,9 +28,15 @@ use crate::gait::split::{
 };
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
-use crate::stages::kinetics::{body_model, segment_by_id};
 
 pub use crate::gait::estimate::EstimatedGrf;
+
+/// The body model of `[kinetics]`' table and masses, untracked upper-body segments lumped on
+/// their proximal neighbour ([`crate::dynamics::body_model`]).
+fn configured_body_model(mass: f64, segments: &[SegmentFrames], config: &Config) -> Result<BodyModel, StageError> {
+    let table = segment_table(&config.kinetics.segment_table).map_err(|e| failed(NAME, e))?;
+    body_model(mass, segments, table, &config.kinetics.segment_mass_kg, true).map_err(|e| failed(NAME, e))
+}
 
 /// `feet` as a force plate: moment about the lab origin, CoP and free moment where `at_cop`.
 fn as_plate(name: &str, time: TimeBase, feet: &[Option<Wrench>], at_cop: &[bool]) -> ForcePlate {
@@ -137,7 +144,7 @@ pub fn estimate_grf_counted(
         failed(NAME, format!("unknown split {}; use {}", config.grf_estimate.split, SplitMethod::NAMES.join(", ")))
     })?;
     let vertical = session.meta.lab.vertical;
-    let model = body_model(mass, segments, config, true)?;
+    let model = configured_body_model(mass, segments, config)?;
     let (motion, inertia) = (&model.motion, &model.inertia);
     let n = motion.frames();
     if events.time.len != n {
@@ -477,7 +484,7 @@ mod tests {
     fn split_on_a_gliding_body_is_exact() {
         let (session, segments, events) = gliding_body();
         let mut config = Config::default();
-        let model = body_model(MASS, &segments, &config, true).unwrap();
+        let model = configured_body_model(MASS, &segments, &config).unwrap();
         let leg = |s: Side| {
             G * [SegmentId::Thigh(s), SegmentId::Shank(s), SegmentId::Foot(s)]
                 .iter()

@@ -4,7 +4,7 @@
 //! - Segment masses, centres of mass and cylinder inertias (2.3) from the body mass and each
 //!   segment's measured length (median over the trial) with the configured table.
 //! - The ground reaction on each foot (`kinetics.grf_source`): the measured plates
-//!   ([`crate::stages::plate_feet`]: plate-to-foot assignment, doubtful frames unknown), the
+//!   ([`crate::dynamics::plate_feet`]: plate-to-foot assignment, doubtful frames unknown), the
 //!   kinematic estimate of stage `grf_estimate` (METHODS.md §3), or, by default, the plates where
 //!   a foot is on one and the estimate where it is on the floor off the plates (or the session
 //!   has none). Each leg joint's load says which it used ([`GroundSource`]); a foot with neither
@@ -15,19 +15,16 @@
 //!   unknown; they get nominal inertias only so the solver's inputs are complete.
 
 use crate::body::marker_model::SegmentFrames;
-use crate::body::segment_properties;
-use crate::body::segments::{SegmentId, SegmentTable, Sex, de_leva_omphalion_fraction};
+use crate::body::segments::SegmentId;
+use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id, segment_table};
 use crate::dynamics::chain::{BodyMotion, ExternalLoad, ExternalLoads, JointLoads, bottom_up, top_down};
-use crate::dynamics::kinematics::{PointTrack, SegmentPoses};
-use crate::dynamics::newton_euler::SegmentInertia;
-use crate::dynamics::{JointId, PerJoint, PerSegment, Side, Wrench, gravity};
+use crate::dynamics::plate_feet::{AssignOptions, PlateFeet, assign_session_plates};
+use crate::dynamics::{JointId, Side, Wrench, gravity};
 use crate::gait::estimate::EstimatedGrf;
 use crate::pipeline::config::GrfSource;
 use crate::pipeline::products::{GroundSource, JointLoadSeries};
 use crate::pipeline::{Config, Derived, Product, Stage, StageError, StageOutput};
-use crate::session::{Axis, ForcePlate, HeldObject, Session, TimeBase, Vec3, nan3};
-use crate::stages::plate_feet::{AssignOptions, PlateFeet, assign_plates};
-use crate::units::{Kilograms, Metres};
+use crate::session::{Axis, HeldObject, Session, TimeBase, Vec3, nan3};
 
 pub struct Kinetics;
 
@@ -40,53 +37,28 @@ fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
-}
-
-/// The session's plates low-passed at `cutoff_hz` (see [`crate::signal::plate::low_pass_plate`]);
-/// 0 leaves them as measured.
-pub(crate) fn filtered_plates(session: &Session, cutoff_hz: f64) -> Result<Vec<ForcePlate>, String> {
-    if cutoff_hz == 0.0 {
-        return Ok(session.force_plates.clone());
-    }
-    let cutoff = crate::units::Hz(cutoff_hz);
-    session
-        .force_plates
-        .iter()
-        .map(|p| {
-            crate::signal::plate::low_pass_plate(p, cutoff, session.meta.lab.vertical)
-                .map_err(|e| format!("force plate {}: low-pass at {} Hz: {e}", p.name, cutoff.0))
-        })
-        .collect()
-}
-
-/// The plates' load on each foot with the doubtful frames of [`crate::stages::plate_feet`], the
-/// plates low-passed at `cutoff_hz` first (0: as measured).
-pub(crate) fn plate_feet(
-    session: &Session,
-    time: &TimeBase,
-    feet: [Option<&SegmentFrames>; 2],
+/// The body model ([`crate::dynamics::body_model`]) with `[kinetics]`' segment table and masses.
+fn configured_body_model(
+    mass: f64,
+    segments: &[SegmentFrames],
     config: &Config,
-    cutoff_hz: f64,
-    notes: &mut Vec<String>,
-) -> Result<PlateFeet, String> {
-    let plates = filtered_plates(session, cutoff_hz)?;
-    let options = AssignOptions {
+    lump_untracked: bool,
+) -> Result<BodyModel, String> {
+    let table = segment_table(&config.kinetics.segment_table)?;
+    body_model(mass, segments, table, &config.kinetics.segment_mass_kg, lump_untracked)
+}
+
+/// The plate-to-foot settings of `[kinetics]` ([`crate::dynamics::plate_feet`]).
+fn assign_options(config: &Config, session: &Session) -> AssignOptions {
+    AssignOptions {
         max_distance_m: config.kinetics.plate_foot_max_distance_m,
         max_contact_s: config.kinetics.max_plate_contact_s,
         vertical: session.meta.lab.vertical,
-    };
-    Ok(assign_plates(&plates, time, feet, options, notes))
+    }
 }
 
 /// The ground reaction on each foot per frame, and where it came from (`kinetics.grf_source`):
-/// the plates' load ([`plate_feet`]), the kinematic estimate, or the plates where a foot is on
+/// the plates' load ([`assign_session_plates`]), the kinematic estimate, or the plates where a foot is on
 /// one and the estimate elsewhere; frames the plates make doubtful stay unknown.
 pub(crate) struct FootGround {
     pub wrenches: [Vec<Option<Wrench>>; 2],
@@ -115,7 +87,9 @@ fn foot_ground(
     let plates = match source {
         GrfSource::Estimated => PlateFeet::none(n),
         GrfSource::Plates | GrfSource::PlatesThenEstimated => {
-            let p = plate_feet(session, time, feet, config, config.kinetics.force_cutoff_hz, notes).map_err(failed)?;
+            let options = assign_options(config, session);
+            let p = assign_session_plates(session, time, feet, options, config.kinetics.force_cutoff_hz, notes)
+                .map_err(failed)?;
             if !session.force_plates.is_empty() && config.kinetics.force_cutoff_hz > 0.0 {
                 notes.push(format!("force plates low-passed at {} Hz", config.kinetics.force_cutoff_hz));
             }
@@ -168,99 +142,6 @@ fn foot_ground(
         ));
     }
     Ok(FootGround { wrenches, source: from, faults: plates.faults.iter().map(|f| f.to_string()).collect() })
-}
-
-/// The body's inertias and motion built from the kinematics stage's segment frames (module doc).
-pub(crate) struct BodyModel {
-    pub inertia: PerSegment<SegmentInertia>,
-    pub poses: PerSegment<Option<SegmentPoses>>,
-    pub motion: BodyMotion,
-}
-
-/// The segment frame named for `id`, if tracked.
-pub(crate) fn segment_by_id(segments: &[SegmentFrames], id: SegmentId) -> Option<&SegmentFrames> {
-    segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(id))
-}
-
-/// Inertias (2.3) and differentiated motion of every tracked segment. With `lump_untracked`, an
-/// untracked segment above the pelvis (upper trunk, head, arm segments) moves with its proximal
-/// neighbour (its centre of mass and proximal joint centre at the neighbour's centre of mass), so
-/// a lower-body marker set still gives the load at the hips from the free ends, with the missing
-/// segments' mass carried rigidly by their neighbour.
-pub(crate) fn body_model(
-    mass: f64,
-    segments: &[SegmentFrames],
-    config: &Config,
-    lump_untracked: bool,
-) -> Result<BodyModel, StageError> {
-    let table = match config.kinetics.segment_table.as_str() {
-        "ae1992" => SegmentTable::Ae1992,
-        // The marker models split the trunk at the xiphion (mid(STRN, T10)): see
-        // SegmentTable::DeLeva1996Xiphion for the lower trunk's omphalion.
-        "deleva1996" => SegmentTable::DeLeva1996Xiphion { omphalion_fraction: de_leva_omphalion_fraction(Sex::Male) },
-        other => return Err(failed(format!("unknown segment table {other}; use ae1992 or deleva1996"))),
-    };
-    let first = segments.first().ok_or_else(|| failed("no segments".into()))?;
-    let time = first.time;
-    let by_id = |id: SegmentId| segment_by_id(segments, id);
-
-    let mut inertia_error = None;
-    let inertia: PerSegment<SegmentInertia> = PerSegment::from_fn(|id| {
-        let length = by_id(id).and_then(|s| median(s.lengths())).unwrap_or(0.3);
-        match segment_properties(table, Sex::Male, id, Kilograms(mass), Metres(length)) {
-            Ok(p) => SegmentInertia { mass: p.mass.0, inertia_diag: Vec3::new(p.inertia.x, p.inertia.y, p.inertia.z) },
-            Err(e) => {
-                inertia_error.get_or_insert_with(|| e.to_string());
-                SegmentInertia { mass: 1.0, inertia_diag: Vec3::new(1.0, 1.0, 1.0) }
-            }
-        }
-    });
-    if let Some(e) = inertia_error {
-        return Err(failed(e));
-    }
-    let mut inertia = inertia;
-    for (key, &m) in &config.kinetics.segment_mass_kg {
-        let kind = crate::body::segments::SegmentKind::from_key(key)
-            .ok_or_else(|| failed(format!("kinetics.segment_mass_kg: unknown segment {key:?}")))?;
-        for id in SegmentId::ALL.iter().filter(|id| id.kind() == kind) {
-            let table = inertia[*id];
-            let k = m / table.mass;
-            inertia[*id] = SegmentInertia { mass: m, inertia_diag: table.inertia_diag * k };
-        }
-    }
-    let mut poses: PerSegment<Option<SegmentPoses>> = PerSegment::from_fn(|id| {
-        let s = by_id(id)?;
-        let length = median(s.lengths())?;
-        let com_fraction = segment_properties(table, Sex::Male, id, Kilograms(mass), Metres(length))
-            .ok()
-            .map(|p| p.com_from_origin.0 / length)?;
-        let com = (0..time.len)
-            .map(|f| if s.valid[f] { s.proximal[f] + (s.distal[f] - s.proximal[f]) * com_fraction } else { nan3() })
-            .collect();
-        Some(SegmentPoses { com, rotation: s.rotation.clone(), valid: s.valid.clone() })
-    });
-    let mut joints: PerJoint<Option<PointTrack>> = PerJoint::from_fn(|j| {
-        let s = by_id(j.distal())?;
-        Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
-    });
-    if lump_untracked {
-        // Proximal neighbours first, so a chain of untracked segments ends on a tracked one.
-        // SegmentId::ALL runs from the feet up: from the upper trunk on, every segment comes after
-        // its proximal neighbour.
-        let order = SegmentId::ALL.iter().copied().skip_while(|s| *s != SegmentId::UpperTrunk);
-        for id in order {
-            let Some(joint) = id.proximal_joint() else { continue };
-            if poses[id].is_some() {
-                continue;
-            }
-            if let Some(parent) = poses[joint.proximal()].clone() {
-                joints[joint] = Some(PointTrack { position: parent.com.clone(), valid: parent.valid.clone() });
-                poses[id] = Some(parent);
-            }
-        }
-    }
-    let motion = BodyMotion::from_poses(time.rate, &poses, joints).map_err(|e| failed(e.to_string()))?;
-    Ok(BodyModel { inertia, poses, motion })
 }
 
 /// Name of the combined hip load in the top-down series ([`inverse_dynamics_both`]).
@@ -357,7 +238,7 @@ pub fn inverse_dynamics_both(
     let time = first.time;
     let by_id = |id: SegmentId| segment_by_id(segments, id);
     let mut notes = Vec::new();
-    let BodyModel { inertia, motion, .. } = body_model(mass, segments, config, false)?;
+    let BodyModel { inertia, motion, .. } = configured_body_model(mass, segments, config, false).map_err(failed)?;
 
     let feet = [by_id(SegmentId::Foot(Side::Left)), by_id(SegmentId::Foot(Side::Right))];
     let FootGround { wrenches: [left, right], source, faults } =
@@ -374,7 +255,7 @@ pub fn inverse_dynamics_both(
 
     // From above, untracked upper-body segments ride on their proximal neighbour (as in stage
     // grf_estimate), so a lower-body marker set still gives the hips.
-    let lumped = body_model(mass, segments, config, true)?;
+    let lumped = configured_body_model(mass, segments, config, true).map_err(failed)?;
     let td = top_down(&lumped.motion, &lumped.inertia, &external, session.meta.lab.vertical)
         .map_err(|e| failed(e.to_string()))?;
     let mut td_names = names;

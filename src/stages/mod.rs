@@ -8,7 +8,6 @@ pub mod grf_estimate;
 pub mod kinematics;
 pub mod kinetics;
 pub mod muscles;
-pub mod plate_feet;
 
 use crate::pipeline::Stage;
 

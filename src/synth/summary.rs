@@ -13,9 +13,9 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use crate::fatigue::plot::{Series, line_plot};
 use crate::muscle::series::{MuscleForces, SharingModel};
 use crate::pipeline::{Config, Derived, Stage};
+use crate::plot::{Series, line_plot};
 use crate::process::{ProcessError, run_stages};
 
 /// Mean and peak of one quantity over a lift.

@@ -35,8 +35,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::emg::channel_map::{ChannelMap, ChannelMuscle, MapError, SideSource};
-use crate::fatigue::plot::{Series, line_plot};
 use crate::mcap_io::McapIoError;
+use crate::plot::{Series, line_plot};
 use crate::validate::agreement::{Agreement, MAX_EMG_LEAD_S, agreement};
 use crate::validate::opensim::{OpenSimActivations, OpenSimComparison};
 

@@ -258,27 +258,33 @@ pub fn measured_feet(
     measured_feet_checked(session, segments, config).map(|p| p.wrenches)
 }
 
-/// [`measured_feet`] with the doubtful frames and their spans ([`crate::stages::plate_feet`]):
+/// [`measured_feet`] with the doubtful frames and their spans ([`crate::dynamics::plate_feet`]):
 /// doubtful frames are `None` in `wrenches`, so no figure comes from them; a stance next to them
 /// is flagged by [`flag_doubtful`].
 pub fn measured_feet_checked(
     session: &crate::session::Session,
     segments: &[crate::body::marker_model::SegmentFrames],
     config: &crate::pipeline::Config,
-) -> Result<crate::stages::plate_feet::PlateFeet, String> {
+) -> Result<crate::dynamics::plate_feet::PlateFeet, String> {
     use crate::body::segments::SegmentId;
-    use crate::stages::kinetics::{plate_feet, segment_by_id};
+    use crate::dynamics::body_model::segment_by_id;
+    use crate::dynamics::plate_feet::{AssignOptions, assign_session_plates};
     let time = segments.first().ok_or("no segments")?.time;
     let feet =
         [segment_by_id(segments, SegmentId::Foot(Side::Left)), segment_by_id(segments, SegmentId::Foot(Side::Right))];
-    plate_feet(session, &time, feet, config, config.grf_estimate.plate_cutoff_hz, &mut Vec::new())
+    let options = AssignOptions {
+        max_distance_m: config.kinetics.plate_foot_max_distance_m,
+        max_contact_s: config.kinetics.max_plate_contact_s,
+        vertical: session.meta.lab.vertical,
+    };
+    assign_session_plates(session, &time, feet, options, config.grf_estimate.plate_cutoff_hz, &mut Vec::new())
 }
 
 /// Marks the stances of `v` that touch a doubtful frame of their foot (or the frame just before
 /// or after it: a stance cut short by one) and keeps the doubtful spans in `v.plate_faults`.
 pub fn flag_doubtful(
     v: &mut GrfValidation,
-    plates: &crate::stages::plate_feet::PlateFeet,
+    plates: &crate::dynamics::plate_feet::PlateFeet,
     time: &crate::session::TimeBase,
 ) {
     v.plate_faults = plates.faults.iter().map(|f| f.to_string()).collect();
@@ -332,7 +338,7 @@ pub fn write_svgs(v: &GrfValidation, dir: &std::path::Path, stem: &str) -> std::
 /// The plots of [`write_svgs`] as `(file name, SVG)` pairs, for a caller that checks each
 /// output before writing.
 pub fn svg_files(v: &GrfValidation, stem: &str) -> Vec<(String, String)> {
-    use crate::fatigue::plot::{Series, line_plot};
+    use crate::plot::{Series, line_plot};
     let mut out = Vec::new();
     for st in &v.stances {
         for (a, axis) in ["anteroposterior", "mediolateral", "vertical"].iter().enumerate() {
@@ -417,16 +423,13 @@ pub fn validate_session(
         .derived
         .segments
         .ok_or_else(|| GrfValidationError::Missing("no segment frames: no marker model fitted".into()))?;
-    if session.force_plates.is_empty() {
-        return Err(GrfValidationError::Missing("the session has no force plates to validate against".into()));
-    }
+    let checked = plate_feet_to_score(session, &segments, config)?;
     let events = gait_events(session, &segments, config)?;
-    let checked = measured_feet_checked(session, &segments, config).map_err(GrfValidationError::Missing)?;
-    let measured = checked.wrenches.clone();
+    let measured = &checked.wrenches;
     let (mass, from_plates) = match session.meta.subject.body_mass {
         Some(m) => (m, false),
         None => {
-            let m = walk_mass(session, &segments, &events, &measured, config)?.ok_or_else(|| {
+            let m = walk_mass(session, &segments, &events, measured, config)?.ok_or_else(|| {
                 GrfValidationError::Missing(
                     "no body mass, and the plates hold no complete stance per foot to infer it".into(),
                 )
@@ -435,10 +438,7 @@ pub fn validate_session(
         }
     };
     let est = estimate_grf(session, &segments, &events, config, mass)?;
-    let mut v = validate(&est, &measured, mass, config.grf_estimate.plate_threshold_n, 0.3);
-    v.plate_cutoff_hz = Some(config.grf_estimate.plate_cutoff_hz);
-    flag_doubtful(&mut v, &checked, &est.time);
-    Ok((v, from_plates))
+    Ok((scored(&est, &checked, mass, config), from_plates))
 }
 
 /// Validates a processed file's own estimate (`/grf/estimated/left|right`, stage `grf_estimate`)
@@ -470,11 +470,8 @@ pub fn validate_derived(
     })?;
     let segments =
         d.segments.as_deref().ok_or_else(|| missing("no /kinematics/segments: process with stage kinematics"))?;
-    if session.force_plates.is_empty() {
-        return Err(missing("the session has no force plates to validate against"));
-    }
-    let checked = measured_feet_checked(session, segments, config).map_err(GrfValidationError::Missing)?;
-    let measured = checked.wrenches.clone();
+    let checked = plate_feet_to_score(session, segments, config)?;
+    let measured = &checked.wrenches;
     if measured[0].len() != est.time.len {
         return Err(GrfValidationError::Missing(format!(
             "/grf/estimated has {} samples, /kinematics/segments {} frames",
@@ -486,16 +483,40 @@ pub fn validate_derived(
         Some(m) => (m, false),
         None => {
             let events = d.gait_events.as_ref().ok_or_else(|| missing("no /gait/events"))?;
-            let m = body_mass_from_plates(&measured, est, mean_stride(events))
+            let m = body_mass_from_plates(measured, est, mean_stride(events))
                 .filter(|m| m.is_finite() && *m > 0.0)
                 .ok_or_else(|| missing("no body mass, and the plates hold no complete stance per foot to infer it"))?;
             (m, true)
         }
     };
-    let mut v = validate(est, &measured, mass, config.grf_estimate.plate_threshold_n, 0.3);
+    Ok((scored(est, &checked, mass, config), from_plates))
+}
+
+/// The plates' load on each foot to score an estimate against, with its doubtful frames
+/// ([`measured_feet_checked`]); an error for a session without plates.
+fn plate_feet_to_score(
+    session: &crate::session::Session,
+    segments: &[crate::body::marker_model::SegmentFrames],
+    config: &crate::pipeline::Config,
+) -> Result<crate::dynamics::plate_feet::PlateFeet, GrfValidationError> {
+    if session.force_plates.is_empty() {
+        return Err(GrfValidationError::Missing("the session has no force plates to validate against".into()));
+    }
+    measured_feet_checked(session, segments, config).map_err(GrfValidationError::Missing)
+}
+
+/// `est` scored against the plates' load `checked` ([`validate`], stances of at least 0.3 s),
+/// with the plates' cut-off and the stances next to a doubtful frame flagged.
+fn scored(
+    est: &EstimatedGrf,
+    checked: &crate::dynamics::plate_feet::PlateFeet,
+    mass: f64,
+    config: &crate::pipeline::Config,
+) -> GrfValidation {
+    let mut v = validate(est, &checked.wrenches, mass, config.grf_estimate.plate_threshold_n, 0.3);
     v.plate_cutoff_hz = Some(config.grf_estimate.plate_cutoff_hz);
-    flag_doubtful(&mut v, &checked, &est.time);
-    Ok((v, from_plates))
+    flag_doubtful(&mut v, checked, &est.time);
+    v
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! The derived-channel reader on real recordings: a session is processed in memory, the same
 //! run is written by `process`, and `load_derived` must give back each product as the run held
-//! it (the fields the file does not hold are listed in `mcap_io::derived_load`'s doc). Then
+//! it (the fields the file does not hold are listed in `mcap_io::derived_load`'s doc), fatigue included. Then
 //! `validate grf` and `validate emg`, with no `--config`, must print the figures computed from
 //! the in-memory products: they read the file instead of running stages again.
 
@@ -133,8 +133,28 @@ fn compare(name: &str, run: &Derived, file: &Derived) {
         v
     };
     same(&format!("{name} clamp counts"), &sorted(&a.clamped), &sorted(&b.clamped));
-    // Not in the file: fatigue parameters, the marker model's name, the run's inputs.
-    assert!(file.fatigue.is_none() && file.marker_model.is_none());
+    // Fatigue: every set and field as the run held it, but what the file does not hold: the clamp
+    // counts (0) and the final state behind an invalid last sample (NaN).
+    let as_stored = |f: &biomcap::fatigue::states::FatigueStates| {
+        let mut f = f.clone();
+        for t in f.sets.iter_mut().flat_map(|s| s.traces.iter_mut()) {
+            t.clamped_samples = 0;
+            if t.valid.last() != Some(&true) {
+                t.final_state = biomcap::fatigue::three_compartment::Compartments {
+                    resting: f64::NAN,
+                    active: f64::NAN,
+                    fatigued: f64::NAN,
+                };
+            }
+        }
+        f
+    };
+    same(&format!("{name} fatigue"), &run.fatigue.as_ref().map(as_stored), &file.fatigue);
+    let sets = file.fatigue.as_ref().map_or(&[][..], |f| &f.sets[..]);
+    let samples: usize = sets.iter().map(|s| s.len() * s.traces.len()).sum();
+    println!("{name}: fatigue {} sets, {samples} muscle samples read back", sets.len());
+    // Not in the file: the marker model's name, the run's inputs.
+    assert!(file.marker_model.is_none());
 }
 
 /// Runs the stages on `input` in memory, processes it with `process` into `dir`, and checks that

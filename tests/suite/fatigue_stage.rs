@@ -243,18 +243,63 @@ fn fatigue_channel_passes_both_checkers() {
     let summary = write_file(&out, &sources, &contents).unwrap();
     assert_eq!(summary.messages, 200);
     common::check_both(&out, &["/fatigue/static_optimisation"]);
+    // Read back as written: every state, parameter and the time base; the clamp count, which the
+    // file does not hold, is 0; the final state is the last sample's (valid here).
+    let back = biomcap::load_derived(&std::fs::read(&out).unwrap()).unwrap().fatigue.unwrap();
+    assert_eq!(back.sets.len(), 1);
+    let mut want = set.clone();
+    for t in &mut want.traces {
+        t.clamped_samples = 0;
+    }
+    assert_eq!(format!("{:?}", back.sets[0]), format!("{want:?}"));
+    assert_eq!(back.sets[0].traces[0].invalid_samples, 1);
 }
 
-/// `biomcap import` of the PiG FlatFoot trial to `raw`.
-fn import_flatfoot(bin: &str, raw: &std::path::Path) {
+/// The PiG FlatFoot trial through `biomcap import` and `biomcap process --stages <stages>
+/// --repeat <repetitions>` into `dir`, and the same run through the library: the processed file,
+/// the command's output and the library's run. The file's fatigue reads back as the run's.
+fn flatfoot_fatigue(
+    dir: &std::path::Path,
+    stages: &[&str],
+    repetitions: u32,
+) -> (std::path::PathBuf, String, biomcap::pipeline::PipelineRun) {
+    let bin = env!("CARGO_BIN_EXE_biomcap");
+    let raw = dir.join("ff.mcap");
+    let out = dir.join("ff.derived.mcap");
     let o = Command::new(bin)
         .arg("import")
         .arg(common::data("c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d"))
         .arg("-o")
-        .arg(raw)
+        .arg(&raw)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin)
+        .arg("process")
+        .arg(&raw)
+        .arg("-o")
+        .arg(&out)
+        .args(["--stages", &stages.join(","), "--repeat", &repetitions.to_string()])
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+
+    let loaded = biomcap::mcap_io::load_file(&raw).unwrap();
+    let mut config = Config { stages: stages.iter().map(|s| s.to_string()).collect(), ..Config::default() };
+    config.fatigue.repetitions = repetitions;
+    let registry = biomcap::stages::registry();
+    let run = biomcap::pipeline::run(&loaded.session, &config, &registry, true).unwrap();
+    let back = biomcap::load_derived(&std::fs::read(&out).unwrap()).unwrap().fatigue.unwrap();
+    let mut want = run.derived.fatigue.clone().unwrap();
+    for t in want.sets.iter_mut().flat_map(|s| s.traces.iter_mut()) {
+        t.clamped_samples = 0;
+        if t.valid.last() != Some(&true) {
+            t.final_state = Compartments { resting: f64::NAN, active: f64::NAN, fatigued: f64::NAN };
+        }
+    }
+    assert_eq!(format!("{back:?}"), format!("{want:?}"), "the file's fatigue differs from the run's");
+    (out, text, run)
 }
 
 /// Real data, EMG-driven option: PiG FlatFoot (10 named EMG channels, 3.15 s) through `import`
@@ -264,30 +309,12 @@ fn import_flatfoot(bin: &str, raw: &std::path::Path) {
 #[test]
 fn emg_driven_fatigue_on_a_real_walking_session() {
     let dir = tempfile::tempdir().unwrap();
-    let bin = env!("CARGO_BIN_EXE_biomcap");
-    let raw = dir.path().join("ff.mcap");
-    let out = dir.path().join("ff.fatigue.mcap");
-    import_flatfoot(bin, &raw);
-    let o = Command::new(bin)
-        .arg("process")
-        .arg(&raw)
-        .arg("-o")
-        .arg(&out)
-        .args(["--stages", "emg,fatigue_emg", "--repeat", "20"])
-        .output()
-        .unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let (out, text, run) = flatfoot_fatigue(dir.path(), &["emg", "fatigue_emg"], 20);
     println!("{text}");
-    assert!(o.status.success(), "{text}");
     assert!(text.contains("session maximum"), "the session-max normalisation is flagged");
     common::check_both(&out, &["/fatigue/emg_envelope", "/emg/envelope"]);
 
-    // The same through the library, to look at the numbers.
-    let loaded = biomcap::mcap_io::load_file(&raw).unwrap();
-    let mut config = Config { stages: vec!["emg".into(), "fatigue_emg".into()], ..Config::default() };
-    config.fatigue.repetitions = 20;
-    let registry = biomcap::stages::registry();
-    let run = biomcap::pipeline::run(&loaded.session, &config, &registry, true).unwrap();
+    // The numbers of the library's run (the file's, read back, are the same).
     let set = run.derived.fatigue.as_ref().unwrap().set(FatigueDrive::EmgEnvelope).unwrap();
     let names: Vec<String> = set.traces.iter().map(|t| t.muscle.key()).collect();
     println!("{names:?}");
@@ -316,7 +343,7 @@ fn emg_driven_fatigue_on_a_real_walking_session() {
     let gl = set.traces.iter().find(|t| t.muscle.key() == "left/lower_leg/GAS").unwrap();
     assert_eq!(gl.joint, Joint::Ankle);
     // The stage alone says what it needs.
-    let e = FatigueEmgStage.run(&loaded.session, &Derived::default(), &config).unwrap_err().to_string();
+    let e = FatigueEmgStage.run(&Session::default(), &Derived::default(), &Config::default()).unwrap_err().to_string();
     assert!(e.contains("EMG envelopes"), "{e}");
 }
 
@@ -327,30 +354,9 @@ fn emg_driven_fatigue_on_a_real_walking_session() {
 #[test]
 fn activation_driven_fatigue_on_a_real_walking_session() {
     let dir = tempfile::tempdir().unwrap();
-    let bin = env!("CARGO_BIN_EXE_biomcap");
-    let raw = dir.path().join("ff.mcap");
-    let out = dir.path().join("ff.derived.mcap");
-    import_flatfoot(bin, &raw);
-    let o = Command::new(bin)
-        .arg("process")
-        .arg(&raw)
-        .arg("-o")
-        .arg(&out)
-        .args(["--stages", "kinematics,kinetics,muscles,activation,fatigue", "--repeat", "3"])
-        .output()
-        .unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    assert!(o.status.success(), "{text}");
+    let stages = ["kinematics", "kinetics", "muscles", "activation", "fatigue"];
+    let (out, _, run) = flatfoot_fatigue(dir.path(), &stages, 3);
     common::check_both(&out, &["/fatigue/coordination_control", "/fatigue/static_optimisation"]);
-
-    let loaded = biomcap::mcap_io::load_file(&raw).unwrap();
-    let mut config = Config {
-        stages: ["kinematics", "kinetics", "muscles", "activation", "fatigue"].map(String::from).to_vec(),
-        ..Config::default()
-    };
-    config.fatigue.repetitions = 3;
-    let registry = biomcap::stages::registry();
-    let run = biomcap::pipeline::run(&loaded.session, &config, &registry, true).unwrap();
     let states = run.derived.fatigue.as_ref().unwrap();
     for model in [SharingModel::CoordinationControl, SharingModel::StaticOptimisation] {
         let set = states.set(FatigueDrive::Activation(model)).unwrap();

@@ -8,6 +8,18 @@ use crate::common;
 
 use std::process::Command;
 
+/// The session's foot-strike times (s) of one side (`context` `Left` or `Right`), in order.
+fn foot_strikes(session: &biomcap::session::Session, context: &str) -> Vec<f64> {
+    let mut strikes: Vec<f64> = session
+        .events
+        .iter()
+        .filter(|e| e.context == context && e.label.starts_with("Foot Strike"))
+        .map(|e| e.time.0)
+        .collect();
+    strikes.sort_by(f64::total_cmp);
+    strikes
+}
+
 #[test]
 fn rajagopal_walk_processes_with_its_static_trial() {
     let dir = tempfile::tempdir().unwrap();
@@ -195,13 +207,7 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
         let (rate, start) = (angles.time.rate.0, angles.time.start.0);
         let speed = if trial.contains("_C5_") { "Fast" } else { "Free" };
         for (side, context) in [("l", "Left"), ("r", "Right")] {
-            let mut strikes: Vec<f64> = session
-                .events
-                .iter()
-                .filter(|e| e.context == context && e.label.starts_with("Foot Strike"))
-                .map(|e| e.time.0)
-                .collect();
-            strikes.sort_by(f64::total_cmp);
+            let strikes = foot_strikes(&session, context);
             for w in strikes.windows(2) {
                 cycles += 1;
                 let mut cells = vec![];
@@ -333,13 +339,7 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         let speed = if trial.contains("_C5_") { "Fast" } else { "Free" };
         let nj = loads.names.len();
         for (side, context) in [("l", "Left"), ("r", "Right")] {
-            let mut strikes: Vec<f64> = session
-                .events
-                .iter()
-                .filter(|e| e.context == context && e.label.starts_with("Foot Strike"))
-                .map(|e| e.time.0)
-                .collect();
-            strikes.sort_by(f64::total_cmp);
+            let strikes = foot_strikes(&session, context);
             for w in strikes.windows(2) {
                 let mut cells = vec![];
                 for (joint, quantity, sign) in

@@ -25,7 +25,8 @@ use std::fmt;
 
 use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::{Side, Wrench};
-use crate::session::{Axis, ForcePlate, TimeBase, Vec3};
+use crate::session::{Axis, ForcePlate, Session, TimeBase, Vec3};
+use crate::signal::finite_median as median;
 
 /// A foot whose centre moves slower than this (m/s) may be standing on a plate.
 pub const FOOT_STILL_M_S: f64 = 1.0;
@@ -103,15 +104,6 @@ pub struct AssignOptions {
     pub vertical: Axis,
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
-}
-
 /// Runs of `true` in `flags` as `start..end` ranges.
 fn runs(flags: &[bool]) -> Vec<std::ops::Range<usize>> {
     let mut out = Vec::new();
@@ -148,6 +140,21 @@ fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
         }
     }
     true
+}
+
+/// [`assign_plates`] on the session's plates low-passed at `cutoff_hz` first (0: as measured,
+/// [`crate::dynamics::plate_filter::low_pass_plates`]).
+pub fn assign_session_plates(
+    session: &Session,
+    time: &TimeBase,
+    feet: [Option<&SegmentFrames>; 2],
+    options: AssignOptions,
+    cutoff_hz: f64,
+    notes: &mut Vec<String>,
+) -> Result<PlateFeet, String> {
+    let plates =
+        crate::dynamics::plate_filter::low_pass_plates(&session.force_plates, cutoff_hz, session.meta.lab.vertical)?;
+    Ok(assign_plates(&plates, time, feet, options, notes))
 }
 
 /// Per-frame ground reaction of each foot from the plates (module doc). `notes` gets one line

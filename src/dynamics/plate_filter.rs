@@ -7,8 +7,24 @@ use crate::dynamics::Wrench;
 use crate::session::{Axis, ForcePlate, Vec3, nan3};
 use crate::units::Hz;
 
-use super::FilterError;
-use super::butterworth::butterworth_zero_lag_vec3;
+use crate::signal::FilterError;
+use crate::signal::butterworth::butterworth_zero_lag_vec3;
+
+/// Every plate low-passed at `cutoff_hz` with [`low_pass_plate`]; 0 leaves them as measured.
+/// An error names the plate.
+pub fn low_pass_plates(plates: &[ForcePlate], cutoff_hz: f64, vertical: Axis) -> Result<Vec<ForcePlate>, String> {
+    if cutoff_hz == 0.0 {
+        return Ok(plates.to_vec());
+    }
+    let cutoff = Hz(cutoff_hz);
+    plates
+        .iter()
+        .map(|p| {
+            low_pass_plate(p, cutoff, vertical)
+                .map_err(|e| format!("force plate {}: low-pass at {} Hz: {e}", p.name, cutoff.0))
+        })
+        .collect()
+}
 
 /// The plate with its force and its moment about the lab origin low-passed (zero-lag
 /// Butterworth at `cutoff`, run by run between invalid samples), and the centre of pressure and
