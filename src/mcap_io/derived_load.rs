@@ -39,11 +39,11 @@ use crate::fatigue::states::FatigueStates;
 use crate::gait::estimate::EstimatedGrf;
 use crate::gait::events::{Directions, EventKind, GaitEvent, GaitEvents, contact_from_events};
 use crate::muscle::series::ClampCount;
-use crate::muscle::{LimbModel, MuscleActivations, MuscleForces, MuscleId, MuscleSet, MuscleTrace, SharingModel};
+use crate::muscle::{MuscleActivations, MuscleForces, MuscleSet, MuscleTrace, SharingModel};
 use crate::pipeline::products::{JointLoadSeries, SegmentFrames};
 use crate::pipeline::{Config, Derived};
 use crate::proto::v1 as pb;
-use crate::session::{ForcePlate, PointKind, PointSeries, TimeBase, Vec3, nan3};
+use crate::session::{ForcePlate, PointKind, PointSeries, Vec3, nan3};
 use crate::topics;
 use crate::units::Hz;
 

@@ -37,6 +37,16 @@ pub use gap_fill::{GapFillOptions, GapFillReport, UnfilledGap, UnfilledReason, f
 pub use recursive::{LowPassKind, SecondOrderCoefficients};
 pub use resample::{block_average, downsample, resample_linear};
 
+/// The median of the finite values of `v` (the upper one of an even count); `None` without one.
+pub fn finite_median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
 /// Why a signal could not be conditioned.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum FilterError {
