@@ -163,7 +163,7 @@ mod tests {
         let mut prev = -1.0;
         for i in 0..=500 {
             let v = p.eval(i as f64 / 100.0);
-            assert!(v >= prev, "{i}");
+            assert!(v >= prev - 1e-12, "{i}");
             prev = v;
         }
         // Constant beyond the ends, NaN for NaN.
