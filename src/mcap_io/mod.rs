@@ -13,6 +13,7 @@ pub mod kind;
 pub mod loader;
 pub mod muscle_channels;
 pub mod read;
+mod read_fields;
 pub mod schema;
 mod wire;
 pub mod writer;

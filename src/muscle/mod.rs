@@ -5,6 +5,7 @@
 pub mod box_qp;
 pub mod calibration;
 pub mod coordinates;
+pub mod curves;
 pub mod excitation;
 pub mod geometry;
 pub mod heads;
