@@ -8,11 +8,41 @@
 //! `ω_rel` comes from the joint's Cardan angles Rz(a)·Rx(b)·Ry(c)
 //! ([`crate::body::joint_angles`]) and their rates: in the distal axes (x, y, z)
 //! `ω = ȧ (−sin c cos b, sin b, cos c cos b) + ḃ (cos c, 0, sin c) + ċ (0, 1, 0)`. The rates are
-//! central differences of the angles ([`crate::signal::derivative`]); a frame where an angle or
-//! a moment is unknown, or whose neighbours are, has no power (NaN).
+//! finite differences of the angles, as the `signal` module's derivative takes them (central inside a
+//! run of known samples, three-point one-sided at its ends, METHODS.md §1; written out here
+//! because `signal` depends on `dynamics`); a frame where an angle or a moment is unknown, or in
+//! a run of fewer than 3 known angles, has no power (NaN).
 
-use crate::signal::derivative::derivative;
 use crate::units::Hz;
+
+/// First derivative per second of `x` sampled at `rate`, each run of finite samples on its own.
+fn rate_of(x: &[f64], rate: Hz) -> Vec<f64> {
+    let half = rate.0 / 2.0;
+    let mut out = vec![f64::NAN; x.len()];
+    let mut start = 0;
+    while start < x.len() {
+        if !x[start].is_finite() {
+            start += 1;
+            continue;
+        }
+        let mut end = start;
+        while end < x.len() && x[end].is_finite() {
+            end += 1;
+        }
+        let r = &x[start..end];
+        let n = r.len();
+        if n >= 3 && half.is_finite() && half > 0.0 {
+            let o = &mut out[start..end];
+            o[0] = (-3.0 * r[0] + 4.0 * r[1] - r[2]) * half;
+            for j in 1..n - 1 {
+                o[j] = (r[j + 1] - r[j - 1]) * half;
+            }
+            o[n - 1] = (3.0 * r[n - 1] - 4.0 * r[n - 2] + r[n - 3]) * half;
+        }
+        start = end;
+    }
+    out
+}
 
 /// The relative angular velocity (rad/s) in the distal axes, (x, y, z), from Cardan angles
 /// (a, b, c) and their rates.
@@ -52,7 +82,7 @@ pub fn joint_power(angles: &[[f64; 3]], moments: &[[f64; 3]], rate: Hz) -> Vec<f
     let rates: Vec<Vec<f64>> = (0..3)
         .map(|k| {
             let x: Vec<f64> = angles[..n].iter().map(|a| if a[k].is_finite() { a[k] } else { f64::NAN }).collect();
-            derivative(&unwrap(&x), rate).unwrap_or_else(|_| vec![f64::NAN; n])
+            rate_of(&unwrap(&x), rate)
         })
         .collect();
     (0..n)
