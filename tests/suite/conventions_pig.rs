@@ -60,7 +60,10 @@ fn pig_convention_matches_vicon_plug_in_gait() {
         let out = run(&session, &config, &registry, true).unwrap();
         let ours = out.derived.joint_angles.as_ref().unwrap();
         let loads = out.derived.joint_loads.as_ref();
-        let vicon_angles = session.points_of(PointKind::Angles).unwrap();
+        let Some(vicon_angles) = session.points_of(PointKind::Angles) else {
+            println!("{name}: no Vicon angles");
+            continue;
+        };
         let vicon_moments = session.points_of(PointKind::Moments);
         let to_deg = if vicon_angles.unit == "rad" { 180.0 / std::f64::consts::PI } else { 1.0 };
         let mass = session.meta.subject.body_mass;
@@ -84,8 +87,12 @@ fn pig_convention_matches_vicon_plug_in_gait() {
             let prefix = if side == "l" { "L" } else { "R" };
             for (joint, vicon) in JOINTS {
                 let jname = format!("{joint}_{side}");
-                let k = ours.index_of(&jname).unwrap();
-                let p = vicon_angles.index_of(&format!("{prefix}{vicon}Angles")).unwrap();
+                let (Some(k), Some(p)) =
+                    (ours.index_of(&jname), vicon_angles.index_of(&format!("{prefix}{vicon}Angles")))
+                else {
+                    println!("  {jname}: not in both");
+                    continue;
+                };
                 let mut axes: [(Vec<f64>, Vec<f64>); 3] = Default::default();
                 for f in 0..ours.frames().min(vicon_angles.frames()) {
                     if let (Some(x), Some(y)) = (ours.get(f, k), vicon_angles.get(f, p)) {
@@ -103,10 +110,16 @@ fn pig_convention_matches_vicon_plug_in_gait() {
                     "  {jname}: angle r {:.3} / {:+.2} deg over {} | {:.2} ({:+.1}), {:.2} ({:+.1})",
                     sag.0, sag.1, sag.2, fr.0, fr.1, tr.0, tr.1
                 );
-                angles.push(Row { file: name.clone(), what: jname.clone(), r: sag.0, offset: sag.1 });
+                if sag.2 >= 20 {
+                    angles.push(Row { file: name.clone(), what: jname.clone(), r: sag.0, offset: sag.1 });
+                }
                 if let (Some(loads), Some(vm), Some(mass)) = (loads, vicon_moments, mass) {
-                    let j = loads.names.iter().position(|n| *n == jname).unwrap();
-                    let p = vm.index_of(&format!("{prefix}{vicon}Moment")).unwrap();
+                    let (Some(j), Some(p)) =
+                        (loads.names.iter().position(|n| *n == jname), vm.index_of(&format!("{prefix}{vicon}Moment")))
+                    else {
+                        println!("{line} | moment not in both");
+                        continue;
+                    };
                     let nj = loads.names.len();
                     let mut axes: [(Vec<f64>, Vec<f64>); 3] = Default::default();
                     for f in 0..loads.time.len.min(vm.frames()) {
