@@ -3,6 +3,7 @@
 //! Plug-in Gait walk of shared/data: same sign and zero. Per file, joint and side: Pearson r and
 //! the mean offset (ours − Vicon) over the frames where both are valid, sagittal angles in
 //! degrees, sagittal moments in N·m/kg; the frontal and transverse figures are printed too.
+//! (The PiG_Motion3 files name their angles `LHipAnglesV`, …)
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -87,9 +88,12 @@ fn pig_convention_matches_vicon_plug_in_gait() {
             let prefix = if side == "l" { "L" } else { "R" };
             for (joint, vicon) in JOINTS {
                 let jname = format!("{joint}_{side}");
-                let (Some(k), Some(p)) =
-                    (ours.index_of(&jname), vicon_angles.index_of(&format!("{prefix}{vicon}Angles")))
-                else {
+                let (Some(k), Some(p)) = (
+                    ours.index_of(&jname),
+                    vicon_angles
+                        .index_of(&format!("{prefix}{vicon}Angles"))
+                        .or_else(|| vicon_angles.index_of(&format!("{prefix}{vicon}AnglesV"))),
+                ) else {
                     println!("  {jname}: not in both");
                     continue;
                 };
