@@ -464,7 +464,8 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
 }
 
 /// The "Warnings" section: the import's warnings, then the processing's warnings and notes
-/// (from the provenance), each list with its count; nothing when there are none.
+/// (from the provenance), each list with its count and folded when long; nothing when there are
+/// none.
 fn warnings_section(h: &mut String, import: &[String], provenance: Option<&pb::Provenance>) {
     let empty: &[String] = &[];
     let (warnings, notes) = provenance.map_or((empty, empty), |p| (&p.warnings[..], &p.notes[..]));
@@ -480,13 +481,18 @@ fn warnings_section(h: &mut String, import: &[String], provenance: Option<&pb::P
         if items.is_empty() {
             continue;
         }
-        let _ = write!(h, "<h3>{what} ({})</h3><ul>", items.len());
+        // Long lists folded, so that the plots are not pushed pages down; the count shows.
+        let open = if items.len() <= FOLD_OVER { " open" } else { "" };
+        let _ = write!(h, "<details{open}><summary><strong>{what} ({})</strong></summary><ul>", items.len());
         for w in items {
             let _ = write!(h, "<li{class}>{}</li>", xml_escape(w));
         }
-        h.push_str("</ul>");
+        h.push_str("</ul></details>");
     }
 }
+
+/// A warning list longer than this is shown folded.
+const FOLD_OVER: usize = 5;
 
 /// Reads a derived file and renders its report, with its key figures.
 pub fn build_report(title: &str, bytes: &[u8]) -> Result<Report, ReportError> {
