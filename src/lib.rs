@@ -29,7 +29,7 @@ pub mod signal;
 pub mod stages;
 pub mod subject_estimate;
 pub mod synth;
-pub(crate) mod topics;
+pub mod topics;
 pub mod units;
 pub mod validate;
 pub(crate) mod viz;

@@ -115,19 +115,6 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
     line_plot_in(title, x_label, y_label, series, None)
 }
 
-/// The x range of several plots: the union of their series' finite x values (`None` when there
-/// are none), for panels that share an axis.
-pub fn shared_x_range<'a>(plots: impl IntoIterator<Item = &'a [Series]>) -> Option<(f64, f64)> {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for series in plots {
-        for p in series.iter().flat_map(|s| &s.points).filter(|p| p.0.is_finite() && p.1.is_finite()) {
-            lo = lo.min(p.0);
-            hi = hi.max(p.0);
-        }
-    }
-    (lo < hi).then_some((lo, hi))
-}
-
 /// [`line_plot`] with the x axis over `x_range` when given (a shared time range), else over the
 /// data; points outside the range are not drawn.
 pub fn line_plot_in(
@@ -315,8 +302,6 @@ mod tests {
     #[test]
     fn legend_is_below_the_data_and_ranges_are_shared() {
         let a = vec![Series::from_xy("left", &[0.0, 1.0], &[1.0, 2.0])];
-        let b = vec![Series::from_xy("right", &[0.5, 3.0], &[1.0, 2.0])];
-        assert_eq!(shared_x_range([&a[..], &b[..]]), Some((0.0, 3.0)));
         let svg = line_plot_in("t", "x", "y", &a, Some((0.0, 3.0)));
         // The x ticks reach 3 although the data stop at 1.
         assert!(svg.contains(">3</text>"), "{svg}");
