@@ -377,6 +377,7 @@ pub fn reconstruct(static_markers: &PointSeries, motion: &PointSeries) -> Recons
         let reference: Vec<Vec3> = group.iter().map(|&i| means[motion.names[i].as_str()]).collect();
         let mut tracks: Vec<Vec<Option<Vec3>>> = vec![vec![None; frames]; wanted.len()];
         let mut residuals = vec![];
+        #[allow(clippy::needless_range_loop)] // the index runs over several per-frame arrays
         for f in 0..frames {
             let (a, b): (Vec<Vec3>, Vec<Vec3>) =
                 group.iter().enumerate().filter_map(|(k, &i)| Some((reference[k], motion.get(f, i)?))).unzip();
@@ -499,6 +500,7 @@ mod tests {
         };
         for f in 0..frames {
             let (r, t) = pose(f);
+            #[allow(clippy::needless_range_loop)] // the index runs over several per-frame arrays
             for k in 0..4 {
                 m.values[f * 5 + k] = r * stat[k] + t;
                 m.valid[f * 5 + k] = true;

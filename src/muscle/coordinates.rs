@@ -178,6 +178,7 @@ pub fn model_coordinates(
         let shank = segment(segments, &format!("shank_{s}"));
         if let (Some((frames, _)), Some(thigh)) = (&pelvis, thigh) {
             let mut hip = [vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]];
+            #[allow(clippy::needless_range_loop)] // the index runs over several per-frame arrays
             for f in 0..n {
                 let (Some(Some(p)), Some(t)) = (frames.get(f), valid_rotation(thigh, f)) else { continue };
                 if let Some((a, b, c)) = cardan_zxy(&relative(p, t)) {

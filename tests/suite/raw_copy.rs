@@ -22,8 +22,11 @@ fn messages(bytes: &[u8]) -> Vec<(String, u32, u64, Vec<u8>)> {
         .collect()
 }
 
-/// Channels by topic: schema name, schema bytes, metadata.
-fn channels(bytes: &[u8]) -> BTreeMap<String, (String, Vec<u8>, BTreeMap<String, String>)> {
+/// A channel as compared: schema name, schema bytes, metadata.
+type ChannelRecord = (String, Vec<u8>, BTreeMap<String, String>);
+
+/// Channels by topic.
+fn channels(bytes: &[u8]) -> BTreeMap<String, ChannelRecord> {
     let summary = mcap::Summary::read(bytes).unwrap().unwrap();
     summary
         .channels
