@@ -233,11 +233,7 @@ const MAX_LINES: usize = 800;
 /// when that lands.
 const LONG_FILES: &[(&str, &str)] = &[
     // Being split now (issue 20): remove each entry when its split is merged.
-    ("body/marker_model.rs", "split by the marker-set work"),
-    ("emg/channel_map.rs", "split by the lab-data work"),
-    ("import/c3d/to_session.rs", "split by the lab-data work"),
-    ("mcap_io/channels.rs", "split by the I/O-speed work"),
-    ("pipeline/config.rs", "split by the typed-configuration work"),
+    ("pipeline/config.rs", "split on branch w-seam (typed configuration), not merged yet"),
 ];
 
 #[test]

@@ -39,9 +39,9 @@ pub mod body_model;
 pub mod chain;
 pub mod kinematics;
 pub mod newton_euler;
-pub mod power;
 pub mod plate_feet;
 pub mod plate_filter;
+pub mod power;
 
 use std::fmt;
 use std::ops::{Index, IndexMut};

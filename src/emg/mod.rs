@@ -6,7 +6,7 @@
 pub mod channel_map;
 pub mod channel_name;
 pub mod envelope;
-pub mod muscle;
 pub mod filter;
+pub mod muscle;
 
 pub use channel_map::{ChannelMap, ChannelMuscle, MapError, Muscle, Region, SideSource, parse_channel_name};

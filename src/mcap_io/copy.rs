@@ -199,18 +199,19 @@ mod tests {
         let bytes = file();
         let mut copy = RawCopy::plan(&bytes).unwrap().unwrap();
         let topics: Vec<&str> = copy.channels().iter().map(|c| c.topic.as_str()).collect();
-        assert_eq!(topics, ["/markers", "/analog/EMG1"]);
+        let emg1 = format!("{}EMG1", crate::topics::ANALOG_PREFIX);
+        assert_eq!(topics, [crate::topics::MARKERS, emg1.as_str()]);
         let messages: Vec<_> = super::super::read::messages(&bytes).map(Result::unwrap).collect();
         for m in &messages {
             copy.keep(m);
         }
-        let mut stray = messages.iter().find(|m| m.channel.topic == "/markers").unwrap().clone();
+        let mut stray = messages.iter().find(|m| m.channel.topic == crate::topics::MARKERS).unwrap().clone();
         let copy = copy.complete().unwrap();
         assert_eq!(copy.channels()[0].len(), 3);
         assert_eq!(copy.channels()[1].len(), 3, "30 samples in blocks of 10");
         let mut buf = Vec::new();
         copy.channels()[0].encode(1, &mut buf);
-        let original = messages.iter().filter(|m| m.channel.topic == "/markers").nth(1).unwrap();
+        let original = messages.iter().filter(|m| m.channel.topic == crate::topics::MARKERS).nth(1).unwrap();
         assert_eq!(buf, original.data.as_ref());
         assert_eq!(copy.channels()[0].log_time_ns(0, 2), 20_000_000);
 

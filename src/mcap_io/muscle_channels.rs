@@ -161,7 +161,7 @@ mod tests {
             model: SharingModel::StaticOptimisation,
             traces,
         };
-        let ch = MuscleSetChannel::new(&set, "/muscles/force/static_optimisation".into(), "N");
+        let ch = MuscleSetChannel::new(&set, format!("{}static_optimisation", crate::topics::MUSCLE_FORCE_PREFIX), "N");
         for f in 0..frames {
             let mut buf = vec![7];
             ch.encode(f, &mut buf);

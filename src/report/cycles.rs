@@ -15,8 +15,8 @@ use std::fmt::Write as _;
 
 use crate::conventions::{Convention, SessionOffsets, convert_angles, convert_moments};
 use crate::dynamics::power::joint_power;
-use crate::plot::{nice_ticks, xml_escape};
 use crate::gait::cycles::{CYCLE_POINTS, MeanSd, resample_cycle};
+use crate::plot::{nice_ticks, xml_escape};
 use crate::proto::v1 as pb;
 use crate::session::{PointKind, PointSeries, TimeBase};
 

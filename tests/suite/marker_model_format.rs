@@ -71,7 +71,7 @@ fn pig_subject() -> Subject {
 #[test]
 fn shipped_models_parse_and_use_standard_segment_names() {
     let models = builtin_models().unwrap();
-    assert_eq!(models.len(), 10);
+    assert_eq!(models.len(), 11);
     for m in &models {
         assert!(!m.segments.is_empty(), "{}", m.name);
         for s in &m.segments {

@@ -196,7 +196,23 @@ impl ChannelSource for Messages {
     }
     /// The time base every channel `process` writes states (the derived-channel reader needs it).
     fn metadata(&self) -> BTreeMap<String, String> {
-        BTreeMap::from([("rate_hz".to_string(), "100".to_string()), ("start_s".to_string(), "0".to_string())])
+        let mut m =
+            BTreeMap::from([("rate_hz".to_string(), "100".to_string()), ("start_s".to_string(), "0".to_string())]);
+        // A fatigue channel states its repetitions and each muscle's joint and rates, as the
+        // fatigue stage writes them (`mcap_io::fatigue_channels`), so the file reads back.
+        if self.topic.starts_with("/fatigue/") {
+            for (k, v) in [("samples_per_repetition", N), ("repetitions", 1), ("rest_samples", 0)] {
+                m.insert(k.to_string(), v.to_string());
+            }
+            for (key, _, _, limb) in KEYS {
+                let joint = if limb == "thigh" { "knee" } else { "ankle" };
+                m.insert(
+                    format!("muscle.{key}"),
+                    format!("joint {joint}; F 0.01 /s; R 0.002 /s; L_D 10 /s; L_R 10 /s"),
+                );
+            }
+        }
+        m
     }
 }
 

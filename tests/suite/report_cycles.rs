@@ -12,7 +12,7 @@ use crate::report::{biomcap, check_well_formed, chromium_screenshot};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
-fn report_of(inputs: &[PathBuf], dir: &Path, stem: &str) -> (PathBuf, String) {
+fn report_of(inputs: &[PathBuf], dir: &Path, stem: &str, config_toml: Option<&str>) -> (PathBuf, String) {
     let raw = dir.join(format!("{stem}.mcap"));
     let derived = dir.join(format!("{stem}.derived.mcap"));
     let html = dir.join(format!("{stem}.html"));
@@ -20,14 +20,20 @@ fn report_of(inputs: &[PathBuf], dir: &Path, stem: &str) -> (PathBuf, String) {
     args.extend(inputs.iter().map(|p| p.as_os_str()));
     args.extend(["-o".as_ref(), raw.as_os_str()]);
     biomcap(&args);
-    biomcap(&[
+    let config = dir.join(format!("{stem}.toml"));
+    let mut process: Vec<&OsStr> = vec![
         "process".as_ref(),
         raw.as_os_str(),
         "-o".as_ref(),
         derived.as_os_str(),
         "--stages".as_ref(),
         "kinematics,kinetics,gait_events,gait_cycles".as_ref(),
-    ]);
+    ];
+    if let Some(toml) = config_toml {
+        std::fs::write(&config, toml).unwrap();
+        process.extend(["--config".as_ref(), config.as_os_str()]);
+    }
+    biomcap(&process);
     biomcap(&["report".as_ref(), derived.as_os_str(), "-o".as_ref(), html.as_os_str()]);
     let text = std::fs::read_to_string(&html).unwrap();
     check_well_formed(&text);
@@ -42,7 +48,7 @@ fn keep(name: &str) -> Option<PathBuf> {
 fn report_plots_gait_cycles_with_normative_bands() {
     let dir = tempfile::tempdir().unwrap();
     let (html, text) =
-        report_of(&[common::data("gait/biomechzoo/HC002D/Straight/HC002D06.c3d")], dir.path(), "hc002d06");
+        report_of(&[common::data("gait/biomechzoo/HC002D/Straight/HC002D06.c3d")], dir.path(), "hc002d06", None);
     let section = text.split_once("<h2>Gait cycles</h2>").expect("a gait-cycle section").1;
     let plots = section.matches("gait cycle (%)").count();
     assert_eq!(plots, 9, "hip, knee, ankle x angle, moment, power");
@@ -66,8 +72,14 @@ fn report_plots_gait_cycles_with_normative_bands() {
     chromium_screenshot(&html, keep("report-cycles-hc002d06.png").as_deref());
 
     let g = |f: &str| common::data(&format!("gait/rajagopal/{f}"));
-    let (html, text) =
-        report_of(&[g("motion_capture_walk.trc"), g("grf_walk.mot"), g("emg_walk_raw.anc")], dir.path(), "rajagopal");
+    // The README's recipe: the Rajagopal marker model needs its static trial.
+    let toml = format!("[kinematics]\nstatic_trial = {:?}\n", g("static_walk_1.trc").display().to_string());
+    let (html, text) = report_of(
+        &[g("motion_capture_walk.trc"), g("grf_walk.mot"), g("emg_walk_raw.anc")],
+        dir.path(),
+        "rajagopal",
+        Some(&toml),
+    );
     let section = text.split_once("<h2>Gait cycles</h2>").expect("a gait-cycle section (Rajagopal)").1;
     let plots = section.matches("gait cycle (%)").count();
     println!("Rajagopal: {plots} cycle plots");
