@@ -164,7 +164,7 @@ fn detect_vertical(s: &mut Session, y_screen: Option<Axis>, warnings: &mut Vec<S
     if axis.index() != s.meta.lab.vertical.index() && trusted {
         let declared = y_screen.map_or_else(|| "absent".to_string(), |a| a.to_string());
         warnings.push(format!(
-            "lab vertical {axis}, detected from {evidence} (POINT:Y_SCREEN {declared}); the data are used as recorded with {axis} up"
+            "lab vertical {axis}, detected from {evidence} (POINT:Y_SCREEN {declared}); {axis} is taken as the lab's vertical (importing publishes the session Z-up, see the rotation warning)"
         ));
         s.meta.lab.vertical = axis;
     }
