@@ -5,4 +5,5 @@
 pub mod cycles;
 pub mod estimate;
 pub mod events;
+pub mod foot_cop;
 pub mod split;

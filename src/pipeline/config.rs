@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::gait::split::SplitMethod;
 pub use crate::muscle::{LimbModel, SharingModel};
-pub use choices::{CurveSet, EventDetection, SegmentTableChoice, StageName, UnknownStage};
+pub use choices::{CopModel, CurveSet, EndContact, EventDetection, SegmentTableChoice, StageName, UnknownStage};
 
 mod choices;
 #[cfg(test)]
@@ -186,6 +186,10 @@ pub struct GrfEstimateConfig {
     /// Validation: low-pass of the measured plates before they are compared with the estimate
     /// (Hz); 0 (the default) scores against the raw plates.
     pub plate_cutoff_hz: f64,
+    /// Where each foot's estimate acts ([`CopModel`]).
+    pub cop: CopModel,
+    /// A foot's contact before its first and after its last event ([`EndContact`]).
+    pub contact_at_ends: EndContact,
 }
 
 impl Default for GrfEstimateConfig {
@@ -198,6 +202,8 @@ impl Default for GrfEstimateConfig {
             floor_height_m: 0.0,
             cop_min_force_n: 20.0,
             plate_cutoff_hz: 0.0,
+            cop: CopModel::Dynamics,
+            contact_at_ends: EndContact::Unknown,
         }
     }
 }
@@ -448,6 +454,8 @@ plate_threshold_n = 20.0       # plate events (validation): vertical force cross
 floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
 cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) or plates low-passed at this cut-off (Hz; the table's title says which)
+cop = "dynamics"               # where each foot's estimate acts: dynamics (where the estimated wrench's horizontal moment vanishes) or foot_contact (between heel and toe by their lift off the floor)
+contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there) or foot_speed (below foot_speed_threshold_m_s: down)
 
 [emg]
 channels = []                  # EMG channel names; empty: names naming a muscle (TA, R Gast, R_tibialis_anterior, ...) or EMG, generic inputs (Pin n, R Spare, ...), channels with an EMG spectrum

@@ -22,11 +22,12 @@ use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id};
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
+use crate::gait::foot_cop::{foot_contact_cop, low_percentile};
 use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
     ren_trailing, split_double,
 };
-use crate::pipeline::config::EventDetection;
+use crate::pipeline::config::{CopModel, EndContact, EventDetection};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
 
@@ -174,7 +175,11 @@ pub fn estimate_grf_counted(
         })
         .collect();
 
-    let phase = phases(&events.contact);
+    let contact = match config.grf_estimate.contact_at_ends {
+        EndContact::Unknown => events.contact.clone(),
+        EndContact::FootSpeed => contact_with_ends(segments, events, config.grf_estimate.foot_speed_threshold_m_s),
+    };
+    let phase = phases(&contact);
     let dirs = events.directions;
     let down = |side: Side, f: usize, hip: &Wrench| -> Option<Wrench> {
         leg_down(motion, inertia, side, f, hip, vertical).ok().flatten().map(|l| l.ground)
@@ -312,9 +317,75 @@ pub fn estimate_grf_counted(
             }
         }
     }
+    if config.grf_estimate.cop == CopModel::FootContact {
+        for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+            let heel = |f: usize| along_foot(side, f, PIVOT_HEEL);
+            let toe = |f: usize| along_foot(side, f, 1.0);
+            let loaded: Vec<usize> = (0..n).filter(|f| at_cop[k][*f]).collect();
+            let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&dirs.up));
+            let low_heel = low_percentile(loaded.iter().map(|f| height(heel(*f))));
+            let low_toe = low_percentile(loaded.iter().map(|f| height(toe(*f))));
+            let (Some(low_heel), Some(low_toe)) = (low_heel, low_toe) else {
+                continue;
+            };
+            for &f in &loaded {
+                let (Some(w), Some(h), Some(t)) = (feet[k][f], heel(f), toe(f)) else {
+                    continue;
+                };
+                let lifts = (h.dot(&dirs.up) - low_heel, t.dot(&dirs.up) - low_toe);
+                if let Some(c) = foot_contact_cop(h, t, lifts.0, lifts.1, dirs.up, floor) {
+                    let m = w.about(c).moment;
+                    feet[k][f] = Some(Wrench::new(w.force, dirs.up * m.dot(&dirs.up), c));
+                }
+            }
+        }
+    }
     let plates =
         [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
     Ok((EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com, plates }, fallbacks))
+}
+
+/// Each foot's contact of `events`, with the frames before its first and after its last event
+/// (unknown there) filled from the foot's horizontal speed ([`EndContact::FootSpeed`]): in contact
+/// below `speed_m_s`, relative to the belt when walking in place; unknown where the foot or its
+/// neighbouring frames are not tracked.
+fn contact_with_ends(segments: &[SegmentFrames], events: &GaitEvents, speed_m_s: f64) -> [Vec<Option<bool>>; 2] {
+    let mut contact = events.contact.clone();
+    let feet =
+        [segment_by_id(segments, SegmentId::Foot(Side::Left)), segment_by_id(segments, SegmentId::Foot(Side::Right))];
+    let (Some(left), Some(right)) = (feet[0], feet[1]) else {
+        return contact;
+    };
+    if contact.iter().all(|c| c.iter().all(Option::is_some)) {
+        return contact;
+    }
+    let up = events.directions.up;
+    let belt = match pelvis_track(segments) {
+        Some((p, v)) if crate::gait::events::walks_in_place(&p, &v, &up) => {
+            crate::gait::events::belt_velocity([left, right], &up)
+        }
+        _ => Vec3::zeros(),
+    };
+    for (k, foot) in [left, right].into_iter().enumerate() {
+        let n = contact[k].len().min(foot.time.len);
+        let ok = |f: usize| foot.valid.get(f).copied().unwrap_or(false);
+        let centre = |f: usize| (foot.proximal[f] + foot.distal[f]) / 2.0;
+        for f in 0..n {
+            if contact[k][f].is_some() {
+                continue;
+            }
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+            if b == a || !ok(a) || !ok(b) {
+                continue;
+            }
+            let v = (centre(b) - centre(a)) * (foot.time.rate.0 / (b - a) as f64) - belt;
+            let speed = (v - up * v.dot(&up)).norm();
+            if speed.is_finite() {
+                contact[k][f] = Some(speed < speed_m_s);
+            }
+        }
+    }
+    contact
 }
 
 /// The hip-load share of the leading leg for the `cop_lever` split (see [`crate::gait::split`]):

@@ -114,6 +114,12 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         if let Some(v) = std::env::var("GRF_PLATE_CUTOFF").ok().and_then(|v| v.parse().ok()) {
             config.grf_estimate.plate_cutoff_hz = v;
         }
+        if let Ok(v) = std::env::var("GRF_COP") {
+            config.grf_estimate.cop = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+        }
+        if let Ok(v) = std::env::var("GRF_ENDS") {
+            config.grf_estimate.contact_at_ends = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+        }
         if let Ok(m) = std::env::var("GRF_EVENTS") {
             use biomcap::pipeline::config::EventDetection as E;
             config.grf_estimate.event_method = match m.as_str() {

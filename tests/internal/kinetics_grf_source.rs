@@ -69,6 +69,27 @@ fn walks() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     out
 }
 
+/// The default configuration with the estimate's CoP model and end contact from the environment
+/// (`GRF_COP` = dynamics | foot_contact, `GRF_ENDS` = unknown | foot_speed, `GRF_SPLIT`), to
+/// measure the options.
+fn env_config() -> Config {
+    let mut c = Config::default();
+    if let Ok(v) = std::env::var("GRF_COP") {
+        c.grf_estimate.cop = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+    }
+    if let Ok(v) = std::env::var("GRF_ENDS") {
+        c.grf_estimate.contact_at_ends = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+    }
+    if let Ok(v) = std::env::var("GRF_SPLIT") {
+        c.grf_estimate.split = biomcap::gait::split::SplitMethod::from_name(&v).unwrap();
+    }
+    println!(
+        "grf_estimate: cop {:?}, contact_at_ends {:?}, split {:?}",
+        c.grf_estimate.cop, c.grf_estimate.contact_at_ends, c.grf_estimate.split
+    );
+    c
+}
+
 fn pearson(a: &[f64], b: &[f64]) -> f64 {
     biomcap::validate::grf::pearson(a, b)
 }
@@ -109,7 +130,7 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
     let mut worst_coverage = f64::INFINITY;
     let mut worst_kin_coverage = f64::INFINITY;
     for (name, session, segments) in walks() {
-        let config = Config::default();
+        let config = env_config();
         let events = gait_events(&session, &segments, &config).unwrap();
         let mass = session.meta.subject.body_mass.unwrap();
         let est = estimate_grf(&session, &segments, &events, &config, mass).unwrap();
@@ -139,7 +160,24 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
                 measured.wrenches[k].iter().map(|w| w.is_some_and(|w| w.force.dot(&up) >= 20.0)).collect();
             let c = col(j);
             let mut rs = Vec::new();
+            let (mut cop_err, mut single_a, mut single_b) = (Vec::new(), Vec::new(), Vec::new());
             for st in stances(&on, min) {
+                for f in st.clone() {
+                    let i = f * nj + c;
+                    let at = |w: Option<biomcap::dynamics::Wrench>| {
+                        w.and_then(|w| w.at_centre_of_pressure(session.meta.lab.vertical, 0.0, 20.0))
+                    };
+                    if let (Some(e), Some(m)) = (at(est.feet[k][f]), at(measured.wrenches[k][f])) {
+                        cop_err.push((e.point - m.point).dot(&est.directions.forward));
+                    }
+                    if matches!(est.phase[f], biomcap::gait::split::Phase::Single(_))
+                        && plates.valid[i]
+                        && estimated.valid[i]
+                    {
+                        single_a.push(plates.moment_local[i].x);
+                        single_b.push(estimated.moment_local[i].x);
+                    }
+                }
                 let (mut a, mut b) = (Vec::new(), Vec::new());
                 for f in st {
                     let i = f * nj + c;
@@ -154,7 +192,15 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
                     rs.push(pearson(&a, &b));
                 }
             }
-            line += &format!(" {j} r {:?}", rs.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>());
+            let bias = cop_err.iter().sum::<f64>() / cop_err.len().max(1) as f64;
+            let rms = (cop_err.iter().map(|e| e * e).sum::<f64>() / cop_err.len().max(1) as f64).sqrt();
+            line += &format!(
+                " {j} r {:?} (single support {:.3}; CoP AP error mean {:+.0} mm, RMS {:.0} mm)",
+                rs.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>(),
+                if single_a.len() >= 3 { pearson(&single_a, &single_b) } else { f64::NAN },
+                1000.0 * bias,
+                1000.0 * rms
+            );
             by_joint.entry(j).or_default().extend(rs);
             // Coverage with the default: of all frames, and of the frames where the leg and the
             // pelvis are tracked (the estimate needs them, and a contact phase from the events).

@@ -613,3 +613,62 @@ fn batch_errors_name_the_input_and_the_output_folder() {
     assert_eq!(r.status.code(), Some(1), "{log}");
     assert!(log.contains(bad.to_str().unwrap()) && log.contains("output folder"), "{log}");
 }
+
+/// Issue 16, item 3: the batch summary and index flag GRF figures from doubtful plate frames. A
+/// batch of the HC030A static trial (both feet on plate 1 for the whole trial) and a straight
+/// walk of the same subject (one foot per plate): the static trial gets `grf_plate_faults` (the
+/// plate's two warnings: both feet on it, one contact longer than a stance) and no agreement
+/// figure, the walk gets its figures and no flag.
+#[test]
+fn batch_flags_grf_figures_from_doubtful_plate_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = tmp.path().join("in");
+    std::fs::create_dir_all(&input).unwrap();
+    for f in ["HC030A/Static/HC030A01.c3d", "HC030A/Straight/HC030A05.c3d"] {
+        let src = common::data(&format!("gait/biomechzoo/{f}"));
+        std::fs::copy(&src, input.join(src.file_name().unwrap())).unwrap();
+    }
+    let out = tmp.path().join("out");
+    let r = biomcap(&["batch", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "-j", "2"]);
+    let log = String::from_utf8_lossy(&r.stderr).into_owned();
+    assert!(r.status.success(), "{log}");
+    let rows = summary(&out, "summary.json");
+    let row = |name: &str| rows.iter().find(|r| r["input"].as_str().unwrap().ends_with(name)).unwrap().clone();
+    let (stat, walk) = (row("HC030A01.c3d"), row("HC030A05.c3d"));
+    println!("static: {}\nwalk: {}", stat["figures"], walk["figures"]);
+    assert_eq!(stat["status"], "processed");
+    assert_eq!(stat["figures"]["grf_plate_faults"].as_f64(), Some(2.0), "{}", stat["figures"]);
+    assert_eq!(stat["figures"]["grf_doubtful_stances"].as_f64(), Some(0.0));
+    assert_eq!(stat["figures"]["grf_stances"].as_f64(), Some(0.0));
+    for key in ["grf_r_ap", "grf_r_ml", "grf_r_v", "grf_rms_bw_v"] {
+        assert!(stat["figures"][key].is_null(), "static trial {key}: {}", stat["figures"]);
+        assert!(walk["figures"][key].is_number(), "walk {key}: {}", walk["figures"]);
+    }
+    let warnings: Vec<&str> = stat["warnings"].as_array().unwrap().iter().filter_map(|w| w.as_str()).collect();
+    assert!(warnings.iter().any(|w| w.contains("plate 1") && w.contains("both feet on the plate")), "{warnings:?}");
+    assert!(walk["figures"]["grf_plate_faults"].is_null() && walk["figures"]["grf_doubtful_stances"].is_null());
+    assert_eq!(walk["figures"]["grf_stances"].as_f64(), Some(2.0));
+    // summary.csv has the columns, filled for the static trial and empty for the walk.
+    let mut reader = csv::Reader::from_path(out.join("summary.csv")).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let at = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name}: {header:?}"));
+    let (faults, doubtful) = (at("grf_plate_faults"), at("grf_doubtful_stances"));
+    let mut seen = 0;
+    for record in reader.records() {
+        let record = record.unwrap();
+        seen += 1;
+        if record[0].ends_with("HC030A01.c3d") {
+            assert_eq!(record[faults].parse::<f64>().ok(), Some(2.0), "{record:?}");
+            assert_eq!(record[doubtful].parse::<f64>().ok(), Some(0.0), "{record:?}");
+        } else {
+            assert!(record[faults].is_empty() && record[doubtful].is_empty(), "{record:?}");
+        }
+    }
+    assert_eq!(seen, 2);
+    // The index page has both columns, in the static trial's row its count.
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(index.contains("<th>Doubtful plate spans</th>"), "index");
+    assert!(index.contains("<th>GRF stances by doubtful plate frames</th>"), "index");
+    let static_row = index.split("<tr").find(|r| r.contains("HC030A01")).unwrap();
+    assert!(static_row.contains("<td class=\"num\">2.0</td>"), "{static_row}");
+}

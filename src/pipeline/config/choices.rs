@@ -72,6 +72,31 @@ impl EventDetection {
     }
 }
 
+/// `grf_estimate.cop`: where each foot's estimated ground reaction acts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CopModel {
+    /// Where the estimated wrench's horizontal moment vanishes: the whole-body moment balance
+    /// taken down the leg.
+    #[default]
+    Dynamics,
+    /// Between a heel and a toe point by their lifts ([`crate::gait::foot_cop`]); the force is
+    /// the estimate's, the moment about the point its vertical part only.
+    FootContact,
+}
+
+/// `grf_estimate.contact_at_ends`: a foot's contact before its first and after its last event.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndContact {
+    /// Unknown: those frames get no estimate.
+    #[default]
+    Unknown,
+    /// From the foot's speed (below `foot_speed_threshold_m_s`: in contact), relative to the
+    /// belt when walking in place; unknown where the foot is not tracked.
+    FootSpeed,
+}
+
 /// `activation.curve_set`: the normalised Hill curves of the activation stage.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
