@@ -3,7 +3,8 @@
 //! by how little it is lifted above its own lowest height in the trial's contacts. At touch-down
 //! (toe up) the CoP sits at the heel, with the foot flat half-way, at push-off (heel up) under the
 //! toe: the roll-over of the foot, from the markers alone, without the second derivatives of
-//! every segment that the whole-body moment balance needs.
+//! every segment that the whole-body moment balance needs. [`through_pivot`] then points the
+//! force from that CoP at the virtual pivot above the centre of mass (`foot_contact_pivot`).
 
 use crate::session::Vec3;
 
@@ -13,8 +14,12 @@ pub const LIFT_SOFTNESS_M: f64 = 0.01;
 
 /// The fraction of the way from the heel point to the toe point where the CoP lies, from the two
 /// points' lifts above their lowest heights (m, ≥ 0): `(h + e) / (h + t + 2e)` with `h`, `t` the
-/// heel and toe lifts and `e` = [`LIFT_SOFTNESS_M`]. `None` when a lift is not finite.
+/// heel and toe lifts (a negative lift counts as 0) and `e` = [`LIFT_SOFTNESS_M`]. `None` when a
+/// lift is not finite.
 pub fn roll_over_fraction(heel_lift_m: f64, toe_lift_m: f64) -> Option<f64> {
+    if !heel_lift_m.is_finite() || !toe_lift_m.is_finite() {
+        return None;
+    }
     let (h, t) = (heel_lift_m.max(0.0), toe_lift_m.max(0.0));
     let e = LIFT_SOFTNESS_M;
     let s = (h + e) / (h + t + 2.0 * e);
@@ -47,6 +52,25 @@ pub fn foot_contact_cop(
     p.iter().all(|x| x.is_finite()).then_some(p)
 }
 
+/// The ground force with its line of action through `pivot` (the virtual pivot above the
+/// centre of mass) from the CoP `cop`: the vertical component `force · up` kept, the horizontal
+/// one along `pivot − cop` (Maus et al. 2010's virtual pivot point). With `keep_lateral`, the
+/// component along `lateral` stays `force`'s (used in double support, where the split already
+/// shares the lateral force). `None` when the pivot is less than 0.1 m above the CoP or a value is
+/// not finite.
+pub fn through_pivot(force: Vec3, cop: Vec3, pivot: Vec3, up: Vec3, lateral: Vec3, keep_lateral: bool) -> Option<Vec3> {
+    let d = pivot - cop;
+    let height = d.dot(&up);
+    if !(height >= 0.1) {
+        return None;
+    }
+    let mut f = d * (force.dot(&up) / height);
+    if keep_lateral {
+        f += lateral * (force.dot(&lateral) - f.dot(&lateral));
+    }
+    f.iter().all(|x| x.is_finite()).then_some(f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -63,5 +87,16 @@ mod tests {
         assert!((c - Vec3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
         assert_eq!(low_percentile([3.0, f64::NAN, 1.0, 2.0].into_iter()), Some(1.0));
         assert_eq!(low_percentile(std::iter::empty()), None);
+    }
+
+    #[test]
+    fn force_through_the_pivot_keeps_the_vertical() {
+        let (up, lateral) = (Vec3::z(), Vec3::y());
+        let (cop, pivot) = (Vec3::new(0.1, 0.05, 0.0), Vec3::new(0.3, 0.0, 1.0));
+        let f = through_pivot(Vec3::new(-30.0, 12.0, 700.0), cop, pivot, up, lateral, false).unwrap();
+        assert!((f - Vec3::new(140.0, -35.0, 700.0)).norm() < 1e-9, "{f}");
+        let f = through_pivot(Vec3::new(-30.0, 12.0, 700.0), cop, pivot, up, lateral, true).unwrap();
+        assert!((f - Vec3::new(140.0, 12.0, 700.0)).norm() < 1e-9, "{f}");
+        assert_eq!(through_pivot(Vec3::z(), cop, Vec3::new(0.3, 0.0, 0.05), up, lateral, false), None);
     }
 }

@@ -202,7 +202,7 @@ impl Default for GrfEstimateConfig {
             floor_height_m: 0.0,
             cop_min_force_n: 20.0,
             plate_cutoff_hz: 0.0,
-            cop: CopModel::Dynamics,
+            cop: CopModel::FootContactPivot,
             contact_at_ends: EndContact::Unknown,
         }
     }
@@ -454,7 +454,7 @@ plate_threshold_n = 20.0       # plate events (validation): vertical force cross
 floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
 cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) or plates low-passed at this cut-off (Hz; the table's title says which)
-cop = "dynamics"               # where each foot's estimate acts: dynamics (where the estimated wrench's horizontal moment vanishes) or foot_contact (between heel and toe by their lift off the floor)
+cop = "foot_contact_pivot"     # where each foot's estimate acts: foot_contact_pivot (between heel and toe by their lift off the floor, force line through the pivot above the CoM), foot_contact (same point, the split's force) or dynamics (where the estimated wrench's horizontal moment vanishes)
 contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there) or foot_speed (below foot_speed_threshold_m_s: down)
 
 [emg]

@@ -15,6 +15,16 @@
 //!   to the whole body's ground reaction;
 //! - flight: both zero; unknown contact: unknown.
 //!
+//! Then where each foot's force acts (`grf_estimate.cop`): `foot_contact_pivot` (the default)
+//! moves it to the CoP of [`crate::gait::foot_cop`] (between heel and toe by their lift) and
+//! turns the force's line through the virtual pivot [`PIVOT_ABOVE_COM_M`] above the centre of
+//! mass, the vertical force kept (in double support the lateral force stays the split's);
+//! `foot_contact` moves it only; `dynamics` keeps the point where the wrench's horizontal
+//! moment vanishes. Measured on the 7 walks of issue 16 (`tests/internal/kinetics_grf_source.rs`,
+//! `tests/internal/grf_estimate.rs`): the CoP's AP error against the plates' drops from 35–154 mm
+//! RMS (`dynamics`) to 16–38 mm, and the sagittal moments solved from the estimate follow the
+//! plate-based ones much closer at the hip and ankle (see those tests for the figures).
+//!
 //! The whole-body centre of mass for 2.20–2.21 is the mass-weighted mean of the segments'.
 
 use crate::body::marker_model::SegmentFrames;
@@ -22,7 +32,7 @@ use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id};
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
-use crate::gait::foot_cop::{foot_contact_cop, low_percentile};
+use crate::gait::foot_cop::{foot_contact_cop, low_percentile, through_pivot};
 use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
     ren_trailing, split_double,
@@ -317,26 +327,40 @@ pub fn estimate_grf_counted(
             }
         }
     }
-    if config.grf_estimate.cop == CopModel::FootContact {
+    if config.grf_estimate.cop != CopModel::Dynamics {
+        let pivot = config.grf_estimate.cop == CopModel::FootContactPivot;
         for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
             let heel = |f: usize| along_foot(side, f, PIVOT_HEEL);
             let toe = |f: usize| along_foot(side, f, 1.0);
             let loaded: Vec<usize> = (0..n).filter(|f| at_cop[k][*f]).collect();
             let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&dirs.up));
+            // Each point's lowest height over the foot's loaded frames: its lift is measured from
+            // there, so marker placement and the floor's height do not matter.
             let low_heel = low_percentile(loaded.iter().map(|f| height(heel(*f))));
             let low_toe = low_percentile(loaded.iter().map(|f| height(toe(*f))));
-            let (Some(low_heel), Some(low_toe)) = (low_heel, low_toe) else {
-                continue;
-            };
             for &f in &loaded {
-                let (Some(w), Some(h), Some(t)) = (feet[k][f], heel(f), toe(f)) else {
-                    continue;
+                let point = match (feet[k][f], heel(f), toe(f), low_heel, low_toe) {
+                    (Some(w), Some(h), Some(t), Some(lh), Some(lt)) => {
+                        foot_contact_cop(h, t, h.dot(&dirs.up) - lh, t.dot(&dirs.up) - lt, dirs.up, floor)
+                            .map(|c| (w, c))
+                    }
+                    _ => None,
                 };
-                let lifts = (h.dot(&dirs.up) - low_heel, t.dot(&dirs.up) - low_toe);
-                if let Some(c) = foot_contact_cop(h, t, lifts.0, lifts.1, dirs.up, floor) {
+                let force = point.and_then(|(w, c)| {
+                    if !pivot {
+                        return Some(w.force);
+                    }
+                    let double = matches!(phase[f], Phase::Double { .. });
+                    let p = com[f] + dirs.up * PIVOT_ABOVE_COM_M;
+                    through_pivot(w.force, c, p, dirs.up, dirs.lateral, double)
+                });
+                // Without the foot's points (or the centre of mass) the frame stays unknown rather
+                // than mixing two models.
+                feet[k][f] = point.zip(force).map(|((w, c), force)| {
                     let m = w.about(c).moment;
-                    feet[k][f] = Some(Wrench::new(w.force, dirs.up * m.dot(&dirs.up), c));
-                }
+                    Wrench::new(force, dirs.up * m.dot(&dirs.up), c)
+                });
+                at_cop[k][f] = feet[k][f].is_some();
             }
         }
     }
@@ -617,6 +641,7 @@ mod tests {
     fn ground_force_splits_on_a_gliding_body() {
         let (session, segments, events) = gliding_body();
         let mut config = Config::default();
+        config.grf_estimate.cop = CopModel::Dynamics;
         let total = MASS * G;
         // transition: the trailing (left) foot's vertical force is the cubic share of the whole
         // body's weight; nothing horizontal.
@@ -638,6 +663,34 @@ mod tests {
             let (l, r) = (p.feet[0][f].unwrap().force, p.feet[1][f].unwrap().force);
             assert!((l + r - Vec3::new(0.0, 0.0, total)).norm() < 1e-6, "frame {f}: {l} {r}");
             assert!(l.z >= -1e-9 && r.z >= -1e-9, "frame {f}: {l} {r}");
+        }
+        // foot_contact_pivot (the default): the same vertical forces; the feet never lift, so each
+        // CoP is half-way from its heel point to its toe; in single support the force points from
+        // there at the pivot 0.2 m above the centre of mass, in double support its lateral part
+        // stays the split's.
+        config.grf_estimate.cop = CopModel::FootContactPivot;
+        let fc = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 0..N {
+            for k in 0..2 {
+                let (a, b) = (p.feet[k][f].unwrap(), fc.feet[k][f]);
+                if a.force.z < config.grf_estimate.cop_min_force_n {
+                    continue;
+                }
+                let b = b.unwrap();
+                assert!((a.force.z - b.force.z).abs() < 1e-9, "frame {f}");
+                let x = f as f64 / 100.0;
+                let y = if k == 0 { 0.1 } else { -0.1 };
+                let cop = Vec3::new(x + 0.5 * (0.15 - 0.2 * 0.15), y, 0.0);
+                assert!((b.point - cop).norm() < 1e-9, "frame {f}: {} vs {cop}", b.point);
+                let d = fc.com[f] + Vec3::z() * PIVOT_ABOVE_COM_M - cop;
+                if f < 20 || f >= 40 {
+                    assert!((b.force - d * (b.force.z / d.z)).norm() < 1e-9, "frame {f}: {}", b.force);
+                } else {
+                    assert!((b.force.y - a.force.y).abs() < 1e-9, "frame {f}");
+                    assert!((b.force.x - d.x * b.force.z / d.z).abs() < 1e-9, "frame {f}");
+                }
+                assert!(b.moment.x.abs() < 1e-9 && b.moment.y.abs() < 1e-9, "a free moment only");
+            }
         }
     }
 

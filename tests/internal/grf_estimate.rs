@@ -7,7 +7,8 @@
 //! walking5, Rajagopal), the median over stances: all 7, biomechZoo (where `pivot`'s constants
 //! were chosen) and the OpenSim trials (held out). Environment: GRF_EVENTS (event method),
 //! GRF_SPEED (foot speed threshold, m/s), GRF_PLATE_CUTOFF (Hz, 0 = raw plates), GRF_KIN_CUTOFF
-//! (marker cut-off, Hz), GRF_SVG_DIR (write the SVG plots there).
+//! (marker cut-off, Hz), GRF_SVG_DIR (write the SVG plots there), GRF_COP (`grf_estimate.cop`),
+//! GRF_ENDS (`grf_estimate.contact_at_ends`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -264,16 +265,19 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     }
     assert!(without.is_empty(), "sessions without a validated stance: {without:?}");
     // Issue 16's targets on the target set, raw plates, median over stances: r ≥ 0.97 V, ≥ 0.95
-    // AP, ≥ 0.85 ML, V RMS ≤ 7 %BW. Measured with the default `pivot`: 0.974 V, 0.934 AP, 0.639
-    // ML, 6.8 %BW V (com: 0.945, 0.924, 0.717, 10.2 %BW). These limits guard what we reach; AP
-    // and ML fall short of the targets.
-    let default = Config::default().grf_estimate.split;
-    assert_eq!(default, biomcap::gait::split::SplitMethod::Pivot);
+    // AP, ≥ 0.85 ML, V RMS ≤ 7 %BW. Measured with the default `pivot` and `cop =
+    // "foot_contact_pivot"`: 0.974 V, 0.951 AP, 0.743 ML, 6.8 %BW V (with `cop = "dynamics"`:
+    // 0.974, 0.934, 0.639, 6.8 %BW; com: 0.945, 0.945, 0.663, 10.2 %BW). These limits guard what
+    // we reach; ML falls short of the target. GRF_COP=dynamics runs the earlier point (the
+    // assertions on AP and ML then fail).
+    let default = Config::default().grf_estimate;
+    assert_eq!(default.split, biomcap::gait::split::SplitMethod::Pivot);
+    assert_eq!(default.cop, biomcap::pipeline::config::CopModel::FootContactPivot);
     let pr = &pooled_r[&("all", "pivot")];
     assert!(median(pr[2].clone()) >= 0.97, "pivot vertical r");
     assert!(median(bw_pooled(&pooled_bw, "pivot")) <= 7.0, "pivot vertical RMS %BW");
-    assert!(median(pr[0].clone()) >= 0.93, "pivot AP r");
-    assert!(median(pr[1].clone()) >= 0.62, "pivot ML r");
+    assert!(median(pr[0].clone()) >= 0.95, "pivot AP r");
+    assert!(median(pr[1].clone()) >= 0.72, "pivot ML r");
     // The splits kept as options stay where they were (raw plates, median over sessions).
     assert!(median(r["com"][2].clone()) >= 0.93, "com vertical r");
     assert!(median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");

@@ -242,14 +242,18 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
         100.0 * worst_kin_coverage
     );
     // Regression floors, below the targets (coverage ≥ 90 %, median r ≥ 0.95): the
-    // figures printed above are the measurement. Measured (default `pivot`): median r hip_l
-    // 0.650, hip_r 0.599, knee_l 0.520, knee_r 0.645, ankle_l 0.909, ankle_r 0.895; coverage
-    // 52–77 % of the biomechZoo frames, 10.6 % of walking2's (32 % of its tracked frames), 100 %
-    // Rajagopal. The gap is mostly frames before a foot's first event and after its last (contact
-    // unknown); carrying the state there for 0.8 of the shortest phase gave 88–100 % on
-    // biomechZoo but scored those end frames too, and the estimate's vertical RMS over the target
-    // set went above 7 %BW (not analysed further; end effects of the CoM acceleration are the
-    // likely cause), so it was not kept.
+    // figures printed above are the measurement. Measured (default `pivot` split, `cop =
+    // "foot_contact_pivot"`): median r hip_l 0.857, hip_r 0.882, knee_l 0.588, knee_r 0.840,
+    // ankle_l 0.936, ankle_r 0.956 (all 0.909); CoP AP error against the plates 16–38 mm RMS per
+    // trial and foot. With `cop = "dynamics"` (GRF_COP=dynamics): hip 0.650 / 0.599, knee 0.520 /
+    // 0.645, ankle 0.909 / 0.895, CoP AP error 35–154 mm RMS; with `foot_contact` (the point
+    // moved, the force not turned) the knee falls to -0.20 / 0.34: the force's line matters as
+    // much as its point. Coverage 52–77 % of the biomechZoo frames, 10.6 % of walking2's (32 % of
+    // its tracked frames), 100 % Rajagopal. The gap is frames before a foot's first event and
+    // after its last (contact unknown); `contact_at_ends = "foot_speed"` (GRF_ENDS=foot_speed)
+    // covers at least 94 % of every trial's tracked frames, but the estimate's vertical RMS over
+    // the target set rises to 8.0 %BW (`tests/internal/grf_estimate.rs`): stances cut by the
+    // trial's ends, where the centre of mass's acceleration suffers the filter's end effects.
     assert!(worst_coverage >= FLOOR_COVERAGE, "coverage {worst_coverage}");
     for (j, m) in &medians {
         assert!(*m >= FLOOR_R, "{j}: median r {m}");
@@ -257,7 +261,7 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
 }
 
 /// Floor on each joint's median r (estimated vs plates): see the printed figures.
-const FLOOR_R: f64 = 0.35;
+const FLOOR_R: f64 = 0.55;
 /// Floor on the lowest coverage of a leg joint (share of all frames).
 const FLOOR_COVERAGE: f64 = 0.10;
 

@@ -72,17 +72,21 @@ impl EventDetection {
     }
 }
 
-/// `grf_estimate.cop`: where each foot's estimated ground reaction acts.
+/// `grf_estimate.cop`: where each foot's estimated ground reaction acts, and its direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CopModel {
     /// Where the estimated wrench's horizontal moment vanishes: the whole-body moment balance
-    /// taken down the leg.
-    #[default]
+    /// taken down the leg; the force as the split gives it.
     Dynamics,
-    /// Between a heel and a toe point by their lifts ([`crate::gait::foot_cop`]); the force is
-    /// the estimate's, the moment about the point its vertical part only.
+    /// Between a heel and a toe point by their lifts ([`crate::gait::foot_cop`]); the force as
+    /// the split gives it, the moment about the point its vertical part only.
     FootContact,
+    /// `foot_contact`'s CoP, the force's line through the virtual pivot above the centre of mass
+    /// (the vertical force kept; in double support the lateral force stays the split's):
+    /// [`crate::gait::foot_cop::through_pivot`].
+    #[default]
+    FootContactPivot,
 }
 
 /// `grf_estimate.contact_at_ends`: a foot's contact before its first and after its last event.
