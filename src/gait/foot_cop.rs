@@ -61,7 +61,7 @@ pub fn foot_contact_cop(
 pub fn through_pivot(force: Vec3, cop: Vec3, pivot: Vec3, up: Vec3, lateral: Vec3, keep_lateral: bool) -> Option<Vec3> {
     let d = pivot - cop;
     let height = d.dot(&up);
-    if !(height >= 0.1) {
+    if height.is_nan() || height < 0.1 {
         return None;
     }
     let mut f = d * (force.dot(&up) / height);

@@ -394,8 +394,8 @@ fn contact_with_ends(segments: &[SegmentFrames], events: &GaitEvents, speed_m_s:
         let n = contact[k].len().min(foot.time.len);
         let ok = |f: usize| foot.valid.get(f).copied().unwrap_or(false);
         let centre = |f: usize| (foot.proximal[f] + foot.distal[f]) / 2.0;
-        for f in 0..n {
-            if contact[k][f].is_some() {
+        for (f, state) in contact[k].iter_mut().enumerate().take(n) {
+            if state.is_some() {
                 continue;
             }
             let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
@@ -405,7 +405,7 @@ fn contact_with_ends(segments: &[SegmentFrames], events: &GaitEvents, speed_m_s:
             let v = (centre(b) - centre(a)) * (foot.time.rate.0 / (b - a) as f64) - belt;
             let speed = (v - up * v.dot(&up)).norm();
             if speed.is_finite() {
-                contact[k][f] = Some(speed < speed_m_s);
+                *state = Some(speed < speed_m_s);
             }
         }
     }
@@ -683,7 +683,7 @@ mod tests {
                 let cop = Vec3::new(x + 0.5 * (0.15 - 0.2 * 0.15), y, 0.0);
                 assert!((b.point - cop).norm() < 1e-9, "frame {f}: {} vs {cop}", b.point);
                 let d = fc.com[f] + Vec3::z() * PIVOT_ABOVE_COM_M - cop;
-                if f < 20 || f >= 40 {
+                if !(20..40).contains(&f) {
                     assert!((b.force - d * (b.force.z / d.z)).norm() < 1e-9, "frame {f}: {}", b.force);
                 } else {
                     assert!((b.force.y - a.force.y).abs() < 1e-9, "frame {f}");
