@@ -694,6 +694,33 @@ mod tests {
         }
     }
 
+    /// `contact_at_ends = "foot_speed"`: the right foot's contact unknown over the first 5 frames
+    /// (as before a first event) is taken from its speed (1 m/s, above the 0.8 m/s threshold:
+    /// swing), so those frames get the single-support estimate they have with the contact
+    /// known; with `unknown` they stay unknown.
+    #[test]
+    fn contact_at_the_ends_from_the_foot_speed() {
+        let (session, segments, mut events) = gliding_body();
+        let config = Config::default();
+        let known = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 0..5 {
+            events.contact[1][f] = None;
+        }
+        let unknown = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        let mut c = config.clone();
+        c.grf_estimate.contact_at_ends = EndContact::FootSpeed;
+        let filled = estimate_grf(&session, &segments, &events, &c, MASS).unwrap();
+        for f in 0..N {
+            if f < 5 {
+                assert_eq!(unknown.phase[f], Phase::Unknown);
+                assert!(unknown.feet[0][f].is_none() && unknown.feet[1][f].is_none());
+            }
+            assert_eq!(filled.phase[f], known.phase[f], "frame {f}");
+            assert_eq!(filled.feet[0][f], known.feet[0][f], "frame {f}");
+            assert_eq!(filled.feet[1][f], known.feet[1][f], "frame {f}");
+        }
+    }
+
     /// What the stages cannot run without is declared, so the runner skips them (one message
     /// naming the product); run anyway, they fail naming it rather than panic.
     #[test]
