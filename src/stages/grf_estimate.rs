@@ -15,6 +15,16 @@
 //!   to the whole body's ground reaction;
 //! - flight: both zero; unknown contact: unknown.
 //!
+//! Then where each foot's force acts (`grf_estimate.cop`): `foot_contact_pivot` (the default)
+//! moves it to the CoP of [`crate::gait::foot_cop`] (between heel and toe by their lift) and
+//! turns the force's line through the virtual pivot [`PIVOT_ABOVE_COM_M`] above the centre of
+//! mass, the vertical force kept (in double support the lateral force stays the split's);
+//! `foot_contact` moves it only; `dynamics` keeps the point where the wrench's horizontal
+//! moment vanishes. Measured on the 7 walks of issue 16 (`tests/internal/kinetics_grf_source.rs`,
+//! `tests/internal/grf_estimate.rs`): the CoP's AP error against the plates' drops from 35–154 mm
+//! RMS (`dynamics`) to 16–38 mm, and the sagittal moments solved from the estimate follow the
+//! plate-based ones much closer at the hip and ankle (see those tests for the figures).
+//!
 //! The whole-body centre of mass for 2.20–2.21 is the mass-weighted mean of the segments'.
 
 use crate::body::marker_model::SegmentFrames;
@@ -22,11 +32,12 @@ use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id};
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
+use crate::gait::foot_cop::{foot_contact_cop, low_percentile, through_pivot};
 use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
     ren_trailing, split_double,
 };
-use crate::pipeline::config::EventDetection;
+use crate::pipeline::config::{CopModel, EndContact, EventDetection};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
 
@@ -174,7 +185,11 @@ pub fn estimate_grf_counted(
         })
         .collect();
 
-    let phase = phases(&events.contact);
+    let contact = match config.grf_estimate.contact_at_ends {
+        EndContact::Unknown => events.contact.clone(),
+        EndContact::FootSpeed => contact_with_ends(segments, events, config.grf_estimate.foot_speed_threshold_m_s),
+    };
+    let phase = phases(&contact);
     let dirs = events.directions;
     let down = |side: Side, f: usize, hip: &Wrench| -> Option<Wrench> {
         leg_down(motion, inertia, side, f, hip, vertical).ok().flatten().map(|l| l.ground)
@@ -312,9 +327,89 @@ pub fn estimate_grf_counted(
             }
         }
     }
+    if config.grf_estimate.cop != CopModel::Dynamics {
+        let pivot = config.grf_estimate.cop == CopModel::FootContactPivot;
+        for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+            let heel = |f: usize| along_foot(side, f, PIVOT_HEEL);
+            let toe = |f: usize| along_foot(side, f, 1.0);
+            let loaded: Vec<usize> = (0..n).filter(|f| at_cop[k][*f]).collect();
+            let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&dirs.up));
+            // Each point's lowest height over the foot's loaded frames: its lift is measured from
+            // there, so marker placement and the floor's height do not matter.
+            let low_heel = low_percentile(loaded.iter().map(|f| height(heel(*f))));
+            let low_toe = low_percentile(loaded.iter().map(|f| height(toe(*f))));
+            for &f in &loaded {
+                let point = match (feet[k][f], heel(f), toe(f), low_heel, low_toe) {
+                    (Some(w), Some(h), Some(t), Some(lh), Some(lt)) => {
+                        foot_contact_cop(h, t, h.dot(&dirs.up) - lh, t.dot(&dirs.up) - lt, dirs.up, floor)
+                            .map(|c| (w, c))
+                    }
+                    _ => None,
+                };
+                let force = point.and_then(|(w, c)| {
+                    if !pivot {
+                        return Some(w.force);
+                    }
+                    let double = matches!(phase[f], Phase::Double { .. });
+                    let p = com[f] + dirs.up * PIVOT_ABOVE_COM_M;
+                    through_pivot(w.force, c, p, dirs.up, dirs.lateral, double)
+                });
+                // Without the foot's points (or the centre of mass) the frame stays unknown rather
+                // than mixing two models.
+                feet[k][f] = point.zip(force).map(|((w, c), force)| {
+                    let m = w.about(c).moment;
+                    Wrench::new(force, dirs.up * m.dot(&dirs.up), c)
+                });
+                at_cop[k][f] = feet[k][f].is_some();
+            }
+        }
+    }
     let plates =
         [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
     Ok((EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com, plates }, fallbacks))
+}
+
+/// Each foot's contact of `events`, with the frames before its first and after its last event
+/// (unknown there) filled from the foot's horizontal speed ([`EndContact::FootSpeed`]): in contact
+/// below `speed_m_s`, relative to the belt when walking in place; unknown where the foot or its
+/// neighbouring frames are not tracked.
+fn contact_with_ends(segments: &[SegmentFrames], events: &GaitEvents, speed_m_s: f64) -> [Vec<Option<bool>>; 2] {
+    let mut contact = events.contact.clone();
+    let feet =
+        [segment_by_id(segments, SegmentId::Foot(Side::Left)), segment_by_id(segments, SegmentId::Foot(Side::Right))];
+    let (Some(left), Some(right)) = (feet[0], feet[1]) else {
+        return contact;
+    };
+    if contact.iter().all(|c| c.iter().all(Option::is_some)) {
+        return contact;
+    }
+    let up = events.directions.up;
+    let belt = match pelvis_track(segments) {
+        Some((p, v)) if crate::gait::events::walks_in_place(&p, &v, &up) => {
+            crate::gait::events::belt_velocity([left, right], &up)
+        }
+        _ => Vec3::zeros(),
+    };
+    for (k, foot) in [left, right].into_iter().enumerate() {
+        let n = contact[k].len().min(foot.time.len);
+        let ok = |f: usize| foot.valid.get(f).copied().unwrap_or(false);
+        let centre = |f: usize| (foot.proximal[f] + foot.distal[f]) / 2.0;
+        for (f, state) in contact[k].iter_mut().enumerate().take(n) {
+            if state.is_some() {
+                continue;
+            }
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
+            if b == a || !ok(a) || !ok(b) {
+                continue;
+            }
+            let v = (centre(b) - centre(a)) * (foot.time.rate.0 / (b - a) as f64) - belt;
+            let speed = (v - up * v.dot(&up)).norm();
+            if speed.is_finite() {
+                *state = Some(speed < speed_m_s);
+            }
+        }
+    }
+    contact
 }
 
 /// The hip-load share of the leading leg for the `cop_lever` split (see [`crate::gait::split`]):
@@ -546,6 +641,7 @@ mod tests {
     fn ground_force_splits_on_a_gliding_body() {
         let (session, segments, events) = gliding_body();
         let mut config = Config::default();
+        config.grf_estimate.cop = CopModel::Dynamics;
         let total = MASS * G;
         // transition: the trailing (left) foot's vertical force is the cubic share of the whole
         // body's weight; nothing horizontal.
@@ -567,6 +663,61 @@ mod tests {
             let (l, r) = (p.feet[0][f].unwrap().force, p.feet[1][f].unwrap().force);
             assert!((l + r - Vec3::new(0.0, 0.0, total)).norm() < 1e-6, "frame {f}: {l} {r}");
             assert!(l.z >= -1e-9 && r.z >= -1e-9, "frame {f}: {l} {r}");
+        }
+        // foot_contact_pivot (the default): the same vertical forces; the feet never lift, so each
+        // CoP is half-way from its heel point to its toe; in single support the force points from
+        // there at the pivot 0.2 m above the centre of mass, in double support its lateral part
+        // stays the split's.
+        config.grf_estimate.cop = CopModel::FootContactPivot;
+        let fc = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 0..N {
+            for k in 0..2 {
+                let (a, b) = (p.feet[k][f].unwrap(), fc.feet[k][f]);
+                if a.force.z < config.grf_estimate.cop_min_force_n {
+                    continue;
+                }
+                let b = b.unwrap();
+                assert!((a.force.z - b.force.z).abs() < 1e-9, "frame {f}");
+                let x = f as f64 / 100.0;
+                let y = if k == 0 { 0.1 } else { -0.1 };
+                let cop = Vec3::new(x + 0.5 * (0.15 - 0.2 * 0.15), y, 0.0);
+                assert!((b.point - cop).norm() < 1e-9, "frame {f}: {} vs {cop}", b.point);
+                let d = fc.com[f] + Vec3::z() * PIVOT_ABOVE_COM_M - cop;
+                if !(20..40).contains(&f) {
+                    assert!((b.force - d * (b.force.z / d.z)).norm() < 1e-9, "frame {f}: {}", b.force);
+                } else {
+                    assert!((b.force.y - a.force.y).abs() < 1e-9, "frame {f}");
+                    assert!((b.force.x - d.x * b.force.z / d.z).abs() < 1e-9, "frame {f}");
+                }
+                assert!(b.moment.x.abs() < 1e-9 && b.moment.y.abs() < 1e-9, "a free moment only");
+            }
+        }
+    }
+
+    /// `contact_at_ends = "foot_speed"`: the right foot's contact unknown over the first 5 frames
+    /// (as before a first event) is taken from its speed (1 m/s, above the 0.8 m/s threshold:
+    /// swing), so those frames get the single-support estimate they have with the contact
+    /// known; with `unknown` they stay unknown.
+    #[test]
+    fn contact_at_the_ends_from_the_foot_speed() {
+        let (session, segments, mut events) = gliding_body();
+        let config = Config::default();
+        let known = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        for f in 0..5 {
+            events.contact[1][f] = None;
+        }
+        let unknown = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        let mut c = config.clone();
+        c.grf_estimate.contact_at_ends = EndContact::FootSpeed;
+        let filled = estimate_grf(&session, &segments, &events, &c, MASS).unwrap();
+        for f in 0..N {
+            if f < 5 {
+                assert_eq!(unknown.phase[f], Phase::Unknown);
+                assert!(unknown.feet[0][f].is_none() && unknown.feet[1][f].is_none());
+            }
+            assert_eq!(filled.phase[f], known.phase[f], "frame {f}");
+            assert_eq!(filled.feet[0][f], known.feet[0][f], "frame {f}");
+            assert_eq!(filled.feet[1][f], known.feet[1][f], "frame {f}");
         }
     }
 
