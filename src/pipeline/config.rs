@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::gait::split::SplitMethod;
 pub use crate::muscle::{LimbModel, SharingModel};
-pub use choices::{CurveSet, EventDetection, SegmentTableChoice, StageName, UnknownStage};
+pub use choices::{CurveSet, CutoffMethod, EventDetection, SegmentTableChoice, StageName, UnknownStage};
 
 mod choices;
 #[cfg(test)]
@@ -100,6 +100,11 @@ impl SubjectOverrides {
 pub struct KinematicsConfig {
     pub gap_fill_max_s: f64,
     pub cutoff_hz: f64,
+    /// How the markers' cut-off is chosen (see [`CutoffMethod`]); `cutoff_hz` is the fixed one.
+    /// Left out of the written configuration when it is the default (the provenance of runs
+    /// made before the choice existed stays as it was).
+    #[serde(skip_serializing_if = "CutoffMethod::is_default")]
+    pub cutoff_method: CutoffMethod,
     pub marker_model: String,
     pub marker_radius_m: f64,
     /// Static calibration trial (path); empty: none.
@@ -111,6 +116,7 @@ impl Default for KinematicsConfig {
         Self {
             gap_fill_max_s: 0.1,
             cutoff_hz: 6.0,
+            cutoff_method: CutoffMethod::Fixed,
             marker_model: "auto".into(),
             marker_radius_m: 0.007,
             static_trial: String::new(),
@@ -427,6 +433,7 @@ pub const DEFAULT_TOML: &str = r#"# biomcap processing configuration. Every key 
 [kinematics]
 gap_fill_max_s = 0.1           # fill marker gaps up to this long with a cubic spline; longer gaps stay invalid
 cutoff_hz = 6.0                # zero-lag 2nd-order Butterworth cut-off for marker trajectories (Hz)
+cutoff_method = "fixed"        # fixed (cutoff_hz), residual (Winter's residual analysis per marker) or residual_trial (one cut-off per trial: the median of the markers')
 marker_model = "auto"          # auto (from the marker names), plug-in-gait-full, plug-in-gait-lower, helen-hayes, gait2354, rajagopal, fullbody-2009, isb-landmarks, isb-landmarks-trunk, isb-landmarks-lower, cast-lower, or a TOML file
 marker_radius_m = 0.007        # marker radius added to the Plug-in Gait offsets (m)
 static_trial = ""              # static calibration trial (MCAP, C3D, TRC, ...) for models that build joint centres from it (gait2354, rajagopal), relative to this file's folder; empty: none

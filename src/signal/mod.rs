@@ -16,6 +16,7 @@ pub mod gap_fill;
 pub mod pchip;
 pub mod recursive;
 pub mod resample;
+pub mod residual;
 pub mod spectrum;
 
 use std::ops::Range;

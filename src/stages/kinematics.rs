@@ -12,11 +12,13 @@ use crate::body::joint_angles::{cardan_zxy, relative};
 use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
 use crate::body::segments::SegmentId;
 use crate::dynamics::JointId;
+use crate::pipeline::config::CutoffMethod;
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::PointKind;
 use crate::session::{PointSeries, Session, Vec3};
 use crate::signal::butterworth::butterworth_zero_lag_vec3;
 use crate::signal::gap_fill::{GapFillOptions, fill_gaps_vec3};
+use crate::signal::residual::{ResidualGrid, residual_cutoff_vec3};
 use crate::units::{Hz, Seconds};
 
 pub struct Kinematics;
@@ -27,12 +29,26 @@ fn failed(what: String) -> StageError {
     StageError::Failed { stage: NAME, what }
 }
 
-/// Gap-fills and low-passes every marker of `m`. Returns the filtered series and the notes (what
-/// was filled, what stayed missing).
+/// Gap-fills and low-passes every marker of `m` at one cut-off. Returns the filtered series and
+/// the notes (what was filled, what stayed missing).
 pub fn condition_markers(
     m: &PointSeries,
     gap_fill_max: Seconds,
     cutoff: Hz,
+) -> Result<(PointSeries, Vec<String>), StageError> {
+    condition_markers_by(m, gap_fill_max, cutoff, CutoffMethod::Fixed)
+}
+
+/// Gap-fills every marker of `m` and low-passes it at the cut-off `method` chooses: `cutoff`
+/// ([`CutoffMethod::Fixed`]), or by Winter's residual analysis on the gap-filled trajectory
+/// ([`crate::signal::residual`]) per marker or once for the trial (the median of the markers'),
+/// `cutoff` then only for markers too short to analyse. The notes say what was filled and which
+/// cut-offs were used.
+pub fn condition_markers_by(
+    m: &PointSeries,
+    gap_fill_max: Seconds,
+    cutoff: Hz,
+    method: CutoffMethod,
 ) -> Result<(PointSeries, Vec<String>), StageError> {
     let n = m.names.len();
     let frames = m.frames();
@@ -42,6 +58,12 @@ pub fn condition_markers(
     let (mut filled_gaps, mut filled_samples, mut left_gaps) = (0usize, 0usize, 0usize);
     let mut values: Vec<Vec3> = Vec::with_capacity(frames);
     let mut valid: Vec<bool> = Vec::with_capacity(frames);
+    // Gap-filled trajectories (marker index, values, mask) and, with residual analysis, each
+    // marker's cut-off.
+    let mut filled: Vec<(usize, Vec<Vec3>, Vec<bool>)> = Vec::with_capacity(n);
+    let mut chosen: Vec<Option<f64>> = Vec::with_capacity(n);
+    let grid = ResidualGrid::for_rate(rate);
+    let (mut at_top, mut fallback) = (0usize, 0usize);
     for p in 0..n {
         values.clear();
         valid.clear();
@@ -57,17 +79,72 @@ pub fn condition_markers(
         filled_gaps += report.gaps_filled;
         filled_samples += report.samples_filled;
         left_gaps += report.gaps_left.len();
-        let (v, ok) = butterworth_zero_lag_vec3(&v, &ok, cutoff, rate)
-            .map_err(|e| failed(format!("marker {}: low-pass at {} Hz: {e}", m.names[p], cutoff.0)))?;
+        let own = match method {
+            CutoffMethod::Fixed => None,
+            CutoffMethod::Residual | CutoffMethod::ResidualTrial => {
+                let r = residual_cutoff_vec3(&v, &ok, rate, &grid)
+                    .map_err(|e| failed(format!("marker {}: residual analysis: {e}", m.names[p])))?;
+                match r {
+                    Some(r) => {
+                        at_top += usize::from(r.at_grid_top);
+                        Some(r.cutoff.0)
+                    }
+                    None => {
+                        fallback += 1;
+                        None
+                    }
+                }
+            }
+        };
+        chosen.push(own);
+        filled.push((p, v, ok));
+    }
+    let scored: Vec<f64> = chosen.iter().flatten().copied().collect();
+    let trial = crate::signal::finite_median(scored.clone());
+    let mut notes = Vec::new();
+    for ((p, v, ok), own) in filled.iter().zip(&chosen) {
+        let fc = match method {
+            CutoffMethod::Fixed => cutoff,
+            CutoffMethod::Residual => Hz(own.unwrap_or(cutoff.0)),
+            CutoffMethod::ResidualTrial => Hz(trial.unwrap_or(cutoff.0)),
+        };
+        let (v, ok) = butterworth_zero_lag_vec3(v, ok, fc, rate)
+            .map_err(|e| failed(format!("marker {}: low-pass at {} Hz: {e}", m.names[*p], fc.0)))?;
         for f in 0..frames {
             out.values[f * n + p] = v[f];
             out.valid[f * n + p] = ok[f];
         }
     }
-    let notes = vec![format!(
-        "filled {filled_gaps} marker gaps ({filled_samples} samples, up to {} s); {left_gaps} longer or edge gaps left invalid; low-pass {} Hz",
-        gap_fill_max.0, cutoff.0
-    )];
+    let low_pass = match method {
+        CutoffMethod::Fixed => format!("low-pass {} Hz", cutoff.0),
+        _ => {
+            let mut sorted = scored.clone();
+            sorted.sort_by(f64::total_cmp);
+            let range = match (sorted.first(), sorted.last(), trial) {
+                (Some(lo), Some(hi), Some(mid)) => format!(
+                    "{lo:.2}–{hi:.2} Hz over {} markers, median {mid:.2} Hz ({at_top} at the grid top {} Hz)",
+                    sorted.len(),
+                    grid.max.0
+                ),
+                _ => "no marker long enough to analyse".to_string(),
+            };
+            let applied = match (method, trial) {
+                (CutoffMethod::ResidualTrial, Some(t)) => format!("every marker at the trial's {t:.2} Hz"),
+                (CutoffMethod::ResidualTrial, None) => format!("every marker at {} Hz", cutoff.0),
+                _ => "each marker at its own".to_string(),
+            };
+            let fell_back =
+                if fallback > 0 { format!("; {fallback} markers too short: {} Hz", cutoff.0) } else { String::new() };
+            format!("low-pass by residual analysis ({}): cut-offs {range}; {applied}{fell_back}", method.as_str())
+        }
+    };
+    notes.insert(
+        0,
+        format!(
+            "filled {filled_gaps} marker gaps ({filled_samples} samples, up to {} s); {left_gaps} longer or edge gaps left invalid; {low_pass}",
+            gap_fill_max.0
+        ),
+    );
     Ok((out, notes))
 }
 
@@ -96,7 +173,8 @@ impl Stage for Kinematics {
     ) -> Result<StageOutput, StageError> {
         let m = session.markers().ok_or_else(|| failed("the session has no markers".into()))?;
         let k = &config.kinematics;
-        let (filtered, mut notes) = condition_markers(m, Seconds(k.gap_fill_max_s), Hz(k.cutoff_hz))?;
+        let (filtered, mut notes) =
+            condition_markers_by(m, Seconds(k.gap_fill_max_s), Hz(k.cutoff_hz), k.cutoff_method)?;
         let mut warnings = Vec::new();
         let mut derived = Derived::default();
         match body_kinematics(&filtered, session, config, inputs, &mut warnings)? {

@@ -21,7 +21,7 @@ use biomcap::import::{ImportOptions, import_path, import_paths};
 use biomcap::pipeline::{Config, run};
 use biomcap::session::Session;
 use biomcap::stages::grf_estimate::{estimate_grf, gait_events};
-use biomcap::stages::kinematics::condition_markers;
+use biomcap::stages::kinematics::condition_markers_by;
 use biomcap::units::{Hz, Seconds};
 use biomcap::validate::grf::{StancePhase, body_mass_from_plates, format_table, measured_feet, validate};
 
@@ -47,7 +47,7 @@ fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     if let Some(v) = std::env::var("GRF_KIN_CUTOFF").ok().and_then(|v| v.parse().ok()) {
         config.kinematics.cutoff_hz = v;
     }
-    let kin_cutoff = config.kinematics.cutoff_hz;
+    let (kin_cutoff, kin_method) = (config.kinematics.cutoff_hz, config.kinematics.cutoff_method);
     for rel in c3d {
         let s = import_path(&common::data(&rel), &opts).unwrap();
         let o = run(&s, &config, &registry).unwrap();
@@ -60,7 +60,8 @@ fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     let model = builtin("rajagopal").unwrap().unwrap();
     let none = BTreeMap::new();
     let cal = calibrate(&model, stat.markers().unwrap(), &walk.meta.subject, &none).unwrap();
-    let (filtered, _) = condition_markers(walk.markers().unwrap(), Seconds(0.1), Hz(kin_cutoff)).unwrap();
+    let (filtered, _) =
+        condition_markers_by(walk.markers().unwrap(), Seconds(0.1), Hz(kin_cutoff), kin_method).unwrap();
     let body = compute(&model, &filtered, &walk.meta.subject, &none, Some(&cal)).unwrap();
     out.push(("gait/rajagopal".into(), walk, body.segments));
     out

@@ -11,6 +11,7 @@ mod activation;
 mod batch;
 mod cli;
 mod conventions_pig;
+mod conventions_pig_filter;
 mod derived;
 mod emg_side;
 mod emg_stage;

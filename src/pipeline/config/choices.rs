@@ -72,6 +72,38 @@ impl EventDetection {
     }
 }
 
+/// `kinematics.cutoff_method`: how the cut-off of the markers' zero-lag low-pass is chosen.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CutoffMethod {
+    /// `kinematics.cutoff_hz` for every marker of every trial.
+    #[default]
+    Fixed,
+    /// Winter's residual analysis per marker ([`crate::signal::residual`]): each marker's
+    /// cut-off where its residual meets its noise line; `cutoff_hz` only for a marker the
+    /// analysis cannot score (too short).
+    Residual,
+    /// Residual analysis per marker, then one cut-off for the whole trial (the median of the
+    /// markers'), so the markers of a segment keep the same bandwidth.
+    ResidualTrial,
+}
+
+impl CutoffMethod {
+    /// The configuration's spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CutoffMethod::Fixed => "fixed",
+            CutoffMethod::Residual => "residual",
+            CutoffMethod::ResidualTrial => "residual_trial",
+        }
+    }
+
+    /// Whether this is the default choice (left out of the written configuration).
+    pub fn is_default(&self) -> bool {
+        *self == CutoffMethod::default()
+    }
+}
+
 /// `activation.curve_set`: the normalised Hill curves of the activation stage.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -197,6 +229,9 @@ mod tests {
         }
         for e in [EventDetection::Hybrid, EventDetection::Zeni, EventDetection::Velocity] {
             assert_eq!(name(e), e.as_str());
+        }
+        for c in [CutoffMethod::Fixed, CutoffMethod::Residual, CutoffMethod::ResidualTrial] {
+            assert_eq!(name(c), c.as_str());
         }
         assert_eq!(name(CurveSet::Delp1990), "delp1990");
         let e = "muscle".parse::<StageName>().unwrap_err().to_string();
