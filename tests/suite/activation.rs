@@ -93,7 +93,7 @@ fn rajagopal_derived(
     use biomcap::import::{ImportOptions, import_path, import_paths};
     use biomcap::mcap_io::channels::RawChannels;
     use biomcap::pipeline::{Config, Derived, Stage};
-    use biomcap::stages::kinematics::{condition_markers, joint_angles};
+    use biomcap::stages::kinematics::{condition_markers_by, joint_angles};
     use biomcap::units::{Hz, Seconds};
     use std::collections::BTreeMap;
 
@@ -122,7 +122,10 @@ fn rajagopal_derived(
     let model = builtin("rajagopal").unwrap().unwrap();
     let none = BTreeMap::new();
     let cal = calibrate(&model, stat.markers().unwrap(), &walk.meta.subject, &none).unwrap();
-    let (filtered, _) = condition_markers(walk.markers().unwrap(), Seconds(0.1), Hz(6.0)).unwrap();
+    // The default marker filter (`[kinematics]` cutoff_hz, cutoff_method), as `process` uses it.
+    let k = Config::default().kinematics;
+    let (filtered, _) =
+        condition_markers_by(walk.markers().unwrap(), Seconds(0.1), Hz(k.cutoff_hz), k.cutoff_method).unwrap();
     let body = compute(&model, &filtered, &walk.meta.subject, &none, Some(&cal)).unwrap();
     let mut derived = Derived {
         joint_angles: Some(joint_angles(&body.segments)),
