@@ -6,9 +6,12 @@
 //! low-passed at `fc`, `R(fc) = √(Σ|x − x̂_fc|² / N)` over the samples that are valid in both.
 //! Above the signal's band the residual falls on a straight line whose intercept at `fc = 0`
 //! estimates the noise RMS; the cut-off is where the residual curve meets that horizontal line
-//! (interpolated linearly between the two grid points that bracket it). A signal already smoothed
-//! before it reached us (Nexus stores trajectories filtered by its own pipeline) has a noise line
-//! near zero and gets a high cut-off, so it is not smoothed twice; a noisy signal gets a low one.
+//! (interpolated linearly between the two grid points that bracket it). A noisy signal (the
+//! Rajagopal walk's trajectories: a straight tail) gets its cut-off from its noise. A signal
+//! already smoothed before it reached us (Nexus stores trajectories filtered by its own
+//! pipeline) has no white-noise tail: the fitted line is the chord of a falling, convex tail and
+//! the cut-off lands just below the fitted half of the grid (8.5–9.7 Hz on the Plug-in Gait
+//! walks of shared/data); only a tail at exactly zero gives the grid's top.
 //!
 //! Deterministic and cheap: one filter run per grid point ([`ResidualGrid`], 1 Hz steps up to
 //! 20 Hz or a quarter of the rate), a least-squares line through the upper half of the grid, no

@@ -64,6 +64,7 @@ pub fn condition_markers_by(
     let mut chosen: Vec<Option<f64>> = Vec::with_capacity(n);
     let grid = ResidualGrid::for_rate(rate);
     let (mut at_top, mut fallback) = (0usize, 0usize);
+    let mut noise: Vec<f64> = Vec::new();
     for p in 0..n {
         values.clear();
         valid.clear();
@@ -87,6 +88,7 @@ pub fn condition_markers_by(
                 match r {
                     Some(r) => {
                         at_top += usize::from(r.at_grid_top);
+                        noise.push(r.noise_rms);
                         Some(r.cutoff.0)
                     }
                     None => {
@@ -122,9 +124,11 @@ pub fn condition_markers_by(
             sorted.sort_by(f64::total_cmp);
             let range = match (sorted.first(), sorted.last(), trial) {
                 (Some(lo), Some(hi), Some(mid)) => format!(
-                    "{lo:.2}–{hi:.2} Hz over {} markers, median {mid:.2} Hz ({at_top} at the grid top {} Hz)",
+                    "{lo:.2}–{hi:.2} Hz over {} markers, median {mid:.2} Hz ({at_top} at the grid top {} Hz), median noise line {:.2e} {}",
                     sorted.len(),
-                    grid.max.0
+                    grid.max.0,
+                    crate::signal::finite_median(noise.clone()).unwrap_or(f64::NAN),
+                    m.unit
                 ),
                 _ => "no marker long enough to analyse".to_string(),
             };

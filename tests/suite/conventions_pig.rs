@@ -175,7 +175,9 @@ fn pig_convention_matches_vicon_plug_in_gait() {
     // |mean offset| ≤ 0.15 N·m/kg, the hip included. With our default 6 Hz low-pass the knee and
     // ankle still do; the hip reads r 0.887–0.911 on PiG_Motion-FlatFoot-Full (right) and -Hole
     // (left), whose heel strikes are the sharpest: that is the price of the smoothing, held to
-    // its measured level.
+    // its measured level. Residual analysis (`kinematics.cutoff_method = "residual"`) lifts the
+    // hip to r ≥ 0.963 on every file but is not the default: it lowers the kinematic GRF
+    // estimate's accuracy (every candidate filter: `conventions_pig_filter::`).
     let outside = |rows: &[Row], hip_r_min: f64| -> Vec<String> {
         rows.iter()
             .filter(|a| {

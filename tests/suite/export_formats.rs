@@ -513,3 +513,44 @@ fn readme_python_recipe_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "315");
 }
+
+/// The README's OpenSim recipe, run as written (the command taken from the README's text) on a
+/// processed walk named as in the recipe: every file the paragraph names is written, and the
+/// motion files load back through our importer.
+#[test]
+fn readme_opensim_recipe_runs() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let section = readme.split("### Export: OpenSim and Python").nth(1).expect("README section");
+    let paragraph = section.split("\n\n").nth(1).expect("the OpenSim paragraph");
+    let quoted: Vec<&str> = paragraph.split('`').skip(1).step_by(2).collect();
+    let command = quoted.iter().find(|q| q.starts_with("biomcap export")).expect("the export command");
+    let args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    assert!(args.windows(2).any(|w| w == ["--format", "opensim"]), "{command}");
+    let input = args.iter().find(|a| a.ends_with(".derived.mcap")).expect("the recipe's input file");
+    let out_dir = args.windows(2).find(|w| w[0] == "-o").map(|w| w[1]).expect("the recipe's -o");
+    let named: Vec<&str> = quoted
+        .iter()
+        .copied()
+        .filter(|q| q.starts_with("walk") && [".trc", ".mot", ".xml", ".sto"].iter().any(|e| q.ends_with(e)))
+        .collect();
+    assert!(named.len() >= 5, "files the recipe names: {named:?}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_logs/PiG_Motion-FlatFoot-Full.c3d");
+    run(bin()
+        .arg("process")
+        .arg(&sample)
+        .arg("-o")
+        .arg(dir.path().join(input))
+        .args(["--stages", "kinematics,kinetics"]));
+    run(bin().current_dir(dir.path()).args(&args));
+    for f in &named {
+        let path = dir.path().join(out_dir).join(f);
+        assert!(path.is_file(), "{command}: no {f}");
+        if !f.ends_with(".xml") {
+            let s = import_path(&path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{f}: {e}"));
+            assert!(s.markers().is_some() || !s.analogs.is_empty() || !s.force_plates.is_empty(), "{f}: empty");
+        }
+    }
+    println!("README recipe `{command}` wrote {named:?}");
+}

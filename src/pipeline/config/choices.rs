@@ -81,7 +81,10 @@ pub enum CutoffMethod {
     Fixed,
     /// Winter's residual analysis per marker ([`crate::signal::residual`]): each marker's
     /// cut-off where its residual meets its noise line; `cutoff_hz` only for a marker the
-    /// analysis cannot score (too short).
+    /// analysis cannot score (too short). On the Plug-in Gait walks of shared/data (median
+    /// cut-offs 8.5–9.6 Hz) it lifts the lowest sagittal moment r against Vicon's from 0.887 to
+    /// 0.963, but it lowers the kinematic GRF estimate's accuracy (pivot, issue 16's set: AP r
+    /// 0.934 → 0.921, V RMS 6.8 → 7.1 %BW), so it is not the default.
     Residual,
     /// Residual analysis per marker, then one cut-off for the whole trial (the median of the
     /// markers'), so the markers of a segment keep the same bandwidth.
