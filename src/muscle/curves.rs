@@ -15,6 +15,16 @@
 //!   Its maximum is 0.9933 at l̃ = 1.045 (the table's; f̃_l(1) = 0.991).
 //! - passive force–length: 0 up to l̃ = 1, 2.0 from l̃ = 1.6 on (OpenSim default, not the +0.15
 //!   shifted SIMM `.msl` variant).
+//! - passive force–length of the model a muscle's parameters come from ([`PassiveCurve`]): the
+//!   Delp 1990 points for the muscle table (Delp-lineage l0 and ls), OpenSim's Millard 2012
+//!   fibre force–length curve with the Rajagopal 2016 model's own setting (strain 0.7 at F0,
+//!   PARAMETERS.md §4c; sampled from OpenSim 4.6 by `scripts/millard-curves.py`, PCHIP through
+//!   the points, linear with the curve's slope 2/0.7 beyond 1.7 l0) for its heads, and the
+//!   Thelen 2003 exponential with arm26's ε0M = 0.6, k_PE = 4 (PARAMETERS.md §4b) for the arm26
+//!   heads. Each model's l0 and ls were set with its own curve: the Delp curve on Rajagopal's
+//!   fibres gives about twice Millard's passive force (0.26 against 0.13 F0 at 1.3 l0), which
+//!   exceeds the tendon force on most stance frames of the triceps surae and clamps their
+//!   activation to 0 (issue 14).
 //! - force–velocity: for shortening the exact Hill hyperbola the table samples,
 //!   g = (1 + v̄)/(1 − 4 v̄), v̄ = v/v_max ∈ [−1, −0.05] (0 below −1); from −0.05 on, PCHIP
 //!   through the table's points (1 at v̄ = 0, the eccentric points up to 1.7745 at v̄ = 1,
@@ -44,6 +54,62 @@ const ACTIVE_Y: [f64; 21] = [
 ];
 const PASSIVE_X: [f64; 13] = [-5.0, 0.998, 0.999, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.601, 1.602, 5.0];
 const PASSIVE_Y: [f64; 13] = [0.0, 0.0, 0.0, 0.0, 0.035, 0.12, 0.26, 0.55, 1.17, 2.0, 2.0, 2.0, 2.0];
+/// OpenSim 4.6 `FiberForceLengthCurve(0, 0.7)` with its default stiffnesses (0.2 at low force,
+/// 2/0.7 at F0) and curviness 0.75, the Rajagopal 2016 model's setting for all its muscles
+/// (`scripts/millard-curves.py` prints these).
+const MILLARD_PASSIVE_X: [f64; 29] = [
+    1.000, 1.025, 1.050, 1.075, 1.100, 1.125, 1.150, 1.175, 1.200, 1.225, 1.250, 1.275, 1.300, 1.325, 1.350, 1.375,
+    1.400, 1.425, 1.450, 1.475, 1.500, 1.525, 1.550, 1.575, 1.600, 1.625, 1.650, 1.675, 1.700,
+];
+const MILLARD_PASSIVE_Y: [f64; 29] = [
+    0.000000000,
+    0.001595291,
+    0.006505493,
+    0.011614866,
+    0.017044835,
+    0.023100684,
+    0.030194145,
+    0.038851247,
+    0.049692030,
+    0.063365686,
+    0.080443675,
+    0.101310156,
+    0.126111183,
+    0.154795200,
+    0.187218316,
+    0.223257614,
+    0.262889777,
+    0.306217677,
+    0.353439619,
+    0.404760507,
+    0.460261505,
+    0.519779866,
+    0.582870054,
+    0.648876233,
+    0.717069527,
+    0.786772142,
+    0.857425125,
+    0.928603253,
+    1.000000000,
+];
+/// Slope of the Millard passive curve at and beyond 1.7 l0 (F0 per l0): 1 / 0.7 × 2.
+const MILLARD_PASSIVE_SLOPE: f64 = 2.0 / 0.7;
+/// arm26's Thelen 2003 passive parameters: strain at F0 (FmaxMuscleStrain) and shape (KshapePassive).
+const THELEN_ARM26_STRAIN: f64 = 0.6;
+const THELEN_ARM26_SHAPE: f64 = 4.0;
+
+/// The passive fibre force–length curve a muscle's l0 and ls were set with (see the module notes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PassiveCurve {
+    /// Delp 1990 / SIMM default points (PARAMETERS.md §4a): the muscle table's muscles.
+    #[default]
+    Delp1990,
+    /// OpenSim's Millard 2012 curve, strain 0.7 at F0 (PARAMETERS.md §4c): Rajagopal 2016.
+    Millard2012,
+    /// Thelen 2003 exponential, ε0M 0.6, k_PE 4 (PARAMETERS.md §4b): arm26.
+    Thelen2003Arm26,
+}
+
 /// Where the analytic concentric hyperbola hands over to the spline (v̄).
 const FV_JOIN: f64 = -0.05;
 /// Spline branch v̄ = −0.05, 0, 0.05, …, 1.0: the table's last concentric point, then the
@@ -59,6 +125,7 @@ pub struct DelpCurves {
     tendon_toe: Pchip,
     active: Pchip,
     passive: Pchip,
+    millard_passive: Pchip,
     eccentric: Pchip,
 }
 
@@ -70,6 +137,7 @@ static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
         tendon_toe: Pchip::new(&TENDON_X, &TENDON_Y, None, Some(TENDON_LINEAR_SLOPE)),
         active: Pchip::new(&ACTIVE_X, &ACTIVE_Y, None, None),
         passive: Pchip::new(&PASSIVE_X, &PASSIVE_Y, None, None),
+        millard_passive: Pchip::new(&MILLARD_PASSIVE_X, &MILLARD_PASSIVE_Y, Some(0.0), Some(MILLARD_PASSIVE_SLOPE)),
         // Joined to the hyperbola with its slope 5/(1 − 4v̄)² at the join: C¹ there and through
         // the isometric point.
         eccentric: Pchip::new(&ecc_x, &ecc_y, Some(5.0 / (1.0 - 4.0 * FV_JOIN).powi(2)), None),
@@ -119,6 +187,34 @@ impl DelpCurves {
     /// f̃_pe(l̃): passive force / F0.
     pub fn passive_force_length(&self, l: f64) -> f64 {
         self.passive.eval(l)
+    }
+
+    /// f̃_pe(l̃) of `curve`: passive force / F0 (0 up to l̃ = 1 for every curve).
+    pub fn passive(&self, curve: PassiveCurve, l: f64) -> f64 {
+        match curve {
+            PassiveCurve::Delp1990 => self.passive.eval(l),
+            PassiveCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_passive.last();
+                if l.is_nan() {
+                    f64::NAN
+                } else if l <= 1.0 {
+                    0.0
+                } else if l >= x_end {
+                    y_end + MILLARD_PASSIVE_SLOPE * (l - x_end)
+                } else {
+                    self.millard_passive.eval(l)
+                }
+            }
+            PassiveCurve::Thelen2003Arm26 => {
+                if l.is_nan() {
+                    f64::NAN
+                } else if l <= 1.0 {
+                    0.0
+                } else {
+                    (THELEN_ARM26_SHAPE * (l - 1.0) / THELEN_ARM26_STRAIN).exp_m1() / THELEN_ARM26_SHAPE.exp_m1()
+                }
+            }
+        }
     }
 
     /// g(v̄), v̄ = v/v_max (negative shortening): force–velocity factor, 1 when isometric.
@@ -195,6 +291,17 @@ mod tests {
         for (x, y) in [(-0.95, 0.010417), (-0.5, 0.166667), (-0.05, 0.791667)] {
             assert!((c.force_velocity(x) - y).abs() < 1e-6, "{x}");
         }
+        // The Millard curve passes through OpenSim's samples, continues with its slope, and
+        // gives about half the Delp curve's force at 1.3 l0; arm26's Thelen curve is 1 at 1.6.
+        for (x, y) in MILLARD_PASSIVE_X.iter().zip(MILLARD_PASSIVE_Y) {
+            assert!((c.passive(PassiveCurve::Millard2012, *x) - y).abs() < 1e-12, "millard at {x}");
+        }
+        assert!((c.passive(PassiveCurve::Millard2012, 1.8) - 1.0 - 0.1 * MILLARD_PASSIVE_SLOPE).abs() < 1e-12);
+        assert_eq!(c.passive(PassiveCurve::Millard2012, 0.8), 0.0);
+        assert!((c.passive(PassiveCurve::Millard2012, 1.3) - 0.126111183).abs() < 1e-9);
+        assert!((c.passive(PassiveCurve::Delp1990, 1.3) - 0.26).abs() < 1e-12);
+        assert!((c.passive(PassiveCurve::Thelen2003Arm26, 1.6) - 1.0).abs() < 1e-12);
+        assert_eq!(c.passive(PassiveCurve::Thelen2003Arm26, 0.9), 0.0);
         // The linear tendon region reaches the table's (9.2, 345).
         assert!((c.tendon_force(9.2) - 345.0).abs() < 1e-9);
     }

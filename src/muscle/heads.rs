@@ -34,6 +34,7 @@
 //! similarity: force ∝ cross-section), which brings the adult models' F_max down for the 20–50 kg
 //! children of biomechZoo.
 
+use crate::muscle::curves::PassiveCurve;
 use crate::muscle::geometry::{Evaluation, GeometryError, GeometryTable, ModelMuscle};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::params::Joint;
@@ -45,6 +46,18 @@ use crate::units::Hz;
 pub enum TableKind {
     Rajagopal2016,
     Arm26,
+}
+
+impl TableKind {
+    /// The passive force–length curve the model's l0 and ls were set with: Rajagopal 2016's
+    /// Millard 2012 muscles (strain 0.7 at F0, every muscle of the model), arm26's Thelen 2003
+    /// muscles (ε0M 0.6, k_PE 4).
+    pub fn passive_curve(self) -> PassiveCurve {
+        match self {
+            TableKind::Rajagopal2016 => PassiveCurve::Millard2012,
+            TableKind::Arm26 => PassiveCurve::Thelen2003Arm26,
+        }
+    }
 }
 
 /// The model muscles of one of our muscles, `None` for those without one (Da, Dp, E5).
@@ -109,6 +122,8 @@ pub struct ScaledHead {
     pub force_scale: f64,
     /// The table it came from (for messages).
     pub table_file: String,
+    /// The model's passive force–length curve ([`TableKind::passive_curve`]).
+    pub passive: PassiveCurve,
 }
 
 impl ScaledHead {
@@ -176,6 +191,7 @@ impl HeadInput {
             tendon_slack_length: m.tendon_slack_length * self.head.length_scale,
             pennation: m.pennation,
             max_velocity_factor,
+            passive: self.head.passive,
         }
     }
 }

@@ -22,7 +22,7 @@
 //! between the output samples). The inverse differentiates sampled lengths instead, so the test
 //! that one recovers the other exercises both discretisations.
 
-use crate::muscle::curves::{DelpCurves, bisect};
+use crate::muscle::curves::{DelpCurves, PassiveCurve, bisect};
 use crate::signal::FilterError;
 use crate::units::Hz;
 
@@ -39,6 +39,9 @@ pub struct HillParams {
     pub pennation: f64,
     /// Maximum shortening velocity in optimal fibre lengths per second (10, METHODS.md §5).
     pub max_velocity_factor: f64,
+    /// The passive force–length curve the model behind l0 and ls uses (Delp 1990 for the muscle
+    /// table, Millard 2012 for Rajagopal 2016's heads, [`PassiveCurve`]).
+    pub passive: PassiveCurve,
 }
 
 impl HillParams {
@@ -141,7 +144,7 @@ pub fn activation_sample(p: &HillParams, tendon_force: f64, state: FibreState, f
     }
     let c = DelpCurves::get();
     let l = state.length / p.optimal_fibre_length;
-    let f_pe = p.max_force * c.passive_force_length(l);
+    let f_pe = p.max_force * c.passive(p.passive, l);
     let f_ce = tendon_force / state.cos_pennation - f_pe;
     let capacity = p.max_force * c.active_force_length(l) * c.force_velocity(fibre_velocity / p.max_velocity());
     if capacity <= 1e-12 * p.max_force {
@@ -247,7 +250,7 @@ fn fibre_velocity(p: &HillParams, c: &DelpCurves, a: f64, l_mt: f64, fibre_lengt
     let l_t = l_mt - fibre_length * cos;
     let f_t = p.max_force * c.tendon_force(l_t / p.tendon_slack_length - 1.0);
     let l = fibre_length / p.optimal_fibre_length;
-    let f_ce = f_t / cos - p.max_force * c.passive_force_length(l);
+    let f_ce = f_t / cos - p.max_force * c.passive(p.passive, l);
     let available = a * p.max_force * c.active_force_length(l);
     if available <= 0.0 {
         return None;
@@ -284,7 +287,7 @@ pub fn simulate(
         let Some(cos) = p.cos_pennation(l) else { return f64::NAN };
         let f_t = p.max_force * c.tendon_force((l0_mt - l * cos) / p.tendon_slack_length - 1.0);
         let ln = l / p.optimal_fibre_length;
-        p.max_force * (a0 * c.active_force_length(ln) + c.passive_force_length(ln)) * cos - f_t
+        p.max_force * (a0 * c.active_force_length(ln) + c.passive(p.passive, ln)) * cos - f_t
     };
     let (lo, hi) = (p.thickness() * 1.0001 + 1e-9, l0_mt.hypot(p.thickness()));
     if !(residual(lo) < 0.0 && residual(hi) > 0.0) {
@@ -339,6 +342,7 @@ mod tests {
             tendon_slack_length: 0.136,
             pennation: 3f64.to_radians(),
             max_velocity_factor: 10.0,
+            passive: PassiveCurve::Delp1990,
         }
     }
 
@@ -349,6 +353,7 @@ mod tests {
             tendon_slack_length: 0.268,
             pennation: 25f64.to_radians(),
             max_velocity_factor: 10.0,
+            passive: PassiveCurve::Delp1990,
         }
     }
 
@@ -362,7 +367,7 @@ mod tests {
         let cos = p.cos_pennation(l_m).unwrap();
         let l = l_m / p.optimal_fibre_length;
         let f_ce = a * p.max_force * c.active_force_length(l) * c.force_velocity(v / p.max_velocity());
-        let f_t = (f_ce + p.max_force * c.passive_force_length(l)) * cos;
+        let f_t = (f_ce + p.max_force * c.passive(p.passive, l)) * cos;
         let l_t = p.tendon_slack_length * (1.0 + c.tendon_strain(f_t / p.max_force));
         let l_mt = l_t + l_m * cos;
         let s = fibre_state(&p, f_t, l_mt).unwrap();

@@ -163,6 +163,7 @@ mod tests {
             length_scale: scale,
             force_scale: 1.0,
             table_file: table.file.clone(),
+            passive: crate::muscle::curves::PassiveCurve::Millard2012,
         }
     }
 

@@ -19,6 +19,7 @@ use std::collections::BTreeSet;
 
 use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
+use crate::muscle::curves::PassiveCurve;
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
 use crate::muscle::geometry::GeometryTable;
 use crate::muscle::heads::{HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation};
@@ -69,6 +70,7 @@ pub fn mechanics(p: &MuscleParams, config: &ActivationConfig) -> MuscleMechanics
         tendon_slack_length: p.tendon_slack_length.0,
         pennation: p.pennation_rad,
         max_velocity_factor: config.max_velocity_factor,
+        passive: PassiveCurve::Delp1990,
     };
     let arms = p.moment_arms.iter().map(|m| MomentArmCurve::constant(m.joint, m.arm.0)).collect();
     MuscleMechanics { hill, path: MusculotendonPath::from_neutral(hill.neutral_length(), arms) }
@@ -319,7 +321,13 @@ impl ModelGeometry {
                 .map(|h| {
                     let muscle = table.muscle(h).map_err(|e| failed(e.to_string()))?.clone();
                     let (length_scale, _) = length_scale(&muscle, &ratio);
-                    Ok(ScaledHead { muscle, length_scale, force_scale: force, table_file: table.file.clone() })
+                    Ok(ScaledHead {
+                        muscle,
+                        length_scale,
+                        force_scale: force,
+                        table_file: table.file.clone(),
+                        passive: kind.passive_curve(),
+                    })
                 })
                 .collect(),
         )

@@ -194,6 +194,7 @@ fn rajagopal_walk_fibre_lengths_with_opensim_forces() {
             tendon_slack_length: m.tendon_slack_length,
             pennation: m.pennation,
             max_velocity_factor: 10.0,
+            passive: biomcap::muscle::curves::PassiveCurve::Millard2012,
         };
         let mut range = (f64::INFINITY, f64::NEG_INFINITY);
         for (t, f) in so_time.iter().zip(&force) {

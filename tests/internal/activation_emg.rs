@@ -1,0 +1,327 @@
+//! Issue 14's diagnosis: why the activations do not follow the EMG on the Schreiber–Moissenet
+//! and biomechZoo walks. Each walk is processed as `biomcap process` does it (the static trial
+//! where the session has one), then, per connected EMG channel and sharing model:
+//! - activation r at lag 0 and at the best EMG lead (0–100 ms) with the lead,
+//! - force r at lag 0 and at its best lead (is the fault in the Hill inverse or upstream?),
+//! - the share of the compared frames where the activation sits clamped at 0 or at 1,
+//! - the fibre length range of each head over the loaded frames (l_M / l0).
+//!
+//! The timing checks (one time base for analog and point channels, a zero-lag envelope) are in
+//! `emg_sync`; here the frames compared and the muscle model's inputs are examined.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use super::common;
+
+use biomcap::emg::channel_map::ChannelMap;
+use biomcap::import::{ImportOptions, import_path};
+use biomcap::muscle::coordinates::{model_coordinates, sided};
+use biomcap::muscle::heads::{HeadInput, lumped_activation};
+use biomcap::muscle::hill::InverseOptions;
+use biomcap::pipeline::{Config, Derived};
+use biomcap::stages::activation::{ModelGeometry, ankle_neutrals};
+use biomcap::units::Hz;
+use biomcap::validate::emg::{EmgValidation, Quantity, signals_of, validate};
+
+/// The 8 other-lab walks: (trial, static trial or none).
+const WALKS: [(&str, Option<&str>); 8] = [
+    (
+        "gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d",
+        Some("gait/schreiber-moissenet-2019/2014001/2014001_ST.c3d"),
+    ),
+    (
+        "gait/schreiber-moissenet-2019/2014001/2014001_C5_01.c3d",
+        Some("gait/schreiber-moissenet-2019/2014001/2014001_ST.c3d"),
+    ),
+    (
+        "gait/schreiber-moissenet-2019/2014004/2014004_C4_02.c3d",
+        Some("gait/schreiber-moissenet-2019/2014004/2014004_ST.c3d"),
+    ),
+    (
+        "gait/schreiber-moissenet-2019/2014004/2014004_C5_01.c3d",
+        Some("gait/schreiber-moissenet-2019/2014004/2014004_ST.c3d"),
+    ),
+    ("gait/biomechzoo/HC002D/Straight/HC002D06.c3d", None),
+    ("gait/biomechzoo/HC030A/Straight/HC030A05.c3d", None),
+    ("gait/biomechzoo/HC032A/Straight/HC032A03.c3d", None),
+    ("gait/biomechzoo/HC036A/Straight/HC036A10.c3d", None),
+];
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Processes one walk as `process` does (default stages, the static trial configured).
+pub(super) fn processed(trial: &str, static_trial: Option<&str>) -> (biomcap::session::Session, Derived, Vec<String>) {
+    let mut session = import_path(&common::data(trial), &ImportOptions::default()).unwrap();
+    let mut config = Config::default();
+    if let Some(st) = static_trial {
+        config.kinematics.static_trial = common::data(st).to_string_lossy().into_owned();
+    }
+    let run = biomcap::process::run_stages_on(&mut session, &config, &biomcap::stages::registry()).unwrap();
+    let mut messages = run.warnings.clone();
+    messages.extend(run.notes.iter().cloned());
+    (session, run.derived, messages)
+}
+
+/// The inverse of one muscle of `model` recomputed, per frame of its set: the stage's
+/// activation, and the same with one step left out (isometric: g(v) = 1; no passive force;
+/// rigid tendon), to see which step moves the activation away from the force.
+#[derive(Default)]
+struct Variants {
+    start: f64,
+    rate: f64,
+    full: Vec<f64>,
+    isometric: Vec<f64>,
+    no_passive: Vec<f64>,
+    rigid: Vec<f64>,
+}
+
+fn variants(session: &biomcap::session::Session, d: &Derived, model: &str, key: &str) -> Variants {
+    use biomcap::muscle::curves::DelpCurves;
+    use biomcap::muscle::hill::{FibreState, HillParams, activation_sample, fibre_state};
+    let forces = d.muscle_forces.as_ref().unwrap();
+    let Some(set) = forces.sets.iter().find(|s| s.model.as_str() == model) else { return Variants::default() };
+    let Some(trace) = set.traces.iter().find(|t| t.muscle.key() == key) else { return Variants::default() };
+    let geometry = ModelGeometry::new(d.segments.as_deref(), session.meta.subject.body_mass).unwrap();
+    let Some(heads) = geometry.heads(&trace.muscle.name, trace.muscle.side) else { return Variants::default() };
+    let heads = heads.unwrap();
+    let (neutral, _) = ankle_neutrals(d.segments.as_deref(), session);
+    let mc = model_coordinates(
+        d.segments.as_deref().unwrap_or_default(),
+        d.filtered_markers.as_ref(),
+        d.joint_angles.as_ref().unwrap(),
+        neutral,
+    );
+    let n = trace.values.len();
+    let total: f64 = heads.iter().map(|h| h.f_max()).sum();
+    let mut out = Variants {
+        start: set.time.start.0,
+        rate: set.time.rate.0,
+        full: vec![0.0; n],
+        isometric: vec![0.0; n],
+        no_passive: vec![0.0; n],
+        rigid: vec![0.0; n],
+    };
+    for head in &heads {
+        let mut coordinates = Vec::new();
+        for c in &head.muscle.coordinates {
+            let Some(values) = mc.on(&sided(c, trace.muscle.side), set.time).unwrap() else {
+                return Variants::default();
+            };
+            coordinates.push(values);
+        }
+        let input = HeadInput { head: head.clone(), coordinates };
+        let share = head.f_max() / total;
+        let p = input.hill(10.0);
+        let mut l_mt = input.musculotendon_length();
+        l_mt.resize(n, f64::NAN);
+        let f: Vec<f64> = trace.values.iter().map(|v| v * share).collect();
+        let states: Vec<Option<FibreState>> = (0..n).map(|i| fibre_state(&p, f[i], l_mt[i])).collect();
+        let lm: Vec<f64> = states.iter().map(|s| s.map_or(f64::NAN, |s| s.length)).collect();
+        let v = biomcap::muscle::musculotendon::fibre_velocity(&lm, set.time.rate, Some(Hz(6.0))).unwrap();
+        let rigid_states: Vec<Option<FibreState>> = (0..n)
+            .map(|i| {
+                let (length, cos_pennation) = p.fibre_from_projection(l_mt[i] - p.tendon_slack_length)?;
+                f[i].is_finite().then_some(FibreState { length, cos_pennation })
+            })
+            .collect();
+        let lr: Vec<f64> = rigid_states.iter().map(|s| s.map_or(f64::NAN, |s| s.length)).collect();
+        let vr = biomcap::muscle::musculotendon::fibre_velocity(&lr, set.time.rate, Some(Hz(6.0))).unwrap();
+        let zero_passive = |p: &HillParams, f: f64, s: FibreState, v: f64| {
+            let c = DelpCurves::get();
+            let l = s.length / p.optimal_fibre_length;
+            let cap = p.max_force * c.active_force_length(l) * c.force_velocity(v / p.max_velocity());
+            (f / s.cos_pennation / cap).clamp(0.0, 1.0)
+        };
+        for i in 0..n {
+            let Some(s) = states[i] else {
+                for x in [&mut out.full, &mut out.isometric, &mut out.no_passive] {
+                    x[i] = f64::NAN;
+                }
+                if rigid_states[i].is_none() {
+                    out.rigid[i] = f64::NAN;
+                }
+                continue;
+            };
+            out.full[i] += share * activation_sample(&p, f[i], s, v[i]).value();
+            out.isometric[i] += share * activation_sample(&p, f[i], s, 0.0).value();
+            out.no_passive[i] += share * zero_passive(&p, f[i], s, v[i]);
+            out.rigid[i] += rigid_states[i].map_or(f64::NAN, |r| share * activation_sample(&p, f[i], r, vr[i]).value());
+        }
+    }
+    out
+}
+
+/// r of `values` (per frame from `v.start` at `v.rate`) with the envelope of `series` (t, a, e).
+fn r_with(v: &Variants, values: &[f64], series: &[(f64, f64, f64)]) -> f64 {
+    let (mut a, mut e) = (Vec::new(), Vec::new());
+    for (t, _, env) in series {
+        let k = ((t - v.start) * v.rate).round();
+        if k >= 0.0 && (k as usize) < values.len() {
+            a.push(values[k as usize]);
+            e.push(*env);
+        }
+    }
+    pearson(&a, &e)
+}
+
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let pairs: Vec<(f64, f64)> =
+        a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+    let n = pairs.len() as f64;
+    if n < 10.0 {
+        return f64::NAN;
+    }
+    let (ma, mb) = (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in pairs {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+/// Per head of `muscle` (e.g. `right/lower_leg/SOL`): (head, min, max of l_M/l0 over the frames
+/// with a force, frames out of the fitted range or without a fibre).
+fn fibre_ranges(session: &biomcap::session::Session, d: &Derived, key: &str) -> Vec<(String, f64, f64, usize)> {
+    let forces = d.muscle_forces.as_ref().unwrap();
+    let Some(set) = forces.sets.first() else { return Vec::new() };
+    let Some(trace) = set.traces.iter().find(|t| t.muscle.key() == key) else { return Vec::new() };
+    let geometry = ModelGeometry::new(d.segments.as_deref(), session.meta.subject.body_mass).unwrap();
+    let Some(heads) = geometry.heads(&trace.muscle.name, trace.muscle.side) else { return Vec::new() };
+    let heads = heads.unwrap();
+    let (neutral, _) = ankle_neutrals(d.segments.as_deref(), session);
+    let mc = model_coordinates(
+        d.segments.as_deref().unwrap_or_default(),
+        d.filtered_markers.as_ref(),
+        d.joint_angles.as_ref().unwrap(),
+        neutral,
+    );
+    let mut inputs = Vec::new();
+    for head in &heads {
+        let mut coordinates = Vec::new();
+        for c in &head.muscle.coordinates {
+            let Some(values) = mc.on(&sided(c, trace.muscle.side), set.time).unwrap() else { return Vec::new() };
+            coordinates.push(values);
+        }
+        inputs.push(HeadInput { head: head.clone(), coordinates });
+    }
+    let inv = lumped_activation(
+        &inputs,
+        &trace.values,
+        set.time.rate,
+        InverseOptions { velocity_cutoff: Some(Hz(6.0)) },
+        10.0,
+    )
+    .unwrap();
+    heads
+        .iter()
+        .zip(&inv.normalised_fibre_length)
+        .map(|(h, l)| {
+            let loaded: Vec<f64> =
+                l.iter().zip(&trace.values).filter(|(_, f)| f.is_finite()).map(|(l, _)| *l).collect();
+            let lost = loaded.iter().filter(|l| !l.is_finite()).count();
+            let fin = loaded.iter().filter(|l| l.is_finite());
+            let lo = fin.clone().copied().fold(f64::INFINITY, f64::min);
+            let hi = fin.copied().fold(f64::NEG_INFINITY, f64::max);
+            (h.muscle.name.clone(), lo, hi, lost)
+        })
+        .collect()
+}
+
+/// One printed row per connected channel and model; returns (model, activation r, force r).
+fn table(name: &str, session: &biomcap::session::Session, d: &Derived, v: &EmgValidation) -> Vec<(String, f64, f64)> {
+    let mut out = Vec::new();
+    println!(
+        "{name}: {:<26} {:<22} {:>5} | activation r0 / best (lead) | force r0 / best (lead) | at 0 / at 1 | r0 recomputed: full, isometric, no passive, rigid tendon | l_M/l0 per head",
+        "channel", "model", "n"
+    );
+    for row in v.rows.iter().filter(|r| !r.flagged()) {
+        for act in row.cells_of(Quantity::Activation) {
+            let force = row.cells_of(Quantity::Force).find(|c| c.model == act.model);
+            let (fr, fb, fl) = force.map_or((f64::NAN, f64::NAN, f64::NAN), |f| (f.r, f.r_best, f.lead_s));
+            let n = act.series.len().max(1) as f64;
+            let zero = act.series.iter().filter(|s| s.1 == 0.0).count() as f64 / n;
+            let one = act.series.iter().filter(|s| s.1 == 1.0).count() as f64 / n;
+            let heads = fibre_ranges(session, d, &act.muscle_key)
+                .iter()
+                .map(|(h, lo, hi, lost)| {
+                    format!("{h} {lo:.2}-{hi:.2}{}", if *lost > 0 { format!(" ({lost} lost)") } else { String::new() })
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            let var = variants(session, d, &act.model, &act.muscle_key);
+            let rv = [&var.full, &var.isometric, &var.no_passive, &var.rigid]
+                .map(|x| format!("{:+.2}", r_with(&var, x, &act.series)))
+                .join(" ");
+            println!(
+                "{name}: {:<26} {:<22} {:>5} | {:+.2} / {:+.2} ({:>3.0} ms) | {:+.2} / {:+.2} ({:>3.0} ms) | {:>3.0} % / {:>3.0} % | {rv} | {heads}",
+                row.channel,
+                act.model,
+                act.samples,
+                act.r,
+                act.r_best,
+                act.lead_s * 1000.0,
+                fr,
+                fb,
+                fl * 1000.0,
+                zero * 100.0,
+                one * 100.0,
+            );
+            out.push((act.model.clone(), act.r, fr));
+        }
+    }
+    out
+}
+
+/// The per-channel diagnosis table of the 8 other-lab walks, and the per-session medians.
+#[test]
+fn other_lab_walks_activation_against_emg_per_channel() {
+    let mut pooled: Vec<(String, String, f64, f64)> = Vec::new();
+    for (trial, st) in WALKS {
+        let name = std::path::Path::new(trial).file_stem().unwrap().to_string_lossy().into_owned();
+        let (session, d, messages) = processed(trial, st);
+        for m in messages.iter().filter(|m| m.contains("ground reaction") || m.contains("frames with plane")) {
+            println!("{name}: {m}");
+        }
+        let v = validate(&signals_of(&d), &ChannelMap::builtin());
+        let rows = table(&name, &session, &d, &v);
+        let lab = if trial.contains("schreiber") { "schreiber" } else { "biomechzoo" };
+        for (model, a, f) in rows {
+            pooled.push((lab.into(), model, a, f));
+        }
+        for m in &v.models {
+            let act: Vec<f64> = v
+                .rows
+                .iter()
+                .filter(|r| !r.flagged())
+                .flat_map(|r| r.cells_of(Quantity::Activation))
+                .filter(|c| &c.model == m)
+                .map(|c| c.r)
+                .collect();
+            println!("{name}: {m}: median activation r {:.3} over {} channels", median(act.clone()), act.len());
+        }
+    }
+    for lab in ["schreiber", "biomechzoo"] {
+        for m in ["coordination_control", "static_optimisation"] {
+            let sel: Vec<&(String, String, f64, f64)> = pooled.iter().filter(|p| p.0 == lab && p.1 == m).collect();
+            println!(
+                "{lab}: {m}: pooled median activation r {:.3}, force r {:.3} ({} channels)",
+                median(sel.iter().map(|p| p.2).collect()),
+                median(sel.iter().map(|p| p.3).collect()),
+                sel.len()
+            );
+        }
+    }
+}
