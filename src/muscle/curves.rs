@@ -94,6 +94,34 @@ const MILLARD_PASSIVE_Y: [f64; 29] = [
 ];
 /// Slope of the Millard passive curve at and beyond 1.7 l0 (F0 per l0): 1 / 0.7 × 2.
 const MILLARD_PASSIVE_SLOPE: f64 = 2.0 / 0.7;
+/// OpenSim 4.6 `TendonForceLengthCurve` with its defaults (strain 0.049 at F0, stiffness 28.06
+/// F0 per unit strain there, toe end at 2/3 F0, curviness 0.5), as every Rajagopal 2016 muscle
+/// leaves it: tendon strain, F/F0 (`scripts/millard-curves.py` prints these).
+const MILLARD_TENDON_X: [f64; 17] = [
+    0.0000, 0.0025, 0.0050, 0.0075, 0.0100, 0.0125, 0.0150, 0.0175, 0.0200, 0.0225, 0.0250, 0.0275, 0.0300, 0.0325,
+    0.0350, 0.0375, 0.0400,
+];
+const MILLARD_TENDON_Y: [f64; 17] = [
+    0.000000000,
+    0.011590729,
+    0.037604494,
+    0.067084101,
+    0.099678270,
+    0.136211343,
+    0.174765522,
+    0.214987465,
+    0.260935983,
+    0.311954395,
+    0.365761518,
+    0.421491551,
+    0.479398712,
+    0.540859481,
+    0.607471507,
+    0.677295918,
+    0.747448980,
+];
+/// Slope of the Millard tendon curve's linear region (from the toe end, below strain 0.0375, on).
+const MILLARD_TENDON_SLOPE: f64 = 28.06122448979592;
 /// arm26's Thelen 2003 passive parameters: strain at F0 (FmaxMuscleStrain) and shape (KshapePassive).
 const THELEN_ARM26_STRAIN: f64 = 0.6;
 const THELEN_ARM26_SHAPE: f64 = 4.0;
@@ -108,6 +136,16 @@ pub enum PassiveCurve {
     Millard2012,
     /// Thelen 2003 exponential, ε0M 0.6, k_PE 4 (PARAMETERS.md §4b): arm26.
     Thelen2003Arm26,
+}
+
+/// The tendon force–strain curve a muscle's ls was set with: Delp 1990 (3.3 % strain at F0) for
+/// the muscle table and arm26 (its Thelen tendons also reach F0 at 3.3 %), OpenSim's Millard 2012
+/// default (4.9 %) for the Rajagopal 2016 heads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TendonCurve {
+    #[default]
+    Delp1990,
+    Millard2012,
 }
 
 /// Where the analytic concentric hyperbola hands over to the spline (v̄).
@@ -126,6 +164,7 @@ pub struct DelpCurves {
     active: Pchip,
     passive: Pchip,
     millard_passive: Pchip,
+    millard_tendon: Pchip,
     eccentric: Pchip,
 }
 
@@ -138,6 +177,7 @@ static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
         active: Pchip::new(&ACTIVE_X, &ACTIVE_Y, None, None),
         passive: Pchip::new(&PASSIVE_X, &PASSIVE_Y, None, None),
         millard_passive: Pchip::new(&MILLARD_PASSIVE_X, &MILLARD_PASSIVE_Y, Some(0.0), Some(MILLARD_PASSIVE_SLOPE)),
+        millard_tendon: Pchip::new(&MILLARD_TENDON_X, &MILLARD_TENDON_Y, Some(0.0), Some(MILLARD_TENDON_SLOPE)),
         // Joined to the hyperbola with its slope 5/(1 − 4v̄)² at the join: C¹ there and through
         // the isometric point.
         eccentric: Pchip::new(&ecc_x, &ecc_y, Some(5.0 / (1.0 - 4.0 * FV_JOIN).powi(2)), None),
@@ -176,6 +216,44 @@ impl DelpCurves {
             x_end + (force - y_end) / TENDON_LINEAR_SLOPE
         } else {
             self.tendon_toe.inverse_increasing(force)
+        }
+    }
+
+    /// f̃_T(ε) of `curve` (0 when slack).
+    pub fn tendon_force_of(&self, curve: TendonCurve, strain: f64) -> f64 {
+        match curve {
+            TendonCurve::Delp1990 => self.tendon_force(strain),
+            TendonCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_tendon.last();
+                if strain.is_nan() {
+                    f64::NAN
+                } else if strain <= 0.0 {
+                    0.0
+                } else if strain >= x_end {
+                    y_end + MILLARD_TENDON_SLOPE * (strain - x_end)
+                } else {
+                    self.millard_tendon.eval(strain)
+                }
+            }
+        }
+    }
+
+    /// ε = f̃_T⁻¹(f) of `curve` (0 for f ≤ 0).
+    pub fn tendon_strain_of(&self, curve: TendonCurve, force: f64) -> f64 {
+        match curve {
+            TendonCurve::Delp1990 => self.tendon_strain(force),
+            TendonCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_tendon.last();
+                if force.is_nan() {
+                    f64::NAN
+                } else if force <= 0.0 {
+                    0.0
+                } else if force >= y_end {
+                    x_end + (force - y_end) / MILLARD_TENDON_SLOPE
+                } else {
+                    self.millard_tendon.inverse_increasing(force)
+                }
+            }
         }
     }
 
@@ -302,6 +380,16 @@ mod tests {
         assert!((c.passive(PassiveCurve::Delp1990, 1.3) - 0.26).abs() < 1e-12);
         assert!((c.passive(PassiveCurve::Thelen2003Arm26, 1.6) - 1.0).abs() < 1e-12);
         assert_eq!(c.passive(PassiveCurve::Thelen2003Arm26, 0.9), 0.0);
+        // The Millard tendon passes through OpenSim's samples, reaches F0 at 4.9 % strain and
+        // inverts.
+        for (x, y) in MILLARD_TENDON_X.iter().zip(MILLARD_TENDON_Y) {
+            assert!((c.tendon_force_of(TendonCurve::Millard2012, *x) - y).abs() < 1e-12, "tendon at {x}");
+        }
+        assert!((c.tendon_force_of(TendonCurve::Millard2012, 0.049) - 1.0).abs() < 1e-3);
+        for f in [0.05, 0.3, 0.7, 1.2] {
+            let e = c.tendon_strain_of(TendonCurve::Millard2012, f);
+            assert!((c.tendon_force_of(TendonCurve::Millard2012, e) - f).abs() < 1e-9, "{f}");
+        }
         // The linear tendon region reaches the table's (9.2, 345).
         assert!((c.tendon_force(9.2) - 345.0).abs() < 1e-9);
     }

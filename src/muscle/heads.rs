@@ -34,7 +34,7 @@
 //! similarity: force ∝ cross-section), which brings the adult models' F_max down for the 20–50 kg
 //! children of biomechZoo.
 
-use crate::muscle::curves::PassiveCurve;
+use crate::muscle::curves::{PassiveCurve, TendonCurve};
 use crate::muscle::geometry::{Evaluation, GeometryError, GeometryTable, ModelMuscle};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::params::Joint;
@@ -56,6 +56,16 @@ impl TableKind {
         match self {
             TableKind::Rajagopal2016 => PassiveCurve::Millard2012,
             TableKind::Arm26 => PassiveCurve::Thelen2003Arm26,
+        }
+    }
+
+    /// The tendon curve of the model: Millard 2012's default (4.9 % strain at F0) for Rajagopal
+    /// 2016 (its 6 heads with rigid tendons here, glmax1–3, iliacus, psoas and bfsh, get it too:
+    /// their tendons are short), Delp 1990's for arm26 (3.3 %, the strain its Thelen tendons set).
+    pub fn tendon_curve(self) -> TendonCurve {
+        match self {
+            TableKind::Rajagopal2016 => TendonCurve::Millard2012,
+            TableKind::Arm26 => TendonCurve::Delp1990,
         }
     }
 }
@@ -124,6 +134,8 @@ pub struct ScaledHead {
     pub table_file: String,
     /// The model's passive force–length curve ([`TableKind::passive_curve`]).
     pub passive: PassiveCurve,
+    /// The model's tendon curve ([`TableKind::tendon_curve`]).
+    pub tendon: TendonCurve,
 }
 
 impl ScaledHead {
@@ -192,6 +204,7 @@ impl HeadInput {
             pennation: m.pennation,
             max_velocity_factor,
             passive: self.head.passive,
+            tendon: self.head.tendon,
         }
     }
 }

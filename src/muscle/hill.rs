@@ -22,7 +22,7 @@
 //! between the output samples). The inverse differentiates sampled lengths instead, so the test
 //! that one recovers the other exercises both discretisations.
 
-use crate::muscle::curves::{DelpCurves, PassiveCurve, bisect};
+use crate::muscle::curves::{DelpCurves, PassiveCurve, TendonCurve, bisect};
 use crate::signal::FilterError;
 use crate::units::Hz;
 
@@ -42,6 +42,8 @@ pub struct HillParams {
     /// The passive force–length curve the model behind l0 and ls uses (Delp 1990 for the muscle
     /// table, Millard 2012 for Rajagopal 2016's heads, [`PassiveCurve`]).
     pub passive: PassiveCurve,
+    /// The tendon force–strain curve of that model ([`TendonCurve`]).
+    pub tendon: TendonCurve,
 }
 
 impl HillParams {
@@ -104,7 +106,7 @@ pub fn fibre_state(p: &HillParams, tendon_force: f64, musculotendon_length: f64)
     if !(tendon_force.is_finite() && musculotendon_length.is_finite()) {
         return None;
     }
-    let strain = DelpCurves::get().tendon_strain(tendon_force / p.max_force);
+    let strain = DelpCurves::get().tendon_strain_of(p.tendon, tendon_force / p.max_force);
     let l_t = p.tendon_slack_length * (1.0 + strain);
     let (length, cos_pennation) = p.fibre_from_projection(musculotendon_length - l_t)?;
     Some(FibreState { length, cos_pennation })
@@ -146,6 +148,17 @@ pub fn activation_sample(p: &HillParams, tendon_force: f64, state: FibreState, f
     let l = state.length / p.optimal_fibre_length;
     let f_pe = p.max_force * c.passive(p.passive, l);
     let f_ce = tendon_force / state.cos_pennation - f_pe;
+    contractile_activation(p, f_ce, state, fibre_velocity)
+}
+
+/// Step 5 of METHODS.md §5 (3.10) for one sample: the activation that makes the fibre at `state`
+/// moving at `fibre_velocity` (m/s) produce the contractile force `f_ce` (N, along the fibre).
+pub fn contractile_activation(p: &HillParams, f_ce: f64, state: FibreState, fibre_velocity: f64) -> Activation {
+    if !(f_ce.is_finite() && fibre_velocity.is_finite() && state.length.is_finite()) {
+        return Activation::Invalid;
+    }
+    let c = DelpCurves::get();
+    let l = state.length / p.optimal_fibre_length;
     let capacity = p.max_force * c.active_force_length(l) * c.force_velocity(fibre_velocity / p.max_velocity());
     if capacity <= 1e-12 * p.max_force {
         return if f_ce > 0.0 { Activation::ClampedHigh(f64::INFINITY) } else { Activation::ClampedLow(f_ce) };
@@ -160,11 +173,48 @@ pub fn activation_sample(p: &HillParams, tendon_force: f64, state: FibreState, f
     }
 }
 
+/// What the force handed to the inverse is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceMeaning {
+    /// The tendon force: contractile plus passive fibre force, projected on the line of action
+    /// (what a forward simulation gives, 3.8).
+    #[default]
+    Tendon,
+    /// The contractile fibre force projected on the line of action, `f_ce cos α`: what the
+    /// sharing stages give, since their moment balances hold no passive moments (METHODS.md §4,
+    /// the hexagon and static optimisation share the joint moment among the muscles' active
+    /// forces). The passive force is then added on top (`f_T = F + f_pe cos α`, the fibre state
+    /// solved for it) rather than taken out of the shared force, which would count it twice:
+    /// once as moment the muscles need not make, once as force their fibres need not make.
+    Contractile,
+}
+
 /// Options of the inverse over a time series.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InverseOptions {
     /// Zero-lag Butterworth cut-off for the fibre velocity (Hz); `None`: no filter.
     pub velocity_cutoff: Option<Hz>,
+    /// What the force series is ([`ForceMeaning`]).
+    pub force: ForceMeaning,
+}
+
+/// The fibre state when the fibre's contractile force along the line is
+/// `contractile` (N): fixed point of `f_T = F + F_max f̃_pe(l_M/l0) cos α` with the fibre state
+/// of `f_T` ([`fibre_state`]); converges since the tendon is far stiffer than the passive fibre.
+fn contractile_state(p: &HillParams, contractile: f64, musculotendon_length: f64) -> Option<FibreState> {
+    let c = DelpCurves::get();
+    let mut state = fibre_state(p, contractile, musculotendon_length)?;
+    for _ in 0..50 {
+        let next = contractile
+            + p.max_force * c.passive(p.passive, state.length / p.optimal_fibre_length) * state.cos_pennation;
+        let s = fibre_state(p, next, musculotendon_length)?;
+        let moved = (s.length - state.length).abs();
+        state = s;
+        if moved <= 1e-12 * p.optimal_fibre_length {
+            break;
+        }
+    }
+    Some(state)
 }
 
 /// Activations of one muscle over a uniformly sampled trial, with the clamps counted.
@@ -195,8 +245,12 @@ pub fn activation_from_force(
     options: InverseOptions,
 ) -> Result<ActivationSeries, FilterError> {
     let n = tendon_force.len().min(musculotendon_length.len());
-    let states: Vec<Option<FibreState>> =
-        (0..n).map(|i| fibre_state(p, tendon_force[i], musculotendon_length[i])).collect();
+    let states: Vec<Option<FibreState>> = (0..n)
+        .map(|i| match options.force {
+            ForceMeaning::Tendon => fibre_state(p, tendon_force[i], musculotendon_length[i]),
+            ForceMeaning::Contractile => contractile_state(p, tendon_force[i], musculotendon_length[i]),
+        })
+        .collect();
     let fibre_length: Vec<f64> = states.iter().map(|s| s.map_or(f64::NAN, |s| s.length)).collect();
     let fibre_velocity = crate::muscle::musculotendon::fibre_velocity(&fibre_length, rate, options.velocity_cutoff)?;
     let mut out = ActivationSeries {
@@ -209,7 +263,12 @@ pub fn activation_from_force(
     };
     for i in 0..n {
         let a = match states[i] {
-            Some(s) => activation_sample(p, tendon_force[i], s, out.fibre_velocity[i]),
+            Some(s) => match options.force {
+                ForceMeaning::Tendon => activation_sample(p, tendon_force[i], s, out.fibre_velocity[i]),
+                ForceMeaning::Contractile => {
+                    contractile_activation(p, tendon_force[i] / s.cos_pennation, s, out.fibre_velocity[i])
+                }
+            },
             None => Activation::Invalid,
         };
         match a {
@@ -248,7 +307,7 @@ pub struct Simulated {
 fn fibre_velocity(p: &HillParams, c: &DelpCurves, a: f64, l_mt: f64, fibre_length: f64) -> Option<f64> {
     let cos = p.cos_pennation(fibre_length)?;
     let l_t = l_mt - fibre_length * cos;
-    let f_t = p.max_force * c.tendon_force(l_t / p.tendon_slack_length - 1.0);
+    let f_t = p.max_force * c.tendon_force_of(p.tendon, l_t / p.tendon_slack_length - 1.0);
     let l = fibre_length / p.optimal_fibre_length;
     let f_ce = f_t / cos - p.max_force * c.passive(p.passive, l);
     let available = a * p.max_force * c.active_force_length(l);
@@ -285,7 +344,7 @@ pub fn simulate(
     let (a0, l0_mt) = (activation[0], musculotendon_length[0]);
     let residual = |l: f64| -> f64 {
         let Some(cos) = p.cos_pennation(l) else { return f64::NAN };
-        let f_t = p.max_force * c.tendon_force((l0_mt - l * cos) / p.tendon_slack_length - 1.0);
+        let f_t = p.max_force * c.tendon_force_of(p.tendon, (l0_mt - l * cos) / p.tendon_slack_length - 1.0);
         let ln = l / p.optimal_fibre_length;
         p.max_force * (a0 * c.active_force_length(ln) + c.passive(p.passive, ln)) * cos - f_t
     };
@@ -306,7 +365,7 @@ pub fn simulate(
     for (k, &l_mt) in musculotendon_length.iter().enumerate().take(n) {
         let cos = p.cos_pennation(l_m).ok_or_else(|| bad(format!("sample {k}: fibre collapsed")))?;
         let l_t = l_mt - l_m * cos;
-        out.tendon_force.push(p.max_force * c.tendon_force(l_t / p.tendon_slack_length - 1.0));
+        out.tendon_force.push(p.max_force * c.tendon_force_of(p.tendon, l_t / p.tendon_slack_length - 1.0));
         out.fibre_length.push(l_m);
         if k + 1 == n {
             break;
@@ -343,6 +402,7 @@ mod tests {
             pennation: 3f64.to_radians(),
             max_velocity_factor: 10.0,
             passive: PassiveCurve::Delp1990,
+            tendon: TendonCurve::Delp1990,
         }
     }
 
@@ -354,6 +414,7 @@ mod tests {
             pennation: 25f64.to_radians(),
             max_velocity_factor: 10.0,
             passive: PassiveCurve::Delp1990,
+            tendon: TendonCurve::Delp1990,
         }
     }
 
@@ -368,7 +429,7 @@ mod tests {
         let l = l_m / p.optimal_fibre_length;
         let f_ce = a * p.max_force * c.active_force_length(l) * c.force_velocity(v / p.max_velocity());
         let f_t = (f_ce + p.max_force * c.passive(p.passive, l)) * cos;
-        let l_t = p.tendon_slack_length * (1.0 + c.tendon_strain(f_t / p.max_force));
+        let l_t = p.tendon_slack_length * (1.0 + c.tendon_strain_of(p.tendon, f_t / p.max_force));
         let l_mt = l_t + l_m * cos;
         let s = fibre_state(&p, f_t, l_mt).unwrap();
         assert!((s.length - l_m).abs() < 1e-12 && (s.cos_pennation - cos).abs() < 1e-12);
@@ -389,7 +450,14 @@ mod tests {
             *f = 3.0 * p.max_force;
         }
         force[40] = f64::NAN;
-        let r = activation_from_force(&p, &force, &l_mt, rate, InverseOptions { velocity_cutoff: None }).unwrap();
+        let r = activation_from_force(
+            &p,
+            &force,
+            &l_mt,
+            rate,
+            InverseOptions { velocity_cutoff: None, force: ForceMeaning::Tendon },
+        )
+        .unwrap();
         assert_eq!(r.above, 10);
         assert_eq!(r.invalid, 1);
         assert_eq!(r.below, n - 10 - 1, "{:?}", &r.activation);
@@ -397,8 +465,14 @@ mod tests {
         assert!(r.activation[40].is_nan());
         // A tendon longer than the musculotendon unit is invalid geometry.
         let short = vec![0.5 * p.tendon_slack_length; n];
-        let r =
-            activation_from_force(&p, &vec![100.0; n], &short, rate, InverseOptions { velocity_cutoff: None }).unwrap();
+        let r = activation_from_force(
+            &p,
+            &vec![100.0; n],
+            &short,
+            rate,
+            InverseOptions { velocity_cutoff: None, force: ForceMeaning::Tendon },
+        )
+        .unwrap();
         assert_eq!(r.invalid, n);
     }
 
@@ -421,7 +495,7 @@ mod tests {
             &sim.tendon_force,
             &l_mt,
             Hz(rate),
-            InverseOptions { velocity_cutoff: Some(Hz(20.0)) },
+            InverseOptions { velocity_cutoff: Some(Hz(20.0)), force: ForceMeaning::Tendon },
         )
         .unwrap();
         assert_eq!(inv.invalid + inv.below + inv.above, 0, "no clamps expected");
@@ -434,11 +508,53 @@ mod tests {
 
     #[test]
     fn forward_simulation_is_recovered_by_the_inverse_within_2_percent() {
-        for (name, p) in [("VAS", vas()), ("SOL", sol())] {
+        // The Rajagopal 2016 curves too (Millard passive and tendon, PassiveCurve / TendonCurve).
+        let millard =
+            |p: HillParams| HillParams { passive: PassiveCurve::Millard2012, tendon: TendonCurve::Millard2012, ..p };
+        for (name, p) in
+            [("VAS", vas()), ("SOL", sol()), ("VAS Millard", millard(vas())), ("SOL Millard", millard(sol()))]
+        {
             let (max, rms) = recovery_error(p);
             eprintln!("{name}: max |Δa| = {max:.5}, RMS {rms:.5}");
             assert!(max < 0.02, "{name}: max error {max}");
         }
+    }
+
+    /// The contractile reading: a simulated fibre's tendon force minus its passive part along the
+    /// line (`f_T − F_max f̃_pe cos α`) gives the same activations as the tendon force itself, and
+    /// zero contractile force on a stretched fibre is activation 0, not a clamp.
+    #[test]
+    fn contractile_force_gives_the_activation_of_the_tendon_force_less_its_passive_part() {
+        let p = HillParams { passive: PassiveCurve::Millard2012, tendon: TendonCurve::Millard2012, ..sol() };
+        let rate = Hz(100.0);
+        let n = 120;
+        let two_pi = std::f64::consts::TAU;
+        // Stretched past l0 throughout, so the passive force is never zero.
+        let l_mt: Vec<f64> =
+            (0..n).map(|i| p.neutral_length() + 0.012 + 0.006 * (two_pi * 0.9 * i as f64 / 100.0).sin()).collect();
+        let a: Vec<f64> = (0..n).map(|i| 0.3 + 0.2 * (two_pi * 1.1 * i as f64 / 100.0).sin()).collect();
+        let sim = simulate(&p, &a, &l_mt, rate, 100).unwrap();
+        let c = DelpCurves::get();
+        let contractile: Vec<f64> = (0..n)
+            .map(|i| {
+                let s = fibre_state(&p, sim.tendon_force[i], l_mt[i]).unwrap();
+                let f_pe = p.max_force * c.passive(p.passive, s.length / p.optimal_fibre_length);
+                assert!(f_pe > 0.0);
+                sim.tendon_force[i] - f_pe * s.cos_pennation
+            })
+            .collect();
+        let opts = |force| InverseOptions { velocity_cutoff: Some(Hz(20.0)), force };
+        let by_tendon = activation_from_force(&p, &sim.tendon_force, &l_mt, rate, opts(ForceMeaning::Tendon)).unwrap();
+        let by_ce = activation_from_force(&p, &contractile, &l_mt, rate, opts(ForceMeaning::Contractile)).unwrap();
+        for i in 0..n {
+            assert!((by_tendon.activation[i] - by_ce.activation[i]).abs() < 1e-7, "{i}");
+            assert!((by_tendon.fibre_length[i] - by_ce.fibre_length[i]).abs() < 1e-9, "{i}");
+        }
+        let zero = activation_from_force(&p, &vec![0.0; n], &l_mt, rate, opts(ForceMeaning::Contractile)).unwrap();
+        assert!(zero.activation.iter().all(|a| *a == 0.0) && zero.below == 0, "{:?}", &zero.activation[..3]);
+        // Read as a tendon force, zero force on the stretched fibre computes below 0.
+        let as_tendon = activation_from_force(&p, &vec![0.0; n], &l_mt, rate, opts(ForceMeaning::Tendon)).unwrap();
+        assert_eq!(as_tendon.below, n);
     }
 
     #[test]

@@ -164,6 +164,7 @@ mod tests {
             force_scale: 1.0,
             table_file: table.file.clone(),
             passive: crate::muscle::curves::PassiveCurve::Millard2012,
+            tendon: crate::muscle::curves::TendonCurve::Millard2012,
         }
     }
 

@@ -19,11 +19,11 @@ use std::collections::BTreeSet;
 
 use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
-use crate::muscle::curves::PassiveCurve;
+use crate::muscle::curves::{PassiveCurve, TendonCurve};
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
 use crate::muscle::geometry::GeometryTable;
 use crate::muscle::heads::{HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation};
-use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
+use crate::muscle::hill::{ForceMeaning, HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     DEFAULT_ANKLE_NEUTRAL_RAD, MomentArmCurve, MusculotendonPath, ankle_neutral_from_foot_flat,
     coordinate_from_flexion, musculotendon_length,
@@ -71,6 +71,7 @@ pub fn mechanics(p: &MuscleParams, config: &ActivationConfig) -> MuscleMechanics
         pennation: p.pennation_rad,
         max_velocity_factor: config.max_velocity_factor,
         passive: PassiveCurve::Delp1990,
+        tendon: TendonCurve::Delp1990,
     };
     let arms = p.moment_arms.iter().map(|m| MomentArmCurve::constant(m.joint, m.arm.0)).collect();
     MuscleMechanics { hill, path: MusculotendonPath::from_neutral(hill.neutral_length(), arms) }
@@ -153,7 +154,7 @@ pub fn activations(
                 rate.0
             ));
         }
-        let options = InverseOptions { velocity_cutoff: cutoff };
+        let options = InverseOptions { velocity_cutoff: cutoff, force: ForceMeaning::Contractile };
         let mut traces = Vec::new();
         let mut excitations = Vec::new();
         let dynamics = ExcitationParams {
@@ -327,6 +328,7 @@ impl ModelGeometry {
                         force_scale: force,
                         table_file: table.file.clone(),
                         passive: kind.passive_curve(),
+                        tendon: kind.tendon_curve(),
                     })
                 })
                 .collect(),
@@ -514,7 +516,19 @@ mod tests {
         let muscle = MuscleId { name: "VAS".into(), side: Side::Right, limb: LimbModel::LowerLeg };
         let mut placeholder = muscle.clone();
         placeholder.name = "E5".into();
-        let mut nan_force = sim.tendon_force.clone();
+        // The stage reads the shared force as the contractile force along the line: the
+        // simulated tendon force less its passive part.
+        let curves = crate::muscle::curves::DelpCurves::get();
+        let mut nan_force: Vec<f64> = sim
+            .tendon_force
+            .iter()
+            .zip(&l_mt)
+            .map(|(f, l)| {
+                let s = crate::muscle::hill::fibre_state(&vas.hill, *f, *l).unwrap();
+                let l = s.length / vas.hill.optimal_fibre_length;
+                f - vas.hill.max_force * curves.passive(vas.hill.passive, l) * s.cos_pennation
+            })
+            .collect();
         nan_force[70] = f64::NAN;
         let forces = MuscleForces {
             sets: vec![MuscleSet {

@@ -73,8 +73,8 @@ pub(super) fn processed(trial: &str, static_trial: Option<&str>) -> (biomcap::se
     (session, run.derived, messages)
 }
 
-/// The inverse of one muscle of `model` recomputed, per frame of its set: the stage's
-/// activation, and the same with one step left out (isometric: g(v) = 1; no passive force;
+/// The inverse of one muscle of `model` recomputed, per frame of its set, with the shared force
+/// read as the tendon force (the reading before the contractile one): as is, and with one step left out (isometric: g(v) = 1; no passive force;
 /// rigid tendon), to see which step moves the activation away from the force.
 #[derive(Default)]
 struct Variants {
@@ -221,7 +221,7 @@ fn fibre_ranges(session: &biomcap::session::Session, d: &Derived, key: &str) -> 
         &inputs,
         &trace.values,
         set.time.rate,
-        InverseOptions { velocity_cutoff: Some(Hz(6.0)) },
+        InverseOptions { velocity_cutoff: Some(Hz(6.0)), force: biomcap::muscle::hill::ForceMeaning::Contractile },
         10.0,
     )
     .unwrap();
@@ -244,7 +244,7 @@ fn fibre_ranges(session: &biomcap::session::Session, d: &Derived, key: &str) -> 
 fn table(name: &str, session: &biomcap::session::Session, d: &Derived, v: &EmgValidation) -> Vec<(String, f64, f64)> {
     let mut out = Vec::new();
     println!(
-        "{name}: {:<26} {:<22} {:>5} | activation r0 / best (lead) | force r0 / best (lead) | at 0 / at 1 | r0 recomputed: full, isometric, no passive, rigid tendon | l_M/l0 per head",
+        "{name}: {:<26} {:<22} {:>5} | activation r0 / best (lead) | force r0 / best (lead) | at 0 / at 1 | r0, shared force read as tendon force: as before, isometric, no passive, rigid tendon | l_M/l0 per head",
         "channel", "model", "n"
     );
     for row in v.rows.iter().filter(|r| !r.flagged()) {
@@ -297,6 +297,17 @@ fn other_lab_walks_activation_against_emg_per_channel() {
         }
         let v = validate(&signals_of(&d), &ChannelMap::builtin());
         let rows = table(&name, &session, &d, &v);
+        // The shared force is the contractile force (passive force added on top): no compared
+        // muscle computes an activation below 0 any more (before: 40-80 % of the soleus and
+        // gastrocnemius frames, the passive force exceeding the shared force).
+        let acts = d.muscle_activations.as_ref().unwrap();
+        for row in v.rows.iter().filter(|r| !r.flagged()) {
+            for c in row.cells_of(Quantity::Activation) {
+                let clamp = acts.clamped.iter().find(|k| k.model.as_str() == c.model && k.muscle.key() == c.muscle_key);
+                let below = clamp.map_or(0, |k| k.below);
+                assert_eq!(below, 0, "{name}: {} {}: {below} samples below 0", c.model, c.muscle_key);
+            }
+        }
         let lab = if trial.contains("schreiber") { "schreiber" } else { "biomechzoo" };
         for (model, a, f) in rows {
             pooled.push((lab.into(), model, a, f));
@@ -316,12 +327,14 @@ fn other_lab_walks_activation_against_emg_per_channel() {
     for lab in ["schreiber", "biomechzoo"] {
         for m in ["coordination_control", "static_optimisation"] {
             let sel: Vec<&(String, String, f64, f64)> = pooled.iter().filter(|p| p.0 == lab && p.1 == m).collect();
-            println!(
-                "{lab}: {m}: pooled median activation r {:.3}, force r {:.3} ({} channels)",
-                median(sel.iter().map(|p| p.2).collect()),
-                median(sel.iter().map(|p| p.3).collect()),
-                sel.len()
-            );
+            let (a, f) = (median(sel.iter().map(|p| p.2).collect()), median(sel.iter().map(|p| p.3).collect()));
+            println!("{lab}: {m}: pooled median activation r {a:.3}, force r {f:.3} ({} channels)", sel.len());
+            // Measured before the model's own curves and the contractile reading: -0.11 / -0.06
+            // (Schreiber-Moissenet), -0.10 / -0.05 (biomechZoo); now 0.14-0.27. Issue 14's
+            // targets (0.6, 0.5) are not met: the force r (0.31-0.43) bounds what the inverse
+            // can reach, and VAS, RF and the hamstrings' forces do not follow their EMG.
+            assert!(a > 0.1, "{lab}: {m}: pooled median activation r {a}");
+            assert!(sel.len() >= 17, "{lab}: {m}: {} channels", sel.len());
         }
     }
 }
