@@ -15,6 +15,16 @@
 //!   Its maximum is 0.9933 at l̃ = 1.045 (the table's; f̃_l(1) = 0.991).
 //! - passive force–length: 0 up to l̃ = 1, 2.0 from l̃ = 1.6 on (OpenSim default, not the +0.15
 //!   shifted SIMM `.msl` variant).
+//! - passive force–length of the model a muscle's parameters come from ([`PassiveCurve`]): the
+//!   Delp 1990 points for the muscle table (Delp-lineage l0 and ls), OpenSim's Millard 2012
+//!   fibre force–length curve with the Rajagopal 2016 model's own setting (strain 0.7 at F0,
+//!   PARAMETERS.md §4c; sampled from OpenSim 4.6 by `scripts/millard-curves.py`, PCHIP through
+//!   the points, linear with the curve's slope 2/0.7 beyond 1.7 l0) for its heads, and the
+//!   Thelen 2003 exponential with arm26's ε0M = 0.6, k_PE = 4 (PARAMETERS.md §4b) for the arm26
+//!   heads. Each model's l0 and ls were set with its own curve: the Delp curve on Rajagopal's
+//!   fibres gives about twice Millard's passive force (0.26 against 0.13 F0 at 1.3 l0), which
+//!   exceeds the tendon force on most stance frames of the triceps surae and clamps their
+//!   activation to 0 (issue 14).
 //! - force–velocity: for shortening the exact Hill hyperbola the table samples,
 //!   g = (1 + v̄)/(1 − 4 v̄), v̄ = v/v_max ∈ [−1, −0.05] (0 below −1); from −0.05 on, PCHIP
 //!   through the table's points (1 at v̄ = 0, the eccentric points up to 1.7745 at v̄ = 1,
@@ -44,6 +54,100 @@ const ACTIVE_Y: [f64; 21] = [
 ];
 const PASSIVE_X: [f64; 13] = [-5.0, 0.998, 0.999, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.601, 1.602, 5.0];
 const PASSIVE_Y: [f64; 13] = [0.0, 0.0, 0.0, 0.0, 0.035, 0.12, 0.26, 0.55, 1.17, 2.0, 2.0, 2.0, 2.0];
+/// OpenSim 4.6 `FiberForceLengthCurve(0, 0.7)` with its default stiffnesses (0.2 at low force,
+/// 2/0.7 at F0) and curviness 0.75, the Rajagopal 2016 model's setting for all its muscles
+/// (`scripts/millard-curves.py` prints these).
+const MILLARD_PASSIVE_X: [f64; 29] = [
+    1.000, 1.025, 1.050, 1.075, 1.100, 1.125, 1.150, 1.175, 1.200, 1.225, 1.250, 1.275, 1.300, 1.325, 1.350, 1.375,
+    1.400, 1.425, 1.450, 1.475, 1.500, 1.525, 1.550, 1.575, 1.600, 1.625, 1.650, 1.675, 1.700,
+];
+const MILLARD_PASSIVE_Y: [f64; 29] = [
+    0.000000000,
+    0.001595291,
+    0.006505493,
+    0.011614866,
+    0.017044835,
+    0.023100684,
+    0.030194145,
+    0.038851247,
+    0.049692030,
+    0.063365686,
+    0.080443675,
+    0.101310156,
+    0.126111183,
+    0.154795200,
+    0.187218316,
+    0.223257614,
+    0.262889777,
+    0.306217677,
+    0.353439619,
+    0.404760507,
+    0.460261505,
+    0.519779866,
+    0.582870054,
+    0.648876233,
+    0.717069527,
+    0.786772142,
+    0.857425125,
+    0.928603253,
+    1.000000000,
+];
+/// Slope of the Millard passive curve at and beyond 1.7 l0 (F0 per l0): 1 / 0.7 × 2.
+const MILLARD_PASSIVE_SLOPE: f64 = 2.0 / 0.7;
+/// OpenSim 4.6 `TendonForceLengthCurve` with its defaults (strain 0.049 at F0, stiffness 28.06
+/// F0 per unit strain there, toe end at 2/3 F0, curviness 0.5), as every Rajagopal 2016 muscle
+/// leaves it: tendon strain, F/F0 (`scripts/millard-curves.py` prints these).
+const MILLARD_TENDON_X: [f64; 17] = [
+    0.0000, 0.0025, 0.0050, 0.0075, 0.0100, 0.0125, 0.0150, 0.0175, 0.0200, 0.0225, 0.0250, 0.0275, 0.0300, 0.0325,
+    0.0350, 0.0375, 0.0400,
+];
+const MILLARD_TENDON_Y: [f64; 17] = [
+    0.000000000,
+    0.011590729,
+    0.037604494,
+    0.067084101,
+    0.099678270,
+    0.136211343,
+    0.174765522,
+    0.214987465,
+    0.260935983,
+    0.311954395,
+    0.365761518,
+    0.421491551,
+    0.479398712,
+    0.540859481,
+    0.607471507,
+    0.677295918,
+    0.747448980,
+];
+/// Slope of the Millard tendon curve's linear region (from the toe end, below strain 0.0375, on).
+const MILLARD_TENDON_SLOPE: f64 = 28.06122448979592;
+/// arm26's Thelen 2003 passive parameters: strain at F0 (FmaxMuscleStrain) and shape (KshapePassive).
+const THELEN_ARM26_STRAIN: f64 = 0.6;
+const THELEN_ARM26_SHAPE: f64 = 4.0;
+
+/// The passive fibre force–length curve a muscle's l0 and ls were set with (see the module notes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PassiveCurve {
+    /// Delp 1990 / SIMM default points (PARAMETERS.md §4a): the muscle table's muscles.
+    #[default]
+    Delp1990,
+    /// OpenSim's Millard 2012 curve, strain 0.7 at F0 (PARAMETERS.md §4c): Rajagopal 2016.
+    Millard2012,
+    /// Thelen 2003 exponential, ε0M 0.6, k_PE 4 (PARAMETERS.md §4b): arm26.
+    Thelen2003Arm26,
+}
+
+/// The tendon force–strain curve a muscle's ls was set with: Delp 1990 (3.3 % strain at F0) for
+/// the muscle table and arm26 (its Thelen tendons also reach F0 at 3.3 %), OpenSim's Millard 2012
+/// default (4.9 %) for the Rajagopal 2016 heads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TendonCurve {
+    #[default]
+    Delp1990,
+    Millard2012,
+}
+
 /// Where the analytic concentric hyperbola hands over to the spline (v̄).
 const FV_JOIN: f64 = -0.05;
 /// Spline branch v̄ = −0.05, 0, 0.05, …, 1.0: the table's last concentric point, then the
@@ -59,6 +163,8 @@ pub struct DelpCurves {
     tendon_toe: Pchip,
     active: Pchip,
     passive: Pchip,
+    millard_passive: Pchip,
+    millard_tendon: Pchip,
     eccentric: Pchip,
 }
 
@@ -70,6 +176,8 @@ static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
         tendon_toe: Pchip::new(&TENDON_X, &TENDON_Y, None, Some(TENDON_LINEAR_SLOPE)),
         active: Pchip::new(&ACTIVE_X, &ACTIVE_Y, None, None),
         passive: Pchip::new(&PASSIVE_X, &PASSIVE_Y, None, None),
+        millard_passive: Pchip::new(&MILLARD_PASSIVE_X, &MILLARD_PASSIVE_Y, Some(0.0), Some(MILLARD_PASSIVE_SLOPE)),
+        millard_tendon: Pchip::new(&MILLARD_TENDON_X, &MILLARD_TENDON_Y, Some(0.0), Some(MILLARD_TENDON_SLOPE)),
         // Joined to the hyperbola with its slope 5/(1 − 4v̄)² at the join: C¹ there and through
         // the isometric point.
         eccentric: Pchip::new(&ecc_x, &ecc_y, Some(5.0 / (1.0 - 4.0 * FV_JOIN).powi(2)), None),
@@ -111,6 +219,44 @@ impl DelpCurves {
         }
     }
 
+    /// f̃_T(ε) of `curve` (0 when slack).
+    pub fn tendon_force_of(&self, curve: TendonCurve, strain: f64) -> f64 {
+        match curve {
+            TendonCurve::Delp1990 => self.tendon_force(strain),
+            TendonCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_tendon.last();
+                if strain.is_nan() {
+                    f64::NAN
+                } else if strain <= 0.0 {
+                    0.0
+                } else if strain >= x_end {
+                    y_end + MILLARD_TENDON_SLOPE * (strain - x_end)
+                } else {
+                    self.millard_tendon.eval(strain)
+                }
+            }
+        }
+    }
+
+    /// ε = f̃_T⁻¹(f) of `curve` (0 for f ≤ 0).
+    pub fn tendon_strain_of(&self, curve: TendonCurve, force: f64) -> f64 {
+        match curve {
+            TendonCurve::Delp1990 => self.tendon_strain(force),
+            TendonCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_tendon.last();
+                if force.is_nan() {
+                    f64::NAN
+                } else if force <= 0.0 {
+                    0.0
+                } else if force >= y_end {
+                    x_end + (force - y_end) / MILLARD_TENDON_SLOPE
+                } else {
+                    self.millard_tendon.inverse_increasing(force)
+                }
+            }
+        }
+    }
+
     /// f̃_l(l̃): active force–length factor.
     pub fn active_force_length(&self, l: f64) -> f64 {
         self.active.eval(l)
@@ -119,6 +265,34 @@ impl DelpCurves {
     /// f̃_pe(l̃): passive force / F0.
     pub fn passive_force_length(&self, l: f64) -> f64 {
         self.passive.eval(l)
+    }
+
+    /// f̃_pe(l̃) of `curve`: passive force / F0 (0 up to l̃ = 1 for every curve).
+    pub fn passive(&self, curve: PassiveCurve, l: f64) -> f64 {
+        match curve {
+            PassiveCurve::Delp1990 => self.passive.eval(l),
+            PassiveCurve::Millard2012 => {
+                let (x_end, y_end) = self.millard_passive.last();
+                if l.is_nan() {
+                    f64::NAN
+                } else if l <= 1.0 {
+                    0.0
+                } else if l >= x_end {
+                    y_end + MILLARD_PASSIVE_SLOPE * (l - x_end)
+                } else {
+                    self.millard_passive.eval(l)
+                }
+            }
+            PassiveCurve::Thelen2003Arm26 => {
+                if l.is_nan() {
+                    f64::NAN
+                } else if l <= 1.0 {
+                    0.0
+                } else {
+                    (THELEN_ARM26_SHAPE * (l - 1.0) / THELEN_ARM26_STRAIN).exp_m1() / THELEN_ARM26_SHAPE.exp_m1()
+                }
+            }
+        }
     }
 
     /// g(v̄), v̄ = v/v_max (negative shortening): force–velocity factor, 1 when isometric.
@@ -194,6 +368,27 @@ mod tests {
         // The table's concentric points are the hyperbola's (to the table's 6 digits).
         for (x, y) in [(-0.95, 0.010417), (-0.5, 0.166667), (-0.05, 0.791667)] {
             assert!((c.force_velocity(x) - y).abs() < 1e-6, "{x}");
+        }
+        // The Millard curve passes through OpenSim's samples, continues with its slope, and
+        // gives about half the Delp curve's force at 1.3 l0; arm26's Thelen curve is 1 at 1.6.
+        for (x, y) in MILLARD_PASSIVE_X.iter().zip(MILLARD_PASSIVE_Y) {
+            assert!((c.passive(PassiveCurve::Millard2012, *x) - y).abs() < 1e-12, "millard at {x}");
+        }
+        assert!((c.passive(PassiveCurve::Millard2012, 1.8) - 1.0 - 0.1 * MILLARD_PASSIVE_SLOPE).abs() < 1e-12);
+        assert_eq!(c.passive(PassiveCurve::Millard2012, 0.8), 0.0);
+        assert!((c.passive(PassiveCurve::Millard2012, 1.3) - 0.126111183).abs() < 1e-9);
+        assert!((c.passive(PassiveCurve::Delp1990, 1.3) - 0.26).abs() < 1e-12);
+        assert!((c.passive(PassiveCurve::Thelen2003Arm26, 1.6) - 1.0).abs() < 1e-12);
+        assert_eq!(c.passive(PassiveCurve::Thelen2003Arm26, 0.9), 0.0);
+        // The Millard tendon passes through OpenSim's samples, reaches F0 at 4.9 % strain and
+        // inverts.
+        for (x, y) in MILLARD_TENDON_X.iter().zip(MILLARD_TENDON_Y) {
+            assert!((c.tendon_force_of(TendonCurve::Millard2012, *x) - y).abs() < 1e-12, "tendon at {x}");
+        }
+        assert!((c.tendon_force_of(TendonCurve::Millard2012, 0.049) - 1.0).abs() < 1e-3);
+        for f in [0.05, 0.3, 0.7, 1.2] {
+            let e = c.tendon_strain_of(TendonCurve::Millard2012, f);
+            assert!((c.tendon_force_of(TendonCurve::Millard2012, e) - f).abs() < 1e-9, "{f}");
         }
         // The linear tendon region reaches the table's (9.2, 345).
         assert!((c.tendon_force(9.2) - 345.0).abs() < 1e-9);
