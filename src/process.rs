@@ -220,7 +220,11 @@ pub enum RawWrite {
 /// The session in `bytes` read from `input`: an MCAP session as written by `biomcap import`, or
 /// any export `biomcap import` reads (imported in memory with the default options); with
 /// [`RawWrite::Copy`], an MCAP input's raw channels as stored.
-fn input_session(input: &Path, bytes: &[u8], raw: RawWrite) -> Result<(Session, Option<RawCopy>), ProcessError> {
+fn input_session<'a>(
+    input: &Path,
+    bytes: &'a [u8],
+    raw: RawWrite,
+) -> Result<(Session, Option<RawCopy<'a>>), ProcessError> {
     if crate::mcap_io::kind::is_mcap(bytes) {
         let with_path = |e: McapIoError| e.with_path(input);
         return Ok(match raw {
@@ -530,6 +534,15 @@ pub fn process_bytes_with(
     metadata.insert("provenance".to_string(), provenance_meta);
     let contents = FileContents { start_time_ns: session.meta.start_time_ns, metadata, attachments: Vec::new() };
     let written = write_file(output, &sources, &contents)?;
+    if copy.as_ref().is_some_and(|c| !c.replayed_all()) {
+        // The input's bytes did not give the same messages twice: what was written is not a
+        // faithful copy, so it is not left under the output's name.
+        let _ = std::fs::remove_file(output);
+        return Err(ProcessError::Mcap(McapIoError::Invalid {
+            path: Some(input.to_path_buf()),
+            what: "the raw channels could not be read again for copying (the file changed while it was read)".into(),
+        }));
+    }
     let figures = run.derived.gait_cycles.as_ref().map(crate::gait::cycles::cycle_figures).unwrap_or_default();
     let cycle_curves = run.derived.gait_cycles.as_ref().map(crate::gait::cycles::mean_curves).unwrap_or_default();
     Ok(ProcessReport {

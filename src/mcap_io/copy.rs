@@ -5,13 +5,18 @@
 //! themselves (issue #19); instead the schemas, channel records and message bytes are taken from
 //! the input as they are, and only the channels the stages read are decoded (by the loader).
 //!
+//! The message bytes are not kept from the first pass over the input (the loader's): they are read
+//! again, chunk by chunk, as the writer asks for them ([`Replay`]).
+//!
 //! A copy is made only when it is certain to hold what re-encoding would write: every raw
 //! channel of the input is listed in its summary, uses our protobuf schema byte for byte (an
 //! input written by an older version falls back to re-encoding) and has a topic of its own. The
 //! `/session` record is never copied: `process` may fill in the subject, so it is encoded again.
 
 use std::borrow::Cow;
-use std::collections::{BTreeMap, BTreeSet};
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::rc::Rc;
 
 use super::McapIoError;
 use super::schema::SchemaRegistry;
@@ -31,28 +36,22 @@ pub fn is_raw_data_topic(topic: &str) -> bool {
         || topic == DYNAMOMETER
 }
 
-/// One channel of the input, its messages kept as stored: log times and bytes.
+/// One channel of the input, its messages kept as stored: log times here, bytes read again from
+/// the input when written ([`Replay`]).
 #[derive(Debug, Clone)]
-pub struct CopiedChannel {
+pub struct CopiedChannel<'a> {
     pub topic: String,
     pub schema_name: String,
     schema_data: Vec<u8>,
     metadata: BTreeMap<String, String>,
     /// Absolute log time of each message (ns), as stored in the input.
     log_times: Vec<u64>,
-    /// Message `i` is `data[ends[i - 1]..ends[i]]` (from 0 for the first).
-    ends: Vec<usize>,
-    data: Vec<u8>,
+    /// This channel's index in the copy (its queue in [`Replay`]).
+    index: usize,
+    replay: Rc<RefCell<Replay<'a>>>,
 }
 
-impl CopiedChannel {
-    fn message(&self, i: usize) -> &[u8] {
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        &self.data[start..self.ends[i]]
-    }
-}
-
-impl ChannelSource for CopiedChannel {
+impl ChannelSource for CopiedChannel<'_> {
     fn topic(&self) -> Cow<'_, str> {
         Cow::Borrowed(&self.topic)
     }
@@ -76,27 +75,127 @@ impl ChannelSource for CopiedChannel {
         self.log_times[i]
     }
     fn encode(&self, i: usize, buf: &mut Vec<u8>) {
-        buf.extend_from_slice(self.message(i));
+        self.replay.borrow_mut().message(self.index, i, buf);
+    }
+}
+
+/// The copied channels' message bytes, read a second time from the input as the writer asks for
+/// them, one chunk decompressed at a time: the derived file is written without a copy of every
+/// raw message in memory (peak RSS of `process`, issue #19).
+///
+/// The writer asks for each channel's messages in order, merged by log time, which is the order
+/// they are stored in (the input was written by the same merge), so the messages read ahead for
+/// other channels and queued here stay few. Any other order still gets the right bytes: a message
+/// asked for again, or skipped and asked for later, restarts the pass from the file's start.
+pub struct Replay<'a> {
+    bytes: &'a [u8],
+    messages: super::read::Messages<'a>,
+    /// Input channel id → copied channel, with its topic (the same checks as [`RawCopy::keep`]).
+    by_id: BTreeMap<u16, (usize, String)>,
+    /// Per copied channel: messages read from the file and not yet written, the first being
+    /// message `next[k]`.
+    queued: Vec<VecDeque<Vec<u8>>>,
+    next: Vec<usize>,
+    /// Per copied channel: messages read from the file so far in this pass.
+    read: Vec<usize>,
+    /// Set when the second pass did not find a message the first one counted (the input bytes
+    /// changed in between, or a bug): the written file is then wrong and must not be kept.
+    failed: bool,
+}
+
+impl std::fmt::Debug for Replay<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Replay").field("channels", &self.queued.len()).field("failed", &self.failed).finish()
+    }
+}
+
+impl<'a> Replay<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        Replay {
+            bytes,
+            messages: super::read::messages(bytes),
+            by_id: BTreeMap::new(),
+            queued: Vec::new(),
+            next: Vec::new(),
+            read: Vec::new(),
+            failed: false,
+        }
+    }
+
+    fn add_channel(&mut self, id: u16, topic: &str) -> usize {
+        let k = self.queued.len();
+        self.by_id.insert(id, (k, topic.to_string()));
+        self.queued.push(VecDeque::new());
+        self.next.push(0);
+        self.read.push(0);
+        k
+    }
+
+    /// Starts reading the file again from its first message.
+    fn restart(&mut self) {
+        self.messages = super::read::messages(self.bytes);
+        for k in 0..self.queued.len() {
+            self.queued[k].clear();
+            self.next[k] = 0;
+            self.read[k] = 0;
+        }
+    }
+
+    /// Appends the bytes of message `i` of copied channel `k` to `buf`.
+    fn message(&mut self, k: usize, i: usize, buf: &mut Vec<u8>) {
+        if i < self.next[k] {
+            self.restart();
+        }
+        // Messages skipped over are dropped (asked for later, they restart the pass).
+        while self.next[k] < i && self.queued[k].pop_front().is_some() {
+            self.next[k] += 1;
+        }
+        while self.read[k] <= i {
+            let Some(Ok(m)) = self.messages.next() else {
+                self.failed = true;
+                return;
+            };
+            let Some((c, topic)) = self.by_id.get(&m.channel.id) else { continue };
+            if *topic != m.channel.topic {
+                continue;
+            }
+            let c = *c;
+            self.read[c] += 1;
+            if c == k && self.read[c] <= i {
+                // Before the one asked for: skipped.
+                self.next[c] += 1;
+            } else {
+                self.queued[c].push_back(m.data.into_owned());
+            }
+        }
+        match self.queued[k].pop_front() {
+            Some(data) => {
+                buf.extend_from_slice(&data);
+                self.next[k] += 1;
+            }
+            None => self.failed = true,
+        }
     }
 }
 
 /// The raw data channels of an input file, in the input's channel order, ready to be written
 /// again ([`RawCopy::sources`]).
-#[derive(Debug, Clone, Default)]
-pub struct RawCopy {
-    channels: Vec<CopiedChannel>,
+#[derive(Debug)]
+pub struct RawCopy<'a> {
+    channels: Vec<CopiedChannel<'a>>,
     /// Input channel id → index in `channels`.
     by_id: BTreeMap<u16, usize>,
     /// False once a raw message was seen on a channel the summary did not list as such (a
     /// damaged or foreign file): the copy would miss it, so it is not used.
     incomplete: bool,
+    replay: Rc<RefCell<Replay<'a>>>,
 }
 
-impl RawCopy {
+impl<'a> RawCopy<'a> {
     /// Sets up the copy from the summary of `bytes`; `None` when the file cannot be copied as
     /// it is (no summary, a raw channel not in protobuf, a schema that is not ours byte for byte,
     /// two raw channels on one topic): the caller encodes the session again instead.
-    pub fn plan(bytes: &[u8]) -> Result<Option<Self>, McapIoError> {
+    pub fn plan(bytes: &'a [u8]) -> Result<Option<Self>, McapIoError> {
         // No summary, or one that does not read: the loader reports what is wrong with the file.
         let Ok(Some(summary)) = super::read::summary(bytes) else { return Ok(None) };
         let registry = SchemaRegistry::biomcap()?;
@@ -104,7 +203,8 @@ impl RawCopy {
         ids.sort_unstable();
         let mut ours: BTreeMap<String, Vec<u8>> = BTreeMap::new();
         let mut topics = BTreeSet::new();
-        let mut copy = RawCopy::default();
+        let replay = Rc::new(RefCell::new(Replay::new(bytes)));
+        let mut copy = RawCopy { channels: Vec::new(), by_id: BTreeMap::new(), incomplete: false, replay };
         for id in ids {
             let ch = &summary.channels[&id];
             if !is_raw_data_topic(&ch.topic) {
@@ -122,6 +222,7 @@ impl RawCopy {
             if ours.get(&schema.name).map(Vec::as_slice) != Some(&schema.data[..]) {
                 return Ok(None);
             }
+            let index = copy.replay.borrow_mut().add_channel(id, &ch.topic);
             copy.by_id.insert(id, copy.channels.len());
             copy.channels.push(CopiedChannel {
                 topic: ch.topic.clone(),
@@ -129,21 +230,19 @@ impl RawCopy {
                 schema_data: schema.data.to_vec(),
                 metadata: ch.metadata.clone(),
                 log_times: Vec::new(),
-                ends: Vec::new(),
-                data: Vec::new(),
+                index,
+                replay: Rc::clone(&copy.replay),
             });
         }
         Ok(Some(copy))
     }
 
-    /// Keeps `message` if it belongs to one of the copied channels.
+    /// Counts `message` if it belongs to one of the copied channels (its bytes are read again
+    /// when written).
     pub fn keep(&mut self, message: &mcap::Message<'_>) {
         match self.by_id.get(&message.channel.id) {
             Some(&k) if self.channels[k].topic == message.channel.topic => {
-                let c = &mut self.channels[k];
-                c.log_times.push(message.log_time);
-                c.data.extend_from_slice(&message.data);
-                c.ends.push(c.data.len());
+                self.channels[k].log_times.push(message.log_time);
             }
             Some(_) => self.incomplete = true,
             None => self.incomplete |= is_raw_data_topic(&message.channel.topic),
@@ -161,8 +260,14 @@ impl RawCopy {
     }
 
     /// The copied channels.
-    pub fn channels(&self) -> &[CopiedChannel] {
+    pub fn channels(&self) -> &[CopiedChannel<'a>] {
         &self.channels
+    }
+
+    /// Whether every message written was found again in the input (false only when the input
+    /// bytes changed between the two passes; the written file is then not to be kept).
+    pub fn replayed_all(&self) -> bool {
+        !self.replay.borrow().failed
     }
 }
 

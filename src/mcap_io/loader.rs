@@ -321,7 +321,7 @@ pub fn load_bytes(bytes: &[u8]) -> Result<LoadedFile, McapIoError> {
 /// Loads a session from MCAP bytes and, when they can be copied as stored
 /// ([`super::copy::RawCopy::plan`]), keeps the raw channels' messages for writing them again
 /// unchanged: one pass over the file for both.
-pub fn load_bytes_with_copy(bytes: &[u8]) -> Result<(LoadedFile, Option<super::copy::RawCopy>), McapIoError> {
+pub fn load_bytes_with_copy(bytes: &[u8]) -> Result<(LoadedFile, Option<super::copy::RawCopy<'_>>), McapIoError> {
     let mut copy = super::copy::RawCopy::plan(bytes)?;
     let loaded = load_bytes_tapped(bytes, |m| {
         if let Some(c) = copy.as_mut() {
