@@ -625,8 +625,10 @@ impl Session {
             if v.is_empty() {
                 return None;
             }
-            v.sort_by(f64::total_cmp);
-            Some(v[v.len() / 2])
+            // The element a full sort would put in the middle (same value: a total order),
+            // found in linear time.
+            let mid = v.len() / 2;
+            Some(*v.select_nth_unstable_by(mid, f64::total_cmp).1)
         };
         let mut med = [0.0; 3];
         for i in 0..3 {

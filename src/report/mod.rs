@@ -153,8 +153,9 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
             acc.into_plate(time, 0, None)
         })
     });
-    let emg_agreement = emg_agreement(bytes, None)?;
+    // The stage products are read back once, for the GRF section and the agreement table.
     let derived = crate::mcap_io::derived::load_derived(bytes).map_err(|e| e.to_string());
+    let emg_agreement = emg_agreement(derived.as_ref().ok(), None);
     Ok(ReportData {
         loaded,
         joint_flexion,
@@ -168,24 +169,22 @@ pub fn read_report_data(bytes: &[u8]) -> Result<ReportData, ReportError> {
     })
 }
 
-/// `validate emg` of a derived file by its own code, with OpenSim's activations over their time
-/// span when given; `None` without activations or envelopes.
+/// `validate emg` of a derived file by its own code, from its stage products read back
+/// ([`crate::mcap_io::derived::load_derived`]), with OpenSim's activations over their time span
+/// when given; `None` without activations or envelopes, or when the derived channels could not be
+/// read back (the report says why in its GRF section; the other sections do not need them).
 fn emg_agreement(
-    bytes: &[u8],
+    derived: Option<&crate::pipeline::Derived>,
     opensim: Option<&crate::validate::opensim::OpenSimActivations>,
-) -> Result<Option<crate::validate::emg::EmgValidation>, ReportError> {
-    use crate::validate::emg::{EmgOptions, read_signals, validate_with};
-    // A file whose derived channels cannot be read back (the report says why in its GRF
-    // section) has no agreement table; the other sections do not need it.
-    let Ok(signals) = read_signals(bytes) else {
-        return Ok(None);
-    };
+) -> Option<crate::validate::emg::EmgValidation> {
+    use crate::validate::emg::{EmgOptions, signals_of, validate_with};
+    let signals = signals_of(derived?);
     if !signals.comparable() {
-        return Ok(None);
+        return None;
     }
     let window = opensim.and_then(|o| Some((*o.time.first()?, *o.time.last()?)));
     let options = EmgOptions { window, opensim: opensim.cloned() };
-    Ok(Some(validate_with(&signals, &crate::emg::ChannelMap::builtin(), &options)))
+    Some(validate_with(&signals, &crate::emg::ChannelMap::builtin(), &options))
 }
 
 /// Keeps at most `max` points of a series (every k-th), so a 2 kHz channel stays a small SVG.
@@ -542,7 +541,7 @@ pub fn build_report_with(
 ) -> Result<Report, ReportError> {
     let mut d = read_report_data(bytes)?;
     if opensim.is_some() {
-        d.emg_agreement = emg_agreement(bytes, opensim)?;
+        d.emg_agreement = emg_agreement(d.derived.as_ref().ok(), opensim);
     }
     let grf = grf_section(&d);
     Ok(Report { html: render_html(title, &d, &grf), figures: figures(&d, &grf) })
