@@ -165,6 +165,36 @@ impl Polynomial {
         }
         value
     }
+
+    /// The value alone, as [`Self::value_and_gradient`] computes it (the same products in the
+    /// same order: the same bits), without the derivatives: l_MT per frame needs no moment arms,
+    /// and the gradient was most of the work (issue #19).
+    pub fn value(&self, q: &[f64]) -> f64 {
+        let degree = self.terms.iter().flatten().copied().max().map_or(0, usize::from);
+        let stride = degree + 1;
+        let mut powers = [0.0; 64];
+        let heap: Vec<f64>;
+        let powers: &[f64] = if q.len() * stride <= powers.len() {
+            for (k, qj) in q.iter().enumerate() {
+                for e in 0..=degree {
+                    powers[k * stride + e] = qj.powi(e as i32);
+                }
+            }
+            &powers[..q.len() * stride]
+        } else {
+            heap = q.iter().flat_map(|qj| (0..=degree).map(|e| qj.powi(e as i32))).collect();
+            &heap
+        };
+        let mut value = 0.0;
+        for (e, c) in self.terms.iter().zip(&self.coefficients) {
+            let mut product = *c;
+            for (k, ej) in e.iter().enumerate().take(q.len()) {
+                product *= powers[k * stride + usize::from(*ej)];
+            }
+            value += product;
+        }
+        value
+    }
 }
 
 /// One muscle of the model.
@@ -213,6 +243,16 @@ impl ModelMuscle {
         let l = self.polynomial.value_and_gradient(q, arms);
         arms.iter_mut().for_each(|a| *a = -*a);
         Evaluation::Length(l)
+    }
+
+    /// l_MT (m) at `q` as [`Self::evaluate`] gives it (the same bits), without the moment arms.
+    pub fn length(&self, q: &[f64]) -> Evaluation {
+        for (j, (v, (lo, hi))) in q.iter().zip(&self.ranges).enumerate() {
+            if !(v.is_finite() && *v >= *lo && *v <= *hi) {
+                return Evaluation::OutOfRange { coordinate: j };
+            }
+        }
+        Evaluation::Length(self.polynomial.value(q))
     }
 
     /// Error naming `file`, this muscle and the first coordinate whose values (rad, per frame,
@@ -392,6 +432,35 @@ mod tests {
         let v = p.value_and_gradient(&[0.5, -2.0], &mut g);
         assert!((v - (1.0 + 1.0 + 3.0 * 0.5 * 4.0)).abs() < 1e-12);
         assert!((g[0] - (2.0 + 12.0)).abs() < 1e-12 && (g[1] - (6.0 * 0.5 * -2.0)).abs() < 1e-12);
+    }
+
+    /// `length` (value only) gives the same bits as `evaluate` (value and moment arms) for every
+    /// muscle of the built-in tables over a grid of each fitted range, and the same verdict out of
+    /// range.
+    #[test]
+    fn length_alone_is_bitwise_the_evaluated_length() {
+        for t in [GeometryTable::rajagopal2016().unwrap(), GeometryTable::arm26().unwrap()] {
+            for m in &t.muscles {
+                let mut arms = vec![0.0; m.ranges.len()];
+                for step in 0..=20 {
+                    let q: Vec<f64> = m
+                        .ranges
+                        .iter()
+                        .enumerate()
+                        .map(|(j, (a, b))| a + (b - a) * (((step * (j + 3)) % 21) as f64 / 20.0))
+                        .collect();
+                    match (m.evaluate(&q, &mut arms), m.length(&q)) {
+                        (Evaluation::Length(a), Evaluation::Length(b)) => {
+                            assert_eq!(a.to_bits(), b.to_bits(), "{} at {q:?}", m.name)
+                        }
+                        other => panic!("{} at {q:?}: {other:?}", m.name),
+                    }
+                }
+                let mut far: Vec<f64> = m.ranges.iter().map(|(a, b)| 0.5 * (a + b)).collect();
+                far[0] = m.ranges[0].1 + 0.01;
+                assert_eq!(m.length(&far), Evaluation::OutOfRange { coordinate: 0 });
+            }
+        }
     }
 
     #[test]

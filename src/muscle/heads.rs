@@ -153,13 +153,12 @@ impl HeadInput {
         let n = self.coordinates.iter().map(Vec::len).min().unwrap_or(0);
         let k = self.coordinates.len();
         let mut q = vec![0.0; k];
-        let mut arms = vec![0.0; k];
         (0..n)
             .map(|f| {
                 for (qj, c) in q.iter_mut().zip(&self.coordinates) {
                     *qj = c[f];
                 }
-                match self.head.muscle.evaluate(&q, &mut arms) {
+                match self.head.muscle.length(&q) {
                     Evaluation::Length(l) => l * self.head.length_scale,
                     Evaluation::OutOfRange { .. } => f64::NAN,
                 }
