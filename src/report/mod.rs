@@ -89,6 +89,17 @@ pub struct ReportData {
     pub derived: Result<crate::pipeline::Derived, String>,
 }
 
+impl ReportData {
+    /// The side the file records for EMG channel `channel` outside its name (the C3D
+    /// description's side, `side.<name>` of `/emg/envelope`, read back with the stage
+    /// products), as the EMG stages and `validate emg` use it
+    /// ([`crate::emg::ChannelMap::map_described`]); `None` when it records none.
+    pub fn emg_described_side(&self, channel: &str) -> Option<crate::body::segments::Side> {
+        let emg = self.derived.as_ref().ok()?.emg.as_ref()?;
+        emg.channels.iter().find(|c| c.name == channel)?.described_side
+    }
+}
+
 fn decode_err(topic: &str, index: u64, e: impl std::fmt::Display) -> ReportError {
     ReportError::Decode { topic: topic.to_string(), index, what: e.to_string() }
 }
@@ -464,8 +475,12 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
         }
     }
     // Valid channels, grouped by the side their name gives (the EMG channel map's reading:
-    // `L_…`, `Left …`, `… R`, `LTA`), others apart, at most six a plot.
-    let side = |name: &str| crate::emg::channel_map::side_of_name(name).map_or("other", |s| s.name());
+    // `L_…`, `Left …`, `… R`, `LTA`), else the side the file records for the channel
+    // ([`ReportData::emg_described_side`]), others apart, at most six a plot.
+    let described = |name: &str| d.emg_described_side(name);
+    let side = |name: &str| {
+        crate::emg::channel_map::side_of_name(name).or_else(|| described(name)).map_or("other", |s| s.name())
+    };
     for group_side in ["left", "right", "other"] {
         let valid: Vec<(&String, &Vec<f64>)> =
             d.emg.columns.iter().filter(|(n, v)| side(n) == group_side && v.iter().any(|x| x.is_finite())).collect();
@@ -491,7 +506,7 @@ pub fn render_html(title: &str, d: &ReportData, grf: &GrfSection) -> String {
     if let Some(v) = &d.emg_agreement {
         agreement::render(&mut h, v);
     }
-    muscles::render_activations(&mut h, &d.muscles, &d.emg, &emg_ok, &plot);
+    muscles::render_activations(&mut h, &d.muscles, &d.emg, &emg_ok, &described, &plot);
     muscles::render_fatigue(&mut h, &d.muscles, &plot);
     h.push_str("</body></html>\n");
     h

@@ -101,4 +101,29 @@ fn emg_side_from_the_channel_description() {
         mapped += 1;
     }
     assert_eq!(mapped, 4);
+
+    // The report maps by the same map: the bare channels are overlaid on the left muscles'
+    // activation panels and plotted with the left envelopes, none on the right ones. (Before,
+    // the report read the side from the name alone: right, assumed.)
+    let html = biomcap::report::report_bytes("walk", &std::fs::read(&out).unwrap()).unwrap();
+    let panels: Vec<&str> = html.split("<div class=\"plot\">").collect();
+    let panel = |title: &str| panels.iter().find(|p| p.contains(title)).copied();
+    let mut overlaid = 0;
+    for (muscle, channel) in [("RF", "Rect"), ("SM", "Hams"), ("GAS", "Gast"), ("TA", "Tib Ant")] {
+        let env = format!("EMG {channel} (envelope)");
+        for limb in ["thigh", "lower leg"] {
+            if let Some(p) = panel(&format!("left {limb} {muscle} activation")) {
+                assert!(p.contains(&env), "left {limb} {muscle}: no {env}");
+                overlaid += 1;
+            }
+            // The right panels may show `R …` (when stage `emg` keeps it), never the bare name.
+            if let Some(p) = panel(&format!("right {limb} {muscle} activation")) {
+                assert!(!p.contains(&env), "right {limb} {muscle} shows {env}");
+            }
+        }
+    }
+    println!("report: {overlaid} left activation panels with a bare-named channel");
+    assert!(overlaid >= 3, "{overlaid} left panels overlaid");
+    let left = panels.iter().find(|p| p.contains("EMG envelopes, left")).expect("a left EMG envelope plot");
+    assert!(left.contains("Tib Ant") && !left.contains("R Tib Ant"), "Tib Ant not with the left envelopes alone");
 }
