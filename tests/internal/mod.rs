@@ -52,6 +52,7 @@ mod mcap_roundtrip;
 mod muscle_geometry;
 mod muscles;
 mod raw_copy;
+mod sagittal_2d;
 mod scene;
 mod signal_emg;
 mod signal_filters;

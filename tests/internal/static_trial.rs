@@ -6,6 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use super::common;
+use super::sagittal_2d;
 /// The session's foot-strike times (s) of one side (`context` `Left` or `Right`), in order.
 fn foot_strikes(session: &biomcap::session::Session, context: &str) -> Vec<f64> {
     let mut strikes: Vec<f64> = session
@@ -86,6 +87,7 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
     let registry = biomcap::stages::registry();
     let config = Config { stages: Some(vec![biomcap::pipeline::StageName::Kinematics]), ..Config::default() };
     let mut rs: Vec<(String, f64)> = vec![];
+    let mut plain_2d: Vec<(String, Check2d)> = vec![];
     let mut cycles = 0;
     for (subject, trial) in walks {
         let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
@@ -109,10 +111,32 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
                         .map(|f| angles.get(f, k).map_or(f64::NAN, |v| sign * v.x.to_degrees()))
                         .collect();
                     let ours = over_cycle(&series, rate, w[0] - start, w[1] - start).unwrap();
-                    let r = pearson(&ours, &normative_curve(speed, quantity));
+                    let norm = normative_curve(speed, quantity);
+                    let r = pearson(&ours, &norm);
                     let r_label = pearson(&ours, &normative_curve(label, quantity));
                     cells.push(format!("{joint} r = {r:+.3} (vs the label's {label}: {r_label:+.3})"));
                     rs.push((format!("{trial} {context} {joint}"), r));
+                    if joint == "knee" {
+                        let plain = knee_2d_over_cycle(&session, &side.to_ascii_uppercase(), w[0], w[1]);
+                        let lr = |c: &[f64]| c[..16].iter().copied().fold(f64::MIN, f64::max);
+                        let check = Check2d {
+                            ours_vs_2d: pearson(&ours, &plain),
+                            plain_vs_norm: pearson(&plain, &norm),
+                            from_plate_onset: f64::NAN,
+                            onset_delay_s: f64::NAN,
+                            note: format!(
+                                "loading-response flexion peak (0–30 %): ours {:.1}°, 2D {:.1}°, normative {:.1}°",
+                                lr(&ours),
+                                lr(&plain),
+                                lr(&norm)
+                            ),
+                        };
+                        cells.push(format!(
+                            "2D knee: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
+                            check.ours_vs_2d, check.plain_vs_norm
+                        ));
+                        plain_2d.push((format!("{trial} {context} {joint}"), check));
+                    }
                 }
                 println!(
                     "{trial} {context} {:.2}–{:.2} s, v* = {v_star:.3} vs {speed}: {}",
@@ -127,20 +151,91 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
     // Every joint-cycle reaches 0.9 but one, named here with its measured r: 2014001's very
     // fast walk (v* = 0.79), left knee, 0.890 against the very fast curve (0.910 against the
     // fast one, where that cycle's ankle gives 0.909 and the right ankle 0.871).
-    below_0_9_exactly(&rs, &[("2014001_C5_01 Left knee", 0.890)]);
+    // Its cause is the subject's gait, not our kinematics: the plain 2D knee angle from the raw
+    // markers (trochanter, epicondyles, malleoli) follows ours (r 0.993) and misses the band
+    // alike (r 0.892); the cycle's loading response flexes the knee 32° (2D 31°) against the
+    // normative 23° (the right knee of the same walk 21°), with no phase shift of the events
+    // (toe-off at 60 % of the cycle on both sides; the plate loaded 3 ms after the foot strike).
+    below_0_9_exactly(&rs, &[("2014001_C5_01 Left knee", 0.890, Verdict::SubjectGait)], &plain_2d);
 }
 
-/// The joint-cycles of `rs` with r < 0.9 are exactly `known` (name, measured r), each within
-/// 0.005 of its figure: a new one below 0.9, or a known one that moved, fails. Every r is printed.
-fn below_0_9_exactly(rs: &[(String, f64)], known: &[(&str, f64)]) {
+/// The 2D sagittal knee angle over the cycle `t0`–`t1` ([`sagittal_2d::knee_angle_2d`]), 51
+/// points as [`over_cycle`].
+fn knee_2d_over_cycle(session: &biomcap::session::Session, side: &str, t0: f64, t1: f64) -> Vec<f64> {
+    let d = sagittal_2d::travel(session, side, t0, t1).unwrap();
+    (0..51)
+        .map(|k| {
+            let t = t0 + (t1 - t0) * k as f64 / 50.0;
+            sagittal_2d::knee_angle_2d(session, side, d, t).unwrap_or(f64::NAN)
+        })
+        .collect()
+}
+
+/// One joint-cycle against the plain 2D sagittal reference ([`sagittal_2d`]).
+#[derive(Debug, Clone)]
+struct Check2d {
+    /// r between our curve and the 2D one.
+    ours_vs_2d: f64,
+    /// r between the 2D curve and the normative one.
+    plain_vs_norm: f64,
+    /// r against the normative curve with the cycle started where the plate under the foot is
+    /// loaded (the measured touch-down) instead of at the file's foot strike; NaN without one.
+    from_plate_onset: f64,
+    /// The plate's loading onset less the file's foot strike (s); NaN without a plate.
+    onset_delay_s: f64,
+    /// What else was measured on the cycle (printed with the verdict).
+    note: String,
+}
+
+/// Why a known miss misses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Verdict {
+    /// The subject's own gait: the plain 2D computation agrees with ours (r ≥ 0.97) and is
+    /// outside the band as well (r < 0.91 against the normative curve).
+    SubjectGait,
+    /// Our 3D terms: the plain 2D curve agrees with ours (r ≥ 0.95) but reaches the band
+    /// (r ≥ 0.9); what moves ours below is what 2D leaves out (the segments' weight and
+    /// inertia, the moment resolved about the segment's own axis rather than the lab's).
+    ThreeDimensional,
+    /// The file's foot strike: it precedes the plate's loading by more than 20 ms (two frames
+    /// at 100 Hz), and with the cycle started at the loading onset r reaches 0.9.
+    EventTiming,
+}
+
+/// The joint-cycles of `rs` with r < 0.9 are exactly `known` (name, measured r, why), each within
+/// 0.005 of its figure, and each one's check against the plain 2D reference (`plain`) bears its
+/// verdict out: a new one below 0.9, a known one that moved, or a cause that no longer holds,
+/// fails. Every r is printed, and each miss with its 2D check.
+fn below_0_9_exactly(rs: &[(String, f64)], known: &[(&str, f64, Verdict)], plain: &[(String, Check2d)]) {
     let worst = rs.iter().map(|x| x.1).fold(1.0, f64::min);
     println!("{} joint-cycles; lowest r {worst:.3}", rs.len());
     let low: Vec<&(String, f64)> = rs.iter().filter(|(_, r)| *r < 0.9).collect();
     let names: Vec<&str> = low.iter().map(|(n, _)| n.as_str()).collect();
-    let want: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
+    let want: Vec<&str> = known.iter().map(|(n, _, _)| *n).collect();
     assert_eq!(names, want, "joint-cycles below 0.9: {low:?}");
-    for ((n, r), (_, figure)) in low.iter().zip(known) {
+    for ((n, r), (_, figure, verdict)) in low.iter().zip(known) {
         assert!((r - figure).abs() < 0.005, "{n}: r {r:.3}, measured {figure:.3}");
+        let c = &plain.iter().find(|(m, _)| m == n).unwrap_or_else(|| panic!("{n}: no 2D check")).1;
+        println!(
+            "miss {n}: r {r:.3}; r(ours, 2D) {:.3}, r(2D, normative) {:.3}; plate loaded {:+.0} ms from the foot \
+             strike, r from there {:.3}: {verdict:?}; {}",
+            c.ours_vs_2d,
+            c.plain_vs_norm,
+            c.onset_delay_s * 1000.0,
+            c.from_plate_onset,
+            c.note
+        );
+        match verdict {
+            Verdict::SubjectGait => {
+                assert!(c.ours_vs_2d >= 0.97 && c.plain_vs_norm < 0.91, "{n}: not the subject's own gait: {c:?}")
+            }
+            Verdict::ThreeDimensional => {
+                assert!(c.ours_vs_2d >= 0.95 && c.plain_vs_norm >= 0.9, "{n}: not a 3D term: {c:?}")
+            }
+            Verdict::EventTiming => {
+                assert!(c.onset_delay_s > 0.02 && c.from_plate_onset >= 0.9, "{n}: not the event's timing: {c:?}")
+            }
+        }
     }
 }
 
@@ -241,9 +336,11 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         ..Config::default()
     };
     let mut rs: Vec<(String, f64)> = vec![];
+    let mut plain_2d: Vec<(String, Check2d)> = vec![];
     for (subject, trial) in walks {
         let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
         let mut session = import_path(&file, &ImportOptions::default()).unwrap();
+        assert_eq!(session.meta.lab.vertical, biomcap::session::Axis::PosZ, "the 2D reference takes +Z up");
         session.meta.subject.body_mass = Some(70.0);
         let out = run(&session, &config, &registry).unwrap();
         let loads = out.derived.joint_loads.as_ref().unwrap();
@@ -252,8 +349,19 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         for (side, context) in [("l", "Left"), ("r", "Right")] {
             let strikes = foot_strikes(&session, context);
             for w in strikes.windows(2) {
-                let (speed, v_star) = stride_speed_class(&session, &side.to_ascii_uppercase(), w[0], w[1]);
+                let up = side.to_ascii_uppercase();
+                let (speed, v_star) = stride_speed_class(&session, &up, w[0], w[1]);
                 let mut cells = vec![];
+                // The plain 2D reference: the plate under the foot found from the raw COP and
+                // markers, its loading onset against the file's foot strike.
+                let d = sagittal_2d::travel(&session, &up, w[0], w[1]).unwrap();
+                let (plate, onset) = sagittal_2d::plate_under(&session, &up, w[0], w[1]).unwrap();
+                cells.push(format!(
+                    "plate {} loaded {:+.0} ms from the foot strike",
+                    session.force_plates[plate].name,
+                    (onset - w[0]) * 1000.0
+                ));
+                let left = biomcap::session::Vec3::z().cross(&d);
                 for (joint, quantity, sign) in
                     [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)]
                 {
@@ -264,13 +372,28 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
                             if loads.valid[i] { sign * loads.moment_local[i].x } else { f64::NAN }
                         })
                         .collect();
+                    // Our 3D moment about the lab's mediolateral axis instead of the segment's.
+                    let lab: Vec<f64> = (0..loads.time.len)
+                        .map(|f| {
+                            let i = f * nj + k;
+                            if loads.valid[i] { loads.moment[i].dot(&left) } else { f64::NAN }
+                        })
+                        .collect();
                     let norm = normative_curve(speed, quantity);
-                    let (mut a, mut b) = (vec![], vec![]);
+                    let (mut a, mut b, mut c, mut l) = (vec![], vec![], vec![], vec![]);
                     for (p, nv) in norm.iter().enumerate() {
                         let t = w[0] - start + (w[1] - w[0]) * p as f64 / 50.0;
-                        if let Some(v) = over_cycle(&series, rate, t, t).and_then(|v| v.first().copied()) {
+                        let at = |s: &[f64]| over_cycle(s, rate, t, t).and_then(|v| v.first().copied());
+                        if let Some(v) = at(&series) {
                             a.push(v);
                             b.push(*nv);
+                            let two = sagittal_2d::stance_moments_2d(&session, &up, plate, d, t + start);
+                            c.push(match (joint, two) {
+                                ("knee", Some((m, _))) => m,
+                                ("ankle", Some((_, m))) => m,
+                                _ => f64::NAN,
+                            });
+                            l.push(at(&lab).unwrap_or(f64::NAN));
                         }
                     }
                     if a.len() < 15 {
@@ -279,7 +402,44 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
                     }
                     let r = pearson(&a, &b);
                     cells.push(format!("{joint} r = {r:+.3} ({} pts)", a.len()));
-                    rs.push((format!("{trial} {context} {joint}"), r));
+                    let name = format!("{trial} {context} {joint}");
+                    rs.push((name.clone(), r));
+                    if joint != "hip" {
+                        // Points where the 2D reference is defined too (the COP known).
+                        let both: Vec<usize> = (0..a.len()).filter(|i| c[*i].is_finite()).collect();
+                        let pick = |v: &[f64]| both.iter().map(|i| v[*i]).collect::<Vec<f64>>();
+                        let (a2, b2, c2) = (pick(&a), pick(&b), pick(&c));
+                        let oriented = pearson(&a, &l).signum();
+                        let l: Vec<f64> = l.iter().map(|v| oriented * v).collect();
+                        // The cycle from the plate's loading onset to the file's next foot strike.
+                        let (mut ao, mut bo) = (vec![], vec![]);
+                        for (p, nv) in norm.iter().enumerate() {
+                            let t = onset - start + (w[1] - onset) * p as f64 / 50.0;
+                            if let Some(v) = over_cycle(&series, rate, t, t).and_then(|v| v.first().copied()) {
+                                ao.push(v);
+                                bo.push(*nv);
+                            }
+                        }
+                        let from_plate_onset = pearson(&ao, &bo);
+                        cells.push(format!("{joint} from the plate's onset r = {from_plate_onset:+.3}"));
+                        let check = Check2d {
+                            ours_vs_2d: pearson(&a2, &c2),
+                            plain_vs_norm: pearson(&c2, &b2),
+                            from_plate_onset,
+                            onset_delay_s: onset - w[0],
+                            note: format!(
+                                "{} of {} points with a 2D value; ours about the lab's mediolateral axis: r {:+.3}",
+                                both.len(),
+                                a.len(),
+                                pearson(&l, &b)
+                            ),
+                        };
+                        cells.push(format!(
+                            "2D {joint}: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
+                            check.ours_vs_2d, check.plain_vs_norm
+                        ));
+                        plain_2d.push((name, check));
+                    }
                 }
                 println!(
                     "{trial} {context} {:.2}–{:.2} s, v* = {v_star:.3} vs {speed}: {}",
@@ -294,14 +454,33 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
     // The hip reaches 0.9 on every stance; the knee on 5 of 8, the ankle on 7 of 8. Against the
     // files' speed labels instead (C5 → fast) every ankle reached 0.904; the 2014004
     // comfortable walk's knees (free class either way) are the same.
+    // Causes (2D: the plain sagittal GRF moment about the raw joint centres, [`sagittal_2d`]):
+    // - 2014004's comfortable walk, left knee: the subject's gait. Ours follows the 2D moment
+    //   (r 0.985) and so does its miss (2D 0.858): the knee keeps an extensor moment through
+    //   mid-stance (its least +6 N·m at 42 % of the cycle where the band's mean is a −17 N·m
+    //   flexor one) and its pre-swing extensor peak is four times the band's. Not the knee axis
+    //   either: about the lab's mediolateral axis ours gives 0.841; nor the event (0.872 from
+    //   the plate's onset, 11 ms after the file's foot strike).
+    // - 2014004's comfortable walk, right knee: the file's foot strike, 27 ms before the plate
+    //   is loaded. From the plate's onset (the measured touch-down) r is 0.96; the 2D moment
+    //   over the file's cycle misses alike (0.890). Our `gait_cycles` also start at the file's
+    //   events when a file has them.
+    // - 2014001's very fast walk, left ankle: the subject's gait (ours = 2D, r 0.999; 2D 0.887;
+    //   0.904 against the fast curve).
+    // - 2014001's very fast walk, right knee: 3D terms. The 2D moment reaches the band (0.959);
+    //   about the lab's mediolateral axis ours gives 0.927 (the shank's flexion axis, from the
+    //   malleoli, is turned from the direction of travel and takes in part of the frontal
+    //   moment), the rest is the shank and foot's weight and inertia at this speed.
+    // The other strides' plates are loaded −1 to +11 ms from the files' foot strikes (printed).
     below_0_9_exactly(
         &rs,
         &[
-            ("2014001_C5_01 Left ankle", 0.891),
-            ("2014001_C5_01 Right knee", 0.897),
-            ("2014004_C4_02 Left knee", 0.814),
-            ("2014004_C4_02 Right knee", 0.875),
+            ("2014001_C5_01 Left ankle", 0.891, Verdict::SubjectGait),
+            ("2014001_C5_01 Right knee", 0.897, Verdict::ThreeDimensional),
+            ("2014004_C4_02 Left knee", 0.814, Verdict::SubjectGait),
+            ("2014004_C4_02 Right knee", 0.875, Verdict::EventTiming),
         ],
+        &plain_2d,
     );
 }
 
