@@ -228,47 +228,93 @@ fn is_separator(c: char) -> bool {
 /// The side and landmark a marker name denotes, or None when it is no known landmark (or a
 /// bilateral landmark named without a side). `Subject:` prefixes (Nexus) are dropped.
 pub fn parse(name: &str) -> Option<(Option<Side>, Landmark)> {
+    parse_ranked(name).map(|(side, l, _)| (side, l))
+}
+
+/// [`parse`] with how the side was read: 0 a separate token (`R_IAS`, `ASIS right`) or no side
+/// (midline), 1 glued before the stem (`RASI`, `RightASIS`), 2 glued after it (`ASISR`). Where
+/// two markers of a file read as one landmark, the surer reading wins: `LKNE` (1) over
+/// Plug-in Gait's femur axis point `LFEL` (2, `LFE` + `L`).
+fn parse_ranked(name: &str) -> Option<(Option<Side>, Landmark, u8)> {
     let name = name.rsplit(':').next().unwrap_or(name).trim().to_ascii_lowercase();
     // Tokens split at separators; the side may be a whole token, or glued to the stem.
     let tokens: Vec<&str> = name.split(is_separator).filter(|t| !t.is_empty()).collect();
     let joined: String = tokens.concat();
-    let mut candidates: Vec<(Option<Side>, String)> = vec![(None, joined.clone())];
+    let mut candidates: Vec<(Option<Side>, String, u8)> = vec![(None, joined.clone(), 0)];
     if tokens.len() > 1 {
         for (word, side) in SIDES {
             if tokens[0] == word {
-                candidates.push((Some(side), tokens[1..].concat()));
+                candidates.push((Some(side), tokens[1..].concat(), 0));
             }
             if tokens[tokens.len() - 1] == word {
-                candidates.push((Some(side), tokens[..tokens.len() - 1].concat()));
+                candidates.push((Some(side), tokens[..tokens.len() - 1].concat(), 0));
             }
         }
     }
     for (word, side) in SIDES {
         if let Some(rest) = joined.strip_prefix(word) {
-            candidates.push((Some(side), rest.to_string()));
+            candidates.push((Some(side), rest.to_string(), 1));
         }
         if let Some(rest) = joined.strip_suffix(word) {
-            candidates.push((Some(side), rest.to_string()));
+            candidates.push((Some(side), rest.to_string(), 2));
         }
     }
     // A separated side word beats a glued one; a side-less reading only for midline landmarks.
-    candidates.into_iter().find_map(|(side, stem)| {
+    candidates.into_iter().find_map(|(side, stem, rank)| {
         let l = alias(&stem)?;
         match (side, bilateral(l)) {
-            (Some(_), true) | (None, false) => Some((side, l)),
+            (Some(_), true) | (None, false) => Some((side, l, rank)),
             _ => None,
         }
     })
 }
 
+/// A marker name compared loosely, for names that are no known landmark (`R_SIA`, `L_HM2`,
+/// `RFHD`): lower case, without `Subject:` prefix and separators, with a side *word* (`L`, `R`,
+/// `Left`, `Right`, `Lt`, `Rt`) split off when it stands apart as the first or last token, or a
+/// spelt-out `left`/`right` glued at either end. A lone glued letter is not split (`RFHD` stays
+/// `rfhd`): for unknown names it cannot be told from the stem's own first letter.
+fn loose_key(name: &str) -> (Option<Side>, String) {
+    let name = name.rsplit(':').next().unwrap_or(name).trim().to_ascii_lowercase();
+    let tokens: Vec<&str> = name.split(is_separator).filter(|t| !t.is_empty()).collect();
+    if tokens.len() > 1 {
+        for (word, side) in SIDES {
+            if tokens[0] == word {
+                return (Some(side), tokens[1..].concat());
+            }
+            if tokens[tokens.len() - 1] == word {
+                return (Some(side), tokens[..tokens.len() - 1].concat());
+            }
+        }
+    }
+    let joined = tokens.concat();
+    for (word, side) in [("left", Side::Left), ("right", Side::Right)] {
+        if let Some(rest) = joined.strip_prefix(word).or_else(|| joined.strip_suffix(word))
+            && !rest.is_empty()
+        {
+            return (Some(side), rest.to_string());
+        }
+    }
+    (None, joined)
+}
+
 /// For each name in `wanted` that `available` lacks exactly, the one name of `available` that
-/// denotes the same landmark on the same side (names matching several markers are left out).
+/// denotes the same landmark on the same side (names matching several markers are left out);
+/// for a name that is no known landmark, the one name equal to it but for case, separators and
+/// how the side is written ([`loose_key`]: `R_SIA` ↔ `r_sia`, `SIA.R`, `Right SIA`).
 pub fn match_names<'a>(wanted: &BTreeSet<&str>, available: &'a [String]) -> BTreeMap<String, &'a str> {
     let exact: BTreeSet<&str> = available.iter().map(String::as_str).collect();
-    let mut by_landmark: BTreeMap<(Option<Side>, Landmark), Vec<&str>> = BTreeMap::new();
+    // Per landmark, the file's markers with the surest reading of it ([`parse_ranked`]).
+    let mut by_landmark: BTreeMap<(Option<Side>, Landmark), (u8, Vec<&str>)> = BTreeMap::new();
     for a in available {
-        if let Some(key) = parse(a) {
-            by_landmark.entry(key).or_default().push(a);
+        if let Some((side, l, rank)) = parse_ranked(a) {
+            let e = by_landmark.entry((side, l)).or_insert((rank, Vec::new()));
+            if rank < e.0 {
+                *e = (rank, Vec::new());
+            }
+            if rank == e.0 {
+                e.1.push(a);
+            }
         }
     }
     let mut out = BTreeMap::new();
@@ -276,9 +322,15 @@ pub fn match_names<'a>(wanted: &BTreeSet<&str>, available: &'a [String]) -> BTre
         if exact.contains(w) {
             continue;
         }
-        if let Some(key) = parse(w)
-            && let Some([one]) = by_landmark.get(&key).map(Vec::as_slice)
-        {
+        if let Some(key) = parse(w) {
+            if let Some([one]) = by_landmark.get(&key).map(|(_, v)| v.as_slice()) {
+                out.insert((*w).to_string(), *one);
+            }
+            continue;
+        }
+        let key = loose_key(w);
+        let same: Vec<&str> = available.iter().map(String::as_str).filter(|a| loose_key(a) == key).collect();
+        if let [one] = same.as_slice() {
             out.insert((*w).to_string(), *one);
         }
     }
@@ -362,6 +414,9 @@ mod tests {
         // Wands are marker places, not landmarks, but Helen Hayes labs name them alike.
         assert_eq!(p("RTHI"), Some((Some(Side::Right), Landmark::ThighWand)));
         assert_eq!(p("L.Shank"), Some((Some(Side::Left), Landmark::ShankWand)));
+        // A side letter glued after the stem, in a name that starts with a side letter too.
+        assert_eq!(p("LFEL"), Some((Some(Side::Left), Landmark::LateralEpicondyle)));
+        assert_eq!(p("RSPR"), Some((Some(Side::Right), Landmark::RadialStyloid)));
         // Not landmarks.
         assert_eq!(p("R.TH1"), None);
         assert_eq!(p(""), None);
@@ -382,5 +437,31 @@ mod tests {
         // Present exactly: not mapped. Two heels: ambiguous, not mapped.
         assert!(!m.contains_key("CV7"));
         assert!(!m.contains_key("R_FCC"));
+
+        // Names that are no landmark (ISB scapula and hand points, PiG head markers): equal but
+        // for case, separators and a side word; a glued side letter is not split.
+        let file: Vec<String> =
+            ["r_sia", "SIA.L", "Right HM2", "LeftHM5", "rfhd", "R_X", "R.x"].iter().map(|s| s.to_string()).collect();
+        let wanted: BTreeSet<&str> = ["R_SIA", "L_SIA", "R_HM2", "L_HM5", "RFHD", "R_X", "R_SRS", "RSIA"].into();
+        let m = match_names(&wanted, &file);
+        assert_eq!(m.get("R_SIA"), Some(&"r_sia"));
+        assert_eq!(m.get("L_SIA"), Some(&"SIA.L"));
+        assert_eq!(m.get("R_HM2"), Some(&"Right HM2"));
+        assert_eq!(m.get("L_HM5"), Some(&"LeftHM5"));
+        assert_eq!(m.get("RFHD"), Some(&"rfhd"));
+        assert!(!m.contains_key("R_X"), "present exactly");
+
+        // Two markers read as one landmark: the surer reading wins (a separate side token over a
+        // glued one, glued before the stem over after it); equally sure ones stay ambiguous.
+        let file: Vec<String> =
+            ["LKNE", "LFEL", "l_kne", "RKNE", "RFEL", "R_HEE", "RHEE"].iter().map(|s| s.to_string()).collect();
+        let wanted: BTreeSet<&str> = ["L_FLE", "R_FLE", "R_FCC"].into();
+        let m = match_names(&wanted, &file);
+        assert_eq!(m.get("L_FLE"), Some(&"l_kne"));
+        assert_eq!(m.get("R_FLE"), Some(&"RKNE"));
+        assert_eq!(m.get("R_FCC"), Some(&"R_HEE"));
+        let file: Vec<String> = ["LHEE", "LCAL"].iter().map(|s| s.to_string()).collect();
+        assert!(match_names(&["L_FCC"].into(), &file).is_empty(), "two equally sure heels");
+        assert!(!m.contains_key("R_SRS") && !m.contains_key("RSIA"), "{m:?}");
     }
 }

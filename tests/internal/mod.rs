@@ -44,6 +44,7 @@ mod kinetics_grf_source;
 mod kinetics_opensim;
 mod kinetics_options;
 mod kinetics_pig;
+mod lab_variants;
 mod marker_model_c3d;
 mod marker_model_cast;
 mod marker_model_format;
