@@ -337,6 +337,7 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
     };
     let mut rs: Vec<(String, f64)> = vec![];
     let mut plain_2d: Vec<(String, Check2d)> = vec![];
+    let mut onset_rs: Vec<(String, f64)> = vec![];
     for (subject, trial) in walks {
         let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
         let mut session = import_path(&file, &ImportOptions::default()).unwrap();
@@ -421,6 +422,7 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
                             }
                         }
                         let from_plate_onset = pearson(&ao, &bo);
+                        onset_rs.push((name.clone(), from_plate_onset));
                         cells.push(format!("{joint} from the plate's onset r = {from_plate_onset:+.3}"));
                         let check = Check2d {
                             ours_vs_2d: pearson(&a2, &c2),
@@ -482,6 +484,16 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         ],
         &plain_2d,
     );
+    // With each cycle started where the plate is loaded (the measured touch-down) instead of at
+    // the file's foot strike, every knee and ankle reaches 0.9 but 2014004's comfortable left
+    // knee, the subject's own (knees 0.874–0.963, ankles 0.902–0.996). Over the 28–30 stance
+    // points r moves by about 0.01 for a 3 ms shift of the cycle's start: the two very fast
+    // misses (0.891, 0.897) are within the events' resolution (0.902, 0.907 from the onset).
+    let low: Vec<&(String, f64)> = onset_rs.iter().filter(|(_, r)| *r < 0.9).collect();
+    println!("from the plates' onsets: {onset_rs:?}");
+    assert_eq!(low.len(), 1, "{low:?}");
+    assert_eq!(low[0].0, "2014004_C4_02 Left knee");
+    assert!((low[0].1 - 0.874).abs() < 0.005, "{low:?}");
 }
 
 /// A biomechZoo session read with its body mass and height removed (as files of many labs come),
