@@ -305,7 +305,8 @@ fn loose_key(name: &str) -> (Option<Side>, String) {
 pub fn match_names<'a>(wanted: &BTreeSet<&str>, available: &'a [String]) -> BTreeMap<String, &'a str> {
     let exact: BTreeSet<&str> = available.iter().map(String::as_str).collect();
     // Per landmark, the file's markers with the surest reading of it ([`parse_ranked`]).
-    let mut by_landmark: BTreeMap<(Option<Side>, Landmark), (u8, Vec<&str>)> = BTreeMap::new();
+    type Surest<'n> = (u8, Vec<&'n str>);
+    let mut by_landmark: BTreeMap<(Option<Side>, Landmark), Surest<'_>> = BTreeMap::new();
     for a in available {
         if let Some((side, l, rank)) = parse_ranked(a) {
             let e = by_landmark.entry((side, l)).or_insert((rank, Vec::new()));

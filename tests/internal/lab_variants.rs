@@ -232,7 +232,8 @@ fn emg_names_as_labs_write_them() {
         walk.analogs.iter().filter_map(|c| map.map(&c.name).map(|m| (c.name.clone(), m.side, m.muscle))).collect();
     println!("original: {original:?}");
     assert!(original.len() >= 6, "{original:?}");
-    let spellings: [(&str, fn(&str) -> Option<&'static str>); 4] = [
+    type Spelling = (&'static str, fn(&str) -> Option<&'static str>);
+    let spellings: [Spelling; 4] = [
         ("clinical", |n| {
             Some(match n {
                 "R_tibialis_anterior" => "R Tib Ant",
