@@ -1,12 +1,21 @@
 //! Derived series produced by the stages, kept apart from the raw [`crate::session::Session`] so
 //! that a stage's output is only what it adds (no copies of raw channels per stage).
 
+// The product types a reader of [`Derived`] gets back, with every type their fields name: the
+// domain modules that define them (`body`, `emg`, `muscle`, `gait`) are internal.
 pub use crate::body::marker_model::SegmentFrames;
-pub use crate::emg::envelope::{EmgEnvelopes, MvcMaxima};
-// The gait products a reader of [`Derived`] gets back (the `gait` module itself is internal).
-pub use crate::gait::cycles::GaitCycles;
+pub use crate::body::{SegmentId, Side};
+pub use crate::dynamics::Wrench;
+pub use crate::emg::envelope::{
+    BandPass, ChannelEnvelope, ChannelQuality, ChannelStatus, EmgEnvelopes, MvcMaxima, Normalisation,
+};
+pub use crate::gait::cycles::{CycleCurve, EventSource, GaitCycles, MeanSd, SpatioTemporal, Stride};
 pub use crate::gait::estimate::EstimatedGrf;
-pub use crate::gait::events::GaitEvents;
+pub use crate::gait::events::{Directions, EventKind, GaitEvent, GaitEvents};
+pub use crate::gait::split::{Phase, SplitMethod};
+pub use crate::muscle::{
+    LimbModel, MuscleActivations, MuscleForces, MuscleId, MuscleSet, MuscleTrace, SharingModel, series::ClampCount,
+};
 use crate::pipeline::Product;
 use crate::session::{PointSeries, TimeBase, Vec3};
 

@@ -11,6 +11,7 @@ mod marker_model_util;
 #[allow(dead_code)]
 mod opensim_model;
 
+mod activation;
 mod c3d_corpus;
 mod c3d_fuzz;
 mod c3d_gait;

@@ -1,7 +1,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Stage `activation` and `validate emg` on real recordings: the Rajagopal 2016 overground walk
 //! (TRC + GRF + 10 raw EMG channels; kinematics with its static trial, then kinetics, muscles,
-//! activation and emg through the library) and Vicon's `PiG_Motion-FlatFoot-Full` (full-body
+//! activation and emg through the public pipeline) and Vicon's `PiG_Motion-FlatFoot-Full` (full-body
 //! Plug-in Gait, 2 plates, 10 named EMG channels; `biomcap import` + `process` with kinematics,
 //! kinetics, muscles, activation, emg). The activations must lie in [0, 1], every mapped EMG channel must get an
 //! r for each model, the r table is printed (library call and CLI agree), and the output passes
@@ -82,19 +82,16 @@ fn check(name: &str, out: &Path, v: &EmgValidation, expect_mapped: &[&str]) {
     common::check_both(out, &require);
 }
 
-/// The Rajagopal marker model needs its static trial (knee and ankle centres from clusters),
-/// which `process` cannot take: the kinematics are computed here with the calibration, then the
-/// stages run in order on them and the derived file is written as `process` writes it.
-fn rajagopal_derived(
-    dir: &Path,
-    geometry: biomcap::pipeline::config::MusculotendonGeometry,
-) -> (PathBuf, biomcap::pipeline::Derived, biomcap::session::Session) {
-    use biomcap::body::marker_model::{builtin, calibrate, compute};
+/// The Rajagopal walk with its static trial (knee and ankle centres from clusters) and a body
+/// mass from the plates, through the public pipeline ([`biomcap::pipeline::run_with`], the static
+/// markers in its [`biomcap::pipeline::StageInputs`]): kinematics, kinetics, muscles, activation
+/// and emg; the derived file is written as `process` writes it. (The same walk with the
+/// kinematics computed by hand, and the diagnostics that read internals, are in
+/// `tests/internal/activation.rs`.)
+fn rajagopal_derived(dir: &Path, geometry: MusculotendonGeometry) -> PathBuf {
     use biomcap::import::{ImportOptions, import_path, import_paths};
     use biomcap::mcap_io::channels::RawChannels;
-    use biomcap::pipeline::{Config, Derived, Stage};
-    use biomcap::stages::kinematics::{condition_markers, joint_angles};
-    use biomcap::units::{Hz, Seconds};
+    use biomcap::pipeline::{Config, StageInputs, StageName};
     use std::collections::BTreeMap;
 
     let g = |f: &str| common::data(&format!("gait/rajagopal/{f}"));
@@ -119,36 +116,21 @@ fn rajagopal_derived(
     let mass = sum / (count as f64 / plates) / 9.80665;
     println!("rajagopal: body mass from the plates {mass:.1} kg");
     walk.meta.subject.body_mass = Some(mass);
-    let model = builtin("rajagopal").unwrap().unwrap();
-    let none = BTreeMap::new();
-    let cal = calibrate(&model, stat.markers().unwrap(), &walk.meta.subject, &none).unwrap();
-    let (filtered, _) = condition_markers(walk.markers().unwrap(), Seconds(0.1), Hz(6.0)).unwrap();
-    let body = compute(&model, &filtered, &walk.meta.subject, &none, Some(&cal)).unwrap();
-    let mut derived = Derived {
-        joint_angles: Some(joint_angles(&body.segments)),
-        joint_centres: Some(body.joint_centres.clone()),
-        segments: Some(body.segments.clone()),
-        filtered_markers: Some(filtered),
-        marker_model: Some("rajagopal".into()),
-        ..Derived::default()
+    let mut config = Config {
+        stages: Some(vec![
+            StageName::Kinematics,
+            StageName::Kinetics,
+            StageName::Muscles,
+            StageName::Activation,
+            StageName::Emg,
+        ]),
+        ..Config::default()
     };
-    let mut config = Config::default();
+    config.kinematics.marker_model = "rajagopal".into();
     config.muscles.geometry = geometry;
-    let stages: [&dyn Stage; 4] = [
-        &biomcap::stages::kinetics::Kinetics,
-        &biomcap::stages::muscles::Muscles,
-        &biomcap::stages::activation::ActivationStage,
-        &biomcap::stages::emg::EmgStage,
-    ];
-    for stage in stages {
-        let o = stage
-            .run(&walk, &derived, &biomcap::pipeline::StageInputs::default(), &config)
-            .unwrap_or_else(|e| panic!("{}: {e}", stage.name()));
-        for w in o.warnings.iter().chain(&o.notes) {
-            println!("{}: {w}", stage.name());
-        }
-        derived.absorb(o.derived);
-    }
+    let inputs = StageInputs { static_markers: stat.markers().cloned(), ..StageInputs::default() };
+    let run = biomcap::pipeline::run_with(&walk, &inputs, &config, &biomcap::stages::registry()).unwrap();
+    let derived = run.derived;
     let out = dir.join(format!("rajagopal-{geometry:?}.derived.mcap"));
     let raw = RawChannels::new(&walk);
     let channels = biomcap::process::derived_channels(&walk, &derived);
@@ -162,131 +144,7 @@ fn rajagopal_derived(
     biomcap::mcap_io::write_file(&out, &sources, &contents).unwrap();
     drop(sources);
     drop(channels);
-    (out, derived, walk)
-}
-
-/// Issue 14's figures on one validated file: per channel and model the activation r and the
-/// force r against the same envelope samples, and the share of frames with force above 5 % of
-/// F_max where the activation sits at 0 or 1. Returns (worst activation-minus-force r, worst
-/// stuck share).
-fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (f64, f64) {
-    use biomcap::muscle::params::MuscleTable;
-    let forces = derived.muscle_forces.as_ref().unwrap();
-    let table = MuscleTable::default();
-    let mut worst_gap = f64::INFINITY;
-    let mut worst_stuck: f64 = 0.0;
-    println!("{:<6} {:<22} {:>7} {:>7} {:>9}", "EMG", "model", "act r", "force r", "stuck %");
-    for row in &v.rows {
-        for c in row.cells_of(Quantity::Activation) {
-            let Some(set) = forces.sets.iter().find(|s| s.model.as_str() == c.model) else { continue };
-            let Some(trace) = set.traces.iter().find(|t| t.muscle.key() == c.muscle_key) else { continue };
-            let f_max = table.muscle(&trace.muscle.name).unwrap().f_max.0;
-            let (mut fx, mut ey, mut strong, mut stuck) = (Vec::new(), Vec::new(), 0usize, 0usize);
-            for &(t, a, e) in &c.series {
-                let k = ((t - set.time.start.0) * set.time.rate.0).round() as usize;
-                let Some(&f) = trace.values.get(k) else { continue };
-                if f.is_finite() {
-                    fx.push(f);
-                    ey.push(e);
-                    if f > 0.05 * f_max {
-                        strong += 1;
-                        if a <= 0.0 || a >= 1.0 {
-                            stuck += 1;
-                        }
-                    }
-                }
-            }
-            let fr = pearson(&fx, &ey);
-            let share = if strong > 0 { stuck as f64 / strong as f64 } else { 0.0 };
-            println!("{:<6} {:<22} {:>7.3} {:>7.3} {:>8.1}%", row.channel, c.model, c.r, fr, 100.0 * share);
-            if c.r.is_finite() && fr.is_finite() {
-                worst_gap = worst_gap.min(c.r - fr);
-            }
-            worst_stuck = worst_stuck.max(share);
-        }
-    }
-    println!("worst activation r − force r {worst_gap:.3}; worst stuck share {:.1}%", 100.0 * worst_stuck);
-    (worst_gap, worst_stuck)
-}
-
-/// The model coordinates the geometry reads (biomcap::muscle::coordinates, right side) against
-/// OpenSim's inverse kinematics of the same walk: Pearson r, mean offset and RMS about it (deg),
-/// and the frames outside the fitted range of the Rajagopal table (ours and OpenSim's). Returns
-/// the worst |mean offset| and the lowest r (deg, -).
-fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::session::Session) -> (f64, f64) {
-    use biomcap::muscle::coordinates::model_coordinates;
-    use biomcap::muscle::geometry::GeometryTable;
-    let text = std::fs::read_to_string(common::data("gait/rajagopal/opensim-4.6/ik_output_walk.mot")).unwrap();
-    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
-    let names: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
-    let angles = derived.joint_angles.as_ref().unwrap();
-    let segments = derived.segments.as_ref().unwrap();
-    let (neutral, _) = biomcap::stages::activation::ankle_neutrals(Some(segments), walk);
-    let mc = model_coordinates(segments, derived.filtered_markers.as_ref(), angles, neutral);
-    println!("{:?}", mc.notes);
-    let table = GeometryTable::rajagopal2016().unwrap();
-    let (mut worst_offset, mut lowest_r) = (0.0f64, 1.0f64);
-    for ik in [
-        "hip_flexion_r",
-        "hip_adduction_r",
-        "hip_rotation_r",
-        "knee_angle_r",
-        "ankle_angle_r",
-        "hip_flexion_l",
-        "hip_adduction_l",
-        "hip_rotation_l",
-        "knee_angle_l",
-        "ankle_angle_l",
-    ] {
-        let k = names.iter().position(|x| *x == ik).unwrap();
-        let j = mc.names.iter().position(|x| x == ik).unwrap_or_else(|| panic!("no model coordinate {ik}"));
-        let ours = &mc.values[j];
-        let (lo, hi) = table
-            .muscles
-            .iter()
-            .find_map(|m| {
-                let c = m.coordinates.iter().position(|c| c == &ik.replace("_l", "_r"))?;
-                Some(m.ranges[c])
-            })
-            .unwrap();
-        let frames: Vec<usize> = (0..ours.len().min(rows.len())).filter(|f| ours[*f].is_finite()).collect();
-        let x: Vec<f64> = frames.iter().map(|f| ours[*f].to_degrees()).collect();
-        let y: Vec<f64> = frames.iter().map(|f| rows[*f][k]).collect();
-        let d: Vec<f64> = x.iter().zip(&y).map(|(a, b)| a - b).collect();
-        let mean = d.iter().sum::<f64>() / d.len() as f64;
-        let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
-        let r = pearson(&x, &y);
-        let out = |v: &[f64]| v.iter().filter(|q| q.to_radians() < lo || q.to_radians() > hi).count();
-        println!(
-            "model coordinate {ik} vs OpenSim IK: r {r:.3}, mean offset {mean:+.1}°, RMS about it {sd:.1}° ({} frames); outside the fitted [{:.0}°, {:.0}°]: ours {}, OpenSim's {}",
-            d.len(),
-            lo.to_degrees(),
-            hi.to_degrees(),
-            out(&x),
-            out(&y)
-        );
-        if ik.ends_with("_r") {
-            worst_offset = worst_offset.max(mean.abs());
-            lowest_r = lowest_r.min(r);
-        }
-    }
-    (worst_offset, lowest_r)
-}
-
-fn pearson(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    if x.len() < 3 {
-        return f64::NAN;
-    }
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx).powi(2);
-        syy += (b - my).powi(2);
-    }
-    sxy / (sxx * syy).sqrt()
+    out
 }
 
 #[test]
@@ -294,7 +152,7 @@ fn rajagopal_walk_activations_against_emg() {
     let dir = tempfile::tempdir().unwrap();
     // Sharing on the model's moment arms at each frame (`muscles.geometry = "opensim"`, not the
     // default): the same file checks, its medians printed beside the default's.
-    let (on_paths, ..) = rajagopal_derived(dir.path(), MusculotendonGeometry::Opensim);
+    let on_paths = rajagopal_derived(dir.path(), MusculotendonGeometry::Opensim);
     let v = validate_file(&on_paths, &ChannelMap::builtin()).unwrap();
     check(
         "rajagopal, muscles.geometry = opensim",
@@ -303,16 +161,15 @@ fn rajagopal_walk_activations_against_emg() {
         &["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX"],
     );
     println!("rajagopal median r, muscles.geometry = opensim: {:?}", v.median_r);
-    let (out, derived, walk) = rajagopal_derived(dir.path(), biomcap::pipeline::Config::default().muscles.geometry);
+    let out = rajagopal_derived(dir.path(), biomcap::pipeline::Config::default().muscles.geometry);
     let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
     check("rajagopal", &out, &v, &["SOL", "GAS", "TA", "MH", "BF", "VL", "VM", "RF", "GMAX"]);
     // Issue 14 targets: coordination control >= 0.70, static optimisation >= 0.66, no channel's
     // activation r more than 0.1 below its force r, nothing stuck at 0 or 1 on > 20 % of the
     // frames with force > 5 % F_max. Printed, not asserted (see the README for what is reached).
+    // The model coordinates against OpenSim's IK and each channel's force r are printed by
+    // `tests/internal/activation.rs` (they read internals).
     println!("rajagopal median r: {:?}", v.median_r);
-    let (offset, r) = coordinates_against_ik(&derived, &walk);
-    println!("model coordinates vs OpenSim IK, right side: worst |mean offset| {offset:.1}°, lowest r {r:.3}");
-    force_and_stuck(&v, &derived);
     let gmed = v.rows.iter().find(|r| r.channel == "GMED").unwrap();
     let m = gmed.mapping.as_ref().unwrap();
     assert!(!m.in_models && m.muscle == "GMED" && gmed.cells.is_empty(), "GMED: a muscle the models lack, no r");

@@ -358,7 +358,8 @@ fn pelvis_tilt_from_isb_landmark_names() {
     let segments = out.derived.segments.as_deref().unwrap();
     let isb = SessionOffsets::of_session(Convention::Isb, &session, Some(segments)).hip_flexion;
     let pig = SessionOffsets::of_session(Convention::Pig, &session, Some(segments)).hip_flexion;
-    let pelvis = segments.iter().find(|s| s.name == biomcap::body::SegmentId::LowerTrunk.short_name()).unwrap();
+    let pelvis =
+        segments.iter().find(|s| s.name == biomcap::pipeline::products::SegmentId::LowerTrunk.short_name()).unwrap();
     let mut renamed = session.markers().unwrap().clone();
     for n in renamed.names.iter_mut() {
         let pig_name = match n.as_str() {

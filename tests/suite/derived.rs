@@ -93,7 +93,7 @@ fn compare(name: &str, run: &Derived, file: &Derived) {
     same(&format!("{name} emg time and band"), &(a.time, a.band_pass), &(b.time, b.band_pass));
     assert_eq!(a.channels.len(), b.channels.len());
     for (x, y) in a.channels.iter().zip(&b.channels) {
-        let q = |c: &biomcap::stages::emg::ChannelEnvelope| {
+        let q = |c: &biomcap::pipeline::products::ChannelEnvelope| {
             let q = &c.quality;
             dbg(&(
                 &c.name,
@@ -120,14 +120,14 @@ fn compare(name: &str, run: &Derived, file: &Derived) {
         &(a.time, a.split, a.directions, &a.plates, &a.at_cop, &a.phase),
         &(b.time, b.split, b.directions, &b.plates, &b.at_cop, &b.phase),
     );
-    let forces = |g: &biomcap::stages::grf_estimate::EstimatedGrf| {
+    let forces = |g: &biomcap::pipeline::products::EstimatedGrf| {
         g.feet.iter().map(|f| f.iter().map(|w| w.map(|w| w.force)).collect::<Vec<_>>()).collect::<Vec<_>>()
     };
     same(&format!("{name} estimated feet forces"), &forces(a), &forces(b));
 
     let (a, b) = (run.muscle_activations.as_ref().unwrap(), file.muscle_activations.as_ref().unwrap());
     same(&format!("{name} activations"), &a.sets, &b.sets);
-    let sorted = |c: &[biomcap::muscle::series::ClampCount]| {
+    let sorted = |c: &[biomcap::pipeline::products::ClampCount]| {
         let mut v: Vec<String> = c.iter().map(dbg).collect();
         v.sort();
         v

@@ -41,8 +41,15 @@ fn emg_side_from_the_channel_description() {
     // The file's own descriptions name no side: the bare names are right, assumed.
     let (assumed, bare) = bare_left_names(&session, |_| None);
     assert_eq!(bare, ["Rect", "Hams", "Gast", "Tib Ant", "Spare", "Tib Post"]);
-    let config = biomcap::pipeline::Config::default();
-    let (e, _, _) = biomcap::stages::emg::envelopes(&assumed, &config.emg, None).unwrap();
+    // Stage `emg` alone, through the pipeline.
+    let envelopes = |s: &Session| {
+        let config = biomcap::pipeline::Config {
+            stages: Some(vec![biomcap::pipeline::StageName::Emg]),
+            ..biomcap::pipeline::Config::default()
+        };
+        biomcap::pipeline::run(s, &config, &biomcap::stages::registry()).unwrap().derived.emg.unwrap()
+    };
+    let e = envelopes(&assumed);
     for name in ["Rect", "Hams", "Gast", "Tib Ant"] {
         let c = e.channels.iter().find(|c| c.name == name).unwrap();
         assert_eq!(c.described_side, None, "{name}");
@@ -52,7 +59,7 @@ fn emg_side_from_the_channel_description() {
 
     // A lab's device description: left, from the description; the `R …` channels keep their name's side.
     let (described, _) = bare_left_names(&session, |k| Some(format!("Left leg EMG::Voltage [3,{}]", k + 1)));
-    let (e, _, _) = biomcap::stages::emg::envelopes(&described, &config.emg, None).unwrap();
+    let e = envelopes(&described);
     for c in &e.channels {
         let m = ChannelMap::builtin().map_described(&c.name, c.described_side);
         println!("{}: {:?} → {:?}", c.name, c.described_side, m.as_ref().map(|m| (m.side, m.side_from, m.muscle)));

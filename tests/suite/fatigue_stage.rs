@@ -12,8 +12,8 @@ use std::process::Command;
 
 use biomcap::fatigue::states::FatigueDrive;
 use biomcap::fatigue::three_compartment::{Compartments, Joint};
-use biomcap::muscle::SharingModel;
 use biomcap::pipeline::Config;
+use biomcap::pipeline::products::SharingModel;
 
 /// The PiG FlatFoot trial through `biomcap import` and `biomcap process --stages <stages>
 /// --repeat <repetitions>` into `dir`, and the same run through the library: the processed file,

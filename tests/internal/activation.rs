@@ -1,0 +1,234 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! The Rajagopal 2016 walk's diagnostics that read the crate's internals (the part of
+//! `tests/suite/activation.rs` that needs them): the kinematics computed by hand from the marker
+//! model and its static-trial calibration, kinetics, muscles, activation and emg run stage by
+//! stage on them; then the model coordinates the muscle geometry reads against OpenSim's inverse
+//! kinematics, and each EMG channel's activation r beside its force r with the share of strong
+//! frames stuck at 0 or 1 (issue 14's figures, printed). The suite's test runs the same walk
+//! through the public pipeline and the CLI.
+
+use super::common;
+
+use std::path::{Path, PathBuf};
+
+use biomcap::emg::ChannelMap;
+use biomcap::validate::emg::{EmgValidation, Quantity, validate_file};
+
+/// The Rajagopal marker model needs its static trial (knee and ankle centres from clusters),
+/// which `process` cannot take: the kinematics are computed here with the calibration, then the
+/// stages run in order on them and the derived file is written as `process` writes it.
+fn rajagopal_derived(
+    dir: &Path,
+    geometry: biomcap::pipeline::config::MusculotendonGeometry,
+) -> (PathBuf, biomcap::pipeline::Derived, biomcap::session::Session) {
+    use biomcap::body::marker_model::{builtin, calibrate, compute};
+    use biomcap::import::{ImportOptions, import_path, import_paths};
+    use biomcap::mcap_io::channels::RawChannels;
+    use biomcap::pipeline::{Config, Derived, Stage};
+    use biomcap::stages::kinematics::{condition_markers, joint_angles};
+    use biomcap::units::{Hz, Seconds};
+    use std::collections::BTreeMap;
+
+    let g = |f: &str| common::data(&format!("gait/rajagopal/{f}"));
+    let opts = ImportOptions::default();
+    let stat = import_path(&g("static_walk_1.trc"), &opts).unwrap();
+    let mut walk =
+        import_paths(&[g("motion_capture_walk.trc"), g("grf_walk.mot"), g("emg_walk_raw.anc")], &opts).unwrap();
+    // No body mass in the files: the mean vertical ground reaction over the right stride
+    // 0.27-1.41 s (data README) divided by g.
+    let (mut sum, mut count) = (0.0, 0usize);
+    let vertical = walk.meta.lab.vertical;
+    for p in &walk.force_plates {
+        for (i, f) in p.force.iter().enumerate() {
+            let t = p.time.time(i).0;
+            if (0.27..1.41).contains(&t) && f[vertical.index()].is_finite() {
+                sum += f[vertical.index()] * vertical.sign();
+                count += 1;
+            }
+        }
+    }
+    let plates = walk.force_plates.len().max(1) as f64;
+    let mass = sum / (count as f64 / plates) / 9.80665;
+    println!("rajagopal: body mass from the plates {mass:.1} kg");
+    walk.meta.subject.body_mass = Some(mass);
+    let model = builtin("rajagopal").unwrap().unwrap();
+    let none = BTreeMap::new();
+    let cal = calibrate(&model, stat.markers().unwrap(), &walk.meta.subject, &none).unwrap();
+    let (filtered, _) = condition_markers(walk.markers().unwrap(), Seconds(0.1), Hz(6.0)).unwrap();
+    let body = compute(&model, &filtered, &walk.meta.subject, &none, Some(&cal)).unwrap();
+    let mut derived = Derived {
+        joint_angles: Some(joint_angles(&body.segments)),
+        joint_centres: Some(body.joint_centres.clone()),
+        segments: Some(body.segments.clone()),
+        filtered_markers: Some(filtered),
+        marker_model: Some("rajagopal".into()),
+        ..Derived::default()
+    };
+    let mut config = Config::default();
+    config.muscles.geometry = geometry;
+    let stages: [&dyn Stage; 4] = [
+        &biomcap::stages::kinetics::Kinetics,
+        &biomcap::stages::muscles::Muscles,
+        &biomcap::stages::activation::ActivationStage,
+        &biomcap::stages::emg::EmgStage,
+    ];
+    for stage in stages {
+        let o = stage
+            .run(&walk, &derived, &biomcap::pipeline::StageInputs::default(), &config)
+            .unwrap_or_else(|e| panic!("{}: {e}", stage.name()));
+        for w in o.warnings.iter().chain(&o.notes) {
+            println!("{}: {w}", stage.name());
+        }
+        derived.absorb(o.derived);
+    }
+    let out = dir.join(format!("rajagopal-{geometry:?}.derived.mcap"));
+    let raw = RawChannels::new(&walk);
+    let channels = biomcap::process::derived_channels(&walk, &derived);
+    let mut sources = raw.sources();
+    sources.extend(channels.iter().map(|b| b.as_ref()));
+    let contents = biomcap::mcap_io::FileContents {
+        start_time_ns: walk.meta.start_time_ns,
+        metadata: BTreeMap::new(),
+        attachments: Vec::new(),
+    };
+    biomcap::mcap_io::write_file(&out, &sources, &contents).unwrap();
+    drop(sources);
+    drop(channels);
+    (out, derived, walk)
+}
+
+/// Issue 14's figures on one validated file: per channel and model the activation r and the
+/// force r against the same envelope samples, and the share of frames with force above 5 % of
+/// F_max where the activation sits at 0 or 1. Returns (worst activation-minus-force r, worst
+/// stuck share).
+fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (f64, f64) {
+    use biomcap::muscle::params::MuscleTable;
+    let forces = derived.muscle_forces.as_ref().unwrap();
+    let table = MuscleTable::default();
+    let mut worst_gap = f64::INFINITY;
+    let mut worst_stuck: f64 = 0.0;
+    println!("{:<6} {:<22} {:>7} {:>7} {:>9}", "EMG", "model", "act r", "force r", "stuck %");
+    for row in &v.rows {
+        for c in row.cells_of(Quantity::Activation) {
+            let Some(set) = forces.sets.iter().find(|s| s.model.as_str() == c.model) else { continue };
+            let Some(trace) = set.traces.iter().find(|t| t.muscle.key() == c.muscle_key) else { continue };
+            let f_max = table.muscle(&trace.muscle.name).unwrap().f_max.0;
+            let (mut fx, mut ey, mut strong, mut stuck) = (Vec::new(), Vec::new(), 0usize, 0usize);
+            for &(t, a, e) in &c.series {
+                let k = ((t - set.time.start.0) * set.time.rate.0).round() as usize;
+                let Some(&f) = trace.values.get(k) else { continue };
+                if f.is_finite() {
+                    fx.push(f);
+                    ey.push(e);
+                    if f > 0.05 * f_max {
+                        strong += 1;
+                        if a <= 0.0 || a >= 1.0 {
+                            stuck += 1;
+                        }
+                    }
+                }
+            }
+            let fr = pearson(&fx, &ey);
+            let share = if strong > 0 { stuck as f64 / strong as f64 } else { 0.0 };
+            println!("{:<6} {:<22} {:>7.3} {:>7.3} {:>8.1}%", row.channel, c.model, c.r, fr, 100.0 * share);
+            if c.r.is_finite() && fr.is_finite() {
+                worst_gap = worst_gap.min(c.r - fr);
+            }
+            worst_stuck = worst_stuck.max(share);
+        }
+    }
+    println!("worst activation r − force r {worst_gap:.3}; worst stuck share {:.1}%", 100.0 * worst_stuck);
+    (worst_gap, worst_stuck)
+}
+
+/// The model coordinates the geometry reads (biomcap::muscle::coordinates, right side) against
+/// OpenSim's inverse kinematics of the same walk: Pearson r, mean offset and RMS about it (deg),
+/// and the frames outside the fitted range of the Rajagopal table (ours and OpenSim's). Returns
+/// the worst |mean offset| and the lowest r (deg, -).
+fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::session::Session) -> (f64, f64) {
+    use biomcap::muscle::coordinates::model_coordinates;
+    use biomcap::muscle::geometry::GeometryTable;
+    let text = std::fs::read_to_string(common::data("gait/rajagopal/opensim-4.6/ik_output_walk.mot")).unwrap();
+    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
+    let names: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    let angles = derived.joint_angles.as_ref().unwrap();
+    let segments = derived.segments.as_ref().unwrap();
+    let (neutral, _) = biomcap::stages::activation::ankle_neutrals(Some(segments), walk);
+    let mc = model_coordinates(segments, derived.filtered_markers.as_ref(), angles, neutral);
+    println!("{:?}", mc.notes);
+    let table = GeometryTable::rajagopal2016().unwrap();
+    let (mut worst_offset, mut lowest_r) = (0.0f64, 1.0f64);
+    for ik in [
+        "hip_flexion_r",
+        "hip_adduction_r",
+        "hip_rotation_r",
+        "knee_angle_r",
+        "ankle_angle_r",
+        "hip_flexion_l",
+        "hip_adduction_l",
+        "hip_rotation_l",
+        "knee_angle_l",
+        "ankle_angle_l",
+    ] {
+        let k = names.iter().position(|x| *x == ik).unwrap();
+        let j = mc.names.iter().position(|x| x == ik).unwrap_or_else(|| panic!("no model coordinate {ik}"));
+        let ours = &mc.values[j];
+        let (lo, hi) = table
+            .muscles
+            .iter()
+            .find_map(|m| {
+                let c = m.coordinates.iter().position(|c| c == &ik.replace("_l", "_r"))?;
+                Some(m.ranges[c])
+            })
+            .unwrap();
+        let frames: Vec<usize> = (0..ours.len().min(rows.len())).filter(|f| ours[*f].is_finite()).collect();
+        let x: Vec<f64> = frames.iter().map(|f| ours[*f].to_degrees()).collect();
+        let y: Vec<f64> = frames.iter().map(|f| rows[*f][k]).collect();
+        let d: Vec<f64> = x.iter().zip(&y).map(|(a, b)| a - b).collect();
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+        let r = pearson(&x, &y);
+        let out = |v: &[f64]| v.iter().filter(|q| q.to_radians() < lo || q.to_radians() > hi).count();
+        println!(
+            "model coordinate {ik} vs OpenSim IK: r {r:.3}, mean offset {mean:+.1}°, RMS about it {sd:.1}° ({} frames); outside the fitted [{:.0}°, {:.0}°]: ours {}, OpenSim's {}",
+            d.len(),
+            lo.to_degrees(),
+            hi.to_degrees(),
+            out(&x),
+            out(&y)
+        );
+        if ik.ends_with("_r") {
+            worst_offset = worst_offset.max(mean.abs());
+            lowest_r = lowest_r.min(r);
+        }
+    }
+    (worst_offset, lowest_r)
+}
+
+fn pearson(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    if x.len() < 3 {
+        return f64::NAN;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx).powi(2);
+        syy += (b - my).powi(2);
+    }
+    sxy / (sxx * syy).sqrt()
+}
+
+#[test]
+fn rajagopal_walk_model_coordinates_and_forces_against_emg() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, derived, walk) = rajagopal_derived(dir.path(), biomcap::pipeline::Config::default().muscles.geometry);
+    let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
+    assert!(!v.models.is_empty(), "rajagopal: no models");
+    println!("rajagopal median r (kinematics by hand): {:?}", v.median_r);
+    let (offset, r) = coordinates_against_ik(&derived, &walk);
+    println!("model coordinates vs OpenSim IK, right side: worst |mean offset| {offset:.1}°, lowest r {r:.3}");
+    force_and_stuck(&v, &derived);
+}
