@@ -2,7 +2,8 @@
 //! the coordination-control (hexagon) model and static optimisation (p = 2) by the active-set
 //! solver and by clarabel alone, in frames per second of limb-model work (one frame = one limb
 //! model on one side at one sample with both joint moments), and their ratios, all measured in the
-//! same run. Run: `cargo bench --bench muscles`.
+//! same run. Run: `cargo bench --features bench --bench muscles` (the kernels it times are internal;
+//! the `bench` feature makes them reachable through `biomcap::bench_support`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,14 +13,13 @@ use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
-use biomcap::body::segments::Side;
+use biomcap::bench_support::{
+    Jacobian, LimbCounts, LimbPairs, MuscleTable, SoSolver, StaticOptimiser, coordination_forces, limb_frames,
+    limb_pairs, optimised_forces, so_muscles,
+};
 use biomcap::import::{ImportOptions, import_path};
-use biomcap::muscle::LimbModel;
-use biomcap::muscle::hexagon::{Jacobian, LimbPairs, limb_pairs};
-use biomcap::muscle::params::MuscleTable;
-use biomcap::muscle::static_opt::{SoSolver, StaticOptimiser};
+use biomcap::pipeline::products::{LimbModel, Side};
 use biomcap::pipeline::{Config, run};
-use biomcap::stages::muscles::{LimbCounts, coordination_forces, limb_frames, optimised_forces, so_muscles};
 
 type Frames = Vec<Option<([f64; 2], Jacobian)>>;
 

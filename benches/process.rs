@@ -16,10 +16,6 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::mcap_io::{FileContents, channels::RawChannels, load_bytes, write_to};
 use biomcap::pipeline::{Config, Derived, Stage};
-use biomcap::stages::{
-    activation::ActivationStage, fatigue::FatigueStage, grf_estimate::GrfEstimate, kinematics::Kinematics,
-    kinetics::Kinetics, muscles::Muscles,
-};
 
 fn session_bytes(rel: &str) -> (Vec<u8>, usize) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
@@ -35,6 +31,8 @@ fn session_bytes(rel: &str) -> (Vec<u8>, usize) {
 fn bench(c: &mut Criterion) {
     let config = Config::default();
     let registry = biomcap::stages::registry();
+    // One stage by its name, as the runner finds it.
+    let stage = |name: &str| -> &dyn Stage { *registry.iter().find(|s| s.name() == name).unwrap() };
     for rel in ["c3d/vicon-pig/PiG_Motion-FlatFoot-Full.c3d", "gait/biomechzoo/HC030A/Turn/HC030A22.c3d"] {
         let (bytes, frames) = session_bytes(rel);
         let session = load_bytes(&bytes).unwrap().session;
@@ -57,7 +55,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage kinematics", |b| {
             b.iter(|| {
                 black_box(
-                    Kinematics
+                    stage("kinematics")
                         .run(&session, &Derived::default(), &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -66,7 +64,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage kinetics", |b| {
             b.iter(|| {
                 black_box(
-                    Kinetics
+                    stage("kinetics")
                         .run(&session, &before_kinetics, &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -75,7 +73,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage grf_estimate", |b| {
             b.iter(|| {
                 black_box(
-                    GrfEstimate
+                    stage("grf_estimate")
                         .run(&session, &after_events, &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -84,7 +82,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage muscles", |b| {
             b.iter(|| {
                 black_box(
-                    Muscles
+                    stage("muscles")
                         .run(&session, &after_kinetics, &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -93,7 +91,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage activation", |b| {
             b.iter(|| {
                 black_box(
-                    ActivationStage
+                    stage("activation")
                         .run(&session, &after_muscles, &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -102,7 +100,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function("stage fatigue", |b| {
             b.iter(|| {
                 black_box(
-                    FatigueStage
+                    stage("fatigue")
                         .run(&session, &after_activation, &biomcap::pipeline::StageInputs::default(), &config)
                         .unwrap(),
                 )
@@ -116,7 +114,7 @@ fn bench(c: &mut Criterion) {
             ),
             ..Config::default()
         };
-        chain.muscles.models = vec![biomcap::muscle::SharingModel::CoordinationControl];
+        chain.muscles.models = vec![biomcap::pipeline::products::SharingModel::CoordinationControl];
         g.bench_function("DESIGN chain, coordination model (no I/O)", |b| {
             b.iter(|| black_box(biomcap::pipeline::run(&session, &chain, &registry).unwrap()))
         });

@@ -16,7 +16,7 @@ use std::time::Instant;
 
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::mcap_io::{FileContents, channels::RawChannels, load_bytes, write_to};
-use biomcap::muscle::SharingModel;
+use biomcap::pipeline::products::SharingModel;
 use biomcap::pipeline::{Config, StageInputs, StageName};
 use biomcap::process::{RawWrite, process_bytes_with};
 

@@ -6,24 +6,35 @@
 //! MCAP and reads it back. Everything between the edges works on the in-memory session.
 //!
 //! # Public surface
-//! - Import: [`import_path`], [`import_paths`], [`ImportOptions`]; the byte-level importers in
-//!   [`import`].
+//! What a library user needs, and what the thin CLI (`src/main.rs`, `src/cli/`) calls:
+//! - Import: [`import_path`], [`import_paths`], [`ImportOptions`], [`import::ImportError`]; the
+//!   byte-level importers in [`import`].
 //! - The session and its types: [`Session`], [`session`], [`units`].
-//! - Processing: [`run`] with a [`Config`] over [`stages::registry`]; [`pipeline`] (the stage
-//!   contract, [`Derived`] and its product types in [`pipeline::products`]); [`process`] (a file
-//!   in, a processed file out).
-//! - MCAP: [`write_session`], [`write_file`], [`write_to`], [`load_file`], [`load_bytes`],
-//!   [`load_derived`], [`load_derived_file`]; the file contract: [`topics`] (every topic name) and
-//!   [`proto`] (the messages); [`mcap_io`] (export, inspection).
-//! - What the commands do, for the thin CLI and for callers who want the same: [`batch`],
-//!   [`report`], [`validate`], [`opensim`] (export), [`fatigue`] (fit and predict), [`synth`],
+//! - Processing: [`run`] (or [`pipeline::run_with`] with the [`pipeline::StageInputs`] a run
+//!   reads) with a [`Config`] over [`stages::registry`]; [`pipeline`]: the stage contract
+//!   ([`pipeline::Stage`], [`pipeline::Product`]), errors, and [`Derived`] with every product type
+//!   a reader gets back in [`pipeline::products`]; [`process`] (a file in, a processed file out).
+//! - MCAP: [`write_session`], [`write_file`], [`write_to`] (with [`mcap_io::ChannelSource`] and
+//!   [`mcap_io::channels::RawChannels`] for a session's raw channels), [`load_file`],
+//!   [`load_bytes`], [`load_derived`], [`load_derived_file`] / [`DerivedFile`],
+//!   [`mcap_io::McapIoError`]; the file contract: [`topics`] (every topic name) and [`proto`]
+//!   (the messages); export and inspection in [`mcap_io`].
+//! - EMG channel maps (what `validate emg`, the report and the `emg` stages share):
+//!   [`emg::ChannelMap`].
+//! - What the commands do, for the CLI and for callers who want the same: [`batch`], [`report`],
+//!   [`validate`], [`opensim`] (export), [`fatigue`] (fit and predict), [`synth`],
 //!   [`conventions`], [`output`].
-//! - Public for now because integration tests that run the CLI also build their inputs with
-//!   them, or a benchmark times them: [`body`], [`emg`], [`muscle`], [`stages`].
 //!
-//! Internal (`pub(crate)`): `dynamics`, `gait`, `signal`, `subject_estimate`, `plot`, `viz`.
-//! Their results reach a caller through [`Derived`] (the gait products are re-exported in
-//! [`pipeline::products`]).
+//! Internal (`pub(crate)`): the domain modules `body`, `dynamics`, `emg`'s filters and envelopes,
+//! `gait`, `muscle`, `signal`, `subject_estimate`, `plot`, `viz`, and each stage's module under
+//! `stages`, and the codecs of the derived channels in `mcap_io`. Their results reach a caller
+//! through [`Derived`]. With the cargo feature `bench` (benchmarks only), `bench_support`
+//! re-exports the muscle kernels `benches/muscles.rs` times.
+//!
+//! Tests: a test that reaches internals goes in `tests/internal/AREA.rs` (compiled into the
+//! library's test build; `cargo test --lib internal::AREA::`); a test that runs the `biomcap`
+//! command or uses the public surface alone goes in `tests/suite/AREA.rs` (one binary;
+//! `cargo test --test suite AREA::`).
 
 #[cfg(test)]
 mod architecture;
@@ -31,7 +42,9 @@ mod architecture;
 #[cfg(test)]
 extern crate self as biomcap;
 pub mod batch;
-pub mod body;
+#[cfg(feature = "bench")]
+pub mod bench_support;
+pub(crate) mod body;
 pub mod conventions;
 pub(crate) mod dynamics;
 pub mod emg;
@@ -43,7 +56,7 @@ pub mod import;
 #[path = "../tests/internal/mod.rs"]
 mod internal;
 pub mod mcap_io;
-pub mod muscle;
+pub(crate) mod muscle;
 pub mod opensim;
 pub mod output;
 pub mod pipeline;

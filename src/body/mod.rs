@@ -19,8 +19,10 @@ use thiserror::Error;
 
 use crate::units::{Kilograms, Metres};
 
-pub use inertia::{CylinderInertia, InertiaMethod, SEGMENT_DENSITY, cylinder_inertia};
-pub use segments::{RadiiOfGyration, SegmentId, SegmentKind, SegmentParameters, SegmentTable, Sex, Side};
+pub use inertia::CylinderInertia;
+#[cfg(test)]
+pub use inertia::{InertiaMethod, SEGMENT_DENSITY};
+pub use segments::{SegmentId, SegmentTable, Sex, Side};
 
 /// Why segment properties could not be computed.
 #[derive(Debug, Clone, PartialEq, Error)]

@@ -3,10 +3,10 @@
 //! (stage `emg` picks channels with it, stage `fatigue_emg` drives a muscle with it, `validate
 //! emg` and the report compare and overlay with it).
 
-pub mod channel_map;
-pub mod channel_name;
-pub mod envelope;
-pub mod filter;
-pub mod muscle;
+pub(crate) mod channel_map;
+pub(crate) mod channel_name;
+pub(crate) mod envelope;
+pub(crate) mod filter;
+pub(crate) mod muscle;
 
 pub use channel_map::{ChannelMap, ChannelMuscle, MapError, Muscle, Region, SideSource, parse_channel_name};

@@ -11,8 +11,8 @@ use super::writer::ChannelSource;
 use crate::muscle::MuscleActivations;
 use crate::proto::v1 as pb;
 
-/// Topic prefix of the activations; the model name follows.
-pub use crate::topics::{ACTIVATION_INFO as ACTIVATION_INFO_TOPIC, ACTIVATION_PREFIX, EXCITATION_PREFIX};
+/// The activation-info topic and the excitation topics' prefix (the model name follows).
+pub use crate::topics::{ACTIVATION_INFO as ACTIVATION_INFO_TOPIC, EXCITATION_PREFIX};
 
 /// The `/muscles/activation_info` record.
 pub fn activation_info_record(a: &MuscleActivations) -> RecordChannel {

@@ -19,8 +19,6 @@ use crate::fatigue::three_compartment::{Compartments, FatigueRates, Joint, Three
 use crate::proto::v1 as pb;
 use crate::units::Seconds;
 
-pub use crate::topics::FATIGUE_PREFIX;
-
 /// `/fatigue/<model>` of one [`FatigueSet`].
 pub struct FatigueChannel<'a> {
     pub set: &'a FatigueSet,

@@ -1,20 +1,20 @@
 //! MCAP at the edges: writing a [`Session`] (and derived channels) to MCAP, reading one back.
 
-pub mod activation_channels;
+pub(crate) mod activation_channels;
 pub mod channels;
-pub mod copy;
-pub mod cycle_channels;
+pub(crate) mod copy;
+pub(crate) mod cycle_channels;
 pub mod derived;
 mod derived_load;
 pub mod export;
-pub mod fatigue_channels;
+pub(crate) mod fatigue_channels;
 pub mod inspect;
 pub mod kind;
 pub mod loader;
-pub mod muscle_channels;
-pub mod read;
+pub(crate) mod muscle_channels;
+pub(crate) mod read;
 mod read_fields;
-pub mod schema;
+pub(crate) mod schema;
 mod wire;
 pub mod writer;
 

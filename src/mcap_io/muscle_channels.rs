@@ -11,8 +11,6 @@ use crate::muscle::{MuscleForces, MuscleSet};
 use crate::proto::v1 as pb;
 use crate::units::Seconds;
 
-pub use crate::topics::MUSCLE_FORCE_PREFIX as FORCE_PREFIX;
-
 /// One [`MuscleSet`] as a channel.
 pub struct MuscleSetChannel<'a> {
     pub set: &'a MuscleSet,

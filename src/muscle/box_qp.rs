@@ -125,17 +125,14 @@ impl BoxQp {
         self.h.len()
     }
 
-    /// True when there are no variables.
-    pub fn is_empty(&self) -> bool {
-        self.h.is_empty()
-    }
-
     /// Number of equality rows.
+    #[cfg(test)]
     pub fn rows(&self) -> usize {
         self.rows
     }
 
     /// The objective `½ Σ h_i x_i² + Σ c_i x_i`.
+    #[cfg(test)]
     pub fn objective(&self, x: &[f64]) -> f64 {
         self.h.iter().zip(&self.c).zip(x).map(|((h, c), x)| 0.5 * h * x * x + c * x).sum()
     }
@@ -216,6 +213,7 @@ impl BoxQpSolver {
     }
 
     /// The multipliers of the last solved problem (the warm start of the next), one per row.
+    #[cfg(test)]
     pub fn multipliers(&self) -> &[f64; MAX_ROWS] {
         &self.lambda
     }

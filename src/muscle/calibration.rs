@@ -34,8 +34,6 @@
 //! measurements. With fewer than 5 independent maxima more directions keep the PCSA values;
 //! [`Calibration::rank`] says how many were determined.
 
-use std::path::Path;
-
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 
@@ -47,12 +45,6 @@ use crate::muscle::series::LimbModel;
 /// Why a calibration file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
     #[error("{path}: {what}")]
@@ -186,13 +178,6 @@ pub fn parse(text: &str, origin: &str) -> Result<CalibrationFile, CalibrationErr
         ),
         maxima,
     })
-}
-
-/// Reads and parses a calibration file.
-pub fn read(path: &Path) -> Result<CalibrationFile, CalibrationError> {
-    let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io { path: origin.clone(), source })?;
-    parse(&text, &origin)
 }
 
 /// Fits the pair strengths of `prior` (the PCSA model of the same limb) to the maxima measured

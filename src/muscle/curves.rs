@@ -83,6 +83,7 @@ impl DelpCurves {
     }
 
     /// f̃_T(ε): tendon force / F0 at strain ε (0 when slack).
+    #[cfg(test)]
     pub fn tendon_force(&self, strain: f64) -> f64 {
         let (x_end, y_end) = self.tendon_toe.last();
         if strain.is_nan() {
@@ -135,6 +136,7 @@ impl DelpCurves {
     }
 
     /// v̄ = g⁻¹(factor), limited to [−1, 1] (the curve's range is [0, 1.7745]).
+    #[cfg(test)]
     pub fn force_velocity_inverse(&self, factor: f64) -> f64 {
         if factor.is_nan() {
             f64::NAN
@@ -157,6 +159,7 @@ fn hill_hyperbola(v: f64) -> f64 {
 }
 
 /// Root of an increasing `f` in `[lo, hi]` by bisection (to 1e-14 of the bracket).
+#[cfg(test)]
 pub(crate) fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);

@@ -83,6 +83,7 @@ fn check(p: &ExcitationParams) -> Result<(), ExcitationError> {
 }
 
 /// `da/dt` of the forward model (1/s).
+#[cfg(test)]
 pub fn activation_rate(p: &ExcitationParams, u: f64, a: f64) -> f64 {
     (u - a) / p.tau(a, u > a)
 }
@@ -90,6 +91,7 @@ pub fn activation_rate(p: &ExcitationParams, u: f64, a: f64) -> f64 {
 /// Forward simulation of the activation from excitation `u` sampled at `rate`, from `a0`, by
 /// classical Runge–Kutta with `substeps` steps per sample (u held linear between samples). For
 /// tests and for checking the inverse; `u` must be finite.
+#[cfg(test)]
 pub fn simulate_activation(
     p: &ExcitationParams,
     u: &[f64],

@@ -17,6 +17,7 @@
 //! [`GeometryError::RangeNotCovering`].
 
 use std::collections::BTreeMap;
+#[cfg(test)]
 use std::path::Path;
 
 use serde::Deserialize;
@@ -354,6 +355,7 @@ impl GeometryTable {
     }
 
     /// Read a table file.
+    #[cfg(test)]
     pub fn read(path: &Path) -> Result<Self, GeometryError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path)

@@ -34,7 +34,9 @@
 //! similarity: force ∝ cross-section), which brings the adult models' F_max down for the 20–50 kg
 //! children of biomechZoo.
 
-use crate::muscle::geometry::{Evaluation, GeometryError, GeometryTable, ModelMuscle};
+#[cfg(test)]
+use crate::muscle::geometry::GeometryError;
+use crate::muscle::geometry::{Evaluation, GeometryTable, ModelMuscle};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::params::Joint;
 use crate::signal::FilterError;
@@ -135,6 +137,7 @@ pub fn force_scale(body_mass_kg: Option<f64>, table: &GeometryTable) -> f64 {
 }
 
 /// The heads of `name` from `table`, an error naming the file and the muscle if one is missing.
+#[cfg(test)]
 pub fn model_heads<'a>(table: &'a GeometryTable, heads: &[&str]) -> Result<Vec<&'a ModelMuscle>, GeometryError> {
     heads.iter().map(|h| table.muscle(h)).collect()
 }

@@ -34,6 +34,7 @@ use crate::muscle::params::{MuscleTable, limb_muscles};
 use crate::muscle::series::LimbModel;
 
 /// Default singularity threshold on `|sin θ_Q|` (about 2.9°).
+#[cfg(test)]
 pub const DEFAULT_SINGULAR_SIN: f64 = 0.05;
 
 /// The Jacobian of the end point with respect to (θ_P, θ_Q) in the limb plane (m).
@@ -70,6 +71,7 @@ impl Jacobian {
     }
 
     /// Joint torques `Jᵀ f` (N·m) of an end force f (N).
+    #[cfg(test)]
     pub fn torques(&self, force: Vec2) -> Vec2 {
         self.matrix.transpose() * force
     }
@@ -158,6 +160,7 @@ impl Hexagon {
     }
 
     /// The six vertices, counter-clockwise, with the pair torques there.
+    #[cfg(test)]
     pub fn vertices(&self) -> Vec<BoundaryPoint> {
         // Every vertex has each pair at an extreme; the support point for a direction between
         // consecutive edge normals is a vertex. Walk the 6 edge normals' bisectors.
@@ -244,6 +247,7 @@ impl Hexagon {
     }
 
     /// The joint torques (N·m) that the levels produce: Σ_k (a_f F_k − a_e E_k) ρ̂_k.
+    #[cfg(test)]
     pub fn torques_of(&self, levels: &[f64; 6]) -> Vec2 {
         (0..3).fold(Vec2::zeros(), |acc, k| {
             let p = &self.pairs[k];

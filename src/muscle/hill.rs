@@ -22,7 +22,9 @@
 //! between the output samples). The inverse differentiates sampled lengths instead, so the test
 //! that one recovers the other exercises both discretisations.
 
-use crate::muscle::curves::{DelpCurves, bisect};
+use crate::muscle::curves::DelpCurves;
+#[cfg(test)]
+use crate::muscle::curves::bisect;
 use crate::signal::FilterError;
 use crate::units::Hz;
 
@@ -53,6 +55,7 @@ impl HillParams {
     }
 
     /// Whether every parameter is finite and physical.
+    #[cfg(test)]
     pub fn is_valid(&self) -> bool {
         [self.max_force, self.optimal_fibre_length, self.tendon_slack_length, self.max_velocity_factor]
             .iter()
@@ -79,6 +82,7 @@ impl HillParams {
 
     /// cos α for fibre length `l_M` (constant thickness); `None` when `l_M` is not longer than the
     /// thickness.
+    #[cfg(test)]
     pub fn cos_pennation(&self, fibre_length: f64) -> Option<f64> {
         let s = self.thickness() / fibre_length;
         (fibre_length.is_finite() && fibre_length > 0.0 && s < 1.0).then(|| (1.0 - s * s).sqrt())
@@ -226,6 +230,7 @@ pub fn activation_from_force(
 
 /// Why a forward simulation could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[cfg(test)]
 pub enum SimulationError {
     #[error("forward simulation: {0}")]
     Invalid(String),
@@ -233,6 +238,7 @@ pub enum SimulationError {
 
 /// Result of [`simulate`], on the input samples.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg(test)]
 pub struct Simulated {
     /// Tendon force (N).
     pub tendon_force: Vec<f64>,
@@ -242,6 +248,7 @@ pub struct Simulated {
 
 /// Fibre velocity (m/s) of the state `fibre_length` at activation `a` and musculotendon length
 /// `l_mt`: the force–velocity curve inverted for the contractile force the tendon demands.
+#[cfg(test)]
 fn fibre_velocity(p: &HillParams, c: &DelpCurves, a: f64, l_mt: f64, fibre_length: f64) -> Option<f64> {
     let cos = p.cos_pennation(fibre_length)?;
     let l_t = l_mt - fibre_length * cos;
@@ -259,6 +266,7 @@ fn fibre_velocity(p: &HillParams, c: &DelpCurves, a: f64, l_mt: f64, fibre_lengt
 /// `rate`, to tendon force. Starts in isometric equilibrium (fibre velocity 0) at the first
 /// sample, then integrates dl_M/dt with RK4 on `substeps` steps per sample interval, the inputs
 /// interpolated linearly between samples.
+#[cfg(test)]
 pub fn simulate(
     p: &HillParams,
     activation: &[f64],

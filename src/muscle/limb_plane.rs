@@ -43,14 +43,10 @@ pub struct LimbPlane {
 }
 
 impl LimbPlane {
-    /// E − P in the plane (m).
-    pub fn end(&self) -> Vec2 {
-        self.proximal_link + self.distal_link
-    }
-
     /// Signed angle (rad, counter-clockwise about `normal`) from the proximal link to the distal
     /// link: knee angle in the gait2392 sense (0 straight, negative flexed) for the thigh model,
     /// elbow flexion for the arm, ankle dorsiflexion + 90° for the lower-leg model.
+    #[cfg(test)]
     pub fn middle_angle(&self) -> f64 {
         let (a, b) = (self.proximal_link, self.distal_link);
         (a.x * b.y - a.y * b.x).atan2(a.dot(&b))
@@ -58,6 +54,7 @@ impl LimbPlane {
 
     /// Angle (rad, counter-clockwise about `normal`) of the proximal link from the downward
     /// direction `-ey`: hip flexion / shoulder elevation relative to the vertical when `ey` is up.
+    #[cfg(test)]
     pub fn proximal_link_angle(&self) -> f64 {
         let a = self.proximal_link;
         // Angle from (0, −1) to a.
@@ -67,16 +64,6 @@ impl LimbPlane {
     /// The sagittal component `M · n` of a 3-D moment (N·m).
     pub fn project(&self, moment: Vec3) -> f64 {
         moment.dot(&self.normal)
-    }
-
-    /// A 3-D vector's components in the plane.
-    pub fn to_plane(&self, v: Vec3) -> Vec2 {
-        Vec2::new(v.dot(&self.ex), v.dot(&self.ey))
-    }
-
-    /// A 2-D plane vector back in the lab frame.
-    pub fn to_lab(&self, v: Vec2) -> Vec3 {
-        self.ex * v.x + self.ey * v.y
     }
 }
 

@@ -62,17 +62,6 @@ impl Joint {
             Joint::Elbow => "elbow",
         }
     }
-
-    /// What a positive moment (arm) at this joint does (PARAMETERS.md §2c, §3b).
-    pub fn positive_direction(self) -> &'static str {
-        match self {
-            Joint::Hip => "flexion",
-            Joint::Knee => "extension",
-            Joint::Ankle => "dorsiflexion",
-            Joint::Shoulder => "elevation (flexion)",
-            Joint::Elbow => "flexion",
-        }
-    }
 }
 
 /// A signed moment arm at one joint.
@@ -134,6 +123,7 @@ impl MuscleParams {
     }
 
     /// Whether the muscle crosses `joint`.
+    #[cfg(test)]
     pub fn crosses(&self, joint: Joint) -> bool {
         self.moment_arms.iter().any(|m| m.joint == joint)
     }
@@ -148,10 +138,6 @@ pub enum PairKind {
     Middle,
     /// Biarticular pair crossing P and Q (f3/e3).
     Biarticular,
-}
-
-impl PairKind {
-    pub const ALL: [PairKind; 3] = [PairKind::Proximal, PairKind::Middle, PairKind::Biarticular];
 }
 
 /// One antagonistic pair of a limb model, by muscle name.
@@ -260,12 +246,8 @@ impl MuscleTable {
         Self { sigma, muscles }
     }
 
-    /// Specific tension σ (N/cm²) of the table.
-    pub fn sigma(&self) -> f64 {
-        self.sigma
-    }
-
     /// All muscles: the leg muscles (each once, BFSH and VAS serve both leg models), E5, the arm.
+    #[cfg(test)]
     pub fn all(&self) -> &[MuscleParams] {
         &self.muscles
     }
@@ -276,6 +258,7 @@ impl MuscleTable {
     }
 
     /// The six muscles of `limb` in channel order (f1, e1, f2, e2, f3, e3).
+    #[cfg(test)]
     pub fn limb(&self, limb: LimbModel) -> Vec<&MuscleParams> {
         limb_muscles(limb).names().iter().filter_map(|n| self.muscle(n)).collect()
     }

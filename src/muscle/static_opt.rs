@@ -70,7 +70,9 @@ pub enum SoSolver {
     /// The active-set QP solver for p = 2 (clarabel as its fallback); clarabel for p = 3.
     #[default]
     ActiveSet,
-    /// Clarabel's interior point on every frame (the reference the active set is checked against).
+    /// Clarabel's interior point on every frame (the reference the active set is checked against
+    /// by the tests and the `muscles` bench).
+    #[cfg(any(test, feature = "bench"))]
     Clarabel,
 }
 
@@ -257,6 +259,7 @@ impl StaticOptimiser {
     /// The equality multipliers λ (per N·m) of the last frame the active set solved, `None` on
     /// the clarabel path. Muscle i's unclamped normalised force is `Σ_j λ_j r_ij F_max,i / 2`:
     /// a muscle at a bound whose unclamped value sits on that bound is weakly active.
+    #[cfg(test)]
     pub fn multipliers(&self) -> Option<[f64; 2]> {
         self.active_set.as_ref().map(|(_, s)| {
             let l = s.multipliers();
@@ -318,6 +321,7 @@ impl StaticOptimiser {
     }
 
     /// Moments (N·m) that forces produce at the two joints: `Σ r_ij F_i`.
+    #[cfg(test)]
     pub fn moments_of(&self, forces: &[f64]) -> [f64; 2] {
         let mut m = [0.0; 2];
         for (mu, f) in self.muscles.iter().zip(forces) {

@@ -64,8 +64,8 @@ pub struct EmgStage;
 const NAME: &str = "emg";
 
 pub use crate::emg::envelope::{
-    BURST_DEPTH, BandPass, ChannelEnvelope, ChannelQuality, ChannelStatus, EmgEnvelopes, MvcMaxima, NOISE_MEDIAN_HZ,
-    Normalisation, SATURATED_FRACTION, SATURATED_HELD, SATURATED_WINDOWS,
+    BandPass, ChannelEnvelope, ChannelQuality, ChannelStatus, EmgEnvelopes, MvcMaxima, NOISE_MEDIAN_HZ, Normalisation,
+    SATURATED_FRACTION, SATURATED_HELD, SATURATED_WINDOWS,
 };
 
 pub use crate::emg::filter::{band_pass_zero_lag, raw_envelope};

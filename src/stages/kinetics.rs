@@ -196,6 +196,7 @@ fn load_series(
 /// Inverse dynamics of `segments` with the session's plates (no estimate: `grf_source =
 /// "estimated"` is refused, `plates_then_estimated` uses the plates only): the bottom-up series
 /// and the notes (doubtful plate spans among them).
+#[cfg(test)]
 pub fn inverse_dynamics(
     session: &Session,
     segments: &[SegmentFrames],

@@ -1,13 +1,13 @@
 //! The processing stages, each a pure function over the session (see [`crate::pipeline::Stage`]).
 
-pub mod activation;
-pub mod emg;
-pub mod fatigue;
-pub mod gait_cycles;
-pub mod grf_estimate;
-pub mod kinematics;
-pub mod kinetics;
-pub mod muscles;
+pub(crate) mod activation;
+pub(crate) mod emg;
+pub(crate) mod fatigue;
+pub(crate) mod gait_cycles;
+pub(crate) mod grf_estimate;
+pub(crate) mod kinematics;
+pub(crate) mod kinetics;
+pub(crate) mod muscles;
 
 use crate::pipeline::Stage;
 

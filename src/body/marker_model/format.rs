@@ -204,6 +204,7 @@ pub fn builtin_models() -> Result<Vec<MarkerModel>, ModelError> {
 }
 
 /// A shipped model by name.
+#[cfg(test)]
 pub fn builtin(name: &str) -> Result<Option<MarkerModel>, ModelError> {
     Ok(builtin_models()?.into_iter().find(|m| m.name == name))
 }

@@ -98,17 +98,17 @@ pub mod format;
 pub mod measurements;
 pub mod pick;
 
-pub use evaluate::{BodyKinematics, Calibration, SegmentFrames, calibrate, compute};
-pub use format::{
-    AngleRef, AxisDef, Construction, Distance, FrameDef, MarkerModel, PointDef, SegmentDef, VectorRef, builtin,
-    builtin_models, parse,
-};
-pub use measurements::{Measurement, marker_radius};
-pub use pick::{
-    MissingBySegment, adapt_markers, applies_to, explain_no_fit, marker_refs, missing_by_segment, model_names,
-    ranked_models, select_model,
-};
+pub use evaluate::{BodyKinematics, SegmentFrames, calibrate, compute};
+#[cfg(test)]
+pub use format::builtin;
+pub use format::{MarkerModel, builtin_models, parse};
+#[cfg(test)]
+pub use measurements::Measurement;
+#[cfg(test)]
+pub use pick::select_model;
+pub use pick::{explain_no_fit, ranked_models};
 
+#[cfg(test)]
 pub use crate::body::segments::SEGMENT_NAMES;
 
 /// Default marker radius (m): 14 mm markers (FORMATS.md §3.2).

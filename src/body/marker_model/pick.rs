@@ -282,6 +282,7 @@ pub fn explain_no_fit(models: &[MarkerModel], marker_names: &[String]) -> String
 
 /// Picks the model for a marker set: among those that apply, the one with the most segments,
 /// then the most joint centres, then the first in `models`. `None` when none applies.
+#[cfg(test)]
 pub fn select_model<'a>(models: &'a [MarkerModel], marker_names: &[String]) -> Option<&'a MarkerModel> {
     ranked_models(models, marker_names).into_iter().next()
 }
