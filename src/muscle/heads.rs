@@ -34,12 +34,12 @@
 //! similarity: force ∝ cross-section), which brings the adult models' F_max down for the 20–50 kg
 //! children of biomechZoo.
 
-#[cfg(test)]
-use crate::muscle::geometry::GeometryError;
-use crate::muscle::geometry::{Evaluation, GeometryTable, ModelMuscle};
+use crate::body::marker_model::SegmentFrames;
+use crate::body::segments::Side;
+use crate::muscle::geometry::{Evaluation, GeometryError, GeometryTable, ModelMuscle};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::params::Joint;
-use crate::signal::FilterError;
+use crate::signal::{FilterError, finite_median as median};
 use crate::units::Hz;
 
 /// Which built-in table a muscle's heads come from.
@@ -235,6 +235,88 @@ pub fn lumped_activation(
     out.invalid = activation.iter().filter(|a| a.is_nan()).count();
     out.activation = activation;
     Ok(out)
+}
+
+/// The model geometry tables and the subject's scales, per side [left, right].
+pub struct ModelGeometry {
+    pub leg: GeometryTable,
+    pub arm: GeometryTable,
+    /// Per side, subject/model length ratio of `thigh`, `shank`, `upper_arm` (None: unmeasured).
+    pub segment_ratio: [Vec<(String, Option<f64>)>; 2],
+    pub force_scale_leg: f64,
+    pub force_scale_arm: f64,
+}
+
+impl ModelGeometry {
+    /// The built-in tables scaled to the subject: segment lengths are the medians of the
+    /// proximal–distal distances of `segments` (`thigh_l`, …), the body mass the session's.
+    pub fn new(segments: Option<&[SegmentFrames]>, body_mass_kg: Option<f64>) -> Result<Self, GeometryError> {
+        let leg = GeometryTable::rajagopal2016()?;
+        let arm = GeometryTable::arm26()?;
+        let ratio_for = |side: &str| -> Vec<(String, Option<f64>)> {
+            ["thigh", "shank", "upper_arm"]
+                .iter()
+                .map(|seg| {
+                    let model = leg.segment_lengths.get(*seg).or_else(|| arm.segment_lengths.get(*seg));
+                    let subject = segments
+                        .and_then(|s| s.iter().find(|f| f.name == format!("{seg}_{side}")))
+                        .and_then(|f| median(f.lengths()));
+                    ((*seg).to_string(), subject.zip(model.copied()).map(|(s, m)| s / m))
+                })
+                .collect()
+        };
+        Ok(Self {
+            segment_ratio: [ratio_for("l"), ratio_for("r")],
+            force_scale_leg: force_scale(body_mass_kg, &leg),
+            force_scale_arm: force_scale(body_mass_kg, &arm),
+            leg,
+            arm,
+        })
+    }
+
+    /// The scaled heads of our muscle `name` on `side`; `None` for a muscle without model heads.
+    pub fn heads(&self, name: &str, side: Side) -> Option<Result<Vec<ScaledHead>, GeometryError>> {
+        let (kind, heads) = heads_of(name)?;
+        let (table, force) = match kind {
+            TableKind::Rajagopal2016 => (&self.leg, self.force_scale_leg),
+            TableKind::Arm26 => (&self.arm, self.force_scale_arm),
+        };
+        let ratios = &self.segment_ratio[usize::from(side == Side::Right)];
+        let ratio = |seg: &str| ratios.iter().find(|(s, _)| s == seg).and_then(|(_, r)| *r);
+        Some(
+            heads
+                .iter()
+                .map(|h| {
+                    let muscle = table.muscle(h)?.clone();
+                    let (length_scale, _) = length_scale(&muscle, &ratio);
+                    Ok(ScaledHead { muscle, length_scale, force_scale: force, table_file: table.file.clone() })
+                })
+                .collect(),
+        )
+    }
+
+    /// One line for the notes: tables, versions, scales.
+    pub fn note(&self) -> String {
+        let fmt = |r: &[(String, Option<f64>)]| {
+            r.iter()
+                .map(|(s, v)| match v {
+                    Some(v) => format!("{s} {v:.3}"),
+                    None => format!("{s} unmeasured (1)"),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!(
+            "musculotendon geometry: {} and {} polynomial paths (OpenSim {}; Da, Dp constant arms); length scale left {}; right {}; force scale {:.3} (body mass / {:.1} kg model)^(2/3)",
+            self.leg.model,
+            self.arm.model,
+            self.leg.opensim_version,
+            fmt(&self.segment_ratio[0]),
+            fmt(&self.segment_ratio[1]),
+            self.force_scale_leg,
+            self.leg.mass_kg
+        )
+    }
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@
 //! removed by [`coordinate_from_flexion`].
 
 use crate::muscle::params::Joint;
+use crate::session::Session;
 use crate::signal::{FilterError, butterworth_zero_lag_gaps, derivative};
 use crate::units::Hz;
 
@@ -180,6 +181,32 @@ pub fn fibre_velocity(fibre_length: &[f64], rate: Hz, cutoff: Option<Hz>) -> Res
         Some(c) => Ok(butterworth_zero_lag_gaps(&raw, c, rate)?.values),
         None => Ok(raw),
     }
+}
+
+/// The ankle's neutral flexion angle per side, [left, right] (rad), from the foot-flat frames of
+/// the foot segments, else [`DEFAULT_ANKLE_NEUTRAL_RAD`]; with a note saying which.
+pub fn ankle_neutrals(
+    segments: Option<&[crate::body::marker_model::SegmentFrames]>,
+    session: &Session,
+) -> ([f64; 2], String) {
+    let v = session.meta.lab.vertical;
+    let mut up = crate::session::Vec3::zeros();
+    up[v.index()] = v.sign();
+    let mut out = [DEFAULT_ANKLE_NEUTRAL_RAD; 2];
+    let mut parts = Vec::new();
+    for (k, name) in [(0, "foot_l"), (1, "foot_r")] {
+        let found =
+            segments.and_then(|s| s.iter().find(|f| f.name == name)).and_then(|f| ankle_neutral_from_foot_flat(f, &up));
+        match found {
+            Some(a) => {
+                out[k] = a;
+                parts.push(format!("{name} {:.1}° (foot flat)", a.to_degrees()));
+            }
+            None => parts
+                .push(format!("{name} {:.0}° (no foot-flat frames: default)", DEFAULT_ANKLE_NEUTRAL_RAD.to_degrees())),
+        }
+    }
+    (out, format!("ankle neutral (flexion angle at 0° dorsiflexion): {}", parts.join(", ")))
 }
 
 #[cfg(test)]

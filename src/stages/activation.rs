@@ -20,12 +20,10 @@ use std::collections::BTreeSet;
 use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
-use crate::muscle::geometry::GeometryTable;
-use crate::muscle::heads::{HeadInput, ScaledHead, TableKind, force_scale, heads_of, length_scale, lumped_activation};
+use crate::muscle::heads::{HeadInput, ModelGeometry, ScaledHead, lumped_activation};
 use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
-    DEFAULT_ANKLE_NEUTRAL_RAD, MomentArmCurve, MusculotendonPath, ankle_neutral_from_foot_flat,
-    coordinate_from_flexion, musculotendon_length,
+    MomentArmCurve, MusculotendonPath, ankle_neutrals, coordinate_from_flexion, musculotendon_length,
 };
 use crate::muscle::params::{MuscleParams, MuscleTable};
 use crate::muscle::series::ClampCount;
@@ -33,7 +31,7 @@ use crate::muscle::{MuscleActivations, MuscleForces, MuscleId, MuscleSet, Muscle
 use crate::pipeline::config::{ActivationConfig, MusculotendonGeometry};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{PointSeries, Session, TimeBase};
-use crate::signal::{finite_median as median, resample_linear};
+use crate::signal::resample_linear;
 use crate::units::Hz;
 
 pub struct ActivationStage;
@@ -99,35 +97,9 @@ fn flexion_on(angles: &PointSeries, name: &str, time: TimeBase) -> Result<Option
     resample_linear(&x, angles.time, time).map(Some).map_err(|e| failed(format!("joint angle {name}: {e}")))
 }
 
-/// The ankle's neutral flexion angle per side, [left, right] (rad), from the foot-flat frames of
-/// the foot segments, else [`DEFAULT_ANKLE_NEUTRAL_RAD`]; with a note saying which.
-pub fn ankle_neutrals(
-    segments: Option<&[crate::body::marker_model::SegmentFrames]>,
-    session: &Session,
-) -> ([f64; 2], String) {
-    let v = session.meta.lab.vertical;
-    let mut up = crate::session::Vec3::zeros();
-    up[v.index()] = v.sign();
-    let mut out = [DEFAULT_ANKLE_NEUTRAL_RAD; 2];
-    let mut parts = Vec::new();
-    for (k, name) in [(0, "foot_l"), (1, "foot_r")] {
-        let found =
-            segments.and_then(|s| s.iter().find(|f| f.name == name)).and_then(|f| ankle_neutral_from_foot_flat(f, &up));
-        match found {
-            Some(a) => {
-                out[k] = a;
-                parts.push(format!("{name} {:.1}° (foot flat)", a.to_degrees()));
-            }
-            None => parts
-                .push(format!("{name} {:.0}° (no foot-flat frames: default)", DEFAULT_ANKLE_NEUTRAL_RAD.to_degrees())),
-        }
-    }
-    (out, format!("ankle neutral (flexion angle at 0° dorsiflexion): {}", parts.join(", ")))
-}
-
 /// Activations of every muscle of every set in `forces`; `lookup` gives a muscle's mechanics
 /// (`None`: skipped, with a note); `ankle_neutral` is [left, right] (rad, see
-/// [`ankle_neutrals`]). Returns the activations, the notes and the warnings (frames outside a
+/// [`crate::muscle::musculotendon::ankle_neutrals`]). Returns the activations, the notes and the warnings (frames outside a
 /// model's fitted coordinate range, made invalid).
 pub fn activations(
     forces: &MuscleForces,
@@ -264,91 +236,6 @@ pub fn activations(
     Ok((out, notes, warnings.into_iter().collect()))
 }
 
-/// The model geometry tables and the subject's scales, per side [left, right].
-pub struct ModelGeometry {
-    pub leg: GeometryTable,
-    pub arm: GeometryTable,
-    /// Per side, subject/model length ratio of `thigh`, `shank`, `upper_arm` (None: unmeasured).
-    pub segment_ratio: [Vec<(String, Option<f64>)>; 2],
-    pub force_scale_leg: f64,
-    pub force_scale_arm: f64,
-}
-
-impl ModelGeometry {
-    /// The built-in tables scaled to the subject: segment lengths are the medians of the
-    /// proximal–distal distances of `segments` (`thigh_l`, …), the body mass the session's.
-    pub fn new(
-        segments: Option<&[crate::body::marker_model::SegmentFrames]>,
-        body_mass_kg: Option<f64>,
-    ) -> Result<Self, StageError> {
-        let leg = GeometryTable::rajagopal2016().map_err(|e| failed(e.to_string()))?;
-        let arm = GeometryTable::arm26().map_err(|e| failed(e.to_string()))?;
-        let ratio_for = |side: &str| -> Vec<(String, Option<f64>)> {
-            ["thigh", "shank", "upper_arm"]
-                .iter()
-                .map(|seg| {
-                    let model = leg.segment_lengths.get(*seg).or_else(|| arm.segment_lengths.get(*seg));
-                    let subject = segments
-                        .and_then(|s| s.iter().find(|f| f.name == format!("{seg}_{side}")))
-                        .and_then(|f| median(f.lengths()));
-                    ((*seg).to_string(), subject.zip(model.copied()).map(|(s, m)| s / m))
-                })
-                .collect()
-        };
-        Ok(Self {
-            segment_ratio: [ratio_for("l"), ratio_for("r")],
-            force_scale_leg: force_scale(body_mass_kg, &leg),
-            force_scale_arm: force_scale(body_mass_kg, &arm),
-            leg,
-            arm,
-        })
-    }
-
-    /// The scaled heads of our muscle `name` on `side`; `None` for a muscle without model heads.
-    pub fn heads(&self, name: &str, side: Side) -> Option<Result<Vec<ScaledHead>, StageError>> {
-        let (kind, heads) = heads_of(name)?;
-        let (table, force) = match kind {
-            TableKind::Rajagopal2016 => (&self.leg, self.force_scale_leg),
-            TableKind::Arm26 => (&self.arm, self.force_scale_arm),
-        };
-        let ratios = &self.segment_ratio[usize::from(side == Side::Right)];
-        let ratio = |seg: &str| ratios.iter().find(|(s, _)| s == seg).and_then(|(_, r)| *r);
-        Some(
-            heads
-                .iter()
-                .map(|h| {
-                    let muscle = table.muscle(h).map_err(|e| failed(e.to_string()))?.clone();
-                    let (length_scale, _) = length_scale(&muscle, &ratio);
-                    Ok(ScaledHead { muscle, length_scale, force_scale: force, table_file: table.file.clone() })
-                })
-                .collect(),
-        )
-    }
-
-    /// One line for the notes: tables, versions, scales.
-    pub fn note(&self) -> String {
-        let fmt = |r: &[(String, Option<f64>)]| {
-            r.iter()
-                .map(|(s, v)| match v {
-                    Some(v) => format!("{s} {v:.3}"),
-                    None => format!("{s} unmeasured (1)"),
-                })
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        format!(
-            "musculotendon geometry: {} and {} polynomial paths (OpenSim {}; Da, Dp constant arms); length scale left {}; right {}; force scale {:.3} (body mass / {:.1} kg model)^(2/3)",
-            self.leg.model,
-            self.arm.model,
-            self.leg.opensim_version,
-            fmt(&self.segment_ratio[0]),
-            fmt(&self.segment_ratio[1]),
-            self.force_scale_leg,
-            self.leg.mass_kg
-        )
-    }
-}
-
 /// One warning line per model listing the muscles whose activations were clamped.
 pub fn clamp_warnings(a: &MuscleActivations) -> Vec<String> {
     let mut w = Vec::new();
@@ -402,9 +289,10 @@ impl Stage for ActivationStage {
         // The same table (and σ) as stage `muscles`, so F_max matches the forces.
         let table = MuscleTable::new(config.muscles.sigma_n_per_cm2).map_err(|e| failed(e.to_string()))?;
         let geometry = match config.activation.geometry {
-            MusculotendonGeometry::Opensim => {
-                Some(ModelGeometry::new(derived.segments.as_deref(), session.meta.subject.body_mass)?)
-            }
+            MusculotendonGeometry::Opensim => Some(
+                ModelGeometry::new(derived.segments.as_deref(), session.meta.subject.body_mass)
+                    .map_err(|e| failed(e.to_string()))?,
+            ),
             MusculotendonGeometry::ConstantArms => None,
         };
         let mut heads = std::collections::BTreeMap::new();
@@ -416,7 +304,7 @@ impl Stage for ActivationStage {
                         continue;
                     }
                     if let Some(h) = g.heads(&t.muscle.name, t.muscle.side) {
-                        heads.insert(key, h?);
+                        heads.insert(key, h.map_err(|e| failed(e.to_string()))?);
                     }
                 }
             }
@@ -521,8 +409,15 @@ mod tests {
         let lookup = |m: &MuscleId| {
             table.muscle(&m.name).filter(|p| !p.placeholder).map(|p| Mechanics::Constant(mechanics(p, &config)))
         };
-        let (acts, notes, _) =
-            activations(&forces, &angles, &lookup, None, [DEFAULT_ANKLE_NEUTRAL_RAD; 2], &config).unwrap();
+        let (acts, notes, _) = activations(
+            &forces,
+            &angles,
+            &lookup,
+            None,
+            [crate::muscle::musculotendon::DEFAULT_ANKLE_NEUTRAL_RAD; 2],
+            &config,
+        )
+        .unwrap();
         let set = acts.set(SharingModel::CoordinationControl).unwrap();
         assert_eq!(set.traces.len(), 1, "{notes:?}");
         assert!(notes.iter().any(|n| n.contains("E5")), "{notes:?}");

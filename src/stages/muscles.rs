@@ -21,10 +21,12 @@ use crate::body::marker_model::SegmentFrames;
 use crate::body::segments::Side;
 use crate::muscle::calibration;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates};
+use crate::muscle::heads::ModelGeometry;
 use crate::muscle::heads::ScaledHead;
 use crate::muscle::hexagon::{Hexagon, Jacobian, LimbPairs, limb_pairs, pairs_from_arms};
 use crate::muscle::limb_arms::{ArmSource, LimbArms, limb_arms};
 use crate::muscle::limb_plane::{Vec2, limb_plane};
+use crate::muscle::musculotendon::ankle_neutrals;
 use crate::muscle::params::{MuscleTable, limb_muscles};
 use crate::muscle::static_opt::{SoFrame, SoMuscle, StaticOptimiser};
 use crate::muscle::{LimbModel, MuscleForces, MuscleId, MuscleSet, MuscleTrace, SharingModel};
@@ -32,7 +34,6 @@ use crate::pipeline::config::MusculotendonGeometry;
 use crate::pipeline::products::JointLoadSeries;
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{Session, TimeBase, Vec3};
-use crate::stages::activation::{ModelGeometry, ankle_neutrals};
 
 pub struct Muscles;
 
@@ -343,7 +344,8 @@ impl Stage for Muscles {
             }
             MusculotendonGeometry::Opensim => match session_coordinates(session, derived) {
                 Ok(mc) => {
-                    let g = ModelGeometry::new(Some(segments), session.meta.subject.body_mass)?;
+                    let g = ModelGeometry::new(Some(segments), session.meta.subject.body_mass)
+                        .map_err(|e| failed(e.to_string()))?;
                     notes.push(format!(
                             "moment arms: the model paths at each frame's posture ({} and {}, OpenSim {}; Da, Dp, E5 constant); F_max-weighted over a muscle's heads, scaled with the segment lengths",
                             g.leg.model, g.arm.model, g.leg.opensim_version

@@ -154,7 +154,7 @@ fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
     let angles = derived.joint_angles.as_ref().unwrap();
     let segments = derived.segments.as_ref().unwrap();
-    let (neutral, _) = biomcap::stages::activation::ankle_neutrals(Some(segments), walk);
+    let (neutral, _) = biomcap::muscle::musculotendon::ankle_neutrals(Some(segments), walk);
     let mc = model_coordinates(segments, derived.filtered_markers.as_ref(), angles, neutral);
     println!("{:?}", mc.notes);
     let table = GeometryTable::rajagopal2016().unwrap();
