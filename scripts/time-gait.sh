@@ -6,7 +6,7 @@
 # sum over all files of one process per file, from the release binary. Peak RSS is also given for
 # the largest gait C3D file against its decoded session (the Session's sample arrays: 34 B per
 # point sample, 98 B per plate sample, 8 B per analog sample, from `info --json`). With SO=1 the
-# static-optimisation figures of `cargo bench --bench muscles` (one run: clarabel, the solver
+# static-optimisation figures of `cargo bench --features bench --bench muscles` (one run: clarabel, the solver
 # before, and the active-set solver, in limb-frames/s) are added. A table closes the output.
 #
 #   scripts/time-gait.sh [BIN] [BASELINE_BIN]
@@ -135,7 +135,7 @@ if [ -n "$base" ]; then batch_set base "$base"; fi
 
 so_line=""
 if [ "${SO:-0}" = 1 ]; then
-  so_line=$(cd "$root" && cargo bench --bench muscles -- --test 2>/dev/null | grep '^muscles on' || true)
+  so_line=$(cd "$root" && cargo bench --features bench --bench muscles -- --test 2>/dev/null | grep '^muscles on' || true)
   echo "$so_line"
 fi
 
