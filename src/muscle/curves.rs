@@ -191,6 +191,7 @@ impl DelpCurves {
     }
 
     /// f̃_T(ε): tendon force / F0 at strain ε (0 when slack).
+    #[cfg(test)]
     pub fn tendon_force(&self, strain: f64) -> f64 {
         let (x_end, y_end) = self.tendon_toe.last();
         if strain.is_nan() {
@@ -220,6 +221,7 @@ impl DelpCurves {
     }
 
     /// f̃_T(ε) of `curve` (0 when slack).
+    #[cfg(test)]
     pub fn tendon_force_of(&self, curve: TendonCurve, strain: f64) -> f64 {
         match curve {
             TendonCurve::Delp1990 => self.tendon_force(strain),
@@ -263,6 +265,7 @@ impl DelpCurves {
     }
 
     /// f̃_pe(l̃): passive force / F0.
+    #[cfg(test)]
     pub fn passive_force_length(&self, l: f64) -> f64 {
         self.passive.eval(l)
     }
@@ -309,6 +312,7 @@ impl DelpCurves {
     }
 
     /// v̄ = g⁻¹(factor), limited to [−1, 1] (the curve's range is [0, 1.7745]).
+    #[cfg(test)]
     pub fn force_velocity_inverse(&self, factor: f64) -> f64 {
         if factor.is_nan() {
             f64::NAN
@@ -331,6 +335,7 @@ fn hill_hyperbola(v: f64) -> f64 {
 }
 
 /// Root of an increasing `f` in `[lo, hi]` by bisection (to 1e-14 of the bracket).
+#[cfg(test)]
 pub(crate) fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);

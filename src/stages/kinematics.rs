@@ -31,6 +31,7 @@ fn failed(what: String) -> StageError {
 
 /// Gap-fills and low-passes every marker of `m` at one cut-off. Returns the filtered series and
 /// the notes (what was filled, what stayed missing).
+#[cfg(test)]
 pub fn condition_markers(
     m: &PointSeries,
     gap_fill_max: Seconds,

@@ -16,10 +16,11 @@ use super::common;
 use biomcap::emg::channel_map::ChannelMap;
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::muscle::coordinates::{model_coordinates, sided};
+use biomcap::muscle::heads::ModelGeometry;
 use biomcap::muscle::heads::{HeadInput, lumped_activation};
 use biomcap::muscle::hill::InverseOptions;
+use biomcap::muscle::musculotendon::ankle_neutrals;
 use biomcap::pipeline::{Config, Derived};
-use biomcap::stages::activation::{ModelGeometry, ankle_neutrals};
 use biomcap::units::Hz;
 use biomcap::validate::emg::{EmgValidation, Quantity, signals_of, validate};
 
