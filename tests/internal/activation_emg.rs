@@ -48,19 +48,6 @@ const WALKS: [(&str, Option<&str>); 8] = [
     ("gait/biomechzoo/HC036A/Straight/HC036A10.c3d", None),
 ];
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Processes one walk as `process` does (default stages, the static trial configured).
 pub(super) fn processed(trial: &str, static_trial: Option<&str>) -> (biomcap::session::Session, Derived, Vec<String>) {
     let mut session = import_path(&common::data(trial), &ImportOptions::default()).unwrap();
@@ -173,24 +160,7 @@ fn r_with(v: &Variants, values: &[f64], series: &[(f64, f64, f64)]) -> f64 {
             e.push(*env);
         }
     }
-    pearson(&a, &e)
-}
-
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let pairs: Vec<(f64, f64)> =
-        a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
-    let n = pairs.len() as f64;
-    if n < 10.0 {
-        return f64::NAN;
-    }
-    let (ma, mb) = (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in pairs {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    sab / (saa * sbb).sqrt()
+    common::finite_pearson(&a, &e)
 }
 
 /// Per head of `muscle` (e.g. `right/lower_leg/SOL`): (head, min, max of l_M/l0 over the frames
@@ -322,13 +292,14 @@ fn other_lab_walks_activation_against_emg_per_channel() {
                 .filter(|c| &c.model == m)
                 .map(|c| c.r)
                 .collect();
-            println!("{name}: {m}: median activation r {:.3} over {} channels", median(act.clone()), act.len());
+            println!("{name}: {m}: median activation r {:.3} over {} channels", common::median(act.clone()), act.len());
         }
     }
     for lab in ["schreiber", "biomechzoo"] {
         for m in ["coordination_control", "static_optimisation"] {
             let sel: Vec<&(String, String, f64, f64)> = pooled.iter().filter(|p| p.0 == lab && p.1 == m).collect();
-            let (a, f) = (median(sel.iter().map(|p| p.2).collect()), median(sel.iter().map(|p| p.3).collect()));
+            let (a, f) =
+                (common::median(sel.iter().map(|p| p.2).collect()), common::median(sel.iter().map(|p| p.3).collect()));
             println!("{lab}: {m}: pooled median activation r {a:.3}, force r {f:.3} ({} channels)", sel.len());
             // Measured before the model's own curves and the contractile reading: -0.11 / -0.06
             // (Schreiber-Moissenet), -0.10 / -0.05 (biomechZoo); now 0.14-0.27. Issue 14's

@@ -48,33 +48,6 @@ const OTHERS: [&str; 5] = [
 /// Envelope low-pass (Hz): the `emg` stage's default.
 const ENVELOPE_HZ: f64 = 6.0;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
-
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let pairs: Vec<(f64, f64)> =
-        a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
-    let n = pairs.len() as f64;
-    if n < 10.0 {
-        return f64::NAN;
-    }
-    let (ma, mb) = (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in pairs {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    sab / (saa * sbb).sqrt()
-}
-
 /// One plate contact assigned to a leg by the kinematic events.
 struct Contact {
     side: Side,
@@ -207,7 +180,7 @@ fn measure(rel: &str) -> Figures {
                             (j >= 0 && (j as usize) < fz.len()).then(|| (env[i], fz[j as usize]))
                         })
                         .unzip();
-                    let r = pearson(&e, &f);
+                    let r = common::finite_pearson(&e, &f);
                     if lag == 0 {
                         at_zero = r;
                     }
@@ -276,7 +249,8 @@ fn schreiber_emg_against_plates_and_other_labs() {
     for rel in OTHERS {
         o_fig.push(measure(rel));
     }
-    let all = |f: &[Figures], g: fn(&Figures) -> &Vec<f64>| median(f.iter().flat_map(|x| g(x).clone()).collect());
+    let all =
+        |f: &[Figures], g: fn(&Figures) -> &Vec<f64>| common::median(f.iter().flat_map(|x| g(x).clone()).collect());
     let (sk, ok) = (all(&s_fig, |f| &f.kinematic_ms), all(&o_fig, |f| &f.kinematic_ms));
     let (sta, ota) = (all(&s_fig, |f| &f.ta_peak_ms), all(&o_fig, |f| &f.ta_peak_ms));
     let (str_, otr) = (all(&s_fig, |f| &f.triceps_lead_ms), all(&o_fig, |f| &f.triceps_lead_ms));

@@ -76,16 +76,6 @@ pub fn rajagopal() -> (Session, Vec<SegmentFrames>) {
     opensim_with_segments("rajagopal", "static_walk_1.trc", &["motion_capture_walk.trc", "grf_walk.mot"], "rajagopal")
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
-
 /// Kinematic − plate differences (ms) per event kind, printed; `None` if no events.
 fn differences(
     name: &str,
@@ -185,11 +175,11 @@ fn overground_events_do_not_get_worse() {
                 println!(
                     "{progression:?} {label} {k}: n {}, median Δ {:+.1} ms, median |Δ| {:.1} ms, worst |Δ| {:.1} ms",
                     v.len(),
-                    median(v.clone()),
-                    median(abs.clone()),
+                    common::median(v.clone()),
+                    common::median(abs.clone()),
                     abs.iter().fold(0.0f64, |m, x| m.max(*x))
                 );
-                med.insert((progression == Progression::PerStride, label, *k), (v.len(), median(abs)));
+                med.insert((progression == Progression::PerStride, label, *k), (v.len(), common::median(abs)));
             }
         }
     }

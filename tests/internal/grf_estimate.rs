@@ -84,16 +84,6 @@ fn stride(events: &GaitEvents) -> f64 {
     strides.iter().sum::<f64>() / strides.len() as f64
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
-
 #[test]
 fn estimated_grf_against_plates_on_every_walking_session() {
     let all = sessions();
@@ -229,12 +219,12 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         let bb = &bw[split];
         println!(
             "{split:<8} {:>7.3} {:>7.3} {:>7.3} {:>8.1} {:>8.1} {:>8.1}",
-            median(rr[0].clone()),
-            median(rr[1].clone()),
-            median(rr[2].clone()),
-            median(bb[0].clone()),
-            median(bb[1].clone()),
-            median(bb[2].clone())
+            common::median(rr[0].clone()),
+            common::median(rr[1].clone()),
+            common::median(rr[2].clone()),
+            common::median(bb[0].clone()),
+            common::median(bb[1].clone()),
+            common::median(bb[2].clone())
         );
     }
     println!("\nper trial, per stance on a plate [r AP, r ML, r V, V RMS %BW]:");
@@ -251,18 +241,23 @@ fn estimated_grf_against_plates_on_every_walking_session() {
             println!(
                 "{g:<10} {split:<10} n {:>2}  r AP {:.3}  r ML {:.3}  r V {:.3}  V RMS {:.1} %BW",
                 rr[2].len(),
-                median(rr[0].clone()),
-                median(rr[1].clone()),
-                median(rr[2].clone()),
-                median(pooled_bw[&(g, split)].clone())
+                common::median(rr[0].clone()),
+                common::median(rr[1].clone()),
+                common::median(rr[2].clone()),
+                common::median(pooled_bw[&(g, split)].clone())
             );
         }
     }
     let mut abs_median = BTreeMap::new();
     for (k, d) in &deltas {
         let abs: Vec<f64> = d.iter().map(|x| x.abs()).collect();
-        println!("{k}: n {} median Δ {:+.1} ms, median |Δ| {:.1} ms", d.len(), median(d.clone()), median(abs.clone()));
-        abs_median.insert(*k, median(abs));
+        println!(
+            "{k}: n {} median Δ {:+.1} ms, median |Δ| {:.1} ms",
+            d.len(),
+            common::median(d.clone()),
+            common::median(abs.clone())
+        );
+        abs_median.insert(*k, common::median(abs));
     }
     assert!(without.is_empty(), "sessions without a validated stance: {without:?}");
     // Issue 16's targets on the target set, raw plates, median over stances: r ≥ 0.97 V, ≥ 0.95
@@ -275,13 +270,13 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     assert_eq!(default.split, biomcap::gait::split::SplitMethod::Pivot);
     assert_eq!(default.cop, biomcap::pipeline::config::CopModel::FootContactPivot);
     let pr = &pooled_r[&("all", "pivot")];
-    assert!(median(pr[2].clone()) >= 0.97, "pivot vertical r");
-    assert!(median(bw_pooled(&pooled_bw, "pivot")) <= 7.0, "pivot vertical RMS %BW");
-    assert!(median(pr[0].clone()) >= 0.95, "pivot AP r");
-    assert!(median(pr[1].clone()) >= 0.72, "pivot ML r");
+    assert!(common::median(pr[2].clone()) >= 0.97, "pivot vertical r");
+    assert!(common::median(bw_pooled(&pooled_bw, "pivot")) <= 7.0, "pivot vertical RMS %BW");
+    assert!(common::median(pr[0].clone()) >= 0.95, "pivot AP r");
+    assert!(common::median(pr[1].clone()) >= 0.72, "pivot ML r");
     // The splits kept as options stay where they were (raw plates, median over sessions).
-    assert!(median(r["com"][2].clone()) >= 0.93, "com vertical r");
-    assert!(median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");
-    assert!(median(r["ren2008"][2].clone()) >= 0.945, "ren2008 vertical r");
+    assert!(common::median(r["com"][2].clone()) >= 0.93, "com vertical r");
+    assert!(common::median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");
+    assert!(common::median(r["ren2008"][2].clone()) >= 0.945, "ren2008 vertical r");
     assert!(abs_median["touch-down"] <= 21.0 && abs_median["toe-off"] <= 11.0, "event timing {abs_median:?}");
 }

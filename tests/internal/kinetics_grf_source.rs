@@ -94,16 +94,6 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
     biomcap::validate::grf::pearson(a, b)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
-
 /// Runs of frames where `on` holds, at least `min` long, not touching either end.
 fn stances(on: &[bool], min: usize) -> Vec<std::ops::Range<usize>> {
     let mut out = Vec::new();
@@ -233,8 +223,8 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
         let lumbar = col("lumbar");
         assert!((0..n).all(|f| default.source[f * nj + lumbar] == GroundSource::None));
     }
-    let medians: BTreeMap<&str, f64> = by_joint.iter().map(|(j, v)| (*j, median(v.clone()))).collect();
-    let all = median(by_joint.values().flatten().copied().collect());
+    let medians: BTreeMap<&str, f64> = by_joint.iter().map(|(j, v)| (*j, common::median(v.clone()))).collect();
+    let all = common::median(by_joint.values().flatten().copied().collect());
     println!("sagittal moment r, estimated vs plates, median over stances: {medians:?}; all {all:.3}");
     println!(
         "lowest coverage of a leg joint with plates_then_estimated: {:.1} % of the frames, {:.1} % of the tracked frames",

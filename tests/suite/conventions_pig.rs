@@ -17,7 +17,7 @@ use biomcap::validate::grf::pearson;
 
 /// The walks with Plug-in Gait outputs: biomechZoo's Straight and Turn trials and the Vicon
 /// Plug-in Gait motion trials.
-fn pig_walks() -> Vec<std::path::PathBuf> {
+pub(crate) fn pig_walks() -> Vec<std::path::PathBuf> {
     let mut files = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
     files.retain(|f| !f.to_string_lossy().contains("Static"));
     let mut pig = common::files_with_ext(&common::data("c3d/vicon-pig"), &["c3d"]);

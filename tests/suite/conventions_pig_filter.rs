@@ -9,24 +9,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common;
-
 use biomcap::conventions::{Convention, convert_moments};
 use biomcap::import::{ImportOptions, import_path};
 use biomcap::pipeline::config::CutoffMethod;
 use biomcap::pipeline::{Config, StageName, run};
 use biomcap::session::PointKind;
 use biomcap::validate::grf::pearson;
-
-/// The walks with Plug-in Gait outputs (as [`super::conventions_pig`]).
-fn pig_walks() -> Vec<std::path::PathBuf> {
-    let mut files = common::files_with_ext(&common::data("gait/biomechzoo"), &["c3d"]);
-    files.retain(|f| !f.to_string_lossy().contains("Static"));
-    let mut pig = common::files_with_ext(&common::data("c3d/vicon-pig"), &["c3d"]);
-    pig.retain(|f| f.file_name().unwrap().to_string_lossy().starts_with("PiG_Motion"));
-    files.extend(pig);
-    files
-}
 
 /// The candidate filters: name and configuration (kinematics and kinetics only).
 fn candidates() -> Vec<(&'static str, Config)> {
@@ -97,7 +85,7 @@ fn sagittal(
 
 #[test]
 fn pig_moments_at_each_marker_filter() {
-    let files = pig_walks();
+    let files = super::conventions_pig::pig_walks();
     let registry = biomcap::stages::registry();
     let candidates = candidates();
     // Per candidate: (file, joint, r, offset).
