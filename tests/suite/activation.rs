@@ -252,22 +252,10 @@ fn opensim_beside_ours(dir: &Path, out: &Path) {
 
 /// The median over `channels` of each model's activation r, lag 0 and best lead.
 fn pooled(name: &str, channels: &[(String, f64, f64)], models: &[String]) {
-    let median = |mut v: Vec<f64>| {
-        v.retain(|x| x.is_finite());
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n == 0 {
-            f64::NAN
-        } else if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        }
-    };
     for m in models {
         let mine: Vec<&(String, f64, f64)> = channels.iter().filter(|c| &c.0 == m).collect();
-        let r = median(mine.iter().map(|c| c.1).collect());
-        let best = median(mine.iter().map(|c| c.2).collect());
+        let r = common::median(mine.iter().map(|c| c.1).collect());
+        let best = common::median(mine.iter().map(|c| c.2).collect());
         println!(
             "{name}: {m}: median activation r over {} connected channels, whole trial: {r:.3} at lag 0, {best:.3} at the best EMG lead (0-100 ms)",
             mine.len()
