@@ -2,8 +2,7 @@
 //!
 //! One definition for every user: the Plug-in Gait / ISB pelvis that the `pig` and `isb` output
 //! conventions measure the hip against ([`crate::conventions::pelvis_tilt_rad`]) and the
-//! Rajagopal model's pelvis ([`crate::muscle::coordinates::model_pelvis`], this frame turned by
-//! the model's tilt). The landmarks are found through [`crate::body::landmark_names`], so
+//! Rajagopal model's pelvis ([`crate::muscle::coordinates::model_pelvis`], this frame as it is). The landmarks are found through [`crate::body::landmark_names`], so
 //! `LASI`/`RASI`/`LPSI`/`RPSI`/`SACR` (Plug-in Gait), `L_IAS`/`R_IAS`/`L_IPS`/`R_IPS` (ISB) and the
 //! OpenSim example names all give the same frame.
 //!

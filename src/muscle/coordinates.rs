@@ -8,11 +8,17 @@
 //! frame; our hip flexion therefore read ~30° below OpenSim's inverse kinematics. The model's
 //! bodies are placed by landmarks instead:
 //!
-//! - **pelvis**: x anterior, y up, z right. In the model the ASIS and PSIS lie almost in its x–z
-//!   plane: the generic model's own markers (RASI 9.5 mm / 18.1 mm, RPSI −155 mm / 35 mm in x / y)
-//!   put the PSIS→ASIS line [`PELVIS_ASIS_PSIS_TILT_RAD`] below the x axis. We build the frame
-//!   from the ASIS and PSIS (or a sacral marker) of the conditioned markers, named as any lab
-//!   names them ([`crate::body::landmark_names`]), and turn it by that tilt;
+//! - **pelvis**: x anterior, y up, z right, the ASIS and PSIS in its x–z plane (the ISB pelvis of
+//!   [`crate::body::pelvis`], [`PELVIS_ASIS_PSIS_TILT_RAD`] = 0). We build the frame from the ASIS
+//!   and PSIS (or a sacral marker) of the conditioned markers, named as any lab names them
+//!   ([`crate::body::landmark_names`]). Why no tilt: the generic model's markers put the PSIS→ASIS
+//!   line 5.87° below its x axis ([`GENERIC_MARKERS_ASIS_PSIS_TILT_RAD`]), but those are one
+//!   modeller's skin-marker placement, not bone: on the Rajagopal walk, turning our frame by it
+//!   tilted our pelvis 4.4° away from OpenSim's inverse kinematics of the same markers and lowered
+//!   our hip flexion by 8.6° (right) / 11.5° (left) against OpenSim's; without it the pelvis sits
+//!   within 1.5° and the hip flexion within 2.7° / 5.6° (the rest is the femur: test
+//!   `internal::activation::`), and the subject's scaled model itself (OpenSim's marker placer
+//!   on its static trial) has the line 0.6° from its x axis;
 //! - **femur**: y from the knee centre (mid epicondyles) to the hip centre (in the model the
 //!   epicondyle markers sit at x = 0 below the hip centre), its axial rotation from the knee's
 //!   hinge axis ([`model_femur`]: the shank's malleolar axis turned by the trial's tibial torsion),
@@ -42,10 +48,15 @@ use crate::muscle::params::Joint;
 use crate::session::{PointSeries, TimeBase};
 use crate::signal::{FilterError, resample_linear};
 
-/// Angle (rad) of the PSIS→ASIS line below the pelvis x axis in the generic Rajagopal 2016
-/// model: its markers RASI (0.00953, 0.01808) and RPSI (−0.155, 0.035) m in pelvis x, y give
-/// atan(0.01692 / 0.16453) = 5.87°.
-pub const PELVIS_ASIS_PSIS_TILT_RAD: f64 = 0.102_49;
+/// Angle (rad) of the PSIS→ASIS line below the model pelvis's x axis that [`model_pelvis`] uses:
+/// 0, the ASIS and PSIS in the pelvis's x–z plane (module doc: why not
+/// [`GENERIC_MARKERS_ASIS_PSIS_TILT_RAD`]).
+pub const PELVIS_ASIS_PSIS_TILT_RAD: f64 = 0.0;
+
+/// The same angle as the generic Rajagopal 2016 model's markers give it: RASI (0.00953, 0.01808)
+/// and RPSI (−0.155, 0.035) m in pelvis x, y, atan(0.01692 / 0.16453) = 5.87° (used before
+/// issue 14's coordinate check; kept to measure against).
+pub const GENERIC_MARKERS_ASIS_PSIS_TILT_RAD: f64 = 0.102_49;
 
 /// The walker knee's flexion axis in the right femur frame: the joint frame's x axis, frame
 /// orientation body-fixed XYZ (−1.64157, 1.44618, 1.5708) rad; knee flexion turns the tibia
@@ -93,8 +104,14 @@ pub fn sided(model_coordinate: &str, side: Side) -> String {
 /// (or sacrum) markers of `markers`; `None` when the markers lack either ASIS or both the PSIS
 /// and a sacral marker. Returns the frames and the marker names used.
 pub fn model_pelvis(markers: &PointSeries) -> Option<(Vec<Option<Matrix3<f64>>>, String)> {
+    model_pelvis_tilted(markers, PELVIS_ASIS_PSIS_TILT_RAD)
+}
+
+/// [`model_pelvis`] with the PSIS→ASIS line `tilt` (rad) below the pelvis x axis instead of
+/// [`PELVIS_ASIS_PSIS_TILT_RAD`] (to measure what the constant does).
+pub fn model_pelvis_tilted(markers: &PointSeries, tilt: f64) -> Option<(Vec<Option<Matrix3<f64>>>, String)> {
     let pelvis = asis_psis_pelvis(markers)?;
-    let tilt = Rotation3::from_axis_angle(&Vector3::z_axis(), PELVIS_ASIS_PSIS_TILT_RAD);
+    let tilt = Rotation3::from_axis_angle(&Vector3::z_axis(), tilt);
     let frames = pelvis.rotation.into_iter().map(|r| r.map(|r| r * tilt.matrix())).collect();
     Some((frames, pelvis.markers.join(", ")))
 }
@@ -203,14 +220,25 @@ pub fn model_coordinates(
     angles: &PointSeries,
     ankle_neutral: [f64; 2],
 ) -> ModelCoordinates {
+    model_coordinates_tilted(segments, markers, angles, ankle_neutral, PELVIS_ASIS_PSIS_TILT_RAD)
+}
+
+/// [`model_coordinates`] with the pelvis placed by [`model_pelvis_tilted`] (`pelvis_tilt`, rad).
+pub fn model_coordinates_tilted(
+    segments: &[SegmentFrames],
+    markers: Option<&PointSeries>,
+    angles: &PointSeries,
+    ankle_neutral: [f64; 2],
+    pelvis_tilt: f64,
+) -> ModelCoordinates {
     let time = segments.first().map_or(angles.time, |s| s.time);
     let n = time.len;
     let mut out = ModelCoordinates { time, names: Vec::new(), values: Vec::new(), notes: Vec::new() };
-    let pelvis = markers.filter(|m| m.time.len == n).and_then(model_pelvis);
+    let pelvis = markers.filter(|m| m.time.len == n).and_then(|m| model_pelvis_tilted(m, pelvis_tilt));
     match &pelvis {
         Some((_, used)) => out.notes.push(format!(
-            "model coordinates (Rajagopal 2016): pelvis from markers {used} turned {:.2}° (model's ASIS–PSIS tilt); femur on the thigh axis turned to the knee hinge (below), tibia = shank segment; knee about the walker knee axis",
-            PELVIS_ASIS_PSIS_TILT_RAD.to_degrees()
+            "model coordinates (Rajagopal 2016): pelvis from markers {used} turned {:.2}° (ASIS–PSIS line below the pelvis x axis); femur on the thigh axis turned to the knee hinge (below), tibia = shank segment; knee about the walker knee axis",
+            pelvis_tilt.to_degrees()
         )),
         None => out.notes.push(
             "model coordinates (Rajagopal 2016): no ASIS and PSIS/sacrum markers on the segments' time base: hip coordinates unknown (invalid)".into(),
@@ -339,6 +367,9 @@ mod tests {
         assert_eq!(used, "LASI, RASI, LPSI, RPSI");
         let expect = tilt * rot(Vector3::z(), PELVIS_ASIS_PSIS_TILT_RAD);
         assert!((frames[0].unwrap() - expect).norm() < 1e-12);
+        let (turned, _) = model_pelvis_tilted(&m, GENERIC_MARKERS_ASIS_PSIS_TILT_RAD).unwrap();
+        let expect = tilt * rot(Vector3::z(), GENERIC_MARKERS_ASIS_PSIS_TILT_RAD);
+        assert!((turned[0].unwrap() - expect).norm() < 1e-12);
         m.valid[4] = false;
         assert!(frames[0].is_some() && model_pelvis(&m).unwrap().0[1].is_none());
     }

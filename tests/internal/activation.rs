@@ -126,18 +126,21 @@ fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (
 /// OpenSim's inverse kinematics of the same walk: Pearson r, mean offset and RMS about it (deg),
 /// and the frames outside the fitted range of the Rajagopal table (ours and OpenSim's). Returns
 /// the worst |mean offset| and the lowest r (deg, -).
-fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::session::Session) -> (f64, f64) {
-    use biomcap::muscle::coordinates::model_coordinates;
+fn coordinates_against_ik(
+    derived: &biomcap::pipeline::Derived,
+    walk: &biomcap::session::Session,
+    pelvis_tilt: f64,
+) -> (f64, f64) {
+    use biomcap::muscle::coordinates::model_coordinates_tilted;
     use biomcap::muscle::geometry::GeometryTable;
-    let text = std::fs::read_to_string(common::data("gait/rajagopal/opensim-4.6/ik_output_walk.mot")).unwrap();
-    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
-    let names: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    let (names, rows) = ik_rows();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
     let angles = derived.joint_angles.as_ref().unwrap();
     let segments = derived.segments.as_ref().unwrap();
     let (neutral, _) = biomcap::muscle::musculotendon::ankle_neutrals(Some(segments), walk);
-    let mc = model_coordinates(segments, derived.filtered_markers.as_ref(), angles, neutral);
+    let mc = model_coordinates_tilted(segments, derived.filtered_markers.as_ref(), angles, neutral, pelvis_tilt);
     println!("{:?}", mc.notes);
+    segments_against_ik(derived, pelvis_tilt, &names, &rows);
     let table = GeometryTable::rajagopal2016().unwrap();
     let (mut worst_offset, mut lowest_r) = (0.0f64, 1.0f64);
     for ik in [
@@ -187,6 +190,81 @@ fn coordinates_against_ik(derived: &biomcap::pipeline::Derived, walk: &biomcap::
     (worst_offset, lowest_r)
 }
 
+/// OpenSim's inverse kinematics of the walk: column names and rows (degrees, time first).
+fn ik_rows() -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(common::data("gait/rajagopal/opensim-4.6/ik_output_walk.mot")).unwrap();
+    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
+    let names: Vec<String> = lines.next().unwrap().split_whitespace().map(str::to_string).collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    (names, rows)
+}
+
+/// Where a hip-flexion or knee offset comes from: the model pelvis (turned by `pelvis_tilt`) and
+/// the model femur in the lab against OpenSim's pelvis and femur in its ground (the same axes:
+/// the walk's TRC is Y up, walking along +X), body-fixed Z–X–Y angles (tilt/flexion first),
+/// mean offset (ours − OpenSim's, deg), RMS about it and r.
+fn segments_against_ik(derived: &biomcap::pipeline::Derived, pelvis_tilt: f64, names: &[&str], rows: &[Vec<f64>]) {
+    use biomcap::body::joint_angles::cardan_zxy;
+    use biomcap::muscle::coordinates::{model_femur, model_pelvis_tilted};
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    let col = |n: &str| names.iter().position(|x| *x == n).unwrap();
+    let rot = |axis: Vector3<f64>, deg: f64| {
+        *Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians()).matrix()
+    };
+    let zxy = |a: [f64; 3], sign: f64| {
+        rot(Vector3::z(), a[0]) * rot(Vector3::x() * sign, a[1]) * rot(Vector3::y() * sign, a[2])
+    };
+    let markers = derived.filtered_markers.as_ref().unwrap();
+    let (pelvis, _) = model_pelvis_tilted(markers, pelvis_tilt).unwrap();
+    let segments = derived.segments.as_ref().unwrap();
+    let seg = |n: &str| segments.iter().find(|s| s.name == n).unwrap();
+    // Our sessions are Z-up: the Y-up TRC was turned (x, y, z) → (x, −z, y) on import.
+    let to_z_up = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    let report = |what: &str, ours: &[Option<Matrix3<f64>>], theirs: &dyn Fn(&[f64]) -> Matrix3<f64>| {
+        let mut d: [Vec<(f64, f64)>; 3] = Default::default();
+        for (f, r) in ours.iter().enumerate().take(rows.len()) {
+            let ground = |m: Matrix3<f64>| to_z_up.transpose() * m;
+            let (Some(r), Some(o)) = (r.and_then(|r| cardan_zxy(&ground(r))), cardan_zxy(&ground(theirs(&rows[f]))))
+            else {
+                continue;
+            };
+            for (k, (a, b)) in [(r.0, o.0), (r.1, o.1), (r.2, o.2)].into_iter().enumerate() {
+                d[k].push((a.to_degrees(), b.to_degrees()));
+            }
+        }
+        for (k, axis) in ["z (tilt/flexion)", "x (list/adduction)", "y (rotation)"].iter().enumerate() {
+            let (x, y): (Vec<f64>, Vec<f64>) = d[k].iter().copied().unzip();
+            let diff: Vec<f64> = d[k].iter().map(|(a, b)| a - b).collect();
+            let mean = diff.iter().sum::<f64>() / diff.len() as f64;
+            let sd = (diff.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / diff.len() as f64).sqrt();
+            println!(
+                "pelvis tilt constant {:.2}°: {what} in the lab vs OpenSim, {axis}: mean offset {mean:+.1}°, RMS about it {sd:.1}°, r {:.3} ({} frames)",
+                pelvis_tilt.to_degrees(),
+                pearson(&x, &y),
+                diff.len()
+            );
+        }
+    };
+    let ik_pelvis =
+        |r: &[f64]| to_z_up * zxy([r[col("pelvis_tilt")], r[col("pelvis_list")], r[col("pelvis_rotation")]], 1.0);
+    report("pelvis", &pelvis, &ik_pelvis);
+    for (s, sign) in [("r", 1.0), ("l", -1.0)] {
+        let Some((femur, _, _)) = model_femur(seg(&format!("thigh_{s}")), seg(&format!("shank_{s}"))) else { continue };
+        let ik_femur = |r: &[f64]| {
+            ik_pelvis(r)
+                * zxy(
+                    [
+                        r[col(&format!("hip_flexion_{s}"))],
+                        r[col(&format!("hip_adduction_{s}"))],
+                        r[col(&format!("hip_rotation_{s}"))],
+                    ],
+                    sign,
+                )
+        };
+        report(&format!("femur_{s}"), &femur, &ik_femur);
+    }
+}
+
 fn pearson(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;
     if x.len() < 3 {
@@ -209,9 +287,21 @@ fn rajagopal_walk_model_coordinates_and_forces_against_emg() {
     let v = validate_file(&out, &ChannelMap::builtin()).unwrap();
     assert!(!v.models.is_empty(), "rajagopal: no models");
     println!("rajagopal median r (kinematics by hand): {:?}", v.median_r);
-    let (offset, r) = coordinates_against_ik(&derived, &walk);
-    println!("model coordinates vs OpenSim IK, right side: worst |mean offset| {offset:.1}°, lowest r {r:.3}");
+    use biomcap::muscle::coordinates::{GENERIC_MARKERS_ASIS_PSIS_TILT_RAD, PELVIS_ASIS_PSIS_TILT_RAD};
+    for tilt in [PELVIS_ASIS_PSIS_TILT_RAD, GENERIC_MARKERS_ASIS_PSIS_TILT_RAD] {
+        let (offset, r) = coordinates_against_ik(&derived, &walk, tilt);
+        println!(
+            "pelvis tilt constant {:.2}°: model coordinates vs OpenSim IK, right side: worst |mean offset| {offset:.1}°, lowest r {r:.3}",
+            tilt.to_degrees()
+        );
+    }
     force_and_stuck(&v, &derived);
+    // The sharing on the model paths too (muscles.geometry = opensim), against the default.
+    let (out_os, derived_os, _) =
+        rajagopal_derived(dir.path(), biomcap::pipeline::config::MusculotendonGeometry::Opensim);
+    let v_os = validate_file(&out_os, &ChannelMap::builtin()).unwrap();
+    println!("rajagopal, muscles.geometry opensim: median r {:?}", v_os.median_r);
+    force_and_stuck(&v_os, &derived_os);
     // The inverse's fibre velocity, each source on the same forces (before/after figures).
     use biomcap::muscle::hill::FibreVelocity;
     use biomcap::pipeline::Stage;

@@ -289,6 +289,7 @@ fn variant_rows(
     d: &Derived,
     static_trial: Option<&str>,
     lab: &str,
+    walk: &str,
 ) -> Vec<(String, String, String, f64, f64)> {
     use biomcap::pipeline::Stage;
     let mut out = Vec::new();
@@ -305,6 +306,18 @@ fn variant_rows(
             dv.absorb(o.derived);
         }
         let v = validate(&signals_of(&dv), &ChannelMap::builtin());
+        if label == "default" || label == "muscles.geometry opensim" {
+            // Per channel and model: activation r and force r at lag 0 (issue 14, act3).
+            for row in v.rows.iter().filter(|r| !r.flagged()) {
+                for a in row.cells_of(Quantity::Activation) {
+                    let f = row.cells_of(Quantity::Force).find(|c| c.model == a.model).map_or(f64::NAN, |c| c.r);
+                    println!(
+                        "{lab}: {walk}: variant {label}: {:<26} {:<22} activation r {:+.2}, force r {:+.2}",
+                        row.channel, a.model, a.r, f
+                    );
+                }
+            }
+        }
         for row in v.rows.iter().filter(|r| !r.flagged()) {
             for (q, what) in
                 [(Quantity::Activation, "activation"), (Quantity::Excitation, "excitation"), (Quantity::Force, "force")]
@@ -323,25 +336,41 @@ fn variant_rows(
 fn other_lab_walks_activation_against_emg_per_channel() {
     let mut pooled: Vec<(String, String, f64, f64)> = Vec::new();
     let mut by_variant: Vec<(String, String, String, f64, f64)> = Vec::new();
+    // Activations clamped below 0 (asserted after the figures are printed) of how many samples.
+    let mut below_zero: Vec<(String, usize)> = Vec::new();
+    let mut compared_samples = 0usize;
     for (trial, st) in WALKS {
         let name = std::path::Path::new(trial).file_stem().unwrap().to_string_lossy().into_owned();
         let (session, d, messages) = processed(trial, st);
+        // The subject's scales (issue 14, item 3): length ratio per segment and side, force ratio.
+        let g = ModelGeometry::new(d.segments.as_deref(), session.meta.subject.body_mass).unwrap();
+        println!(
+            "{name}: body mass {:?} kg; force scale leg {:.3}; length ratios left {:?}, right {:?}",
+            session.meta.subject.body_mass, g.force_scale_leg, g.segment_ratio[0], g.segment_ratio[1]
+        );
         let lab = if trial.contains("schreiber") { "schreiber" } else { "biomechzoo" };
-        by_variant.extend(variant_rows(&session, &d, st, lab));
+        by_variant.extend(variant_rows(&session, &d, st, lab, &name));
         for m in messages.iter().filter(|m| m.contains("ground reaction") || m.contains("frames with plane")) {
             println!("{name}: {m}");
         }
         let v = validate(&signals_of(&d), &ChannelMap::builtin());
         let rows = table(&name, &session, &d, &v);
-        // The shared force is the contractile force (passive force added on top): no compared
-        // muscle computes an activation below 0 any more (before: 40-80 % of the soleus and
-        // gastrocnemius frames, the passive force exceeding the shared force).
+        // The shared force is the contractile force (passive force added on top): almost no
+        // compared sample computes an activation below 0 any more (before: 40-80 % of the soleus
+        // and gastrocnemius frames, the passive force exceeding the shared force). Since the
+        // model pelvis lost the generic markers' 5.87° tilt (hip flexion ~6° larger, closer to
+        // OpenSim's), one sample of 2014001_C5_01's semimembranosus (coordination control) is:
+        // the longer hamstring's passive force exceeds its shared force there.
         let acts = d.muscle_activations.as_ref().unwrap();
         for row in v.rows.iter().filter(|r| !r.flagged()) {
             for c in row.cells_of(Quantity::Activation) {
+                compared_samples += c.samples;
                 let clamp = acts.clamped.iter().find(|k| k.model.as_str() == c.model && k.muscle.key() == c.muscle_key);
                 let below = clamp.map_or(0, |k| k.below);
-                assert_eq!(below, 0, "{name}: {} {}: {below} samples below 0", c.model, c.muscle_key);
+                if below > 0 {
+                    println!("{name}: {} {}: {below} samples below 0", c.model, c.muscle_key);
+                    below_zero.push((format!("{name}: {} {}", c.model, c.muscle_key), below));
+                }
             }
         }
         for (model, a, f) in rows {
@@ -397,6 +426,9 @@ fn other_lab_walks_activation_against_emg_per_channel() {
             assert!(sel.len() >= 17, "{lab}: {m}: {} channels", sel.len());
         }
     }
+    let below: usize = below_zero.iter().map(|b| b.1).sum();
+    println!("activations clamped below 0: {below} of {compared_samples} compared samples: {below_zero:?}");
+    assert!(below * 1000 <= compared_samples, "{below} of {compared_samples} samples below 0: {below_zero:?}");
 }
 
 /// Per frame of one plantarflexor channel (the first coordination-control head): the shared
