@@ -215,6 +215,83 @@ fn fibre_ranges(session: &biomcap::session::Session, d: &Derived, key: &str) -> 
         .collect()
 }
 
+/// Issue 14 item 3, do the stuck or clamped activations come from scaling to the subject? The
+/// inverse of `key`'s shared force (`model`) redone with the heads as scaled (lengths by the
+/// segment ratios, forces by the mass ratio^(2/3)), with the model's forces, with the model's
+/// lengths, and with neither: per variant the share of frames with force above 5 % of the
+/// subject's F_max whose activation sits at 0 or 1, and the fibre range (l_M/l0, min–max over
+/// the heads and those frames).
+fn stuck_by_scaling(session: &biomcap::session::Session, d: &Derived, model: &str, key: &str) -> Vec<(f64, f64, f64)> {
+    let forces = d.muscle_forces.as_ref().unwrap();
+    let Some(set) = forces.sets.iter().find(|s| s.model.as_str() == model) else { return Vec::new() };
+    let Some(trace) = set.traces.iter().find(|t| t.muscle.key() == key) else { return Vec::new() };
+    let geometry = ModelGeometry::new(d.segments.as_deref(), session.meta.subject.body_mass).unwrap();
+    let Some(heads) = geometry.heads(&trace.muscle.name, trace.muscle.side) else { return Vec::new() };
+    let heads = heads.unwrap();
+    let (neutral, _) = ankle_neutrals(d.segments.as_deref(), session);
+    let mc = model_coordinates(
+        d.segments.as_deref().unwrap_or_default(),
+        d.filtered_markers.as_ref(),
+        d.joint_angles.as_ref().unwrap(),
+        neutral,
+    );
+    let mut coordinates = Vec::new();
+    for head in &heads {
+        let mut c = Vec::new();
+        for name in &head.muscle.coordinates {
+            let Some(values) = mc.on(&sided(name, trace.muscle.side), set.time).unwrap() else { return Vec::new() };
+            c.push(values);
+        }
+        coordinates.push(c);
+    }
+    let threshold = 0.05 * heads.iter().map(|h| h.f_max()).sum::<f64>();
+    let mut out = Vec::new();
+    for (model_forces, model_lengths) in [(false, false), (true, false), (false, true), (true, true)] {
+        let inputs: Vec<HeadInput> = heads
+            .iter()
+            .zip(&coordinates)
+            .map(|(h, c)| {
+                let mut head = h.clone();
+                if model_forces {
+                    head.force_scale = 1.0;
+                }
+                if model_lengths {
+                    head.length_scale = 1.0;
+                }
+                HeadInput { head, coordinates: c.clone() }
+            })
+            .collect();
+        let inv = lumped_activation(
+            &inputs,
+            &trace.values,
+            set.time.rate,
+            InverseOptions {
+                velocity_cutoff: Some(Hz(6.0)),
+                force: biomcap::muscle::hill::ForceMeaning::Contractile,
+                velocity: biomcap::muscle::hill::FibreVelocity::Compliant,
+            },
+            10.0,
+        )
+        .unwrap();
+        let (mut strong, mut stuck) = (0usize, 0usize);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (f, force) in trace.values.iter().enumerate() {
+            let a = inv.activation[f];
+            if !(force.is_finite() && *force > threshold && a.is_finite()) {
+                continue;
+            }
+            strong += 1;
+            stuck += usize::from(a <= 0.0 || a >= 1.0);
+            for l in inv.normalised_fibre_length.iter().map(|h| h[f]).filter(|l| l.is_finite()) {
+                lo = lo.min(l);
+                hi = hi.max(l);
+            }
+        }
+        out.push((stuck as f64 / strong.max(1) as f64, lo, hi));
+    }
+    out
+}
+
 /// One printed row per connected channel and model; returns (model, activation r, force r).
 fn table(name: &str, session: &biomcap::session::Session, d: &Derived, v: &EmgValidation) -> Vec<(String, f64, f64)> {
     let mut out = Vec::new();
@@ -253,6 +330,16 @@ fn table(name: &str, session: &biomcap::session::Session, d: &Derived, v: &EmgVa
                 fl * 1000.0,
                 zero * 100.0,
                 one * 100.0,
+            );
+            let by_scaling = stuck_by_scaling(session, d, &act.model, &act.muscle_key)
+                .iter()
+                .zip(["as scaled", "model forces", "model lengths", "neither scaled"])
+                .map(|((share, lo, hi), what)| format!("{what} {:.0} % ({lo:.2}-{hi:.2})", share * 100.0))
+                .collect::<Vec<_>>()
+                .join(", ");
+            println!(
+                "{name}: {} {}: stuck at 0 or 1 where force > 5 % F_max (l_M/l0 there): {by_scaling}",
+                row.channel, act.model
             );
             out.push((act.model.clone(), act.r, fr));
         }
