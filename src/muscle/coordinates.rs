@@ -56,6 +56,7 @@ pub const PELVIS_ASIS_PSIS_TILT_RAD: f64 = 0.0;
 /// The same angle as the generic Rajagopal 2016 model's markers give it: RASI (0.00953, 0.01808)
 /// and RPSI (−0.155, 0.035) m in pelvis x, y, atan(0.01692 / 0.16453) = 5.87° (used before
 /// issue 14's coordinate check; kept to measure against).
+#[cfg_attr(not(test), allow(dead_code))] // only the measurement tests use it
 pub const GENERIC_MARKERS_ASIS_PSIS_TILT_RAD: f64 = 0.102_49;
 
 /// The walker knee's flexion axis in the right femur frame: the joint frame's x axis, frame
@@ -103,6 +104,7 @@ pub fn sided(model_coordinate: &str, side: Side) -> String {
 /// Lab-from-pelvis rotation per marker frame, the model's pelvis placed on the ASIS and PSIS
 /// (or sacrum) markers of `markers`; `None` when the markers lack either ASIS or both the PSIS
 /// and a sacral marker. Returns the frames and the marker names used.
+#[cfg_attr(not(test), allow(dead_code))] // the stages call model_coordinates_tilted
 pub fn model_pelvis(markers: &PointSeries) -> Option<(Vec<Option<Matrix3<f64>>>, String)> {
     model_pelvis_tilted(markers, PELVIS_ASIS_PSIS_TILT_RAD)
 }
