@@ -239,14 +239,22 @@ impl PlateAcc {
             plate_type,
             corners,
             time,
-            force: self.force,
-            moment: self.moment,
-            cop: self.cop,
-            free_moment: self.free_moment,
-            valid: self.valid,
-            cop_valid: self.cop_valid,
+            force: fit(self.force),
+            moment: fit(self.moment),
+            cop: fit(self.cop),
+            free_moment: fit(self.free_moment),
+            valid: fit(self.valid),
+            cop_valid: fit(self.cop_valid),
         }
     }
+}
+
+/// `v` without the spare capacity its growth left (up to as much again as it holds): the
+/// session is kept for the whole of `process`, and this slack was a third of its heap (heaptrack
+/// of `process` on HC030A22: 10.1 MB held for a 6.8 MiB decoded session; issue #19, peak RSS).
+fn fit<T>(mut v: Vec<T>) -> Vec<T> {
+    v.shrink_to_fit();
+    v
 }
 
 #[derive(Default)]
@@ -420,10 +428,10 @@ fn load_bytes_tapped(bytes: &[u8], tap: impl FnMut(&mcap::Message<'_>)) -> Resul
                 time,
                 names: acc.names,
                 unit: acc.unit,
-                values: acc.values,
-                valid: acc.valid,
-                residual: acc.residual,
-                camera_mask: acc.mask,
+                values: fit(acc.values),
+                valid: fit(acc.valid),
+                residual: fit(acc.residual),
+                camera_mask: fit(acc.mask),
             });
         }
     }
@@ -453,7 +461,7 @@ fn load_bytes_tapped(bytes: &[u8], tap: impl FnMut(&mcap::Message<'_>)) -> Resul
             description,
             unit: acc.unit,
             time: timebase(&topic, acc.first_time, acc.rate, acc.samples.len())?,
-            samples: acc.samples,
+            samples: fit(acc.samples),
         });
     }
     session.events = events;

@@ -2,6 +2,9 @@
 
 pub(crate) mod activation_channels;
 pub(crate) mod channels;
+mod chunk_compress;
+#[cfg(test)]
+pub(crate) mod crate_writer;
 pub(crate) mod copy;
 pub(crate) mod cycle_channels;
 pub(crate) mod derived;
@@ -14,6 +17,7 @@ pub(crate) mod kind;
 pub(crate) mod loader;
 pub(crate) mod muscle_channels;
 pub(crate) mod read;
+mod record_writer;
 mod read_fields;
 pub(crate) mod schema;
 mod wire;
@@ -44,6 +48,13 @@ pub enum McapIoError {
         #[source]
         source: mcap::McapError,
     },
+    /// Writing the file's bytes failed (or compressing a chunk).
+    #[error("{path}writing: {source}", path = path_prefix(.path))]
+    Write {
+        path: Option<PathBuf>,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("schema: {0}")]
     Schema(String),
     #[error("{path}topic {topic}, message {index}: {what}", path = path_prefix(.path))]
@@ -72,6 +83,7 @@ impl McapIoError {
                 McapIoError::Decode { path: some, topic, index, what }
             }
             McapIoError::Invalid { path: None, what } => McapIoError::Invalid { path: some, what },
+            McapIoError::Write { path: None, source } => McapIoError::Write { path: some, source },
             other => other,
         }
     }

@@ -12,6 +12,8 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use super::McapIoError;
+use super::chunk_compress::with_pool;
+use super::record_writer::{ChunkOptions, RecordWriter};
 use super::schema::SchemaRegistry;
 use crate::units::Seconds;
 
@@ -71,14 +73,30 @@ pub struct WriteSummary {
     pub bytes: u64,
 }
 
-/// Uncompressed chunk size: 4 MiB keeps the chunk index small for long sessions while a reader
-/// seeking to a time decompresses little.
-const CHUNK_SIZE: u64 = 4 * 1024 * 1024;
+/// How the messages are chunked and compressed (chosen by measurement on the 27 gait C3D files of
+/// the shared data, raw and derived files; issue #19): see [`CHUNK_SIZE`] and [`ZSTD_LEVEL`].
+pub(crate) const CHUNK_OPTIONS: ChunkOptions = ChunkOptions { chunk_size: CHUNK_SIZE, level: ZSTD_LEVEL };
 
-/// zstd workers for one file: the cores available, at least 1 and at most 4 (a chunk of
-/// [`CHUNK_SIZE`] is two zstd jobs at level 1; more workers would wait).
-fn compression_threads() -> u32 {
-    std::thread::available_parallelism().map_or(1, |n| n.get().clamp(1, 4) as u32)
+/// Uncompressed chunk size: 1 MiB. Measured with single-threaded zstd at level 1 over the 27
+/// gait C3D files of the shared data (85.6 MB of raw message records after import, 402 MB after
+/// `process`): 256 KiB / 512 KiB / 1 MiB / 2 MiB / 4 MiB chunks give raw files of 35.30 / 35.06
+/// / 34.93 / 34.88 / 34.85 MB and derived files of 104.3 / 99.9 / 98.3 / 97.5 / 97.1 MB, at about
+/// the same zstd CPU time (0.17–0.20 s raw, 0.54–0.68 s derived). 1 MiB is within 0.3 % (raw)
+/// and 1.3 % (derived) of 4 MiB while a file of a few MB is still several chunks to compress in
+/// parallel, and the writer's memory (a few chunks in flight) and a reader's (one chunk
+/// decompressed at a time) stay a few MiB.
+const CHUNK_SIZE: usize = 1024 * 1024;
+
+/// zstd level 1. Measured as above with 1 MiB chunks: levels 1 / 2 / 3 give raw files of 34.93 /
+/// 31.57 / 29.95 MB for 0.17 / 0.25 / 0.35 s of zstd CPU (derived: 98.3 / 95.5 / 91.9 MB for
+/// 0.57 / 0.75 / 1.03 s). Compression is the largest single cost of `import` (about 40 % of its
+/// CPU), so the fastest level wins over files 10–15 % smaller.
+const ZSTD_LEVEL: i32 = 1;
+
+/// Compressing threads for one file (the writing thread and workers): the cores available, at
+/// least 1 and at most 4. The bytes do not depend on it (`chunk_compress`).
+fn compression_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().clamp(1, 4))
 }
 
 /// Log time of a message: session start plus its time, in ns, clamped to the u64 range.
@@ -141,99 +159,93 @@ pub fn write_to<W: Write + Seek>(
     channels: &[&dyn ChannelSource],
     contents: &FileContents,
 ) -> Result<WriteSummary, McapIoError> {
-    write_to_with_threads(sink, channels, contents, compression_threads())
+    #[cfg(test)]
+    if super::crate_writer::OLD_WRITER.get() {
+        return super::crate_writer::write_to(sink, channels, contents);
+    }
+    write_to_with(sink, channels, contents, compression_threads(), CHUNK_OPTIONS)
 }
 
-/// [`write_to`] with `threads` zstd workers (≥ 1; the bytes do not depend on it).
-fn write_to_with_threads<W: Write + Seek>(
+/// [`write_to`] with `threads` compressing threads (≥ 1; the bytes do not depend on it) and
+/// the given chunking.
+pub(crate) fn write_to_with<W: Write + Seek>(
     sink: W,
     channels: &[&dyn ChannelSource],
     contents: &FileContents,
-    threads: u32,
+    threads: usize,
+    options: ChunkOptions,
 ) -> Result<WriteSummary, McapIoError> {
     let registry = SchemaRegistry::biomcap()?;
-    let options = mcap::WriteOptions::new()
-        .profile("")
-        .library(crate::library_id())
-        .compression(Some(mcap::Compression::Zstd))
-        .chunk_size(Some(CHUNK_SIZE))
-        // zstd level 1: at the default level 3 compression was half of the import time (perf on
-        // HC030A22: 0.18 s → 0.12 s), for files about 15 % smaller.
-        .compression_level(1)
-        // zstd's multithreaded mode, whatever the number of cores: its output is the same for any
-        // number of workers ≥ 1 (not the same as single-threaded mode, 0, which is never used), so
-        // the same input gives the same bytes on every machine and with any `batch -j`.
-        .compression_threads(threads.max(1));
-    let mut writer = options.create(sink)?;
-
-    // Schemas and channels, in the given (deterministic) order.
+    // Schema ids from 1 in order of first use, channel ids from 1 in the given order.
     let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
-    let mut channel_ids = Vec::with_capacity(channels.len());
+    let mut schemas: Vec<(u16, String, Vec<u8>)> = Vec::new();
+    let mut channel_schemas = Vec::with_capacity(channels.len());
     for ch in channels {
         let name = ch.schema_name().to_string();
-        let schema_id = match schema_ids.get(&name) {
+        let id = match schema_ids.get(&name) {
             Some(id) => *id,
             None => {
                 let data = match ch.schema_data() {
                     Some(d) => d.into_owned(),
                     None => registry.file_descriptor_set(&name)?,
                 };
-                let id = writer.add_schema(&name, "protobuf", &data)?;
+                let id = id_from(schemas.len() + 1, "schemas")?;
+                schemas.push((id, name.clone(), data));
                 schema_ids.insert(name, id);
                 id
             }
         };
-        let id = writer.add_channel(schema_id, &ch.topic(), "protobuf", &ch.metadata())?;
-        channel_ids.push(id);
+        channel_schemas.push(id);
     }
+    let channel_ids: Vec<u16> =
+        (1..=channels.len()).map(|k| id_from(k, "channels")).collect::<Result<_, _>>()?;
 
-    for (name, map) in &contents.metadata {
-        writer.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: map.clone() })?;
-    }
-
-    // k-way merge of the channels by log time; ties keep channel order, then message order.
-    let mut heap = BinaryHeap::new();
-    for (c, ch) in channels.iter().enumerate() {
-        if !ch.is_empty() {
-            heap.push(Reverse((ch.log_time_ns(contents.start_time_ns, 0), c, 0usize)));
+    with_pool(threads, options.level, |pool| {
+        let mut w = RecordWriter::new(sink, pool, options, "", &crate::library_id())?;
+        for (id, name, data) in &schemas {
+            w.schema(*id, name, "protobuf", data)?;
         }
-    }
-    let mut sequences = vec![0u32; channels.len()];
-    let mut buf = Vec::new();
-    let mut messages = 0u64;
-    while let Some(Reverse((t, c, i))) = heap.pop() {
-        let ch = channels[c];
-        buf.clear();
-        ch.encode(i, &mut buf);
-        let header = mcap::records::MessageHeader {
-            channel_id: channel_ids[c],
-            sequence: sequences[c],
-            log_time: t,
-            publish_time: t,
-        };
-        writer.write_to_known_channel(&header, &buf)?;
-        sequences[c] = sequences[c].wrapping_add(1);
-        messages += 1;
-        if i + 1 < ch.len() {
-            // Never go back in time, even if a source's times are not monotonic.
-            let next = ch.log_time_ns(contents.start_time_ns, i + 1).max(t);
-            heap.push(Reverse((next, c, i + 1)));
+        for (k, ch) in channels.iter().enumerate() {
+            w.channel(channel_ids[k], channel_schemas[k], &ch.topic(), "protobuf", &ch.metadata())?;
         }
-    }
+        for (name, map) in &contents.metadata {
+            w.metadata(name, map)?;
+        }
 
-    for a in &contents.attachments {
-        writer.attach(&mcap::Attachment {
-            log_time: contents.start_time_ns,
-            create_time: contents.start_time_ns,
-            name: a.name.clone(),
-            media_type: a.media_type.clone(),
-            data: Cow::Borrowed(&a.data),
-        })?;
-    }
-    writer.finish()?;
-    let mut sink = writer.into_inner();
-    let bytes = sink.stream_position().unwrap_or(0);
-    Ok(WriteSummary { messages, channels: channels.len(), bytes })
+        // k-way merge of the channels by log time; ties keep channel order, then message order.
+        let mut heap = BinaryHeap::new();
+        for (c, ch) in channels.iter().enumerate() {
+            if !ch.is_empty() {
+                heap.push(Reverse((ch.log_time_ns(contents.start_time_ns, 0), c, 0usize)));
+            }
+        }
+        let mut sequences = vec![0u32; channels.len()];
+        let mut messages = 0u64;
+        while let Some(Reverse((t, c, i))) = heap.pop() {
+            let ch = channels[c];
+            w.message(channel_ids[c], sequences[c], t, t, |buf| ch.encode(i, buf))?;
+            sequences[c] = sequences[c].wrapping_add(1);
+            messages += 1;
+            if i + 1 < ch.len() {
+                // Never go back in time, even if a source's times are not monotonic.
+                let next = ch.log_time_ns(contents.start_time_ns, i + 1).max(t);
+                heap.push(Reverse((next, c, i + 1)));
+            }
+        }
+
+        for a in &contents.attachments {
+            w.attachment(contents.start_time_ns, contents.start_time_ns, &a.name, &a.media_type, &a.data)?;
+        }
+        let (_, bytes) = w.finish()?;
+        Ok(WriteSummary { messages, channels: channels.len(), bytes })
+    })
+    .map_err(|source: std::io::Error| McapIoError::Write { path: None, source })
+}
+
+/// A schema or channel id (MCAP ids are u16).
+fn id_from(k: usize, what: &str) -> Result<u16, McapIoError> {
+    u16::try_from(k)
+        .map_err(|_| McapIoError::Invalid { path: None, what: format!("more than {} {what}", u16::MAX) })
 }
 
 #[cfg(test)]
@@ -242,11 +254,10 @@ mod tests {
     use crate::session::{AnalogChannel, Session, TimeBase};
     use crate::units::Hz;
 
-    /// Multithreaded zstd writes the same bytes with 1, 2, 3 or 4 workers, on a file of several
-    /// chunks of several zstd jobs each (16 analog channels of 100 k noisy samples, ≈ 13 MB before
-    /// compression).
+    /// The same bytes with 1, 2, 3 or 4 compressing threads, on a file of many chunks (16 analog
+    /// channels of 100 k noisy samples, ≈ 13 MB before compression).
     #[test]
-    fn same_bytes_whatever_the_number_of_zstd_workers() {
+    fn same_bytes_whatever_the_number_of_compressing_threads() {
         let mut session = Session::default();
         let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
         for c in 0..16 {
@@ -269,14 +280,14 @@ mod tests {
         let raw = super::super::channels::RawChannels::new(&session);
         let write = |threads| {
             let mut out = std::io::Cursor::new(Vec::new());
-            write_to_with_threads(&mut out, &raw.sources(), &FileContents::default(), threads).unwrap();
+            write_to_with(&mut out, &raw.sources(), &FileContents::default(), threads, CHUNK_OPTIONS).unwrap();
             out.into_inner()
         };
         let one = write(1);
         let summary = mcap::Summary::read(&one).unwrap().unwrap();
         assert!(summary.chunk_indexes.len() >= 3, "{} chunks", summary.chunk_indexes.len());
         for threads in [2, 3, 4] {
-            assert!(write(threads) == one, "{threads} workers");
+            assert!(write(threads) == one, "{threads} threads");
         }
         // And it reads back.
         let loaded = super::super::load_bytes(&one).unwrap();

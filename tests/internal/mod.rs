@@ -14,6 +14,7 @@ mod opensim_model;
 mod activation;
 mod activation_emg;
 mod c3d_corpus;
+mod chunked_writer;
 mod c3d_fuzz;
 mod c3d_gait;
 mod c3d_plates;
