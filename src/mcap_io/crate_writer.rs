@@ -75,8 +75,12 @@ pub(crate) fn write_to<W: Write + Seek>(
         let ch = channels[c];
         buf.clear();
         ch.encode(i, &mut buf);
-        let header =
-            mcap::records::MessageHeader { channel_id: channel_ids[c], sequence: sequences[c], log_time: t, publish_time: t };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel_ids[c],
+            sequence: sequences[c],
+            log_time: t,
+            publish_time: t,
+        };
         writer.write_to_known_channel(&header, &buf)?;
         sequences[c] = sequences[c].wrapping_add(1);
         messages += 1;

@@ -3,9 +3,9 @@
 pub(crate) mod activation_channels;
 pub(crate) mod channels;
 mod chunk_compress;
+pub(crate) mod copy;
 #[cfg(test)]
 pub(crate) mod crate_writer;
-pub(crate) mod copy;
 pub(crate) mod cycle_channels;
 pub(crate) mod derived;
 mod derived_load;
@@ -17,8 +17,8 @@ pub(crate) mod kind;
 pub(crate) mod loader;
 pub(crate) mod muscle_channels;
 pub(crate) mod read;
-mod record_writer;
 mod read_fields;
+mod record_writer;
 pub(crate) mod schema;
 mod wire;
 pub(crate) mod writer;

@@ -163,7 +163,13 @@ pub(crate) struct RecordWriter<'p, 's, W: Write> {
 
 impl<'p, 's, W: Write> RecordWriter<'p, 's, W> {
     /// Starts the file: magic and header record (`profile`, `library`).
-    pub fn new(out: W, pool: &'p mut Pool<'s>, options: ChunkOptions, profile: &str, library: &str) -> io::Result<Self> {
+    pub fn new(
+        out: W,
+        pool: &'p mut Pool<'s>,
+        options: ChunkOptions,
+        profile: &str,
+        library: &str,
+    ) -> io::Result<Self> {
         let mut w = RecordWriter {
             out: Counted { out, pos: 0, data_crc: Some(crc32fast::Hasher::new()) },
             pool,

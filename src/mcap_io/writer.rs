@@ -90,7 +90,9 @@ const CHUNK_SIZE: usize = 1024 * 1024;
 /// zstd level 1. Measured as above with 1 MiB chunks: levels 1 / 2 / 3 give raw files of 34.93 /
 /// 31.57 / 29.95 MB for 0.17 / 0.25 / 0.35 s of zstd CPU (derived: 98.3 / 95.5 / 91.9 MB for
 /// 0.57 / 0.75 / 1.03 s). Compression is the largest single cost of `import` (about 40 % of its
-/// CPU), so the fastest level wins over files 10–15 % smaller.
+/// CPU), so the fastest standard level wins over files 10–15 % smaller. zstd's fast (negative)
+/// levels -1 / -3 / -5 save a little more time (raw: 0.16 / 0.13 / 0.11 s) for much larger files
+/// (raw 35.9 / 39.6 / 41.3 MB, derived 106 / 119 / 129 MB).
 const ZSTD_LEVEL: i32 = 1;
 
 /// Compressing threads for one file (the writing thread and workers): the cores available, at
@@ -197,8 +199,7 @@ pub(crate) fn write_to_with<W: Write + Seek>(
         };
         channel_schemas.push(id);
     }
-    let channel_ids: Vec<u16> =
-        (1..=channels.len()).map(|k| id_from(k, "channels")).collect::<Result<_, _>>()?;
+    let channel_ids: Vec<u16> = (1..=channels.len()).map(|k| id_from(k, "channels")).collect::<Result<_, _>>()?;
 
     with_pool(threads, options.level, |pool| {
         let mut w = RecordWriter::new(sink, pool, options, "", &crate::library_id())?;
@@ -244,8 +245,7 @@ pub(crate) fn write_to_with<W: Write + Seek>(
 
 /// A schema or channel id (MCAP ids are u16).
 fn id_from(k: usize, what: &str) -> Result<u16, McapIoError> {
-    u16::try_from(k)
-        .map_err(|_| McapIoError::Invalid { path: None, what: format!("more than {} {what}", u16::MAX) })
+    u16::try_from(k).map_err(|_| McapIoError::Invalid { path: None, what: format!("more than {} {what}", u16::MAX) })
 }
 
 #[cfg(test)]

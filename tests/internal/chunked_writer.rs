@@ -16,15 +16,19 @@ use super::common;
 /// Every message in file order: channel id, sequence, log time, publish time, bytes.
 type Message = (u16, u32, u64, u64, Vec<u8>);
 
+/// Statistics other than the chunk count: messages, schemas, channels, attachments, metadata
+/// records, first and last log time, messages per channel.
+type Statistics = (u64, u16, u32, u32, u32, u64, u64, BTreeMap<u16, u64>);
+
 /// What a file holds besides its chunking: schemas, channels, metadata records, attachments,
-/// statistics (as text: the crate's types have no `PartialEq`), messages.
+/// statistics, messages.
 #[derive(Debug, PartialEq)]
 struct Contents {
     schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
     channels: BTreeMap<u16, (String, u16, String, BTreeMap<String, String>)>,
     metadata: BTreeMap<String, BTreeMap<String, String>>,
     attachments: Vec<(String, String, u64, u64, Vec<u8>)>,
-    statistics: String,
+    statistics: Option<Statistics>,
     messages: Vec<Message>,
 }
 
@@ -56,7 +60,19 @@ fn contents(bytes: &[u8]) -> (Contents, usize) {
             (a.name, a.media_type, a.log_time, a.create_time, a.data.to_vec())
         })
         .collect();
-    let statistics = format!("{:?}", summary.stats);
+    let statistics = summary.stats.as_ref().map(|s| {
+        let counts = (s.message_count, s.schema_count, s.channel_count, s.attachment_count, s.metadata_count);
+        (
+            counts.0,
+            counts.1,
+            counts.2,
+            counts.3,
+            counts.4,
+            s.message_start_time,
+            s.message_end_time,
+            s.channel_message_counts.clone(),
+        )
+    });
     let messages = mcap::MessageStream::new(bytes)
         .unwrap()
         .map(|m| {
@@ -76,6 +92,7 @@ fn same_but_chunks(what: &str, new: &[u8], old: &[u8]) -> (usize, usize, usize) 
     assert_eq!(a.channels, b.channels, "{what}: channels");
     assert_eq!(a.metadata, b.metadata, "{what}: metadata");
     assert!(a.attachments == b.attachments, "{what}: attachments");
+    assert!(a.statistics.is_some(), "{what}: no statistics");
     assert_eq!(a.statistics, b.statistics, "{what}: statistics");
     assert_eq!(a.messages.len(), b.messages.len(), "{what}: message count");
     for (i, (p, q)) in a.messages.iter().zip(&b.messages).enumerate() {
