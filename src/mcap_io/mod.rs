@@ -2,7 +2,10 @@
 
 pub(crate) mod activation_channels;
 pub(crate) mod channels;
+mod chunk_compress;
 pub(crate) mod copy;
+#[cfg(test)]
+pub(crate) mod crate_writer;
 pub(crate) mod cycle_channels;
 pub(crate) mod derived;
 mod derived_load;
@@ -15,6 +18,7 @@ pub(crate) mod loader;
 pub(crate) mod muscle_channels;
 pub(crate) mod read;
 mod read_fields;
+mod record_writer;
 pub(crate) mod schema;
 mod wire;
 pub(crate) mod writer;
@@ -44,6 +48,13 @@ pub enum McapIoError {
         #[source]
         source: mcap::McapError,
     },
+    /// Writing the file's bytes failed (or compressing a chunk).
+    #[error("{path}writing: {source}", path = path_prefix(.path))]
+    Write {
+        path: Option<PathBuf>,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("schema: {0}")]
     Schema(String),
     #[error("{path}topic {topic}, message {index}: {what}", path = path_prefix(.path))]
@@ -72,6 +83,7 @@ impl McapIoError {
                 McapIoError::Decode { path: some, topic, index, what }
             }
             McapIoError::Invalid { path: None, what } => McapIoError::Invalid { path: some, what },
+            McapIoError::Write { path: None, source } => McapIoError::Write { path: some, source },
             other => other,
         }
     }

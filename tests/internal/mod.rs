@@ -21,6 +21,7 @@ mod c3d_session;
 mod c3d_to_mcap;
 mod c3d_type4;
 mod c3d_variants;
+mod chunked_writer;
 mod dynamics_body;
 mod dynamics_props;
 mod dynamics_real;
