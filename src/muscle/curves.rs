@@ -36,6 +36,7 @@
 
 use std::sync::LazyLock;
 
+use crate::muscle::millard;
 use crate::signal::pchip::Pchip;
 
 /// Tendon toe region, PARAMETERS.md §4a (strain, F/F0).
@@ -148,6 +149,16 @@ pub enum TendonCurve {
     Millard2012,
 }
 
+/// The active force–length and force–velocity curves of a muscle (`activation.curve_set`): the
+/// Delp 1990 points above, or OpenSim's Millard 2012 curves as the Rajagopal 2016 model sets them
+/// for every muscle ([`super::millard`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ActiveCurve {
+    #[default]
+    Delp1990,
+    Millard2012,
+}
+
 /// Where the analytic concentric hyperbola hands over to the spline (v̄).
 const FV_JOIN: f64 = -0.05;
 /// Spline branch v̄ = −0.05, 0, 0.05, …, 1.0: the table's last concentric point, then the
@@ -166,6 +177,8 @@ pub struct DelpCurves {
     millard_passive: Pchip,
     millard_tendon: Pchip,
     eccentric: Pchip,
+    millard_active: Pchip,
+    millard_velocity: Pchip,
 }
 
 static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
@@ -181,6 +194,17 @@ static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
         // Joined to the hyperbola with its slope 5/(1 − 4v̄)² at the join: C¹ there and through
         // the isometric point.
         eccentric: Pchip::new(&ecc_x, &ecc_y, Some(5.0 / (1.0 - 4.0 * FV_JOIN).powi(2)), None),
+        // Both Millard curves are flat at their ends (slope 0 at 0.25 and 1.9 l0, at v̄ = ±1).
+        millard_active: {
+            let x: Vec<f64> = (0..millard::ACTIVE_Y.len())
+                .map(|i| millard::ACTIVE_START + i as f64 * millard::ACTIVE_STEP)
+                .collect();
+            Pchip::new(&x, &millard::ACTIVE_Y, Some(0.0), Some(0.0))
+        },
+        millard_velocity: {
+            let x: Vec<f64> = (0..millard::VELOCITY_Y.len()).map(|i| -1.0 + i as f64 * millard::VELOCITY_STEP).collect();
+            Pchip::new(&x, &millard::VELOCITY_Y, Some(0.0), Some(0.0))
+        },
     }
 });
 
@@ -260,8 +284,45 @@ impl DelpCurves {
     }
 
     /// f̃_l(l̃): active force–length factor.
+    #[cfg(test)]
     pub fn active_force_length(&self, l: f64) -> f64 {
         self.active.eval(l)
+    }
+
+    /// f̃_l(l̃) of `curve` (Millard 2012: 0 outside 0.25–1.9 l0).
+    pub fn active_of(&self, curve: ActiveCurve, l: f64) -> f64 {
+        match curve {
+            ActiveCurve::Delp1990 => self.active.eval(l),
+            ActiveCurve::Millard2012 => self.millard_active.eval(l),
+        }
+    }
+
+    /// g(v̄) of `curve`, v̄ = v/v_max (Millard 2012: 0 from v̄ = −1 down, 1.4 from 1 up).
+    pub fn force_velocity_of(&self, curve: ActiveCurve, v: f64) -> f64 {
+        match curve {
+            ActiveCurve::Delp1990 => self.force_velocity(v),
+            ActiveCurve::Millard2012 => self.millard_velocity.eval(v),
+        }
+    }
+
+    /// v̄ = g⁻¹(factor) of `curve`, limited to [−1, 1].
+    #[cfg(test)]
+    pub fn force_velocity_inverse_of(&self, curve: ActiveCurve, factor: f64) -> f64 {
+        match curve {
+            ActiveCurve::Delp1990 => self.force_velocity_inverse(factor),
+            ActiveCurve::Millard2012 => {
+                let (lo, hi) = (self.millard_velocity.knots().1[0], self.millard_velocity.last().1);
+                if factor.is_nan() {
+                    f64::NAN
+                } else if factor <= lo {
+                    -1.0
+                } else if factor >= hi {
+                    1.0
+                } else {
+                    self.millard_velocity.inverse_increasing(factor)
+                }
+            }
+        }
     }
 
     /// f̃_pe(l̃): passive force / F0.
@@ -397,6 +458,35 @@ mod tests {
         }
         // The linear tendon region reaches the table's (9.2, 345).
         assert!((c.tendon_force(9.2) - 345.0).abs() < 1e-9);
+    }
+
+    /// The Millard 2012 curves against OpenSim 4.6's own values between the samples
+    /// (`ActiveForceLengthCurve(0.25, 0.77, 1.9, 0.75, 0)`, `ForceVelocityCurve(0, 0.25, 5, 0,
+    /// 0.15, 1.4, 0.6, 0.9)`, printed by OpenSim), and their ends and inverse.
+    #[test]
+    fn millard_active_curves_match_opensim_between_the_samples() {
+        let c = DelpCurves::get();
+        let m = ActiveCurve::Millard2012;
+        for (x, y) in [(0.305, 0.019877018), (0.775, 0.868150004), (1.005, 0.99999826), (1.415, 0.574995923)] {
+            let got = c.active_of(m, x);
+            assert!((got - y).abs() < 2e-4, "f_l({x}) = {got}, OpenSim {y}");
+        }
+        for (v, y) in [(-0.305, 0.324870074), (-0.005, 0.975019146), (0.005, 1.024901477), (0.015, 1.072011835), (0.505, 1.331946232)] {
+            let got = c.force_velocity_of(m, v);
+            assert!((got - y).abs() < 2e-3, "f_v({v}) = {got}, OpenSim {y}");
+        }
+        assert_eq!(c.active_of(m, 1.0), 1.0);
+        assert_eq!((c.active_of(m, 0.2), c.active_of(m, 2.0)), (0.0, 0.0));
+        assert_eq!((c.force_velocity_of(m, -1.5), c.force_velocity_of(m, 0.0), c.force_velocity_of(m, 2.0)), (0.0, 1.0, 1.4));
+        // (Not near v̄ = ±1, where the curve is flat and the inverse ill-conditioned.)
+        for i in 5..195 {
+            let v = -1.0 + i as f64 * 0.01 + 0.003;
+            let back = c.force_velocity_inverse_of(m, c.force_velocity_of(m, v));
+            assert!((back - v).abs() < 1e-9, "{v} -> {back}");
+        }
+        // The Delp curves are unchanged through the new entry points.
+        assert_eq!(c.active_of(ActiveCurve::Delp1990, 1.2), c.active_force_length(1.2));
+        assert_eq!(c.force_velocity_of(ActiveCurve::Delp1990, -0.3), c.force_velocity(-0.3));
     }
 
     #[test]

@@ -36,9 +36,9 @@
 
 use crate::body::marker_model::SegmentFrames;
 use crate::body::segments::Side;
-use crate::muscle::curves::{PassiveCurve, TendonCurve};
+use crate::muscle::curves::{ActiveCurve, PassiveCurve, TendonCurve};
 use crate::muscle::geometry::{Evaluation, GeometryError, GeometryTable, ModelMuscle};
-use crate::muscle::hill::{HillParams, InverseOptions, activation_from_force};
+use crate::muscle::hill::{HillParams, InverseOptions, TendonCompliance, activation_from_force};
 use crate::muscle::params::Joint;
 use crate::signal::{FilterError, finite_median as median};
 use crate::units::Hz;
@@ -58,6 +58,16 @@ impl TableKind {
         match self {
             TableKind::Rajagopal2016 => PassiveCurve::Millard2012,
             TableKind::Arm26 => PassiveCurve::Thelen2003Arm26,
+        }
+    }
+
+    /// The model's own active force–length and force–velocity curves: Rajagopal 2016's Millard
+    /// 2012 curves ([`crate::muscle::millard`]); for arm26 (Thelen 2003 curves, not implemented)
+    /// Delp 1990's stand in.
+    pub fn active_curve(self) -> ActiveCurve {
+        match self {
+            TableKind::Rajagopal2016 => ActiveCurve::Millard2012,
+            TableKind::Arm26 => ActiveCurve::Delp1990,
         }
     }
 
@@ -138,6 +148,22 @@ pub struct ScaledHead {
     pub passive: PassiveCurve,
     /// The model's tendon curve ([`TableKind::tendon_curve`]).
     pub tendon: TendonCurve,
+    /// The model's own active curves ([`TableKind::active_curve`]), used when
+    /// [`HeadChoices::model_curves`] asks for them.
+    pub active: ActiveCurve,
+}
+
+/// How the heads' Hill models are set up beyond their tables (the `activation` keys).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadChoices {
+    /// v_max in l0 per second (`activation.max_velocity_factor`; Rajagopal 2016's muscles all
+    /// leave OpenSim's default, 10).
+    pub max_velocity_factor: f64,
+    /// Each head's own model's active force–length and force–velocity curves
+    /// ([`ScaledHead::active`]) instead of Delp 1990's (`activation.curve_set`).
+    pub model_curves: bool,
+    /// Which tendons are rigid (`activation.tendon`).
+    pub tendon: TendonCompliance,
 }
 
 impl ScaledHead {
@@ -197,16 +223,18 @@ impl HeadInput {
     }
 
     /// The Hill parameters of the scaled head.
-    pub fn hill(&self, max_velocity_factor: f64) -> HillParams {
+    pub fn hill(&self, choices: HeadChoices) -> HillParams {
         let m = &self.head.muscle;
         HillParams {
             max_force: self.head.f_max(),
             optimal_fibre_length: m.optimal_fibre_length * self.head.length_scale,
             tendon_slack_length: m.tendon_slack_length * self.head.length_scale,
             pennation: m.pennation,
-            max_velocity_factor,
+            max_velocity_factor: choices.max_velocity_factor,
             passive: self.head.passive,
             tendon: self.head.tendon,
+            active: if choices.model_curves { self.head.active } else { ActiveCurve::Delp1990 },
+            rigid_tendon: choices.tendon.rigid(m.tendon_slack_length, m.optimal_fibre_length),
         }
     }
 }
@@ -228,13 +256,13 @@ pub struct LumpedActivation {
 /// Activations of a muscle made of `heads` carrying `force` (N per frame): the force is shared
 /// among the heads in proportion to their F_max (the same normalised force in each), each head
 /// is inverted with its own Hill parameters and path ([`activation_from_force`], compliant
-/// tendon), and the activations are averaged weighted by F_max.
+/// tendon unless `choices` make it rigid), and the activations are averaged weighted by F_max.
 pub fn lumped_activation(
     heads: &[HeadInput],
     force: &[f64],
     rate: Hz,
     options: InverseOptions,
-    max_velocity_factor: f64,
+    choices: HeadChoices,
 ) -> Result<LumpedActivation, FilterError> {
     let total: f64 = heads.iter().map(|h| h.head.f_max()).sum();
     let n = force.len();
@@ -249,7 +277,7 @@ pub fn lumped_activation(
     for h in heads {
         let share = h.head.f_max() / total;
         let f: Vec<f64> = force.iter().map(|v| v * share).collect();
-        let hill = h.hill(max_velocity_factor);
+        let hill = h.hill(choices);
         let mut l_mt = h.musculotendon_length();
         l_mt.resize(n, f64::NAN);
         let inv = activation_from_force(&hill, &f, &l_mt, rate, options)?;
@@ -324,6 +352,7 @@ impl ModelGeometry {
                         table_file: table.file.clone(),
                         passive: kind.passive_curve(),
                         tendon: kind.tendon_curve(),
+                        active: kind.active_curve(),
                     })
                 })
                 .collect(),

@@ -24,7 +24,7 @@
 
 #[cfg(test)]
 use crate::muscle::curves::bisect;
-use crate::muscle::curves::{DelpCurves, PassiveCurve, TendonCurve};
+use crate::muscle::curves::{ActiveCurve, DelpCurves, PassiveCurve, TendonCurve};
 use crate::signal::FilterError;
 use crate::units::Hz;
 
@@ -46,6 +46,12 @@ pub struct HillParams {
     pub passive: PassiveCurve,
     /// The tendon force–strain curve of that model ([`TendonCurve`]).
     pub tendon: TendonCurve,
+    /// The active force–length and force–velocity curves ([`ActiveCurve`], `activation.curve_set`).
+    pub active: ActiveCurve,
+    /// Whether the tendon is taken as rigid (`l_T = ls` whatever the force,
+    /// `activation.tendon`): OpenSim's choice for a short tendon (ls/l0 < 1), where its
+    /// stretch is a small part of the path's length change.
+    pub rigid_tendon: bool,
 }
 
 impl HillParams {
@@ -110,7 +116,8 @@ pub fn fibre_state(p: &HillParams, tendon_force: f64, musculotendon_length: f64)
     if !(tendon_force.is_finite() && musculotendon_length.is_finite()) {
         return None;
     }
-    let strain = DelpCurves::get().tendon_strain_of(p.tendon, tendon_force / p.max_force);
+    let strain =
+        if p.rigid_tendon { 0.0 } else { DelpCurves::get().tendon_strain_of(p.tendon, tendon_force / p.max_force) };
     let l_t = p.tendon_slack_length * (1.0 + strain);
     let (length, cos_pennation) = p.fibre_from_projection(musculotendon_length - l_t)?;
     Some(FibreState { length, cos_pennation })
@@ -163,7 +170,9 @@ pub fn contractile_activation(p: &HillParams, f_ce: f64, state: FibreState, fibr
     }
     let c = DelpCurves::get();
     let l = state.length / p.optimal_fibre_length;
-    let capacity = p.max_force * c.active_force_length(l) * c.force_velocity(fibre_velocity / p.max_velocity());
+    let capacity = p.max_force
+        * c.active_of(p.active, l)
+        * c.force_velocity_of(p.active, fibre_velocity / p.max_velocity());
     if capacity <= 1e-12 * p.max_force {
         return if f_ce > 0.0 { Activation::ClampedHigh(f64::INFINITY) } else { Activation::ClampedLow(f_ce) };
     }
@@ -210,6 +219,41 @@ pub enum FibreVelocity {
     /// comes from the compliant tendon. It depends on the posture only, so it is defined over the
     /// whole trial, not per run of valid forces.
     Musculotendon,
+}
+
+/// Which tendons the inverse takes as rigid (`activation.tendon`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TendonCompliance {
+    /// Every tendon stretches by its force–strain curve.
+    #[default]
+    Compliant,
+    /// A tendon shorter than its fibre's optimal length (ls/l0 < [`RIGID_TENDON_RATIO`]) is rigid,
+    /// the others compliant: OpenSim's guidance for when compliance matters, and exactly the
+    /// Rajagopal 2016 model's own `ignore_tendon_compliance` on every one of its muscles
+    /// (glmax1–3, iliacus, psoas, bfsh among the heads we use).
+    RigidShort,
+}
+
+/// ls/l0 below which [`TendonCompliance::RigidShort`] takes a tendon as rigid.
+pub const RIGID_TENDON_RATIO: f64 = 1.0;
+
+impl TendonCompliance {
+    /// Whether a tendon of slack length `ls` on a fibre of optimal length `l0` is rigid.
+    pub fn rigid(self, tendon_slack_length: f64, optimal_fibre_length: f64) -> bool {
+        match self {
+            TendonCompliance::Compliant => false,
+            TendonCompliance::RigidShort => tendon_slack_length < RIGID_TENDON_RATIO * optimal_fibre_length,
+        }
+    }
+
+    /// The configuration's spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TendonCompliance::Compliant => "compliant",
+            TendonCompliance::RigidShort => "rigid_short",
+        }
+    }
 }
 
 /// Options of the inverse over a time series.
@@ -350,11 +394,11 @@ fn fibre_velocity(p: &HillParams, c: &DelpCurves, a: f64, l_mt: f64, fibre_lengt
     let f_t = p.max_force * c.tendon_force_of(p.tendon, l_t / p.tendon_slack_length - 1.0);
     let l = fibre_length / p.optimal_fibre_length;
     let f_ce = f_t / cos - p.max_force * c.passive(p.passive, l);
-    let available = a * p.max_force * c.active_force_length(l);
+    let available = a * p.max_force * c.active_of(p.active, l);
     if available <= 0.0 {
         return None;
     }
-    Some(c.force_velocity_inverse(f_ce / available) * p.max_velocity())
+    Some(c.force_velocity_inverse_of(p.active, f_ce / available) * p.max_velocity())
 }
 
 /// Forward simulation: activation `a` (0 < a ≤ 1) and musculotendon length (m), both sampled at
@@ -371,8 +415,8 @@ pub fn simulate(
 ) -> Result<Simulated, SimulationError> {
     let bad = |s: String| SimulationError::Invalid(s);
     let n = activation.len().min(musculotendon_length.len());
-    if n == 0 || !(rate.0.is_finite() && rate.0 > 0.0) || substeps == 0 || !p.is_valid() {
-        return Err(bad("needs samples, a positive rate, sub-steps and valid parameters".into()));
+    if n == 0 || !(rate.0.is_finite() && rate.0 > 0.0) || substeps == 0 || !p.is_valid() || p.rigid_tendon {
+        return Err(bad("needs samples, a positive rate, sub-steps, valid parameters and a compliant tendon".into()));
     }
     if let Some(i) =
         (0..n).find(|&i| !(activation[i] > 0.0 && activation[i] <= 1.0 && musculotendon_length[i].is_finite()))
@@ -387,7 +431,7 @@ pub fn simulate(
         let Some(cos) = p.cos_pennation(l) else { return f64::NAN };
         let f_t = p.max_force * c.tendon_force_of(p.tendon, (l0_mt - l * cos) / p.tendon_slack_length - 1.0);
         let ln = l / p.optimal_fibre_length;
-        p.max_force * (a0 * c.active_force_length(ln) + c.passive(p.passive, ln)) * cos - f_t
+        p.max_force * (a0 * c.active_of(p.active, ln) + c.passive(p.passive, ln)) * cos - f_t
     };
     let (lo, hi) = (p.thickness() * 1.0001 + 1e-9, l0_mt.hypot(p.thickness()));
     if !(residual(lo) < 0.0 && residual(hi) > 0.0) {
@@ -444,6 +488,8 @@ mod tests {
             max_velocity_factor: 10.0,
             passive: PassiveCurve::Delp1990,
             tendon: TendonCurve::Delp1990,
+            active: ActiveCurve::Delp1990,
+            rigid_tendon: false,
         }
     }
 
@@ -456,6 +502,8 @@ mod tests {
             max_velocity_factor: 10.0,
             passive: PassiveCurve::Delp1990,
             tendon: TendonCurve::Delp1990,
+            active: ActiveCurve::Delp1990,
+            rigid_tendon: false,
         }
     }
 
@@ -556,9 +604,15 @@ mod tests {
         // The Rajagopal 2016 curves too (Millard passive and tendon, PassiveCurve / TendonCurve).
         let millard =
             |p: HillParams| HillParams { passive: PassiveCurve::Millard2012, tendon: TendonCurve::Millard2012, ..p };
-        for (name, p) in
-            [("VAS", vas()), ("SOL", sol()), ("VAS Millard", millard(vas())), ("SOL Millard", millard(sol()))]
-        {
+        let own = |p: HillParams| HillParams { active: ActiveCurve::Millard2012, ..millard(p) };
+        for (name, p) in [
+            ("VAS", vas()),
+            ("SOL", sol()),
+            ("VAS Millard", millard(vas())),
+            ("SOL Millard", millard(sol())),
+            ("VAS Millard active curves", own(vas())),
+            ("SOL Millard active curves", own(sol())),
+        ] {
             let (max, rms) = recovery_error(p);
             eprintln!("{name}: max |Δa| = {max:.5}, RMS {rms:.5}");
             assert!(max < 0.02, "{name}: max error {max}");
@@ -601,6 +655,28 @@ mod tests {
         // Read as a tendon force, zero force on the stretched fibre computes below 0.
         let as_tendon = activation_from_force(&p, &vec![0.0; n], &l_mt, rate, opts(ForceMeaning::Tendon)).unwrap();
         assert_eq!(as_tendon.below, n);
+    }
+
+    /// A rigid tendon: the fibre takes the path less the slack length whatever the force, and the
+    /// activation of a constructed state comes back exactly (Millard active curves too); the
+    /// ratio rule makes only short tendons rigid.
+    #[test]
+    fn rigid_tendon_inverse_is_exact_for_a_constructed_state() {
+        let c = DelpCurves::get();
+        for active in [ActiveCurve::Delp1990, ActiveCurve::Millard2012] {
+            let p = HillParams { rigid_tendon: true, active, ..vas() };
+            let (l_m, v, a) = (0.095, 0.08, 0.55);
+            let cos = p.cos_pennation(l_m).unwrap();
+            let l = l_m / p.optimal_fibre_length;
+            let f_ce = a * p.max_force * c.active_of(active, l) * c.force_velocity_of(active, v / p.max_velocity());
+            let f_t = (f_ce + p.max_force * c.passive(p.passive, l)) * cos;
+            let s = fibre_state(&p, f_t, p.tendon_slack_length + l_m * cos).unwrap();
+            assert!((s.length - l_m).abs() < 1e-12, "{active:?}");
+            assert!(matches!(activation_sample(&p, f_t, s, v), Activation::Ok(x) if (x - a).abs() < 1e-10));
+        }
+        assert!(TendonCompliance::RigidShort.rigid(0.05, 0.147) && !TendonCompliance::RigidShort.rigid(0.277, 0.044));
+        assert!(!TendonCompliance::Compliant.rigid(0.05, 0.147));
+        assert!(simulate(&HillParams { rigid_tendon: true, ..vas() }, &[0.5; 3], &[0.2; 3], Hz(100.0), 10).is_err());
     }
 
     #[test]

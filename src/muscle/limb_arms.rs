@@ -165,6 +165,7 @@ mod tests {
             table_file: table.file.clone(),
             passive: crate::muscle::curves::PassiveCurve::Millard2012,
             tendon: crate::muscle::curves::TendonCurve::Millard2012,
+            active: crate::muscle::curves::ActiveCurve::Millard2012,
         }
     }
 

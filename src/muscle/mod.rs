@@ -13,6 +13,7 @@ pub mod hexagon;
 pub mod hill;
 pub mod limb_arms;
 pub mod limb_plane;
+pub(crate) mod millard;
 pub mod musculotendon;
 pub mod params;
 pub mod series;

@@ -369,6 +369,8 @@ pub struct ActivationConfig {
     pub geometry: MusculotendonGeometry,
     /// Where the inverse's fibre velocity comes from ([`crate::muscle::hill::FibreVelocity`]).
     pub fibre_velocity: crate::muscle::hill::FibreVelocity,
+    /// Which tendons the inverse takes as rigid ([`crate::muscle::hill::TendonCompliance`]).
+    pub tendon: crate::muscle::hill::TendonCompliance,
 }
 
 /// Source of the musculotendon geometry of the activation stage.
@@ -396,6 +398,7 @@ impl Default for ActivationConfig {
             excitation_cutoff_hz: 6.0,
             geometry: MusculotendonGeometry::Opensim,
             fibre_velocity: crate::muscle::hill::FibreVelocity::Compliant,
+            tendon: crate::muscle::hill::TendonCompliance::Compliant,
         }
     }
 }
@@ -510,7 +513,7 @@ calibration_file = ""          # hexagon calibration (measured maximum end-point
 geometry = "constant_arms"     # moment arms the moments are shared with: constant_arms (the muscle table's) or opensim (Rajagopal 2016 / arm26 polynomial paths at each frame's posture, scaled to the subject; Da, Dp constant)
 
 [activation]
-curve_set = "delp1990"         # normalised Hill curves: delp1990 (Delp 1990 / Zajac 1989 spline points, PARAMETERS.md 4a)
+curve_set = "delp1990"         # active force-length and force-velocity curves: delp1990 (Delp 1990 / Zajac 1989 spline points, PARAMETERS.md 4a) or millard2012 (the Rajagopal 2016 heads' own Millard 2012 curves; arm26 and the muscle table keep delp1990)
 max_velocity_factor = 10.0     # maximum shortening velocity v0, in optimal fibre lengths per second
 velocity_cutoff_hz = 6.0       # zero-lag Butterworth low-pass of the differenced fibre velocity (Hz)
 activation_time_constant_s = 0.015   # excitation by inverse activation dynamics: tau_act (Thelen 2003; 10-15 ms reported)
@@ -519,6 +522,7 @@ excitation_cutoff_hz = 6.0     # zero-lag Butterworth low-pass of the activation
 emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM", "Pin 3=L Tib Ant"); empty: the EMG channel map's names
 geometry = "opensim"           # musculotendon lengths: opensim (Rajagopal 2016 / arm26 polynomial paths and Hill parameters, scaled to the subject) or constant_arms
 fibre_velocity = "compliant"   # fibre velocity of the force-velocity factor: compliant (difference of the compliant-tendon fibre length) or musculotendon (cos(pennation) x path lengthening speed)
+tendon = "compliant"           # tendons of the inverse: compliant (all) or rigid_short (rigid where ls/l0 < 1, as Rajagopal 2016 sets its muscles)
 
 [output]
 # How `export` (csv, jsonl) and the report write joint angles, moments and powers; the derived

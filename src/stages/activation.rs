@@ -20,9 +20,9 @@ use std::collections::BTreeSet;
 
 use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
-use crate::muscle::curves::{PassiveCurve, TendonCurve};
+use crate::muscle::curves::{ActiveCurve, PassiveCurve, TendonCurve};
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
-use crate::muscle::heads::{HeadInput, ModelGeometry, ScaledHead, lumped_activation};
+use crate::muscle::heads::{HeadChoices, HeadInput, ModelGeometry, ScaledHead, lumped_activation};
 use crate::muscle::hill::{ForceMeaning, HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     MomentArmCurve, MusculotendonPath, ankle_neutrals, coordinate_from_flexion, musculotendon_length,
@@ -30,7 +30,7 @@ use crate::muscle::musculotendon::{
 use crate::muscle::params::{MuscleParams, MuscleTable};
 use crate::muscle::series::ClampCount;
 use crate::muscle::{MuscleActivations, MuscleForces, MuscleId, MuscleSet, MuscleTrace};
-use crate::pipeline::config::{ActivationConfig, MusculotendonGeometry};
+use crate::pipeline::config::{ActivationConfig, CurveSet, MusculotendonGeometry};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{PointSeries, Session, TimeBase};
 use crate::signal::resample_linear;
@@ -71,6 +71,8 @@ pub fn mechanics(p: &MuscleParams, config: &ActivationConfig) -> MuscleMechanics
         max_velocity_factor: config.max_velocity_factor,
         passive: PassiveCurve::Delp1990,
         tendon: TendonCurve::Delp1990,
+        active: ActiveCurve::Delp1990,
+        rigid_tendon: config.tendon.rigid(p.tendon_slack_length.0, p.optimal_fibre_length.0),
     };
     let arms = p.moment_arms.iter().map(|m| MomentArmCurve::constant(m.joint, m.arm.0)).collect();
     MuscleMechanics { hill, path: MusculotendonPath::from_neutral(hill.neutral_length(), arms) }
@@ -206,7 +208,12 @@ pub fn activations(
                     if inputs.len() != n_heads {
                         continue;
                     }
-                    let inv = lumped_activation(&inputs, &trace.values, rate, options, config.max_velocity_factor)
+                    let choices = HeadChoices {
+                        max_velocity_factor: config.max_velocity_factor,
+                        model_curves: config.curve_set == CurveSet::Millard2012,
+                        tendon: config.tendon,
+                    };
+                    let inv = lumped_activation(&inputs, &trace.values, rate, options, choices)
                         .map_err(|e| failed(format!("{}: {}: {e}", set.model.as_str(), m.key())))?;
                     (inv.activation, inv.below, inv.above, inv.invalid)
                 }
@@ -348,12 +355,13 @@ impl Stage for ActivationStage {
         notes.insert(
             0,
             format!(
-                "Hill inverse: {} curves, v0 = {} l0/s, fibre velocity low-passed at {} Hz, {} muscle traces; \
+                "Hill inverse: {} curves, v0 = {} l0/s, fibre velocity low-passed at {} Hz, {} tendons, {} muscle traces; \
                  excitation by inverse activation dynamics: tau_act {} s, tau_deact {} s, activation low-passed \
                  at {} Hz before da/dt",
                 config.activation.curve_set,
                 config.activation.max_velocity_factor,
                 config.activation.velocity_cutoff_hz,
+                config.activation.tendon.as_str(),
                 acts.sets.iter().map(|s| s.traces.len()).sum::<usize>(),
                 config.activation.activation_time_constant_s,
                 config.activation.deactivation_time_constant_s,

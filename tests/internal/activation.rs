@@ -17,7 +17,7 @@ use biomcap::validate::emg::{EmgValidation, Quantity, validate_file};
 /// The Rajagopal marker model needs its static trial (knee and ankle centres from clusters),
 /// which `process` cannot take: the kinematics are computed here with the calibration, then the
 /// stages run in order on them and the derived file is written as `process` writes it.
-fn rajagopal_derived(
+pub(super) fn rajagopal_derived(
     dir: &Path,
     geometry: biomcap::pipeline::config::MusculotendonGeometry,
 ) -> (PathBuf, biomcap::pipeline::Derived, biomcap::session::Session) {
@@ -82,7 +82,7 @@ fn rajagopal_derived(
 /// force r against the same envelope samples, and the share of frames with force above 5 % of
 /// F_max where the activation sits at 0 or 1. Returns (worst activation-minus-force r, worst
 /// stuck share).
-fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (f64, f64) {
+pub(super) fn force_and_stuck(v: &EmgValidation, derived: &biomcap::pipeline::Derived) -> (f64, f64) {
     use biomcap::muscle::params::MuscleTable;
     let forces = derived.muscle_forces.as_ref().unwrap();
     let table = MuscleTable::default();

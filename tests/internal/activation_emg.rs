@@ -24,8 +24,16 @@ use biomcap::pipeline::{Config, Derived};
 use biomcap::units::Hz;
 use biomcap::validate::emg::{EmgValidation, Quantity, signals_of, validate};
 
+/// The Hill set-up before issue 14's curve and tendon choices (Delp 1990 curves, compliant
+/// tendons, v_max 10 l0/s).
+const DELP_COMPLIANT: biomcap::muscle::heads::HeadChoices = biomcap::muscle::heads::HeadChoices {
+    max_velocity_factor: 10.0,
+    model_curves: false,
+    tendon: biomcap::muscle::hill::TendonCompliance::Compliant,
+};
+
 /// The 8 other-lab walks: (trial, static trial or none).
-const WALKS: [(&str, Option<&str>); 8] = [
+pub(super) const WALKS: [(&str, Option<&str>); 8] = [
     (
         "gait/schreiber-moissenet-2019/2014001/2014001_C4_05.c3d",
         Some("gait/schreiber-moissenet-2019/2014001/2014001_ST.c3d"),
@@ -110,7 +118,7 @@ fn variants(session: &biomcap::session::Session, d: &Derived, model: &str, key: 
         }
         let input = HeadInput { head: head.clone(), coordinates };
         let share = head.f_max() / total;
-        let p = input.hill(10.0);
+        let p = input.hill(DELP_COMPLIANT);
         let mut l_mt = input.musculotendon_length();
         l_mt.resize(n, f64::NAN);
         let f: Vec<f64> = trace.values.iter().map(|v| v * share).collect();
@@ -197,7 +205,7 @@ fn fibre_ranges(session: &biomcap::session::Session, d: &Derived, key: &str) -> 
             force: biomcap::muscle::hill::ForceMeaning::Contractile,
             velocity: biomcap::muscle::hill::FibreVelocity::Compliant,
         },
-        10.0,
+        DELP_COMPLIANT,
     )
     .unwrap();
     heads
@@ -436,7 +444,7 @@ fn plantarflexor_fibre_velocity_per_frame() {
             .map(|c| mc.on(&sided(c, trace.muscle.side), set.time).unwrap().unwrap())
             .collect();
         let input = HeadInput { head: head.clone(), coordinates };
-        let p = input.hill(10.0);
+        let p = input.hill(DELP_COMPLIANT);
         let total: f64 = heads.iter().map(|h| h.f_max()).sum();
         let f: Vec<f64> = trace.values.iter().map(|v| v * head.f_max() / total).collect();
         let l_mt = input.musculotendon_length();

@@ -13,6 +13,7 @@ mod opensim_model;
 
 mod activation;
 mod activation_emg;
+mod activation_factors;
 mod c3d_corpus;
 mod c3d_fuzz;
 mod c3d_gait;

@@ -196,6 +196,8 @@ fn rajagopal_walk_fibre_lengths_with_opensim_forces() {
             max_velocity_factor: 10.0,
             passive: biomcap::muscle::curves::PassiveCurve::Millard2012,
             tendon: biomcap::muscle::curves::TendonCurve::Millard2012,
+            active: biomcap::muscle::curves::ActiveCurve::Delp1990,
+            rigid_tendon: false,
         };
         let mut range = (f64::INFINITY, f64::NEG_INFINITY);
         for (t, f) in so_time.iter().zip(&force) {

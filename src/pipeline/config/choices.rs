@@ -147,6 +147,10 @@ pub enum CurveSet {
     /// Delp 1990 / Zajac 1989 spline points (PARAMETERS.md 4a).
     #[default]
     Delp1990,
+    /// Each model's own active force–length and force–velocity curves: OpenSim's Millard 2012
+    /// curves as Rajagopal 2016 sets them for its heads; Delp 1990's for arm26 and the
+    /// constant-arm muscle table.
+    Millard2012,
 }
 
 impl CurveSet {
@@ -154,6 +158,7 @@ impl CurveSet {
     pub fn as_str(self) -> &'static str {
         match self {
             CurveSet::Delp1990 => "delp1990",
+            CurveSet::Millard2012 => "millard2012",
         }
     }
 }

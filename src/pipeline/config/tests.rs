@@ -154,7 +154,8 @@ fn choices_parse_and_refuse_with_the_accepted_values() {
         ("[grf_estimate]\nevent_method = \"plates\"\n", "event_method", "velocity"),
         ("[muscles]\nmodels = [\"emg_driven\"]\n", "models", "static_optimisation"),
         ("[muscles]\nlimbs = [\"hand\"]\n", "limbs", "lower_leg"),
-        ("[activation]\ncurve_set = \"thelen2003\"\n", "curve_set", "delp1990"),
+        ("[activation]\ncurve_set = \"thelen2003\"\n", "curve_set", "millard2012"),
+        ("[activation]\ntendon = \"rigid\"\n", "tendon", "rigid_short"),
         ("stages = [\"kinematic\"]\n", "stages", "gait_cycles"),
     ] {
         let e = Config::from_toml(text, "c.toml").unwrap_err().to_string();
