@@ -196,13 +196,13 @@ static DELP: LazyLock<DelpCurves> = LazyLock::new(|| {
         eccentric: Pchip::new(&ecc_x, &ecc_y, Some(5.0 / (1.0 - 4.0 * FV_JOIN).powi(2)), None),
         // Both Millard curves are flat at their ends (slope 0 at 0.25 and 1.9 l0, at v̄ = ±1).
         millard_active: {
-            let x: Vec<f64> = (0..millard::ACTIVE_Y.len())
-                .map(|i| millard::ACTIVE_START + i as f64 * millard::ACTIVE_STEP)
-                .collect();
+            let x: Vec<f64> =
+                (0..millard::ACTIVE_Y.len()).map(|i| millard::ACTIVE_START + i as f64 * millard::ACTIVE_STEP).collect();
             Pchip::new(&x, &millard::ACTIVE_Y, Some(0.0), Some(0.0))
         },
         millard_velocity: {
-            let x: Vec<f64> = (0..millard::VELOCITY_Y.len()).map(|i| -1.0 + i as f64 * millard::VELOCITY_STEP).collect();
+            let x: Vec<f64> =
+                (0..millard::VELOCITY_Y.len()).map(|i| -1.0 + i as f64 * millard::VELOCITY_STEP).collect();
             Pchip::new(&x, &millard::VELOCITY_Y, Some(0.0), Some(0.0))
         },
     }
@@ -471,13 +471,22 @@ mod tests {
             let got = c.active_of(m, x);
             assert!((got - y).abs() < 2e-4, "f_l({x}) = {got}, OpenSim {y}");
         }
-        for (v, y) in [(-0.305, 0.324870074), (-0.005, 0.975019146), (0.005, 1.024901477), (0.015, 1.072011835), (0.505, 1.331946232)] {
+        for (v, y) in [
+            (-0.305, 0.324870074),
+            (-0.005, 0.975019146),
+            (0.005, 1.024901477),
+            (0.015, 1.072011835),
+            (0.505, 1.331946232),
+        ] {
             let got = c.force_velocity_of(m, v);
             assert!((got - y).abs() < 2e-3, "f_v({v}) = {got}, OpenSim {y}");
         }
         assert_eq!(c.active_of(m, 1.0), 1.0);
         assert_eq!((c.active_of(m, 0.2), c.active_of(m, 2.0)), (0.0, 0.0));
-        assert_eq!((c.force_velocity_of(m, -1.5), c.force_velocity_of(m, 0.0), c.force_velocity_of(m, 2.0)), (0.0, 1.0, 1.4));
+        assert_eq!(
+            (c.force_velocity_of(m, -1.5), c.force_velocity_of(m, 0.0), c.force_velocity_of(m, 2.0)),
+            (0.0, 1.0, 1.4)
+        );
         // (Not near v̄ = ±1, where the curve is flat and the inverse ill-conditioned.)
         for i in 5..195 {
             let v = -1.0 + i as f64 * 0.01 + 0.003;

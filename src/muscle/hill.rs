@@ -170,9 +170,8 @@ pub fn contractile_activation(p: &HillParams, f_ce: f64, state: FibreState, fibr
     }
     let c = DelpCurves::get();
     let l = state.length / p.optimal_fibre_length;
-    let capacity = p.max_force
-        * c.active_of(p.active, l)
-        * c.force_velocity_of(p.active, fibre_velocity / p.max_velocity());
+    let capacity =
+        p.max_force * c.active_of(p.active, l) * c.force_velocity_of(p.active, fibre_velocity / p.max_velocity());
     if capacity <= 1e-12 * p.max_force {
         return if f_ce > 0.0 { Activation::ClampedHigh(f64::INFINITY) } else { Activation::ClampedLow(f_ce) };
     }
@@ -225,13 +224,16 @@ pub enum FibreVelocity {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TendonCompliance {
-    /// Every tendon stretches by its force–strain curve.
-    #[default]
+    /// Every tendon stretches by its force–strain curve (the behaviour before issue 14's
+    /// per-muscle choice).
     Compliant,
     /// A tendon shorter than its fibre's optimal length (ls/l0 < [`RIGID_TENDON_RATIO`]) is rigid,
     /// the others compliant: OpenSim's guidance for when compliance matters, and exactly the
     /// Rajagopal 2016 model's own `ignore_tendon_compliance` on every one of its muscles
-    /// (glmax1–3, iliacus, psoas, bfsh among the heads we use).
+    /// (glmax1–3, iliacus, psoas, bfsh among the heads we use). The default: the model's own
+    /// choice, and on the three labs' walks it holds or raises every pooled activation r
+    /// (`internal::activation_factors`).
+    #[default]
     RigidShort,
 }
 

@@ -398,7 +398,7 @@ impl Default for ActivationConfig {
             excitation_cutoff_hz: 6.0,
             geometry: MusculotendonGeometry::Opensim,
             fibre_velocity: crate::muscle::hill::FibreVelocity::Compliant,
-            tendon: crate::muscle::hill::TendonCompliance::Compliant,
+            tendon: crate::muscle::hill::TendonCompliance::RigidShort,
         }
     }
 }
@@ -522,7 +522,7 @@ excitation_cutoff_hz = 6.0     # zero-lag Butterworth low-pass of the activation
 emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM", "Pin 3=L Tib Ant"); empty: the EMG channel map's names
 geometry = "opensim"           # musculotendon lengths: opensim (Rajagopal 2016 / arm26 polynomial paths and Hill parameters, scaled to the subject) or constant_arms
 fibre_velocity = "compliant"   # fibre velocity of the force-velocity factor: compliant (difference of the compliant-tendon fibre length) or musculotendon (cos(pennation) x path lengthening speed)
-tendon = "compliant"           # tendons of the inverse: compliant (all) or rigid_short (rigid where ls/l0 < 1, as Rajagopal 2016 sets its muscles)
+tendon = "rigid_short"         # tendons of the inverse: rigid_short (rigid where ls/l0 < 1, as Rajagopal 2016 sets its muscles) or compliant (all)
 
 [output]
 # How `export` (csv, jsonl) and the report write joint angles, moments and powers; the derived

@@ -148,7 +148,13 @@ fn median_of(x: &[f64], f: &Factors, series: &[(f64, f64, f64)]) -> f64 {
 /// Item 1's table for one walk: every channel whose activation r is more than 0.1 below its force
 /// r. Returns the number of such channels and how many the f_v factor explains (leaving it out
 /// brings the activation r within 0.1 of the force r) and how many f_l does.
-fn factor_table(name: &str, session: &Session, d: &Derived, v: &EmgValidation, config: &Config) -> (usize, usize, usize) {
+fn factor_table(
+    name: &str,
+    session: &Session,
+    d: &Derived,
+    v: &EmgValidation,
+    config: &Config,
+) -> (usize, usize, usize) {
     let (mut lost, mut by_fv, mut by_fl) = (0, 0, 0);
     for row in v.rows.iter().filter(|r| !r.flagged()) {
         for act in row.cells_of(Quantity::Activation) {
@@ -196,25 +202,31 @@ fn candidates() -> Vec<(&'static str, Config)> {
         c
     };
     vec![
-        ("default", base.clone()),
+        ("default (tendon rigid_short)", base.clone()),
+        ("tendon compliant (before)", with(&|c| c.activation.tendon = TendonCompliance::Compliant)),
         ("curve_set millard2012", with(&|c| c.activation.curve_set = CurveSet::Millard2012)),
-        ("tendon rigid_short", with(&|c| c.activation.tendon = TendonCompliance::RigidShort)),
         (
-            "millard2012 + rigid_short",
+            "millard2012 + compliant",
             with(&|c| {
                 c.activation.curve_set = CurveSet::Millard2012;
-                c.activation.tendon = TendonCompliance::RigidShort;
+                c.activation.tendon = TendonCompliance::Compliant;
             }),
         ),
         ("velocity_cutoff_hz 3", with(&|c| c.activation.velocity_cutoff_hz = 3.0)),
         ("velocity_cutoff_hz 12", with(&|c| c.activation.velocity_cutoff_hz = 12.0)),
         ("fibre_velocity musculotendon", with(&|c| c.activation.fibre_velocity = FibreVelocity::Musculotendon)),
         (
-            "millard2012 + rigid_short + musculotendon",
+            "millard2012 + musculotendon",
             with(&|c| {
                 c.activation.curve_set = CurveSet::Millard2012;
-                c.activation.tendon = TendonCompliance::RigidShort;
                 c.activation.fibre_velocity = FibreVelocity::Musculotendon;
+            }),
+        ),
+        (
+            "velocity_cutoff_hz 3 + millard2012",
+            with(&|c| {
+                c.activation.velocity_cutoff_hz = 3.0;
+                c.activation.curve_set = CurveSet::Millard2012;
             }),
         ),
     ]
@@ -249,7 +261,10 @@ fn candidate_cells(lab: &'static str, session: &Session, d: &Derived, static_tri
         if lab == "rajagopal" {
             println!("rajagopal: candidate {label}:");
             let (gap, stuck) = force_and_stuck(&v, &dv);
-            println!("rajagopal: candidate {label}: worst activation r - force r {gap:.3}, worst stuck {:.1} %", 100.0 * stuck);
+            println!(
+                "rajagopal: candidate {label}: worst activation r - force r {gap:.3}, worst stuck {:.1} %",
+                100.0 * stuck
+            );
         }
     }
     out
@@ -284,6 +299,7 @@ fn where_the_hill_inverse_loses_r_and_what_the_models_choices_change() {
         "channels with activation r < force r - 0.1: {lost}; leaving f_v out brings {by_fv} of them within 0.1 of the force r, leaving f_l out {by_fl}"
     );
     let mut defaults = std::collections::BTreeMap::new();
+    let mut before = std::collections::BTreeMap::new();
     for (label, _) in candidates() {
         for lab in ["rajagopal", "schreiber", "biomechzoo"] {
             let med = |model: &str, force: bool| {
@@ -303,16 +319,22 @@ fn where_the_hill_inverse_loses_r_and_what_the_models_choices_change() {
                 med("coordination_control", true).0,
                 med("static_optimisation", true).0,
             );
-            if label == "default" {
+            if label.starts_with("default") {
                 defaults.insert(lab, (cc, so, n));
+            }
+            if label.starts_with("tendon compliant") {
+                before.insert(lab, (cc, so));
             }
         }
     }
-    // The diagnosis must have something to say, and every lab its channels.
-    assert!(lost > 0);
+    // Measured: 53 such channels, 46 of them given back by leaving f_v out, 3 by leaving f_l out.
+    assert!(lost > 0 && 2 * by_fv > lost, "{by_fv} of {lost}");
+    // The default's rigid short tendons hold every lab's pooled r against all-compliant tendons
+    // (measured: Rajagopal 0.504 / 0.496 against 0.499 / 0.496, the others equal).
     for (lab, (cc, so, n)) in defaults {
         assert!(n >= 9, "{lab}: {n} channels");
-        assert!(cc.is_finite() && so.is_finite(), "{lab}");
+        let (cc0, so0) = before[lab];
+        assert!(cc >= cc0 - 0.005 && so >= so0 - 0.005, "{lab}: {cc} / {so} against {cc0} / {so0}");
     }
 }
 
