@@ -101,6 +101,7 @@ fn factors(session: &Session, d: &Derived, model: &str, key: &str, config: &Conf
         l_mt.resize(n, f64::NAN);
         let f: Vec<f64> = trace.values.iter().map(|v| v * share).collect();
         let inv = activation_from_force(&p, &f, &l_mt, set.time.rate, options).ok()?;
+        #[allow(clippy::needless_range_loop)] // nine series indexed by the same frame
         for i in 0..n {
             let l = inv.fibre_length[i] / p.optimal_fibre_length;
             // cos α from the constant thickness at this fibre length (NaN where invalid).
@@ -159,7 +160,7 @@ fn factor_table(
     for row in v.rows.iter().filter(|r| !r.flagged()) {
         for act in row.cells_of(Quantity::Activation) {
             let Some(force) = row.cells_of(Quantity::Force).find(|c| c.model == act.model) else { continue };
-            if !(act.r < force.r - 0.1) {
+            if act.r.is_nan() || force.r.is_nan() || act.r >= force.r - 0.1 {
                 continue;
             }
             let Some(f) = factors(session, d, &act.model, &act.muscle_key, config) else { continue };
