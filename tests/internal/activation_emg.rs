@@ -278,7 +278,11 @@ fn stuck_by_scaling(session: &biomcap::session::Session, d: &Derived, model: &st
                 force: biomcap::muscle::hill::ForceMeaning::Contractile,
                 velocity: biomcap::muscle::hill::FibreVelocity::Compliant,
             },
-            10.0,
+            biomcap::muscle::heads::HeadChoices {
+                max_velocity_factor: 10.0,
+                model_curves: false,
+                tendon: biomcap::muscle::hill::TendonCompliance::RigidShort,
+            },
         )
         .unwrap();
         let (mut strong, mut stuck) = (0usize, 0usize);
