@@ -81,6 +81,24 @@ pub struct PlateFeet {
     /// replaced by an estimate either.
     pub doubtful: [Vec<bool>; 2],
     pub faults: Vec<PlateFault>,
+    /// Every contact of every plate, in plate then time order, with the foot it went to.
+    pub contacts: Vec<AssignedContact>,
+}
+
+/// One contact of one plate (a run of marker frames with a valid CoP; for a per-foot plate, a
+/// run of frames where its foot's CoP is valid) and the foot it went to: what the plate-onset
+/// gait events are taken from ([`crate::gait::plate_events`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AssignedContact {
+    /// Index of the plate in the plates given to [`assign_plates`].
+    pub plate: usize,
+    /// The foot the contact went to; `None` when no foot was near enough.
+    pub foot: Option<Side>,
+    /// Its marker frames.
+    pub frames: std::ops::Range<usize>,
+    /// Whether any of its frames is doubtful for that foot ([`PlateFault`]: two feet, longer
+    /// than a stance, the foot on two plates at once).
+    pub doubtful: bool,
 }
 
 impl PlateFeet {
@@ -90,6 +108,7 @@ impl PlateFeet {
             wrenches: [vec![None; frames], vec![None; frames]],
             doubtful: [vec![false; frames], vec![false; frames]],
             faults: Vec::new(),
+            contacts: Vec::new(),
         }
     }
 }
@@ -184,13 +203,14 @@ pub fn assign_plates(
     let mut per_plate: Vec<[Vec<Option<Wrench>>; 2]> = Vec::with_capacity(plates.len());
     let mut plate_doubtful: Vec<Vec<bool>> = Vec::with_capacity(plates.len());
     let mut faults = Vec::new();
+    let mut contacts_out: Vec<AssignedContact> = Vec::new();
     let span = |plate: &ForcePlate, kind: FaultKind, r: &std::ops::Range<usize>| PlateFault {
         plate: plate.name.clone(),
         kind,
         start_s: time.time(r.start).0,
         end_s: time.time(r.end - 1).0,
     };
-    for plate in plates {
+    for (index, plate) in plates.iter().enumerate() {
         let mut out = [vec![None; n], vec![None; n]];
         let mut doubtful = vec![false; n];
         let sample_index = |f: usize| -> Option<usize> {
@@ -214,6 +234,13 @@ pub fn assign_plates(
                         *slot = Some(Wrench::new(plate.force[k], Vec3::zeros(), at));
                     }
                 }
+            }
+            let foot = if s == 0 { Side::Left } else { Side::Right };
+            let loaded: Vec<bool> = (0..n)
+                .map(|f| sample_index(f).is_some_and(|k| plate.cop_valid.get(k).copied().unwrap_or(false)))
+                .collect();
+            for frames in runs(&loaded) {
+                contacts_out.push(AssignedContact { plate: index, foot: Some(foot), frames, doubtful: false });
             }
             notes.push(format!("per-foot ground reaction {} applied to the {} foot", plate.name, plate.name));
             per_plate.push(out);
@@ -248,8 +275,11 @@ pub fn assign_plates(
                     "plate {} contact {t0:.3}–{t1:.3} s: no foot within {max_distance} m, not used",
                     plate.name
                 ));
+                contacts_out.push(AssignedContact { plate: index, foot: None, frames: run.clone(), doubtful: false });
                 continue;
             };
+            let foot = if s == 0 { Side::Left } else { Side::Right };
+            contacts_out.push(AssignedContact { plate: index, foot: Some(foot), frames: run.clone(), doubtful: false });
             for i in run.clone() {
                 if let Some((cop, force, free)) = sample[i] {
                     out[s][i] = Some(Wrench::from_plate(cop, force, free));
@@ -328,6 +358,13 @@ pub fn assign_plates(
     }
     faults.sort_by(|a, b| a.start_s.total_cmp(&b.start_s).then_with(|| a.plate.cmp(&b.plate)));
     result.faults = faults;
+    for c in &mut contacts_out {
+        if let Some(foot) = c.foot {
+            let k = usize::from(foot == Side::Right);
+            c.doubtful = c.frames.clone().any(|f| result.doubtful[k][f]);
+        }
+    }
+    result.contacts = contacts_out;
     result
 }
 

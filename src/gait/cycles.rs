@@ -22,6 +22,7 @@
 use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::Side;
 use crate::gait::events::{EventKind, GaitEvent, side_index};
+pub use crate::gait::plate_events::EventOrigin;
 use crate::session::{Event, TimeBase, Vec3};
 
 /// Points per resampled cycle (0, 1, …, 100 %).
@@ -42,6 +43,14 @@ impl EventSource {
         match self {
             EventSource::File => "file",
             EventSource::Kinematic => "kinematic",
+        }
+    }
+
+    /// The origin of an event of this source.
+    pub fn origin(self) -> EventOrigin {
+        match self {
+            EventSource::File => EventOrigin::File,
+            EventSource::Kinematic => EventOrigin::Kinematic,
         }
     }
 }
@@ -114,6 +123,8 @@ pub struct Stride {
     pub end_s: f64,
     /// Toe-off of the same foot inside the stride (s); NaN if not found.
     pub toe_off_s: f64,
+    /// Where the opening touch-down, the toe-off and the closing touch-down came from.
+    pub origins: [EventOrigin; 3],
     pub params: SpatioTemporal,
     pub curves: Vec<CycleCurve>,
 }
@@ -143,6 +154,8 @@ impl MeanSd {
 /// The cycles of one trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaitCycles {
+    /// The events' source; where some came from the plates instead, each stride's
+    /// [`Stride::origins`] says so.
     pub source: EventSource,
     /// Whether lengths are on a moving belt (module doc).
     pub in_place: bool,
@@ -373,11 +386,29 @@ pub struct CycleInputs<'a> {
     pub signals: &'a [Signal],
 }
 
-/// The strides of both feet from `events` (module doc). A stride without exactly one toe-off of
-/// its own foot (a missed or doubled event) is left out with a warning.
+/// The strides of both feet from `events` (module doc), every event from `source`. A stride
+/// without exactly one toe-off of its own foot (a missed or doubled event) is left out with a
+/// warning.
 pub fn gait_cycles(events: &[GaitEvent], source: EventSource, inputs: &CycleInputs) -> GaitCycles {
-    let mut events = events.to_vec();
+    let sourced: Vec<(GaitEvent, EventOrigin)> = events.iter().map(|e| (*e, source.origin())).collect();
+    gait_cycles_sourced(&sourced, source, inputs)
+}
+
+/// [`gait_cycles`] with each event's own origin (some from the plates,
+/// [`crate::gait::plate_events`]), kept in each stride's [`Stride::origins`].
+pub fn gait_cycles_sourced(
+    sourced: &[(GaitEvent, EventOrigin)],
+    source: EventSource,
+    inputs: &CycleInputs,
+) -> GaitCycles {
+    let mut events: Vec<GaitEvent> = sourced.iter().map(|(e, _)| *e).collect();
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
+    let origin = |side: Side, kind: EventKind, t: f64| -> EventOrigin {
+        sourced
+            .iter()
+            .find(|(e, _)| e.side == side && e.kind == kind && e.time == t)
+            .map_or(source.origin(), |(_, o)| o.clone())
+    };
     let mut warnings = Vec::new();
     let ground_velocity = if inputs.in_place {
         belt_velocity(&events, inputs.feet, &inputs.up).unwrap_or_else(|| {
@@ -455,7 +486,12 @@ pub fn gait_cycles(events: &[GaitEvent], source: EventSource, inputs: &CycleInpu
                     values: resample_cycle(&s.values, &s.time, t0, t1),
                 })
                 .collect();
-            strides.push(Stride { side, start_s: t0, end_s: t1, toe_off_s: t_to, params, curves });
+            let origins = [
+                origin(side, EventKind::TouchDown, t0),
+                origin(side, EventKind::ToeOff, t_to),
+                origin(side, EventKind::TouchDown, t1),
+            ];
+            strides.push(Stride { side, start_s: t0, end_s: t1, toe_off_s: t_to, origins, params, curves });
         }
     }
     strides.sort_by(|a, b| a.start_s.total_cmp(&b.start_s).then(side_index(a.side).cmp(&side_index(b.side))));

@@ -67,6 +67,9 @@ impl ChannelSource for CycleChannel<'_> {
                 .iter()
                 .map(|c| pb::CycleCurve { name: c.name.clone(), unit: c.unit.clone(), values: c.values.clone() })
                 .collect(),
+            start_source: s.origins[0].label(),
+            toe_off_source: s.origins[1].label(),
+            end_source: s.origins[2].label(),
         }
         .encode(buf)
         .ok();

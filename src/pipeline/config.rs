@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 pub use crate::gait::split::SplitMethod;
 pub use crate::muscle::{LimbModel, SharingModel};
 pub use choices::{
-    CopModel, CurveSet, CutoffMethod, EndContact, EventDetection, SegmentTableChoice, StageName, UnknownStage,
+    CopModel, CurveSet, CutoffMethod, CycleEvents, EndContact, EventDetection, SegmentTableChoice, StageName,
+    UnknownStage,
 };
 
 mod choices;
@@ -222,6 +223,14 @@ impl Default for GrfEstimateConfig {
     }
 }
 
+/// Stage `gait_cycles`: strides and their curves ([`crate::stages::gait_cycles`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GaitCyclesConfig {
+    /// Which events the cycles are cut at ([`CycleEvents`]).
+    pub events: CycleEvents,
+}
+
 /// Stage `emg`: the EMG linear envelope (METHODS.md §6, [`crate::stages::emg`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -417,6 +426,7 @@ pub struct Config {
     pub fatigue: FatigueConfig,
     pub muscles: MusclesConfig,
     pub activation: ActivationConfig,
+    pub gait_cycles: GaitCyclesConfig,
     /// `[output]`: convention and units of `export` and the report ([`crate::conventions`]);
     /// left out of the recorded configuration when default, so that files stay as they were.
     #[serde(skip_serializing_if = "crate::conventions::OutputConfig::is_default")]
@@ -468,13 +478,16 @@ max_plate_contact_s = 1.5      # a plate contact longer than this is more than o
 split = "pivot"                # double-support split: pivot (feet's forces towards a point above the CoM), com (METHODS.md 2.20-2.21), ren2008 (smooth transition of the hip load), transition (smooth transition of the ground force) or cop_lever (whole-body CoP)
 event_method = "hybrid"        # contact events: hybrid (touch-down by foot speed, toe-off by Zeni), zeni (foot vs pelvis, Zeni 2008), velocity
 foot_speed_threshold_m_s = 0.8 # velocity method: a foot is down while its centre moves slower than this (m/s)
-plate_threshold_n = 20.0       # plate events (validation): vertical force crossing this (N)
+plate_threshold_n = 20.0       # plate events (validation, and gait_cycles.events = "plates_then_*"): vertical force crossing this (N)
 floor_height_m = 0.0           # height of the floor along the vertical, for the estimated CoP (m)
 cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) or plates low-passed at this cut-off (Hz; the table's title says which)
 cop = "foot_contact_pivot"     # where each foot's estimate acts: foot_contact_pivot (between heel and toe by their lift off the floor, force line through the pivot above the CoM), foot_contact (same point, the split's force) or dynamics (where the estimated wrench's horizontal moment vanishes)
 contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there), foot_speed (below foot_speed_threshold_m_s: down) or nearest_event (the nearest event's state, flipped where the foot's speed crosses the threshold after agreeing with it)
 marker_cutoff_hz = 6.0         # fixed low-pass (Hz) of the markers the estimate and the gait events are built from, whatever kinematics.cutoff_method is (the estimate takes second derivatives)
+
+[gait_cycles]
+events = "plates_then_file"    # where the cycles are cut: plates_then_file (a stance on a force plate from its threshold crossings, plate_threshold_n; elsewhere the file's events, or ours when they make no stride), file, kinematic (ours), plates_then_kinematic
 
 [emg]
 channels = []                  # EMG channel names; empty: names naming a muscle (TA, R Gast, R_tibialis_anterior, ...) or EMG, generic inputs (Pin n, R Spare, ...), channels with an EMG spectrum
@@ -588,6 +601,7 @@ impl Config {
                 Section::Fatigue => toml::Value::try_from(&self.fatigue),
                 Section::Muscles => toml::Value::try_from(&self.muscles),
                 Section::Activation => toml::Value::try_from(&self.activation),
+                Section::GaitCycles => toml::Value::try_from(&self.gait_cycles),
             };
             if let Ok(v) = value {
                 table.insert(s.key().to_string(), v);
@@ -608,6 +622,7 @@ pub enum Section {
     Fatigue,
     Muscles,
     Activation,
+    GaitCycles,
 }
 
 impl Section {
@@ -622,6 +637,7 @@ impl Section {
             Section::Fatigue => "fatigue",
             Section::Muscles => "muscles",
             Section::Activation => "activation",
+            Section::GaitCycles => "gait_cycles",
         }
     }
 }

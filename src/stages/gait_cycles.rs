@@ -1,12 +1,19 @@
-//! Stage `gait_cycles`: every stride cut from the gait events (the file's own when they make at
-//! least one complete stride, else ours from `gait_events`, with a warning saying so), its spatio-temporal parameters, and the joint angles and
-//! moments resampled to 0–100 % of the cycle ([`crate::gait::cycles`]).
+//! Stage `gait_cycles`: every stride cut from the gait events (`gait_cycles.events`: by default
+//! the file's own when they make at least one complete stride, else ours from `gait_events` with
+//! a warning saying so, and each stance on a force plate timed by the plate,
+//! [`crate::gait::plate_events`]), its spatio-temporal parameters, and the joint angles and
+//! moments resampled to 0–100 % of the cycle ([`crate::gait::cycles`]). Each stride records
+//! where its three events came from.
 
 use crate::body::SegmentId;
 use crate::dynamics::Side;
 use crate::dynamics::body_model::segment_by_id;
-use crate::gait::cycles::{CycleInputs, EventSource, GaitCycles, MeanSd, Signal, file_events, gait_cycles};
-use crate::gait::events::{local_forward, walks_in_place};
+use crate::dynamics::plate_feet::{AssignOptions, assign_plates};
+use crate::gait::cycles::{
+    CycleInputs, EventOrigin, EventSource, GaitCycles, MeanSd, Signal, file_events, gait_cycles_sourced,
+};
+use crate::gait::events::{GaitEvent, local_forward, walks_in_place};
+use crate::gait::plate_events::{plate_events, with_plate_events};
 use crate::pipeline::products::JointLoadSeries;
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{PointSeries, Session};
@@ -70,8 +77,18 @@ fn moment_signals(j: &JointLoadSeries) -> Vec<Signal> {
     out
 }
 
-/// The cycles of the session (module doc).
+/// The cycles of the session (module doc), with the default configuration.
 pub fn cycles(session: &Session, derived: &Derived) -> Result<GaitCycles, StageError> {
+    cycles_with(session, derived, &Config::default()).map(|(c, _)| c)
+}
+
+/// The cycles of the session (module doc) with `config`'s `gait_cycles.events`, and the notes on
+/// the events (how many came from the plates, contacts that gave none and why).
+pub fn cycles_with(
+    session: &Session,
+    derived: &Derived,
+    config: &Config,
+) -> Result<(GaitCycles, Vec<String>), StageError> {
     let missing = |what: &str| StageError::MissingInput { stage: NAME, what: what.into() };
     let segments = derived.segments.as_deref().ok_or_else(|| missing("no segment poses"))?;
     let ours = derived.gait_events.as_ref().ok_or_else(|| missing("no gait events"))?;
@@ -96,19 +113,70 @@ pub fn cycles(session: &Session, derived: &Derived) -> Result<GaitCycles, StageE
         in_place: walks_in_place(&track, &pelvis.valid, &up),
         signals: &signals,
     };
-    if let Some(events) = file_events(&session.events) {
-        let from_file = gait_cycles(&events, EventSource::File, &inputs);
-        if !from_file.strides.is_empty() {
-            return Ok(from_file);
+    let choice = config.gait_cycles.events;
+    let sourced = |events: &[GaitEvent], source: EventSource| -> Vec<(GaitEvent, EventOrigin)> {
+        events.iter().map(|e| (*e, source.origin())).collect()
+    };
+    let mut notes = Vec::new();
+    // The plates' events (empty unless asked for), laid over a base's.
+    let mut plates = Vec::new();
+    if choice.uses_plates() && !session.force_plates.is_empty() {
+        let options = AssignOptions {
+            max_distance_m: config.kinetics.plate_foot_max_distance_m,
+            max_contact_s: config.kinetics.max_plate_contact_s,
+            vertical: session.meta.lab.vertical,
+        };
+        let assigned =
+            assign_plates(&session.force_plates, &left.time, [Some(left), Some(right)], options, &mut Vec::new());
+        let (events, why) = plate_events(
+            &session.force_plates,
+            &assigned.contacts,
+            [left, right],
+            &left.time,
+            session.meta.lab.vertical,
+            config.grf_estimate.plate_threshold_n,
+        );
+        plates = events;
+        notes.extend(why);
+    }
+    let threshold = config.grf_estimate.plate_threshold_n;
+    // A base's events with the plates' laid over them, and the note saying how many moved.
+    let on_plates = |base: Vec<(GaitEvent, EventOrigin)>| -> (Vec<(GaitEvent, EventOrigin)>, Option<String>) {
+        if !choice.uses_plates() {
+            return (base, None);
         }
-        let mut c = gait_cycles(&ours.events, EventSource::Kinematic, &inputs);
+        let (merged, replaced) = with_plate_events(&base, &plates);
+        let note = format!(
+            "{replaced} of {} events from the force plates' {threshold} N crossings ({} plate events)",
+            base.len(),
+            plates.len()
+        );
+        (merged, Some(note))
+    };
+    let kinematic = || {
+        let (events, note) = on_plates(sourced(&ours.events, EventSource::Kinematic));
+        (gait_cycles_sourced(&events, EventSource::Kinematic, &inputs), note)
+    };
+    if choice.uses_file()
+        && let Some(events) = file_events(&session.events)
+    {
+        let (merged, note) = on_plates(sourced(&events, EventSource::File));
+        let from_file = gait_cycles_sourced(&merged, EventSource::File, &inputs);
+        if !from_file.strides.is_empty() {
+            notes.extend(note);
+            return Ok((from_file, notes));
+        }
+        let (mut c, note) = kinematic();
+        notes.extend(note);
         c.warnings.push(format!(
             "the file's {} gait events give no complete stride (two touch-downs of one foot with its toe-off between): cycles from the kinematic events",
             events.len()
         ));
-        return Ok(c);
+        return Ok((c, notes));
     }
-    Ok(gait_cycles(&ours.events, EventSource::Kinematic, &inputs))
+    let (c, note) = kinematic();
+    notes.extend(note);
+    Ok((c, notes))
 }
 
 /// One side's spatio-temporal note: speed, cadence, stride length and stance as mean ± SD over
@@ -150,16 +218,16 @@ impl Stage for GaitCyclesStage {
         &[Product::GaitCycles]
     }
     fn reads(&self) -> &'static [Section] {
-        &[]
+        &[Section::GaitCycles, Section::GrfEstimate, Section::Kinetics]
     }
     fn run(
         &self,
         session: &Session,
         derived: &Derived,
         _inputs: &StageInputs,
-        _config: &Config,
+        config: &Config,
     ) -> Result<StageOutput, StageError> {
-        let c = cycles(session, derived)?;
+        let (c, event_notes) = cycles_with(session, derived, config)?;
         let count = |s: Side| c.strides.iter().filter(|x| x.side == s).count();
         let mut notes = vec![format!(
             "{} left and {} right strides from the {} events{}",
@@ -168,6 +236,7 @@ impl Stage for GaitCyclesStage {
             c.source.name(),
             if c.in_place { ", walking in place (lengths on the belt)" } else { "" }
         )];
+        notes.extend(event_notes);
         for side in [Side::Left, Side::Right] {
             if let Some(note) = side_note(side, &c.summary(side)) {
                 notes.push(note);

@@ -7,16 +7,31 @@
 
 use super::common;
 use super::sagittal_2d;
-/// The session's foot-strike times (s) of one side (`context` `Left` or `Right`), in order.
-fn foot_strikes(session: &biomcap::session::Session, context: &str) -> Vec<f64> {
-    let mut strikes: Vec<f64> = session
-        .events
+/// The gait cycles (opening and closing touch-down, s) of one side (`Left` or `Right`) that stage
+/// `gait_cycles` cut in `out`, in order, with where each one's opening and closing event came from.
+fn cycle_windows(out: &biomcap::pipeline::PipelineRun, context: &str) -> Vec<([f64; 2], String)> {
+    if context == "Left" {
+        for n in out.notes.iter().filter(|n| n.starts_with("gait_cycles") && n.contains("plate")) {
+            println!("  {n}");
+        }
+    }
+    let cycles = out.derived.gait_cycles.as_ref().expect("stage gait_cycles ran");
+    cycles
+        .strides
         .iter()
-        .filter(|e| e.context == context && e.label.starts_with("Foot Strike"))
-        .map(|e| e.time.0)
-        .collect();
-    strikes.sort_by(f64::total_cmp);
-    strikes
+        .filter(|s| s.side.name() == context.to_ascii_lowercase())
+        .map(|s| ([s.start_s, s.end_s], format!("{}/{}", s.origins[0].label(), s.origins[2].label())))
+        .collect()
+}
+
+/// The stages of a run whose cycles are cut by `gait_cycles` (with `kinetics` when `kinetics`).
+fn cycle_stages(kinetics: bool) -> Vec<biomcap::pipeline::StageName> {
+    use biomcap::pipeline::StageName as S;
+    let mut v = vec![S::Kinematics, S::GaitEvents, S::GaitCycles];
+    if kinetics {
+        v.push(S::Kinetics);
+    }
+    v
 }
 
 /// The normative curve (mean of the band) of one joint's sagittal angle, 51 points over the
@@ -66,7 +81,9 @@ fn over_cycle(values: &[f64], rate: f64, t0: f64, t1: f64) -> Option<Vec<f64>> {
 }
 
 /// The `isb-landmarks` model's sagittal hip, knee and ankle angles over every gait cycle of the
-/// Schreiber–Moissenet walks (from the file's own `Foot Strike` events) against Schwartz et al.
+/// Schreiber–Moissenet walks (stage `gait_cycles`: with `gait_cycles.events = "file"` the
+/// file's own events; with the default `plates_then_file` each stance on a plate from the
+/// plate's 20 N crossings, the file's events elsewhere) against Schwartz et al.
 /// 2008 at the matching speed: the class of the stride's own dimensionless speed
 /// ([`stride_speed_class`]). Our signs, as in tests/kinetics_pig.rs: hip flexion and ankle
 /// dorsiflexion positive as they come, the knee's component negated (ours is positive in
@@ -84,79 +101,89 @@ fn isb_sagittal_angles_follow_schwartz_2008() {
         ("2014004", "2014004_C4_02"),
         ("2014004", "2014004_C5_01"),
     ];
+    use biomcap::pipeline::config::CycleEvents;
     let registry = biomcap::stages::registry();
-    let config = Config { stages: Some(vec![biomcap::pipeline::StageName::Kinematics]), ..Config::default() };
-    let mut rs: Vec<(String, f64)> = vec![];
-    let mut plain_2d: Vec<(String, Check2d)> = vec![];
-    let mut cycles = 0;
-    for (subject, trial) in walks {
-        let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
-        let session = import_path(&file, &ImportOptions::default()).unwrap();
-        let out = run(&session, &config, &registry).unwrap();
-        assert_eq!(out.derived.marker_model.as_deref(), Some("isb-landmarks"));
-        let angles = out.derived.joint_angles.as_ref().unwrap();
-        let (rate, start) = (angles.time.rate.0, angles.time.start.0);
-        let label = if trial.contains("_C5_") { "Fast" } else { "Free" };
-        for (side, context) in [("l", "Left"), ("r", "Right")] {
-            let strikes = foot_strikes(&session, context);
-            for w in strikes.windows(2) {
-                cycles += 1;
-                let (speed, v_star) = stride_speed_class(&session, &side.to_ascii_uppercase(), w[0], w[1]);
-                let mut cells = vec![];
-                for (joint, quantity, sign) in
-                    [("hip", "HipAngles", 1.0), ("knee", "KneeAngles", -1.0), ("ankle", "AnkleAngles", 1.0)]
-                {
-                    let k = angles.index_of(&format!("{joint}_{side}")).unwrap();
-                    let series: Vec<f64> = (0..angles.frames())
-                        .map(|f| angles.get(f, k).map_or(f64::NAN, |v| sign * v.x.to_degrees()))
-                        .collect();
-                    let ours = over_cycle(&series, rate, w[0] - start, w[1] - start).unwrap();
-                    let norm = normative_curve(speed, quantity);
-                    let r = pearson(&ours, &norm);
-                    let r_label = pearson(&ours, &normative_curve(label, quantity));
-                    cells.push(format!("{joint} r = {r:+.3} (vs the label's {label}: {r_label:+.3})"));
-                    rs.push((format!("{trial} {context} {joint}"), r));
-                    if joint == "knee" {
-                        let plain = knee_2d_over_cycle(&session, &side.to_ascii_uppercase(), w[0], w[1]);
-                        let lr = |c: &[f64]| c[..16].iter().copied().fold(f64::MIN, f64::max);
-                        let check = Check2d {
-                            ours_vs_2d: pearson(&ours, &plain),
-                            plain_vs_norm: pearson(&plain, &norm),
-                            from_plate_onset: f64::NAN,
-                            onset_delay_s: f64::NAN,
-                            note: format!(
-                                "loading-response flexion peak (0–30 %): ours {:.1}°, 2D {:.1}°, normative {:.1}°",
-                                lr(&ours),
-                                lr(&plain),
-                                lr(&norm)
-                            ),
-                        };
-                        cells.push(format!(
-                            "2D knee: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
-                            check.ours_vs_2d, check.plain_vs_norm
-                        ));
-                        plain_2d.push((format!("{trial} {context} {joint}"), check));
+    for events in [CycleEvents::File, CycleEvents::PlatesThenFile] {
+        let mut config = Config { stages: Some(cycle_stages(false)), ..Config::default() };
+        config.gait_cycles.events = events;
+        println!("gait_cycles.events = {}", events.as_str());
+        let mut rs: Vec<(String, f64)> = vec![];
+        let mut plain_2d: Vec<(String, Check2d)> = vec![];
+        let mut cycles = 0;
+        for (subject, trial) in walks {
+            let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
+            let session = import_path(&file, &ImportOptions::default()).unwrap();
+            let out = run(&session, &config, &registry).unwrap();
+            assert_eq!(out.derived.marker_model.as_deref(), Some("isb-landmarks"));
+            let angles = out.derived.joint_angles.as_ref().unwrap();
+            let (rate, start) = (angles.time.rate.0, angles.time.start.0);
+            let label = if trial.contains("_C5_") { "Fast" } else { "Free" };
+            for (side, context) in [("l", "Left"), ("r", "Right")] {
+                for (w, origins) in cycle_windows(&out, context) {
+                    cycles += 1;
+                    let (speed, v_star) = stride_speed_class(&session, &side.to_ascii_uppercase(), w[0], w[1]);
+                    let mut cells = vec![];
+                    for (joint, quantity, sign) in
+                        [("hip", "HipAngles", 1.0), ("knee", "KneeAngles", -1.0), ("ankle", "AnkleAngles", 1.0)]
+                    {
+                        let k = angles.index_of(&format!("{joint}_{side}")).unwrap();
+                        let series: Vec<f64> = (0..angles.frames())
+                            .map(|f| angles.get(f, k).map_or(f64::NAN, |v| sign * v.x.to_degrees()))
+                            .collect();
+                        let ours = over_cycle(&series, rate, w[0] - start, w[1] - start).unwrap();
+                        let norm = normative_curve(speed, quantity);
+                        let r = pearson(&ours, &norm);
+                        let r_label = pearson(&ours, &normative_curve(label, quantity));
+                        cells.push(format!("{joint} r = {r:+.3} (vs the label's {label}: {r_label:+.3})"));
+                        rs.push((format!("{trial} {context} {joint}"), r));
+                        if joint == "knee" {
+                            let plain = knee_2d_over_cycle(&session, &side.to_ascii_uppercase(), w[0], w[1]);
+                            let lr = |c: &[f64]| c[..16].iter().copied().fold(f64::MIN, f64::max);
+                            let check = Check2d {
+                                ours_vs_2d: pearson(&ours, &plain),
+                                plain_vs_norm: pearson(&plain, &norm),
+                                from_plate_onset: f64::NAN,
+                                onset_delay_s: f64::NAN,
+                                note: format!(
+                                    "loading-response flexion peak (0–30 %): ours {:.1}°, 2D {:.1}°, normative {:.1}°",
+                                    lr(&ours),
+                                    lr(&plain),
+                                    lr(&norm)
+                                ),
+                            };
+                            cells.push(format!(
+                                "2D knee: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
+                                check.ours_vs_2d, check.plain_vs_norm
+                            ));
+                            plain_2d.push((format!("{trial} {context} {joint}"), check));
+                        }
                     }
+                    println!(
+                        "{trial} {context} {:.3}–{:.3} s ({origins}), v* = {v_star:.3} vs {speed}: {}",
+                        w[0],
+                        w[1],
+                        cells.join(", ")
+                    );
                 }
-                println!(
-                    "{trial} {context} {:.2}–{:.2} s, v* = {v_star:.3} vs {speed}: {}",
-                    w[0],
-                    w[1],
-                    cells.join(", ")
-                );
             }
         }
+        assert!(cycles >= 8, "{cycles} cycles");
+        // Every joint-cycle reaches 0.9 but one, named here with its measured r: 2014001's very
+        // fast walk (v* = 0.79), left knee, 0.890 against the very fast curve (0.910 against the
+        // fast one, where that cycle's ankle gives 0.909 and the right ankle 0.871).
+        // Its cause is the subject's gait, not our kinematics: the plain 2D knee angle from the raw
+        // markers (trochanter, epicondyles, malleoli) follows ours (r 0.993) and misses the band
+        // alike (r 0.892); the cycle's loading response flexes the knee 32° (2D 31°) against the
+        // normative 23° (the right knee of the same walk 21°), with no phase shift of the events
+        // (toe-off at 60 % of the cycle on both sides; the plate loaded 3 ms after the foot strike).
+        // With each stance on a plate timed by the plate (the default), the same joint-cycle is the
+        // only one below 0.9, by the same cause: 0.886.
+        let known = match events {
+            CycleEvents::File => ("2014001_C5_01 Left knee", 0.888, Verdict::SubjectGait),
+            _ => ("2014001_C5_01 Left knee", 0.886, Verdict::SubjectGait),
+        };
+        below_0_9_exactly(&rs, &[known], &plain_2d);
     }
-    assert!(cycles >= 8, "{cycles} cycles");
-    // Every joint-cycle reaches 0.9 but one, named here with its measured r: 2014001's very
-    // fast walk (v* = 0.79), left knee, 0.890 against the very fast curve (0.910 against the
-    // fast one, where that cycle's ankle gives 0.909 and the right ankle 0.871).
-    // Its cause is the subject's gait, not our kinematics: the plain 2D knee angle from the raw
-    // markers (trochanter, epicondyles, malleoli) follows ours (r 0.993) and misses the band
-    // alike (r 0.892); the cycle's loading response flexes the knee 32° (2D 31°) against the
-    // normative 23° (the right knee of the same walk 21°), with no phase shift of the events
-    // (toe-off at 60 % of the cycle on both sides; the plate loaded 3 ms after the foot strike).
-    below_0_9_exactly(&rs, &[("2014001_C5_01 Left knee", 0.890, Verdict::SubjectGait)], &plain_2d);
 }
 
 /// The 2D sagittal knee angle over the cycle `t0`–`t1` ([`sagittal_2d::knee_angle_2d`]), 51
@@ -316,8 +343,9 @@ fn y_up_lab_is_detected_and_processed_as_z_up() {
 }
 
 /// The `isb-landmarks` model's sagittal joint moments (bottom-up, while the foot is on a plate)
-/// over each Schreiber–Moissenet gait cycle against Schwartz et al. 2008 at the matching speed
-/// (the stride's class, [`stride_speed_class`]).
+/// over each Schreiber–Moissenet gait cycle (stage `gait_cycles`, with the file's events and with
+/// the default plate-timed ones) against Schwartz et al. 2008 at the matching speed (the
+/// stride's class, [`stride_speed_class`]).
 /// Signs as in tests/kinetics_pig.rs (Plug-in Gait's internal moments: hip and ankle X = −ours,
 /// knee X = +ours). r does not depend on the body mass (70 kg here, see above). Measured over
 /// the 28-30 cycle points with a plate stance, markers by residual analysis (the default): hip
@@ -333,172 +361,190 @@ fn isb_sagittal_moments_follow_schwartz_2008() {
         ("2014004", "2014004_C4_02"),
         ("2014004", "2014004_C5_01"),
     ];
+    use biomcap::pipeline::config::CycleEvents;
     let registry = biomcap::stages::registry();
-    let config = Config {
-        stages: Some(vec![biomcap::pipeline::StageName::Kinematics, biomcap::pipeline::StageName::Kinetics]),
-        ..Config::default()
-    };
-    let mut rs: Vec<(String, f64)> = vec![];
-    let mut plain_2d: Vec<(String, Check2d)> = vec![];
-    let mut onset_rs: Vec<(String, f64)> = vec![];
-    for (subject, trial) in walks {
-        let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
-        let mut session = import_path(&file, &ImportOptions::default()).unwrap();
-        assert_eq!(session.meta.lab.vertical, biomcap::session::Axis::PosZ, "the 2D reference takes +Z up");
-        session.meta.subject.body_mass = Some(70.0);
-        let out = run(&session, &config, &registry).unwrap();
-        let loads = out.derived.joint_loads.as_ref().unwrap();
-        let (rate, start) = (loads.time.rate.0, loads.time.start.0);
-        let nj = loads.names.len();
-        for (side, context) in [("l", "Left"), ("r", "Right")] {
-            let strikes = foot_strikes(&session, context);
-            for w in strikes.windows(2) {
-                let up = side.to_ascii_uppercase();
-                let (speed, v_star) = stride_speed_class(&session, &up, w[0], w[1]);
-                let mut cells = vec![];
-                // The plain 2D reference: the plate under the foot found from the raw COP and
-                // markers, its loading onset against the file's foot strike.
-                let d = sagittal_2d::travel(&session, &up, w[0], w[1]).unwrap();
-                let (plate, onset) = sagittal_2d::plate_under(&session, &up, w[0], w[1]).unwrap();
-                cells.push(format!(
-                    "plate {} loaded {:+.0} ms from the foot strike",
-                    session.force_plates[plate].name,
-                    (onset - w[0]) * 1000.0
-                ));
-                let left = biomcap::session::Vec3::z().cross(&d);
-                for (joint, quantity, sign) in
-                    [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)]
-                {
-                    let k = loads.names.iter().position(|n| *n == format!("{joint}_{side}")).unwrap();
-                    let series: Vec<f64> = (0..loads.time.len)
-                        .map(|f| {
-                            let i = f * nj + k;
-                            if loads.valid[i] { sign * loads.moment_local[i].x } else { f64::NAN }
-                        })
-                        .collect();
-                    // Our 3D moment about the lab's mediolateral axis instead of the segment's.
-                    let lab: Vec<f64> = (0..loads.time.len)
-                        .map(|f| {
-                            let i = f * nj + k;
-                            if loads.valid[i] { loads.moment[i].dot(&left) } else { f64::NAN }
-                        })
-                        .collect();
-                    let norm = normative_curve(speed, quantity);
-                    let (mut a, mut b, mut c, mut l) = (vec![], vec![], vec![], vec![]);
-                    for (p, nv) in norm.iter().enumerate() {
-                        let t = w[0] - start + (w[1] - w[0]) * p as f64 / 50.0;
-                        let at = |s: &[f64]| over_cycle(s, rate, t, t).and_then(|v| v.first().copied());
-                        if let Some(v) = at(&series) {
-                            a.push(v);
-                            b.push(*nv);
-                            let two = sagittal_2d::stance_moments_2d(&session, &up, plate, d, t + start);
-                            c.push(match (joint, two) {
-                                ("knee", Some((m, _))) => m,
-                                ("ankle", Some((_, m))) => m,
-                                _ => f64::NAN,
-                            });
-                            l.push(at(&lab).unwrap_or(f64::NAN));
-                        }
-                    }
-                    if a.len() < 15 {
-                        cells.push(format!("{joint} -"));
-                        continue;
-                    }
-                    let r = pearson(&a, &b);
-                    cells.push(format!("{joint} r = {r:+.3} ({} pts)", a.len()));
-                    let name = format!("{trial} {context} {joint}");
-                    rs.push((name.clone(), r));
-                    if joint != "hip" {
-                        // Points where the 2D reference is defined too (the COP known).
-                        let both: Vec<usize> = (0..a.len()).filter(|i| c[*i].is_finite()).collect();
-                        let pick = |v: &[f64]| both.iter().map(|i| v[*i]).collect::<Vec<f64>>();
-                        let (a2, b2, c2) = (pick(&a), pick(&b), pick(&c));
-                        let oriented = pearson(&a, &l).signum();
-                        let l: Vec<f64> = l.iter().map(|v| oriented * v).collect();
-                        // The cycle from the plate's loading onset to the file's next foot strike.
-                        let (mut ao, mut bo) = (vec![], vec![]);
+    for events in [CycleEvents::File, CycleEvents::PlatesThenFile] {
+        let mut config = Config { stages: Some(cycle_stages(true)), ..Config::default() };
+        config.gait_cycles.events = events;
+        println!("gait_cycles.events = {}", events.as_str());
+        let mut rs: Vec<(String, f64)> = vec![];
+        let mut plain_2d: Vec<(String, Check2d)> = vec![];
+        let mut onset_rs: Vec<(String, f64)> = vec![];
+        for (subject, trial) in walks {
+            let file = common::data(&format!("gait/schreiber-moissenet-2019/{subject}/{trial}.c3d"));
+            let mut session = import_path(&file, &ImportOptions::default()).unwrap();
+            assert_eq!(session.meta.lab.vertical, biomcap::session::Axis::PosZ, "the 2D reference takes +Z up");
+            session.meta.subject.body_mass = Some(70.0);
+            let out = run(&session, &config, &registry).unwrap();
+            let loads = out.derived.joint_loads.as_ref().unwrap();
+            let (rate, start) = (loads.time.rate.0, loads.time.start.0);
+            let nj = loads.names.len();
+            for (side, context) in [("l", "Left"), ("r", "Right")] {
+                for (w, origins) in cycle_windows(&out, context) {
+                    let up = side.to_ascii_uppercase();
+                    let (speed, v_star) = stride_speed_class(&session, &up, w[0], w[1]);
+                    let mut cells = vec![];
+                    // The plain 2D reference: the plate under the foot found from the raw COP and
+                    // markers, its loading onset against the file's foot strike.
+                    let d = sagittal_2d::travel(&session, &up, w[0], w[1]).unwrap();
+                    let (plate, onset) = sagittal_2d::plate_under(&session, &up, w[0], w[1]).unwrap();
+                    cells.push(format!(
+                        "plate {} loaded {:+.0} ms from the foot strike",
+                        session.force_plates[plate].name,
+                        (onset - w[0]) * 1000.0
+                    ));
+                    let left = biomcap::session::Vec3::z().cross(&d);
+                    for (joint, quantity, sign) in
+                        [("hip", "HipMoment", -1.0), ("knee", "KneeMoment", 1.0), ("ankle", "AnkleMoment", -1.0)]
+                    {
+                        let k = loads.names.iter().position(|n| *n == format!("{joint}_{side}")).unwrap();
+                        let series: Vec<f64> = (0..loads.time.len)
+                            .map(|f| {
+                                let i = f * nj + k;
+                                if loads.valid[i] { sign * loads.moment_local[i].x } else { f64::NAN }
+                            })
+                            .collect();
+                        // Our 3D moment about the lab's mediolateral axis instead of the segment's.
+                        let lab: Vec<f64> = (0..loads.time.len)
+                            .map(|f| {
+                                let i = f * nj + k;
+                                if loads.valid[i] { loads.moment[i].dot(&left) } else { f64::NAN }
+                            })
+                            .collect();
+                        let norm = normative_curve(speed, quantity);
+                        let (mut a, mut b, mut c, mut l) = (vec![], vec![], vec![], vec![]);
                         for (p, nv) in norm.iter().enumerate() {
-                            let t = onset - start + (w[1] - onset) * p as f64 / 50.0;
-                            if let Some(v) = over_cycle(&series, rate, t, t).and_then(|v| v.first().copied()) {
-                                ao.push(v);
-                                bo.push(*nv);
+                            let t = w[0] - start + (w[1] - w[0]) * p as f64 / 50.0;
+                            let at = |s: &[f64]| over_cycle(s, rate, t, t).and_then(|v| v.first().copied());
+                            if let Some(v) = at(&series) {
+                                a.push(v);
+                                b.push(*nv);
+                                let two = sagittal_2d::stance_moments_2d(&session, &up, plate, d, t + start);
+                                c.push(match (joint, two) {
+                                    ("knee", Some((m, _))) => m,
+                                    ("ankle", Some((_, m))) => m,
+                                    _ => f64::NAN,
+                                });
+                                l.push(at(&lab).unwrap_or(f64::NAN));
                             }
                         }
-                        let from_plate_onset = pearson(&ao, &bo);
-                        onset_rs.push((name.clone(), from_plate_onset));
-                        cells.push(format!("{joint} from the plate's onset r = {from_plate_onset:+.3}"));
-                        let check = Check2d {
-                            ours_vs_2d: pearson(&a2, &c2),
-                            plain_vs_norm: pearson(&c2, &b2),
-                            from_plate_onset,
-                            onset_delay_s: onset - w[0],
-                            note: format!(
-                                "{} of {} points with a 2D value; ours about the lab's mediolateral axis: r {:+.3}",
-                                both.len(),
-                                a.len(),
-                                pearson(&l, &b)
-                            ),
-                        };
-                        cells.push(format!(
-                            "2D {joint}: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
-                            check.ours_vs_2d, check.plain_vs_norm
-                        ));
-                        plain_2d.push((name, check));
+                        if a.len() < 15 {
+                            cells.push(format!("{joint} -"));
+                            continue;
+                        }
+                        let r = pearson(&a, &b);
+                        cells.push(format!("{joint} r = {r:+.3} ({} pts)", a.len()));
+                        let name = format!("{trial} {context} {joint}");
+                        rs.push((name.clone(), r));
+                        if joint != "hip" {
+                            // Points where the 2D reference is defined too (the COP known).
+                            let both: Vec<usize> = (0..a.len()).filter(|i| c[*i].is_finite()).collect();
+                            let pick = |v: &[f64]| both.iter().map(|i| v[*i]).collect::<Vec<f64>>();
+                            let (a2, b2, c2) = (pick(&a), pick(&b), pick(&c));
+                            let oriented = pearson(&a, &l).signum();
+                            let l: Vec<f64> = l.iter().map(|v| oriented * v).collect();
+                            // The cycle from the plate's loading onset to the file's next foot strike.
+                            let (mut ao, mut bo) = (vec![], vec![]);
+                            for (p, nv) in norm.iter().enumerate() {
+                                let t = onset - start + (w[1] - onset) * p as f64 / 50.0;
+                                if let Some(v) = over_cycle(&series, rate, t, t).and_then(|v| v.first().copied()) {
+                                    ao.push(v);
+                                    bo.push(*nv);
+                                }
+                            }
+                            let from_plate_onset = pearson(&ao, &bo);
+                            onset_rs.push((name.clone(), from_plate_onset));
+                            cells.push(format!("{joint} from the plate's onset r = {from_plate_onset:+.3}"));
+                            let check = Check2d {
+                                ours_vs_2d: pearson(&a2, &c2),
+                                plain_vs_norm: pearson(&c2, &b2),
+                                from_plate_onset,
+                                onset_delay_s: onset - w[0],
+                                note: format!(
+                                    "{} of {} points with a 2D value; ours about the lab's mediolateral axis: r {:+.3}",
+                                    both.len(),
+                                    a.len(),
+                                    pearson(&l, &b)
+                                ),
+                            };
+                            cells.push(format!(
+                                "2D {joint}: r(ours, 2D) = {:+.3}, r(2D, normative) = {:+.3}",
+                                check.ours_vs_2d, check.plain_vs_norm
+                            ));
+                            plain_2d.push((name, check));
+                        }
                     }
+                    println!(
+                        "{trial} {context} {:.3}–{:.3} s ({origins}), v* = {v_star:.3} vs {speed}: {}",
+                        w[0],
+                        w[1],
+                        cells.join(", ")
+                    );
                 }
-                println!(
-                    "{trial} {context} {:.2}–{:.2} s, v* = {v_star:.3} vs {speed}: {}",
-                    w[0],
-                    w[1],
-                    cells.join(", ")
-                );
             }
         }
+        assert!(rs.len() >= 24, "{rs:?}");
+        if events != CycleEvents::File {
+            // The default: each stance on a plate timed by the plate's 20 N crossings. 2014004's
+            // comfortable right knee, the file's foot strike 27 ms early, reaches 0.963 and leaves
+            // the list; the two left are the subjects' own gait as above (2014004's comfortable left
+            // knee 0.879, 2014001's very fast left ankle 0.899), their cycles now starting at the
+            // plate's onset.
+            below_0_9_exactly(
+                &rs,
+                &[
+                    ("2014001_C5_01 Left ankle", 0.899, Verdict::SubjectGait),
+                    ("2014004_C4_02 Left knee", 0.879, Verdict::SubjectGait),
+                ],
+                &plain_2d,
+            );
+            continue;
+        }
+        // The hip reaches 0.9 on every stance; the knee on 6 of 8, the ankle on 7 of 8. Against the
+        // files' speed labels instead (C5 → fast) every ankle reached 0.904; the 2014004
+        // comfortable walk's knees (free class either way) are the same.
+        // Causes (2D: the plain sagittal GRF moment about the raw joint centres, [`sagittal_2d`]):
+        // - 2014004's comfortable walk, left knee: the subject's gait. Ours follows the 2D moment
+        //   (r 0.985) and so does its miss (2D 0.858): the knee keeps an extensor moment through
+        //   mid-stance (its least +6 N·m at 42 % of the cycle where the band's mean is a −17 N·m
+        //   flexor one) and its pre-swing extensor peak is four times the band's. Not the knee axis
+        //   either: about the lab's mediolateral axis ours gives 0.841; nor the event (0.872 from
+        //   the plate's onset, 11 ms after the file's foot strike).
+        // - 2014004's comfortable walk, right knee: the file's foot strike, 27 ms before the plate
+        //   is loaded. From the plate's onset (the measured touch-down) r is 0.96; the 2D moment
+        //   over the file's cycle misses alike (0.890). With `gait_cycles.events = "file"` our
+        //   cycles start there too; the default (`plates_then_file`) starts them at the plate's
+        //   onset where the stance is on a plate (below).
+        // - 2014001's very fast walk, left ankle: the subject's gait (ours = 2D, r 0.999; 2D 0.887;
+        //   0.904 against the fast curve).
+        // - 2014001's very fast walk, right knee: 0.897 with the markers at a fixed 6 Hz (3D terms:
+        //   the 2D moment reaches the band, 0.959; the shank's flexion axis, from the malleoli, is
+        //   turned from the direction of travel and takes in part of the frontal moment); 0.902 with
+        //   the default residual analysis (the heel strike's acceleration less smoothed), so it
+        //   leaves the list, by a margin within the events' resolution.
+        // The other strides' plates are loaded −1 to +11 ms from the files' foot strikes (printed).
+        below_0_9_exactly(
+            &rs,
+            &[
+                ("2014001_C5_01 Left ankle", 0.889, Verdict::SubjectGait),
+                ("2014004_C4_02 Left knee", 0.821, Verdict::SubjectGait),
+                ("2014004_C4_02 Right knee", 0.877, Verdict::EventTiming),
+            ],
+            &plain_2d,
+        );
+        // With each cycle started where the plate is loaded (the measured touch-down) instead of at
+        // the file's foot strike, every knee and ankle reaches 0.9 but 2014004's comfortable left
+        // knee (0.880), the subject's own, and 2014001's very fast left ankle at 0.8998, the
+        // subject's own as well (ours = 2D, r 0.999; 2D against the band 0.887, above); knees
+        // 0.880–0.963, ankles 0.900–0.997 (with the markers at a fixed 6 Hz: the left knee 0.874,
+        // the ankle 0.902). Over the 28–30 stance points r moves by about 0.01 for a 3 ms shift of
+        // the cycle's start, so the very fast misses sit within the events' resolution.
+        let low: Vec<&(String, f64)> = onset_rs.iter().filter(|(_, r)| *r < 0.9).collect();
+        println!("from the plates' onsets: {onset_rs:?}");
+        let names: Vec<&str> = low.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["2014001_C5_01 Left ankle", "2014004_C4_02 Left knee"], "{low:?}");
+        assert!((low[0].1 - 0.900).abs() < 0.005 && (low[1].1 - 0.880).abs() < 0.005, "{low:?}");
     }
-    assert!(rs.len() >= 24, "{rs:?}");
-    // The hip reaches 0.9 on every stance; the knee on 6 of 8, the ankle on 7 of 8. Against the
-    // files' speed labels instead (C5 → fast) every ankle reached 0.904; the 2014004
-    // comfortable walk's knees (free class either way) are the same.
-    // Causes (2D: the plain sagittal GRF moment about the raw joint centres, [`sagittal_2d`]):
-    // - 2014004's comfortable walk, left knee: the subject's gait. Ours follows the 2D moment
-    //   (r 0.985) and so does its miss (2D 0.858): the knee keeps an extensor moment through
-    //   mid-stance (its least +6 N·m at 42 % of the cycle where the band's mean is a −17 N·m
-    //   flexor one) and its pre-swing extensor peak is four times the band's. Not the knee axis
-    //   either: about the lab's mediolateral axis ours gives 0.841; nor the event (0.872 from
-    //   the plate's onset, 11 ms after the file's foot strike).
-    // - 2014004's comfortable walk, right knee: the file's foot strike, 27 ms before the plate
-    //   is loaded. From the plate's onset (the measured touch-down) r is 0.96; the 2D moment
-    //   over the file's cycle misses alike (0.890). Our `gait_cycles` also start at the file's
-    //   events when a file has them.
-    // - 2014001's very fast walk, left ankle: the subject's gait (ours = 2D, r 0.999; 2D 0.887;
-    //   0.904 against the fast curve).
-    // - 2014001's very fast walk, right knee: 0.897 with the markers at a fixed 6 Hz (3D terms:
-    //   the 2D moment reaches the band, 0.959; the shank's flexion axis, from the malleoli, is
-    //   turned from the direction of travel and takes in part of the frontal moment); 0.902 with
-    //   the default residual analysis (the heel strike's acceleration less smoothed), so it
-    //   leaves the list, by a margin within the events' resolution.
-    // The other strides' plates are loaded −1 to +11 ms from the files' foot strikes (printed).
-    below_0_9_exactly(
-        &rs,
-        &[
-            ("2014001_C5_01 Left ankle", 0.889, Verdict::SubjectGait),
-            ("2014004_C4_02 Left knee", 0.821, Verdict::SubjectGait),
-            ("2014004_C4_02 Right knee", 0.877, Verdict::EventTiming),
-        ],
-        &plain_2d,
-    );
-    // With each cycle started where the plate is loaded (the measured touch-down) instead of at
-    // the file's foot strike, every knee and ankle reaches 0.9 but 2014004's comfortable left
-    // knee (0.880), the subject's own, and 2014001's very fast left ankle at 0.8998, the
-    // subject's own as well (ours = 2D, r 0.999; 2D against the band 0.887, above); knees
-    // 0.880–0.963, ankles 0.900–0.997 (with the markers at a fixed 6 Hz: the left knee 0.874,
-    // the ankle 0.902). Over the 28–30 stance points r moves by about 0.01 for a 3 ms shift of
-    // the cycle's start, so the very fast misses sit within the events' resolution.
-    let low: Vec<&(String, f64)> = onset_rs.iter().filter(|(_, r)| *r < 0.9).collect();
-    println!("from the plates' onsets: {onset_rs:?}");
-    let names: Vec<&str> = low.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["2014001_C5_01 Left ankle", "2014004_C4_02 Left knee"], "{low:?}");
-    assert!((low[0].1 - 0.900).abs() < 0.005 && (low[1].1 - 0.880).abs() < 0.005, "{low:?}");
 }
 
 /// A biomechZoo session read with its body mass and height removed (as files of many labs come),

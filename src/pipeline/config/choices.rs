@@ -109,6 +109,46 @@ pub enum EndContact {
     NearestEvent,
 }
 
+/// `gait_cycles.events`: which gait events the cycles are cut at.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CycleEvents {
+    /// The file's own events when they make at least one stride, else ours (stage
+    /// `gait_events`).
+    File,
+    /// As `file`, with each stance on a force plate timed by the plate instead: its touch-down
+    /// and toe-off where the vertical force crosses `grf_estimate.plate_threshold_n`
+    /// ([`crate::gait::plate_events`]; never from a contact the plate assignment flags doubtful).
+    #[default]
+    PlatesThenFile,
+    /// Ours from the kinematics, whatever the file has.
+    Kinematic,
+    /// Ours, with each stance on a force plate timed by the plate.
+    PlatesThenKinematic,
+}
+
+impl CycleEvents {
+    /// The configuration's spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CycleEvents::File => "file",
+            CycleEvents::PlatesThenFile => "plates_then_file",
+            CycleEvents::Kinematic => "kinematic",
+            CycleEvents::PlatesThenKinematic => "plates_then_kinematic",
+        }
+    }
+
+    /// Whether stances on plates take the plates' events.
+    pub fn uses_plates(self) -> bool {
+        matches!(self, CycleEvents::PlatesThenFile | CycleEvents::PlatesThenKinematic)
+    }
+
+    /// Whether the file's events are used (when they make a stride).
+    pub fn uses_file(self) -> bool {
+        matches!(self, CycleEvents::File | CycleEvents::PlatesThenFile)
+    }
+}
+
 /// `kinematics.cutoff_method`: how the cut-off of the markers' zero-lag low-pass is chosen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -267,6 +307,11 @@ mod tests {
             assert_eq!(name(e), e.as_str());
         }
         for c in [CutoffMethod::Fixed, CutoffMethod::Residual, CutoffMethod::ResidualTrial] {
+            assert_eq!(name(c), c.as_str());
+        }
+        for c in
+            [CycleEvents::File, CycleEvents::PlatesThenFile, CycleEvents::Kinematic, CycleEvents::PlatesThenKinematic]
+        {
             assert_eq!(name(c), c.as_str());
         }
         assert_eq!(name(CurveSet::Delp1990), "delp1990");
