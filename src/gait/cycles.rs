@@ -389,6 +389,7 @@ pub struct CycleInputs<'a> {
 /// The strides of both feet from `events` (module doc), every event from `source`. A stride
 /// without exactly one toe-off of its own foot (a missed or doubled event) is left out with a
 /// warning.
+#[cfg(test)]
 pub fn gait_cycles(events: &[GaitEvent], source: EventSource, inputs: &CycleInputs) -> GaitCycles {
     let sourced: Vec<(GaitEvent, EventOrigin)> = events.iter().map(|e| (*e, source.origin())).collect();
     gait_cycles_sourced(&sourced, source, inputs)

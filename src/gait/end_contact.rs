@@ -1,7 +1,7 @@
 //! A foot's contact at a record's ends, where the kinematic events leave it unknown (before a
-//! foot's first event and after its last): filled from the foot's speed (option
-//! `grf_estimate.contact_at_ends`), so that the GRF estimate and the loads from it reach the
-//! whole tracked record.
+//! foot's first event and after its last): filled from the foot's speed or from its stride
+//! timing (option `grf_estimate.contact_at_ends`), so that the GRF estimate and the loads from it
+//! reach the whole tracked record.
 
 use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::Side;
@@ -15,6 +15,9 @@ pub enum EndRule {
     FootSpeed,
     /// The nearest event's state, flipped by the speed only after the speed agreed with it.
     NearestEvent,
+    /// The nearest event's state, flipped where the foot's own rhythm puts the unseen events
+    /// ([`stride_timing`]).
+    StrideTiming,
 }
 
 /// Each foot's contact of `events`, with the frames before its first and after its last event
@@ -33,6 +36,15 @@ pub fn fill_ends(
     let mut contact = events.contact.clone();
     let [left, right] = feet;
     if contact.iter().all(|c| c.iter().all(Option::is_some)) {
+        return contact;
+    }
+    if rule == EndRule::StrideTiming {
+        let phases = phase_durations(events);
+        for (k, foot) in [left, right].into_iter().enumerate() {
+            let side = if k == 0 { Side::Left } else { Side::Right };
+            let tracked = |f: usize| foot.valid.get(f).copied().unwrap_or(false);
+            stride_timing(&mut contact[k], events, side, phases[k], &tracked);
+        }
         return contact;
     }
     let up = events.directions.up;
@@ -116,4 +128,138 @@ fn carry_event_state(
     carry(contact, &mut after.into_iter(), last.kind == EventKind::TouchDown);
     let before: Vec<usize> = (0..n).rev().filter(|&f| contact[f].is_none() && time.time(f).0 < first.time).collect();
     carry(contact, &mut before.into_iter(), first.kind != EventKind::TouchDown);
+}
+
+/// Median stance (touch-down to the same foot's next toe-off) and swing (toe-off to the next
+/// touch-down) durations (s) of `side`'s complete phases in `events`; `None` without one.
+fn own_phases(events: &GaitEvents, side: Side) -> (Option<f64>, Option<f64>) {
+    let own: Vec<_> = events.events.iter().filter(|e| e.side == side && e.time.is_finite()).collect();
+    let (mut stance, mut swing) = (Vec::new(), Vec::new());
+    for w in own.windows(2) {
+        let d = w[1].time - w[0].time;
+        match (w[0].kind, w[1].kind) {
+            (EventKind::TouchDown, EventKind::ToeOff) => stance.push(d),
+            (EventKind::ToeOff, EventKind::TouchDown) => swing.push(d),
+            _ => {}
+        }
+    }
+    (crate::signal::finite_median(stance), crate::signal::finite_median(swing))
+}
+
+/// Per side ([left, right]): the (stance, swing) durations [`stride_timing`] extends a foot's
+/// contact with: its own medians, else the other foot's (gait is near symmetric in time);
+/// `None` where neither foot has that phase complete.
+fn phase_durations(events: &GaitEvents) -> [(Option<f64>, Option<f64>); 2] {
+    let (l, r) = (own_phases(events, Side::Left), own_phases(events, Side::Right));
+    [(l.0.or(r.0), l.1.or(r.1)), (r.0.or(l.0), r.1.or(l.1))]
+}
+
+/// [`EndRule::StrideTiming`] on one foot's `contact`: outward from the foot's first and last
+/// event the state the event implies, then the other phase, and so on, each phase lasting the
+/// foot's median stance or swing ([`phase_durations`]): an unseen event at the record's end
+/// falls where the foot's rhythm puts it. Unlike the speed, which crosses any threshold at a
+/// time that depends on the walking speed and the foot's markers, the timing needs no constant.
+/// Stops at the first untracked frame outward (those frames and all beyond stay unknown), and
+/// where a phase's duration is unknown (no complete phase of that kind on either foot).
+fn stride_timing(
+    contact: &mut [Option<bool>],
+    events: &GaitEvents,
+    side: Side,
+    (stance, swing): (Option<f64>, Option<f64>),
+    tracked: &dyn Fn(usize) -> bool,
+) {
+    let own: Vec<_> = events.events.iter().filter(|e| e.side == side && e.time.is_finite()).collect();
+    let (Some(first), Some(last)) =
+        (own.iter().min_by(|a, b| a.time.total_cmp(&b.time)), own.iter().max_by(|a, b| a.time.total_cmp(&b.time)))
+    else {
+        return;
+    };
+    let time = events.time;
+    let n = contact.len();
+    // The state `elapsed` seconds away from an event whose neighbouring phase (towards the
+    // frame) is `state`.
+    let at = |mut state: bool, mut elapsed: f64| -> Option<bool> {
+        loop {
+            let d = if state { stance? } else { swing? };
+            if d.is_nan() || d <= 0.0 {
+                return None;
+            }
+            if elapsed < d {
+                return Some(state);
+            }
+            elapsed -= d;
+            state = !state;
+        }
+    };
+    let after_state = last.kind == EventKind::TouchDown;
+    let after: Vec<usize> = (0..n).filter(|&f| contact[f].is_none() && time.time(f).0 >= last.time).collect();
+    for f in after {
+        if !tracked(f) {
+            break;
+        }
+        contact[f] = at(after_state, time.time(f).0 - last.time);
+        if contact[f].is_none() {
+            break;
+        }
+    }
+    let before_state = first.kind != EventKind::TouchDown;
+    let before: Vec<usize> = (0..n).rev().filter(|&f| contact[f].is_none() && time.time(f).0 < first.time).collect();
+    for f in before {
+        if !tracked(f) {
+            break;
+        }
+        contact[f] = at(before_state, first.time - time.time(f).0);
+        if contact[f].is_none() {
+            break;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::events::{Directions, GaitEvent, contact_from_events};
+    use crate::session::{Axis, TimeBase};
+    use crate::units::{Hz, Seconds};
+
+    /// Left: touch-downs at 1.0 and 2.0 s, toe-offs at 1.6 and 2.6 s (stance 0.6 s, swing 0.4 s),
+    /// over 4 s at 100 Hz; the right foot has no event.
+    fn walk() -> GaitEvents {
+        let time = TimeBase::new(Hz(100.0), Seconds(0.0), 400);
+        let ev = |kind, t| GaitEvent { side: Side::Left, kind, time: t };
+        let events = vec![
+            ev(EventKind::TouchDown, 1.0),
+            ev(EventKind::ToeOff, 1.6),
+            ev(EventKind::TouchDown, 2.0),
+            ev(EventKind::ToeOff, 2.6),
+        ];
+        let contact = [contact_from_events(&events, Side::Left, &time), vec![None; 400]];
+        let directions = Directions::new(crate::session::Vec3::x(), Axis::PosZ).unwrap();
+        GaitEvents { time, directions, events, contact }
+    }
+
+    #[test]
+    fn stride_timing_extends_the_rhythm_to_both_ends() {
+        let e = walk();
+        let mut c = e.contact[0].clone();
+        stride_timing(&mut c, &e, Side::Left, phase_durations(&e)[0], &|_| true);
+        // Before 1.0 s: swing back to 0.6 s, stance back to 0.0 s; after 2.6 s: swing to 3.0 s,
+        // stance to 3.6 s, swing after.
+        for (t, want) in [(0.05, true), (0.55, true), (0.65, false), (0.95, false), (2.65, false), (2.95, false)] {
+            assert_eq!(c[(t * 100.0) as usize], Some(want), "{t} s");
+        }
+        for (t, want) in [(3.05, true), (3.55, true), (3.65, false), (3.99, false)] {
+            assert_eq!(c[(t * 100.0) as usize], Some(want), "{t} s");
+        }
+        // An untracked frame stops the extension outward.
+        let mut c = e.contact[0].clone();
+        stride_timing(&mut c, &e, Side::Left, phase_durations(&e)[0], &|f| f != 50);
+        assert_eq!((c[49], c[50], c[51]), (None, None, Some(true)));
+        // The right foot has no event: unknown, though it borrows the left's durations.
+        let (stance, swing) = phase_durations(&e)[1];
+        assert!((stance.unwrap() - 0.6).abs() < 1e-9 && (swing.unwrap() - 0.4).abs() < 1e-9);
+        let mut r = e.contact[1].clone();
+        stride_timing(&mut r, &e, Side::Right, phase_durations(&e)[1], &|_| true);
+        assert!(r.iter().all(Option::is_none));
+    }
 }

@@ -405,6 +405,8 @@ pub struct PlateContact {
     pub plate: String,
     pub on: f64,
     pub off: f64,
+    /// The plate's outline, when known.
+    pub corners: Option<[Vec3; 4]>,
 }
 
 /// Runs of the plate's vertical force (along `vertical`) above `threshold_n`, with the crossing
@@ -431,7 +433,7 @@ pub fn plate_contacts(plate: &crate::session::ForcePlate, vertical: Axis, thresh
             && b < threshold_n
             && let Some(start) = on.take()
         {
-            out.push(PlateContact { plate: plate.name.clone(), on: start, off: t(k, a, b) });
+            out.push(PlateContact { plate: plate.name.clone(), on: start, off: t(k, a, b), corners: plate.corners });
         }
     }
     out
@@ -448,12 +450,22 @@ pub struct EventDifference {
     pub plate_time: f64,
     /// Kinematic − plate (ms).
     pub difference_ms: f64,
+    /// Whether the foot stood wholly on the plate over the contact
+    /// ([`crate::gait::plate_events::foot_over_plate`]; true when `feet` were not given or the
+    /// outline is unknown): where not, the plate's onset and end are not the foot's events.
+    pub foot_on_plate: bool,
 }
 
 /// For each plate contact, the foot whose kinematic contact overlaps it most, and that foot's
-/// nearest touch-down and toe-off (within `max_s`): kinematic − plate, in ms.
+/// nearest touch-down and toe-off (within `max_s`): kinematic − plate, in ms. With `feet`
+/// ([left, right]), each difference says whether that foot stood wholly on the plate.
 #[cfg(test)]
-pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64) -> Vec<EventDifference> {
+pub fn compare_events(
+    events: &GaitEvents,
+    contacts: &[PlateContact],
+    max_s: f64,
+    feet: Option<[&SegmentFrames; 2]>,
+) -> Vec<EventDifference> {
     let mut out = Vec::new();
     for c in contacts {
         let overlap = |k: usize| -> usize {
@@ -469,6 +481,10 @@ pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64
             continue;
         }
         let side = if l >= r { Side::Left } else { Side::Right };
+        let foot_on_plate = feet.is_none_or(|f| {
+            let up = events.directions.up;
+            crate::gait::plate_events::foot_over_plate(c.corners.as_ref(), f[side_index(side)], c.on, c.off, up)
+        });
         for (kind, at) in [(EventKind::TouchDown, c.on), (EventKind::ToeOff, c.off)] {
             let nearest = events
                 .events
@@ -482,6 +498,7 @@ pub fn compare_events(events: &GaitEvents, contacts: &[PlateContact], max_s: f64
                     plate: c.plate.clone(),
                     plate_time: at,
                     difference_ms: (e.time - at) * 1000.0,
+                    foot_on_plate,
                 });
             }
         }

@@ -18,7 +18,6 @@
 //! it never adds an event: with none there, the stance's events stay the base's.
 
 use crate::body::marker_model::SegmentFrames;
-use crate::dynamics::Side;
 use crate::dynamics::plate_feet::AssignedContact;
 use crate::gait::events::{EventKind, GaitEvent, side_index};
 use crate::session::{Axis, ForcePlate, TimeBase, Vec3};
@@ -77,6 +76,23 @@ fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
         }
     }
     true
+}
+
+/// Whether `foot` stands wholly on a plate over a contact from `on` to `off` (s): with the
+/// plate's outline `corners` known, its proximal point (ankle) over the plate at `on` and its
+/// distal point (toe) at `off`; true without an outline. A heel landing off the plate's edge
+/// loads the plate late (the foot is already down on the floor), a toe leaving off its edge
+/// unloads it early: such a contact's onset and end are not the foot's events.
+pub fn foot_over_plate(corners: Option<&[Vec3; 4]>, foot: &SegmentFrames, on: f64, off: f64, up: Vec3) -> bool {
+    let Some(corners) = corners else { return true };
+    let time = foot.time;
+    let point = |t: f64, distal: bool| -> Option<Vec3> {
+        let f = ((t - time.start.0) * time.rate.0).round();
+        let f = (f >= 0.0).then_some(f as usize).filter(|f| foot.valid.get(*f).copied().unwrap_or(false))?;
+        Some(if distal { foot.distal[f] } else { foot.proximal[f] })
+    };
+    let over = |p: Option<Vec3>| p.is_some_and(|p| inside(corners, p, up));
+    over(point(on, false)) && over(point(off, true))
 }
 
 /// The touch-down and toe-off of every plate contact that may give them (module doc), and a
@@ -139,18 +155,9 @@ pub fn plate_events(
         // `on ≥ 1` and `off < last`: the first and last samples are below the threshold.
         let t_on = at(on - 1, fz[on - 1], fz[on]);
         let t_off = at(off, fz[off], fz[off + 1]);
-        let foot = feet[side_index(side)];
-        let point = |t: f64, distal: bool| -> Option<Vec3> {
-            let f = ((t - time.start.0) * time.rate.0).round();
-            let f = (f >= 0.0).then_some(f as usize).filter(|f| foot.valid.get(*f).copied().unwrap_or(false))?;
-            Some(if distal { foot.distal[f] } else { foot.proximal[f] })
-        };
-        if let Some(corners) = &plate.corners {
-            let over = |p: Option<Vec3>| p.is_some_and(|p| inside(corners, p, up));
-            if !over(point(t_on, false)) || !over(point(t_off, true)) {
-                skip("the foot is not over the plate at the onset (ankle) or the end (toe)");
-                continue;
-            }
+        if !foot_over_plate(plate.corners.as_ref(), feet[side_index(side)], t_on, t_off, up) {
+            skip("the foot is not over the plate at the onset (ankle) or the end (toe)");
+            continue;
         }
         let contact_s = t_off - t_on;
         for (kind, t) in [(EventKind::TouchDown, t_on), (EventKind::ToeOff, t_off)] {
@@ -200,6 +207,7 @@ pub fn with_plate_events(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::Side;
     use crate::units::{Hz, Seconds};
     use nalgebra::Matrix3;
 

@@ -483,7 +483,7 @@ floor_height_m = 0.0           # height of the floor along the vertical, for the
 cop_min_force_n = 20.0         # below this estimated vertical force the CoP is not computed (N)
 plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) or plates low-passed at this cut-off (Hz; the table's title says which)
 cop = "foot_contact_pivot"     # where each foot's estimate acts: foot_contact_pivot (between heel and toe by their lift off the floor, force line through the pivot above the CoM), foot_contact (same point, the split's force) or dynamics (where the estimated wrench's horizontal moment vanishes)
-contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there), foot_speed (below foot_speed_threshold_m_s: down) or nearest_event (the nearest event's state, flipped where the foot's speed crosses the threshold after agreeing with it)
+contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there), foot_speed (below foot_speed_threshold_m_s: down) nearest_event (the nearest event's state, flipped where the foot's speed crosses the threshold after agreeing with it) or stride_timing (the nearest event's state, then the other phase, each lasting the foot's median stance or swing)
 marker_cutoff_hz = 6.0         # fixed low-pass (Hz) of the markers the estimate and the gait events are built from, whatever kinematics.cutoff_method is (the estimate takes second derivatives)
 
 [gait_cycles]

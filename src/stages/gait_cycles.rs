@@ -78,6 +78,7 @@ fn moment_signals(j: &JointLoadSeries) -> Vec<Signal> {
 }
 
 /// The cycles of the session (module doc), with the default configuration.
+#[cfg(test)]
 pub fn cycles(session: &Session, derived: &Derived) -> Result<GaitCycles, StageError> {
     cycles_with(session, derived, &Config::default()).map(|(c, _)| c)
 }

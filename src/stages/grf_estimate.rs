@@ -387,6 +387,7 @@ fn contact_with_ends(
         EndContact::Unknown => return events.contact.clone(),
         EndContact::FootSpeed => EndRule::FootSpeed,
         EndContact::NearestEvent => EndRule::NearestEvent,
+        EndContact::StrideTiming => EndRule::StrideTiming,
     };
     fill_ends(events, [left, right], pelvis_track(segments), speed_m_s, rule)
 }

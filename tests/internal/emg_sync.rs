@@ -79,7 +79,7 @@ fn contacts(rel: &str, s: &Session) -> Vec<Contact> {
     let mut out = Vec::new();
     for (k, p) in s.force_plates.iter().enumerate() {
         let cs = plate_contacts(p, s.meta.lab.vertical, 20.0);
-        for d in compare_events(&events, &cs, 0.15) {
+        for d in compare_events(&events, &cs, 0.15, None) {
             if d.kind != EventKind::TouchDown {
                 continue;
             }

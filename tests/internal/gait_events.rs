@@ -3,6 +3,12 @@
 //! Schreiber & Moissenet) and the Gait2354 treadmill trial (walking in place: Zeni's method on
 //! the feet relative to the pelvis). Default configuration (`event_method = "hybrid"`).
 //!
+//! A plate contact is a reference for a foot's events only where the foot stands wholly on the
+//! plate (its ankle over the plate's outline at the onset, its toe at the end:
+//! [`biomcap::gait::plate_events::foot_over_plate`]); the others are printed apart. Measured
+//! (per stride, default hybrid method) on the contacts the feet stand on: touch-down n 22,
+//! median −18.4 ms, worst 47.2 ms (turns); toe-off n 22, median +10.8 ms, worst 24.3 ms.
+//!
 //! "Before" is the trial-wide direction of the earlier detector (`Progression::Trial`, no
 //! walking-in-place branch), run in the same test: the per-stride direction must not do worse.
 
@@ -114,19 +120,35 @@ fn differences(
     for p in &session.force_plates {
         contacts.extend(plate_contacts(p, session.meta.lab.vertical, config.grf_estimate.plate_threshold_n));
     }
-    let diffs = compare_events(&events, &contacts, 0.15);
+    let feet = [seg(SegmentId::Foot(Side::Left)), seg(SegmentId::Foot(Side::Right))];
+    let diffs = compare_events(&events, &contacts, 0.15, Some(feet));
     println!(
         "{name} ({progression:?}): walking {}, {} events, {} plate contacts, Δ ms {:?}",
         events.directions.forward_axis_name(),
         events.events.len(),
         contacts.len(),
-        diffs.iter().map(|d| format!("{:?} {:?} {:+.1}", d.side, d.kind, d.difference_ms)).collect::<Vec<_>>()
+        diffs
+            .iter()
+            .map(|d| format!(
+                "{:?} {:?} {:+.1}{}",
+                d.side,
+                d.kind,
+                d.difference_ms,
+                if d.foot_on_plate { "" } else { " (foot off the plate's edge)" }
+            ))
+            .collect::<Vec<_>>()
     );
+    // A contact the foot does not stand wholly on (its ankle off the plate at the onset or its
+    // toe at the end) is no reference for the foot's events: kept apart.
     let mut out: BTreeMap<&'static str, Vec<f64>> = BTreeMap::new();
     for d in diffs {
-        out.entry(if d.kind == EventKind::TouchDown { "touch-down" } else { "toe-off" })
-            .or_default()
-            .push(d.difference_ms);
+        let key = match (d.kind, d.foot_on_plate) {
+            (EventKind::TouchDown, true) => "touch-down",
+            (EventKind::ToeOff, true) => "toe-off",
+            (EventKind::TouchDown, false) => "touch-down, foot off the plate's edge",
+            (EventKind::ToeOff, false) => "toe-off, foot off the plate's edge",
+        };
+        out.entry(key).or_default().push(d.difference_ms);
     }
     Some(out)
 }
@@ -143,6 +165,27 @@ fn treadmill_events_match_the_plates_within_20_ms() {
         // Issue 16's target. With the belt velocity taken as a plain median of the feet's
         // velocities (−0.82 m/s, biased to the swing) the touch-downs were −11.3 and −20.3 ms.
         assert!(worst <= 20.0, "{kind}: {v:?}");
+    }
+}
+
+/// The opensim-core walks' left touch-downs, 67 and 72 ms before their plates' onsets, are not
+/// early: the left heel lands off the plate (walking2: the ankle 7 cm behind plate 2's edge at
+/// the onset, walking5: 5 cm beyond plate 1's), the force rises slowly as the foot rolls onto it
+/// (82 N 10 ms after the onset where a heel strike on the plate gives 100–260 N) with the CoP at
+/// the edge, so the plate's onset is late. Every event of those walks on a plate the foot stands
+/// on is within 20 ms (walking5's right foot: +6.2 and +14.8 ms).
+#[test]
+fn opensim_walks_early_touch_downs_are_heels_off_the_plate() {
+    for rel in ["gait/opensim-core/walking2.c3d", "gait/opensim-core/walking5.c3d"] {
+        let (s, segs) = c3d_with_segments(rel);
+        let d = differences(rel, &s, &segs, Progression::PerStride).expect("events");
+        let off = d.get("touch-down, foot off the plate's edge").cloned().unwrap_or_default();
+        assert!(off.iter().any(|x| *x < -60.0), "{rel}: the early touch-down is not on an off-edge contact: {d:?}");
+        for kind in ["touch-down", "toe-off"] {
+            for x in d.get(kind).cloned().unwrap_or_default() {
+                assert!(x.abs() <= 20.0, "{rel} {kind}: {x:+.1} ms on a plate the foot stands on");
+            }
+        }
     }
 }
 

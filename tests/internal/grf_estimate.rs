@@ -8,7 +8,7 @@
 //! were chosen) and the OpenSim trials (held out). Environment: GRF_EVENTS (event method),
 //! GRF_SPEED (foot speed threshold, m/s), GRF_PLATE_CUTOFF (Hz, 0 = raw plates), GRF_KIN_CUTOFF
 //! (the estimate's marker cut-off, Hz), GRF_SVG_DIR (write the SVG plots there), GRF_COP (`grf_estimate.cop`),
-//! GRF_ENDS (`grf_estimate.contact_at_ends`).
+//! GRF_ENDS (`grf_estimate.contact_at_ends`: unknown, foot_speed, nearest_event, stride_timing).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -132,7 +132,7 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         for p in &session.force_plates {
             contacts.extend(plate_contacts(p, session.meta.lab.vertical, config.grf_estimate.plate_threshold_n));
         }
-        let diffs = compare_events(&events, &contacts, 0.15);
+        let diffs = compare_events(&events, &contacts, 0.15, None);
         for d in &diffs {
             let key = if d.kind == EventKind::TouchDown { "touch-down" } else { "toe-off" };
             deltas.entry(key).or_default().push(d.difference_ms);
@@ -177,6 +177,21 @@ fn estimated_grf_against_plates_on_every_walking_session() {
                 v.stances.iter().filter_map(|s| s.rows.iter().find(|r| r.phase == StancePhase::Stance)).collect();
             if !name.contains("vicon-pig") {
                 let group = if name.contains("biomechzoo") { "biomechZoo" } else { "OpenSim" };
+                // Stances whose foot stands wholly on its plate (ankle over the outline at the
+                // onset, toe at the end): the others' plates carry part of the foot's load only.
+                for (row, st) in stance_rows.iter().zip(&v.stances) {
+                    if !wholly_on_plate(session, segments, st) {
+                        println!(
+                            "{name}: {} stance {:.3}–{:.3} s: the foot is off its plate's edge",
+                            st.side, st.start_s, st.end_s
+                        );
+                        continue;
+                    }
+                    for a in 0..3 {
+                        pooled_r.entry(("on the plate", split)).or_default()[a].push(row.axes[a].r);
+                    }
+                    pooled_bw.entry(("on the plate", split)).or_default().push(row.axes[2].rms_pct_bw);
+                }
                 for g in ["all", group] {
                     for row in &stance_rows {
                         for a in 0..3 {
@@ -243,7 +258,7 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         "\ntarget set (biomechZoo x4, walking2, walking5, Rajagopal): median over stances, plates low-passed at {} Hz (0: raw)",
         std::env::var("GRF_PLATE_CUTOFF").unwrap_or_else(|_| "0".into())
     );
-    for g in ["all", "biomechZoo", "OpenSim"] {
+    for g in ["all", "biomechZoo", "OpenSim", "on the plate"] {
         for split in SPLITS {
             let rr = &pooled_r[&(g, split)];
             println!(
@@ -307,7 +322,17 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     // ends. walking5's first left stance (V r 0.57, 35 %BW): the right foot's toe-off before its
     // first event, taken from the speed at 1.965 s, comes about 0.1 s before the left plate
     // carries most of the weight, and the kinematic left touch-down is 72 ms early, so the left
-    // foot gets the whole body's weight while the right still bears load.
+    // foot gets the whole body's weight while the right still bears load. That stance's plate
+    // is no reference (`gait_events::opensim_walks_early_touch_downs_are_heels_off_the_plate`):
+    // the left heel lands 5 cm off plate 1's edge, so the plate carries part of the foot's load
+    // at first and its onset is late; walking2's left stance likewise (7 cm). Over the stances
+    // whose foot stands wholly on its plate (group "on the plate", printed): `unknown` n 12, AP
+    // 0.952, V 0.975, V RMS 6.6 %BW; `nearest_event` n 13, 0.936, 0.977, 7.2; `stride_timing`
+    // (GRF_ENDS=stride_timing: each unseen phase lasting the foot's median stance or swing, no
+    // speed threshold) n 13, AP 0.946, V 0.977, V RMS 7.2 %BW (all 15: 0.936, 0.974, 7.3, as
+    // `nearest_event`); the stance the ends add on a plate the foot stands on (walking2's right,
+    // V r 0.99, 12.9 %BW) is what raises the RMS. None meets AP ≥ 0.95 and ≤ 7 %BW with the
+    // ends filled, so `unknown` stays the default.
     let default = Config::default().grf_estimate;
     assert_eq!(default.split, biomcap::gait::split::SplitMethod::Pivot);
     assert_eq!(default.cop, biomcap::pipeline::config::CopModel::FootContactPivot);
@@ -321,6 +346,35 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     assert!(common::median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");
     assert!(common::median(r["ren2008"][2].clone()) >= 0.945, "ren2008 vertical r");
     assert!(abs_median["touch-down"] <= 21.0 && abs_median["toe-off"] <= 11.0, "event timing {abs_median:?}");
+}
+
+/// Whether the foot of stance `st` stands wholly on the plate contact that overlaps the stance
+/// most ([`biomcap::gait::plate_events::foot_over_plate`]); true without plate outlines.
+fn wholly_on_plate(session: &Session, segments: &[SegmentFrames], st: &biomcap::validate::grf::FootStance) -> bool {
+    use biomcap::body::segments::SegmentId;
+    let side = if st.side == "left" { biomcap::dynamics::Side::Left } else { biomcap::dynamics::Side::Right };
+    let Some(foot) = segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(SegmentId::Foot(side)))
+    else {
+        return true;
+    };
+    let mut best: Option<(f64, biomcap::gait::events::PlateContact)> = None;
+    for p in &session.force_plates {
+        for c in plate_contacts(p, session.meta.lab.vertical, 20.0) {
+            let overlap = c.off.min(st.end_s) - c.on.max(st.start_s);
+            if overlap > 0.0 && best.as_ref().is_none_or(|b| overlap > b.0) {
+                best = Some((overlap, c));
+            }
+        }
+    }
+    best.is_none_or(|(_, c)| {
+        biomcap::gait::plate_events::foot_over_plate(
+            c.corners.as_ref(),
+            foot,
+            c.on,
+            c.off,
+            session.meta.lab.vertical.unit(),
+        )
+    })
 }
 
 /// Where the estimate's mediolateral force is lost: the stance ML r (raw plates) as estimated,

@@ -263,7 +263,9 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
     // covers at least 94 % of every trial's tracked frames, but the estimate's vertical RMS over
     // the target set rises to 8.0 %BW (`tests/internal/grf_estimate.rs`): stances cut by the
     // trial's ends. `nearest_event` (GRF_ENDS=nearest_event) gives the same 94.1 % with V RMS
-    // 7.3 %BW (moments: knee 0.586 / 0.705, hip 0.879 / 0.849, ankle 0.941 / 0.955). Where the knee is lost ([`knee_oracle`], printed, median over stances L / R):
+    // 7.3 %BW (moments: knee 0.586 / 0.705, hip 0.879 / 0.849, ankle 0.941 / 0.955);
+    // `stride_timing` (GRF_ENDS=stride_timing) 94.1 % too, moments within 0.002 of
+    // `nearest_event`'s, V RMS 7.3 %BW. Where the knee is lost ([`knee_oracle`], printed, median over stances L / R):
     // as estimated 0.588 / 0.841; with the plates' CoP put in (the estimated force moved there)
     // 0.827 / 0.919 (ankle 0.994 / 0.990, but hip 0.561 / 0.795: the estimate's CoP and force
     // line err together, the line through the pivot passes near the true one at the hip); with

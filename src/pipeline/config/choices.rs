@@ -107,6 +107,12 @@ pub enum EndContact {
     /// `foot_speed`, the speed's lag behind an event does not flip the state for a few frames
     /// next to it. Unknown from the first untracked frame outward.
     NearestEvent,
+    /// The state the nearest event implies, then the other phase and so on, each lasting the
+    /// foot's median stance or swing over its complete phases (the other foot's when it has
+    /// none): the unseen events at a record's end fall where the foot's own rhythm puts them,
+    /// with no speed threshold ([`crate::gait::end_contact`]). Unknown from the first untracked
+    /// frame outward.
+    StrideTiming,
 }
 
 /// `gait_cycles.events`: which gait events the cycles are cut at.
