@@ -11,7 +11,7 @@ use crate::body::segments::{SegmentId, SegmentKind, SegmentTable, Sex};
 use crate::dynamics::chain::BodyMotion;
 use crate::dynamics::kinematics::{PointTrack, SegmentPoses};
 use crate::dynamics::newton_euler::SegmentInertia;
-use crate::dynamics::{PerJoint, PerSegment};
+use crate::dynamics::{JointId, PerJoint, PerSegment};
 use crate::session::{Vec3, nan3};
 use crate::signal::finite_median as median;
 use crate::units::{Kilograms, Metres};
@@ -85,6 +85,12 @@ pub fn body_model(
         let s = by_id(j.distal())?;
         Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
     });
+    if lump_untracked && poses[SegmentId::UpperTrunk].is_none() {
+        if let Some((trunk, lumbar)) = trunk_between_pelvis_and_shoulders(segments, &poses, &joints, table, mass) {
+            poses[SegmentId::UpperTrunk] = Some(trunk);
+            joints[JointId::Lumbar] = Some(lumbar);
+        }
+    }
     if lump_untracked {
         // Proximal neighbours first, so a chain of untracked segments ends on a tracked one.
         // SegmentId::ALL runs from the feet up: from the upper trunk on, every segment comes after
@@ -103,4 +109,42 @@ pub fn body_model(
     }
     let motion = BodyMotion::from_poses(time.rate, &poses, joints).map_err(|e| e.to_string())?;
     Ok(BodyModel { inertia, poses, motion })
+}
+
+/// An untracked upper trunk placed between the tracked pelvis and both tracked shoulder joints
+/// (a marker set with acromion or clavicle markers but no thorax frame, e.g. an OpenSim TRC set
+/// with arm markers): its long axis runs from the mid-point of the shoulder centres (top, the
+/// table's origin end) down to the pelvis's proximal point, its centre of mass at the table's
+/// fraction of that length from the top, its rotation the pelvis's (the trunk's own roll is not
+/// tracked). Without it the trunk (about 30 % of the body mass) would ride at the pelvis's centre
+/// of mass and the whole-body centre of mass would follow the pelvis's sway alone. Returns the
+/// trunk's poses and the lumbar joint track (the pelvis's proximal point); `None` when a part is
+/// missing.
+fn trunk_between_pelvis_and_shoulders(
+    segments: &[SegmentFrames],
+    poses: &PerSegment<Option<SegmentPoses>>,
+    joints: &PerJoint<Option<PointTrack>>,
+    table: SegmentTable,
+    mass: f64,
+) -> Option<(SegmentPoses, PointTrack)> {
+    let pelvis = segment_by_id(segments, SegmentId::LowerTrunk)?;
+    let pelvis_pose = poses[SegmentId::LowerTrunk].as_ref()?;
+    let left = joints[JointId::Shoulder(crate::dynamics::Side::Left)].as_ref()?;
+    let right = joints[JointId::Shoulder(crate::dynamics::Side::Right)].as_ref()?;
+    let n = pelvis.proximal.len();
+    let ok = |f: usize| {
+        pelvis.valid.get(f).copied().unwrap_or(false)
+            && left.valid.get(f).copied().unwrap_or(false)
+            && right.valid.get(f).copied().unwrap_or(false)
+    };
+    let top = |f: usize| (left.position[f] + right.position[f]) * 0.5;
+    let length = median((0..n).filter(|&f| ok(f)).map(|f| (top(f) - pelvis.proximal[f]).norm()).collect())?;
+    let fraction = segment_properties(table, Sex::Male, SegmentId::UpperTrunk, Kilograms(mass), Metres(length))
+        .ok()
+        .map(|p| p.com_from_origin.0 / length)?;
+    let valid: Vec<bool> = (0..n).map(ok).collect();
+    let com =
+        (0..n).map(|f| if valid[f] { top(f) + (pelvis.proximal[f] - top(f)) * fraction } else { nan3() }).collect();
+    let trunk = SegmentPoses { com, rotation: pelvis_pose.rotation.clone(), valid: valid.clone() };
+    Some((trunk, PointTrack { position: pelvis.proximal.clone(), valid }))
 }

@@ -26,7 +26,7 @@ use biomcap::stages::kinematics::condition_markers_by;
 use biomcap::units::{Hz, Seconds};
 use biomcap::validate::grf::{StancePhase, body_mass_from_plates, format_table, measured_feet, validate};
 
-fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
+pub(super) fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     let opts = ImportOptions::default();
     let mut out = Vec::new();
     let mut c3d: Vec<String> = [
@@ -78,7 +78,7 @@ fn bw_pooled(pooled: &BTreeMap<(&str, &str), Vec<f64>>, split: &str) -> Vec<f64>
     pooled[&("all", split)].clone()
 }
 
-fn stride(events: &GaitEvents) -> f64 {
+pub(super) fn stride(events: &GaitEvents) -> f64 {
     let mut strides = Vec::new();
     for side in [biomcap::dynamics::Side::Left, biomcap::dynamics::Side::Right] {
         let td: Vec<f64> =

@@ -40,6 +40,7 @@ mod fatigue_thesis;
 mod fatigue_three_compartment;
 mod gait_cycles;
 mod gait_events;
+mod grf_com_ml;
 mod grf_estimate;
 mod import_dynamometer;
 mod import_malformed;
