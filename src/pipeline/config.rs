@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 pub use crate::gait::split::SplitMethod;
 pub use crate::muscle::{LimbModel, SharingModel};
 pub use choices::{
-    CopModel, CurveSet, CutoffMethod, EndContact, EventDetection, SegmentTableChoice, StageName, UnknownStage,
+    CopModel, CurveSet, CutoffMethod, EndContact, EventDetection, SegmentTableChoice, SingleSupportLateral, StageName,
+    UnknownStage,
 };
 
 mod choices;
@@ -197,6 +198,8 @@ pub struct GrfEstimateConfig {
     pub cop: CopModel,
     /// A foot's contact before its first and after its last event ([`EndContact`]).
     pub contact_at_ends: EndContact,
+    /// The stance foot's mediolateral force in single support ([`SingleSupportLateral`]).
+    pub single_support_lateral: SingleSupportLateral,
     /// Zero-lag Butterworth cut-off (Hz) of the markers the estimate's body motion is built from
     /// (and the gait events' foot and pelvis tracks), whatever `kinematics.cutoff_method` and
     /// `cutoff_hz` are: the estimate differentiates every segment's centre of mass and rotation
@@ -217,6 +220,7 @@ impl Default for GrfEstimateConfig {
             plate_cutoff_hz: 0.0,
             cop: CopModel::FootContactPivot,
             contact_at_ends: EndContact::Unknown,
+            single_support_lateral: SingleSupportLateral::Mean,
             marker_cutoff_hz: 6.0,
         }
     }
@@ -474,6 +478,7 @@ cop_min_force_n = 20.0         # below this estimated vertical force the CoP is 
 plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) or plates low-passed at this cut-off (Hz; the table's title says which)
 cop = "foot_contact_pivot"     # where each foot's estimate acts: foot_contact_pivot (between heel and toe by their lift off the floor, force line through the pivot above the CoM), foot_contact (same point, the split's force) or dynamics (where the estimated wrench's horizontal moment vanishes)
 contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there), foot_speed (below foot_speed_threshold_m_s: down) or nearest_event (the nearest event's state, flipped where the foot's speed crosses the threshold after agreeing with it)
+single_support_lateral = "mean" # foot_contact_pivot, single support: the stance foot's mediolateral force from the force line through the pivot (pivot), the top-down dynamics (dynamics) or their mean (mean)
 marker_cutoff_hz = 6.0         # fixed low-pass (Hz) of the markers the estimate and the gait events are built from, whatever kinematics.cutoff_method is (the estimate takes second derivatives)
 
 [emg]

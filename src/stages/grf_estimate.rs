@@ -38,7 +38,7 @@ use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
     ren_trailing, split_double,
 };
-use crate::pipeline::config::{CopModel, EndContact, EventDetection};
+use crate::pipeline::config::{CopModel, EndContact, EventDetection, SingleSupportLateral};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
 
@@ -353,7 +353,18 @@ pub fn estimate_grf_counted(
                     }
                     let double = matches!(phase[f], Phase::Double { .. });
                     let p = com[f] + dirs.up * PIVOT_ABOVE_COM_M;
-                    through_pivot(w.force, c, p, dirs.up, dirs.lateral, double)
+                    let keep = match config.grf_estimate.single_support_lateral {
+                        SingleSupportLateral::Pivot => 0.0,
+                        SingleSupportLateral::Dynamics => 1.0,
+                        SingleSupportLateral::Mean => 0.5,
+                    };
+                    through_pivot(w.force, c, p, dirs.up, dirs.lateral, double).map(|mut g| {
+                        if !double {
+                            let l = dirs.lateral;
+                            g += l * (keep * (w.force.dot(&l) - g.dot(&l)));
+                        }
+                        g
+                    })
                 });
                 // Without the foot's points (or the centre of mass) the frame stays unknown rather
                 // than mixing two models.
@@ -650,7 +661,25 @@ mod tests {
         // there at the pivot 0.2 m above the centre of mass, in double support its lateral part
         // stays the split's.
         config.grf_estimate.cop = CopModel::FootContactPivot;
+        config.grf_estimate.single_support_lateral = SingleSupportLateral::Pivot;
         let fc = estimate_grf(&session, &segments, &events, &config, MASS).unwrap();
+        // `single_support_lateral`: gliding, the dynamics' lateral force is zero, so `dynamics`
+        // has none in single support and `mean` half the pivot's; the rest of the wrench as
+        // `pivot`'s.
+        for (choice, k) in [(SingleSupportLateral::Dynamics, 0.0), (SingleSupportLateral::Mean, 0.5)] {
+            let mut c = config.clone();
+            c.grf_estimate.single_support_lateral = choice;
+            let m = estimate_grf(&session, &segments, &events, &c, MASS).unwrap();
+            for f in 0..N {
+                for side in 0..2 {
+                    let (Some(a), Some(b)) = (fc.feet[side][f], m.feet[side][f]) else { continue };
+                    let want = if (20..40).contains(&f) { a.force.y } else { k * a.force.y };
+                    assert!((b.force.y - want).abs() < 1e-9, "{choice:?} frame {f}: {} vs {want}", b.force.y);
+                    assert!((b.force.x - a.force.x).abs() < 1e-9 && (b.force.z - a.force.z).abs() < 1e-9);
+                    assert!((b.point - a.point).norm() < 1e-12);
+                }
+            }
+        }
         for f in 0..N {
             for k in 0..2 {
                 let (a, b) = (p.feet[k][f].unwrap(), fc.feet[k][f]);

@@ -162,3 +162,95 @@ fn com_ml_acceleration_against_plates() {
         }
     }
 }
+
+/// The estimated CoP's place along each foot (0: the heel point 0.2 foot lengths behind the ankle
+/// centre, 1: the toe) against the plates' CoP projected on that line, in double support, by
+/// the time fraction of the double support, for the leading and the trailing foot; and a frame
+/// dump of one walk's single support (GRF_DUMP = a part of the walk's name).
+#[test]
+fn cop_along_the_foot_in_double_support() {
+    use biomcap::body::segments::SegmentId;
+    use biomcap::dynamics::Side;
+    use biomcap::dynamics::body_model::segment_by_id;
+    let dump = std::env::var("GRF_DUMP").ok();
+    for (name, session, segments) in &sessions() {
+        let config = Config::default();
+        let events = gait_events(session, segments, &config).unwrap();
+        let measured = measured_feet(session, segments, &config).unwrap();
+        let probe = estimate_grf(session, segments, &events, &config, 70.0).unwrap();
+        let mass = session
+            .meta
+            .subject
+            .body_mass
+            .unwrap_or_else(|| body_mass_from_plates(&measured, &probe, stride(&events)).unwrap());
+        let est = estimate_grf(session, segments, &events, &config, mass).unwrap();
+        let dirs = est.directions;
+        let n = est.time.len;
+        // [leading, trailing] × 3 bins of tau: (sum s_est, sum s_plate, sum sq err (m), count)
+        let mut bins = [[[0.0f64; 4]; 3]; 2];
+        for f in 0..n {
+            let Phase::Double { leading, start, end } = est.phase[f] else { continue };
+            let tau = (f - start) as f64 / (end - start).max(1) as f64;
+            let b = ((tau * 3.0) as usize).min(2);
+            for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+                let (Some(e), Some(m)) = (est.feet[k][f], measured[k][f]) else { continue };
+                if !est.at_cop[k][f] || m.force.dot(&dirs.up) < 50.0 {
+                    continue;
+                }
+                let Some(mc) = m.at_centre_of_pressure(session.meta.lab.vertical, 0.0, 50.0) else { continue };
+                let foot = segment_by_id(segments, SegmentId::Foot(side)).unwrap();
+                let heel = foot.proximal[f] + (foot.distal[f] - foot.proximal[f]) * -0.2;
+                let toe = foot.distal[f];
+                let flat = |p: Vec3| p - dirs.up * p.dot(&dirs.up);
+                let (h, t) = (flat(heel), flat(toe));
+                let along = |p: Vec3| (flat(p) - h).dot(&(t - h)) / (t - h).norm_squared();
+                let role = usize::from(side != leading);
+                let slot = &mut bins[role][b];
+                slot[0] += along(e.point);
+                slot[1] += along(mc.point);
+                slot[2] += (flat(e.point) - flat(mc.point)).dot(&dirs.forward).powi(2);
+                slot[3] += 1.0;
+            }
+        }
+        let line = |role: usize| -> String {
+            (0..3)
+                .map(|b| {
+                    let s = bins[role][b];
+                    let c = s[3].max(1.0);
+                    format!(
+                        "τ{b}: est {:.2} plates {:.2} AP rms {:.0} mm n {}",
+                        s[0] / c,
+                        s[1] / c,
+                        1000.0 * (s[2] / c).sqrt(),
+                        s[3]
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(" | ")
+        };
+        println!("{name}: CoP along the foot in double support\n  leading  {}\n  trailing {}", line(0), line(1));
+        if dump.as_deref().is_some_and(|d| name.contains(d)) {
+            let lat = dirs.lateral;
+            let up = dirs.up;
+            for f in 0..n {
+                let g = |w: Option<biomcap::dynamics::Wrench>, a: Vec3| w.map_or(f64::NAN, |w| w.force.dot(&a));
+                let c = est.com[f];
+                println!(
+                    "  f {f:>3} {:?} meas V {:>6.1} {:>6.1} ML {:>6.1} {:>6.1} | est V {:>6.1} {:>6.1} ML {:>6.1} {:>6.1} | com lat {:+.3} cop lat {:+.3} {:+.3}",
+                    est.phase[f],
+                    g(measured[0][f], up),
+                    g(measured[1][f], up),
+                    g(measured[0][f], lat),
+                    g(measured[1][f], lat),
+                    g(est.feet[0][f], up),
+                    g(est.feet[1][f], up),
+                    g(est.feet[0][f], lat),
+                    g(est.feet[1][f], lat),
+                    c.dot(&lat),
+                    est.feet[0][f].map_or(f64::NAN, |w| w.point.dot(&lat)),
+                    est.feet[1][f].map_or(f64::NAN, |w| w.point.dot(&lat)),
+                );
+            }
+        }
+    }
+}

@@ -289,10 +289,14 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     }
     assert!(without.is_empty(), "sessions without a validated stance: {without:?}");
     // Issue 16's targets on the target set, raw plates, median over stances: r ≥ 0.97 V, ≥ 0.95
-    // AP, ≥ 0.85 ML, V RMS ≤ 7 %BW. Measured with the default `pivot` and `cop =
-    // "foot_contact_pivot"`: 0.974 V, 0.951 AP, 0.743 ML, 6.8 %BW V (with `cop = "dynamics"`:
-    // 0.974, 0.934, 0.639, 6.8 %BW; com: 0.945, 0.945, 0.663, 10.2 %BW). These limits guard what
-    // we reach; ML falls short of the target. GRF_COP=dynamics runs the earlier point (the
+    // AP, ≥ 0.85 ML, V RMS ≤ 7 %BW. Measured with the default `pivot`, `cop =
+    // "foot_contact_pivot"` and `single_support_lateral = "mean"`: 0.974 V, 0.951 AP, 0.848 ML,
+    // 6.5 %BW V (biomechZoo ML 0.851, OpenSim 0.848; with `single_support_lateral = "pivot"`:
+    // ML 0.795, biomechZoo 0.746, OpenSim 0.877; `"dynamics"`: 0.776). Before the upper trunk was
+    // placed between the pelvis and the shoulders on marker sets without thorax markers
+    // (Rajagopal; [`super::grf_com_ml`] prints each segment's share of m·a_ML): 0.743 ML, 6.8 %BW.
+    // These limits guard what we reach; ML falls just short of the target. Earlier figures below
+    // are from before both changes. GRF_COP=dynamics runs the earlier point (the
     // assertions on AP and ML then fail). Where ML is lost ([`ml_oracle`], printed): with the
     // plates' ML force put in over double support only, the median stance ML r rises from 0.743
     // to 0.910; over single support only (where the estimate is the whole body's m·a_ML less the
@@ -315,7 +319,7 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     assert!(common::median(pr[2].clone()) >= 0.97, "pivot vertical r");
     assert!(common::median(bw_pooled(&pooled_bw, "pivot")) <= 7.0, "pivot vertical RMS %BW");
     assert!(common::median(pr[0].clone()) >= 0.95, "pivot AP r");
-    assert!(common::median(pr[1].clone()) >= 0.72, "pivot ML r");
+    assert!(common::median(pr[1].clone()) >= 0.84, "pivot ML r");
     // The splits kept as options stay where they were (raw plates, median over sessions).
     assert!(common::median(r["com"][2].clone()) >= 0.93, "com vertical r");
     assert!(common::median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");

@@ -89,6 +89,23 @@ pub enum CopModel {
     FootContactPivot,
 }
 
+/// `grf_estimate.single_support_lateral`: the stance foot's mediolateral force in single support
+/// with `cop = "foot_contact_pivot"`. The two estimates err differently: `pivot` through the CoP's
+/// lateral place on the heel-to-toe line (which misses the CoP's medial shift to the forefoot
+/// before the other foot's touch-down), `dynamics` through the centre of mass's second derivative
+/// (marker noise, soft tissue); their mean weights them equally.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SingleSupportLateral {
+    /// The force's line through the virtual pivot above the centre of mass.
+    Pivot,
+    /// The whole body's m·a_ML less the swing leg's, as the top-down dynamics give it.
+    Dynamics,
+    /// The mean of `pivot` and `dynamics`.
+    #[default]
+    Mean,
+}
+
 /// `grf_estimate.contact_at_ends`: a foot's contact before its first and after its last event.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
