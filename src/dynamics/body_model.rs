@@ -85,11 +85,12 @@ pub fn body_model(
         let s = by_id(j.distal())?;
         Some(PointTrack { position: s.proximal.clone(), valid: s.valid.clone() })
     });
-    if lump_untracked && poses[SegmentId::UpperTrunk].is_none() {
-        if let Some((trunk, lumbar)) = trunk_between_pelvis_and_shoulders(segments, &poses, &joints, table, mass) {
-            poses[SegmentId::UpperTrunk] = Some(trunk);
-            joints[JointId::Lumbar] = Some(lumbar);
-        }
+    if lump_untracked
+        && poses[SegmentId::UpperTrunk].is_none()
+        && let Some((trunk, lumbar)) = trunk_between_pelvis_and_shoulders(segments, &poses, &joints, table, mass)
+    {
+        poses[SegmentId::UpperTrunk] = Some(trunk);
+        joints[JointId::Lumbar] = Some(lumbar);
     }
     if lump_untracked {
         // Proximal neighbours first, so a chain of untracked segments ends on a tracked one.

@@ -60,7 +60,9 @@ fn com_ml_acceleration_against_plates() {
             match est.phase[f] {
                 Phase::Single(s) => {
                     let k = usize::from(s == biomcap::dynamics::Side::Right);
-                    (v(measured[k][f]) > 20.0 && !(v(measured[1 - k][f]) > 20.0)).then_some("single")
+                    (v(measured[k][f]) > 20.0
+                        && v(measured[1 - k][f]).partial_cmp(&20.0) != Some(std::cmp::Ordering::Greater))
+                    .then_some("single")
                 }
                 Phase::Double { .. } => (v(measured[0][f]) > 20.0 && v(measured[1][f]) > 20.0).then_some("double"),
                 _ => None,
