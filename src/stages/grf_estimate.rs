@@ -18,7 +18,9 @@
 //! Then where each foot's force acts (`grf_estimate.cop`): `foot_contact_pivot` (the default)
 //! moves it to the CoP of [`crate::gait::foot_cop`] (between heel and toe by their lift) and
 //! turns the force's line through the virtual pivot [`PIVOT_ABOVE_COM_M`] above the centre of
-//! mass, the vertical force kept (in double support the lateral force stays the split's);
+//! mass, the vertical force kept (in double support the lateral force stays the split's; in
+//! single support `grf_estimate.single_support_lateral` takes the pivot line's, the dynamics'
+//! m·a_ML less the swing leg's, or by default their mean);
 //! `foot_contact` moves it only; `dynamics` keeps the point where the wrench's horizontal
 //! moment vanishes. Measured on the 7 walks of issue 16 (`tests/internal/kinetics_grf_source.rs`,
 //! `tests/internal/grf_estimate.rs`): the CoP's AP error against the plates' drops from 35–154 mm
