@@ -3,10 +3,12 @@
 //! two-pass cut-off correction, so the cascade is at −3 dB at the requested cut-off and has no
 //! phase shift.
 
-use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients};
+use super::recursive::{self, LowPassKind, MIN_SAMPLES, SecondOrderCoefficients, ZeroLagWork};
 #[cfg(test)]
 use super::reject_non_finite;
-use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, finite_mask, masked_nan, per_axis};
+use super::{FilterError, RunsFiltered, check_rate, filter_valid_runs, masked_nan_into, per_axis};
+#[cfg(test)]
+use super::{finite_mask, masked_nan};
 use crate::session::Vec3;
 use crate::units::Hz;
 
@@ -42,34 +44,67 @@ pub fn butterworth_zero_lag_vec3(
     cutoff: Hz,
     rate: Hz,
 ) -> Result<(Vec<Vec3>, Vec<bool>), FilterError> {
-    let input = masked_nan(values, valid)?;
-    if input.iter().any(|v| v.iter().any(|c| c.is_infinite())) {
-        // The per-coordinate path names the infinite sample in its error.
-        let out = per_axis(&input, |channel| butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values))?;
-        let mask = finite_mask(&out);
-        return Ok((out, mask));
-    }
-    // Every sample is now finite in all three coordinates or NaN in all three, so the three
-    // coordinates share their runs: filter each run as a 3-D series (same numbers as per
-    // coordinate, faster).
-    let c = butterworth_coefficients(cutoff, rate, 2)?;
-    let fs = check_rate(rate)?;
-    let mut out = vec![crate::session::nan3(); input.len()];
-    let mut start = 0;
-    while start < input.len() {
-        if input[start].x.is_nan() {
-            start += 1;
-            continue;
+    let mut work = Vec3LowPass::default();
+    let (out, mask) = work.filter(values, valid, cutoff, rate)?;
+    Ok((out.to_vec(), mask.to_vec()))
+}
+
+/// The buffers of [`butterworth_zero_lag_vec3`], kept between calls: filtering the markers of a
+/// session one after the other allocates once instead of five times per marker.
+#[derive(Debug, Clone, Default)]
+pub struct Vec3LowPass {
+    input: Vec<Vec3>,
+    zero_lag: ZeroLagWork<Vec3>,
+    out: Vec<Vec3>,
+    mask: Vec<bool>,
+}
+
+impl Vec3LowPass {
+    /// [`butterworth_zero_lag_vec3`] of `values` (valid where `valid`), the same numbers, as
+    /// slices borrowed from the buffers (valid until the next call).
+    pub fn filter(
+        &mut self,
+        values: &[Vec3],
+        valid: &[bool],
+        cutoff: Hz,
+        rate: Hz,
+    ) -> Result<(&[Vec3], &[bool]), FilterError> {
+        masked_nan_into(values, valid, &mut self.input)?;
+        let input = &self.input;
+        if input.iter().any(|v| v.iter().any(|c| c.is_infinite())) {
+            // The per-coordinate path names the infinite sample in its error.
+            self.out = per_axis(input, |channel| butterworth_zero_lag_gaps(channel, cutoff, rate).map(|r| r.values))?;
+        } else {
+            // Every sample is now finite in all three coordinates or NaN in all three, so the
+            // three coordinates share their runs: filter each run as a 3-D series (same numbers
+            // as per coordinate, faster).
+            let c = butterworth_coefficients(cutoff, rate, 2)?;
+            let fs = check_rate(rate)?;
+            self.out.clear();
+            self.out.resize(input.len(), crate::session::nan3());
+            let mut start = 0;
+            while start < input.len() {
+                if input[start].x.is_nan() {
+                    start += 1;
+                    continue;
+                }
+                let end = input[start..].iter().position(|v| v.x.is_nan()).map_or(input.len(), |k| start + k);
+                if end - start >= MIN_SAMPLES {
+                    recursive::zero_lag_into(
+                        &input[start..end],
+                        &c,
+                        fs,
+                        &mut self.zero_lag,
+                        &mut self.out[start..end],
+                    )?;
+                }
+                start = end;
+            }
         }
-        let end = input[start..].iter().position(|v| v.x.is_nan()).map_or(input.len(), |k| start + k);
-        if end - start >= MIN_SAMPLES {
-            let filtered = recursive::zero_lag(&input[start..end], &c, fs)?;
-            out[start..end].copy_from_slice(&filtered);
-        }
-        start = end;
+        self.mask.clear();
+        self.mask.extend(self.out.iter().map(|v| v.iter().all(|c| c.is_finite())));
+        Ok((&self.out, &self.mask))
     }
-    let mask = finite_mask(&out);
-    Ok((out, mask))
 }
 
 /// One causal Butterworth pass (no correction needed: `C = 1` for one pass), starting from the

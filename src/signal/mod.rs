@@ -187,17 +187,28 @@ where
 /// A 3-D series with its validity mask as three NaN-gapped channels' worth of values: invalid
 /// samples (mask false, or any coordinate NaN) become NaN in every coordinate.
 pub fn masked_nan(values: &[Vec3], valid: &[bool]) -> Result<Vec<Vec3>, FilterError> {
+    let mut out = Vec::new();
+    masked_nan_into(values, valid, &mut out)?;
+    Ok(out)
+}
+
+/// [`masked_nan`] into `out` (cleared first; its allocation is reused).
+pub fn masked_nan_into(values: &[Vec3], valid: &[bool], out: &mut Vec<Vec3>) -> Result<(), FilterError> {
     if valid.len() != values.len() {
         return Err(FilterError::LengthMismatch { what: "validity mask", expected: values.len(), got: valid.len() });
     }
-    Ok(values
-        .iter()
-        .zip(valid)
-        .map(|(v, &ok)| if ok && v.iter().all(|c| !c.is_nan()) { *v } else { crate::session::nan3() })
-        .collect())
+    out.clear();
+    out.extend(
+        values
+            .iter()
+            .zip(valid)
+            .map(|(v, &ok)| if ok && v.iter().all(|c| !c.is_nan()) { *v } else { crate::session::nan3() }),
+    );
+    Ok(())
 }
 
 /// Validity mask of a 3-D series: every coordinate finite.
+#[cfg(test)]
 pub fn finite_mask(values: &[Vec3]) -> Vec<bool> {
     values.iter().map(|v| v.iter().all(|c| c.is_finite())).collect()
 }

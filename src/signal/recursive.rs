@@ -135,10 +135,19 @@ impl Sample for Vec3 {
 /// One causal pass over `x`. The recursion starts from the steady state of the straight line
 /// through `x[0]` and `x[1]` (past inputs on that line, past outputs on it delayed by the
 /// filter's DC group delay), so a constant or a ramp passes without a start-up transient.
+#[cfg(test)]
 pub fn single_pass<T: Sample>(x: &[T], c: &SecondOrderCoefficients) -> Vec<T> {
-    let mut out = Vec::with_capacity(x.len());
+    let mut out = Vec::new();
+    single_pass_into(x, c, &mut out);
+    out
+}
+
+/// [`single_pass`] into `out` (cleared first; its allocation is reused).
+pub fn single_pass_into<T: Sample>(x: &[T], c: &SecondOrderCoefficients, out: &mut Vec<T>) {
+    out.clear();
+    out.reserve(x.len());
     let Some(&first) = x.first() else {
-        return out;
+        return;
     };
     let slope = x.get(1).map_or(T::zero(), |&second| second - first);
     let delay = c.dc_group_delay();
@@ -152,7 +161,30 @@ pub fn single_pass<T: Sample>(x: &[T], c: &SecondOrderCoefficients) -> Vec<T> {
         y2 = y1;
         y1 = yj;
     }
-    out
+}
+
+/// The causal pass of [`single_pass`] run backward over `y`, in place: what reversing `y`,
+/// filtering it and reversing the result gives (bit for bit), computed for the samples from
+/// `keep_from` to the end only (a backward pass never needs the samples before the ones kept).
+fn backward_pass_in_place<T: Sample>(y: &mut [T], c: &SecondOrderCoefficients, keep_from: usize) {
+    let n = y.len();
+    if n == 0 {
+        return;
+    }
+    let first = y[n - 1];
+    let slope = if n >= 2 { y[n - 2] - first } else { T::zero() };
+    let delay = c.dc_group_delay();
+    let (mut x1, mut x2) = (first - slope, first - slope * 2.0);
+    let (mut y1, mut y2) = (first - slope * (1.0 + delay), first - slope * (2.0 + delay));
+    for slot in y[keep_from.min(n)..].iter_mut().rev() {
+        let xj = *slot;
+        let yj = xj * c.a0 + x1 * c.a1 + x2 * c.a2 + y1 * c.b1 + y2 * c.b2;
+        *slot = yj;
+        x2 = x1;
+        x1 = xj;
+        y2 = y1;
+        y1 = yj;
+    }
 }
 
 /// Number of padding samples on each side: 1 s of data, or the whole signal (less its end
@@ -165,17 +197,25 @@ pub fn padding_len(len: usize, rate: f64) -> usize {
 /// `x` extended at both ends by `pad` samples reflected through the end point (odd
 /// reflection, `2 x[0] − x[i]`): the padded signal continues the trend of the data through
 /// its ends, so a ramp stays a ramp and the filter's start-up transient dies out in the padding.
+#[cfg(test)]
 pub fn pad_odd<T: Sample>(x: &[T], pad: usize) -> Vec<T> {
+    let mut out = Vec::new();
+    pad_odd_into(x, pad, &mut out);
+    out
+}
+
+/// [`pad_odd`] into `out` (cleared first; its allocation is reused).
+pub fn pad_odd_into<T: Sample>(x: &[T], pad: usize, out: &mut Vec<T>) {
+    out.clear();
     let n = x.len();
     let pad = pad.min(n.saturating_sub(1));
     let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
-        return Vec::new();
+        return;
     };
-    let mut out = Vec::with_capacity(n + 2 * pad);
+    out.reserve(n + 2 * pad);
     out.extend((1..=pad).rev().map(|i| first * 2.0 - x[i]));
     out.extend_from_slice(x);
     out.extend((1..=pad).map(|i| last * 2.0 - x[n - 1 - i]));
-    out
 }
 
 /// Zero-lag filtering: pad with [`pad_odd`] (see [`padding_len`]), one pass forward, one pass
@@ -184,19 +224,69 @@ pub fn pad_odd<T: Sample>(x: &[T], pad: usize) -> Vec<T> {
 /// Errors: fewer than [`MIN_SAMPLES`] samples, or any non-finite sample (split at gaps first,
 /// e.g. with [`super::filter_valid_runs`]).
 pub fn zero_lag<T: Sample>(x: &[T], c: &SecondOrderCoefficients, rate: f64) -> Result<Vec<T>, FilterError> {
-    if x.len() < MIN_SAMPLES {
-        return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
+    let mut work = ZeroLagWork::default();
+    let mut out = vec![T::zero(); x.len()];
+    zero_lag_into(x, c, rate, &mut work, &mut out)?;
+    Ok(out)
+}
+
+/// The buffers of a zero-lag filter run (the padded signal and the passes), kept between runs
+/// so that filtering many series of about the same length allocates once.
+#[derive(Debug, Clone)]
+pub struct ZeroLagWork<T> {
+    padded: Vec<T>,
+    passes: Vec<T>,
+    pad: usize,
+}
+
+impl<T> Default for ZeroLagWork<T> {
+    fn default() -> Self {
+        ZeroLagWork { padded: Vec::new(), passes: Vec::new(), pad: 0 }
     }
-    if let Some((index, value)) = x.iter().enumerate().find_map(|(i, v)| v.non_finite().map(|v| (i, v))) {
-        return Err(FilterError::NonFinite { index, value });
+}
+
+impl<T: Sample> ZeroLagWork<T> {
+    /// Pads `x` ([`pad_odd`], [`padding_len`]) for [`Self::filter_padded`]; the checks of
+    /// [`zero_lag`] (length, finite samples) are made here.
+    pub fn pad(&mut self, x: &[T], rate: f64) -> Result<(), FilterError> {
+        if x.len() < MIN_SAMPLES {
+            return Err(FilterError::TooShort { len: x.len(), min: MIN_SAMPLES });
+        }
+        if let Some((index, value)) = x.iter().enumerate().find_map(|(i, v)| v.non_finite().map(|v| (i, v))) {
+            return Err(FilterError::NonFinite { index, value });
+        }
+        self.pad = padding_len(x.len(), rate);
+        pad_odd_into(x, self.pad, &mut self.padded);
+        Ok(())
     }
-    let pad = padding_len(x.len(), rate);
-    let padded = pad_odd(x, pad);
-    let mut y = single_pass(&padded, c);
-    y.reverse();
-    let mut y = single_pass(&y, c);
-    y.reverse();
-    Ok(y[pad..pad + x.len()].to_vec())
+
+    /// The zero-lag filter (forward pass, backward pass) of the series last given to
+    /// [`Self::pad`], with coefficients `c`: the same numbers as [`zero_lag`], as a slice of the
+    /// series' length borrowed from the work buffers. The padding is reused, so one series can
+    /// be filtered at many cut-offs for one padding.
+    pub fn filter_padded(&mut self, c: &SecondOrderCoefficients) -> &[T] {
+        single_pass_into(&self.padded, c, &mut self.passes);
+        backward_pass_in_place(&mut self.passes, c, self.pad);
+        let len = self.padded.len() - 2 * self.pad;
+        &self.passes[self.pad..self.pad + len]
+    }
+}
+
+/// [`zero_lag`] into `out` (as long as `x`), with the buffers of `work`: same numbers, no
+/// allocation once the buffers have grown to the series' length.
+pub fn zero_lag_into<T: Sample>(
+    x: &[T],
+    c: &SecondOrderCoefficients,
+    rate: f64,
+    work: &mut ZeroLagWork<T>,
+    out: &mut [T],
+) -> Result<(), FilterError> {
+    if out.len() != x.len() {
+        return Err(FilterError::LengthMismatch { what: "zero-lag output", expected: x.len(), got: out.len() });
+    }
+    work.pad(x, rate)?;
+    out.copy_from_slice(work.filter_padded(c));
+    Ok(())
 }
 
 #[cfg(test)]

@@ -18,8 +18,11 @@
 //! iteration. 3-D series (a marker's trajectory) use the 3-D residual `|x − x̂|`, so a marker gets
 //! one cut-off for its three coordinates.
 
-use super::FilterError;
-use super::butterworth::butterworth_zero_lag_vec3;
+use std::ops::Range;
+
+use super::butterworth::{butterworth_coefficients, butterworth_zero_lag_vec3};
+use super::recursive::{MIN_SAMPLES, SecondOrderCoefficients, ZeroLagWork};
+use super::{FilterError, masked_nan_into};
 use crate::session::Vec3;
 use crate::units::Hz;
 
@@ -70,32 +73,166 @@ const MIN_GRID_POINTS: usize = 4;
 /// The cut-off of `values` (valid where `valid`) by residual analysis, or `None` when the grid
 /// has too few points for the rate or no sample is valid after filtering. The series is taken as
 /// is: gaps stay gaps (each valid run is filtered separately).
+#[cfg(test)]
 pub fn residual_cutoff_vec3(
     values: &[Vec3],
     valid: &[bool],
     rate: Hz,
     grid: &ResidualGrid,
 ) -> Result<Option<ResidualCutoff>, FilterError> {
-    let cutoffs = grid.cutoffs();
-    if cutoffs.len() < MIN_GRID_POINTS {
-        return Ok(None);
-    }
-    let mut residuals = Vec::with_capacity(cutoffs.len());
-    for &fc in &cutoffs {
-        let (smooth, ok) = butterworth_zero_lag_vec3(values, valid, Hz(fc), rate)?;
-        let (mut sum, mut n) = (0.0, 0usize);
-        for k in 0..values.len() {
-            if ok[k] && valid[k] {
-                sum += (values[k] - smooth[k]).norm_squared();
-                n += 1;
-            }
+    ResidualAnalysis::new(grid, rate).cutoff(values, valid, None)
+}
+
+/// Residual analysis of many series at one rate and grid: the grid's filter coefficients are
+/// computed once, and the buffers are kept from one series to the next. Each series is padded
+/// once per valid run and filtered at every cut-off of the grid from that padding; the numbers
+/// are those of filtering it with [`super::butterworth::butterworth_zero_lag_vec3`] at each
+/// cut-off, bit for bit.
+#[derive(Debug, Clone)]
+pub struct ResidualAnalysis {
+    cutoffs: Vec<f64>,
+    /// Per cut-off, its zero-lag Butterworth coefficients (or why there are none).
+    coefficients: Vec<Result<SecondOrderCoefficients, FilterError>>,
+    rate: Hz,
+    input: Vec<Vec3>,
+    runs: Vec<Range<usize>>,
+    work: ZeroLagWork<Vec3>,
+    sums: Vec<f64>,
+    counts: Vec<usize>,
+    kept: Vec<Vec3>,
+    kept_mask: Vec<bool>,
+}
+
+impl ResidualAnalysis {
+    pub fn new(grid: &ResidualGrid, rate: Hz) -> Self {
+        let cutoffs = grid.cutoffs();
+        let coefficients = cutoffs.iter().map(|&fc| butterworth_coefficients(Hz(fc), rate, 2)).collect();
+        ResidualAnalysis {
+            cutoffs,
+            coefficients,
+            rate,
+            input: Vec::new(),
+            runs: Vec::new(),
+            work: ZeroLagWork::default(),
+            sums: Vec::new(),
+            counts: Vec::new(),
+            kept: Vec::new(),
+            kept_mask: Vec::new(),
         }
-        if n == 0 {
+    }
+
+    /// The grid's index of the cut-off `hz` (exactly equal), for [`Self::cutoff`]'s `keep`.
+    pub fn grid_index(&self, hz: Hz) -> Option<usize> {
+        self.cutoffs.iter().position(|&fc| fc == hz.0)
+    }
+
+    /// [`residual_cutoff_vec3`] of one series. With `keep` (a grid index, [`Self::grid_index`])
+    /// the series low-passed at that cut-off is kept, with its validity mask ([`Self::kept`]):
+    /// what `butterworth_zero_lag_vec3` at that cut-off gives, without filtering again.
+    pub fn cutoff(
+        &mut self,
+        values: &[Vec3],
+        valid: &[bool],
+        keep: Option<usize>,
+    ) -> Result<Option<ResidualCutoff>, FilterError> {
+        self.kept.clear();
+        self.kept_mask.clear();
+        if self.cutoffs.len() < MIN_GRID_POINTS {
             return Ok(None);
         }
-        residuals.push((sum / n as f64).sqrt());
+        masked_nan_into(values, valid, &mut self.input)?;
+        if self.input.iter().any(|v| v.iter().any(|c| c.is_infinite())) {
+            // Not a trajectory any filter accepts: the one-cut-off-at-a-time path gives the
+            // error (or result) it always gave.
+            return self.cutoff_by_single_filters(values, valid);
+        }
+        // Every sample is finite in all three coordinates or NaN in all three: the runs of the
+        // first coordinate are the runs of all, filtered when at least MIN_SAMPLES long.
+        self.runs.clear();
+        let mut start = 0;
+        while start < self.input.len() {
+            if self.input[start].x.is_nan() {
+                start += 1;
+                continue;
+            }
+            let end = self.input[start..].iter().position(|v| v.x.is_nan()).map_or(self.input.len(), |k| start + k);
+            if end - start >= MIN_SAMPLES {
+                self.runs.push(start..end);
+            }
+            start = end;
+        }
+        let m = self.cutoffs.len();
+        self.sums.clear();
+        self.sums.resize(m, 0.0);
+        self.counts.clear();
+        self.counts.resize(m, 0);
+        let keep = keep.filter(|&i| i < m && self.coefficients[i].is_ok());
+        if keep.is_some() {
+            self.kept.resize(values.len(), crate::session::nan3());
+        }
+        let fs = self.rate.0;
+        // Runs in order, and in each run the samples in order: every cut-off's sum adds the same
+        // terms in the same order as one whole-series filter per cut-off would.
+        for run in &self.runs {
+            self.work.pad(&self.input[run.clone()], fs)?;
+            for (i, c) in self.coefficients.iter().enumerate() {
+                let Ok(c) = c else { continue };
+                let smooth = self.work.filter_padded(c);
+                let (mut sum, mut n) = (self.sums[i], self.counts[i]);
+                for (x, s) in values[run.clone()].iter().zip(smooth) {
+                    if s.iter().all(|c| c.is_finite()) {
+                        sum += (x - s).norm_squared();
+                        n += 1;
+                    }
+                }
+                (self.sums[i], self.counts[i]) = (sum, n);
+                if keep == Some(i) {
+                    self.kept[run.clone()].copy_from_slice(smooth);
+                }
+            }
+        }
+        if keep.is_some() {
+            self.kept_mask.extend(self.kept.iter().map(|v| v.iter().all(|c| c.is_finite())));
+        }
+        let mut residuals = Vec::with_capacity(m);
+        for i in 0..m {
+            if let Err(e) = &self.coefficients[i] {
+                return Err(e.clone());
+            }
+            if self.counts[i] == 0 {
+                return Ok(None);
+            }
+            residuals.push((self.sums[i] / self.counts[i] as f64).sqrt());
+        }
+        Ok(Some(cutoff_from_residuals(&self.cutoffs, &residuals)))
     }
-    Ok(Some(cutoff_from_residuals(&cutoffs, &residuals)))
+
+    /// The series kept by the last [`Self::cutoff`] (low-passed at the `keep` cut-off) and its
+    /// validity mask; empty when nothing was kept.
+    pub fn kept(&self) -> (&[Vec3], &[bool]) {
+        (&self.kept, &self.kept_mask)
+    }
+
+    /// One whole-series filter per cut-off (the plain definition), for series the shared path
+    /// does not take.
+    fn cutoff_by_single_filters(&self, values: &[Vec3], valid: &[bool]) -> Result<Option<ResidualCutoff>, FilterError> {
+        let mut residuals = Vec::with_capacity(self.cutoffs.len());
+        for &fc in &self.cutoffs {
+            let (smooth, ok) = butterworth_zero_lag_vec3(values, valid, Hz(fc), self.rate)?;
+            let (mut sum, mut n) = (0.0, 0usize);
+            for k in 0..values.len() {
+                if ok[k] && valid[k] {
+                    sum += (values[k] - smooth[k]).norm_squared();
+                    n += 1;
+                }
+            }
+            if n == 0 {
+                return Ok(None);
+            }
+            residuals.push((sum / n as f64).sqrt());
+        }
+        Ok(Some(cutoff_from_residuals(&self.cutoffs, &residuals)))
+    }
 }
 
 /// The cut-off where the residual curve `(cutoffs, residuals)` meets the intercept of the line

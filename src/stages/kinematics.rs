@@ -16,9 +16,9 @@ use crate::pipeline::config::CutoffMethod;
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::PointKind;
 use crate::session::{PointSeries, Session, Vec3};
-use crate::signal::butterworth::butterworth_zero_lag_vec3;
+use crate::signal::butterworth::Vec3LowPass;
 use crate::signal::gap_fill::{GapFillOptions, fill_gaps_vec3};
-use crate::signal::residual::{ResidualGrid, residual_cutoff_vec3};
+use crate::signal::residual::{ResidualAnalysis, ResidualGrid};
 use crate::units::{Hz, Seconds};
 
 pub struct Kinematics;
@@ -79,6 +79,15 @@ fn condition_markers_also(
     let mut filled: Vec<(usize, Vec<Vec3>, Vec<bool>)> = Vec::with_capacity(n);
     let mut chosen: Vec<Option<f64>> = Vec::with_capacity(n);
     let grid = ResidualGrid::for_rate(rate);
+    let mut analysis = ResidualAnalysis::new(&grid, rate);
+    // The fixed cut-off `also`, when it is a point of the residual grid, is one of the filters
+    // residual analysis runs anyway: its output is kept there instead of filtering again.
+    let keep = match method {
+        CutoffMethod::Fixed => None,
+        CutoffMethod::Residual | CutoffMethod::ResidualTrial => also.and_then(|hz| analysis.grid_index(hz)),
+    };
+    let mut also_done = vec![false; n];
+    let mut low_pass = Vec3LowPass::default();
     let (mut at_top, mut fallback) = (0usize, 0usize);
     let mut noise: Vec<f64> = Vec::new();
     for p in 0..n {
@@ -99,8 +108,17 @@ fn condition_markers_also(
         let own = match method {
             CutoffMethod::Fixed => None,
             CutoffMethod::Residual | CutoffMethod::ResidualTrial => {
-                let r = residual_cutoff_vec3(&v, &ok, rate, &grid)
+                let r = analysis
+                    .cutoff(&v, &ok, keep)
                     .map_err(|e| failed(format!("marker {}: residual analysis: {e}", m.names[p])))?;
+                let (kept, kept_ok) = analysis.kept();
+                if let Some(series) = second.as_mut().filter(|_| kept.len() == frames) {
+                    for f in 0..frames {
+                        series.values[f * n + p] = kept[f];
+                        series.valid[f * n + p] = kept_ok[f];
+                    }
+                    also_done[p] = true;
+                }
                 match r {
                     Some(r) => {
                         at_top += usize::from(r.at_grid_top);
@@ -126,8 +144,10 @@ fn condition_markers_also(
             CutoffMethod::Residual => Hz(own.unwrap_or(cutoff.0)),
             CutoffMethod::ResidualTrial => Hz(trial.unwrap_or(cutoff.0)),
         };
+        let also = also.filter(|_| !also_done[*p]);
         for (fc, series) in std::iter::once((fc, &mut out)).chain(also.zip(second.as_mut())) {
-            let (v, ok) = butterworth_zero_lag_vec3(v, ok, fc, rate)
+            let (v, ok) = low_pass
+                .filter(v, ok, fc, rate)
                 .map_err(|e| failed(format!("marker {}: low-pass at {} Hz: {e}", m.names[*p], fc.0)))?;
             for f in 0..frames {
                 series.values[f * n + p] = v[f];

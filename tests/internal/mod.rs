@@ -64,6 +64,7 @@ mod scene;
 mod signal_emg;
 mod signal_filters;
 mod signal_gaps;
+mod signal_residual;
 mod static_opt_solvers;
 mod static_trial;
 mod subject_layouts;
