@@ -229,12 +229,55 @@ pub struct LumpedActivation {
 /// among the heads in proportion to their F_max (the same normalised force in each), each head
 /// is inverted with its own Hill parameters and path ([`activation_from_force`], compliant
 /// tendon), and the activations are averaged weighted by F_max.
+#[cfg(test)]
 pub fn lumped_activation(
     heads: &[HeadInput],
     force: &[f64],
     rate: Hz,
     options: InverseOptions,
     max_velocity_factor: f64,
+) -> Result<LumpedActivation, FilterError> {
+    lumped_activation_with(heads, force, rate, options, max_velocity_factor, &mut LengthMemo::default())
+}
+
+/// Musculotendon lengths ([`HeadInput::musculotendon_length`]) already evaluated, kept by their
+/// inputs (the head's muscle, its length scale, its coordinate series bit for bit): a head that
+/// comes again with the same posture (the same muscle in two sharing methods, or in two limbs'
+/// lumped muscles) gets the same lengths without evaluating its path again.
+#[derive(Debug, Clone, Default)]
+pub struct LengthMemo {
+    entries: Vec<(ModelMuscle, u64, Vec<Vec<f64>>, Vec<f64>)>,
+}
+
+impl LengthMemo {
+    /// `h.musculotendon_length()`, from the memo when the same inputs were seen before.
+    pub fn lengths(&mut self, h: &HeadInput) -> Vec<f64> {
+        let scale = h.head.length_scale.to_bits();
+        let same_series = |a: &[Vec<f64>], b: &[Vec<f64>]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits()))
+        };
+        if let Some(e) =
+            self.entries.iter().find(|e| e.1 == scale && e.0 == h.head.muscle && same_series(&e.2, &h.coordinates))
+        {
+            return e.3.clone();
+        }
+        let lengths = h.musculotendon_length();
+        self.entries.push((h.head.muscle.clone(), scale, h.coordinates.clone(), lengths.clone()));
+        lengths
+    }
+}
+
+/// [`lumped_activation`] with the musculotendon lengths taken from (and added to) `memo`.
+pub fn lumped_activation_with(
+    heads: &[HeadInput],
+    force: &[f64],
+    rate: Hz,
+    options: InverseOptions,
+    max_velocity_factor: f64,
+    memo: &mut LengthMemo,
 ) -> Result<LumpedActivation, FilterError> {
     let total: f64 = heads.iter().map(|h| h.head.f_max()).sum();
     let n = force.len();
@@ -250,7 +293,7 @@ pub fn lumped_activation(
         let share = h.head.f_max() / total;
         let f: Vec<f64> = force.iter().map(|v| v * share).collect();
         let hill = h.hill(max_velocity_factor);
-        let mut l_mt = h.musculotendon_length();
+        let mut l_mt = memo.lengths(h);
         l_mt.resize(n, f64::NAN);
         let inv = activation_from_force(&hill, &f, &l_mt, rate, options)?;
         for (a, ai) in activation.iter_mut().zip(&inv.activation) {

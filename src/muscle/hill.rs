@@ -229,9 +229,17 @@ pub struct InverseOptions {
 fn contractile_state(p: &HillParams, contractile: f64, musculotendon_length: f64) -> Option<FibreState> {
     let c = DelpCurves::get();
     let mut state = fibre_state(p, contractile, musculotendon_length)?;
+    // The tendon force `state` was solved for: when the next one is the same number (no passive
+    // force, or converged to the last bit), the next state is `state` itself and the iteration
+    // ends there, without solving for it again.
+    let mut solved_for = contractile;
     for _ in 0..50 {
         let next = contractile
             + p.max_force * c.passive(p.passive, state.length / p.optimal_fibre_length) * state.cos_pennation;
+        if next.to_bits() == solved_for.to_bits() {
+            break;
+        }
+        solved_for = next;
         let s = fibre_state(p, next, musculotendon_length)?;
         let moved = (s.length - state.length).abs();
         state = s;

@@ -22,7 +22,7 @@ use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
 use crate::muscle::curves::{PassiveCurve, TendonCurve};
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
-use crate::muscle::heads::{HeadInput, ModelGeometry, ScaledHead, lumped_activation};
+use crate::muscle::heads::{HeadInput, LengthMemo, ModelGeometry, ScaledHead, lumped_activation_with};
 use crate::muscle::hill::{ForceMeaning, HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     MomentArmCurve, MusculotendonPath, ankle_neutrals, coordinate_from_flexion, musculotendon_length,
@@ -116,6 +116,8 @@ pub fn activations(
     let mut out = MuscleActivations::default();
     let mut notes = Vec::new();
     let mut warnings = BTreeSet::new();
+    // Musculotendon lengths depend on the posture only: kept across the sets and the muscles.
+    let mut lengths = LengthMemo::default();
     for set in &forces.sets {
         let rate = set.time.rate;
         let cutoff = (config.velocity_cutoff_hz < 0.5 * rate.0).then_some(Hz(config.velocity_cutoff_hz));
@@ -206,8 +208,15 @@ pub fn activations(
                     if inputs.len() != n_heads {
                         continue;
                     }
-                    let inv = lumped_activation(&inputs, &trace.values, rate, options, config.max_velocity_factor)
-                        .map_err(|e| failed(format!("{}: {}: {e}", set.model.as_str(), m.key())))?;
+                    let inv = lumped_activation_with(
+                        &inputs,
+                        &trace.values,
+                        rate,
+                        options,
+                        config.max_velocity_factor,
+                        &mut lengths,
+                    )
+                    .map_err(|e| failed(format!("{}: {}: {e}", set.model.as_str(), m.key())))?;
                     (inv.activation, inv.below, inv.above, inv.invalid)
                 }
             };

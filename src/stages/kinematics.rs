@@ -7,8 +7,12 @@
 //! A session whose markers fit no model, or whose model needs a static calibration trial, still
 //! gets its filtered markers; the stage says why it produced no joint centres.
 
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
+
 use crate::body::cast;
 use crate::body::joint_angles::{cardan_zxy, relative};
+use crate::body::marker_model::evaluate::Calibration;
 use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
 use crate::body::segments::SegmentId;
 use crate::dynamics::JointId;
@@ -225,7 +229,12 @@ impl Stage for Kinematics {
         )?;
         let mut warnings = Vec::new();
         let mut derived = Derived::default();
-        match body_kinematics(&filtered, session, config, inputs, &mut warnings)? {
+        // What does not depend on the cut-off is found once for both marker sets: the candidate
+        // models (from the marker names, which both sets share) and each model's static-trial
+        // calibration.
+        let candidates = candidate_models(config, inputs, &filtered.names)?;
+        let mut calibrations = BTreeMap::new();
+        match body_kinematics(&filtered, &candidates, &mut calibrations, session, config, inputs, &mut warnings)? {
             Ok(body) => {
                 notes.push(format!(
                     "marker model {}: {} joint centres, {} segments",
@@ -244,7 +253,7 @@ impl Stage for Kinematics {
             && let (Some(hz), Some(at)) = (estimate_hz, at_estimate_cutoff)
         {
             // The same model and calibration as above: its warnings would repeat those already given.
-            match body_kinematics(&at, session, config, inputs, &mut Vec::new())? {
+            match body_kinematics(&at, &candidates, &mut calibrations, session, config, inputs, &mut Vec::new())? {
                 Ok(body) => {
                     notes.push(format!(
                         "segments for gait_events and grf_estimate from the markers low-passed at {hz} Hz \
@@ -324,8 +333,14 @@ fn candidate_models(
 /// fit no model (`auto`) with a static trial take the cluster route ([`cast::reconstruct`]):
 /// the static trial's landmarks the walk lacks are carried in by the segments' clusters, the
 /// models are tried again, and a warning says what was carried by which markers.
+///
+/// `candidates` are [`candidate_models`] of `filtered`'s marker names; `calibrations` keeps each
+/// model's static-trial calibration (by model name) from one call to the next, since it depends
+/// on the static trial alone.
 fn body_kinematics(
     filtered: &PointSeries,
+    candidates: &Result<Vec<MarkerModel>, String>,
+    calibrations: &mut BTreeMap<String, Calibration>,
     session: &Session,
     config: &Config,
     inputs: &StageInputs,
@@ -335,8 +350,8 @@ fn body_kinematics(
     let auto = config.kinematics.marker_model == "auto";
     // The cluster route (CAST): a walk that fits no model by itself, with a static trial, gets
     // the static trial's landmarks carried in by its segments' clusters, and is tried again.
-    let carried;
-    let (filtered, models) = match candidate_models(config, inputs, &filtered.names)? {
+    let (carried, carried_models);
+    let (filtered, models) = match candidates {
         Ok(m) => (filtered, m),
         Err(why) => match static_markers.filter(|_| auto).map(|s| cast::reconstruct(s, filtered)) {
             Some(rec) if rec.added_any() => {
@@ -345,23 +360,31 @@ fn body_kinematics(
                 match candidate_models(config, inputs, &carried.names)? {
                     Ok(m) => {
                         warnings.push(summary);
-                        (&carried, m)
+                        carried_models = m;
+                        (&carried, &carried_models)
                     }
                     Err(still) => return Ok(Err(format!("{why}; {summary}; with them: {still}"))),
                 }
             }
-            _ => return Ok(Err(why)),
+            _ => return Ok(Err(why.clone())),
         },
     };
     let overrides = config.subject.other.clone();
     let mut passed_over: Vec<String> = vec![];
     let mut first_missing: Option<ModelError> = None;
-    for model in &models {
-        let calibration =
-            static_markers.map(|s| marker_model::calibrate(model, s, &session.meta.subject, &overrides)).transpose();
+    for model in models {
+        // Calibrations that failed are not kept: the call that met the failure returned it.
+        let calibration = match static_markers {
+            None => Ok(None),
+            Some(s) => match calibrations.entry(model.name.clone()) {
+                Entry::Occupied(e) => Ok(Some(&*e.into_mut())),
+                Entry::Vacant(e) => {
+                    marker_model::calibrate(model, s, &session.meta.subject, &overrides).map(|c| Some(&*e.insert(c)))
+                }
+            },
+        };
         let result = calibration.map_err(|e| (true, e)).and_then(|c| {
-            marker_model::compute(model, filtered, &session.meta.subject, &overrides, c.as_ref())
-                .map_err(|e| (false, e))
+            marker_model::compute(model, filtered, &session.meta.subject, &overrides, c).map_err(|e| (false, e))
         });
         match result {
             Ok(body) => {
