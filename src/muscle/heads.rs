@@ -246,7 +246,17 @@ pub fn lumped_activation(
 /// lumped muscles) gets the same lengths without evaluating its path again.
 #[derive(Debug, Clone, Default)]
 pub struct LengthMemo {
-    entries: Vec<(ModelMuscle, u64, Vec<Vec<f64>>, Vec<f64>)>,
+    entries: Vec<MemoLengths>,
+}
+
+/// One entry of [`LengthMemo`]: the inputs and the lengths they gave.
+#[derive(Debug, Clone)]
+struct MemoLengths {
+    muscle: ModelMuscle,
+    /// The length scale's bits.
+    scale: u64,
+    coordinates: Vec<Vec<f64>>,
+    lengths: Vec<f64>,
 }
 
 impl LengthMemo {
@@ -259,13 +269,20 @@ impl LengthMemo {
                     .zip(b)
                     .all(|(x, y)| x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits()))
         };
-        if let Some(e) =
-            self.entries.iter().find(|e| e.1 == scale && e.0 == h.head.muscle && same_series(&e.2, &h.coordinates))
+        if let Some(e) = self
+            .entries
+            .iter()
+            .find(|e| e.scale == scale && e.muscle == h.head.muscle && same_series(&e.coordinates, &h.coordinates))
         {
-            return e.3.clone();
+            return e.lengths.clone();
         }
         let lengths = h.musculotendon_length();
-        self.entries.push((h.head.muscle.clone(), scale, h.coordinates.clone(), lengths.clone()));
+        self.entries.push(MemoLengths {
+            muscle: h.head.muscle.clone(),
+            scale,
+            coordinates: h.coordinates.clone(),
+            lengths: lengths.clone(),
+        });
         lengths
     }
 }

@@ -81,6 +81,8 @@ fn condition_markers_also(
     // Gap-filled trajectories (marker index, values, mask) and, with residual analysis, each
     // marker's cut-off.
     let mut filled: Vec<(usize, Vec<Vec3>, Vec<bool>)> = Vec::with_capacity(n);
+    // Per filled marker, whether its `also` series was kept from residual analysis.
+    let mut also_done: Vec<bool> = Vec::with_capacity(n);
     let mut chosen: Vec<Option<f64>> = Vec::with_capacity(n);
     let grid = ResidualGrid::for_rate(rate);
     let mut analysis = ResidualAnalysis::new(&grid, rate);
@@ -90,7 +92,6 @@ fn condition_markers_also(
         CutoffMethod::Fixed => None,
         CutoffMethod::Residual | CutoffMethod::ResidualTrial => also.and_then(|hz| analysis.grid_index(hz)),
     };
-    let mut also_done = vec![false; n];
     let mut low_pass = Vec3LowPass::default();
     let (mut at_top, mut fallback) = (0usize, 0usize);
     let mut noise: Vec<f64> = Vec::new();
@@ -109,6 +110,7 @@ fn condition_markers_also(
         filled_gaps += report.gaps_filled;
         filled_samples += report.samples_filled;
         left_gaps += report.gaps_left.len();
+        let mut kept_also = false;
         let own = match method {
             CutoffMethod::Fixed => None,
             CutoffMethod::Residual | CutoffMethod::ResidualTrial => {
@@ -121,7 +123,7 @@ fn condition_markers_also(
                         series.values[f * n + p] = kept[f];
                         series.valid[f * n + p] = kept_ok[f];
                     }
-                    also_done[p] = true;
+                    kept_also = true;
                 }
                 match r {
                     Some(r) => {
@@ -138,17 +140,18 @@ fn condition_markers_also(
         };
         chosen.push(own);
         filled.push((p, v, ok));
+        also_done.push(kept_also);
     }
     let scored: Vec<f64> = chosen.iter().flatten().copied().collect();
     let trial = crate::signal::finite_median(scored.clone());
     let mut notes = Vec::new();
-    for ((p, v, ok), own) in filled.iter().zip(&chosen) {
+    for (((p, v, ok), own), done) in filled.iter().zip(&chosen).zip(&also_done) {
         let fc = match method {
             CutoffMethod::Fixed => cutoff,
             CutoffMethod::Residual => Hz(own.unwrap_or(cutoff.0)),
             CutoffMethod::ResidualTrial => Hz(trial.unwrap_or(cutoff.0)),
         };
-        let also = also.filter(|_| !also_done[*p]);
+        let also = also.filter(|_| !done);
         for (fc, series) in std::iter::once((fc, &mut out)).chain(also.zip(second.as_mut())) {
             let (v, ok) = low_pass
                 .filter(v, ok, fc, rate)
