@@ -163,6 +163,72 @@ pub fn single_pass_into<T: Sample>(x: &[T], c: &SecondOrderCoefficients, out: &m
     }
 }
 
+/// Two causal passes over the same `x`, with coefficients `ca` into `out_a` and `cb` into
+/// `out_b`: the numbers of two [`single_pass_into`] calls, the two recursions interleaved in one
+/// loop (each is bound by the latency of its feedback; two fill each other's gaps).
+fn single_pass_pair_into<T: Sample>(
+    x: &[T],
+    ca: &SecondOrderCoefficients,
+    cb: &SecondOrderCoefficients,
+    out_a: &mut Vec<T>,
+    out_b: &mut Vec<T>,
+) {
+    out_a.clear();
+    out_b.clear();
+    out_a.reserve(x.len());
+    out_b.reserve(x.len());
+    let Some(&first) = x.first() else {
+        return;
+    };
+    let slope = x.get(1).map_or(T::zero(), |&second| second - first);
+    let (da, db) = (ca.dc_group_delay(), cb.dc_group_delay());
+    let (mut x1, mut x2) = (first - slope, first - slope * 2.0);
+    let (mut ya1, mut ya2) = (first - slope * (1.0 + da), first - slope * (2.0 + da));
+    let (mut yb1, mut yb2) = (first - slope * (1.0 + db), first - slope * (2.0 + db));
+    for &xj in x {
+        let ya = xj * ca.a0 + x1 * ca.a1 + x2 * ca.a2 + ya1 * ca.b1 + ya2 * ca.b2;
+        let yb = xj * cb.a0 + x1 * cb.a1 + x2 * cb.a2 + yb1 * cb.b1 + yb2 * cb.b2;
+        out_a.push(ya);
+        out_b.push(yb);
+        x2 = x1;
+        x1 = xj;
+        (ya2, ya1) = (ya1, ya);
+        (yb2, yb1) = (yb1, yb);
+    }
+}
+
+/// [`backward_pass_in_place`] of `ya` with `ca` and of `yb` (as long) with `cb`, interleaved.
+fn backward_pass_pair_in_place<T: Sample>(
+    ya: &mut [T],
+    yb: &mut [T],
+    ca: &SecondOrderCoefficients,
+    cb: &SecondOrderCoefficients,
+    keep_from: usize,
+) {
+    let n = ya.len().min(yb.len());
+    if n == 0 {
+        return;
+    }
+    let start = |y: &[T], c: &SecondOrderCoefficients| {
+        let first = y[n - 1];
+        let slope = if n >= 2 { y[n - 2] - first } else { T::zero() };
+        let delay = c.dc_group_delay();
+        (first - slope, first - slope * 2.0, first - slope * (1.0 + delay), first - slope * (2.0 + delay))
+    };
+    let (mut xa1, mut xa2, mut ya1, mut ya2) = start(ya, ca);
+    let (mut xb1, mut xb2, mut yb1, mut yb2) = start(yb, cb);
+    let from = keep_from.min(n);
+    for (sa, sb) in ya[from..n].iter_mut().zip(yb[from..n].iter_mut()).rev() {
+        let (xa, xb) = (*sa, *sb);
+        let a = xa * ca.a0 + xa1 * ca.a1 + xa2 * ca.a2 + ya1 * ca.b1 + ya2 * ca.b2;
+        let b = xb * cb.a0 + xb1 * cb.a1 + xb2 * cb.a2 + yb1 * cb.b1 + yb2 * cb.b2;
+        *sa = a;
+        *sb = b;
+        (xa2, xa1, ya2, ya1) = (xa1, xa, ya1, a);
+        (xb2, xb1, yb2, yb1) = (xb1, xb, yb1, b);
+    }
+}
+
 /// The causal pass of [`single_pass`] run backward over `y`, in place: what reversing `y`,
 /// filtering it and reversing the result gives (bit for bit), computed for the samples from
 /// `keep_from` to the end only (a backward pass never needs the samples before the ones kept).
@@ -236,12 +302,13 @@ pub fn zero_lag<T: Sample>(x: &[T], c: &SecondOrderCoefficients, rate: f64) -> R
 pub struct ZeroLagWork<T> {
     padded: Vec<T>,
     passes: Vec<T>,
+    passes_b: Vec<T>,
     pad: usize,
 }
 
 impl<T> Default for ZeroLagWork<T> {
     fn default() -> Self {
-        ZeroLagWork { padded: Vec::new(), passes: Vec::new(), pad: 0 }
+        ZeroLagWork { padded: Vec::new(), passes: Vec::new(), passes_b: Vec::new(), pad: 0 }
     }
 }
 
@@ -269,6 +336,15 @@ impl<T: Sample> ZeroLagWork<T> {
         backward_pass_in_place(&mut self.passes, c, self.pad);
         let len = self.padded.len() - 2 * self.pad;
         &self.passes[self.pad..self.pad + len]
+    }
+
+    /// [`Self::filter_padded`] at two coefficient sets at once (the two filters interleaved):
+    /// the same numbers as two calls, faster.
+    pub fn filter_padded_pair(&mut self, ca: &SecondOrderCoefficients, cb: &SecondOrderCoefficients) -> (&[T], &[T]) {
+        single_pass_pair_into(&self.padded, ca, cb, &mut self.passes, &mut self.passes_b);
+        backward_pass_pair_in_place(&mut self.passes, &mut self.passes_b, ca, cb, self.pad);
+        let kept = self.pad..self.padded.len() - self.pad;
+        (&self.passes[kept.clone()], &self.passes_b[kept])
     }
 }
 

@@ -85,7 +85,8 @@ pub fn residual_cutoff_vec3(
 
 /// Residual analysis of many series at one rate and grid: the grid's filter coefficients are
 /// computed once, and the buffers are kept from one series to the next. Each series is padded
-/// once per valid run and filtered at every cut-off of the grid from that padding; the numbers
+/// once per valid run and filtered at every cut-off of the grid from that padding (two cut-offs
+/// per pass over the data, their recursions interleaved); the numbers
 /// are those of filtering it with [`super::butterworth::butterworth_zero_lag_vec3`] at each
 /// cut-off, bit for bit.
 #[derive(Debug, Clone)]
@@ -173,21 +174,33 @@ impl ResidualAnalysis {
         let fs = self.rate.0;
         // Runs in order, and in each run the samples in order: every cut-off's sum adds the same
         // terms in the same order as one whole-series filter per cut-off would.
+        // The cut-offs with coefficients, filtered two at a time (the two recursions interleaved).
+        let usable: Vec<usize> = (0..m).filter(|&i| self.coefficients[i].is_ok()).collect();
         for run in &self.runs {
             self.work.pad(&self.input[run.clone()], fs)?;
-            for (i, c) in self.coefficients.iter().enumerate() {
-                let Ok(c) = c else { continue };
-                let smooth = self.work.filter_padded(c);
-                let (mut sum, mut n) = (self.sums[i], self.counts[i]);
-                for (x, s) in values[run.clone()].iter().zip(smooth) {
-                    if s.iter().all(|c| c.is_finite()) {
-                        sum += (x - s).norm_squared();
-                        n += 1;
+            let x = &values[run.clone()];
+            for pair in usable.chunks(2) {
+                let coefficients = |i: usize| self.coefficients[i].as_ref().ok();
+                let (smooth_a, smooth_b) = match *pair {
+                    [a, b] => match (coefficients(a), coefficients(b)) {
+                        (Some(ca), Some(cb)) => {
+                            let (sa, sb) = self.work.filter_padded_pair(ca, cb);
+                            ((a, sa), Some((b, sb)))
+                        }
+                        _ => continue,
+                    },
+                    [a] => match coefficients(a) {
+                        Some(ca) => ((a, self.work.filter_padded(ca)), None),
+                        None => continue,
+                    },
+                    _ => continue,
+                };
+                for (i, smooth) in std::iter::once(smooth_a).chain(smooth_b) {
+                    let (sum, n) = residual_sum(x, smooth, self.sums[i], self.counts[i]);
+                    (self.sums[i], self.counts[i]) = (sum, n);
+                    if keep == Some(i) {
+                        self.kept[run.clone()].copy_from_slice(smooth);
                     }
-                }
-                (self.sums[i], self.counts[i]) = (sum, n);
-                if keep == Some(i) {
-                    self.kept[run.clone()].copy_from_slice(smooth);
                 }
             }
         }
@@ -233,6 +246,18 @@ impl ResidualAnalysis {
         }
         Ok(Some(cutoff_from_residuals(&self.cutoffs, &residuals)))
     }
+}
+
+/// `sum` and `n` with the squared 3-D differences of `x` and its low-pass `smooth` added, over
+/// the samples where `smooth` is finite, in order.
+fn residual_sum(x: &[Vec3], smooth: &[Vec3], mut sum: f64, mut n: usize) -> (f64, usize) {
+    for (x, s) in x.iter().zip(smooth) {
+        if s.iter().all(|c| c.is_finite()) {
+            sum += (x - s).norm_squared();
+            n += 1;
+        }
+    }
+    (sum, n)
 }
 
 /// The cut-off where the residual curve `(cutoffs, residuals)` meets the intercept of the line
