@@ -25,7 +25,7 @@ use crate::body::segments::Side;
 use crate::muscle::coordinates::{ModelCoordinates, model_coordinates, sided};
 use crate::muscle::curves::{ActiveCurve, PassiveCurve, TendonCurve};
 use crate::muscle::excitation::{ExcitationParams, excitation_from_activation};
-use crate::muscle::heads::{HeadChoices, HeadInput, ModelGeometry, ScaledHead, lumped_activation};
+use crate::muscle::heads::{HeadChoices, HeadInput, LengthMemo, ModelGeometry, ScaledHead, lumped_activation_with};
 use crate::muscle::hill::{ForceMeaning, HillParams, InverseOptions, activation_from_force};
 use crate::muscle::musculotendon::{
     MomentArmCurve, MusculotendonPath, ankle_neutrals, coordinate_from_flexion, musculotendon_length,
@@ -121,6 +121,8 @@ pub fn activations(
     let mut out = MuscleActivations::default();
     let mut notes = Vec::new();
     let mut warnings = BTreeSet::new();
+    // Musculotendon lengths depend on the posture only: kept across the sets and the muscles.
+    let mut lengths = LengthMemo::default();
     for set in &forces.sets {
         let rate = set.time.rate;
         let cutoff = (config.velocity_cutoff_hz < 0.5 * rate.0).then_some(Hz(config.velocity_cutoff_hz));
@@ -216,7 +218,7 @@ pub fn activations(
                         model_curves: config.curve_set == CurveSet::Millard2012,
                         tendon: config.tendon,
                     };
-                    let inv = lumped_activation(&inputs, &trace.values, rate, options, choices)
+                    let inv = lumped_activation_with(&inputs, &trace.values, rate, options, choices, &mut lengths)
                         .map_err(|e| failed(format!("{}: {}: {e}", set.model.as_str(), m.key())))?;
                     (inv.activation, inv.below, inv.above, inv.invalid)
                 }

@@ -7,8 +7,12 @@
 //! A session whose markers fit no model, or whose model needs a static calibration trial, still
 //! gets its filtered markers; the stage says why it produced no joint centres.
 
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
+
 use crate::body::cast;
 use crate::body::joint_angles::{cardan_zxy, relative};
+use crate::body::marker_model::evaluate::Calibration;
 use crate::body::marker_model::{self, BodyKinematics, MarkerModel, ModelError, SegmentFrames};
 use crate::body::segments::SegmentId;
 use crate::dynamics::JointId;
@@ -16,9 +20,9 @@ use crate::pipeline::config::CutoffMethod;
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::PointKind;
 use crate::session::{PointSeries, Session, Vec3};
-use crate::signal::butterworth::butterworth_zero_lag_vec3;
+use crate::signal::butterworth::Vec3LowPass;
 use crate::signal::gap_fill::{GapFillOptions, fill_gaps_vec3};
-use crate::signal::residual::{ResidualGrid, residual_cutoff_vec3};
+use crate::signal::residual::{ResidualAnalysis, ResidualGrid};
 use crate::units::{Hz, Seconds};
 
 pub struct Kinematics;
@@ -77,8 +81,18 @@ fn condition_markers_also(
     // Gap-filled trajectories (marker index, values, mask) and, with residual analysis, each
     // marker's cut-off.
     let mut filled: Vec<(usize, Vec<Vec3>, Vec<bool>)> = Vec::with_capacity(n);
+    // Per filled marker, whether its `also` series was kept from residual analysis.
+    let mut also_done: Vec<bool> = Vec::with_capacity(n);
     let mut chosen: Vec<Option<f64>> = Vec::with_capacity(n);
     let grid = ResidualGrid::for_rate(rate);
+    let mut analysis = ResidualAnalysis::new(&grid, rate);
+    // The fixed cut-off `also`, when it is a point of the residual grid, is one of the filters
+    // residual analysis runs anyway: its output is kept there instead of filtering again.
+    let keep = match method {
+        CutoffMethod::Fixed => None,
+        CutoffMethod::Residual | CutoffMethod::ResidualTrial => also.and_then(|hz| analysis.grid_index(hz)),
+    };
+    let mut low_pass = Vec3LowPass::default();
     let (mut at_top, mut fallback) = (0usize, 0usize);
     let mut noise: Vec<f64> = Vec::new();
     for p in 0..n {
@@ -96,11 +110,21 @@ fn condition_markers_also(
         filled_gaps += report.gaps_filled;
         filled_samples += report.samples_filled;
         left_gaps += report.gaps_left.len();
+        let mut kept_also = false;
         let own = match method {
             CutoffMethod::Fixed => None,
             CutoffMethod::Residual | CutoffMethod::ResidualTrial => {
-                let r = residual_cutoff_vec3(&v, &ok, rate, &grid)
+                let r = analysis
+                    .cutoff(&v, &ok, keep)
                     .map_err(|e| failed(format!("marker {}: residual analysis: {e}", m.names[p])))?;
+                let (kept, kept_ok) = analysis.kept();
+                if let Some(series) = second.as_mut().filter(|_| kept.len() == frames) {
+                    for f in 0..frames {
+                        series.values[f * n + p] = kept[f];
+                        series.valid[f * n + p] = kept_ok[f];
+                    }
+                    kept_also = true;
+                }
                 match r {
                     Some(r) => {
                         at_top += usize::from(r.at_grid_top);
@@ -116,18 +140,21 @@ fn condition_markers_also(
         };
         chosen.push(own);
         filled.push((p, v, ok));
+        also_done.push(kept_also);
     }
     let scored: Vec<f64> = chosen.iter().flatten().copied().collect();
     let trial = crate::signal::finite_median(scored.clone());
     let mut notes = Vec::new();
-    for ((p, v, ok), own) in filled.iter().zip(&chosen) {
+    for (((p, v, ok), own), done) in filled.iter().zip(&chosen).zip(&also_done) {
         let fc = match method {
             CutoffMethod::Fixed => cutoff,
             CutoffMethod::Residual => Hz(own.unwrap_or(cutoff.0)),
             CutoffMethod::ResidualTrial => Hz(trial.unwrap_or(cutoff.0)),
         };
+        let also = also.filter(|_| !done);
         for (fc, series) in std::iter::once((fc, &mut out)).chain(also.zip(second.as_mut())) {
-            let (v, ok) = butterworth_zero_lag_vec3(v, ok, fc, rate)
+            let (v, ok) = low_pass
+                .filter(v, ok, fc, rate)
                 .map_err(|e| failed(format!("marker {}: low-pass at {} Hz: {e}", m.names[*p], fc.0)))?;
             for f in 0..frames {
                 series.values[f * n + p] = v[f];
@@ -205,7 +232,12 @@ impl Stage for Kinematics {
         )?;
         let mut warnings = Vec::new();
         let mut derived = Derived::default();
-        match body_kinematics(&filtered, session, config, inputs, &mut warnings)? {
+        // What does not depend on the cut-off is found once for both marker sets: the candidate
+        // models (from the marker names, which both sets share) and each model's static-trial
+        // calibration.
+        let candidates = candidate_models(config, inputs, &filtered.names)?;
+        let mut calibrations = BTreeMap::new();
+        match body_kinematics(&filtered, &candidates, &mut calibrations, session, config, inputs, &mut warnings)? {
             Ok(body) => {
                 notes.push(format!(
                     "marker model {}: {} joint centres, {} segments",
@@ -224,7 +256,7 @@ impl Stage for Kinematics {
             && let (Some(hz), Some(at)) = (estimate_hz, at_estimate_cutoff)
         {
             // The same model and calibration as above: its warnings would repeat those already given.
-            match body_kinematics(&at, session, config, inputs, &mut Vec::new())? {
+            match body_kinematics(&at, &candidates, &mut calibrations, session, config, inputs, &mut Vec::new())? {
                 Ok(body) => {
                     notes.push(format!(
                         "segments for gait_events and grf_estimate from the markers low-passed at {hz} Hz \
@@ -304,8 +336,14 @@ fn candidate_models(
 /// fit no model (`auto`) with a static trial take the cluster route ([`cast::reconstruct`]):
 /// the static trial's landmarks the walk lacks are carried in by the segments' clusters, the
 /// models are tried again, and a warning says what was carried by which markers.
+///
+/// `candidates` are [`candidate_models`] of `filtered`'s marker names; `calibrations` keeps each
+/// model's static-trial calibration (by model name) from one call to the next, since it depends
+/// on the static trial alone.
 fn body_kinematics(
     filtered: &PointSeries,
+    candidates: &Result<Vec<MarkerModel>, String>,
+    calibrations: &mut BTreeMap<String, Calibration>,
     session: &Session,
     config: &Config,
     inputs: &StageInputs,
@@ -315,8 +353,8 @@ fn body_kinematics(
     let auto = config.kinematics.marker_model == "auto";
     // The cluster route (CAST): a walk that fits no model by itself, with a static trial, gets
     // the static trial's landmarks carried in by its segments' clusters, and is tried again.
-    let carried;
-    let (filtered, models) = match candidate_models(config, inputs, &filtered.names)? {
+    let (carried, carried_models);
+    let (filtered, models) = match candidates {
         Ok(m) => (filtered, m),
         Err(why) => match static_markers.filter(|_| auto).map(|s| cast::reconstruct(s, filtered)) {
             Some(rec) if rec.added_any() => {
@@ -325,23 +363,31 @@ fn body_kinematics(
                 match candidate_models(config, inputs, &carried.names)? {
                     Ok(m) => {
                         warnings.push(summary);
-                        (&carried, m)
+                        carried_models = m;
+                        (&carried, &carried_models)
                     }
                     Err(still) => return Ok(Err(format!("{why}; {summary}; with them: {still}"))),
                 }
             }
-            _ => return Ok(Err(why)),
+            _ => return Ok(Err(why.clone())),
         },
     };
     let overrides = config.subject.other.clone();
     let mut passed_over: Vec<String> = vec![];
     let mut first_missing: Option<ModelError> = None;
-    for model in &models {
-        let calibration =
-            static_markers.map(|s| marker_model::calibrate(model, s, &session.meta.subject, &overrides)).transpose();
+    for model in models {
+        // Calibrations that failed are not kept: the call that met the failure returned it.
+        let calibration = match static_markers {
+            None => Ok(None),
+            Some(s) => match calibrations.entry(model.name.clone()) {
+                Entry::Occupied(e) => Ok(Some(&*e.into_mut())),
+                Entry::Vacant(e) => {
+                    marker_model::calibrate(model, s, &session.meta.subject, &overrides).map(|c| Some(&*e.insert(c)))
+                }
+            },
+        };
         let result = calibration.map_err(|e| (true, e)).and_then(|c| {
-            marker_model::compute(model, filtered, &session.meta.subject, &overrides, c.as_ref())
-                .map_err(|e| (false, e))
+            marker_model::compute(model, filtered, &session.meta.subject, &overrides, c).map_err(|e| (false, e))
         });
         match result {
             Ok(body) => {
