@@ -142,7 +142,7 @@ fn runs(flags: &[bool]) -> Vec<std::ops::Range<usize>> {
 }
 
 /// Whether the horizontal projection of `q` is inside the convex outline `corners`.
-fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
+pub(crate) fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
     let h = |v: Vec3| v - up * v.dot(&up);
     let q = h(q);
     let mut sign = 0.0;

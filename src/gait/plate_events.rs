@@ -18,7 +18,7 @@
 //! it never adds an event: with none there, the stance's events stay the base's.
 
 use crate::body::marker_model::SegmentFrames;
-use crate::dynamics::plate_feet::AssignedContact;
+use crate::dynamics::plate_feet::{AssignedContact, inside};
 use crate::gait::events::{EventKind, GaitEvent, side_index};
 use crate::session::{Axis, ForcePlate, TimeBase, Vec3};
 
@@ -56,26 +56,6 @@ pub struct PlateEvent {
     pub plate: String,
     /// Duration of its contact (s): how far the event it replaces may be (half of it).
     pub contact_s: f64,
-}
-
-/// Whether the horizontal projection of `q` is inside the convex outline `corners`.
-fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
-    let h = |v: Vec3| v - up * v.dot(&up);
-    let q = h(q);
-    let mut sign = 0.0;
-    for i in 0..4 {
-        let (a, b) = (h(corners[i]), h(corners[(i + 1) % 4]));
-        let c = (b - a).cross(&(q - a)).dot(&up);
-        if c == 0.0 {
-            continue;
-        }
-        if sign == 0.0 {
-            sign = c.signum();
-        } else if c.signum() != sign {
-            return false;
-        }
-    }
-    true
 }
 
 /// Whether `foot` stands wholly on a plate over a contact from `on` to `off` (s): with the
