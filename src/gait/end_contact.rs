@@ -5,7 +5,7 @@
 
 use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::Side;
-use crate::gait::events::{EventKind, GaitEvents, belt_velocity, walks_in_place};
+use crate::gait::events::{EventKind, GaitEvent, GaitEvents, belt_velocity, walks_in_place};
 use crate::session::Vec3;
 
 /// How the unknown contact at a record's ends is filled.
@@ -104,10 +104,7 @@ fn carry_event_state(
     side: Side,
     still: &dyn Fn(usize) -> Option<bool>,
 ) {
-    let own: Vec<_> = events.events.iter().filter(|e| e.side == side && e.time.is_finite()).collect();
-    let (Some(first), Some(last)) =
-        (own.iter().min_by(|a, b| a.time.total_cmp(&b.time)), own.iter().max_by(|a, b| a.time.total_cmp(&b.time)))
-    else {
+    let Some((first, last)) = first_and_last(events, side) else {
         return;
     };
     let time = events.time;
@@ -128,6 +125,12 @@ fn carry_event_state(
     carry(contact, &mut after.into_iter(), last.kind == EventKind::TouchDown);
     let before: Vec<usize> = (0..n).rev().filter(|&f| contact[f].is_none() && time.time(f).0 < first.time).collect();
     carry(contact, &mut before.into_iter(), first.kind != EventKind::TouchDown);
+}
+
+/// `side`'s first and last event with a finite time in `events`; `None` without one.
+fn first_and_last(events: &GaitEvents, side: Side) -> Option<(&GaitEvent, &GaitEvent)> {
+    let own = || events.events.iter().filter(|e| e.side == side && e.time.is_finite());
+    Some((own().min_by(|a, b| a.time.total_cmp(&b.time))?, own().max_by(|a, b| a.time.total_cmp(&b.time))?))
 }
 
 /// Median stance (touch-down to the same foot's next toe-off) and swing (toe-off to the next
@@ -168,10 +171,7 @@ fn stride_timing(
     (stance, swing): (Option<f64>, Option<f64>),
     tracked: &dyn Fn(usize) -> bool,
 ) {
-    let own: Vec<_> = events.events.iter().filter(|e| e.side == side && e.time.is_finite()).collect();
-    let (Some(first), Some(last)) =
-        (own.iter().min_by(|a, b| a.time.total_cmp(&b.time)), own.iter().max_by(|a, b| a.time.total_cmp(&b.time)))
-    else {
+    let Some((first, last)) = first_and_last(events, side) else {
         return;
     };
     let time = events.time;
@@ -218,7 +218,7 @@ fn stride_timing(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gait::events::{Directions, GaitEvent, contact_from_events};
+    use crate::gait::events::{Directions, contact_from_events};
     use crate::session::{Axis, TimeBase};
     use crate::units::{Hz, Seconds};
 
