@@ -235,6 +235,10 @@ pub enum TendonCompliance {
     /// (`internal::activation_factors`).
     #[default]
     RigidShort,
+    /// Every tendon rigid, whatever its length: the inextensible-tendon fibre length `l_MT − ls`
+    /// and velocity `cos α dl_MT/dt` with which OpenSim's static optimisation computes every
+    /// muscle's capacity (`calcInextensibleTendonActiveFiberForce`, compliant tendons included).
+    Rigid,
 }
 
 /// ls/l0 below which [`TendonCompliance::RigidShort`] takes a tendon as rigid.
@@ -246,6 +250,7 @@ impl TendonCompliance {
         match self {
             TendonCompliance::Compliant => false,
             TendonCompliance::RigidShort => tendon_slack_length < RIGID_TENDON_RATIO * optimal_fibre_length,
+            TendonCompliance::Rigid => true,
         }
     }
 
@@ -254,6 +259,7 @@ impl TendonCompliance {
         match self {
             TendonCompliance::Compliant => "compliant",
             TendonCompliance::RigidShort => "rigid_short",
+            TendonCompliance::Rigid => "rigid",
         }
     }
 }
@@ -686,6 +692,7 @@ mod tests {
         }
         assert!(TendonCompliance::RigidShort.rigid(0.05, 0.147) && !TendonCompliance::RigidShort.rigid(0.277, 0.044));
         assert!(!TendonCompliance::Compliant.rigid(0.05, 0.147));
+        assert!(TendonCompliance::Rigid.rigid(0.277, 0.044) && TendonCompliance::Rigid.as_str() == "rigid");
         assert!(simulate(&HillParams { rigid_tendon: true, ..vas() }, &[0.5; 3], &[0.2; 3], Hz(100.0), 10).is_err());
     }
 

@@ -539,7 +539,7 @@ excitation_cutoff_hz = 6.0     # zero-lag Butterworth low-pass of the activation
 emg_map = []                   # validate emg: "CHANNEL=MUSCLE" or "CHANNEL=side/MUSCLE" (e.g. "MH=right/SM", "Pin 3=L Tib Ant"); empty: the EMG channel map's names
 geometry = "opensim"           # musculotendon lengths: opensim (Rajagopal 2016 / arm26 polynomial paths and Hill parameters, scaled to the subject) or constant_arms
 fibre_velocity = "compliant"   # fibre velocity of the force-velocity factor: compliant (difference of the compliant-tendon fibre length) or musculotendon (cos(pennation) x path lengthening speed)
-tendon = "rigid_short"         # tendons of the inverse: rigid_short (rigid where ls/l0 < 1, as Rajagopal 2016 sets its muscles) or compliant (all)
+tendon = "rigid_short"         # tendons of the inverse: rigid_short (rigid where ls/l0 < 1, as Rajagopal 2016 sets its muscles), compliant (all) or rigid (all: the inextensible tendon of OpenSim's static optimisation)
 
 [output]
 # How `export` (csv, jsonl) and the report write joint angles, moments and powers; the derived

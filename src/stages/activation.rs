@@ -9,8 +9,8 @@
 //! removed), then the inverse with the fibre velocity low-passed at
 //! `activation.velocity_cutoff_hz`, from the compliant-tendon fibre length or the path
 //! (`activation.fibre_velocity`, [`crate::muscle::hill::FibreVelocity`]); tendons shorter than
-//! their fibre's optimal length rigid (`activation.tendon`,
-//! [`crate::muscle::hill::TendonCompliance`]); Delp 1990 active force–length and force–velocity
+//! their fibre's optimal length rigid, or every tendon as OpenSim's static optimisation takes it
+//! (`activation.tendon`, [`crate::muscle::hill::TendonCompliance`]); Delp 1990 active force–length and force–velocity
 //! curves, or the Rajagopal 2016 heads' own Millard 2012 ones (`activation.curve_set`). Samples computed outside [0, 1] are clamped and counted per
 //! muscle (warnings, and the `/muscles/activation_info` record). Beside each activation, the
 //! neural excitation behind it by inverse first-order activation dynamics

@@ -223,6 +223,14 @@ fn candidates() -> Vec<(&'static str, Config)> {
                 c.activation.fibre_velocity = FibreVelocity::Musculotendon;
             }),
         ),
+        ("tendon rigid (OpenSim SO inextensible)", with(&|c| c.activation.tendon = TendonCompliance::Rigid)),
+        (
+            "rigid + millard2012 (OpenSim SO exactly)",
+            with(&|c| {
+                c.activation.tendon = TendonCompliance::Rigid;
+                c.activation.curve_set = CurveSet::Millard2012;
+            }),
+        ),
         (
             "velocity_cutoff_hz 3 + millard2012",
             with(&|c| {

@@ -14,6 +14,7 @@ mod opensim_model;
 mod activation;
 mod activation_emg;
 mod activation_factors;
+mod activation_velocity;
 mod c3d_corpus;
 mod c3d_fuzz;
 mod c3d_gait;

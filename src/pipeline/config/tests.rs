@@ -155,7 +155,7 @@ fn choices_parse_and_refuse_with_the_accepted_values() {
         ("[muscles]\nmodels = [\"emg_driven\"]\n", "models", "static_optimisation"),
         ("[muscles]\nlimbs = [\"hand\"]\n", "limbs", "lower_leg"),
         ("[activation]\ncurve_set = \"thelen2003\"\n", "curve_set", "millard2012"),
-        ("[activation]\ntendon = \"rigid\"\n", "tendon", "rigid_short"),
+        ("[activation]\ntendon = \"stiff\"\n", "tendon", "rigid_short"),
         ("stages = [\"kinematic\"]\n", "stages", "gait_cycles"),
     ] {
         let e = Config::from_toml(text, "c.toml").unwrap_err().to_string();
