@@ -363,7 +363,8 @@ fn fibre_velocity_per_head_on_three_labs() {
     }
     // The compliant tendon takes part of the path's lengthening off the loaded soleus on every
     // walk and side (measured medians path -> compliant: +0.046 -> +0.021 v_max Rajagopal,
-    // +0.020 -> +0.004 and +0.038 -> +0.015 2014004_C4_02, +0.030 -> +0.001 and -0.046 -> -0.066 HC002D06).
+    // +0.019 -> +0.003 and +0.038 -> +0.015 2014004_C4_02, +0.030 -> +0.001 and -0.069 ->
+    // -0.072 HC002D06).
     for (name, s) in &soleus {
         let (path, compliant) = s.unwrap_or_else(|| panic!("{name}: no soleus"));
         println!("{name}: loaded soleus median v/v_max path {path:+.3}, compliant {compliant:+.3}");
