@@ -197,8 +197,9 @@ fn run_stages_with(
 ) -> Result<PipelineRun, ProcessError> {
     let mut warnings = check_subject(&mut session.meta.subject, &config.subject);
     config.check_for_session(session).map_err(|source| ProcessError::Config { path: Default::default(), source })?;
-    warnings.extend(estimate_missing_subject(session, static_session, inputs, config, registry));
-    let mut run = crate::pipeline::run_with(session, inputs, config, registry)
+    let (estimated, kinematics) = estimate_missing_subject(session, static_session, inputs, config, registry);
+    warnings.extend(estimated);
+    let mut run = crate::pipeline::run_with_prior(session, inputs, config, registry, kinematics)
         .map_err(|source| ProcessError::Pipeline { path: Default::default(), source })?;
     warnings.append(&mut run.warnings);
     run.warnings = warnings;
@@ -281,15 +282,21 @@ fn mvc_maxima(path: &Path, bytes: &[u8], config: &Config) -> Result<crate::pipel
 /// ([`crate::validate::grf::body_mass_from_walk`], after a `kinematics`-only pass). Only when a
 /// stage that needs it (`kinetics`, `grf_estimate`) is configured. Height: from the static
 /// trial's head or C7 markers ([`crate::subject_estimate::height_from_static`]).
+///
+/// Also returns the `kinematics` stage's output when the walk's mass estimate ran it: the stage
+/// reads neither the body mass nor the height (only the markers, the subject's segment
+/// measurements, the inputs and the configuration), so it is what the run would compute again
+/// (a whole kinematics stage, ~9 % of `process` on the opensim-core walks, which have no mass).
 pub(crate) fn estimate_missing_subject(
     session: &mut Session,
     static_session: Option<&Session>,
     inputs: &StageInputs,
     config: &Config,
     registry: &[&dyn Stage],
-) -> Vec<String> {
+) -> (Vec<String>, Option<crate::pipeline::PriorOutput>) {
     use crate::subject_estimate::{height_from_static, mass_from_quiet_standing};
     let mut warnings = Vec::new();
+    let mut kinematics = None;
     let static_markers = inputs.static_markers.as_ref();
     let static_path = config.kinematics.static_trial.trim();
     let needs_mass = config.runs(StageName::Kinetics) || config.runs(StageName::GrfEstimate);
@@ -304,11 +311,12 @@ pub(crate) fn estimate_missing_subject(
                 q.mass_kg, q.start_s, q.end_s, q.plates
             ));
         } else if !session.force_plates.is_empty() && session.markers().is_some() {
-            let mut c = config.clone();
-            c.stages = Some(vec![StageName::Kinematics]);
-            let segments =
-                crate::pipeline::run_with(session, inputs, &c, registry).ok().and_then(|r| r.derived.segments);
-            let estimate = segments.map(|s| crate::validate::grf::body_mass_from_walk(session, &s, config));
+            // The stage with the run's own configuration (not a kinematics-only one: what it
+            // makes for the later stages depends on which of them run), so its output serves the
+            // run as is.
+            kinematics = crate::pipeline::run_alone(session, inputs, config, registry, StageName::Kinematics);
+            let segments = kinematics.as_ref().and_then(|k| k.derived().segments.as_deref());
+            let estimate = segments.map(|s| crate::validate::grf::body_mass_from_walk(session, s, config));
             match estimate {
                 Some(Ok(Some(m))) => {
                     session.meta.subject.body_mass = Some(m);
@@ -345,7 +353,7 @@ pub(crate) fn estimate_missing_subject(
             ));
         }
     }
-    warnings
+    (warnings, kinematics)
 }
 
 /// The derived channels of a run, in a fixed order, with the Foxglove scene and transforms.
@@ -368,7 +376,7 @@ pub fn derived_channels<'a>(session: &'a Session, d: &'a Derived) -> Vec<Box<dyn
 fn configured_files(config: &Config) -> Vec<(&'static str, &str)> {
     let k = &config.kinematics;
     let model_file = k.marker_model != "auto"
-        && crate::body::marker_model::builtin_models().is_ok_and(|m| !m.iter().any(|m| m.name == k.marker_model));
+        && crate::body::marker_model::builtin_models_ref().is_ok_and(|m| !m.iter().any(|m| m.name == k.marker_model));
     [
         ("static_trial", k.static_trial.trim(), config.runs(StageName::Kinematics)),
         ("marker_model", k.marker_model.as_str(), model_file && config.runs(StageName::Kinematics)),

@@ -56,7 +56,7 @@ impl<'a> DerivedChannels<'a> {
         }
         if let Some(f) = &d.fatigue {
             for set in &f.sets {
-                v.push(Box::new(super::fatigue_channels::FatigueChannel { set }));
+                v.push(Box::new(super::fatigue_channels::FatigueChannel::new(set)));
             }
         }
         if let Some(g) = &d.estimated_grf {

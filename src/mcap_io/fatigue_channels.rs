@@ -22,6 +22,31 @@ use crate::units::Seconds;
 /// `/fatigue/<model>` of one [`FatigueSet`].
 pub struct FatigueChannel<'a> {
     pub set: &'a FatigueSet,
+    /// Per muscle, the encoded name fields of its `MuscleFatigue` (key, name, side, limb: tags
+    /// 1–4, which prost writes first), built once instead of four `String`s per muscle per frame
+    /// (the largest encoding cost of `process` on the longer walks, issue #19).
+    names: Vec<Vec<u8>>,
+}
+
+impl<'a> FatigueChannel<'a> {
+    pub fn new(set: &'a FatigueSet) -> Self {
+        let names = set
+            .traces
+            .iter()
+            .map(|t| {
+                // The state fields at their proto3 defaults: only the four strings are written.
+                pb::MuscleFatigue {
+                    key: t.muscle.key(),
+                    name: t.muscle.name.clone(),
+                    side: t.muscle.side.name().to_string(),
+                    limb: t.muscle.limb.as_str().to_string(),
+                    ..Default::default()
+                }
+                .encode_to_vec()
+            })
+            .collect();
+        Self { set, names }
+    }
 }
 
 impl ChannelSource for FatigueChannel<'_> {
@@ -64,34 +89,40 @@ impl ChannelSource for FatigueChannel<'_> {
     fn time(&self, i: usize) -> Seconds {
         self.set.sample_time(i)
     }
+    /// The bytes prost writes for `FatigueFrame { frame, time_s, model, repetition, muscles }`
+    /// (fields in tag order, proto3 defaults left out: `v != 0.0`, so `-0.0` too), with each
+    /// muscle's name fields from [`Self::names`]; held to prost's bytes by a unit test.
     fn encode(&self, i: usize, buf: &mut Vec<u8>) {
+        use prost::encoding::encode_varint;
         let s = self.set;
         let (k, j) = s.split_index(i);
-        let at = |v: &[f64]| v.get(i).copied().unwrap_or(f64::NAN);
-        let muscles = s
-            .traces
-            .iter()
-            .map(|t| pb::MuscleFatigue {
-                key: t.muscle.key(),
-                name: t.muscle.name.clone(),
-                side: t.muscle.side.name().to_string(),
-                limb: t.muscle.limb.as_str().to_string(),
-                active: at(&t.active),
-                fatigued: at(&t.fatigued),
-                resting: at(&t.resting),
-                residual_capacity: at(&t.residual_capacity),
-                target_load: at(&t.target_load),
-                valid: t.valid.get(i).copied().unwrap_or(false),
-            })
-            .collect();
-        let msg = pb::FatigueFrame {
+        let head = pb::FatigueFrame {
             frame: j as u64,
             time_s: s.sample_time(i).0,
             model: s.drive.as_str().to_string(),
             repetition: u32::try_from(k).unwrap_or(u32::MAX),
-            muscles,
+            muscles: Vec::new(),
         };
-        msg.encode(buf).ok();
+        head.encode(buf).ok();
+        let at = |v: &[f64]| v.get(i).copied().unwrap_or(f64::NAN);
+        for (t, names) in s.traces.iter().zip(&self.names) {
+            // Tags 5–9, in order: active, fatigued, resting, residual_capacity, target_load.
+            let values = [at(&t.active), at(&t.fatigued), at(&t.resting), at(&t.residual_capacity), at(&t.target_load)];
+            let valid = t.valid.get(i).copied().unwrap_or(false);
+            let len = names.len() + 9 * values.iter().filter(|v| **v != 0.0).count() + if valid { 2 } else { 0 };
+            buf.push((5 << 3) | 2);
+            encode_varint(len as u64, buf);
+            buf.extend_from_slice(names);
+            for (tag, v) in (5u8..).zip(values) {
+                if v != 0.0 {
+                    buf.push((tag << 3) | 1);
+                    buf.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            if valid {
+                buf.extend_from_slice(&[10 << 3, 1]);
+            }
+        }
     }
 }
 
@@ -222,5 +253,91 @@ impl FatigueReader {
             t.invalid_samples = t.valid.iter().take(per_repetition).filter(|v| !**v).count();
         }
         Ok(FatigueSet { drive: self.drive, time, repetitions, rest_samples, traces })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::segments::Side;
+    use crate::muscle::{LimbModel, MuscleId, SharingModel};
+    use crate::session::TimeBase;
+    use crate::units::Hz;
+
+    /// What prost writes for the whole message (the encoder used before the name prefixes).
+    fn prost_bytes(s: &FatigueSet, i: usize) -> Vec<u8> {
+        let (k, j) = s.split_index(i);
+        let at = |v: &[f64]| v.get(i).copied().unwrap_or(f64::NAN);
+        let muscles = s
+            .traces
+            .iter()
+            .map(|t| pb::MuscleFatigue {
+                key: t.muscle.key(),
+                name: t.muscle.name.clone(),
+                side: t.muscle.side.name().to_string(),
+                limb: t.muscle.limb.as_str().to_string(),
+                active: at(&t.active),
+                fatigued: at(&t.fatigued),
+                resting: at(&t.resting),
+                residual_capacity: at(&t.residual_capacity),
+                target_load: at(&t.target_load),
+                valid: t.valid.get(i).copied().unwrap_or(false),
+            })
+            .collect();
+        pb::FatigueFrame {
+            frame: j as u64,
+            time_s: s.sample_time(i).0,
+            model: s.drive.as_str().to_string(),
+            repetition: u32::try_from(k).unwrap_or(u32::MAX),
+            muscles,
+        }
+        .encode_to_vec()
+    }
+
+    /// Every field at zero, minus zero, NaN, infinite, subnormal and ordinary values, valid and
+    /// not, short series (missing samples NaN / invalid), three repetitions, an empty name.
+    #[test]
+    fn same_bytes_as_prost() {
+        let odd = [0.0, -0.0, 0.25, f64::NAN, f64::INFINITY, -3e-310, 1e300, 1.0];
+        let (per, reps) = (30, 3);
+        let series = |k: usize, shift: usize| -> Vec<f64> {
+            (0..per * reps - 7 * k).map(|i| odd[(i * (shift + 1) + k) % odd.len()]).collect()
+        };
+        let traces = [
+            ("GMAX", Side::Left, LimbModel::Thigh),
+            ("SOL", Side::Right, LimbModel::LowerLeg),
+            ("", Side::Right, LimbModel::Arm),
+        ]
+        .iter()
+        .enumerate()
+        .map(|(k, (name, side, limb))| MuscleFatigueSeries {
+            muscle: MuscleId { name: name.to_string(), side: *side, limb: *limb },
+            joint: Joint::Knee,
+            params: ThreeCompartmentParams { rates: FatigueRates { f: 0.01, r: 0.002 }, l_d: 10.0, l_r: 10.0 },
+            target_load: series(k, 0),
+            active: series(k, 1),
+            fatigued: series(k, 2),
+            resting: series(k, 3),
+            residual_capacity: series(k, 4),
+            valid: (0..per * reps - 5 * k).map(|i| (i + k) % 3 != 0).collect(),
+            final_state: Compartments::fresh(),
+            clamped_samples: 0,
+            invalid_samples: 0,
+        })
+        .collect();
+        let set = FatigueSet {
+            drive: FatigueDrive::Activation(SharingModel::StaticOptimisation),
+            time: TimeBase::new(Hz(100.0), Seconds(-0.1), per),
+            repetitions: reps,
+            rest_samples: 4,
+            traces,
+        };
+        let ch = FatigueChannel::new(&set);
+        assert_eq!(ch.len(), per * reps);
+        for i in 0..ch.len() {
+            let mut buf = vec![7];
+            ch.encode(i, &mut buf);
+            assert_eq!(&buf[1..], prost_bytes(&set, i).as_slice(), "sample {i}");
+        }
     }
 }

@@ -251,7 +251,53 @@ pub fn run_with(
     config: &Config,
     registry: &[&dyn Stage],
 ) -> Result<PipelineRun, PipelineError> {
-    run_requested(session, inputs, config, registry, config.stage_list(), config.stages.is_some())
+    run_requested(session, inputs, config, registry, config.stage_list(), config.stages.is_some(), None)
+}
+
+/// The output of one stage run on its own before the pipeline ([`run_alone`]), which
+/// [`run_with_prior`] takes instead of running that stage again.
+pub(crate) struct PriorOutput {
+    stage: &'static str,
+    output: StageOutput,
+}
+
+impl PriorOutput {
+    /// The stage's products.
+    pub(crate) fn derived(&self) -> &Derived {
+        &self.output.derived
+    }
+}
+
+/// Runs stage `name` of `registry` alone over `session` with `config`, when it needs nothing but
+/// what the session holds (as the first stage of a run would see it: no earlier products); `None`
+/// when it needs more, is not in the registry or fails. A stage is a pure function of the session,
+/// the inputs and the configuration it reads, so [`run_with_prior`] over a session that differs
+/// only in what this stage does not read gets from it exactly what running the stage there gives.
+pub(crate) fn run_alone(
+    session: &Session,
+    inputs: &StageInputs,
+    config: &Config,
+    registry: &[&dyn Stage],
+    name: StageName,
+) -> Option<PriorOutput> {
+    let stage = registry.iter().find(|s| s.name() == name.as_str())?;
+    if !stage.needs().iter().all(|p| p.in_session(session)) {
+        return None;
+    }
+    let output = stage.run(session, &Derived::default(), inputs, config).ok()?;
+    Some(PriorOutput { stage: stage.name(), output })
+}
+
+/// [`run_with`], taking `prior`'s output for its stage instead of running that stage (the caller
+/// guarantees it is what the stage gives on this session, inputs and configuration).
+pub(crate) fn run_with_prior(
+    session: &Session,
+    inputs: &StageInputs,
+    config: &Config,
+    registry: &[&dyn Stage],
+    prior: Option<PriorOutput>,
+) -> Result<PipelineRun, PipelineError> {
+    run_requested(session, inputs, config, registry, config.stage_list(), config.stages.is_some(), prior)
 }
 
 /// [`run_with`] of the stages `requested`; `strict`: each must run.
@@ -262,6 +308,7 @@ fn run_requested(
     registry: &[&dyn Stage],
     mut requested: Vec<StageName>,
     strict: bool,
+    mut prior: Option<PriorOutput>,
 ) -> Result<PipelineRun, PipelineError> {
     let mut out = PipelineRun::default();
     let order = loop {
@@ -297,7 +344,11 @@ fn run_requested(
             not_made.extend(stage.produces().iter().map(|&p| (p, stage.name())));
             continue;
         }
-        let o = match stage.run(session, &out.derived, inputs, config) {
+        let ran = match prior.take_if(|p| p.stage == stage.name()) {
+            Some(p) => Ok(p.output),
+            None => stage.run(session, &out.derived, inputs, config),
+        };
+        let o = match ran {
             Ok(o) => o,
             Err(StageError::MissingInput { stage: name, what }) if !strict => {
                 out.warnings.push(format!("{name}: skipped: {what}"));
@@ -473,8 +524,9 @@ mod tests {
         let s = session_with(true, false);
         let config = Config::default();
         let all = [StageName::Kinematics, StageName::Kinetics, StageName::Muscles];
-        let go =
-            |reg: &[&dyn Stage], strict| run_requested(&s, &StageInputs::default(), &config, reg, all.to_vec(), strict);
+        let go = |reg: &[&dyn Stage], strict| {
+            run_requested(&s, &StageInputs::default(), &config, reg, all.to_vec(), strict, None)
+        };
         let run = go(&reg, false).unwrap();
         assert_eq!(run.stages, ["kinematics"]);
         assert_eq!(

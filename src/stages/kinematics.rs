@@ -307,13 +307,13 @@ fn candidate_models(
     names: &[String],
 ) -> Result<Result<Vec<MarkerModel>, String>, StageError> {
     let wanted = config.kinematics.marker_model.as_str();
-    let models = marker_model::builtin_models().map_err(|e| failed(format!("shipped marker models: {e}")))?;
+    let models = marker_model::builtin_models_ref().map_err(|e| failed(format!("shipped marker models: {e}")))?;
     if wanted == "auto" {
-        let ranked: Vec<MarkerModel> = marker_model::ranked_models(&models, names).into_iter().cloned().collect();
+        let ranked: Vec<MarkerModel> = marker_model::ranked_models(models, names).into_iter().cloned().collect();
         if ranked.is_empty() {
             return Ok(Err(format!(
                 "the markers fit none of the shipped marker models (set kinematics.marker_model); closest: {}",
-                marker_model::explain_no_fit(&models, names)
+                marker_model::explain_no_fit(models, names)
             )));
         }
         return Ok(Ok(ranked));

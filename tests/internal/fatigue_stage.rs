@@ -143,7 +143,7 @@ fn repetitions_accumulate_fatigue() {
     }
     assert!((t.final_state.fatigued - whole.final_state.fatigued).abs() < 1e-14);
     // Log times: strictly increasing, repetition k from k × 12 s.
-    let ch = FatigueChannel { set };
+    let ch = FatigueChannel::new(set);
     assert!((1..ch.len()).all(|i| ch.time(i).0 > ch.time(i - 1).0));
     assert!((ch.time(400).0 - 24.0).abs() < 1e-12 && (ch.time(599).0 - (24.0 + 199.0 / 20.0)).abs() < 1e-12);
 }
@@ -237,7 +237,7 @@ fn fatigue_channel_passes_both_checkers() {
     );
     let (states, _) = run(&config, &d);
     let set: &FatigueSet = &states.sets[0];
-    let ch = FatigueChannel { set };
+    let ch = FatigueChannel::new(set);
     assert_eq!(ch.topic(), "/fatigue/static_optimisation");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fatigue.mcap");

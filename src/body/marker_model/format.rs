@@ -198,9 +198,21 @@ pub fn parse(text: &str, source_name: &str) -> Result<MarkerModel, ModelError> {
     Ok(model)
 }
 
-/// All shipped models, parsed.
+/// The shipped models, parsed once per process: the text is compiled in, so every parse gives
+/// the same models (the TOML parse cost ~36 M instructions, and `process` asked for it two to
+/// three times per run).
+static BUILTIN: std::sync::LazyLock<Result<Vec<MarkerModel>, ModelError>> =
+    std::sync::LazyLock::new(|| BUILTIN_MODELS.iter().map(|(file, text)| parse(text, file)).collect());
+
+/// All shipped models, parsed (an owned copy, for the tests).
+#[cfg(test)]
 pub fn builtin_models() -> Result<Vec<MarkerModel>, ModelError> {
-    BUILTIN_MODELS.iter().map(|(file, text)| parse(text, file)).collect()
+    builtin_models_ref().map(<[MarkerModel]>::to_vec)
+}
+
+/// All shipped models, parsed, without a copy ([`builtin_models`]).
+pub fn builtin_models_ref() -> Result<&'static [MarkerModel], ModelError> {
+    BUILTIN.as_ref().map(Vec::as_slice).map_err(Clone::clone)
 }
 
 /// A shipped model by name.

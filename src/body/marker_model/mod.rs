@@ -101,7 +101,9 @@ pub mod pick;
 pub use evaluate::{BodyKinematics, SegmentFrames, calibrate, compute};
 #[cfg(test)]
 pub use format::builtin;
-pub use format::{MarkerModel, builtin_models, parse};
+#[cfg(test)]
+pub use format::builtin_models;
+pub use format::{MarkerModel, builtin_models_ref, parse};
 #[cfg(test)]
 pub use measurements::Measurement;
 #[cfg(test)]
