@@ -60,6 +60,7 @@ mod marker_model_real;
 mod mcap_roundtrip;
 mod muscle_geometry;
 mod muscles;
+mod plate_partial;
 mod raw_copy;
 mod report_grf;
 mod sagittal_2d;
