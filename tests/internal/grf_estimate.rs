@@ -147,14 +147,7 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         // withheld), and the plates as before that (`measured`: their readings put back).
         let checked = measured_feet_checked(session, segments, &config).unwrap();
         let trusted = checked.wrenches.clone();
-        let mut measured = trusted.clone();
-        for k in 0..2 {
-            for (m, p) in measured[k].iter_mut().zip(&checked.partial_load[k]) {
-                if p.is_some() {
-                    *m = *p;
-                }
-            }
-        }
+        let measured = biomcap::validate::grf::with_partial_loads(&checked);
         for split in SPLITS {
             config.grf_estimate.split = biomcap::gait::split::SplitMethod::from_name(split).unwrap();
             let probe = estimate_grf(session, segments, &events, &config, 70.0).unwrap();
