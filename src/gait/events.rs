@@ -3,7 +3,9 @@
 //!
 //! Directions come from the pelvis's horizontal travel (any horizontal axis, either way), falling
 //! back to the session's walking axis, then to the way the feet point; Zeni's method projects on
-//! the direction of travel over about one stride around each frame, so curved walks are followed.
+//! the direction of travel over about one stride around each frame, so curved walks are followed;
+//! a walk whose stride directions stray more than [`CURVED_WALK_DEG`] from the trial's is curved,
+//! and the ground reaction's axes follow each stride there ([`stride_directions`]).
 //! With less than 0.5 m of pelvis travel (treadmill) the foot speed is taken relative to the belt.
 //! Two kinematic methods:
 //! - `zeni` (Zeni et al. 2008): touch-down at the maximum of the ankle's forward position relative
@@ -47,6 +49,25 @@ impl Directions {
     pub fn forward_axis_name(&self) -> String {
         let k = self.forward.iamax();
         format!("{}{}", if self.forward[k] >= 0.0 { "+" } else { "−" }, ["X", "Y", "Z"].get(k).unwrap_or(&"?"))
+    }
+
+    /// The same walking frame turned to the horizontal direction `forward` (same vertical);
+    /// `self` when `forward` has no horizontal part.
+    pub fn turned_to(&self, forward: &Vec3) -> Self {
+        let h = forward - self.up * forward.dot(&self.up);
+        let n = h.norm();
+        if !n.is_finite() || n < 1e-9 {
+            return *self;
+        }
+        let forward = h / n;
+        Self { forward, lateral: self.up.cross(&forward), up: self.up }
+    }
+
+    /// The walking frame at frame `f` of a walk whose progression per frame is `forward`
+    /// ([`stride_directions`]; empty for a straight walk): `self` turned to `forward[f]`, or `self`
+    /// where there is none.
+    pub fn at(&self, forward: &[Vec3], f: usize) -> Self {
+        forward.get(f).map_or(*self, |v| self.turned_to(v))
     }
 
     /// From the travel of `track` (first to last valid sample) when it reaches
@@ -116,6 +137,55 @@ pub fn local_forward(pelvis: &[Vec3], valid: &[bool], time: &TimeBase, fallback:
             if h.norm() >= 0.1 { h / h.norm() } else { fallback.forward }
         })
         .collect()
+}
+
+/// Largest angle (degrees) between the progression over a stride ([`local_forward`]) and the
+/// trial's direction for which a walk counts as straight. On the straight walks of shared/data the
+/// pelvis's heading over ±0.5 s strays at most 10.4° from the trial's (biomechZoo HC030A05; the
+/// others 0.5–5.1°), on the four biomechZoo Turn trials (90° turns) 44–59°; the threshold lies
+/// between the two groups, not fitted to either.
+pub const CURVED_WALK_DEG: f64 = 20.0;
+
+/// The progression direction per frame for the walking frame of a curved walk (the
+/// anteroposterior and mediolateral axes of the ground reaction and its split, and of their
+/// validation): [`local_forward`] when it strays more than [`CURVED_WALK_DEG`] from the trial's
+/// direction at some frame; `None` for a straight walk or walking in place, whose one direction
+/// (the trial's travel) is kept, free of the pelvis's sway from stride to stride.
+pub fn stride_directions(pelvis: &[Vec3], valid: &[bool], time: &TimeBase, trial: &Directions) -> Option<Vec<Vec3>> {
+    if walks_in_place(pelvis, valid, &trial.up) {
+        return None;
+    }
+    let forward = local_forward(pelvis, valid, time, trial);
+    (largest_turn_deg(&forward, trial) > CURVED_WALK_DEG).then_some(forward)
+}
+
+/// [`stride_directions`] of the pelvis centre track of `segments` ([`pelvis_track`]) on `time`;
+/// empty for a straight walk, walking in place, or without a pelvis over `time`'s frames.
+pub fn stride_directions_of(segments: &[SegmentFrames], time: &TimeBase, trial: &Directions) -> Vec<Vec3> {
+    pelvis_track(segments)
+        .filter(|(p, _)| p.len() == time.len)
+        .and_then(|(p, valid)| stride_directions(&p, &valid, time, trial))
+        .unwrap_or_default()
+}
+
+/// For a curved walk (`forward` from [`stride_directions_of`] not empty), a note of how far the
+/// progression turns from the first frame to the last (degrees, counter-clockwise about the
+/// vertical positive) and that the axes follow each stride.
+pub fn curved_walk_note(forward: &[Vec3], trial: &Directions) -> Option<String> {
+    let (first, last) = (trial.turned_to(forward.first()?), trial.turned_to(forward.last()?));
+    let turn = first.forward.cross(&last.forward).dot(&trial.up).atan2(first.forward.dot(&last.forward));
+    Some(format!(
+        "curved walk: the progression turns {:+.0}° (counter-clockwise +) from {} to {}; the ground reaction's \
+         anteroposterior and mediolateral axes follow each stride",
+        turn.to_degrees(),
+        first.forward_axis_name(),
+        last.forward_axis_name()
+    ))
+}
+
+/// The largest angle (degrees) between `forward` and the trial's direction; 0 when empty.
+pub fn largest_turn_deg(forward: &[Vec3], trial: &Directions) -> f64 {
+    forward.iter().map(|v| v.dot(&trial.forward).clamp(-1.0, 1.0).acos().to_degrees()).fold(0.0, f64::max)
 }
 
 /// Which contact event.

@@ -649,10 +649,17 @@ pub fn load_derived(bytes: &[u8]) -> Result<Derived, McapIoError> {
             let time = plates[0].time;
             let feet = [0, 1].map(|k| (0..time.len).map(|f| plate_wrench(&plates[k], f)).collect());
             let at_cop = [0, 1].map(|k| plates[k].cop_valid.clone());
+            // As the stage: on a curved walk the axes follow each stride of the pelvis's travel.
+            let forward = d
+                .segments
+                .as_deref()
+                .map(|s| crate::gait::events::stride_directions_of(s, &time, &e.directions))
+                .unwrap_or_default();
             d.estimated_grf = Some(EstimatedGrf {
                 time,
                 split,
                 directions: e.directions,
+                forward,
                 feet,
                 at_cop,
                 phase: crate::gait::split::phases(&e.contact),

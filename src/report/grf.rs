@@ -79,13 +79,13 @@ pub fn compare(
     };
     let measured = measured_feet(session, segments, &config).map_err(unavailable)?;
     let time = est.time;
-    let d = est.directions;
-    let project = |w: &Option<Wrench>| w.map_or([f64::NAN; 3], |w| d.components(&w.force));
+    // Each frame in its own walking frame (turned per stride on a curved walk), as `validate`.
+    let project = |f: usize, w: &Option<Wrench>| w.map_or([f64::NAN; 3], |w| est.directions_at(f).components(&w.force));
     Ok(GrfComparison {
         validation,
         time_s: (0..time.len).map(|f| time.time(f).0).collect(),
-        estimated: [0, 1].map(|k| est.feet[k].iter().map(project).collect()),
-        measured: [0, 1].map(|k| measured[k].iter().map(project).collect()),
+        estimated: [0, 1].map(|k| est.feet[k].iter().enumerate().map(|(f, w)| project(f, w)).collect()),
+        measured: [0, 1].map(|k| measured[k].iter().enumerate().map(|(f, w)| project(f, w)).collect()),
     })
 }
 

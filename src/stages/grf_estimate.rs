@@ -28,13 +28,22 @@
 //! plate-based ones much closer at the hip and ankle (see those tests for the figures).
 //!
 //! The whole-body centre of mass for 2.20–2.21 is the mass-weighted mean of the segments'.
+//!
+//! Anteroposterior and mediolateral are the trial's walking direction and its left; on a curved
+//! walk (a turn: [`crate::gait::events::stride_directions`]) they follow the progression of each
+//! stride, frame by frame (`EstimatedGrf::forward`), so the split's and the pivot line's lateral
+//! force is the walker's own after the turn; a straight walk keeps the one direction (its
+//! estimate is bit-identical to the one-direction estimate, `tests/internal/grf_turns.rs`).
 
 use crate::body::marker_model::SegmentFrames;
 use crate::dynamics::body_model::{BodyModel, body_model, segment_by_id};
 use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, top_down};
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::end_contact::{EndRule, fill_ends};
-use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
+use crate::gait::estimate::as_plate;
+use crate::gait::events::{
+    Directions, EventMethod, GaitEvents, curved_walk_note, detect_events, side_index, stride_directions_of,
+};
 use crate::gait::foot_cop::{foot_contact_cop, low_percentile, through_pivot};
 use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
@@ -42,7 +51,7 @@ use crate::gait::split::{
 };
 use crate::pipeline::config::{CopModel, EndContact, EventDetection, SingleSupportLateral};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
-use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
+use crate::session::{Session, Vec3, nan3};
 
 pub use crate::gait::estimate::EstimatedGrf;
 
@@ -51,37 +60,6 @@ pub use crate::gait::estimate::EstimatedGrf;
 fn configured_body_model(mass: f64, segments: &[SegmentFrames], config: &Config) -> Result<BodyModel, StageError> {
     body_model(mass, segments, config.kinetics.segment_table.table(), &config.kinetics.segment_mass_kg, true)
         .map_err(|e| failed(NAME, e))
-}
-
-/// `feet` as a force plate: moment about the lab origin, CoP and free moment where `at_cop`.
-fn as_plate(name: &str, time: TimeBase, feet: &[Option<Wrench>], at_cop: &[bool]) -> ForcePlate {
-    let n = time.len;
-    let mut p = ForcePlate {
-        name: name.into(),
-        plate_type: 0,
-        corners: None,
-        time,
-        force: vec![nan3(); n],
-        moment: vec![nan3(); n],
-        cop: vec![nan3(); n],
-        free_moment: vec![nan3(); n],
-        valid: vec![false; n],
-        cop_valid: vec![false; n],
-    };
-    for f in 0..n {
-        let Some(w) = feet.get(f).copied().flatten() else {
-            continue;
-        };
-        p.force[f] = w.force;
-        p.moment[f] = w.about(Vec3::zeros()).moment;
-        p.valid[f] = true;
-        if at_cop.get(f).copied().unwrap_or(false) {
-            p.cop[f] = w.point;
-            p.free_moment[f] = w.moment;
-            p.cop_valid[f] = true;
-        }
-    }
-    p
 }
 
 pub struct GaitEventsStage;
@@ -153,6 +131,22 @@ pub fn estimate_grf_counted(
     config: &Config,
     mass: f64,
 ) -> Result<(EstimatedGrf, usize), StageError> {
+    // On a curved walk the anteroposterior and mediolateral axes follow each stride.
+    let forward = stride_directions_of(segments, &events.time, &events.directions);
+    estimate_along(session, segments, events, config, mass, forward)
+}
+
+/// [`estimate_grf_counted`] with the progression direction per frame `forward`
+/// ([`stride_directions_of`]); empty: the trial's one direction everywhere, also on a curved
+/// walk (how the estimate was made before the axes followed each stride).
+pub fn estimate_along(
+    session: &Session,
+    segments: &[SegmentFrames],
+    events: &GaitEvents,
+    config: &Config,
+    mass: f64,
+    forward: Vec<Vec3>,
+) -> Result<(EstimatedGrf, usize), StageError> {
     let split = config.grf_estimate.split;
     let vertical = session.meta.lab.vertical;
     let model = configured_body_model(mass, segments, config)?;
@@ -193,7 +187,7 @@ pub fn estimate_grf_counted(
         rule => contact_with_ends(segments, events, config.grf_estimate.foot_speed_threshold_m_s, rule),
     };
     let phase = phases(&contact);
-    let dirs = events.directions;
+    let trial = events.directions;
     let down = |side: Side, f: usize, hip: &Wrench| -> Option<Wrench> {
         leg_down(motion, inertia, side, f, hip, vertical).ok().flatten().map(|l| l.ground)
     };
@@ -212,13 +206,14 @@ pub fn estimate_grf_counted(
         along_foot(side, f, 1.0)
     };
     let rules = TransitionRules::default();
-    let on_floor = |p: Vec3| p - dirs.up * (p.dot(&dirs.up) - floor);
+    let on_floor = |p: Vec3| p - trial.up * (p.dot(&trial.up) - floor);
     let mut feet: [Vec<Option<Wrench>>; 2] = [vec![None; n], vec![None; n]];
     let mut fallbacks = 0usize;
     for f in 0..n {
         let Some(hips) = td.hips.get(f).copied().flatten() else {
             continue;
         };
+        let dirs = trial.at(&forward, f);
         let result: [Option<Wrench>; 2] = match phase[f] {
             Phase::Single(stance) => {
                 let other = other_side(stance);
@@ -336,12 +331,13 @@ pub fn estimate_grf_counted(
             let heel = |f: usize| along_foot(side, f, PIVOT_HEEL);
             let toe = |f: usize| along_foot(side, f, 1.0);
             let loaded: Vec<usize> = (0..n).filter(|f| at_cop[k][*f]).collect();
-            let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&dirs.up));
+            let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&trial.up));
             // Each point's lowest height over the foot's loaded frames: its lift is measured from
             // there, so marker placement and the floor's height do not matter.
             let low_heel = low_percentile(loaded.iter().map(|f| height(heel(*f))));
             let low_toe = low_percentile(loaded.iter().map(|f| height(toe(*f))));
             for &f in &loaded {
+                let dirs = trial.at(&forward, f);
                 let point = match (feet[k][f], heel(f), toe(f), low_heel, low_toe) {
                     (Some(w), Some(h), Some(t), Some(lh), Some(lt)) => {
                         foot_contact_cop(h, t, h.dot(&dirs.up) - lh, t.dot(&dirs.up) - lt, dirs.up, floor)
@@ -380,7 +376,10 @@ pub fn estimate_grf_counted(
     }
     let plates =
         [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
-    Ok((EstimatedGrf { time: events.time, split, directions: dirs, feet, at_cop, phase, com, plates }, fallbacks))
+    Ok((
+        EstimatedGrf { time: events.time, split, directions: trial, forward, feet, at_cop, phase, com, plates },
+        fallbacks,
+    ))
 }
 
 /// Each foot's contact of `events` with the frames at the record's ends filled by `rule`
@@ -469,9 +468,12 @@ impl Stage for GaitEventsStage {
         _inputs: &StageInputs,
         config: &Config,
     ) -> Result<StageOutput, StageError> {
-        let events = gait_events(session, segments_of(derived, EVENTS)?, config)?;
-        let notes =
+        let segments = segments_of(derived, EVENTS)?;
+        let events = gait_events(session, segments, config)?;
+        let mut notes =
             vec![format!("{} events, walking along {}", events.events.len(), events.directions.forward_axis_name())];
+        let forward = stride_directions_of(segments, &events.time, &events.directions);
+        notes.extend(curved_walk_note(&forward, &events.directions));
         Ok(StageOutput {
             derived: Derived { gait_events: Some(events), ..Derived::default() },
             warnings: Vec::new(),
@@ -529,6 +531,7 @@ impl Stage for GrfEstimate {
 mod tests {
     use super::*;
     use crate::gait::events::GaitEvents;
+    use crate::session::TimeBase;
     use crate::units::{Hz, Seconds};
     use nalgebra::Matrix3;
 

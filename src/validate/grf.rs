@@ -1,8 +1,10 @@
 //! Estimated against measured ground reactions (METHODS.md §3 "Validation", thesis Tables
 //! 2.1–2.6): per foot stance on a plate, per phase (D1: this foot leading in double support, S:
 //! single support on it, D2: this foot trailing) and over the whole stance, per axis
-//! (anteroposterior, mediolateral, vertical from the detected walking direction): Pearson r, RMS
-//! (N), RMS as % of the estimated signal's range over the stance, RMS as % body weight.
+//! (anteroposterior, mediolateral, vertical from the detected walking direction; on a curved walk
+//! from each stride's progression, [`EstimatedGrf::directions_at`], so that a turn's ML force is
+//! not scored on a diagonal axis that mixes in the AP force): Pearson r, RMS (N), RMS as % of the
+//! estimated signal's range over the stance, RMS as % body weight.
 
 use std::fmt::Write;
 
@@ -114,14 +116,13 @@ pub fn validate(
     threshold_n: f64,
     min_stance_s: f64,
 ) -> GrfValidation {
-    let d = estimated.directions;
     let bw = body_mass_kg * G;
     let n = estimated.time.len;
     let mut stances = Vec::new();
     for (k, side) in [(0, Side::Left), (1, Side::Right)] {
         let up = |f: usize| -> Option<[f64; 3]> {
             let w = measured[k].get(f).copied().flatten()?;
-            let c = d.components(&w.force);
+            let c = estimated.directions_at(f).components(&w.force);
             (c[2] >= threshold_n).then_some(c)
         };
         let mut f = 0;
@@ -145,7 +146,7 @@ pub fn validate(
                 let (Some(m), Some(e)) = (up(i), estimated.feet[k].get(i).copied().flatten()) else {
                     continue;
                 };
-                let e = d.components(&e.force);
+                let e = estimated.directions_at(i).components(&e.force);
                 let phase = match estimated.phase.get(i) {
                     Some(Phase::Double { leading, .. }) if *leading == side => Some(StancePhase::D1),
                     Some(Phase::Double { .. }) => Some(StancePhase::D2),
@@ -197,12 +198,29 @@ pub fn validate(
     }
     stances.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
     GrfValidation {
-        walking: d.forward_axis_name(),
+        walking: walking_label(estimated),
         body_weight_n: bw,
         split: estimated.split.as_str().into(),
         plate_cutoff_hz: None,
         stances,
         plate_faults: Vec::new(),
+    }
+}
+
+/// The walking direction for the table's title: the trial's lab axis (`+Y`); on a curved walk
+/// the axes it starts and ends along, the anteroposterior and mediolateral axes following each
+/// stride.
+fn walking_label(estimated: &EstimatedGrf) -> String {
+    match (estimated.forward.first(), estimated.forward.last()) {
+        (Some(first), Some(last)) => {
+            let d = estimated.directions;
+            format!(
+                "{} turning to {} (axes per stride)",
+                d.turned_to(first).forward_axis_name(),
+                d.turned_to(last).forward_axis_name()
+            )
+        }
+        _ => estimated.directions.forward_axis_name(),
     }
 }
 

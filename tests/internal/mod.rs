@@ -44,6 +44,7 @@ mod gait_cycles;
 mod gait_events;
 mod grf_com_ml;
 mod grf_estimate;
+mod grf_turns;
 mod import_dynamometer;
 mod import_malformed;
 mod import_nexus_csv;
