@@ -39,7 +39,8 @@ impl EstimatedGrf {
     }
 }
 
-/// `feet` as a force plate (for [`EstimatedGrf::plates`]): moment about the lab origin, CoP and free moment where `at_cop`.
+/// `feet` as a force plate (for [`EstimatedGrf::plates`]): moment about the lab origin, CoP and
+/// free moment where `at_cop`.
 pub fn as_plate(name: &str, time: TimeBase, feet: &[Option<Wrench>], at_cop: &[bool]) -> ForcePlate {
     let n = time.len;
     let mut p = ForcePlate {

@@ -141,9 +141,10 @@ pub fn local_forward(pelvis: &[Vec3], valid: &[bool], time: &TimeBase, fallback:
 
 /// Largest angle (degrees) between the progression over a stride ([`local_forward`]) and the
 /// trial's direction for which a walk counts as straight. On the straight walks of shared/data the
-/// pelvis's heading over ±0.5 s strays at most 10.4° from the trial's (biomechZoo HC030A05; the
-/// others 0.5–5.1°), on the four biomechZoo Turn trials (90° turns) 44–59°; the threshold lies
-/// between the two groups, not fitted to either.
+/// pelvis's heading over ±0.5 s strays at most 9.7° from the trial's (biomechZoo HC030A05; the
+/// other 10 overground walks and Rajagopal 1.0–5.3°), on the four biomechZoo Turn trials (90°
+/// turns) 44.0–59.0° (`tests/internal/grf_turns.rs` prints them); the threshold lies between the
+/// two groups, not fitted to either.
 pub const CURVED_WALK_DEG: f64 = 20.0;
 
 /// The progression direction per frame for the walking frame of a curved walk (the
