@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 pub use crate::gait::split::SplitMethod;
 pub use crate::muscle::{LimbModel, SharingModel};
 pub use choices::{
-    CopModel, CurveSet, CutoffMethod, CycleEvents, EndContact, EventDetection, SegmentTableChoice,
-    SingleSupportLateral, StageName, UnknownStage,
+    CopModel, CurveSet, CutoffMethod, CycleEvents, EndContact, EventDetection, FootPoints, RollOver,
+    SegmentTableChoice, SingleSupportLateral, StageName, UnknownStage,
 };
 
 mod choices;
@@ -200,6 +200,10 @@ pub struct GrfEstimateConfig {
     pub contact_at_ends: EndContact,
     /// The stance foot's mediolateral force in single support ([`SingleSupportLateral`]).
     pub single_support_lateral: SingleSupportLateral,
+    /// The heel and toe points of the foot-contact CoP ([`FootPoints`]).
+    pub foot_points: FootPoints,
+    /// The foot-contact CoP's place between them ([`RollOver`]).
+    pub roll_over: RollOver,
     /// Zero-lag Butterworth cut-off (Hz) of the markers the estimate's body motion is built from
     /// (and the gait events' foot and pelvis tracks), whatever `kinematics.cutoff_method` and
     /// `cutoff_hz` are: the estimate differentiates every segment's centre of mass and rotation
@@ -221,6 +225,8 @@ impl Default for GrfEstimateConfig {
             cop: CopModel::FootContactPivot,
             contact_at_ends: EndContact::Unknown,
             single_support_lateral: SingleSupportLateral::Mean,
+            foot_points: FootPoints::Fixed,
+            roll_over: RollOver::Lifts,
             marker_cutoff_hz: 6.0,
         }
     }
@@ -491,6 +497,8 @@ plate_cutoff_hz = 0.0          # validate grf: score against the raw plates (0) 
 cop = "foot_contact_pivot"     # where each foot's estimate acts: foot_contact_pivot (between heel and toe by their lift off the floor, force line through the pivot above the CoM), foot_contact (same point, the split's force) or dynamics (where the estimated wrench's horizontal moment vanishes)
 contact_at_ends = "unknown"    # a foot's contact before its first and after its last event: unknown (no estimate there), foot_speed (below foot_speed_threshold_m_s: down) nearest_event (the nearest event's state, flipped where the foot's speed crosses the threshold after agreeing with it) or stride_timing (the nearest event's state, then the other phase, each lasting the foot's median stance or swing)
 single_support_lateral = "mean" # foot_contact_pivot, single support: the stance foot's mediolateral force from the force line through the pivot (pivot), the top-down dynamics (dynamics) or their mean (mean)
+foot_points = "fixed"          # foot_contact*: the CoP's heel and toe points, fixed (0.2 of the ankle-to-toe length behind the ankle, and the toe point) or rockers (where the foot turns about the floor early and late in its contacts, from its own motion)
+roll_over = "lifts"            # foot_contact*: the CoP between those points by their lifts (lifts) or by the three rockers of stance (three_rockers: moving on linearly from foot flat to heel off)
 marker_cutoff_hz = 6.0         # fixed low-pass (Hz) of the markers the estimate and the gait events are built from, whatever kinematics.cutoff_method is (the estimate takes second derivatives)
 
 [gait_cycles]

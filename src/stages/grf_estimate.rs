@@ -21,6 +21,8 @@
 //! mass, the vertical force kept (in double support the lateral force stays the split's; in
 //! single support `grf_estimate.single_support_lateral` takes the pivot line's, the dynamics'
 //! m·a_ML less the swing leg's, or by default their mean);
+//! the heel and toe points and the CoP's place between them are [`crate::stages::grf_cop`]'s
+//! (`grf_estimate.foot_points`, `grf_estimate.roll_over`);
 //! `foot_contact` moves it only; `dynamics` keeps the point where the wrench's horizontal
 //! moment vanishes. Measured on the 7 walks of issue 16 (`tests/internal/kinetics_grf_source.rs`,
 //! `tests/internal/grf_estimate.rs`): the CoP's AP error against the plates' drops from 35–154 mm
@@ -35,14 +37,14 @@ use crate::dynamics::chain::{ExternalLoad, ExternalLoads, bottom_up, leg_down, t
 use crate::dynamics::{JointId, SegmentId, Side, Wrench};
 use crate::gait::end_contact::{EndRule, fill_ends};
 use crate::gait::events::{Directions, EventMethod, GaitEvents, detect_events, side_index};
-use crate::gait::foot_cop::{foot_contact_cop, low_percentile, through_pivot};
 use crate::gait::split::{
     Phase, SplitMethod, TransitionRules, com_leading_share, lever_share, phases, pivot_trailing_force, remainder,
     ren_trailing, split_double,
 };
-use crate::pipeline::config::{CopModel, EndContact, EventDetection, SingleSupportLateral};
+use crate::pipeline::config::{CopModel, EndContact, EventDetection};
 use crate::pipeline::{Config, Derived, Product, Section, Stage, StageError, StageInputs, StageOutput};
 use crate::session::{ForcePlate, Session, TimeBase, Vec3, nan3};
+use crate::stages::grf_cop::CopPlacement;
 
 pub use crate::gait::estimate::EstimatedGrf;
 
@@ -92,9 +94,9 @@ pub struct GrfEstimate;
 /// ankle-to-toe length behind the ankle centre. Chosen on the 4 biomechZoo walks (pivot 0.1 or
 /// 0.2 m, weight 0.05 or 0.2, heel 0 or −0.2, toe 0.8 or 1), checked on the 3 OpenSim walks
 /// (`tests/internal/grf_estimate.rs`).
-const PIVOT_ABOVE_COM_M: f64 = 0.2;
+pub(crate) const PIVOT_ABOVE_COM_M: f64 = 0.2;
 const PIVOT_PRIOR_WEIGHT: f64 = 0.05;
-const PIVOT_HEEL: f64 = -0.2;
+const PIVOT_HEEL: f64 = crate::gait::foot_cop::FIXED_HEEL;
 
 const EVENTS: &str = "gait_events";
 const NAME: &str = "grf_estimate";
@@ -331,52 +333,11 @@ pub fn estimate_grf_counted(
         }
     }
     if config.grf_estimate.cop != CopModel::Dynamics {
-        let pivot = config.grf_estimate.cop == CopModel::FootContactPivot;
-        for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
-            let heel = |f: usize| along_foot(side, f, PIVOT_HEEL);
-            let toe = |f: usize| along_foot(side, f, 1.0);
-            let loaded: Vec<usize> = (0..n).filter(|f| at_cop[k][*f]).collect();
-            let height = |p: Option<Vec3>| p.map_or(f64::NAN, |p| p.dot(&dirs.up));
-            // Each point's lowest height over the foot's loaded frames: its lift is measured from
-            // there, so marker placement and the floor's height do not matter.
-            let low_heel = low_percentile(loaded.iter().map(|f| height(heel(*f))));
-            let low_toe = low_percentile(loaded.iter().map(|f| height(toe(*f))));
-            for &f in &loaded {
-                let point = match (feet[k][f], heel(f), toe(f), low_heel, low_toe) {
-                    (Some(w), Some(h), Some(t), Some(lh), Some(lt)) => {
-                        foot_contact_cop(h, t, h.dot(&dirs.up) - lh, t.dot(&dirs.up) - lt, dirs.up, floor)
-                            .map(|c| (w, c))
-                    }
-                    _ => None,
-                };
-                let force = point.and_then(|(w, c)| {
-                    if !pivot {
-                        return Some(w.force);
-                    }
-                    let double = matches!(phase[f], Phase::Double { .. });
-                    let p = com[f] + dirs.up * PIVOT_ABOVE_COM_M;
-                    let keep = match config.grf_estimate.single_support_lateral {
-                        SingleSupportLateral::Pivot => 0.0,
-                        SingleSupportLateral::Dynamics => 1.0,
-                        SingleSupportLateral::Mean => 0.5,
-                    };
-                    through_pivot(w.force, c, p, dirs.up, dirs.lateral, double).map(|mut g| {
-                        if !double {
-                            let l = dirs.lateral;
-                            g += l * (keep * (w.force.dot(&l) - g.dot(&l)));
-                        }
-                        g
-                    })
-                });
-                // Without the foot's points (or the centre of mass) the frame stays unknown rather
-                // than mixing two models.
-                feet[k][f] = point.zip(force).map(|((w, c), force)| {
-                    let m = w.about(c).moment;
-                    Wrench::new(force, dirs.up * m.dot(&dirs.up), c)
-                });
-                at_cop[k][f] = feet[k][f].is_some();
-            }
-        }
+        let foot = |side: Side| segment_by_id(segments, SegmentId::Foot(side));
+        let feet_segments = [foot(Side::Left), foot(Side::Right)];
+        let pivot = com.iter().map(|c| c + dirs.up * PIVOT_ABOVE_COM_M).collect::<Vec<_>>();
+        let place = CopPlacement { config: &config.grf_estimate, directions: &dirs, phase: &phase, pivot: &pivot };
+        place.apply(feet_segments, &contact, events.time.rate.0, &mut feet, &mut at_cop);
     }
     let plates =
         [as_plate("left", events.time, &feet[0], &at_cop[0]), as_plate("right", events.time, &feet[1], &at_cop[1])];
@@ -529,6 +490,7 @@ impl Stage for GrfEstimate {
 mod tests {
     use super::*;
     use crate::gait::events::GaitEvents;
+    use crate::pipeline::config::SingleSupportLateral;
     use crate::units::{Hz, Seconds};
     use nalgebra::Matrix3;
 

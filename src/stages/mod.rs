@@ -4,6 +4,7 @@ pub(crate) mod activation;
 pub(crate) mod emg;
 pub(crate) mod fatigue;
 pub(crate) mod gait_cycles;
+pub(crate) mod grf_cop;
 pub(crate) mod grf_estimate;
 pub(crate) mod kinematics;
 pub(crate) mod kinetics;

@@ -8,7 +8,8 @@
 //! were chosen) and the OpenSim trials (held out). Environment: GRF_EVENTS (event method),
 //! GRF_SPEED (foot speed threshold, m/s), GRF_PLATE_CUTOFF (Hz, 0 = raw plates), GRF_KIN_CUTOFF
 //! (the estimate's marker cut-off, Hz), GRF_SVG_DIR (write the SVG plots there), GRF_COP (`grf_estimate.cop`),
-//! GRF_ENDS (`grf_estimate.contact_at_ends`: unknown, foot_speed, nearest_event, stride_timing).
+//! GRF_ENDS (`grf_estimate.contact_at_ends`: unknown, foot_speed, nearest_event, stride_timing),
+//! GRF_POINTS (`grf_estimate.foot_points`), GRF_ROLL (`grf_estimate.roll_over`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -114,6 +115,12 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         }
         if let Ok(v) = std::env::var("GRF_COP") {
             config.grf_estimate.cop = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+        }
+        if let Ok(v) = std::env::var("GRF_POINTS") {
+            config.grf_estimate.foot_points = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+        }
+        if let Ok(v) = std::env::var("GRF_ROLL") {
+            config.grf_estimate.roll_over = serde_json::from_value(serde_json::Value::String(v)).unwrap();
         }
         if let Ok(v) = std::env::var("GRF_ENDS") {
             config.grf_estimate.contact_at_ends = serde_json::from_value(serde_json::Value::String(v)).unwrap();

@@ -42,7 +42,7 @@ fn segments_of(s: &Session) -> (Vec<SegmentFrames>, Vec<SegmentFrames>) {
 /// The walks, each with a body mass (the session's, else from its plates), the kinematics'
 /// segments and the estimate's.
 #[allow(clippy::type_complexity)]
-fn walks() -> Vec<(String, Session, Vec<SegmentFrames>, Vec<SegmentFrames>)> {
+pub(super) fn walks() -> Vec<(String, Session, Vec<SegmentFrames>, Vec<SegmentFrames>)> {
     let opts = ImportOptions::default();
     let mut out = Vec::new();
     for rel in [
@@ -83,7 +83,7 @@ fn walks() -> Vec<(String, Session, Vec<SegmentFrames>, Vec<SegmentFrames>)> {
 /// The default configuration with the estimate's CoP model and end contact from the environment
 /// (`GRF_COP` = dynamics | foot_contact, `GRF_ENDS` = unknown | foot_speed, `GRF_SPLIT`), to
 /// measure the options.
-fn env_config() -> Config {
+pub(super) fn env_config() -> Config {
     let mut c = Config::default();
     if let Ok(v) = std::env::var("GRF_COP") {
         c.grf_estimate.cop = serde_json::from_value(serde_json::Value::String(v)).unwrap();
@@ -91,12 +91,22 @@ fn env_config() -> Config {
     if let Ok(v) = std::env::var("GRF_ENDS") {
         c.grf_estimate.contact_at_ends = serde_json::from_value(serde_json::Value::String(v)).unwrap();
     }
+    if let Ok(v) = std::env::var("GRF_POINTS") {
+        c.grf_estimate.foot_points = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+    }
+    if let Ok(v) = std::env::var("GRF_ROLL") {
+        c.grf_estimate.roll_over = serde_json::from_value(serde_json::Value::String(v)).unwrap();
+    }
     if let Ok(v) = std::env::var("GRF_SPLIT") {
         c.grf_estimate.split = biomcap::gait::split::SplitMethod::from_name(&v).unwrap();
     }
     println!(
-        "grf_estimate: cop {:?}, contact_at_ends {:?}, split {:?}",
-        c.grf_estimate.cop, c.grf_estimate.contact_at_ends, c.grf_estimate.split
+        "grf_estimate: cop {:?}, contact_at_ends {:?}, split {:?}, foot_points {:?}, roll_over {:?}",
+        c.grf_estimate.cop,
+        c.grf_estimate.contact_at_ends,
+        c.grf_estimate.split,
+        c.grf_estimate.foot_points,
+        c.grf_estimate.roll_over
     );
     c
 }
@@ -106,7 +116,7 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Runs of frames where `on` holds, at least `min` long, not touching either end.
-fn stances(on: &[bool], min: usize) -> Vec<std::ops::Range<usize>> {
+pub(super) fn stances(on: &[bool], min: usize) -> Vec<std::ops::Range<usize>> {
     let mut out = Vec::new();
     let mut f = 0;
     while f < on.len() {
@@ -274,7 +284,11 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
     // double support only 0.780 / 0.920 (hip 0.971 / 0.968), over single support only 0.884 /
     // 0.887. The knee's single-support r is 0.96–0.99 on 7 of 11 stances (0.18–0.62 on HC002D06
     // right, HC036A10 left, walking2), its stance r 0.32–0.96: the knee's error is the CoP's AP
-    // position and it is largest in double support.
+    // position and it is largest in double support. Per stance and with the plates' force at
+    // the estimated CoP: `tests/internal/kinetics_cop.rs`. Options (GRF_POINTS, GRF_ROLL):
+    // `foot_points = "rockers"` hip 0.902 / 0.888, knee 0.814 / 0.863, ankle 0.936 / 0.970 (the
+    // estimate's AP r 0.951 -> 0.936); `roll_over = "three_rockers"` hip 0.865 / 0.848, knee
+    // 0.672 / 0.859, ankle 0.965 / 0.965 (AP 0.968); both: as rockers, ankle_l 0.944.
     assert!(worst_coverage >= FLOOR_COVERAGE, "coverage {worst_coverage}");
     for (j, m) in &medians {
         assert!(*m >= FLOOR_R, "{j}: median r {m}");

@@ -48,6 +48,7 @@ mod import_dynamometer;
 mod import_malformed;
 mod import_nexus_csv;
 mod import_opensim;
+mod kinetics_cop;
 mod kinetics_grf_source;
 mod kinetics_opensim;
 mod kinetics_options;

@@ -89,6 +89,31 @@ pub enum CopModel {
     FootContactPivot,
 }
 
+/// `grf_estimate.foot_points`: the heel and toe points the foot-contact CoP lies between
+/// ([`crate::stages::grf_cop`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FootPoints {
+    /// On the ankle-to-toe axis: 0.2 of its length behind the ankle centre, and the toe point.
+    #[default]
+    Fixed,
+    /// The foot's own heel and forefoot rockers: where it rotates about the floor early and late in
+    /// its contacts ([`crate::gait::foot_cop::rocker_points`]), whatever the lab's toe marker.
+    Rockers,
+}
+
+/// `grf_estimate.roll_over`: the foot-contact CoP's place between the heel and toe points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RollOver {
+    /// By the two points' lifts ([`crate::gait::foot_cop::roll_over_fraction`]).
+    #[default]
+    Lifts,
+    /// The lifts at heel and forefoot rocker, moving on linearly from foot flat to heel off
+    /// ([`crate::gait::foot_cop::three_rocker_fractions`]).
+    ThreeRockers,
+}
+
 /// `grf_estimate.single_support_lateral`: the stance foot's mediolateral force in single support
 /// with `cop = "foot_contact_pivot"`. The two estimates err differently: `pivot` through the CoP's
 /// lateral place on the heel-to-toe line (which misses the CoP's medial shift to the forefoot
