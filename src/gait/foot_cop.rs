@@ -46,9 +46,9 @@ pub fn three_rocker_fractions(heel_lift_m: &[f64], toe_lift_m: &[f64], on_m: f64
         && a < b
         && let Some(s0) = s[a]
     {
-        for i in a..n {
+        for (i, si) in s.iter_mut().enumerate().skip(a) {
             let lin = if i <= b { s0 + (end - s0) * (i - a) as f64 / (b - a) as f64 } else { end };
-            s[i] = s[i].map(|x| x.max(lin));
+            *si = si.map(|x| x.max(lin));
         }
     }
     s
@@ -62,22 +62,6 @@ pub fn low_percentile(values: impl Iterator<Item = f64>) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     Some(v[(v.len() - 1) * 5 / 100])
-}
-
-/// The CoP on the floor (height `floor` along `up`) between `heel` and `toe` for the lifts of
-/// [`roll_over_fraction`].
-pub fn foot_contact_cop(
-    heel: Vec3,
-    toe: Vec3,
-    heel_lift_m: f64,
-    toe_lift_m: f64,
-    up: Vec3,
-    floor: f64,
-) -> Option<Vec3> {
-    let s = roll_over_fraction(heel_lift_m, toe_lift_m)?;
-    let p = heel + (toe - heel) * s;
-    let p = p - up * (p.dot(&up) - floor);
-    p.iter().all(|x| x.is_finite()).then_some(p)
 }
 
 /// The ground force with its line of action through `pivot` (the virtual pivot above the
@@ -109,6 +93,7 @@ pub fn through_pivot(force: Vec3, cop: Vec3, pivot: Vec3, up: Vec3, lateral: Vec
 /// |ω| ≥ [`ROCKER_MIN_RATE`], and the weighted median kept. So the roll-over's ends do not depend
 /// on where a lab puts its toe marker (PiG: the 2nd metatarsal head; OpenSim's: the toe tip) or
 /// how far behind the ankle the heel is. `None` for a rocker with fewer than 3 such frames.
+#[allow(clippy::too_many_arguments)]
 pub fn rocker_points(
     ankle: &[Vec3],
     distal: &[Vec3],
@@ -200,9 +185,6 @@ mod tests {
         assert!((roll_over_fraction(0.0, 0.0).unwrap() - 0.5).abs() < 1e-12);
         assert!((roll_over_fraction(0.06, 0.0).unwrap() - 0.875).abs() < 1e-12);
         assert_eq!(roll_over_fraction(f64::NAN, 0.0), None);
-        let up = Vec3::z();
-        let c = foot_contact_cop(Vec3::new(0.0, 0.0, 0.05), Vec3::new(0.2, 0.0, 0.03), 0.0, 0.0, up, 0.0).unwrap();
-        assert!((c - Vec3::new(0.1, 0.0, 0.0)).norm() < 1e-12);
         assert_eq!(low_percentile([3.0, f64::NAN, 1.0, 2.0].into_iter()), Some(1.0));
         assert_eq!(low_percentile(std::iter::empty()), None);
     }

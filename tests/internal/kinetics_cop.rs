@@ -18,6 +18,7 @@ use super::kinetics_grf_source::{env_config, stances, walks};
 
 use std::collections::BTreeMap;
 
+use biomcap::body::marker_model::SegmentFrames;
 use biomcap::dynamics::Wrench;
 use biomcap::dynamics::body_model::segment_by_id;
 use biomcap::dynamics::{SegmentId, Side};
@@ -29,8 +30,37 @@ use biomcap::validate::grf::{measured_feet_checked, pearson};
 
 const JOINTS: [&str; 3] = ["hip", "knee", "ankle"];
 
+/// (trial, session, the kinematics' segments, the estimate's segments).
+type Walk = (String, biomcap::session::Session, Vec<SegmentFrames>, Vec<SegmentFrames>);
+
 #[test]
 fn where_the_estimate_based_moments_err_per_stance() {
+    per_stance(walks());
+}
+
+/// Held out (not in issue 16's target set, nothing chosen on them): the Schreiber–Moissenet
+/// walks of shared/data, comfortable and fast, each with its static trial, processed as
+/// `process` does.
+#[test]
+fn held_out_schreiber_moissenet_walks_per_stance() {
+    use biomcap::pipeline::{Config, StageName, run};
+    let mut out: Vec<Walk> = Vec::new();
+    for (subject, trial) in [("2014001", "C4_05"), ("2014001", "C5_01"), ("2014004", "C4_02"), ("2014004", "C5_01")] {
+        let dir = format!("gait/schreiber-moissenet-2019/{subject}");
+        let rel = format!("{dir}/{subject}_{trial}.c3d");
+        let s = biomcap::import::import_path(&common::data(&rel), &biomcap::import::ImportOptions::default()).unwrap();
+        let mut config =
+            Config { stages: Some(vec![StageName::Kinematics, StageName::GaitEvents]), ..Config::default() };
+        config.kinematics.static_trial =
+            common::data(&format!("{dir}/{subject}_ST.c3d")).to_string_lossy().into_owned();
+        let d = run(&s, &config, &biomcap::stages::registry()).unwrap().derived;
+        let (segs, est) = (d.segments.clone().unwrap(), d.estimate_segments().unwrap().to_vec());
+        out.push((rel, s, segs, est));
+    }
+    per_stance(out);
+}
+
+fn per_stance(walks: Vec<Walk>) {
     type Put = fn(&Wrench, &Wrench) -> Wrench;
     let cases: [(&str, Put); 4] = [
         ("c as estimated", |e, _| *e),
@@ -40,7 +70,7 @@ fn where_the_estimate_based_moments_err_per_stance() {
     ];
     let mut pooled: BTreeMap<(&str, String), Vec<f64>> = BTreeMap::new();
     let mut heel_bias: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for (name, session, segments, est_segments) in walks() {
+    for (name, session, segments, est_segments) in walks {
         let config = env_config();
         let events = gait_events(&session, &est_segments, &config).unwrap();
         let mass = session.meta.subject.body_mass.unwrap();
