@@ -424,12 +424,18 @@ pub fn run_batch(
     let mut queue: Vec<(u64, &SessionInput)> = sessions.iter().map(|s| (size(s), s)).collect();
     queue.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.relative.cmp(&b.1.relative)));
     let next = AtomicUsize::new(0);
+    // Each session's writer gets its share of the cores for compression (one thread per session
+    // once the jobs fill the cores): the jobs are the parallelism.
+    let jobs = opts.jobs.max(1);
+    let threads = (crate::mcap_io::writer::available_cores() / jobs).clamp(1, 4);
     let worker = || {
-        while let Some((_, s)) = queue.get(next.fetch_add(1, Ordering::Relaxed)) {
-            work(s);
-        }
+        crate::mcap_io::writer::with_compression_threads(threads, || {
+            while let Some((_, s)) = queue.get(next.fetch_add(1, Ordering::Relaxed)) {
+                work(s);
+            }
+        })
     };
-    match rayon::ThreadPoolBuilder::new().num_threads(opts.jobs.max(1)).build() {
+    match rayon::ThreadPoolBuilder::new().num_threads(jobs).build() {
         Ok(pool) => {
             pool.broadcast(|_| worker());
         }

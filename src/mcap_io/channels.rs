@@ -110,42 +110,8 @@ impl ChannelSource for ForcePlateChannel<'_> {
         self.plate.time.time(b * self.block)
     }
     fn encode(&self, b: usize, buf: &mut Vec<u8>) {
-        encode_plate_block(self.plate, b * self.block, self.block).encode(buf).ok();
-    }
-}
-
-/// The `ForcePlateFrame` holding samples `first .. first + count` of `plate`.
-pub fn encode_plate_block(plate: &ForcePlate, first: usize, count: usize) -> pb::ForcePlateFrame {
-    let end = (first + count).min(plate.time.len);
-    let range = first..end;
-    let col =
-        |v: &[Vec3], k: usize| -> Vec<f64> { range.clone().map(|i| v.get(i).map_or(f64::NAN, |x| x[k])).collect() };
-    let at = |v: &[Vec3]| v.get(first).map(v3);
-    let flag = |v: &[bool]| -> Vec<bool> { range.clone().map(|i| v.get(i).copied().unwrap_or(false)).collect() };
-    pb::ForcePlateFrame {
-        name: plate.name.clone(),
-        time_s: plate.time.time(first).0,
-        sample_rate: plate.time.rate.0,
-        force: at(&plate.force),
-        moment: at(&plate.moment),
-        cop: at(&plate.cop),
-        free_moment: at(&plate.free_moment),
-        valid: plate.valid.get(first).copied().unwrap_or(false),
-        cop_valid: plate.cop_valid.get(first).copied().unwrap_or(false),
-        force_x: col(&plate.force, 0),
-        force_y: col(&plate.force, 1),
-        force_z: col(&plate.force, 2),
-        moment_x: col(&plate.moment, 0),
-        moment_y: col(&plate.moment, 1),
-        moment_z: col(&plate.moment, 2),
-        cop_x: col(&plate.cop, 0),
-        cop_y: col(&plate.cop, 1),
-        cop_z: col(&plate.cop, 2),
-        free_moment_x: col(&plate.free_moment, 0),
-        free_moment_y: col(&plate.free_moment, 1),
-        free_moment_z: col(&plate.free_moment, 2),
-        sample_valid: flag(&plate.valid),
-        sample_cop_valid: flag(&plate.cop_valid),
+        // Straight to the wire: no per-block message with 20 `Vec`s.
+        super::wire::encode_plate_block(self.plate, b * self.block, self.block, buf);
     }
 }
 
@@ -178,19 +144,8 @@ impl ChannelSource for AnalogChannelSource<'_> {
         self.channel.time.time(b * self.block)
     }
     fn encode(&self, b: usize, buf: &mut Vec<u8>) {
-        let c = self.channel;
-        let first = b * self.block;
-        let end = (first + self.block).min(c.samples.len());
-        let samples = c.samples.get(first..end).unwrap_or(&[]).to_vec();
-        let msg = pb::AnalogBlock {
-            name: c.name.clone(),
-            unit: c.unit.clone(),
-            time_s: c.time.time(first).0,
-            sample_rate: c.time.rate.0,
-            value: samples.first().copied().unwrap_or(f64::NAN),
-            samples,
-        };
-        msg.encode(buf).ok();
+        // Straight to the wire: no copy of the block's samples, name and unit.
+        super::wire::encode_analog_block(self.channel, b * self.block, self.block, buf);
     }
 }
 

@@ -96,9 +96,32 @@ const CHUNK_SIZE: usize = 1024 * 1024;
 const ZSTD_LEVEL: i32 = 1;
 
 /// Compressing threads for one file (the writing thread and workers): the cores available, at
-/// least 1 and at most 4. The bytes do not depend on it (`chunk_compress`).
+/// least 1 and at most 4, unless [`with_compression_threads`] set another number for this
+/// thread. The bytes do not depend on it (`chunk_compress`).
 fn compression_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get().clamp(1, 4))
+    THREADS.with(std::cell::Cell::get).unwrap_or_else(|| available_cores().min(4))
+}
+
+/// The cores this process may run on (at least 1).
+pub(crate) fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+}
+
+thread_local! {
+    /// Compressing threads of the files written on this thread; `None`: [`compression_threads`]'s
+    /// default.
+    static THREADS: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with every file written on this thread compressed on `threads` threads (at least 1;
+/// the bytes do not change). `batch` gives each of its parallel sessions its share of the cores
+/// instead of each session's writer starting a worker per core: with `-j 2` on 2 cores, one
+/// compressing thread per session (the writing thread itself), no oversubscription.
+pub(crate) fn with_compression_threads<R>(threads: usize, f: impl FnOnce() -> R) -> R {
+    let before = THREADS.with(|t| t.replace(Some(threads.max(1))));
+    let r = f();
+    THREADS.with(|t| t.set(before));
+    r
 }
 
 /// Log time of a message: session start plus its time, in ns, clamped to the u64 range.
@@ -289,6 +312,13 @@ mod tests {
         for threads in [2, 3, 4] {
             assert!(write(threads) == one, "{threads} threads");
         }
+        // `batch`'s per-session share of the cores goes through `write_to` too.
+        for threads in [1, 3] {
+            let mut out = std::io::Cursor::new(Vec::new());
+            with_compression_threads(threads, || write_to(&mut out, &raw.sources(), &FileContents::default())).unwrap();
+            assert!(out.into_inner() == one, "with_compression_threads({threads})");
+        }
+        assert_eq!(THREADS.with(std::cell::Cell::get), None, "the setting ends with the closure");
         // And it reads back.
         let loaded = super::super::load_bytes(&one).unwrap();
         assert_eq!(loaded.session.analogs.len(), 16);
