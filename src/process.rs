@@ -318,24 +318,17 @@ pub(crate) fn estimate_missing_subject(
             let segments = kinematics.as_ref().and_then(|k| k.derived().segments.as_deref());
             let estimate = segments.map(|s| crate::validate::grf::body_mass_from_walk(session, s, config));
             match estimate {
-                Some(Ok(Some(w))) => {
-                    let m = w.kg;
+                Some(Ok(Some(m))) => {
                     session.meta.subject.body_mass = Some(m);
-                    let partial = if w.from_partial_contacts {
-                        " (no stance stands wholly on a plate: from contacts the feet stand partly off, a lower bound)"
-                    } else {
-                        ""
-                    };
                     warnings.push(format!(
                         "subject.body_mass_kg: none in the file or the configuration; {m:.1} kg estimated from \
-                         the plates: one complete stance impulse per foot (twice one foot's where the other has none on a \
-                         plate) over the stride time in this walk{partial}; set \
+                         the plates: one complete stance impulse per foot over the stride time in this walk; set \
                          subject.body_mass_kg to use a measured mass"
                     ));
                 }
                 Some(Ok(None)) => warnings.push(
                     "subject.body_mass_kg: none in the file or the configuration, and the plates hold no quiet \
-                     standing in a static trial nor a complete stance to estimate it; set \
+                     standing in a static trial nor a complete stance per foot to estimate it; set \
                      subject.body_mass_kg"
                         .into(),
                 ),

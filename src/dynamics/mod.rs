@@ -37,7 +37,6 @@
 
 pub mod body_model;
 pub mod chain;
-pub mod foot_outline;
 pub mod kinematics;
 pub mod newton_euler;
 pub mod plate_feet;

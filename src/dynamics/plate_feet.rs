@@ -18,20 +18,12 @@
 //!   - a contact longer than `kinetics.max_plate_contact_s`: more than one stance (e.g. two feet
 //!     one after the other), the whole contact doubtful, as above;
 //!   - one foot on two plates at once: that foot is unknown at those frames.
-//! - A contact whose foot stands only partly on the plate (its outline — heel, toe, forefoot
-//!   sides — beyond the plate's edge by more than `kinetics.plate_edge_tolerance_m` on some of
-//!   its frames, [`crate::dynamics::foot_outline`]) measures only part of that foot's load: the
-//!   whole contact's plate frames are withheld from that foot ([`PlateFeet::partial`], a
-//!   [`FaultKind::PartlyOffPlate`] span). Unlike the faults above the foot is known (it is on the
-//!   floor, partly on the plate), so inverse dynamics may use the kinematic estimate there
-//!   (`kinetics.grf_source = "plates_then_estimated"`); validation scores none of those frames.
 //!
 //! Plate wrenches are taken at the sample nearest each marker frame (not re-filtered).
 
 use std::fmt;
 
 use crate::body::marker_model::SegmentFrames;
-use crate::dynamics::foot_outline::{FootOutline, foot_outline, off_plate};
 use crate::dynamics::{Side, Wrench};
 use crate::session::{Axis, ForcePlate, Session, TimeBase, Vec3};
 use crate::signal::finite_median as median;
@@ -48,9 +40,6 @@ pub enum FaultKind {
     LongContact { duration_s: f64, limit_s: f64 },
     /// `foot` loads this plate and `other` at the same frames.
     OneFootTwoPlates { foot: Side, other: String },
-    /// `foot` stands partly off the plate: its outline point `point` is `outside_m` beyond the
-    /// plate's edge ([`crate::dynamics::foot_outline::off_plate`]).
-    PartlyOffPlate { foot: Side, point: String, outside_m: f64 },
 }
 
 /// A doubtful span of one plate's frames (module doc): those frames are invalid for inverse
@@ -77,14 +66,6 @@ impl fmt::Display for PlateFault {
             FaultKind::OneFootTwoPlates { foot, other } => {
                 write!(f, "the {} foot is on plates {} and {other} at once", foot.name(), self.plate)?
             }
-            FaultKind::PartlyOffPlate { foot, point, outside_m } => {
-                return write!(
-                    f,
-                    "the {} foot stands partly off the plate ({point} {:.0} mm beyond its edge), which measures only part of the foot's load; those plate frames are invalid for inverse dynamics and validation (with kinetics.grf_source = \"plates_then_estimated\" the foot's loads come from the GRF estimate there)",
-                    foot.name(),
-                    1000.0 * outside_m
-                );
-            }
         }
         f.write_str("; those frames are invalid for inverse dynamics and validation")
     }
@@ -99,13 +80,6 @@ pub struct PlateFeet {
     /// Frames where the foot's plate load is doubtful ([`PlateFault`]): unknown, and not to be
     /// replaced by an estimate either.
     pub doubtful: [Vec<bool>; 2],
-    /// Frames of contacts the foot stands only partly on ([`FaultKind::PartlyOffPlate`]): no
-    /// plate load (`wrenches` is `None`), but the foot is on the floor, so an estimate may
-    /// stand in.
-    pub partial: [Vec<bool>; 2],
-    /// The plate's reading at the `partial` frames, withheld from `wrenches` (part of the foot's
-    /// load only): for diagnostics and comparisons, never a ground reaction of the foot.
-    pub partial_load: [Vec<Option<Wrench>>; 2],
     pub faults: Vec<PlateFault>,
     /// Every contact of every plate, in plate then time order, with the foot it went to.
     pub contacts: Vec<AssignedContact>,
@@ -125,9 +99,6 @@ pub struct AssignedContact {
     /// Whether any of its frames is doubtful for that foot ([`PlateFault`]: two feet, longer
     /// than a stance, the foot on two plates at once).
     pub doubtful: bool,
-    /// Whether its foot stands only partly on the plate ([`FaultKind::PartlyOffPlate`]; only
-    /// checked by [`assign_session_plates`], with the foot's outline).
-    pub partial: bool,
 }
 
 impl PlateFeet {
@@ -136,8 +107,6 @@ impl PlateFeet {
         Self {
             wrenches: [vec![None; frames], vec![None; frames]],
             doubtful: [vec![false; frames], vec![false; frames]],
-            partial: [vec![false; frames], vec![false; frames]],
-            partial_load: [vec![None; frames], vec![None; frames]],
             faults: Vec::new(),
             contacts: Vec::new(),
         }
@@ -151,9 +120,6 @@ pub struct AssignOptions {
     pub max_distance_m: f64,
     /// `max_plate_contact_s` (s).
     pub max_contact_s: f64,
-    /// `plate_edge_tolerance_m` (m): how far a foot's outline point may lie beyond a plate's
-    /// edge before the contact counts as partial ([`crate::dynamics::foot_outline`]).
-    pub edge_tolerance_m: f64,
     pub vertical: Axis,
 }
 
@@ -196,8 +162,7 @@ pub(crate) fn inside(corners: &[Vec3; 4], q: Vec3, up: Vec3) -> bool {
 }
 
 /// [`assign_plates`] on the session's plates low-passed at `cutoff_hz` first (0: as measured,
-/// [`crate::dynamics::plate_filter::low_pass_plates`]), then [`withhold_partial_contacts`] with
-/// each foot's outline from the session's markers ([`foot_outline`]).
+/// [`crate::dynamics::plate_filter::low_pass_plates`]).
 pub fn assign_session_plates(
     session: &Session,
     time: &TimeBase,
@@ -208,51 +173,7 @@ pub fn assign_session_plates(
 ) -> Result<PlateFeet, String> {
     let plates =
         crate::dynamics::plate_filter::low_pass_plates(&session.force_plates, cutoff_hz, session.meta.lab.vertical)?;
-    let mut out = assign_plates(&plates, time, feet, options, notes);
-    let outlines = [(0, Side::Left), (1, Side::Right)]
-        .map(|(k, side)| feet[k].map(|foot| foot_outline(session.markers(), foot, side)));
-    withhold_partial_contacts(&mut out, &plates, [outlines[0].as_ref(), outlines[1].as_ref()], time, options);
-    Ok(out)
-}
-
-/// Withholds from each foot the plate frames of every contact it stands only partly on (module
-/// doc; [`off_plate`] with `options.edge_tolerance_m`): those frames' loads move from
-/// `wrenches` to `partial_load`, are marked `partial`, and each such contact is a
-/// [`FaultKind::PartlyOffPlate`] span. Contacts of plates without an outline, of feet without
-/// one, and frames already doubtful are left as they are.
-pub fn withhold_partial_contacts(
-    out: &mut PlateFeet,
-    plates: &[ForcePlate],
-    outlines: [Option<&FootOutline>; 2],
-    time: &TimeBase,
-    options: AssignOptions,
-) {
-    let up = options.vertical.unit();
-    for c in &mut out.contacts {
-        let (Some(foot), Some(plate)) = (c.foot, plates.get(c.plate)) else { continue };
-        let k = usize::from(foot == Side::Right);
-        let (Some(corners), Some(outline)) = (plate.corners.as_ref(), outlines[k]) else { continue };
-        if c.frames.is_empty() || c.doubtful {
-            continue;
-        }
-        let Some(off) = off_plate(outline, corners, up, c.frames.clone(), options.edge_tolerance_m) else {
-            continue;
-        };
-        c.partial = true;
-        for f in c.frames.clone() {
-            if let Some(w) = out.wrenches[k][f].take() {
-                out.partial_load[k][f] = Some(w);
-                out.partial[k][f] = true;
-            }
-        }
-        out.faults.push(PlateFault {
-            plate: plate.name.clone(),
-            kind: FaultKind::PartlyOffPlate { foot, point: off.point, outside_m: off.outside_m },
-            start_s: time.time(c.frames.start).0,
-            end_s: time.time(c.frames.end - 1).0,
-        });
-    }
-    out.faults.sort_by(|a, b| a.start_s.total_cmp(&b.start_s).then_with(|| a.plate.cmp(&b.plate)));
+    Ok(assign_plates(&plates, time, feet, options, notes))
 }
 
 /// Per-frame ground reaction of each foot from the plates (module doc). `notes` gets one line
@@ -319,13 +240,7 @@ pub fn assign_plates(
                 .map(|f| sample_index(f).is_some_and(|k| plate.cop_valid.get(k).copied().unwrap_or(false)))
                 .collect();
             for frames in runs(&loaded) {
-                contacts_out.push(AssignedContact {
-                    plate: index,
-                    foot: Some(foot),
-                    frames,
-                    doubtful: false,
-                    partial: false,
-                });
+                contacts_out.push(AssignedContact { plate: index, foot: Some(foot), frames, doubtful: false });
             }
             notes.push(format!("per-foot ground reaction {} applied to the {} foot", plate.name, plate.name));
             per_plate.push(out);
@@ -360,23 +275,11 @@ pub fn assign_plates(
                     "plate {} contact {t0:.3}–{t1:.3} s: no foot within {max_distance} m, not used",
                     plate.name
                 ));
-                contacts_out.push(AssignedContact {
-                    plate: index,
-                    foot: None,
-                    frames: run.clone(),
-                    doubtful: false,
-                    partial: false,
-                });
+                contacts_out.push(AssignedContact { plate: index, foot: None, frames: run.clone(), doubtful: false });
                 continue;
             };
             let foot = if s == 0 { Side::Left } else { Side::Right };
-            contacts_out.push(AssignedContact {
-                plate: index,
-                foot: Some(foot),
-                frames: run.clone(),
-                doubtful: false,
-                partial: false,
-            });
+            contacts_out.push(AssignedContact { plate: index, foot: Some(foot), frames: run.clone(), doubtful: false });
             for i in run.clone() {
                 if let Some((cop, force, free)) = sample[i] {
                     out[s][i] = Some(Wrench::from_plate(cop, force, free));
@@ -510,7 +413,7 @@ mod tests {
     }
 
     fn options() -> AssignOptions {
-        AssignOptions { max_distance_m: 0.25, max_contact_s: 1.5, edge_tolerance_m: 0.02, vertical: Axis::PosZ }
+        AssignOptions { max_distance_m: 0.25, max_contact_s: 1.5, vertical: Axis::PosZ }
     }
 
     #[test]

@@ -230,7 +230,7 @@ mod tests {
     }
 
     fn contact(doubtful: bool) -> AssignedContact {
-        AssignedContact { plate: 0, foot: Some(Side::Left), frames: 31..100, doubtful, partial: false }
+        AssignedContact { plate: 0, foot: Some(Side::Left), frames: 31..100, doubtful }
     }
 
     fn ev(side: Side, kind: EventKind, time: f64) -> GaitEvent {

@@ -138,11 +138,6 @@ pub struct KineticsConfig {
     /// A plate contact (a run of frames with a valid CoP) longer than this is more than one
     /// stance (s): its frames are invalid for inverse dynamics and validation, with a warning.
     pub max_plate_contact_s: f64,
-    /// How far (m) a point of a foot's outline (heel, toe, forefoot sides) may lie beyond a
-    /// plate's edge, on its frames of a contact, with the foot still counted as wholly on the
-    /// plate (marker standoff and placement); beyond it the plate measures part of the foot's
-    /// load only and its frames are withheld ([`crate::dynamics::foot_outline`]).
-    pub plate_edge_tolerance_m: f64,
     /// Segment masses (kg) that replace the table's, by segment kind (both sides), e.g. from the
     /// model a comparison is made against; inertia is scaled with the mass.
     pub segment_mass_kg: BTreeMap<String, f64>,
@@ -156,7 +151,6 @@ impl Default for KineticsConfig {
             plate_foot_max_distance_m: 0.25,
             grf_source: GrfSource::default(),
             max_plate_contact_s: 1.5,
-            plate_edge_tolerance_m: 0.02,
             segment_mass_kg: BTreeMap::new(),
         }
     }
@@ -489,7 +483,6 @@ force_cutoff_hz = 0.0          # low-pass of the plate wrenches before inverse d
 plate_foot_max_distance_m = 0.25 # a plate contact is assigned to a foot whose centre is this close to the CoP (m)
 grf_source = "plates_then_estimated" # ground reactions: plates, estimated (stage grf_estimate), or plates_then_estimated (the estimate where a foot is off the plates)
 max_plate_contact_s = 1.5      # a plate contact longer than this is more than one stance: its frames are invalid, with a warning (s)
-plate_edge_tolerance_m = 0.02  # a foot whose heel, toe or forefoot side is further beyond a plate's edge stands partly off it: the contact's plate frames are invalid (the estimate stands in), with a warning (m)
 # [kinetics.segment_mass_kg]   # replace the table's segment masses (kg, each side), inertia scaled with them
 # thigh = 8.98                 # keys: foot, shank, thigh, lower_trunk, upper_trunk, upper_arm, forearm, hand, head
 

@@ -125,7 +125,6 @@ pub fn cycles_with(
         let options = AssignOptions {
             max_distance_m: config.kinetics.plate_foot_max_distance_m,
             max_contact_s: config.kinetics.max_plate_contact_s,
-            edge_tolerance_m: config.kinetics.plate_edge_tolerance_m,
             vertical: session.meta.lab.vertical,
         };
         let assigned =

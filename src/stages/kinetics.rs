@@ -9,11 +9,6 @@
 //!   a foot is on one and the estimate where it is on the floor off the plates (or the session
 //!   has none). Each leg joint's load says which it used ([`GroundSource`]); a foot with neither
 //!   is unknown at that frame, never zero, so its leg's loads are invalid there.
-//! - A contact the foot stands only partly on (heel or forefoot beyond the plate's edge) is no
-//!   measurement of the foot's load: with `plates` the foot is unknown there; with
-//!   `plates_then_estimated` the foot is on the floor like any foot off the plates, so the
-//!   estimate stands in and the joint loads say `estimated` (what a lab reads from a trial where
-//!   a foot missed the plate); a warning names the plate, the foot and the span either way.
 //! - A held object (`session.held_object`, e.g. a lifted box) is an external load on the holding
 //!   segments: −(m/n)(a − g) on each of the n, at its centre of mass ([`held_object_loads`]).
 //! - Untracked segments (e.g. arms in a lower-body set) make the loads that depend on them
@@ -57,7 +52,6 @@ fn assign_options(config: &Config, session: &Session) -> AssignOptions {
     AssignOptions {
         max_distance_m: config.kinetics.plate_foot_max_distance_m,
         max_contact_s: config.kinetics.max_plate_contact_s,
-        edge_tolerance_m: config.kinetics.plate_edge_tolerance_m,
         vertical: session.meta.lab.vertical,
     }
 }
@@ -137,9 +131,8 @@ fn foot_ground(
         }
         let count = |s: GroundSource| from[k].iter().filter(|x| **x == s).count();
         let doubtful = plates.doubtful[k].iter().filter(|d| **d).count();
-        let partial = plates.partial[k].iter().filter(|d| **d).count();
         notes.push(format!(
-            "{} foot ground reaction ({}): plates {} frames, estimate {} frames, doubtful plate frames {doubtful}, plate frames with the foot partly off the plate {partial}, unknown {} of {n}",
+            "{} foot ground reaction ({}): plates {} frames, estimate {} frames, doubtful plate frames {doubtful}, unknown {} of {n}",
             if k == 0 { "left" } else { "right" },
             source.as_str(),
             count(GroundSource::Plates),

@@ -51,8 +51,7 @@ pub struct FootStance {
     pub end_s: f64,
     pub rows: Vec<PhaseRow>,
     /// The stance touches frames where the plate-to-foot assignment is doubtful (two feet on a
-    /// plate, one foot on two plates, a contact longer than a stance) or where the foot stands
-    /// partly off its plate: its figures are suspect.
+    /// plate, one foot on two plates, a contact longer than a stance): its figures are suspect.
     #[serde(default)]
     pub doubtful: bool,
     /// Per frame of the stance: time (s), estimated and measured [AP, ML, V] (N).
@@ -278,9 +277,8 @@ pub fn measured_feet(
 }
 
 /// [`measured_feet`] with the doubtful frames and their spans ([`crate::dynamics::plate_feet`]):
-/// doubtful frames, and those of contacts the foot stands only partly on, are `None` in
-/// `wrenches`, so no figure comes from them; a stance next to them is flagged by
-/// [`flag_doubtful`].
+/// doubtful frames are `None` in `wrenches`, so no figure comes from them; a stance next to them
+/// is flagged by [`flag_doubtful`].
 pub fn measured_feet_checked(
     session: &crate::session::Session,
     segments: &[crate::body::marker_model::SegmentFrames],
@@ -295,15 +293,13 @@ pub fn measured_feet_checked(
     let options = AssignOptions {
         max_distance_m: config.kinetics.plate_foot_max_distance_m,
         max_contact_s: config.kinetics.max_plate_contact_s,
-        edge_tolerance_m: config.kinetics.plate_edge_tolerance_m,
         vertical: session.meta.lab.vertical,
     };
     assign_session_plates(session, &time, feet, options, config.grf_estimate.plate_cutoff_hz, &mut Vec::new())
 }
 
-/// Marks the stances of `v` that touch a doubtful frame of their foot, or a frame withheld
-/// because the foot stands partly off the plate (or the frame just before or after it: a stance
-/// cut short by one), and keeps the doubtful and partial spans in `v.plate_faults`.
+/// Marks the stances of `v` that touch a doubtful frame of their foot (or the frame just before
+/// or after it: a stance cut short by one) and keeps the doubtful spans in `v.plate_faults`.
 pub fn flag_doubtful(
     v: &mut GrfValidation,
     plates: &crate::dynamics::plate_feet::PlateFeet,
@@ -315,17 +311,15 @@ pub fn flag_doubtful(
         let k = usize::from(st.side == "right");
         st.doubtful = (0..time.len).any(|f| {
             let t = time.time(f).0;
-            (plates.doubtful[k][f] || plates.partial[k][f]) && t >= st.start_s - 1.5 * dt && t <= st.end_s + 1.5 * dt
+            plates.doubtful[k][f] && t >= st.start_s - 1.5 * dt && t <= st.end_s + 1.5 * dt
         });
     }
 }
 
 /// Body mass from the plates when the session has none: the vertical impulse of one complete
 /// stance of each foot over the stride time, `(J_left + J_right) / (g T)` (each foot's stance
-/// impulse is what it contributes per stride in steady walking). A foot with no complete stance
-/// on a plate (none, or only contacts withheld as doubtful or partial) is taken to contribute as
-/// much as the other (symmetric gait): `2 J / (g T)`. `None` without a complete stance of
-/// either foot.
+/// impulse is what it contributes per stride in steady walking). `None` without one complete
+/// stance per foot.
 pub fn body_mass_from_plates(
     measured: &[Vec<Option<Wrench>>; 2],
     estimated: &EstimatedGrf,
@@ -333,20 +327,16 @@ pub fn body_mass_from_plates(
 ) -> Option<f64> {
     let d = estimated.directions;
     let dt = 1.0 / estimated.time.rate.0;
-    let impulse = |foot: &Vec<Option<Wrench>>| -> Option<f64> {
+    let mut total = 0.0;
+    for foot in measured {
         let vz: Vec<f64> =
             foot.iter().map(|w| w.map(|w| d.components(&w.force)[2]).filter(|v| *v > 20.0).unwrap_or(0.0)).collect();
         // The first complete stance: a run of force not touching the trial's ends.
         let n = vz.len();
         let start = (1..n).find(|&f| vz[f] > 0.0 && vz[f - 1] == 0.0)?;
         let end = (start..n).find(|&f| vz[f] == 0.0)?;
-        Some(vz[start..end].iter().sum::<f64>() * dt)
-    };
-    let total = match (impulse(&measured[0]), impulse(&measured[1])) {
-        (Some(l), Some(r)) => l + r,
-        (Some(one), None) | (None, Some(one)) => 2.0 * one,
-        (None, None) => return None,
-    };
+        total += vz[start..end].iter().sum::<f64>() * dt;
+    }
     (stride_s > 0.0).then(|| total / (G * stride_s))
 }
 
@@ -397,7 +387,7 @@ pub enum GrfValidationError {
 
 /// [`body_mass_from_plates`] over a walk: the stride time is the mean of every side's
 /// touch-down to touch-down interval; the estimate's directions come from a probe estimate at
-/// 70 kg (the mass does not change them). `None` without a complete stance on a plate or a stride.
+/// 70 kg (the mass does not change them). `None` without a complete stance per foot or a stride.
 fn walk_mass(
     session: &crate::session::Session,
     segments: &[crate::body::marker_model::SegmentFrames],
@@ -407,47 +397,6 @@ fn walk_mass(
 ) -> Result<Option<f64>, crate::pipeline::StageError> {
     let probe = crate::stages::grf_estimate::estimate_grf(session, segments, events, config, 70.0)?;
     Ok(body_mass_from_plates(measured, &probe, mean_stride(events)).filter(|m| m.is_finite() && *m > 0.0))
-}
-
-/// A body mass from a walk's plates ([`body_mass_from_plates`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WalkMass {
-    pub kg: f64,
-    /// No complete stance stands wholly on a plate: the mass comes from contacts the foot stands
-    /// partly off ([`crate::dynamics::plate_feet::PlateFeet::partial_load`]), whose plates
-    /// carry part of the foot's load only, so it is a lower bound.
-    pub from_partial_contacts: bool,
-}
-
-/// The plates' readings on each foot as measured: `plates.wrenches` with the readings of the
-/// contacts the foot stands partly off put back (never a ground reaction to use: for a body
-/// mass where nothing better exists, and for comparisons with earlier figures).
-pub fn with_partial_loads(plates: &crate::dynamics::plate_feet::PlateFeet) -> [Vec<Option<Wrench>>; 2] {
-    let mut out = plates.wrenches.clone();
-    for (k, foot) in out.iter_mut().enumerate() {
-        for (w, p) in foot.iter_mut().zip(&plates.partial_load[k]) {
-            if p.is_some() {
-                *w = *p;
-            }
-        }
-    }
-    out
-}
-
-/// The body mass from `plates`' trusted stances ([`body_mass_from_plates`] via `mass_of`), else,
-/// when none is complete, from the contacts the feet stand partly off (flagged: a lower bound).
-fn mass_trusted_first<E>(
-    plates: &crate::dynamics::plate_feet::PlateFeet,
-    mass_of: impl Fn(&[Vec<Option<Wrench>>; 2]) -> Result<Option<f64>, E>,
-) -> Result<Option<WalkMass>, E> {
-    let valid = |m: Option<f64>| m.filter(|m| m.is_finite() && *m > 0.0);
-    if let Some(kg) = valid(mass_of(&plates.wrenches)?) {
-        return Ok(Some(WalkMass { kg, from_partial_contacts: false }));
-    }
-    if plates.partial_load.iter().all(|f| f.iter().all(Option::is_none)) {
-        return Ok(None);
-    }
-    Ok(valid(mass_of(&with_partial_loads(plates))?).map(|kg| WalkMass { kg, from_partial_contacts: true }))
 }
 
 /// The mean of every side's touch-down to touch-down interval (s); NaN without one.
@@ -464,17 +413,16 @@ fn mean_stride(events: &crate::gait::events::GaitEvents) -> f64 {
 
 /// Body mass from a walk's plates (one complete stance impulse per foot over the stride time,
 /// [`body_mass_from_plates`]), for a session without one: `segments` from the `kinematics`
-/// stage. Contacts the foot stands partly off are used only when no complete stance stands
-/// wholly on a plate ([`WalkMass::from_partial_contacts`]). `Ok(None)` when the plates hold no
-/// complete stance; an error when the gait events or the plates' feet cannot be found.
+/// stage. `Ok(None)` when the plates hold no complete stance per foot; an error when the gait
+/// events or the plates' feet cannot be found.
 pub fn body_mass_from_walk(
     session: &crate::session::Session,
     segments: &[crate::body::marker_model::SegmentFrames],
     config: &crate::pipeline::Config,
-) -> Result<Option<WalkMass>, String> {
+) -> Result<Option<f64>, String> {
     let events = crate::stages::grf_estimate::gait_events(session, segments, config).map_err(|e| e.to_string())?;
-    let checked = measured_feet_checked(session, segments, config)?;
-    mass_trusted_first(&checked, |m| walk_mass(session, segments, &events, m, config)).map_err(|e| e.to_string())
+    let measured = measured_feet(session, segments, config)?;
+    walk_mass(session, segments, &events, &measured, config).map_err(|e| e.to_string())
 }
 
 /// Runs kinematics, gait events and the estimate over `session` with `config`, and validates
@@ -498,17 +446,16 @@ pub fn validate_session(
     // stages make them.
     let segments = run.derived.estimate_segments().ok_or_else(missing)?.to_vec();
     let events = gait_events(session, &segments, config)?;
+    let measured = &checked.wrenches;
     let (mass, from_plates) = match session.meta.subject.body_mass {
         Some(m) => (m, false),
         None => {
-            let m = mass_trusted_first(&checked, |m| walk_mass(session, &segments, &events, m, config))?.ok_or_else(
-                || {
-                    GrfValidationError::Missing(
-                        "no body mass, and the plates hold no complete stance to infer it".into(),
-                    )
-                },
-            )?;
-            (m.kg, true)
+            let m = walk_mass(session, &segments, &events, measured, config)?.ok_or_else(|| {
+                GrfValidationError::Missing(
+                    "no body mass, and the plates hold no complete stance per foot to infer it".into(),
+                )
+            })?;
+            (m, true)
         }
     };
     let est = estimate_grf(session, &segments, &events, config, mass)?;
@@ -557,11 +504,10 @@ pub fn validate_derived(
         Some(m) => (m, false),
         None => {
             let events = d.gait_events.as_ref().ok_or_else(|| missing("no /gait/events"))?;
-            let stride = mean_stride(events);
-            let m =
-                mass_trusted_first(&checked, |m| Ok::<_, GrfValidationError>(body_mass_from_plates(m, est, stride)))?
-                    .ok_or_else(|| missing("no body mass, and the plates hold no complete stance to infer it"))?;
-            (m.kg, true)
+            let m = body_mass_from_plates(measured, est, mean_stride(events))
+                .filter(|m| m.is_finite() && *m > 0.0)
+                .ok_or_else(|| missing("no body mass, and the plates hold no complete stance per foot to infer it"))?;
+            (m, true)
         }
     };
     Ok((scored(est, &checked, mass, config), from_plates))

@@ -25,7 +25,7 @@ use biomcap::session::Session;
 use biomcap::stages::grf_estimate::{estimate_grf, gait_events};
 use biomcap::stages::kinematics::condition_markers_by;
 use biomcap::units::{Hz, Seconds};
-use biomcap::validate::grf::{StancePhase, body_mass_from_plates, format_table, measured_feet_checked, validate};
+use biomcap::validate::grf::{StancePhase, body_mass_from_plates, format_table, measured_feet, validate};
 
 pub(super) fn sessions() -> Vec<(String, Session, Vec<SegmentFrames>)> {
     let opts = ImportOptions::default();
@@ -150,35 +150,22 @@ fn estimated_grf_against_plates_on_every_walking_session() {
             events.events.len(),
             diffs.iter().map(|d| format!("{:?} {:?} {:+.0}", d.side, d.kind, d.difference_ms)).collect::<Vec<_>>()
         );
-        // What `validate grf` scores against (`trusted`: contacts the foot stands partly off
-        // withheld), and the plates as before that (`measured`: their readings put back).
-        let checked = measured_feet_checked(session, segments, &config).unwrap();
-        let trusted = checked.wrenches.clone();
-        let measured = biomcap::validate::grf::with_partial_loads(&checked);
+        let measured = measured_feet(session, segments, &config).unwrap();
         for split in SPLITS {
             config.grf_estimate.split = biomcap::gait::split::SplitMethod::from_name(split).unwrap();
             let probe = estimate_grf(session, segments, &events, &config, 70.0).unwrap();
-            let from_plates =
-                |plates: &[Vec<Option<biomcap::dynamics::Wrench>>; 2]| match session.meta.subject.body_mass {
-                    Some(m) => Some(m),
-                    None => body_mass_from_plates(plates, &probe, stride(&events)),
-                };
-            // Without a trusted complete stance (walking2), the mass as before (what `validate
-            // grf` falls back on too: `WalkMass::from_partial_contacts`).
-            let mass = from_plates(&measured).unwrap();
-            let mass_trusted = from_plates(&trusted).unwrap_or(mass);
-            if split == "com" && session.meta.subject.body_mass.is_none() {
-                println!(
-                    "{name}: body mass from the plates {mass:.1} kg (as before), {mass_trusted:.1} kg (partial contacts withheld)"
-                );
-            }
+            let mass = match session.meta.subject.body_mass {
+                Some(m) => m,
+                None => {
+                    let m = body_mass_from_plates(&measured, &probe, stride(&events)).unwrap();
+                    if split == "com" {
+                        println!("{name}: body mass from the plates {m:.1} kg");
+                    }
+                    m
+                }
+            };
             let est = estimate_grf(session, segments, &events, &config, mass).unwrap();
             let v = validate(&est, &measured, mass, 20.0, 0.3);
-            let est_trusted = estimate_grf(session, segments, &events, &config, mass_trusted).unwrap();
-            let v_trusted = validate(&est_trusted, &trusted, mass_trusted, 20.0, 0.3);
-            // The stances as before, scored against the trusted plates with the mass as before:
-            // what removing the partial stances alone changes.
-            let v_same_mass = validate(&est, &trusted, mass, 20.0, 0.3);
             if v.stances.is_empty() {
                 let known = est.feet.iter().map(|f| f.iter().filter(|w| w.is_some()).count()).collect::<Vec<_>>();
                 let on = measured.iter().map(|f| f.iter().filter(|w| w.is_some()).count()).collect::<Vec<_>>();
@@ -197,37 +184,20 @@ fn estimated_grf_against_plates_on_every_walking_session() {
                 v.stances.iter().filter_map(|s| s.rows.iter().find(|r| r.phase == StancePhase::Stance)).collect();
             if !name.contains("vicon-pig") {
                 let group = if name.contains("biomechzoo") { "biomechZoo" } else { "OpenSim" };
-                // The stances as before whose foot stands partly off its plate
-                // (`dynamics::foot_outline`): their plates carry part of the foot's load only.
-                if split == "pivot" {
-                    for (row, st) in stance_rows.iter().zip(&v.stances) {
-                        let k = usize::from(st.side == "right");
-                        let partial = (0..est.time.len).any(|f| {
-                            let t = est.time.time(f).0;
-                            checked.partial[k][f] && t >= st.start_s && t <= st.end_s
-                        });
-                        if partial {
-                            println!(
-                                "{name}: {} stance {:.3}–{:.3} s drops out: the foot stands partly off its plate (AP {:.3}, ML {:.3}, V {:.3}, V RMS {:.1} %BW)",
-                                st.side,
-                                st.start_s,
-                                st.end_s,
-                                row.axes[0].r,
-                                row.axes[1].r,
-                                row.axes[2].r,
-                                row.axes[2].rms_pct_bw
-                            );
-                        }
+                // Stances whose foot stands wholly on its plate (ankle over the outline at the
+                // onset, toe at the end): the others' plates carry part of the foot's load only.
+                for (row, st) in stance_rows.iter().zip(&v.stances) {
+                    if !wholly_on_plate(session, segments, st) {
+                        println!(
+                            "{name}: {} stance {:.3}–{:.3} s: the foot is off its plate's edge",
+                            st.side, st.start_s, st.end_s
+                        );
+                        continue;
                     }
-                }
-                for (g, val) in [("trusted", &v_trusted), ("trusted, mass as before", &v_same_mass)] {
-                    for row in val.stances.iter().filter_map(|s| s.rows.iter().find(|r| r.phase == StancePhase::Stance))
-                    {
-                        for a in 0..3 {
-                            pooled_r.entry((g, split)).or_default()[a].push(row.axes[a].r);
-                        }
-                        pooled_bw.entry((g, split)).or_default().push(row.axes[2].rms_pct_bw);
+                    for a in 0..3 {
+                        pooled_r.entry(("on the plate", split)).or_default()[a].push(row.axes[a].r);
                     }
+                    pooled_bw.entry(("on the plate", split)).or_default().push(row.axes[2].rms_pct_bw);
                 }
                 for g in ["all", group] {
                     for row in &stance_rows {
@@ -295,11 +265,11 @@ fn estimated_grf_against_plates_on_every_walking_session() {
         "\ntarget set (biomechZoo x4, walking2, walking5, Rajagopal): median over stances, plates low-passed at {} Hz (0: raw)",
         std::env::var("GRF_PLATE_CUTOFF").unwrap_or_else(|_| "0".into())
     );
-    for g in ["all", "biomechZoo", "OpenSim", "trusted", "trusted, mass as before"] {
+    for g in ["all", "biomechZoo", "OpenSim", "on the plate"] {
         for split in SPLITS {
             let rr = &pooled_r[&(g, split)];
             println!(
-                "{g:<23} {split:<10} n {:>2}  r AP {:.3}  r ML {:.3}  r V {:.3}  V RMS {:.1} %BW",
+                "{g:<10} {split:<10} n {:>2}  r AP {:.3}  r ML {:.3}  r V {:.3}  V RMS {:.1} %BW",
                 rr[2].len(),
                 common::median(rr[0].clone()),
                 common::median(rr[1].clone()),
@@ -377,19 +347,6 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     let default = Config::default().grf_estimate;
     assert_eq!(default.split, biomcap::gait::split::SplitMethod::Pivot);
     assert_eq!(default.cop, biomcap::pipeline::config::CopModel::FootContactPivot);
-    // Over the stances `validate grf` scores (contacts the foot stands partly off withheld:
-    // walking2's left stance drops out, V r 0.647, ML r -0.136, 25 %BW; walking5's mass from its
-    // right stance alone, 54.9 -> 63.6 kg), default `contact_at_ends = "unknown"`: n 12, AP 0.952,
-    // ML 0.856, V 0.975, V RMS 5.9 %BW (6.5 with the masses as before): all four targets met.
-    // With the ends filled (GRF_ENDS, same 12 stances): stride_timing and nearest_event AP 0.943,
-    // ML 0.856, V 0.975, 6.7 %BW; foot_speed 0.940, 0.855, 0.971, 7.4: AP falls below 0.95, so
-    // `unknown` stays the default although they cover 94.1 % of every trial's tracked frames.
-    if std::env::var("GRF_ENDS").is_err() {
-        let t = &pooled_r[&("trusted", "pivot")];
-        let bw = common::median(pooled_bw[&("trusted", "pivot")].clone());
-        assert!(common::median(t[2].clone()) >= 0.97 && bw <= 7.0, "trusted vertical");
-        assert!(common::median(t[0].clone()) >= 0.95 && common::median(t[1].clone()) >= 0.85, "trusted AP, ML");
-    }
     let pr = &pooled_r[&("all", "pivot")];
     assert!(common::median(pr[2].clone()) >= 0.97, "pivot vertical r");
     assert!(common::median(bw_pooled(&pooled_bw, "pivot")) <= 7.0, "pivot vertical RMS %BW");
@@ -400,6 +357,35 @@ fn estimated_grf_against_plates_on_every_walking_session() {
     assert!(common::median(bw["com"][2].clone()) <= 11.0, "com vertical RMS %BW");
     assert!(common::median(r["ren2008"][2].clone()) >= 0.945, "ren2008 vertical r");
     assert!(abs_median["touch-down"] <= 21.0 && abs_median["toe-off"] <= 11.0, "event timing {abs_median:?}");
+}
+
+/// Whether the foot of stance `st` stands wholly on the plate contact that overlaps the stance
+/// most ([`biomcap::gait::plate_events::foot_over_plate`]); true without plate outlines.
+fn wholly_on_plate(session: &Session, segments: &[SegmentFrames], st: &biomcap::validate::grf::FootStance) -> bool {
+    use biomcap::body::segments::SegmentId;
+    let side = if st.side == "left" { biomcap::dynamics::Side::Left } else { biomcap::dynamics::Side::Right };
+    let Some(foot) = segments.iter().find(|s| SegmentId::from_short_name(&s.name) == Some(SegmentId::Foot(side)))
+    else {
+        return true;
+    };
+    let mut best: Option<(f64, biomcap::gait::events::PlateContact)> = None;
+    for p in &session.force_plates {
+        for c in plate_contacts(p, session.meta.lab.vertical, 20.0) {
+            let overlap = c.off.min(st.end_s) - c.on.max(st.start_s);
+            if overlap > 0.0 && best.as_ref().is_none_or(|b| overlap > b.0) {
+                best = Some((overlap, c));
+            }
+        }
+    }
+    best.is_none_or(|(_, c)| {
+        biomcap::gait::plate_events::foot_over_plate(
+            c.corners.as_ref(),
+            foot,
+            c.on,
+            c.off,
+            session.meta.lab.vertical.unit(),
+        )
+    })
 }
 
 /// Where the estimate's mediolateral force is lost: the stance ML r (raw plates) as estimated,

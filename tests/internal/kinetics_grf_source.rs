@@ -72,12 +72,8 @@ pub(super) fn walks() -> Vec<(String, Session, Vec<SegmentFrames>, Vec<SegmentFr
     out.push(("gait/rajagopal".into(), walk, segs, est));
     for (name, s, _, est) in &mut out {
         if s.meta.subject.body_mass.is_none() {
-            let w = body_mass_from_walk(s, est, &Config::default()).unwrap().unwrap();
-            let m = w.kg;
-            println!(
-                "{name}: body mass from the plates {m:.1} kg (from partial contacts only: {})",
-                w.from_partial_contacts
-            );
+            let m = body_mass_from_walk(s, est, &Config::default()).unwrap().unwrap();
+            println!("{name}: body mass from the plates {m:.1} kg");
             s.meta.subject.body_mass = Some(m);
         }
     }
@@ -159,12 +155,7 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
         let (estimated, ..) = with(GrfSource::Estimated);
         knee_oracle(&name, &session, &segments, &config, &est, &plates, &mut oracle);
         let (default, _, notes, warnings) = with(GrfSource::PlatesThenEstimated);
-        // The only warnings: contacts the foot stands partly off (walking2, walking5 left;
-        // `plate_partial`), whose frames come from the estimate.
-        assert!(warnings.iter().all(|w| w.contains("stands partly off the plate")), "{name}: {warnings:?}");
-        if !warnings.is_empty() {
-            println!("{name}: {warnings:?}");
-        }
+        assert!(warnings.is_empty(), "{name}: {warnings:?}");
         assert!(notes.iter().any(|n| n.contains("foot ground reaction (plates_then_estimated)")), "{notes:?}");
         let nj = plates.names.len();
         let n = plates.time.len;
@@ -248,11 +239,7 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
             );
             worst_coverage = worst_coverage.min(cover);
             worst_kin_coverage = worst_kin_coverage.min(kin_cover);
-            // A foot whose only plate contact it stands partly off (walking2, walking5 left) has
-            // none from the plates.
-            let partial = measured.partial[k].iter().filter(|p| **p).count();
-            line += &format!(" ({partial} plate frames withheld: foot partly off the plate)");
-            assert!(plate_frames > 0 || partial > 0, "{name} {j}: no frame from the plates");
+            assert!(plate_frames > 0, "{name} {j}: no frame from the plates");
         }
         println!("{line}");
         // Upper-body joints use no ground reaction.
@@ -311,10 +298,7 @@ fn estimated_ground_reactions_give_the_plate_moments_and_cover_the_trial() {
 /// Floor on each joint's median r (estimated vs plates): see the printed figures.
 const FLOOR_R: f64 = 0.55;
 /// Floor on the lowest coverage of a leg joint (share of all frames).
-// 0.107 before the contacts a foot stands partly off were withheld: walking2's plate frames on
-// its two partial contacts counted then; the estimate is unknown at most of them (before the
-// feet's first kinematic events), so the default now covers 7.7 % of its frames.
-const FLOOR_COVERAGE: f64 = 0.07;
+const FLOOR_COVERAGE: f64 = 0.10;
 
 /// Runs kinematics and kinetics (default configuration) over `session`: the bottom-up loads
 /// and the run's warnings.

@@ -63,7 +63,6 @@ mod marker_model_real;
 mod mcap_roundtrip;
 mod muscle_geometry;
 mod muscles;
-mod plate_partial;
 mod process_reuse;
 mod raw_copy;
 mod report_grf;

@@ -18,7 +18,6 @@ impl Config {
             ("kinetics.force_cutoff_hz", t.force_cutoff_hz, MAX_FREQUENCY_HZ),
             ("kinetics.plate_foot_max_distance_m", t.plate_foot_max_distance_m, 10.0),
             ("kinetics.max_plate_contact_s", t.max_plate_contact_s, MAX_DURATION_S),
-            ("kinetics.plate_edge_tolerance_m", t.plate_edge_tolerance_m, 1.0),
             ("grf_estimate.foot_speed_threshold_m_s", g.foot_speed_threshold_m_s, 100.0),
             ("grf_estimate.plate_threshold_n", g.plate_threshold_n, 1e5),
             ("grf_estimate.cop_min_force_n", g.cop_min_force_n, 1e5),
