@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use prost::Message as _;
 
 use super::McapIoError;
+use super::muscle_channels::muscle_name_fields;
 use super::read_fields::{invalid, meta_time, muscle_id, sharing_model};
 use super::writer::ChannelSource;
 use crate::fatigue::states::{FatigueDrive, FatigueSet, MuscleFatigueSeries};
@@ -30,21 +31,7 @@ pub struct FatigueChannel<'a> {
 
 impl<'a> FatigueChannel<'a> {
     pub fn new(set: &'a FatigueSet) -> Self {
-        let names = set
-            .traces
-            .iter()
-            .map(|t| {
-                // The state fields at their proto3 defaults: only the four strings are written.
-                pb::MuscleFatigue {
-                    key: t.muscle.key(),
-                    name: t.muscle.name.clone(),
-                    side: t.muscle.side.name().to_string(),
-                    limb: t.muscle.limb.as_str().to_string(),
-                    ..Default::default()
-                }
-                .encode_to_vec()
-            })
-            .collect();
+        let names = set.traces.iter().map(|t| muscle_name_fields(&t.muscle)).collect();
         Self { set, names }
     }
 }

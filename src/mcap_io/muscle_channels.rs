@@ -7,9 +7,25 @@ use std::collections::BTreeMap;
 use prost::Message as _;
 
 use super::writer::ChannelSource;
-use crate::muscle::{MuscleForces, MuscleSet};
+use crate::muscle::{MuscleForces, MuscleId, MuscleSet};
 use crate::proto::v1 as pb;
 use crate::units::Seconds;
+
+/// A muscle's encoded name fields (key, name, side, limb: tags 1–4, strings, which prost writes
+/// first), shared by `MuscleValue` and `MuscleFatigue`, which number them alike: built once per
+/// muscle instead of four `String`s per muscle per frame.
+pub(super) fn muscle_name_fields(muscle: &MuscleId) -> Vec<u8> {
+    // value 0.0 and valid false are proto3 defaults: only the four strings are written.
+    pb::MuscleValue {
+        key: muscle.key(),
+        name: muscle.name.clone(),
+        side: muscle.side.name().to_string(),
+        limb: muscle.limb.as_str().to_string(),
+        value: 0.0,
+        valid: false,
+    }
+    .encode_to_vec()
+}
 
 /// One [`MuscleSet`] as a channel.
 pub struct MuscleSetChannel<'a> {
@@ -24,22 +40,7 @@ pub struct MuscleSetChannel<'a> {
 
 impl<'a> MuscleSetChannel<'a> {
     pub fn new(set: &'a MuscleSet, topic: String, unit: &'static str) -> Self {
-        let names = set
-            .traces
-            .iter()
-            .map(|t| {
-                // value 0.0 and valid false are proto3 defaults: only the four strings are written.
-                pb::MuscleValue {
-                    key: t.muscle.key(),
-                    name: t.muscle.name.clone(),
-                    side: t.muscle.side.name().to_string(),
-                    limb: t.muscle.limb.as_str().to_string(),
-                    value: 0.0,
-                    valid: false,
-                }
-                .encode_to_vec()
-            })
-            .collect();
+        let names = set.traces.iter().map(|t| muscle_name_fields(&t.muscle)).collect();
         Self { set, topic, unit, names }
     }
 }
